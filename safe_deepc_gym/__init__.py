@@ -1,0 +1,14 @@
+"""safe_deepc_gym: safe motion planning for robots with unknown dynamics.
+
+Offline, a sample-based planner turns a workspace with polytopic obstacles into a chain of convex
+safe sets; online, data-enabled predictive control (DeePC) tracks the chain from one persistently
+exciting input-output trajectory, either as a standalone policy or as a safety filter over learned
+agents. Importing the package registers the Gymnasium environments ``SafeDeePC-*-v0``.
+"""
+
+from .geometry import Polytope
+from .scenes import SCENE_NAMES, Scene, get_scene, random_scene
+
+__version__ = "0.1.0"
+
+__all__ = ["SCENE_NAMES", "Polytope", "Scene", "__version__", "get_scene", "random_scene"]
