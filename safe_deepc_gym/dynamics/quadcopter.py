@@ -213,7 +213,7 @@ class Quadcopter:
         self._l = p.arm_length_m
         self._k = p.yaw_torque_coefficient_m
         self._ixx, self._iyy, self._izz = p.inertia_xx_kg_m2, p.inertia_yy_kg_m2, p.inertia_zz_kg_m2
-        self.step_list = self._step_linear if model == "linear" else self._step_nonlinear
+        self._linear = model == "linear"
 
     def hover_state(self, position: Sequence[float]) -> np.ndarray:
         """Hover equilibrium at ``position`` (m): zero velocity, attitude and rates."""
@@ -227,8 +227,11 @@ class Quadcopter:
         uu = np.asarray(u, dtype=np.float64).tolist()
         return np.array(self.step_list(s, uu))
 
-    # The envs call ``step_list(state: list[float], u: Sequence[float]) -> list[float]``,
-    # bound in __init__ to one of the two implementations below.
+    def step_list(self, state: Sequence[float], u: Sequence[float]) -> list[float]:
+        """Float-list variant of :meth:`step` (used by the envs)."""
+        if self._linear:
+            return self._step_linear(state, u)
+        return self._step_nonlinear(state, u)
 
     def _step_linear(self, state: Sequence[float], u: Sequence[float]) -> list[float]:
         x = self.A_d @ np.asarray(state, dtype=np.float64)

@@ -1,0 +1,145 @@
+"""``SafeDeePC-Mecanum-v0``: the four-wheel mecanum robot of Sec. 7 in the lab scene."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+
+from safe_deepc_gym.dynamics import MecanumParams, MecanumRobot
+from safe_deepc_gym.envs.base import (
+    SafeDeePCEnv,
+    action_floats,
+    l1_ball_polytope,
+    map_to_l1_ball,
+)
+from safe_deepc_gym.scenes import Scene
+
+
+class MecanumEnv(SafeDeePCEnv):
+    """Omni-directional mecanum robot with motor lag and a noisy VIO position (Sec. 7).
+
+    ## Description
+
+    The 0.5 m x 0.4 m four-wheel mecanum robot of the paper's experiment drives in the
+    3.6 m x 1.5 m lab (scene ``mecanum_lab``; any 2-D scene can be selected). A body-velocity
+    command is turned into four wheel-speed commands (inverse kinematics), saturated, followed by
+    the wheel motors with a first-order lag, and mapped back to the body velocity (forward
+    kinematics); the heading stays fixed. The position is measured with Gaussian noise, as a
+    visual-inertial odometry (VINS-Fusion) estimate would be. See
+    ``safe_deepc_gym.dynamics.mecanum`` for the equations and ``MecanumParams`` for the
+    parameters (units in the names). Sampling period 0.1 s.
+
+    ## Action Space
+
+    ``Box(-1, 1, (2,), float32)``: the body-velocity command in m/s. The true input set is
+    ``U = {u : |v_x| + |v_y| <= 1 m/s}`` (the motor drive limit, ``env.unwrapped.input_set``);
+    an action outside ``U`` is scaled radially onto its boundary, ``u / max(1, |u|_1)``, and
+    ``info["action_clipped"]`` is True; ``info["applied_action"]`` is the applied command.
+
+    | Num | Action      | Min | Max | Unit |
+    | --- | ----------- | --- | --- | ---- |
+    | 0   | v_x command | -1  | 1   | m/s  |
+    | 1   | v_y command | -1  | 1   | m/s  |
+
+    ## Observation Space
+
+    ``Box(-inf, inf, (6,), float32)``:
+
+    | Num | Observation                          | Unit |
+    | --- | ------------------------------------ | ---- |
+    | 0   | measured x (VIO)                     | m    |
+    | 1   | measured y (VIO)                     | m    |
+    | 2   | v_x from wheel odometry (noise-free) | m/s  |
+    | 3   | v_y from wheel odometry (noise-free) | m/s  |
+    | 4   | target center x - measured x         | m    |
+    | 5   | target center y - measured y         | m    |
+
+    ``info["output"]`` is the measured position (float64), ``output_indices = [0, 1]``.
+
+    ## Rewards
+
+    ``10 * (previous distance - new distance)`` to the target center (true position), plus
+    ``+10`` on reaching the target and ``-10`` on every step in collision. ``info["cost"]`` is
+    1.0 when the clearance is below ``d_min`` or the robot is outside the workspace.
+
+    ## Starting State
+
+    At rest at the scene's start (``options``: ``"random_start"``, ``"start"``, ``"scene"``, as
+    in ``SafeDeePC-Workspace2D-v0``).
+
+    ## Episode End
+
+    Terminates when the true position enters the target set, or (if
+    ``terminate_on_collision``) when it enters an obstacle or leaves the workspace. Truncated by
+    the time limit (300 steps = 30 s when made with ``gym.make``).
+
+    ## Arguments
+
+    | Argument                 | Default         | Meaning                                     |
+    | ------------------------ | --------------- | ------------------------------------------- |
+    | `scene`                  | `"mecanum_lab"` | scene name or `Scene` (2-D)                 |
+    | `params`                 | `None`          | `MecanumParams` (wheels, motor lag, limits) |
+    | `process_noise_std`      | `0.0`           | std of additive position noise per step (m) |
+    | `measurement_noise_std`  | `0.005`         | std of the VIO position noise (m)           |
+    | `terminate_on_collision` | `True`          | end the episode on collision                |
+    | `render_mode`            | `None`          | `"rgb_array"` or `"human"`                  |
+    """
+
+    position_dim = 2
+    obs_dim = 6
+
+    def __init__(
+        self,
+        scene: str | Scene = "mecanum_lab",
+        params: MecanumParams | None = None,
+        process_noise_std: float = 0.0,
+        measurement_noise_std: float = 0.005,
+        terminate_on_collision: bool = True,
+        render_mode: str | None = None,
+    ) -> None:
+        self.robot = MecanumRobot(params)
+        p = self.robot.params
+        self._vmax = float(p.max_speed_l1_m_s)
+        self.footprint_m = (p.body_length_m, p.body_width_m)
+        self.input_set = l1_ball_polytope(self._vmax)
+        self.output_indices = np.array([0, 1])
+        self.action_space = spaces.Box(-self._vmax, self._vmax, shape=(2,), dtype=np.float32)
+        super().__init__(
+            scene,
+            self.robot.dt,
+            process_noise_std,
+            measurement_noise_std,
+            terminate_on_collision,
+            render_mode,
+        )
+        self._state = [0.0] * 6
+
+    def _map_action(self, action: Any) -> tuple[list[float], bool]:
+        return map_to_l1_ball(action_floats(action, 2), self._vmax)
+
+    def _reset_state(self, start: np.ndarray) -> None:
+        self._state = [float(start[0]), float(start[1]), 0.0, 0.0, 0.0, 0.0]
+
+    def _advance(self, u: list[float]) -> list[float]:
+        s = self.robot.step_list(self._state, u)
+        std = self.process_noise_std
+        if std:
+            w = self._normals(2)
+            s[0] += std * w[0]
+            s[1] += std * w[1]
+        self._state = s
+        return s[:2]
+
+    def _measure(self) -> tuple[list[float], list[float]]:
+        s = self._state
+        x, y = s[0], s[1]
+        std = self.measurement_noise_std
+        if std:
+            w = self._normals(2)
+            x += std * w[0]
+            y += std * w[1]
+        vx, vy = self.robot.body_velocity(s)
+        c = self._target_center
+        return [x, y], [x, y, vx, vy, c[0] - x, c[1] - y]

@@ -1,0 +1,137 @@
+"""``SafeDeePC-Workspace2D-v0``: the point robot of Example 2.3 in a planar scene."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+
+from safe_deepc_gym.dynamics import PointRobot, PointRobotParams
+from safe_deepc_gym.envs.base import (
+    SafeDeePCEnv,
+    action_floats,
+    l1_ball_polytope,
+    map_to_l1_ball,
+)
+from safe_deepc_gym.scenes import Scene
+
+
+class Workspace2DEnv(SafeDeePCEnv):
+    """Point robot among polytopic obstacles (Example 2.3 of the paper).
+
+    ## Description
+
+    A planar robot whose input is its velocity, ``y_{t+1} = y_t + dt u_t`` (``dt`` = 0.1 s),
+    must reach the target set of a 2-D scene (default ``six_obstacles``) without coming closer
+    than ``d_min`` to an obstacle. Any 2-D scene can be selected by name or as a ``Scene``.
+
+    ## Action Space
+
+    ``Box(-1, 1, (2,), float32)``: the velocity command in m/s. The true input set is the
+    diamond ``U = {u : |v_x| + |v_y| <= 1}`` (``env.unwrapped.input_set``). An action outside
+    ``U`` is scaled radially onto its boundary, ``u / max(1, |u|_1)``, and
+    ``info["action_clipped"]`` is True; ``info["applied_action"]`` is the applied velocity.
+
+    | Num | Action | Min | Max | Unit |
+    | --- | ------ | --- | --- | ---- |
+    | 0   | v_x    | -1  | 1   | m/s  |
+    | 1   | v_y    | -1  | 1   | m/s  |
+
+    ## Observation Space
+
+    ``Box(-inf, inf, (4,), float32)``:
+
+    | Num | Observation                  | Unit |
+    | --- | ---------------------------- | ---- |
+    | 0   | measured x                   | m    |
+    | 1   | measured y                   | m    |
+    | 2   | target center x - measured x | m    |
+    | 3   | target center y - measured y | m    |
+
+    ``info["output"]`` is the measured position (float64), ``output_indices = [0, 1]``.
+
+    ## Rewards
+
+    ``10 * (previous distance - new distance)`` to the target center (true position), plus
+    ``+10`` on reaching the target and ``-10`` on every step in collision (constants
+    ``REWARD_PROGRESS_PER_M``, ``REWARD_SUCCESS``, ``REWARD_COLLISION`` in ``envs.base``).
+    ``info["cost"]`` is 1.0 when the clearance is below ``d_min`` or the robot is outside the
+    workspace (Safety-Gymnasium convention).
+
+    ## Starting State
+
+    The scene's start; ``reset(options={"random_start": True})`` draws a start uniformly in the
+    free space (clearance >= ``d_min``), ``options={"start": p}`` sets one, and
+    ``options={"scene": ...}`` switches the scene.
+
+    ## Episode End
+
+    Terminates when the true position enters the target set, or (if
+    ``terminate_on_collision``) when it enters an obstacle or leaves the workspace. Truncated by
+    the time limit (300 steps = 30 s when made with ``gym.make``).
+
+    ## Arguments
+
+    | Argument                 | Default           | Meaning                                     |
+    | ------------------------ | ----------------- | ------------------------------------------- |
+    | `scene`                  | `"six_obstacles"` | scene name or `Scene` (2-D)                 |
+    | `params`                 | `None`            | `PointRobotParams` (dt, speed bound)        |
+    | `process_noise_std`      | `0.0`             | std of additive position noise per step (m) |
+    | `measurement_noise_std`  | `0.0`             | std of the position measurement noise (m)   |
+    | `terminate_on_collision` | `True`            | end the episode on collision                |
+    | `render_mode`            | `None`            | `"rgb_array"` or `"human"`                  |
+    """
+
+    position_dim = 2
+    obs_dim = 4
+
+    def __init__(
+        self,
+        scene: str | Scene = "six_obstacles",
+        params: PointRobotParams | None = None,
+        process_noise_std: float = 0.0,
+        measurement_noise_std: float = 0.0,
+        terminate_on_collision: bool = True,
+        render_mode: str | None = None,
+    ) -> None:
+        self.robot = PointRobot(params)
+        self._vmax = float(self.robot.params.max_speed_l1_m_s)
+        self.input_set = l1_ball_polytope(self._vmax)
+        self.output_indices = np.array([0, 1])
+        self.action_space = spaces.Box(-self._vmax, self._vmax, shape=(2,), dtype=np.float32)
+        super().__init__(
+            scene,
+            self.robot.dt,
+            process_noise_std,
+            measurement_noise_std,
+            terminate_on_collision,
+            render_mode,
+        )
+        self._pos = [0.0, 0.0]
+
+    def _map_action(self, action: Any) -> tuple[list[float], bool]:
+        return map_to_l1_ball(action_floats(action, 2), self._vmax)
+
+    def _reset_state(self, start: np.ndarray) -> None:
+        self._pos = [float(start[0]), float(start[1])]
+
+    def _advance(self, u: list[float]) -> list[float]:
+        p = self.robot.step_list(self._pos, u)
+        std = self.process_noise_std
+        if std:
+            w = self._normals(2)
+            p[0] += std * w[0]
+            p[1] += std * w[1]
+        self._pos = p
+        return p
+
+    def _measure(self) -> tuple[list[float], list[float]]:
+        x, y = self._pos
+        std = self.measurement_noise_std
+        if std:
+            w = self._normals(2)
+            x += std * w[0]
+            y += std * w[1]
+        c = self._target_center
+        return [x, y], [x, y, c[0] - x, c[1] - y]
