@@ -1,0 +1,470 @@
+"""Dense QP machinery: a persistent ProxQP solver, a qpsolvers slow path, and :class:`QPSolution`.
+
+All solvers here solve the *box-form* dense QP
+
+    minimize    1/2 x^T H x + g^T x
+    subject to  l <= C x <= u,
+
+the form ProxQP uses natively (use ``l_i = -INF`` or ``u_i = +INF`` for one-sided rows; padding
+rows are zero rows with ``l = -INF, u = +INF``). The matrix structure (``n``, number of rows) is
+fixed at construction; only the values change.
+
+:class:`PersistentDenseQP` (ProxQP dense backend, the default of the controllers) is built once
+(``init``) and updated every step (``update`` of the changing vectors, occasionally of ``C`` or
+``H``) and warm-started from the previous solution. Guard against a ProxQP 0.8 issue: a
+warm-started solve before any cold solve can return NaN. The wrapper therefore always solves cold
+the first time (and after :meth:`PersistentDenseQP.reset_warm_start`), and re-solves cold whenever
+a warm-started result contains NaN or is not solved.
+
+:class:`QpsolversQP` has the same ``update``/``solve`` interface but rebuilds a
+:class:`qpsolvers.Problem` on every call (slow path for backend choice and cross-checks).
+
+Reuse (e.g. a DeePC safety filter): assemble ``H, g, C, l, u`` from the affine behavioural maps of
+:class:`safe_deepc_gym.control.deepc.AffineDeePC`, create ``PersistentDenseQP(H, C, l, u, g)``
+once, then per step call ``qp.update(g=..., l=..., u=...)`` and ``sol = qp.solve()``; check
+``sol.found`` and ``sol.primal_residual`` before using ``sol.x``.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+FloatArray = NDArray[np.float64]
+
+__all__ = [
+    "INF",
+    "PersistentDenseQP",
+    "QPError",
+    "QPSolution",
+    "QpsolversQP",
+    "make_dense_qp",
+]
+
+#: Value used for absent bounds (ProxQP accepts it as infinite).
+INF = 1e20
+
+
+class QPError(ValueError):
+    """Invalid QP data (shapes, non-finite matrices) or an unknown solver."""
+
+
+@dataclass
+class QPSolution:
+    """Result of one QP solve (qpsolvers-like).
+
+    Attributes
+    ----------
+    x : ndarray or None
+        Primal solution (``None`` if the solver returned nothing usable).
+    z : ndarray or None
+        Multipliers of ``l <= C x <= u`` (positive: upper bound active).
+    status : str
+        ``"solved"``, ``"max_iter"``, ``"primal_infeasible"``, ``"dual_infeasible"``,
+        ``"closest_primal_feasible"``, ``"nan"``, ``"error"`` or ``"not_run"``.
+    found : bool
+        ``status == "solved"`` and ``x`` finite.
+    objective : float
+        ``1/2 x^T H x + g^T x`` (``nan`` if no ``x``).
+    primal_residual : float
+        ``max(0, max(C x - u), max(l - C x))`` computed independently of the solver.
+    dual_residual : float
+        As reported by the solver (``nan`` if unknown).
+    iterations : int
+    setup_time : float
+        Seconds spent in data updates since the previous solve (``update``/``init``).
+    solve_time : float
+        Wall-clock seconds of the solve call.
+    solver : str
+    warm_started : bool
+    extras : dict
+    """
+
+    x: FloatArray | None
+    z: FloatArray | None = None
+    status: str = "not_run"
+    found: bool = False
+    objective: float = float("nan")
+    primal_residual: float = float("inf")
+    dual_residual: float = float("nan")
+    iterations: int = 0
+    setup_time: float = 0.0
+    solve_time: float = 0.0
+    solver: str = ""
+    warm_started: bool = False
+    extras: dict[str, Any] = field(default_factory=dict)
+
+    def is_optimal(self, primal_tol: float = 1e-5) -> bool:
+        """``found`` and primal residual below ``primal_tol``."""
+        return bool(self.found and self.primal_residual <= primal_tol)
+
+
+def _vec(name: str, v: ArrayLike | None, n: int, default: float) -> FloatArray:
+    if v is None:
+        return np.full(n, default)
+    a = np.asarray(v, dtype=np.float64).ravel()
+    if a.shape != (n,):
+        raise QPError(f"{name} must have shape ({n},), got {a.shape}")
+    if np.any(np.isnan(a)):
+        raise QPError(f"{name} has NaN entries at {np.flatnonzero(np.isnan(a))[:5].tolist()}")
+    return a
+
+
+def _mat(name: str, M: ArrayLike, shape: tuple[int, int]) -> FloatArray:
+    a = np.asarray(M, dtype=np.float64)
+    if a.shape != shape:
+        raise QPError(f"{name} must have shape {shape}, got {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise QPError(f"{name} has non-finite entries; replace them by numbers")
+    return a
+
+
+def primal_residual(C: FloatArray, l: FloatArray, u: FloatArray, x: FloatArray) -> float:  # noqa: E741
+    """Largest violation of ``l <= C x <= u`` (0 when feasible)."""
+    if C.shape[0] == 0:
+        return 0.0
+    cx = C @ x
+    return float(max(0.0, np.max(cx - u), np.max(l - cx)))
+
+
+class PersistentDenseQP:
+    """ProxQP dense solver built once and updated/warm-started every step.
+
+    Parameters
+    ----------
+    H : array_like, shape (n, n)
+        Symmetric positive semidefinite Hessian.
+    C : array_like, shape (m, n)
+        Inequality matrix (``m`` fixed for the object's life; pad unused rows with zeros).
+    l, u : array_like, shape (m,)
+        Bounds (use ``-INF`` / ``INF`` for absent ones).
+    g : array_like, shape (n,), optional
+        Linear term (zeros by default).
+    eps_abs, eps_rel : float
+        ProxQP stopping tolerances.
+    max_iter : int
+        Iteration limit.
+    warm_start : bool
+        Warm-start from the previous result after the first (cold) solve.
+    verbose : bool
+
+    Notes
+    -----
+    ``update`` only records new values; they are passed to ProxQP in one ``update`` call right
+    before the next solve, so several updates per step cost one call. ``setup_time`` of the next
+    :class:`QPSolution` includes that call.
+    """
+
+    solver_name = "proxsuite"
+
+    def __init__(
+        self,
+        H: ArrayLike,  # noqa: N803
+        C: ArrayLike,  # noqa: N803
+        l: ArrayLike,  # noqa: E741
+        u: ArrayLike,
+        g: ArrayLike | None = None,
+        *,
+        eps_abs: float = 1e-7,
+        eps_rel: float = 0.0,
+        max_iter: int = 2000,
+        warm_start: bool = True,
+        verbose: bool = False,
+    ) -> None:
+        try:
+            import proxsuite
+        except ImportError as e:  # pragma: no cover - proxsuite is a dependency
+            raise QPError("proxsuite is not installed: pip install proxsuite") from e
+        self._proxsuite = proxsuite
+        Hm = np.asarray(H, dtype=np.float64)
+        if Hm.ndim != 2 or Hm.shape[0] != Hm.shape[1]:
+            raise QPError(f"H must be square, got {Hm.shape}")
+        n = Hm.shape[0]
+        Cm = np.asarray(C, dtype=np.float64).reshape(-1, n)
+        m = Cm.shape[0]
+        self.n, self.m = n, m
+        t0 = time.perf_counter()
+        self.H = _mat("H", 0.5 * (Hm + Hm.T), (n, n))
+        self.C = _mat("C", Cm, (m, n))
+        self.l = np.clip(_vec("l", l, m, -INF), -INF, INF)
+        self.u = np.clip(_vec("u", u, m, INF), -INF, INF)
+        self.g = _vec("g", g, n, 0.0)
+        self.warm_start = bool(warm_start)
+        self._qp = proxsuite.proxqp.dense.QP(n, 0, m)
+        s = self._qp.settings
+        s.eps_abs = float(eps_abs)
+        s.eps_rel = float(eps_rel)
+        s.max_iter = int(max_iter)
+        s.verbose = bool(verbose)
+        s.initial_guess = proxsuite.proxqp.InitialGuess.NO_INITIAL_GUESS
+        self._qp.init(self.H, self.g, None, None, self.C, self.l, self.u)
+        self._has_solution = False
+        self._pending: dict[str, FloatArray] = {}
+        self._setup_time = time.perf_counter() - t0
+        self.n_solves = 0
+        self.n_cold_resolves = 0
+
+    # ----------------------------------------------------------------- update
+    def update(
+        self,
+        *,
+        g: ArrayLike | None = None,
+        l: ArrayLike | None = None,  # noqa: E741
+        u: ArrayLike | None = None,
+        H: ArrayLike | None = None,  # noqa: N803
+        C: ArrayLike | None = None,  # noqa: N803
+    ) -> None:
+        """Record new QP data (same shapes); applied at the next :meth:`solve`."""
+        t0 = time.perf_counter()
+        if g is not None:
+            self.g = np.asarray(g, dtype=np.float64).reshape(self.n)
+            self._pending["g"] = self.g
+        if l is not None:
+            self.l = np.clip(np.asarray(l, dtype=np.float64).reshape(self.m), -INF, INF)
+            self._pending["l"] = self.l
+        if u is not None:
+            self.u = np.clip(np.asarray(u, dtype=np.float64).reshape(self.m), -INF, INF)
+            self._pending["u"] = self.u
+        if H is not None:
+            Hm = _mat("H", H, (self.n, self.n))
+            self.H = 0.5 * (Hm + Hm.T)
+            self._pending["H"] = self.H
+        if C is not None:
+            self.C = _mat("C", C, (self.m, self.n))
+            self._pending["C"] = self.C
+        self._setup_time += time.perf_counter() - t0
+
+    def reset_warm_start(self) -> None:
+        """Forget the previous solution: the next solve is cold."""
+        self._has_solution = False
+
+    # ------------------------------------------------------------------ solve
+    def _flush(self) -> None:
+        if self._pending:
+            self._qp.update(**self._pending, update_preconditioner=False)
+            self._pending = {}
+
+    def _run(self, warm: bool) -> None:
+        ig = self._proxsuite.proxqp.InitialGuess
+        self._qp.settings.initial_guess = (
+            ig.WARM_START_WITH_PREVIOUS_RESULT if warm else ig.NO_INITIAL_GUESS
+        )
+        self._qp.solve()
+
+    def solve(self) -> QPSolution:
+        """Solve with the current data.
+
+        Returns
+        -------
+        QPSolution
+            Never raises for solver failures; inspect ``found``/``status``.
+        """
+        t0 = time.perf_counter()
+        self._flush()
+        setup = self._setup_time + (time.perf_counter() - t0)
+        self._setup_time = 0.0
+        t1 = time.perf_counter()
+        warm = self.warm_start and self._has_solution
+        try:
+            self._run(warm)
+            status, x = self._status_x()
+            if warm and (status != "solved"):
+                # ProxQP 0.8 can return NaN / stall from a bad warm start: retry cold
+                self.n_cold_resolves += 1
+                warm = False
+                self._run(False)
+                status, x = self._status_x()
+        except Exception as e:  # noqa: BLE001 - a solver crash must not stop the loop
+            return QPSolution(
+                None, status="error", solver=self.solver_name, setup_time=setup,
+                solve_time=time.perf_counter() - t1, extras={"exception": repr(e)},
+            )
+        solve_time = time.perf_counter() - t1
+        self.n_solves += 1
+        res = self._qp.results
+        found = status == "solved"
+        self._has_solution = found
+        if x is None:
+            return QPSolution(None, status=status, solver=self.solver_name, setup_time=setup,
+                              solve_time=solve_time, iterations=int(res.info.iter))
+        obj = float(0.5 * x @ self.H @ x + self.g @ x)
+        return QPSolution(
+            x=x,
+            z=np.array(res.z),
+            status=status,
+            found=found,
+            objective=obj,
+            primal_residual=primal_residual(self.C, self.l, self.u, x),
+            dual_residual=float(res.info.dua_res),
+            iterations=int(res.info.iter),
+            setup_time=setup,
+            solve_time=solve_time,
+            solver=self.solver_name,
+            warm_started=warm,
+        )
+
+    def _status_x(self) -> tuple[str, FloatArray | None]:
+        out = self._proxsuite.proxqp.QPSolverOutput
+        res = self._qp.results
+        st = res.info.status
+        x = np.array(res.x)
+        if not np.all(np.isfinite(x)):
+            return "nan", None
+        names = {
+            out.PROXQP_SOLVED: "solved",
+            out.PROXQP_MAX_ITER_REACHED: "max_iter",
+            out.PROXQP_PRIMAL_INFEASIBLE: "primal_infeasible",
+            out.PROXQP_DUAL_INFEASIBLE: "dual_infeasible",
+            out.PROXQP_SOLVED_CLOSEST_PRIMAL_FEASIBLE: "closest_primal_feasible",
+            out.PROXQP_NOT_RUN: "not_run",
+        }
+        return names.get(st, str(st)), x
+
+
+class QpsolversQP:
+    """Same interface as :class:`PersistentDenseQP` through :mod:`qpsolvers` (rebuilds per call).
+
+    Parameters
+    ----------
+    H, C, l, u, g
+        As for :class:`PersistentDenseQP`.
+    solver : str
+        Any name in ``qpsolvers.available_solvers`` (e.g. "clarabel", "osqp", "proxqp", "highs").
+    **solver_options
+        Passed to :func:`qpsolvers.solve_problem`.
+    """
+
+    def __init__(
+        self,
+        H: ArrayLike,  # noqa: N803
+        C: ArrayLike,  # noqa: N803
+        l: ArrayLike,  # noqa: E741
+        u: ArrayLike,
+        g: ArrayLike | None = None,
+        *,
+        solver: str = "clarabel",
+        **solver_options: Any,
+    ) -> None:
+        import qpsolvers
+
+        if solver not in qpsolvers.available_solvers:
+            raise QPError(
+                f"qpsolvers backend {solver!r} is not installed; available: "
+                f"{qpsolvers.available_solvers}"
+            )
+        self._qpsolvers = qpsolvers
+        self.solver_name = solver
+        Hm = np.asarray(H, dtype=np.float64)
+        self.n = Hm.shape[0]
+        self.H = 0.5 * (Hm + Hm.T)
+        self.C = np.asarray(C, dtype=np.float64).reshape(-1, self.n)
+        self.m = self.C.shape[0]
+        self.l = np.clip(_vec("l", l, self.m, -INF), -INF, INF)
+        self.u = np.clip(_vec("u", u, self.m, INF), -INF, INF)
+        self.g = _vec("g", g, self.n, 0.0)
+        self.options = solver_options
+        self.n_solves = 0
+
+    def update(
+        self,
+        *,
+        g: ArrayLike | None = None,
+        l: ArrayLike | None = None,  # noqa: E741
+        u: ArrayLike | None = None,
+        H: ArrayLike | None = None,  # noqa: N803
+        C: ArrayLike | None = None,  # noqa: N803
+    ) -> None:
+        """Record new QP data (same shapes)."""
+        if g is not None:
+            self.g = np.asarray(g, dtype=np.float64).reshape(self.n)
+        if l is not None:
+            self.l = np.clip(np.asarray(l, dtype=np.float64).reshape(self.m), -INF, INF)
+        if u is not None:
+            self.u = np.clip(np.asarray(u, dtype=np.float64).reshape(self.m), -INF, INF)
+        if H is not None:
+            Hm = np.asarray(H, dtype=np.float64)
+            self.H = 0.5 * (Hm + Hm.T)
+        if C is not None:
+            self.C = np.asarray(C, dtype=np.float64).reshape(self.m, self.n)
+
+    def reset_warm_start(self) -> None:
+        """No-op (the slow path never warm-starts)."""
+
+    def solve(self) -> QPSolution:
+        """Build a :class:`qpsolvers.Problem` from the current data and solve it."""
+        t0 = time.perf_counter()
+        eq = np.abs(self.u - self.l) <= 1e-12 * np.maximum(1.0, np.abs(self.u))
+        up = (self.u < INF / 2) & ~eq
+        lo = (self.l > -INF / 2) & ~eq
+        G = np.vstack([self.C[up], -self.C[lo]])
+        h = np.concatenate([self.u[up], -self.l[lo]])
+        prob = self._qpsolvers.Problem(
+            self.H, self.g, G if G.size else None, h if h.size else None,
+            self.C[eq] if eq.any() else None, self.u[eq] if eq.any() else None,
+        )
+        setup = time.perf_counter() - t0
+        t1 = time.perf_counter()
+        try:
+            sol = self._qpsolvers.solve_problem(prob, solver=self.solver_name, **self.options)
+        except Exception as e:  # noqa: BLE001
+            return QPSolution(None, status="error", solver=self.solver_name, setup_time=setup,
+                              solve_time=time.perf_counter() - t1,
+                              extras={"exception": repr(e)})
+        solve_time = time.perf_counter() - t1
+        self.n_solves += 1
+        x = sol.x
+        if x is None or not np.all(np.isfinite(x)):
+            return QPSolution(None, status="primal_infeasible" if x is None else "nan",
+                              solver=self.solver_name, setup_time=setup, solve_time=solve_time)
+        x = np.asarray(x, dtype=np.float64)
+        z = None
+        if sol.z is not None and len(sol.z) == int(up.sum() + lo.sum()) and not eq.any():
+            z = np.zeros(self.m)
+            z[up] += sol.z[: int(up.sum())]
+            z[lo] -= sol.z[int(up.sum()):]
+        return QPSolution(
+            x=x,
+            z=z,
+            status="solved" if sol.found is not False else "not_found",
+            found=sol.found is not False,
+            objective=float(0.5 * x @ self.H @ x + self.g @ x),
+            primal_residual=primal_residual(self.C, self.l, self.u, x),
+            setup_time=setup,
+            solve_time=solve_time,
+            solver=self.solver_name,
+        )
+
+
+def make_dense_qp(
+    H: ArrayLike,  # noqa: N803
+    C: ArrayLike,  # noqa: N803
+    l: ArrayLike,  # noqa: E741
+    u: ArrayLike,
+    g: ArrayLike | None = None,
+    *,
+    solver: str = "proxsuite",
+    **options: Any,
+) -> PersistentDenseQP | QpsolversQP:
+    """Create the solver object for ``solver``.
+
+    Parameters
+    ----------
+    H, C, l, u, g
+        QP data in box form.
+    solver : str
+        ``"proxsuite"`` (persistent, warm-started; default) or a :mod:`qpsolvers` backend name
+        (slow path).
+    **options
+        Solver settings (``eps_abs``, ``max_iter``, ... for ProxQP; backend options otherwise).
+
+    Returns
+    -------
+    PersistentDenseQP or QpsolversQP
+    """
+    if solver == "proxsuite":
+        return PersistentDenseQP(H, C, l, u, g, **options)
+    return QpsolversQP(H, C, l, u, g, solver=solver, **options)
