@@ -122,7 +122,7 @@ class SafeDeePCEnv(gym.Env[np.ndarray, np.ndarray]):
         Rendering mode.
     """
 
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["human", "rgb_array"], "render_fps": 10}
+    metadata: dict[str, Any] = {"render_modes": ["human", "rgb_array"], "render_fps": 10}
 
     #: dimension of the position (2 or 3); scenes must have this dimension
     position_dim: ClassVar[int] = 2
@@ -133,7 +133,7 @@ class SafeDeePCEnv(gym.Env[np.ndarray, np.ndarray]):
     #: the input set ``U`` as a polytope ``{u : F_u u <= f_u}``
     input_set: Polytope
     #: robot footprint (length, width) in m for rendering, or None for a marker
-    footprint_m: ClassVar[tuple[float, float] | None] = None
+    footprint_m: tuple[float, float] | None = None
 
     def __init__(
         self,
@@ -222,7 +222,10 @@ class SafeDeePCEnv(gym.Env[np.ndarray, np.ndarray]):
                 self._obs_boxes = [(a.tolist(), b.tolist()) for a, b in zip(lo, hi, strict=True)]
             else:
                 self._obs_arrays = (lo, hi)
-        self._renderer = None  # static artists depend on the scene
+        old = getattr(self, "_renderer", None)
+        if old is not None:  # static artists depend on the scene
+            old.close()
+        self._renderer = None
 
     def set_safe_sets(self, safe_sets: Sequence[Polytope] | None) -> None:
         """Draw these polytopes (e.g. a planner's safe-set chain) in rendered frames.
@@ -260,9 +263,9 @@ class SafeDeePCEnv(gym.Env[np.ndarray, np.ndarray]):
                         break
             return math.sqrt(best)
         if self._obs_arrays is not None:
-            lo, hi = self._obs_arrays
+            alo, ahi = self._obs_arrays
             q = np.asarray(p)
-            gap = np.maximum(np.maximum(lo - q, q - hi), 0.0)
+            gap = np.maximum(np.maximum(alo - q, q - ahi), 0.0)
             return float(np.sqrt(np.min(np.einsum("ij,ij->i", gap, gap))))
         if not self.scene.obstacles:
             return math.inf

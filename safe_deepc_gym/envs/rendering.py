@@ -79,7 +79,7 @@ class SceneRenderer:
             import matplotlib.pyplot as plt
 
             self.fig = plt.figure(figsize=(_WIDTH_IN, height_in), dpi=_DPI)
-            self.canvas = self.fig.canvas
+            self.canvas: Any = self.fig.canvas
         else:
             self.fig = Figure(figsize=(_WIDTH_IN, height_in), dpi=_DPI)
             self.canvas = FigureCanvasAgg(self.fig)
@@ -90,6 +90,7 @@ class SceneRenderer:
         self._safe_artists: list[Any] = []
         self._lines: list[Any] = []
         self._robots: list[Any] = []
+        robot: Any
         animated = not human
         for ax, dims in zip(self.axes, self.views, strict=True):
             self._draw_static(ax, dims, lo, hi)
