@@ -6,6 +6,7 @@ exciting input-output trajectory, either as a standalone policy or as a safety f
 agents. Importing the package registers the Gymnasium environments ``SafeDeePC-*-v0``.
 """
 
+from . import envs  # noqa: F401  (registers the SafeDeePC-* ids)
 from .geometry import Polytope
 from .scenes import SCENE_NAMES, Scene, get_scene, random_scene
 
