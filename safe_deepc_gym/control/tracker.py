@@ -15,6 +15,15 @@ Problem solved at time ``t`` with the active set ``Y_i = {y : F y <= h}`` and re
          F y_t     - beta_0 (h - F y_r) <= F y_r           (measured y_t: a lower bound on beta_0)
          1 >= beta_0 >= beta_1 >= ... >= beta_N >= 0
 
+Exact elimination of the intermediate betas: the sets ``(1 - beta) y_r + beta Y_i`` are nested
+(increasing in ``beta``, as ``y_r`` lies in ``Y_i``) and only ``beta_N`` is costed, so any feasible
+``(y, beta_N)`` extends to a feasible monotone chain (``beta_k = 1`` for ``k < N`` works; the
+diagnostics report the tightest chain ``beta_k = max_{j >= k} phi(y_j)`` with the gauge ``phi``).
+The QP therefore keeps only ``beta_N`` with the constraints ``y_{1..N-1|t}`` in ``Y_i``,
+``F y_N - beta_N (h - F y_r) <= F y_r`` and ``0 <= beta_N <= 1``; the ``k = 0`` condition on the
+measured ``y_t`` is a feasibility test (``phi(y_t) <= 1``). :meth:`DeePCTracker.direct_qp` keeps
+the full chain and the tests check that both give the same first input.
+
 Indexing: with the default ``output_shift=1`` the measured ``y_t`` is the last sample of ``y_ini``
 and the N predicted outputs ``y_{1..N|t}`` follow the inputs ``u_{0..N-1|t}``; the paper's
 ``k = 0`` constraint is applied to the measured ``y_t`` (it only bounds ``beta_0`` from below).
@@ -171,6 +180,8 @@ class DeePCTracker:
         Largest accepted primal residual (and input-set violation) of a solution.
     solver_options : dict, optional
         Passed to the solver (``eps_abs``, ``max_iter``, ...).
+    detailed_diagnostics : bool
+        Also recover ``sigma`` (ROPT slack norm) every step (costs a few extra products).
     """
 
     def __init__(
@@ -202,6 +213,7 @@ class DeePCTracker:
         set_tol: float = 1e-9,
         primal_tol: float = 1e-5,
         solver_options: dict[str, Any] | None = None,
+        detailed_diagnostics: bool = False,
     ) -> None:
         if not isinstance(data, IOData):
             raise TrackerConfigError(f"data must be an IOData, got {type(data).__name__}")
@@ -224,6 +236,7 @@ class DeePCTracker:
         self.check_data = bool(check_data)
         self.refresh_every = None if refresh_every is None else int(refresh_every)
         self.obs_to_output = obs_to_output
+        self.detailed_diagnostics = bool(detailed_diagnostics)
         if self.rho < 0:
             raise TrackerConfigError(f"rho must be >= 0, got {rho}")
 
@@ -247,6 +260,9 @@ class DeePCTracker:
         self.references = np.vstack([refs, target_ref[None]])
         self.n_sets = len(sets)
         self.n_pos = n_pos
+        self._F_all = np.vstack([A for A, _ in self._sets])
+        self._h_all = np.concatenate([b for _, b in self._sets])
+        self._set_offsets = np.cumsum([0] + [A.shape[0] for A, _ in self._sets[:-1]])
         oi = tuple(range(n_pos)) if output_indices is None else tuple(int(i) for i in
                                                                          output_indices)
         if len(oi) != n_pos or any(not 0 <= i < self.n_y for i in oi):
@@ -315,40 +331,33 @@ class DeePCTracker:
         )
         aff, N, npos = self.aff, self.N, self.n_pos
         no = aff.n_omega
-        nb = N + 1
-        self.n_var = no + nb
+        # decision variables [omega; beta_N] (intermediate betas eliminated exactly)
+        self.n_var = no + 1
         Rb = np.kron(np.eye(N), self._R)
         Qb = np.kron(np.eye(N), self._Q)
         H = np.zeros((self.n_var, self.n_var))
         H[:no, :no] = 2.0 * (aff.H_omega + aff.Au_omega.T @ Rb @ aff.Au_omega
                              + aff.Ay_omega.T @ Qb @ aff.Ay_omega)
-        H[no:, no:] = 2.0 * self.beta_reg * np.eye(nb)
+        H[no, no] = 2.0 * self.beta_reg
         self._H = 0.5 * (H + H.T)
         self._G_theta = 2.0 * (aff.H_theta + aff.Au_omega.T @ Rb @ aff.Au_theta
                                + aff.Ay_omega.T @ Qb @ aff.Ay_theta)
         g_u = -2.0 * aff.Au_omega.T @ Rb @ np.tile(self.u_ref, N)
-        # rows
+        # rows: inputs (nfu N), outputs (nF N, padded), beta_N bounds (1)
         nfu = self._Fu.shape[0]
         nF = max(A.shape[0] for A, _ in self._sets)
-        self._rows = {"u": slice(0, nfu * N)}
-        i0 = nfu * N
-        self._rows["y"] = slice(i0, i0 + nF * N)
-        i0 += nF * N
-        self._rows["b"] = slice(i0, i0 + nb)
-        i0 += nb
-        self._rows["m"] = slice(i0, i0 + N)
-        self.n_con = i0 + N
+        self._nF = nF
+        self._rows = {"u": slice(0, nfu * N), "y": slice(nfu * N, nfu * N + nF * N),
+                      "b": slice(nfu * N + nF * N, nfu * N + nF * N + 1)}
+        self.n_con = nfu * N + nF * N + 1
         Fu_b = np.kron(np.eye(N), self._Fu)
         self._Cu_theta = Fu_b @ aff.Au_theta
         self._fu_tile = np.tile(self._fu, N)
         C_common = np.zeros((self.n_con, self.n_var))
         C_common[self._rows["u"], :no] = Fu_b @ aff.Au_omega
-        C_common[self._rows["b"], no:] = np.eye(nb)
-        mono = np.zeros((N, nb))
-        mono[np.arange(N), np.arange(N) + 1] = 1.0
-        mono[np.arange(N), np.arange(N)] = -1.0
-        C_common[self._rows["m"], no:] = mono
+        C_common[self._rows["b"].start, no] = 1.0
         self._per_set = []
+        y0 = self._rows["y"].start
         for j, (F, h) in enumerate(self._sets):
             yr = self.references[j]
             nf = F.shape[0]
@@ -357,27 +366,27 @@ class DeePCTracker:
             Fb = np.kron(np.eye(N), Fp)
             C = C_common.copy()
             C[self._rows["y"], :no] = Fb @ aff.Ay_omega
-            d = np.zeros(nF)
-            d[:nf] = h - F @ yr
-            for k in range(N):
-                C[self._rows["y"].start + k * nF: self._rows["y"].start + (k + 1) * nF,
-                  no + k + 1] = -d
-            rhs = np.full(nF, INF)
-            rhs[:nf] = F @ yr
+            d = h - F @ yr
+            # terminal contraction F y_N - beta_N (h - F y_r) <= F y_r
+            C[y0 + (N - 1) * nF: y0 + (N - 1) * nF + nf, no] = -d
+            rhs = np.full((N, nF), INF)
+            rhs[: N - 1, :nf] = h  # y_{1..N-1} in the set (beta_k = 1 is optimal-feasible)
+            rhs[N - 1, :nf] = F @ yr
             self._per_set.append({
                 "C": C,
                 "Cy_theta": Fb @ aff.Ay_theta,
-                "rhs": np.tile(rhs, N),
+                "rhs": rhs.ravel(),
                 "g0": -2.0 * aff.Ay_omega.T @ Qb @ np.tile(yr, N) + g_u,
-                "F": F, "h": h, "yr": yr, "d": h - F @ yr,
+                "F": F, "h": h, "yr": yr, "d": d, "Fyr": F @ yr,
+                # rows with y_r on the facet (d = 0) act as hard bounds: gauge inf if violated
+                "inv_d": np.where(d > 1e-12, 1.0 / np.maximum(d, 1e-12), 1e12),
             })
         self._l = np.full(self.n_con, -INF)
         self._u = np.full(self.n_con, INF)
-        self._u[self._rows["b"]] = 1.0
         self._l[self._rows["b"]] = 0.0
-        self._u[self._rows["m"]] = 0.0
+        self._u[self._rows["b"]] = 1.0
         self._g = np.zeros(self.n_var)
-        self._g[no + N] = self.rho
+        self._g[no] = self.rho
         self._qp_set = 0
         self._qp = make_dense_qp(self._H, self._per_set[0]["C"], self._l, self._u, self._g,
                                  solver=self.solver, **self.solver_options)
@@ -402,14 +411,16 @@ class DeePCTracker:
             self.stats.setdefault(k, 0)
 
     def _push(self, u: FloatArray | None, y: FloatArray | None) -> None:
-        if u is not None:
-            assert self._u_hist is not None
-            self._u_hist = np.vstack([self._u_hist[1:], u[None]])
-            self._online_u.append(u)
-        if y is not None:
-            assert self._y_hist is not None
-            self._y_hist = np.vstack([self._y_hist[1:], y[None]])
-            self._online_y.append(y)
+        if u is not None and self._u_hist is not None:
+            self._u_hist[:-1] = self._u_hist[1:]
+            self._u_hist[-1] = u
+            if self.refresh_every:
+                self._online_u.append(u)
+        if y is not None and self._y_hist is not None:
+            self._y_hist[:-1] = self._y_hist[1:]
+            self._y_hist[-1] = y
+            if self.refresh_every:
+                self._online_y.append(y)
 
     def _init_history(self, y: FloatArray) -> None:
         # assumption: the system rested at y under the stop input before t = 0
@@ -465,15 +476,21 @@ class DeePCTracker:
         F, h = self._sets[j]
         return bool(np.all(F @ p <= h + self.set_tol))
 
+    def _inside_all(self, p: FloatArray) -> FloatArray:
+        """Boolean array: which sets contain ``p`` (one matrix-vector product)."""
+        viol = self._F_all @ p - self._h_all
+        return np.maximum.reduceat(viol, self._set_offsets) <= self.set_tol
+
     def _update_active(self, p: FloatArray) -> tuple[bool, bool]:
         prev = self._active
-        inside = [j for j in range(self.n_sets) if self._contains(j, p)]
+        inside_mask = self._inside_all(p)
+        inside = np.flatnonzero(inside_mask).tolist()
         if prev is None:
             self._active = max(inside) if inside else 0
             return False, not inside
         i = prev
-        if self._contains(i, p):
-            while i + 1 < self.n_sets and self._contains(i + 1, p):
+        if inside_mask[i]:
+            while i + 1 < self.n_sets and inside_mask[i + 1]:
                 i += 1
             outside = False
         elif inside:
@@ -581,6 +598,7 @@ class DeePCTracker:
 
     def _step(self, y: FloatArray, t_start: float) -> tuple[FloatArray, StepDiagnostics]:
         p = y[list(self.output_indices)]
+        self._last_p = p
         switched, outside = self._update_active(p)
         j = int(self._active or 0)
         self.stats["steps"] += 1
@@ -593,19 +611,12 @@ class DeePCTracker:
         g = self._g
         g[:no] = self._G_theta @ theta + ps["g0"]
         u = self._u
-        l = self._l  # noqa: E741
         u[self._rows["u"]] = self._fu_tile - self._Cu_theta @ theta
         u[self._rows["y"]] = ps["rhs"] - ps["Cy_theta"] @ theta
-        # beta_0 lower bound from the measured output (contraction at k = 0)
-        d = ps["d"]
-        viol = ps["F"] @ p - ps["F"] @ ps["yr"]
-        pos = d > 1e-12
-        c0 = float(np.max(viol[pos] / d[pos])) if np.any(pos) else 0.0
-        if np.any(~pos & (viol > 1e-12)) or c0 > 1.0 + 1e-9:
+        # contraction at k = 0 on the measured output: feasible iff phi(y_t) <= 1, i.e. y_t in Y_j
+        if not self._contains(j, p):
             outside = True
-            c0 = 0.0
-        l[self._rows["b"].start] = min(max(c0, 0.0), 1.0)
-        kw: dict[str, Any] = {"g": g, "l": l, "u": u}
+        kw: dict[str, Any] = {"g": g, "u": u}
         if j != self._qp_set:
             kw["C"] = ps["C"]
             self._qp_set = j
@@ -613,6 +624,19 @@ class DeePCTracker:
         prep = time.perf_counter() - t0
         sol = self._qp.solve()
         return self._finish(sol, theta, j, switched, outside, prep, t_start)
+
+    @staticmethod
+    def _gauge(ps: dict[str, Any], P: FloatArray) -> FloatArray:
+        """Smallest beta with ``y in (1 - beta) y_r + beta Y`` for rows of ``P`` (inf if none)."""
+        viol = P @ ps["F"].T - ps["Fyr"]
+        return np.maximum((viol * ps["inv_d"]).max(axis=1), 0.0)
+
+    def _beta_chain(self, ps: dict[str, Any], yseq: FloatArray, beta_N: float,  # noqa: N803
+                    p: FloatArray) -> FloatArray:
+        """Tightest monotone betas ``beta_k = max_{j>=k} phi(y_j)`` of a solution (diagnostics)."""
+        phi = np.concatenate([self._gauge(ps, p[None]), self._gauge(ps, yseq)])
+        phi[-1] = max(phi[-1], beta_N)
+        return np.minimum(np.maximum.accumulate(phi[::-1])[::-1], 1.0)
 
     def _finish(self, sol: QPSolution, theta: FloatArray, j: int, switched: bool,
                 outside: bool, prep: float, t_start: float) -> tuple[FloatArray, StepDiagnostics]:
@@ -624,7 +648,8 @@ class DeePCTracker:
             assert sol.x is not None
             omega = sol.x[:no]
             useq, yseq = self.aff.predict(theta, omega)
-            betas = sol.x[no:].copy()
+            betas = self._beta_chain(self._per_set[j], yseq, float(sol.x[no]),
+                                     self._last_p)
             if self._Fu.shape[0] and np.any(self._Fu @ useq[0] > self._fu + self.primal_tol):
                 ok = False
         if ok:
@@ -653,7 +678,7 @@ class DeePCTracker:
                 self._warned = True
         sigma_norm = float("nan")
         ini_res = 0.0
-        if ok and self.robust:
+        if ok and self.robust and self.detailed_diagnostics:
             assert sol.x is not None
             rec = self.aff.recover(theta, sol.x[:no])
             sigma = rec["sigma"]
