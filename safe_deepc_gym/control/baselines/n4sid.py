@@ -124,7 +124,7 @@ class StateSpaceModel:
         """Block lower-triangular Toeplitz matrix of the Markov parameters, shape (N l, N m)."""
         N = int(N)
         mp = self.markov_parameters(N)
-        l, m = self.n_y, self.n_u
+        l, m = self.n_y, self.n_u  # noqa: E741
         T = np.zeros((N * l, N * m))
         for r in range(N):
             for c in range(r + 1):
@@ -144,6 +144,40 @@ class StateSpaceModel:
             x = self.A @ x + self.B @ ut
             xs.append(x)
         return np.array(ys).reshape(len(U), self.n_y), np.array(xs)
+
+    def estimate_current_state(self, u_past: ArrayLike, y_past: ArrayLike) -> FloatArray:
+        """Least-squares estimate of the state at the *last* output of a window.
+
+        Parameters
+        ----------
+        u_past : array_like, shape (p - 1, m)
+            The inputs between the outputs (oldest first).
+        y_past : array_like, shape (p, l)
+            The last ``p`` outputs, the current one last.
+
+        Returns
+        -------
+        ndarray, shape (n,)
+            ``x_t`` with ``y_t = C x_t (+ D u_t)``; exact for noise-free data and ``D = 0``
+            (for ``D != 0`` the unknown current input's feedthrough is ignored).
+        """
+        Y = np.array(y_past, dtype=np.float64, ndmin=2)
+        p = Y.shape[0]
+        U = np.array(u_past, dtype=np.float64).reshape(-1, self.n_u) if p > 1 else np.zeros(
+            (0, self.n_u)
+        )
+        if U.shape[0] != p - 1 or Y.shape[1] != self.n_y:
+            raise IdentificationError(
+                f"need u_past (p - 1, {self.n_u}) and y_past (p, {self.n_y}), got {U.shape} and "
+                f"{Y.shape}"
+            )
+        O = self.observability(p)  # noqa: E741
+        G = self.toeplitz(p)[:, : (p - 1) * self.n_u]
+        x0, *_ = np.linalg.lstsq(O, Y.ravel() - G @ U.ravel(), rcond=None)
+        x = x0
+        for ut in U:
+            x = self.A @ x + self.B @ ut
+        return np.asarray(x, dtype=np.float64)
 
     def estimate_state(self, u_past: ArrayLike, y_past: ArrayLike) -> FloatArray:
         """Least-squares estimate of the *current* state from a window of past data.
