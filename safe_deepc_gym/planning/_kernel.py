@@ -1,0 +1,259 @@
+"""Vectorised exact geometry on small polytopes (vertices, edges, facets), batched over obstacles.
+
+Everything here works on padded arrays so that one numpy expression handles all obstacles at once:
+
+* ``seg_seg``: closest points of segment pairs (Ericson's clamped closed form);
+* ``poly_dist``: exact Euclidean distance of *disjoint* convex polytopes from their features
+  (2-D: edge-edge; 3-D: edge-edge plus vertex-facet projections), with the closest pair;
+* ``segment_dist``: exact distance of segments to polytopes (0 when a segment enters one);
+* ``point_dist``: exact distance of points to polytopes.
+
+Feature distances are exact for disjoint sets because two disjoint convex polytopes always have a
+closest pair in which one point is a vertex or both points lie on edges (slide a pair of closest
+points along a common direction of their faces until one reaches a lower-dimensional face).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..geometry import Polytope
+from ._errors import PlanningError
+
+FloatArray = NDArray[np.float64]
+
+
+def polytope_edges(P: Polytope, V: FloatArray) -> NDArray[np.int64]:
+    """Vertex index pairs of the edges of ``P`` (``V`` its vertices, 2-D ccw as from ``vertices``)."""
+    k = V.shape[0]
+    if P.dim == 2:
+        i = np.arange(k)
+        return np.stack([i, (i + 1) % k], axis=1)
+    scale = max(1.0, float(np.max(np.abs(V))))
+    act = np.abs(V @ P.A.T - P.b) < 1e-8 * scale
+    shared = act.astype(np.int64) @ act.T.astype(np.int64)
+    iu, ju = np.triu_indices(k, 1)
+    keep = shared[iu, ju] >= P.dim - 1
+    # Of several collinear vertices keep only segments that hold no third vertex strictly inside.
+    return np.stack([iu[keep], ju[keep]], axis=1)
+
+
+@dataclass(frozen=True)
+class PolyArrays:
+    """Padded feature arrays of ``m`` polytopes: vertices, facets and edge end points.
+
+    Attributes
+    ----------
+    V : (m, kv, n) vertices (padding repeats vertex 0).
+    A, b : (m, kf, n), (m, kf) unit facet normals and offsets (padding repeats facet 0).
+    E0, E1 : (m, ke, n) edge end points (padding repeats edge 0).
+    lo, hi : (m, n) bounding boxes.
+    """
+
+    V: FloatArray
+    A: FloatArray
+    b: FloatArray
+    E0: FloatArray
+    E1: FloatArray
+    lo: FloatArray
+    hi: FloatArray
+
+    @property
+    def m(self) -> int:
+        return int(self.V.shape[0])
+
+
+def poly_arrays(polys: tuple[Polytope, ...] | list[Polytope], dim: int) -> PolyArrays:
+    """Build :class:`PolyArrays` (vertex enumeration once per polytope)."""
+    if not polys:
+        z = np.zeros((0, 1, dim))
+        return PolyArrays(z, z, np.zeros((0, 1)), z, z, np.zeros((0, dim)), np.zeros((0, dim)))
+    Vs, As, bs, E0s, E1s = [], [], [], [], []
+    for i, P in enumerate(polys):
+        try:
+            V = P.vertices()
+        except Exception as e:  # flat polytopes have no vertices
+            raise PlanningError(
+                f"polytope {i} is degenerate (no interior: {e}); give it a positive volume"
+            ) from e
+        E = polytope_edges(P, V)
+        if E.shape[0] == 0:
+            raise PlanningError(f"polytope {i} has no edges; it is degenerate")
+        Vs.append(V)
+        As.append(P.A)
+        bs.append(P.b)
+        E0s.append(V[E[:, 0]])
+        E1s.append(V[E[:, 1]])
+
+    def pad(lst: list[FloatArray]) -> FloatArray:
+        k = max(x.shape[0] for x in lst)
+        out = []
+        for x in lst:
+            if x.shape[0] < k:
+                x = np.concatenate([x, np.repeat(x[:1], k - x.shape[0], axis=0)], axis=0)
+            out.append(x)
+        return np.stack(out)
+
+    V = pad(Vs)
+    return PolyArrays(
+        V=V, A=pad(As), b=pad(bs), E0=pad(E0s), E1=pad(E1s), lo=V.min(axis=1), hi=V.max(axis=1)
+    )
+
+
+def seg_seg(
+    p1: FloatArray, q1: FloatArray, p2: FloatArray, q2: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Closest points ``(c1, c2)`` and squared distance of segments ``[p1,q1]``, ``[p2,q2]``.
+
+    All inputs broadcast against each other with the coordinate on the last axis.
+    """
+    d1 = q1 - p1
+    d2 = q2 - p2
+    r = p1 - p2
+    a = np.einsum("...i,...i->...", d1, d1)
+    e = np.einsum("...i,...i->...", d2, d2)
+    f = np.einsum("...i,...i->...", d2, r)
+    c = np.einsum("...i,...i->...", d1, r)
+    b = np.einsum("...i,...i->...", d1, d2)
+    a, e, f, c, b = np.broadcast_arrays(a, e, f, c, b)
+    tiny = 1e-300
+    a_ok = a > tiny
+    e_ok = e > tiny
+    a_s = np.where(a_ok, a, 1.0)
+    e_s = np.where(e_ok, e, 1.0)
+    denom = a * e - b * b
+    gen = denom > 1e-12 * a * e
+    s = np.where(gen, np.clip((b * f - c * e) / np.where(gen, denom, 1.0), 0.0, 1.0), 0.0)
+    t = (b * s + f) / e_s
+    s = np.where(t < 0.0, np.clip(-c / a_s, 0.0, 1.0), np.where(t > 1.0, np.clip((b - c) / a_s, 0.0, 1.0), s))
+    t = np.clip(t, 0.0, 1.0)
+    # degenerate segments (points)
+    s = np.where(a_ok, s, 0.0)
+    t = np.where(e_ok, np.where(a_ok, t, np.clip(f / e_s, 0.0, 1.0)), 0.0)
+    s = np.where(a_ok & ~e_ok, np.clip(-c / a_s, 0.0, 1.0), s)
+    c1 = p1 + s[..., None] * d1
+    c2 = p2 + t[..., None] * d2
+    diff = c1 - c2
+    return c1, c2, np.einsum("...i,...i->...", diff, diff)
+
+
+def _facet_projection(
+    X: FloatArray, A: FloatArray, b: FloatArray, tol: float
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Project points ``X (m, kx, n)`` on the facets ``(A (m, kf, n), b (m, kf))``.
+
+    Returns the points, their projections ``(m, kx, kf, n)`` and squared distances ``(m, kx, kf)``
+    (``inf`` where the projection leaves the polytope or the point is not outside the facet).
+    """
+    s = np.einsum("mkn,mfn->mkf", X, A) - b[:, None, :]
+    proj = X[:, :, None, :] - s[..., None] * A[:, None, :, :]
+    inside = np.all(np.einsum("mkfn,mgn->mkfg", proj, A) <= b[:, None, None, :] + tol, axis=-1)
+    d2 = np.where((s > 0) & inside, s * s, np.inf)
+    return X, proj, d2
+
+
+def poly_dist(
+    PV: FloatArray,
+    PE0: FloatArray,
+    PE1: FloatArray,
+    PA: FloatArray,
+    Pb: FloatArray,
+    O: PolyArrays,
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Exact distance of *disjoint* polytopes ``P_j`` and ``O_j`` (one pair per obstacle ``j``).
+
+    Parameters
+    ----------
+    PV, PE0, PE1 : (m, kv, n), (m, ke, n), (m, ke, n)
+        Vertices and edge end points of the ``P_j``.
+    PA, Pb : (m, kf, n), (m, kf)
+        Facets of the ``P_j``.
+    O : PolyArrays
+        The ``m`` obstacles.
+
+    Returns
+    -------
+    dist : (m,)
+    p, q : (m, n) closest points on ``P_j`` and ``O_j``.
+
+    Notes
+    -----
+    The result is only meaningful when the sets are disjoint (a positive value is returned for
+    intersecting sets too); callers must certify disjointness first, e.g. by a separating direction.
+    """
+    m, _, n = PV.shape
+    tol = 1e-9 * max(1.0, float(np.max(np.abs(PV))) if PV.size else 1.0)
+    c1, c2, d2 = seg_seg(
+        PE0[:, :, None, :], PE1[:, :, None, :], O.E0[:, None, :, :], O.E1[:, None, :, :]
+    )
+    d2 = d2.reshape(m, -1)
+    c1 = c1.reshape(m, -1, n)
+    c2 = c2.reshape(m, -1, n)
+    cands_p = [c1]
+    cands_q = [c2]
+    cands_d = [d2]
+    if n >= 3:
+        # vertices of P onto facets of O
+        X, proj, dd = _facet_projection(PV, O.A, O.b, tol)
+        kx, kf = dd.shape[1], dd.shape[2]
+        cands_p.append(np.broadcast_to(X[:, :, None, :], (m, kx, kf, n)).reshape(m, -1, n))
+        cands_q.append(proj.reshape(m, -1, n))
+        cands_d.append(dd.reshape(m, -1))
+        # vertices of O onto facets of P
+        X, proj, dd = _facet_projection(O.V, PA, Pb, tol)
+        kx, kf = dd.shape[1], dd.shape[2]
+        cands_q.append(np.broadcast_to(X[:, :, None, :], (m, kx, kf, n)).reshape(m, -1, n))
+        cands_p.append(proj.reshape(m, -1, n))
+        cands_d.append(dd.reshape(m, -1))
+    D = np.concatenate(cands_d, axis=1)
+    idx = np.argmin(D, axis=1)
+    rows = np.arange(m)
+    p = np.concatenate(cands_p, axis=1)[rows, idx]
+    q = np.concatenate(cands_q, axis=1)[rows, idx]
+    return np.sqrt(D[rows, idx]), p, q
+
+
+def segment_dist(P0: FloatArray, P1: FloatArray, O: PolyArrays) -> FloatArray:
+    """Exact distance of each segment ``[P0_k, P1_k]`` (``(k, n)``) to each obstacle: ``(k, m)``."""
+    k, n = P0.shape
+    if O.m == 0:
+        return np.full((k, 0), np.inf)
+    # edge-edge
+    _, _, d2 = seg_seg(
+        P0[:, None, None, :], P1[:, None, None, :], O.E0[None, :, :, :], O.E1[None, :, :, :]
+    )
+    best = d2.min(axis=-1)  # (k, m)
+    if n >= 3:
+        tol = 1e-9 * max(1.0, float(np.max(np.abs(O.V))))
+        for X in (P0, P1):
+            Xb = np.broadcast_to(X[None, :, :], (O.m, k, n))
+            _, _, dd = _facet_projection(Xb, O.A, O.b, tol)  # (m, k, kf)
+            best = np.minimum(best, dd.min(axis=-1).T)
+    dist = np.sqrt(best)
+    # intersection test by clipping the segment against each polytope
+    d = P1 - P0
+    num = O.b[None, :, :] - np.einsum("kn,mfn->kmf", P0, O.A)  # b - a.p
+    den = np.einsum("kn,mfn->kmf", d, O.A)  # a.d
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = num / den
+    t_lo = np.max(np.where(den < 0, ratio, -np.inf), axis=-1)
+    t_hi = np.min(np.where(den > 0, ratio, np.inf), axis=-1)
+    par_out = np.any((np.abs(den) <= 1e-300) & (num < 0), axis=-1)
+    t_lo = np.maximum(t_lo, 0.0)
+    t_hi = np.minimum(t_hi, 1.0)
+    hit = (t_lo <= t_hi) & ~par_out
+    return np.where(hit, 0.0, dist)
+
+
+def point_dist(X: FloatArray, O: PolyArrays) -> FloatArray:
+    """Exact distance of points ``X (k, n)`` to each obstacle: ``(k, m)`` (0 inside)."""
+    return segment_dist(X, X, O)
+
+
+def box_dist(lo1: FloatArray, hi1: FloatArray, lo2: FloatArray, hi2: FloatArray) -> FloatArray:
+    """Euclidean distance of axis-aligned boxes (broadcasting, coordinates on the last axis)."""
+    gap = np.maximum(np.maximum(lo2 - hi1, lo1 - hi2), 0.0)
+    return np.sqrt(np.einsum("...i,...i->...", gap, gap))
