@@ -9,9 +9,9 @@ Excitation signals (all inside ``U``):
 
 * ``"uniform"`` -- i.i.d. uniform samples of ``U`` (as in the paper, Sec. 6.1), by rejection
   sampling from the bounding box of ``U``;
-* ``"prbs"`` -- a pseudo-random binary sequence per channel (switching with probability
-  ``1/prbs_hold`` per step) scaled to the largest box ``c + [-a, a]`` around the Chebyshev centre
-  ``c`` of ``U`` that fits in ``U``;
+* ``"prbs"`` -- a pseudo-random binary sequence per channel (a fresh random sign drawn with
+  probability ``1/prbs_hold`` per step, else held) scaled to the largest box ``c + [-a, a]``
+  around the Chebyshev centre ``c`` of ``U`` that fits in ``U``;
 * ``"multisine"`` -- a random-phase multisine per channel on disjoint frequency grids, scaled into
   the same box.
 
@@ -144,15 +144,14 @@ class InputSampler:
         return out[:n_steps]
 
     def prbs(self, n_steps: int, rng: np.random.Generator, hold: float = 1.0) -> FloatArray:
-        """PRBS in the box ``c + [-a, a]`` (switch probability ``1/hold`` per step)."""
+        """PRBS in the box ``c + [-a, a]`` (a fresh random sign with probability ``1/hold``)."""
         n = self.A.shape[1]
         if hold < 1.0:
-            raise DataError(f"prbs_hold must be >= 1 (mean steps between switches), got {hold}")
-        s = np.empty((n_steps, n))
-        s[0] = rng.choice([-1.0, 1.0], size=n)
-        flips = rng.random((n_steps, n)) < 1.0 / hold
+            raise DataError(f"prbs_hold must be >= 1 (mean steps between redraws), got {hold}")
+        s = rng.choice([-1.0, 1.0], size=(n_steps, n))
+        redraw = rng.random((n_steps, n)) < 1.0 / hold
         for k in range(1, n_steps):
-            s[k] = np.where(flips[k], -s[k - 1], s[k - 1])
+            s[k] = np.where(redraw[k], s[k], s[k - 1])
         return self.center + s * self.half_width
 
     def multisine(self, n_steps: int, rng: np.random.Generator) -> FloatArray:
