@@ -31,6 +31,12 @@ With ``output_shift=0`` the predictions are ``y_{0..N-1|t}`` and prediction ``k`
 ``beta_{k+1}``. If ``y_t`` lies outside the active set (disturbance), the ``beta_0`` bound is
 dropped (``diagnostics.outside_set``) and the predictions are still forced into the set.
 
+ROPT caveat: with ``output_shift=1`` the measured ``y_t`` belongs to ``y_ini`` and is softened by
+``sigma`` like the older samples, so a large mismatch (``y_t`` far from where the data-consistent
+predictions start) is absorbed by the slack instead of making the QP infeasible. Watch
+``diagnostics.outside_set`` (``y_t`` not in the active set) and ``sigma_norm``
+(``detailed_diagnostics=True``); OPT keeps ``y_ini`` hard and then falls back instead.
+
 Target switching (Algorithm 4): the first active set is the highest-index set containing
 ``y_0``; afterwards the index increases while ``y_t`` lies in the current and the next set, never
 decreases unless ``y_t`` has left the current set (then the highest set containing ``y_t``).

@@ -1,0 +1,387 @@
+import warnings
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from safe_deepc_gym.control import (
+    BehavioralModel,
+    DeePCTracker,
+    PersistentDenseQP,
+    QPSolution,
+    QpsolversQP,
+    TrackerConfigError,
+)
+from safe_deepc_gym.control.qp import INF
+from safe_deepc_gym.data import (
+    DataLengthError,
+    ExcitationError,
+    IOData,
+    LagError,
+    excitation_signal,
+)
+from safe_deepc_gym.geometry import Polytope
+
+DT = 0.1
+L1 = Polytope(np.array([[1, 1], [1, -1], [-1, 1], [-1, -1.0]]), np.ones(4))
+
+
+def simulate(A, B, C, D, us, x0=None):
+    x = np.zeros(A.shape[0]) if x0 is None else np.array(x0, float)
+    ys = []
+    for u in us:
+        ys.append(C @ x + D @ u)
+        x = A @ x + B @ u
+    return np.array(ys), x
+
+
+def random_system(seed, nx=3, nu=2, ny=2, D=False):
+    rng = np.random.default_rng(seed)
+    M = rng.standard_normal((nx, nx))
+    A = 0.9 * M / max(abs(np.linalg.eigvals(M)))
+    B = rng.standard_normal((nx, nu))
+    C = rng.standard_normal((ny, nx))
+    Dm = rng.standard_normal((ny, nu)) if D else np.zeros((ny, nu))
+    return A, B, C, Dm
+
+
+def point_data(T=200, seed=0, noise=0.0):
+    us = excitation_signal(L1, T, "uniform", seed=seed)
+    ys = np.cumsum(np.vstack([np.zeros((1, 2)), DT * us[:-1]]), axis=0)
+    if noise:
+        ys = ys + noise * np.random.default_rng(seed + 1).standard_normal(ys.shape)
+    return IOData(us, ys, DT)
+
+
+def three_boxes():
+    return SimpleNamespace(
+        sets=[
+            Polytope.from_bounds([-0.1, -0.1], [1.0, 0.3]),
+            Polytope.from_bounds([0.8, -0.1], [1.1, 1.0]),
+            Polytope.from_bounds([0.9, 0.85], [1.0, 0.95]),
+        ],
+        references=np.array([[0.9, 0.1], [0.95, 0.9]]),
+    )
+
+
+# --------------------------------------------------------------------------- behaviour
+@pytest.mark.parametrize("shift,D", [(1, False), (0, True)])
+def test_predictions_equal_true_model(shift, D):
+    A, B, C, Dm = random_system(1, D=D)
+    T_ini, N = 4, 6
+    us = np.random.default_rng(0).uniform(-1, 1, (150, 2))
+    ys, _ = simulate(A, B, C, Dm, us)
+    model = BehavioralModel(IOData(us, ys), T_ini, N, n_x=3, output_shift=shift)
+    rng = np.random.default_rng(5)
+    x0 = rng.standard_normal(3)
+    u_all = rng.uniform(-1, 1, (T_ini + N + 1, 2))
+    y_all, _ = simulate(A, B, C, Dm, u_all, x0)
+    if shift:
+        u_ini, y_ini = u_all[:T_ini], y_all[1:T_ini + 1]
+        u_f, y_true = u_all[T_ini:T_ini + N], y_all[T_ini + 1:T_ini + N + 1]
+    else:
+        u_ini, y_ini = u_all[:T_ini], y_all[:T_ini]
+        u_f, y_true = u_all[T_ini:T_ini + N], y_all[T_ini:T_ini + N]
+    np.testing.assert_allclose(model.predict_outputs(u_ini, y_ini, u_f), y_true, atol=1e-7)
+    # the affine reduced map reproduces the same prediction for OPT
+    aff = model.parametrize(robust=False, lambda_g=0.0)
+    th = aff.theta(u_ini, y_ini)
+    # find omega reproducing u_f by least squares, then compare outputs
+    om = np.linalg.lstsq(aff.Au_omega, u_f.ravel() - aff.Au_theta @ th, rcond=None)[0]
+    u_pred, y_pred = aff.predict(th, om)
+    np.testing.assert_allclose(u_pred, u_f, atol=1e-8)
+    np.testing.assert_allclose(y_pred, y_true, atol=1e-7)
+
+
+def test_reduced_size_independent_of_T():
+    sizes = []
+    for T in (200, 2000):
+        tr = DeePCTracker(point_data(T), three_boxes(), T_ini=3, N=8, input_set=L1, Q=1.0,
+                          R=0.1, n_x=2)
+        sizes.append((tr.aff.n_omega, tr.n_var, tr.n_con))
+    assert sizes[0] == sizes[1]
+    assert sizes[0][0] <= (2 + 2) * 8
+
+
+def _run_to(tr, x, steps):
+    for _ in range(steps):
+        u, _ = tr.predict(None, output=x)
+        x = x + DT * u
+    return x
+
+
+def _direct_first_input(tr, solver="osqp"):
+    qp, first = tr.direct_qp()
+    qp.solver_name = solver
+    if solver == "osqp":
+        qp.options = {"eps_abs": 1e-9, "eps_rel": 1e-9, "max_iter": 200000, "polishing": True,
+                      "eps_prim_inf": 1e-12}
+    sol = qp.solve()
+    assert sol.x is not None
+    return first(sol.x)[0]
+
+
+@pytest.mark.parametrize("robust", [False, True])
+def test_reduced_equals_direct_first_input(robust):
+    tr = DeePCTracker(point_data(), three_boxes(), T_ini=3, N=8, robust=robust, input_set=L1,
+                      Q=1.0, R=0.1, lambda_g=1e-3 if robust else 0.0, n_x=2,
+                      solver_options={"eps_abs": 1e-9})
+    x = _run_to(tr, np.zeros(2), 6)
+    u, _ = tr.predict(None, output=x)
+    for solver in ("osqp", "highs"):
+        np.testing.assert_allclose(_direct_first_input(tr, solver), u, atol=2e-5)
+
+
+def test_qpsolvers_slow_path_agrees():
+    kw = dict(T_ini=3, N=8, input_set=L1, Q=1.0, R=0.1, n_x=2, lambda_g=1e-3)
+    a = DeePCTracker(point_data(), three_boxes(), solver_options={"eps_abs": 1e-9}, **kw)
+    b = DeePCTracker(point_data(), three_boxes(), solver="clarabel",
+                     solver_options={"tol_gap_abs": 1e-11, "tol_gap_rel": 1e-11,
+                                     "tol_feas": 1e-11}, **kw)
+    x = np.zeros(2)
+    for _ in range(5):
+        ua, _ = a.predict(None, output=x)
+        ub, _ = b.predict(None, output=x)
+        np.testing.assert_allclose(ua, ub, atol=1e-5)
+        x = x + DT * ua
+
+
+# ------------------------------------------------------------- model-based MPC check
+def mpc_first_input(A, B, C, x0, tr, set_index):
+    """Model-based MPC QP with the tracker's cost and constraints (full beta chain)."""
+    N, nu = tr.N, tr.n_u
+    F, h = tr._sets[set_index]
+    yr = tr.references[set_index]
+    nx = A.shape[0]
+    # y_{k} = C A^k x0 + sum C A^{k-1-j} B u_j, k = 1..N
+    Phi = np.vstack([C @ np.linalg.matrix_power(A, k) for k in range(1, N + 1)])
+    Gam = np.zeros((N * C.shape[0], N * nu))
+    for k in range(1, N + 1):
+        for j in range(k):
+            Gam[(k - 1) * C.shape[0]:k * C.shape[0], j * nu:(j + 1) * nu] = (
+                C @ np.linalg.matrix_power(A, k - 1 - j) @ B)
+    n = N * nu + N + 1
+    Rb = np.kron(np.eye(N), tr._R)
+    Qb = np.kron(np.eye(N), tr._Q)
+    H = np.zeros((n, n))
+    H[:N * nu, :N * nu] = 2 * (Rb + Gam.T @ Qb @ Gam)
+    H[N * nu:, N * nu:] = 2 * tr.beta_reg * np.eye(N + 1)
+    g = np.zeros(n)
+    g[:N * nu] = 2 * Gam.T @ Qb @ (Phi @ x0 - np.tile(yr, N))
+    g[-1] = tr.rho
+    Cs, ls, us_ = [], [], []
+    Ci = np.zeros((N * 4, n))
+    Ci[:, :N * nu] = np.kron(np.eye(N), L1.A)
+    Cs.append(Ci), ls.append(np.full(N * 4, -INF)), us_.append(np.tile(L1.b, N))
+    nf = F.shape[0]
+    d = h - F @ yr
+    Cy = np.zeros((N * nf, n))
+    Cy[:, :N * nu] = np.kron(np.eye(N), F) @ Gam
+    for k in range(N):
+        Cy[k * nf:(k + 1) * nf, N * nu + k + 1] = -d
+    Cs.append(Cy), ls.append(np.full(N * nf, -INF))
+    us_.append(np.tile(F @ yr, N) - np.kron(np.eye(N), F) @ Phi @ x0)
+    Cb = np.zeros((N + 1, n))
+    Cb[:, N * nu:] = np.eye(N + 1)
+    Cs.append(Cb), ls.append(np.zeros(N + 1)), us_.append(np.ones(N + 1))
+    Cm = np.zeros((N, n))
+    Cm[np.arange(N), N * nu + np.arange(N) + 1] = 1
+    Cm[np.arange(N), N * nu + np.arange(N)] = -1
+    Cs.append(Cm), ls.append(np.full(N, -INF)), us_.append(np.zeros(N))
+    assert nx == x0.size
+    qp = QpsolversQP(H, np.vstack(Cs), np.concatenate(ls), np.concatenate(us_), g,
+                     solver="osqp", eps_abs=1e-10, eps_rel=1e-10, max_iter=200000, polishing=True)
+    sol = qp.solve()
+    return sol.x[:nu]
+
+
+def test_deepc_matches_model_based_mpc_point_robot():
+    tr = DeePCTracker(point_data(), three_boxes(), T_ini=2, N=8, robust=False, input_set=L1,
+                      Q=1.0, R=0.1, n_x=2, solver_options={"eps_abs": 1e-9})
+    A, B, C = np.eye(2), DT * np.eye(2), np.eye(2)
+    x = np.zeros(2)
+    for _ in range(25):
+        u, _ = tr.predict(None, output=x)
+        u_mpc = mpc_first_input(A, B, C, x, tr, tr.active_set)
+        np.testing.assert_allclose(u, u_mpc, atol=5e-5)
+        x = x + DT * u
+
+
+def test_deepc_matches_model_based_mpc_double_integrator():
+    # double integrator per axis, state (p, v), output p: lag 2
+    Ai = np.array([[1, DT], [0, 1]])
+    Bi = np.array([[0.5 * DT**2], [DT]])
+    A = np.kron(np.eye(2), Ai)
+    B = np.kron(np.eye(2), Bi)
+    C = np.kron(np.eye(2), np.array([[1.0, 0.0]]))
+    D = np.zeros((2, 2))
+    us = excitation_signal(L1, 300, "uniform", seed=4)
+    ys, _ = simulate(A, B, C, D, us)
+    plan = SimpleNamespace(sets=[Polytope.from_bounds([-1, -1], [1, 1]),
+                                 Polytope.from_bounds([0.5, 0.5], [0.7, 0.7])],
+                           references=np.array([[0.6, 0.6]]))
+    tr = DeePCTracker(IOData(us, ys, DT), plan, T_ini=3, N=10, robust=False, input_set=L1,
+                      Q=10.0, R=0.1, n_x=4, solver_options={"eps_abs": 1e-9})
+    x = np.zeros(4)
+    # warm-up history: the system rests at 0 under zero input (the tracker's assumption)
+    for _ in range(15):
+        y = C @ x
+        u, _ = tr.predict(None, output=y)
+        u_mpc = mpc_first_input(A, B, C, x, tr, tr.active_set)
+        np.testing.assert_allclose(u, u_mpc, atol=1e-4)
+        x = A @ x + B @ u
+
+
+# ------------------------------------------------------------------- closed loop
+@pytest.mark.parametrize("robust,noise", [(False, 0.0), (True, 0.0), (True, 5e-4)])
+def test_closed_loop_point_robot_reaches_target(robust, noise):
+    plan = three_boxes()
+    tr = DeePCTracker(point_data(noise=noise), plan, T_ini=3, N=10, robust=robust,
+                      input_set=L1, Q=1.0, R=0.1, n_x=2)
+    x = np.zeros(2)
+    reached = None
+    for t in range(150):
+        u, _ = tr.predict(None, output=x)
+        assert L1.contains(u, 1e-6), u
+        x = x + DT * u
+        assert any(s.contains(x, 1e-6) for s in plan.sets), (t, x)
+        if reached is None and plan.sets[-1].contains(x):
+            reached = t
+    assert reached is not None
+    assert tr.active_set == 2
+    assert tr.stats["fallback_stop"] == 0
+    d = tr.last_diagnostics
+    assert d.betas is not None and np.all(np.diff(d.betas) <= 1e-9) and d.betas[0] <= 1
+    assert d.status == "solved" and d.fallback is None
+
+
+def test_switching_rules():
+    tr = DeePCTracker(point_data(), three_boxes(), T_ini=3, N=8, input_set=L1, Q=1.0, R=0.1,
+                      n_x=2)
+    tr.predict(None, output=np.array([0.9, 0.1]))  # in sets 0 and 1 -> highest: 1
+    assert tr.active_set == 1
+    tr.predict(None, output=np.array([0.5, 0.1]))  # left set 1, back to set 0
+    assert tr.active_set == 0
+    tr.predict(None, output=np.array([0.95, 0.9]))  # in 0? no; in 1 and 2
+    assert tr.active_set == 2
+    tr.predict(None, output=np.array([0.95, 0.5]))  # out of the target: highest containing
+    assert tr.active_set == 1
+
+
+def test_output_reading_paths():
+    tr = DeePCTracker(point_data(), three_boxes(), T_ini=3, N=8, input_set=L1, n_x=2)
+    a, s = tr.predict(np.zeros(2), state="S")
+    assert s == "S" and a.shape == (2,)
+    tr.predict({"output": np.zeros(2)})
+    tr.predict(np.ones(7), info={"output": np.zeros(2)})
+    with pytest.raises(TrackerConfigError, match="output must have 2"):
+        tr.predict(np.ones(7))
+    tr.predict(np.zeros(2), episode_start=np.array([True]))
+    assert tr._t == 1
+    tr.observe(np.zeros(2), np.array([0.01, 0.0]))
+    tr.predict(None, output=np.array([0.01, 0.0]))
+
+
+# -------------------------------------------------------------------- bad configs
+def test_bad_configurations():
+    plan = three_boxes()
+    with pytest.raises(DataLengthError, match="T >="):
+        DeePCTracker(point_data(T=40), plan, T_ini=3, N=10, input_set=L1, n_x=2)
+    const = IOData(np.tile([0.2, 0.1], (200, 1)),
+                   np.cumsum(np.tile([0.02, 0.01], (200, 1)), 0))
+    with pytest.raises(ExcitationError):
+        DeePCTracker(const, plan, T_ini=3, N=10, input_set=L1, n_x=2)
+    A = np.array([[0.9, 1, 0], [0, 0.8, 1], [0, 0, 0.7]])
+    B = np.array([[0.0], [0.0], [1.0]])
+    C = np.array([[1.0, 0, 0]])
+    us = np.random.default_rng(2).uniform(-1, 1, (300, 1))
+    ys, _ = simulate(A, B, C, np.zeros((1, 1)), us)
+    plan1 = SimpleNamespace(sets=[Polytope.from_bounds([-5], [5])], references=np.zeros((0, 1)))
+    with pytest.raises(LagError):
+        DeePCTracker(IOData(us, ys), plan1, T_ini=1, N=5, n_x=3)
+    DeePCTracker(IOData(us, ys), plan1, T_ini=3, N=5, n_x=3)
+    with pytest.raises(TrackerConfigError, match="stop_input"):
+        DeePCTracker(point_data(), plan, T_ini=3, N=8, input_set=L1, stop_input=[2, 0], n_x=2)
+    bad_ref = SimpleNamespace(sets=plan.sets, references=np.array([[5.0, 5.0], [0.95, 0.9]]))
+    with pytest.raises(TrackerConfigError, match="not in that set"):
+        DeePCTracker(point_data(), bad_ref, T_ini=3, N=8, input_set=L1, n_x=2)
+    with pytest.raises(TrackerConfigError, match="references has"):
+        DeePCTracker(point_data(), SimpleNamespace(sets=plan.sets, references=np.zeros((1, 2))),
+                     T_ini=3, N=8, input_set=L1, n_x=2)
+
+
+# ----------------------------------------------------------- solver robustness
+def test_proxsuite_first_solve_cold_regression():
+    rng = np.random.default_rng(0)
+    n, m = 6, 9
+    M = rng.standard_normal((n, n))
+    H = M @ M.T + np.eye(n)
+    C = rng.standard_normal((m, n))
+    g = rng.standard_normal(n)
+    qp = PersistentDenseQP(H, C, np.full(m, -INF), np.ones(m), g)
+    s1 = qp.solve()
+    assert s1.found and not s1.warm_started and np.all(np.isfinite(s1.x))
+    ref = QpsolversQP(H, C, np.full(m, -INF), np.ones(m), g, solver="clarabel").solve()
+    np.testing.assert_allclose(s1.x, ref.x, atol=1e-5)
+    qp.update(g=1.1 * g)
+    s2 = qp.solve()
+    assert s2.found and s2.warm_started and s2.primal_residual < 1e-6
+
+
+def test_proxsuite_nan_warm_start_is_resolved_cold(monkeypatch):
+    rng = np.random.default_rng(1)
+    n, m = 4, 6
+    H = np.eye(n)
+    C = rng.standard_normal((m, n))
+    qp = PersistentDenseQP(H, C, np.full(m, -INF), np.ones(m), rng.standard_normal(n))
+    assert qp.solve().found
+    orig = qp._run
+
+    def poisoned(warm):
+        orig(warm)
+        if warm:
+            qp._qp.results.x[:] = np.nan
+
+    monkeypatch.setattr(qp, "_run", poisoned)
+    s = qp.solve()
+    assert s.found and not s.warm_started and qp.n_cold_resolves == 1
+
+
+def test_solver_failure_uses_counted_fallback(monkeypatch):
+    tr = DeePCTracker(point_data(), three_boxes(), T_ini=3, N=4, input_set=L1, Q=1.0, R=0.1,
+                      n_x=2, stop_input=[0.0, 0.0])
+    x = _run_to(tr, np.zeros(2), 3)
+    plan_u = tr.last_diagnostics.predicted_inputs.copy()
+    monkeypatch.setattr(tr._qp, "solve", lambda: QPSolution(None, status="max_iter"))
+    acts = []
+    with pytest.warns(RuntimeWarning, match="fallback"):
+        for _ in range(5):
+            u, _ = tr.predict(None, output=x)
+            acts.append(u)
+            x = x + DT * u
+    np.testing.assert_allclose(acts[0], plan_u[1])
+    np.testing.assert_allclose(acts[2], plan_u[3])
+    np.testing.assert_allclose(acts[3], [0, 0])
+    assert tr.stats["fallback_shifted"] == 3 and tr.stats["fallback_stop"] == 2
+    assert [d.fallback for d in tr.diagnostics[-5:]] == ["shifted"] * 3 + ["stop"] * 2
+
+
+def test_infeasible_problem_falls_back_not_crash():
+    # robot far outside every set: predictions cannot enter the set within the horizon
+    tr = DeePCTracker(point_data(), three_boxes(), T_ini=3, N=3, robust=False, input_set=L1,
+                      n_x=2)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        u, _ = tr.predict(None, output=np.array([5.0, 5.0]))
+    assert tr.last_diagnostics.outside_set
+    assert tr.last_diagnostics.fallback == "stop"
+    np.testing.assert_allclose(u, 0)
+
+
+def test_online_refresh_runs():
+    tr = DeePCTracker(point_data(), three_boxes(), T_ini=3, N=8, input_set=L1, Q=1.0, R=0.1,
+                      n_x=2, refresh_every=30)
+    cols = tr.model.n_cols
+    _run_to(tr, np.zeros(2), 61)
+    assert tr.model.n_cols > cols and tr.model.data.n_experiments == 2
+    assert tr.data.n_experiments == 1  # the offline data are kept
