@@ -257,3 +257,43 @@ def box_dist(lo1: FloatArray, hi1: FloatArray, lo2: FloatArray, hi2: FloatArray)
     """Euclidean distance of axis-aligned boxes (broadcasting, coordinates on the last axis)."""
     gap = np.maximum(np.maximum(lo2 - hi1, lo1 - hi2), 0.0)
     return np.sqrt(np.einsum("...i,...i->...", gap, gap))
+
+
+def segment_box_dist(P0: FloatArray, P1: FloatArray, lo: FloatArray, hi: FloatArray) -> FloatArray:
+    """Exact distance of segments ``[P0_k, P1_k]`` (``(k, n)``) to boxes ``[lo_j, hi_j]``: ``(k, m)``.
+
+    ``t -> dist^2(P0 + t (P1 - P0), box)`` is a convex piecewise quadratic with breakpoints where a
+    coordinate crosses a face; on every piece the minimiser is in closed form.
+    """
+    k, n = P0.shape
+    m = lo.shape[0]
+    p = P0[:, None, :]
+    dv = (P1 - P0)[:, None, :]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t_lo = (lo[None] - p) / dv
+        t_hi = (hi[None] - p) / dv
+    bps = np.concatenate([t_lo, t_hi], axis=-1)  # (k, m, 2n)
+    bps = np.where(np.isfinite(bps), np.clip(bps, 0.0, 1.0), 0.0)
+    ts = np.sort(np.concatenate([np.zeros((k, m, 1)), bps, np.ones((k, m, 1))], axis=-1), axis=-1)
+    a0, a1 = ts[..., :-1], ts[..., 1:]  # (k, m, 2n+1) pieces
+    mid = 0.5 * (a0 + a1)
+    x_mid = p[:, :, None, :] + mid[..., None] * dv[:, :, None, :]  # (k, m, q, n)
+    below = x_mid < lo[None, :, None, :]
+    above = x_mid > hi[None, :, None, :]
+    # active gap on a piece: alpha_k + beta_k t
+    pb = np.broadcast_to(p[:, :, None, :], x_mid.shape)
+    db = np.broadcast_to(dv[:, :, None, :], x_mid.shape)
+    lob = np.broadcast_to(lo[None, :, None, :], x_mid.shape)
+    hib = np.broadcast_to(hi[None, :, None, :], x_mid.shape)
+    al = np.where(below, lob - pb, np.where(above, pb - hib, 0.0))
+    be = np.where(below, -db, np.where(above, db, 0.0))
+    S = np.sum(be * be, axis=-1)
+    Bc = np.sum(al * be, axis=-1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t_star = np.where(S > 0, -Bc / S, a0)
+    t_star = np.clip(t_star, a0, a1)
+    x = p[:, :, None, :] + t_star[..., None] * dv[:, :, None, :]
+    gap = np.maximum(np.maximum(lo[None, :, None, :] - x, x - hi[None, :, None, :]), 0.0)
+    d2 = np.sum(gap * gap, axis=-1).min(axis=-1)
+    del m
+    return np.sqrt(d2)

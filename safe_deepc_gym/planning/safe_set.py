@@ -35,7 +35,14 @@ from numpy.typing import ArrayLike, NDArray
 from ..geometry import Polytope
 from ..scenes import Scene
 from ._errors import PlanningError
-from ._kernel import PolyArrays, box_dist, poly_arrays, poly_dist, segment_dist
+from ._kernel import (
+    PolyArrays,
+    box_dist,
+    poly_arrays,
+    poly_dist,
+    segment_box_dist,
+    segment_dist,
+)
 
 FloatArray = NDArray[np.float64]
 
@@ -111,6 +118,13 @@ class SceneGeometry:
         if self.n_obs == 0:
             return np.full(A.shape[0], np.inf)
         out = np.empty(A.shape[0])
+        if self.obs_box:
+            step = max(1, 20000 // max(1, self.n_obs))
+            for s in range(0, A.shape[0], step):
+                out[s : s + step] = segment_box_dist(
+                    A[s : s + step], B[s : s + step], self.olo, self.ohi
+                ).min(axis=1)
+            return out
         step = max(1, 4000 // max(1, self.n_obs))
         for s in range(0, A.shape[0], step):
             out[s : s + step] = segment_dist(A[s : s + step], B[s : s + step], self.obs).min(axis=1)
