@@ -1,0 +1,25 @@
+"""Gymnasium wrappers: the DeePC predictive safety filter for learned agents.
+
+:class:`SafetyFilter` wraps any env exposing a Scene (``env.unwrapped.scene``), the input set and
+the measured output (``info["output"]``) and replaces every proposed action by the closest input
+whose N-step data-driven prediction stays in a convex safe set around the robot and ends at an
+equilibrium; see :mod:`safe_deepc_gym.wrappers.safety_filter`.
+"""
+
+from safe_deepc_gym.wrappers.safe_sets import BoxSetGrower, HomothetySetGrower, make_set_grower
+from safe_deepc_gym.wrappers.safety_filter import (
+    SafetyFilter,
+    SafetyFilterError,
+    select_rank,
+    wrap_filter,
+)
+
+__all__ = [
+    "BoxSetGrower",
+    "HomothetySetGrower",
+    "SafetyFilter",
+    "SafetyFilterError",
+    "make_set_grower",
+    "select_rank",
+    "wrap_filter",
+]
