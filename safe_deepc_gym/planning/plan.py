@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
@@ -16,7 +17,7 @@ from ..scenes import Scene, resolve_scene
 from ._errors import PlanningError
 from .safe_set import SceneGeometry
 from .samplers import SampledPath, astar_path, rrt_star_path
-from .sequence import algorithm2, algorithm3
+from .sequence import BoxSet, algorithm2, algorithm3, as_polytope
 from .shapes import make_builder
 
 FloatArray = NDArray[np.float64]
@@ -102,7 +103,7 @@ class SafeSetPlan:
     centers: FloatArray
     n_sets_before_simplification: int
     timings: dict[str, float]
-    sets_before: list[Polytope] = field(default_factory=list)
+    sets_before: Sequence[Polytope] = field(default_factory=list)
     waypoints: FloatArray = field(default_factory=lambda: np.zeros((0, 2)))
     explored: FloatArray = field(default_factory=lambda: np.zeros((0, 2, 2)))
     info: dict[str, Any] = field(default_factory=dict)
@@ -143,7 +144,7 @@ class SafeSetPlan:
                 failures.append(f"(ii) set {i} leaves the workspace")
         clear = []
         for i, S in enumerate(sets):
-            c = min((S.distance_to(o) for o in sc.obstacles), default=float("inf"))
+            c = min((_set_distance(S, o) for o in sc.obstacles), default=float("inf"))
             clear.append(float(c))
             if c < sc.d_min - tol:
                 failures.append(f"(iii) set {i} is {c:.9g} m from an obstacle (< d_min {sc.d_min})")
@@ -237,6 +238,43 @@ class SafeSetPlan:
         except json.JSONDecodeError as e:
             raise PlanningError(f"{path} is not a JSON plan: {e}") from e
         return cls.from_dict(d)
+
+
+def _set_distance(S: Polytope, O: Polytope) -> float:
+    """:meth:`Polytope.distance_to`, with a Clarabel QP (via qpsolvers) if proxsuite fails."""
+    try:
+        return float(S.distance_to(O))
+    except ValueError:
+        import qpsolvers
+
+        n = S.dim
+        D = np.hstack([np.eye(n), -np.eye(n)])
+        G = np.zeros((S.n_constraints + O.n_constraints, 2 * n))
+        G[: S.n_constraints, :n] = S.A
+        G[S.n_constraints :, n:] = O.A
+        h = np.concatenate([S.b, O.b])
+        z = qpsolvers.solve_qp(D.T @ D + 1e-12 * np.eye(2 * n), np.zeros(2 * n), G, h,
+                               solver="clarabel")
+        if z is None:
+            raise PlanningError("verify: the distance QP failed with proxsuite and clarabel") from None
+        # clarabel's points may violate the constraints by ~1e-9: project them back
+        y, x = S.project(z[:n]), O.project(z[n:])
+        return float(np.linalg.norm(y - x))
+
+
+class LazySets(Sequence[Polytope]):
+    """A list of sets that become :class:`Polytope` objects only when accessed."""
+
+    def __init__(self, items: Sequence[Polytope | BoxSet]) -> None:
+        self._items = list(items)
+
+    def __len__(self) -> int:
+        return len(self._items)
+
+    def __getitem__(self, i):  # type: ignore[no-untyped-def]
+        if isinstance(i, slice):
+            return [as_polytope(s) for s in self._items[i]]
+        return as_polytope(self._items[i])
 
 
 def _jsonable(x: Any) -> Any:
@@ -353,8 +391,9 @@ def plan_safe_sets(
     t1 = time.perf_counter()
     builder = make_builder(geom, set_shape, method, eps)
     builder.prepare(S[:-1])
+    clearance = getattr(builder, "clearance", geom.clearance)
     sets_all, centers_all, alphas_all, n_interp = algorithm2(
-        S, sc.target, builder, lambda X: geom.clearance(X), geom.d_safe
+        S, sc.target, builder, clearance, geom.d_safe
     )
     t2 = time.perf_counter()
     if simplify:
@@ -363,8 +402,9 @@ def plan_safe_sets(
         kept = list(range(len(sets_all)))
         # the center of set i lies in sets i and i + 1 (Algorithm 2)
         refs = np.array(centers_all).reshape(-1, sc.dim)
+    sets = [as_polytope(sets_all[i]) for i in kept]
+    sets[-1] = sc.target
     t3 = time.perf_counter()
-    sets = [sets_all[i] for i in kept]
     body = [i for i in kept if i < len(centers_all)]
     timings = {
         "path": t1 - t0,
@@ -390,7 +430,7 @@ def plan_safe_sets(
         centers=centers_all[body] if len(body) else np.zeros((0, sc.dim)),
         n_sets_before_simplification=len(sets_all),
         timings=timings,
-        sets_before=sets_all,
+        sets_before=LazySets(sets_all),
         waypoints=waypoints,
         explored=explored,
         info=info,

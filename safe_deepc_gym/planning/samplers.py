@@ -356,7 +356,7 @@ def _astar_once(
     clear = geom.clearance_lower_bound(centers) > geom.d_safe + 0.5 * move
     free_idx = np.flatnonzero(inside & clear)
     fc = centers[free_idx]
-    margin = 0.5 * move
+    margin = max(0.5 * move, 0.2 * geom.d_min)
     start_margin = min(margin, 0.5 * (c0 - geom.d_safe))
     gc = float(geom.clearance(goal)[0])
     goal_margin = min(margin, 0.5 * (gc - geom.d_safe))
@@ -374,9 +374,19 @@ def _astar_once(
             f"{0.5 * move:.3g} m); the obstacles inflated by d_min = {geom.d_min} m separate them"
         )
     raw = np.vstack([start[None], centers[path], goal[None]])
+    # candidates for line of sight: the turning points of the grid path (a straight run of moves
+    # is one visible segment)
+    cells = np.array(path)
+    if cells.size > 2:
+        mv = np.diff(centers[cells], axis=0)
+        turn = np.flatnonzero(np.any(np.abs(np.diff(mv, axis=0)) > 1e-12, axis=1)) + 1
+        keep = np.concatenate([[0], turn, [cells.size - 1]])
+        corners = np.vstack([start[None], centers[cells[keep]], goal[None]])
+    else:
+        corners = raw
     # the grid path itself is visible step by step; distill it
-    wp = distill(geom, raw, margin=margin, start_margin=start_margin)
-    samples = resample(wp, spacing if spacing is not None else float(step.min()))
+    wp = distill(geom, corners, margin=margin, start_margin=start_margin)
+    samples = resample(wp, spacing if spacing is not None else 0.25 * float(step.min()))
     t3 = time.perf_counter()
     settled = np.flatnonzero(np.isfinite(dist) & (dist <= dist[free_idx[gi]]) & (pred >= 0))
     explored = np.stack([centers[pred[settled]], centers[settled]], axis=1)

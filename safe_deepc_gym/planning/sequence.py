@@ -27,9 +27,58 @@ FloatArray = NDArray[np.float64]
 
 #: Containment in Algorithm 2 is tested strictly (points on a facet count as outside).
 _STRICT = -1e-12
+#: Fractions of the way from the entry point to the anchor tried for an interpolated sample.
+_DEPTHS = np.array([0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 0.95, 1.0])
 
 
-def _enter_t(S: Polytope, p: FloatArray, q: FloatArray) -> float:
+class BoxSet:
+    """A light axis-aligned box used inside Algorithms 2-3 (``polytope()`` materialises it).
+
+    Building a :class:`Polytope` costs ~0.1 ms (facet classification); the sets of Algorithm 2
+    are therefore kept as bounds and only the ones that are returned become polytopes.
+    """
+
+    __slots__ = ("lo", "hi", "_poly")
+    is_box = True
+
+    def __init__(self, lo: FloatArray, hi: FloatArray) -> None:
+        self.lo = lo
+        self.hi = hi
+        self._poly: Polytope | None = None
+
+    @property
+    def bounds(self) -> tuple[FloatArray, FloatArray]:
+        return self.lo, self.hi
+
+    @property
+    def dim(self) -> int:
+        return int(self.lo.shape[0])
+
+    def contains(self, y: FloatArray, tol: float = 1e-9) -> NDArray[np.bool_] | bool:
+        inside = np.all((y >= self.lo - tol) & (y <= self.hi + tol), axis=-1)
+        return bool(inside) if np.ndim(y) == 1 else inside
+
+    @property
+    def A(self) -> FloatArray:
+        n = self.dim
+        return np.vstack([np.eye(n), -np.eye(n)])
+
+    @property
+    def b(self) -> FloatArray:
+        return np.concatenate([self.hi, -self.lo])
+
+    def polytope(self) -> Polytope:
+        if self._poly is None:
+            self._poly = Polytope.from_bounds(self.lo, self.hi)
+        return self._poly
+
+
+def as_polytope(S: Polytope | BoxSet) -> Polytope:
+    """Materialise a :class:`BoxSet` (polytopes pass through)."""
+    return S.polytope() if isinstance(S, BoxSet) else S
+
+
+def _enter_t(S: Polytope | BoxSet, p: FloatArray, q: FloatArray) -> float:
     """Smallest ``t`` in [0, 1] with ``p + t (q - p)`` in ``S`` (``q`` must be in ``S``)."""
     d = q - p
     num = S.b - S.A @ p
@@ -43,12 +92,12 @@ def _enter_t(S: Polytope, p: FloatArray, q: FloatArray) -> float:
 def algorithm2(
     samples: FloatArray,
     target: Polytope,
-    build: Callable[[FloatArray], tuple[Polytope, float]],
+    build: Callable[[FloatArray], tuple[Polytope | BoxSet, float]],
     clearance: Callable[[FloatArray], FloatArray],
     d_safe: float,
     depth: float = 0.1,
     max_sets: int | None = None,
-) -> tuple[list[Polytope], FloatArray, FloatArray, int]:
+) -> tuple[list[Polytope | BoxSet], FloatArray, FloatArray, int]:
     """Build the safe-set sequence from samples (Algorithm 2).
 
     Parameters
@@ -83,7 +132,7 @@ def algorithm2(
     buf = np.empty((N + cap + 1, samples.shape[1]))
     buf[:N] = samples[:N]
     L = N
-    sets: list[Polytope] = [target]
+    sets: list[Polytope | BoxSet] = [target]
     centers: list[FloatArray] = []
     alphas: list[float] = []
     anchor = samples[-1]
@@ -99,13 +148,20 @@ def algorithm2(
         if not np.any(inside):
             p_end = buf[L - 1]
             t = _enter_t(first, p_end, anchor)
+            # candidates between the entry point and the anchor: the nearest to P[End] whose
+            # clearance margin is at least half the best one (interior, hence safe, and not
+            # hugging an obstacle so that the next set is not degenerate)
+            ts = t + (1.0 - t) * _DEPTHS * (depth / 0.1)
+            ts = np.clip(ts, t, 1.0)
+            cand = p_end + ts[:, None] * (anchor - p_end)
+            ok = first.contains(cand, tol=_STRICT)
+            cl = clearance(cand) - d_safe
+            ok &= cl > 0
             y_new = None
-            for _ in range(40):
-                t = t + depth * (1.0 - t)
-                cand = p_end + t * (anchor - p_end)
-                if first.contains(cand, tol=_STRICT) and clearance(cand[None])[0] > d_safe:
-                    y_new = cand
-                    break
+            if np.any(ok):
+                best = float(np.max(cl[ok]))
+                pick = np.flatnonzero(ok & (cl >= 0.5 * best))[0]
+                y_new = cand[pick]
             if y_new is None:
                 raise PlanningError(
                     f"Algorithm 2 could not interpolate a safe sample between {p_end.tolist()} "
@@ -127,14 +183,14 @@ def algorithm2(
     return sets, np.array(centers), np.array(alphas), n_interp
 
 
-def _boxes(sets: list[Polytope]) -> tuple[FloatArray, FloatArray] | None:
+def _boxes(sets: list[Polytope | BoxSet]) -> tuple[FloatArray, FloatArray] | None:
     if all(S.is_box for S in sets):
         return np.array([S.bounds[0] for S in sets]), np.array([S.bounds[1] for S in sets])
     return None
 
 
 def algorithm3(
-    sets: list[Polytope], bboxes: tuple[FloatArray, FloatArray] | None = None
+    sets: list[Polytope | BoxSet], bboxes: tuple[FloatArray, FloatArray] | None = None
 ) -> tuple[list[int], FloatArray]:
     """Simplify the sequence (Algorithm 3) and pick the reference points.
 
@@ -174,10 +230,11 @@ def algorithm3(
             )
             i = j + 1
             for c in cand[::-1]:
-                if c == 0 or sets[j].intersects(sets[j + 1 + int(c)]):
+                if c == 0 or as_polytope(sets[j]).intersects(as_polytope(sets[j + 1 + int(c)])):
                     i = j + 1 + int(c)
                     break
-            refs.append(np.asarray(sets[j].intersection(sets[i]).center, dtype=float))
+            inter = as_polytope(sets[j]).intersection(as_polytope(sets[i]))
+            refs.append(np.asarray(inter.center, dtype=float))
         kept.append(i)
         j = i
     return kept, np.array(refs).reshape(len(kept) - 1, sets[0].dim)

@@ -5,8 +5,7 @@ Every builder maps a center ``y_s`` (clearance ``> d_min``) to a convex polytope
 
 * :class:`HomothetyBuilder` - ``Ybar(y_s, alpha*)`` of eq. (5), ``alpha*`` exact or by bisection;
 * :class:`BoxBuilder` - an axis-aligned box grown face by face until a face would come within
-  ``d_min`` of an obstacle (closed form per face, box obstacles; other obstacles are replaced by
-  their bounding boxes, which is conservative);
+  ``d_min`` of an obstacle (closed form per face; box workspace and box obstacles only);
 * :class:`IrisBuilder` - an IRIS-style polytope: separating hyperplanes from the obstacles (each
   shifted by ``d_min``), alternated with an inscribed ellipsoid (the Dikin ellipsoid of the
   analytic center, scaled until it touches a facet - a cheap stand-in for the maximum-volume
@@ -25,6 +24,7 @@ from ..geometry import Polytope
 from ._errors import PlanningError
 from ._kernel import PolyArrays, poly_dist
 from .safe_set import SceneGeometry, alpha_bisection, alpha_exact_batch
+from .sequence import BoxSet
 
 FloatArray = NDArray[np.float64]
 
@@ -67,7 +67,10 @@ class HomothetyBuilder:
         a = self.alpha(y_s)
         if not a > 0:
             raise PlanningError(f"alpha = {a} at y_s = {y_s.tolist()}: the set is a point")
-        return self.geom.homothety(y_s, a), a
+        g = self.geom
+        if g.ws_box:
+            return BoxSet(y_s + a * (g.ws_lo - y_s), y_s + a * (g.ws_hi - y_s)), a
+        return g.homothety(y_s, a), a
 
 
 class BoxBuilder:
@@ -76,25 +79,45 @@ class BoxBuilder:
     shape = "box"
 
     def __init__(self, geom: SceneGeometry, rounds: int = 12) -> None:
-        if not geom.ws_box:
-            raise PlanningError("set_shape='box' needs a box workspace; use 'homothety' or 'iris'")
+        if not geom.ws_box or not geom.obs_box:
+            raise PlanningError(
+                "set_shape='box' needs a box workspace and axis-aligned box obstacles; "
+                "use set_shape='homothety' or 'iris' for rotated obstacles"
+            )
         self.geom = geom
         self.rounds = rounds
 
     def prepare(self, samples: FloatArray) -> None:  # noqa: D102 - nothing to precompute
         return None
 
-    def __call__(self, y_s: FloatArray) -> tuple[Polytope, float]:
+    def clearance(self, X: FloatArray) -> FloatArray:
+        """Distance to the nearest obstacle bounding box (what this shape keeps ``d_min`` from)."""
+        g = self.geom
+        P = np.atleast_2d(X)
+        if g.n_obs == 0:
+            return np.full(P.shape[0], np.inf)
+        q = P[:, None, :]
+        gap = np.maximum(np.maximum(g.olo - q, q - g.ohi), 0.0)
+        return np.sqrt(np.min(np.sum(gap * gap, axis=-1), axis=-1))
+
+    def __call__(self, y_s: FloatArray) -> tuple[BoxSet, float]:
         g = self.geom
         d2 = g.d_safe**2
         olo, ohi = g.olo, g.ohi
-        lo = y_s.copy()
-        hi = y_s.copy()
-        if g.n_obs and np.min(np.sum(np.maximum(np.maximum(olo - y_s, y_s - ohi), 0) ** 2, 1)) < d2:
+        c_box = (
+            float(np.sqrt(np.min(np.sum(np.maximum(np.maximum(olo - y_s, y_s - ohi), 0) ** 2, 1))))
+            if g.n_obs
+            else np.inf
+        )
+        if not c_box > g.d_safe:
             raise PlanningError(
                 f"center {y_s.tolist()} is within d_min of an obstacle's bounding box; "
                 "set_shape='box' treats general obstacles by their bounding boxes"
             )
+        # start from the cube inscribed in the ball of radius clearance - d (y_s stays interior)
+        h0 = min(0.999 * (c_box - g.d_safe) / np.sqrt(g.dim), 0.05 * g.extent)
+        lo = np.maximum(y_s - h0, g.ws_lo)
+        hi = np.minimum(y_s + h0, g.ws_hi)
         ext = g.ws_hi - g.ws_lo
         n = g.dim
         for rnd in range(self.rounds + 1):
@@ -129,7 +152,12 @@ class BoxBuilder:
                 break
         if np.any(hi - lo <= 1e-12):
             raise PlanningError(f"the box grown at {y_s.tolist()} is flat (sides {hi - lo})")
-        return Polytope.from_bounds(lo, hi), float("nan")
+        return BoxSet(lo, hi), float("nan")
+
+
+def _sub1(O: PolyArrays, j: int) -> PolyArrays:
+    sl = slice(j, j + 1)
+    return PolyArrays(O.V[sl], O.A[sl], O.b[sl], O.E0[sl], O.E1[sl], O.lo[sl], O.hi[sl])
 
 
 class IrisBuilder:
@@ -176,19 +204,20 @@ class IrisBuilder:
                 continue
             a = Ci.T @ qt[j]
             a /= np.linalg.norm(a)
-            x = C @ qt[j] + c
-            bv = float(a @ x) - d
-            if not (a @ y_s < bv - 1e-12 and a @ c < bv - 1e-12):
+            bv = float(np.min(Vj @ a)) - d  # supporting hyperplane of O_j, shifted by d
+            gap = 1e-9 * max(1.0, g.extent)
+            if not (a @ y_s < bv - gap and a @ c < bv - gap):
                 # Euclidean fallback through the closest point of the obstacle to y_s
-                Oj = PolyArrays(O.V[j : j + 1], O.A[j : j + 1], O.b[j : j + 1], O.E0[j : j + 1],
-                                O.E1[j : j + 1], O.lo[j : j + 1], O.hi[j : j + 1])
+                Oj = _sub1(O, j)
                 zz = y_s[None, None, :]
                 _, _, qe = poly_dist(zz, zz, zz, np.zeros((1, 0, n)), np.zeros((1, 0)), Oj)
                 a = qe[0] - y_s
                 a /= np.linalg.norm(a)
-                bv = float(a @ qe[0]) - d
-            # the supporting hyperplane of O_j with normal a, shifted by d
-            bv = min(bv, float(np.min(Vj @ a)) - d)
+                bv = float(np.min(Vj @ a)) - d
+                if not a @ y_s < bv - gap:
+                    raise PlanningError(
+                        f"IRIS: seed {y_s.tolist()} is not separated from obstacle {j} by d_min"
+                    )
             planes_a.append(a)
             planes_b.append(bv)
         A_rows.append(np.array(planes_a))
@@ -199,6 +228,8 @@ class IrisBuilder:
     def _ellipsoid(A: FloatArray, b: FloatArray, x0: FloatArray) -> tuple[FloatArray, FloatArray]:
         """Analytic center (damped Newton from ``x0``) and its Dikin ellipsoid scaled to touch."""
         x = x0.copy()
+        if np.any(b - A @ x <= 0):
+            raise PlanningError(f"IRIS: the seed {x0.tolist()} is not strictly inside its region")
         for _ in range(30):
             s = b - A @ x
             if np.any(s <= 0):
