@@ -697,11 +697,12 @@ def plot_tracking(srun: SceneRun, path: Path, fig_no: str) -> Path:
 # ------------------------------------------------------------------------------ the doc
 def _versions() -> dict[str, str]:
     out = {"python": platform.python_version()}
+    from importlib.metadata import PackageNotFoundError, version
+
     for mod in ("numpy", "scipy", "proxsuite", "highspy", "gymnasium", "matplotlib"):
         try:
-            m = __import__(mod)
-            out[mod] = str(getattr(m, "__version__", "?"))
-        except ImportError:  # pragma: no cover - optional
+            out[mod] = version(mod)
+        except PackageNotFoundError:  # pragma: no cover - optional
             out[mod] = "not installed"
     return out
 
@@ -992,6 +993,19 @@ def _differences(table: Table1Result, sruns: list[SceneRun]) -> list[str]:
         "most of the gap in online and offline times. The MILP is solved by HiGHS (scipy), "
         "the paper's MIP solver is not named."
     )
+    alg4 = r.get("Algorithm 4")
+    if alg4 is not None:
+        out.append(
+            f"* **Running steps of Algorithm 4.** Ours {alg4.steps} against the paper's 41: the "
+            "paper's homothetic safe sets (scaled copies of the 1.5 m x 1 m workspace) are small "
+            "in the 0.15 m wide free corridors of our reconstructed layout, so Algorithm 3 "
+            f"keeps {alg4.extras.get('n_sets', '?')} sets; the tracker converges into every "
+            "intersection before it switches (Algorithm 4), which costs a few steps per set. "
+            "MIP-based DeePC and MPC follow a time-indexed path at the input bound and are "
+            "faster, at the price of their clearance. Our Remark 5.2 weights (Q = 30 I, "
+            "R = 0.005 I) are a tuning of ours (the paper gives none); the pure objective "
+            "beta_N of (11) did not reach the target within 400 steps here."
+        )
     mip = r.get("MIP-based DeePC")
     mpc = r.get("MPC")
     if mip is not None:
@@ -1033,7 +1047,19 @@ def _differences(table: Table1Result, sruns: list[SceneRun]) -> list[str]:
         p = PAPER_SCENES.get(s.scene_name, {})
         if s.scene_name == "quadcopter_walls":
             out.append(
-                "* **Quadcopter.** Our quadcopter is the 12-state hover linearisation (linear "
+                f"* **Quadcopter: not reproduced.** Algorithm 4 "
+                f"{'reached' if s.run.reached else 'did NOT reach'} the target: the episode "
+                f"ended after {s.run.steps} steps with {s.run.fallbacks} QP fallbacks "
+                "(minimum clearance to the walls "
+                f"{s.run.min_clearance:.3f} m, so it left the workspace rather than hit a "
+                "wall). The data are closed-loop (an LQR hover pre-controller on the hover "
+                "model plus dither, for data collection only); with T_ini = N = 10 at 0.01 s "
+                "the horizon is 0.1 s for a 12-state unstable system; the many fallbacks show "
+                "that the QP of ROPT (12) with our weights is often not solved. We have not "
+                "diagnosed the cause further. This needs tuning work on the "
+                "quadcopter tracker (horizon, weights, lambda_g) that is still open. The "
+                "planning numbers (sets, offline time) are valid. "
+                "Our quadcopter is the 12-state hover linearisation (linear "
                 "ZOH env dynamics), the control period 0.01 s; the paper's 100 control steps "
                 "for a 10 m hall would need about 8 m/s, so the step count is reported, not "
                 f"reproduced (ours: {s.run.steps}, reached: {s.run.reached}). Sets before "
