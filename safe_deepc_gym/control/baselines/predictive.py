@@ -252,6 +252,13 @@ class TrackingQP:
 class ContractionQP:
     """Problem (11) (Remark 5.2 objective) over an affine predictor; see the module docstring.
 
+    Only ``beta_N`` enters the objective and the betas are monotone with ``beta_k <= 1``, so
+    ``beta_1 = ... = beta_{N-1} = 1`` is optimal-feasible: the intermediate contraction
+    constraints reduce exactly to ``y_{k|t}`` in the active set (``k < N``) and the decision
+    vector is ``[omega; beta_N]`` (the elimination :class:`~safe_deepc_gym.control.DeePCTracker`
+    uses too). ``beta_0`` (measured output) is implied: ``y_t`` in the set gives
+    ``beta(y_t) <= 1 = beta_0``.
+
     Parameters
     ----------
     predictor : AffinePredictor
@@ -265,7 +272,7 @@ class ContractionQP:
         Weights of ``||y_{k|t} - y_r||^2`` and ``||u_{k|t}||^2`` (Remark 5.2); zeros give the
         pure objective ``beta_N`` of (11).
     beta_reg : float
-        Tiny quadratic weight on the betas keeping the Hessian positive definite.
+        Tiny quadratic weight on ``beta_N`` keeping the Hessian positive definite.
     eps_abs : float
         ProxQP tolerance.
     """
@@ -279,7 +286,7 @@ class ContractionQP:
         rho: float = 1.0,
         Q: ArrayLike | None = None,  # noqa: N803
         R: ArrayLike | None = None,  # noqa: N803
-        beta_reg: float = 1e-6,
+        beta_reg: float = 1e-9,
         eps_abs: float = 1e-7,
     ) -> None:
         p = predictor
@@ -287,8 +294,7 @@ class ContractionQP:
         self.p = p
         self.n_faces = int(n_faces)
         nw = p.n_omega
-        nb = N + 1
-        self.nw, self.nb = nw, nb
+        self.nw = nw
         Qm = _weight(np.zeros(ny) if Q is None else Q, ny, "Q")
         Rm = _weight(np.zeros(nu) if R is None else R, nu, "R")
         self.Qbar = np.kron(np.eye(N), Qm)
@@ -297,37 +303,33 @@ class ContractionQP:
         self._FU = np.kron(np.eye(N), Fu)
         self._fu = np.tile(fu, N)
         n_u_rows = self._FU.shape[0]
-        n_c_rows = N * self.n_faces  # contraction rows k = 1..N (k = 0 bounds beta_0)
-        n_m_rows = nb  # beta_0 <= 1 ; beta_{k+1} - beta_k <= 0 ; beta_N >= 0 (as bounds)
-        self._n_u_rows, self._n_c_rows = n_u_rows, n_c_rows
-        n = nw + nb
-        C = np.zeros((n_u_rows + n_c_rows + n_m_rows + 1, n))
+        n_y_rows = N * self.n_faces
+        self._n_u_rows, self._n_y_rows = n_u_rows, n_y_rows
+        n = nw + 1
+        C = np.zeros((n_u_rows + n_y_rows + 1, n))
         C[:n_u_rows, :nw] = self._FU @ p.Au_omega
-        r0 = n_u_rows + n_c_rows
-        C[r0, nw] = 1.0  # beta(y_t) <= beta_0 <= 1
-        for k in range(N):
-            C[r0 + 1 + k, nw + k + 1] = 1.0
-            C[r0 + 1 + k, nw + k] = -1.0  # beta_{k+1} - beta_k <= 0
-        C[r0 + nb, nw + N] = 1.0  # beta_N >= 0
+        C[-1, nw] = 1.0  # 0 <= beta_N <= 1
         self._C = C
         H = np.zeros((n, n))
         H[:nw, :nw] = 2.0 * (p.Ay_omega.T @ self.Qbar @ p.Ay_omega
                              + p.Au_omega.T @ self.Rbar @ p.Au_omega + p.H_omega)
         H[:nw, :nw] += 1e-10 * np.eye(nw)
-        H[nw:, nw:] = 2.0 * beta_reg * np.eye(nb)
+        H[nw, nw] = 2.0 * beta_reg
         self._H = H
+        self._Gth = 2.0 * (p.Ay_omega.T @ self.Qbar @ p.Ay_theta
+                           + p.Au_omega.T @ self.Rbar @ p.Au_theta + p.H_theta)
         self.rho = float(rho)
-        l = np.full(C.shape[0], -INF)  # noqa: E741
-        u = np.full(C.shape[0], INF)
-        u[r0] = 1.0
-        u[r0 + 1 : r0 + nb] = 0.0
-        l[r0 + nb] = 0.0
-        self._l, self._u = l, u
-        self.qp = PersistentDenseQP(H, C, l, u, eps_abs=eps_abs)
-        self.outside = False
-        self._F = np.zeros((self.n_faces, ny))
-        self._h = np.zeros(self.n_faces)
+        self._l = np.full(C.shape[0], -INF)
+        self._u = np.full(C.shape[0], INF)
+        self._l[-1], self._u[-1] = 0.0, 1.0
+        self.qp = PersistentDenseQP(H, C, self._l, self._u, eps_abs=eps_abs)
+        self._rhs = np.full(n_y_rows, INF)
+        self._g0 = np.zeros(nw)
+        self._Fb = np.zeros((n_y_rows, N * ny))
         self._yr = np.zeros(ny)
+        self._F = np.zeros((0, ny))
+        self._h = np.zeros(0)
+        self.outside = False
         self.last: QPSolution | None = None
 
     def set_active(self, safe_set: Any, y_r: ArrayLike) -> None:
@@ -339,21 +341,27 @@ class ContractionQP:
                 f"{self.n_faces}; build it with a larger n_faces"
             )
         yr = np.asarray(y_r, dtype=np.float64).ravel()
-        p, N, nw = self.p, self.p.N, self.nw
+        if np.any(F @ yr > h + 1e-9):
+            raise ValueError(f"the reference {yr.tolist()} is not in the safe set: pick y_r in it")
+        p, N, nw, nF = self.p, self.p.N, self.nw, self.n_faces
         nf = F.shape[0]
-        Fp = np.zeros((self.n_faces, p.n_y))
+        Fp = np.zeros((nF, p.n_y))
         Fp[:nf] = F
-        hp = np.zeros(self.n_faces)
-        hp[:nf] = h
-        slack = hp - Fp @ yr  # h - F y_r (>= 0 since y_r is in the set)
+        Fb = np.kron(np.eye(N), Fp)
         C = self._C
         r = self._n_u_rows
-        C[r : r + self._n_c_rows] = 0.0
-        for k in range(1, N + 1):
-            rows = slice(r + (k - 1) * self.n_faces, r + k * self.n_faces)
-            C[rows, :nw] = Fp @ p.Ay_omega[(k - 1) * p.n_y : k * p.n_y]
-            C[rows, nw + k] = -slack
-        self._F, self._h, self._yr, self._nf, self._slack = Fp, hp, yr, nf, slack
+        C[r : r + self._n_y_rows] = 0.0
+        C[r : r + self._n_y_rows, :nw] = Fb @ p.Ay_omega
+        d = h - F @ yr
+        last = r + (N - 1) * nF
+        C[last : last + nf, nw] = -d  # F y_N - beta_N (h - F y_r) <= F y_r
+        rhs = np.full((N, nF), INF)
+        rhs[: N - 1, :nf] = h
+        rhs[N - 1, :nf] = F @ yr
+        self._rhs = rhs.ravel()
+        self._Fb = Fb
+        self._g0 = -2.0 * p.Ay_omega.T @ self.Qbar @ np.tile(yr, N)
+        self._F, self._h, self._yr = F, h, yr
         self.qp.update(C=C)
         self.qp.reset_warm_start()
 
@@ -362,40 +370,24 @@ class ContractionQP:
 
         Returns
         -------
-        (u_f (N, n_u) or None, QPSolution); ``QPSolution.extras["beta"]`` holds the betas.
+        (u_f (N, n_u) or None, QPSolution); ``QPSolution.extras["beta_N"]`` holds ``beta_N``.
         """
-        p, N, nw = self.p, self.p.N, self.nw
+        p, nw = self.p, self.nw
         th = np.asarray(theta, dtype=np.float64).ravel()
         yt = np.asarray(y_t, dtype=np.float64).ravel()
-        ref = np.tile(self._yr, N)
-        g = np.zeros(nw + self.nb)
-        g[:nw] = (2.0 * p.Ay_omega.T @ self.Qbar @ (p.Ay_theta @ th - ref)
-                  + 2.0 * p.Au_omega.T @ self.Rbar @ (p.Au_theta @ th) + 2.0 * p.H_theta @ th)
-        g[nw + N] = self.rho
+        self.outside = bool(np.any(self._F @ yt > self._h + 1e-9))
+        g = np.zeros(nw + 1)
+        g[:nw] = self._Gth @ th + self._g0
+        g[nw] = self.rho
         u = self._u.copy()
-        l = self._l.copy()  # noqa: E741
         r = self._n_u_rows
         u[:r] = self._fu - self._FU @ (p.Au_theta @ th)
-        Fyr = self._F @ self._yr
-        Ayt = p.Ay_theta @ th
-        for k in range(1, N + 1):
-            rows = slice(r + (k - 1) * self.n_faces, r + k * self.n_faces)
-            u[rows] = Fyr - self._F @ Ayt[(k - 1) * p.n_y : k * p.n_y]
-            u[rows][self._nf :] = INF  # padded rows (zero F)
-        # k = 0, measured output: F y_t - beta_0 (h - F y_r) <= F y_r bounds beta_0 from below;
-        # dropped when y_t has left the set (disturbance), as in the DeePC tracker
-        nf = self._nf
-        viol = self._F[:nf] @ yt - Fyr[:nf]
-        d = self._slack[:nf]
-        pos = d > 1e-12
-        c0 = float(np.max(viol[pos] / d[pos])) if np.any(pos) else 0.0
-        self.outside = bool(np.any(~pos & (viol > 1e-12)) or c0 > 1.0 + 1e-9)
-        l[r + self._n_c_rows] = 0.0 if self.outside else min(max(c0, 0.0), 1.0)
-        self.qp.update(g=g, l=l, u=u)
+        u[r : r + self._n_y_rows] = self._rhs - self._Fb @ (p.Ay_theta @ th)
+        self.qp.update(g=g, u=u)
         sol = self.qp.solve()
         self.last = sol
         if sol.x is None:
             return None, sol
-        sol.extras["beta"] = sol.x[nw:].copy()
+        sol.extras["beta_N"] = float(sol.x[nw])
         uf, _ = p.predict(th, sol.x[:nw])
         return uf, sol

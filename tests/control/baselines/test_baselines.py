@@ -136,15 +136,14 @@ def test_model_mpc_point_robot_reaches_reference() -> None:
 def test_contraction_qp_keeps_predictions_in_set() -> None:
     pred = predictor_from_state_space(np.eye(2), 0.1 * np.eye(2), np.eye(2), 8)
     box = Polytope.from_bounds([0.0, 0.0], [1.0, 0.5])
-    qp = ContractionQP(pred, DIAMOND, n_faces=4)
+    qp = ContractionQP(pred, DIAMOND, n_faces=4, Q=np.eye(2), R=0.01 * np.eye(2))
     y_r = np.array([0.9, 0.4])
     qp.set_active(box, y_r)
     y = np.array([0.1, 0.1])
     for _ in range(60):
         uf, sol = qp.solve(y, y)
         assert uf is not None and sol.found
-        beta = sol.extras["beta"]
-        assert np.all(np.diff(beta) <= 1e-7) and beta[0] <= 1 + 1e-7 and beta[-1] >= -1e-7
+        assert -1e-7 <= sol.extras["beta_N"] <= 1 + 1e-7
         traj = y + 0.1 * np.cumsum(uf, axis=0)
         assert np.all(box.contains(traj, tol=1e-6))
         y = y + 0.1 * uf[0]
