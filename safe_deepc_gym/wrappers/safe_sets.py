@@ -23,6 +23,8 @@ boxes, the workspace's ``A`` for homotheties), so that a set switch only changes
 
 from __future__ import annotations
 
+import math
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -67,22 +69,36 @@ class BoxSetGrower:
         self.ohi = np.array([o.bounds[1] for o in obs], dtype=np.float64).reshape(-1, self.dim)
         self.d = float(scene.d_min) + float(margin)
         self.F = np.vstack([np.eye(self.dim), -np.eye(self.dim)])
+        self._wl, self._wh = self.ws_lo.tolist(), self.ws_hi.tolist()
+        self._obs = [(a.tolist(), b.tolist()) for a, b in zip(self.olo, self.ohi, strict=True)]
 
-    def is_safe(self, lo: FloatArray, hi: FloatArray) -> bool:
+    def is_safe(self, lo: Sequence[float], hi: Sequence[float]) -> bool:
         """Whether the box ``[lo, hi]`` is in the (shrunk) workspace and ``d`` from obstacles."""
-        if np.any(lo < self.ws_lo - 1e-12) or np.any(hi > self.ws_hi + 1e-12):
-            return False
-        if not self.olo.shape[0]:
-            return True
-        gap = np.maximum(np.maximum(self.olo - hi, lo - self.ohi), 0.0)
-        return bool(np.min(np.einsum("ij,ij->i", gap, gap)) >= self.d * self.d - 1e-12)
+        n = self.dim
+        wl, wh = self._wl, self._wh
+        for k in range(n):
+            if lo[k] < wl[k] - 1e-12 or hi[k] > wh[k] + 1e-12:
+                return False
+        d2 = self.d * self.d - 1e-12
+        for ol, oh in self._obs:
+            g2 = 0.0
+            for k in range(n):
+                gk = ol[k] - hi[k]
+                gk2 = lo[k] - oh[k]
+                if gk2 > gk:
+                    gk = gk2
+                if gk > 0.0:
+                    g2 += gk * gk
+            if g2 < d2:
+                return False
+        return True
 
-    def face_order(self, direction: FloatArray | None) -> list[tuple[int, int]]:
+    def face_order(self, direction: Sequence[float] | None) -> list[tuple[int, int]]:
         """Faces ``(axis, side)``: those facing ``direction`` first (largest component first)."""
         n = self.dim
-        v = np.zeros(n) if direction is None else np.asarray(direction, dtype=np.float64)
-        axes = list(np.argsort(-np.abs(v), kind="stable"))
-        fwd = [(int(k), 1 if v[k] >= 0 else -1) for k in axes]
+        v = [0.0] * n if direction is None else [float(x) for x in direction]
+        axes = sorted(range(n), key=lambda k: -abs(v[k]))
+        fwd = [(k, 1 if v[k] >= 0 else -1) for k in axes]
         return fwd + [(k, -s) for k, s in fwd]
 
     def grow(self, points: ArrayLike, direction: ArrayLike | None = None) -> FloatArray | None:
@@ -102,32 +118,39 @@ class BoxSetGrower:
             is not safe (then keep the current set).
         """
         P = np.asarray(points, dtype=np.float64).reshape(-1, self.dim)
-        lo, hi = P.min(axis=0), P.max(axis=0)
+        lo = P.min(axis=0).tolist()
+        hi = P.max(axis=0).tolist()
         if not self.is_safe(lo, hi):
             return None
+        n = self.dim
         d2 = self.d * self.d
-        olo, ohi = self.olo, self.ohi
-        dvec = None if direction is None else np.asarray(direction, dtype=np.float64).ravel()
-        for k, side in self.face_order(dvec):
-            lim = self.ws_hi[k] if side > 0 else -self.ws_lo[k]
-            if olo.shape[0]:
-                gap = np.maximum(np.maximum(olo - hi, lo - ohi), 0.0)
-                gap[:, k] = 0.0
-                r2 = np.einsum("ij,ij->i", gap, gap)
-                s = np.sqrt(np.maximum(d2 - r2, 0.0))
+        dirs = None if direction is None else np.asarray(direction, dtype=np.float64).tolist()
+        for k, side in self.face_order(dirs):
+            lim = self._wh[k] if side > 0 else self._wl[k]
+            for ol, oh in self._obs:
+                r2 = 0.0
+                for j in range(n):
+                    if j == k:
+                        continue
+                    gj = ol[j] - hi[j]
+                    gj2 = lo[j] - oh[j]
+                    if gj2 > gj:
+                        gj = gj2
+                    if gj > 0.0:
+                        r2 += gj * gj
+                if r2 >= d2:
+                    continue
+                s = math.sqrt(d2 - r2)
                 if side > 0:
-                    block = (r2 < d2) & (olo[:, k] >= hi[k] - 1e-12)
-                    if np.any(block):
-                        lim = min(lim, float(np.min(olo[block, k] - s[block])))
-                else:
-                    block = (r2 < d2) & (ohi[:, k] <= lo[k] + 1e-12)
-                    if np.any(block):
-                        lim = min(lim, float(np.min(-(ohi[block, k] + s[block]))))
+                    if ol[k] >= hi[k] - 1e-12 and ol[k] - s < lim:
+                        lim = ol[k] - s
+                elif oh[k] <= lo[k] + 1e-12 and oh[k] + s > lim:
+                    lim = oh[k] + s
             if side > 0:
                 hi[k] = max(hi[k], lim)
             else:
-                lo[k] = min(lo[k], -lim)
-        return np.concatenate([hi, -lo])
+                lo[k] = min(lo[k], lim)
+        return np.array(hi + [-x for x in lo])
 
 
 class HomothetySetGrower:

@@ -55,6 +55,7 @@ u_proposed||_2`` from the reward so that the agent learns to propose safe action
 
 from __future__ import annotations
 
+import math
 import time
 from typing import Any, SupportsFloat
 
@@ -104,6 +105,19 @@ def select_rank(singular_values: ArrayLike, min_rank: int, min_gap: float = 10.0
     return min_rank + j if ratios[j] >= min_gap else n
 
 
+def _pinv_null(E: FloatArray, scale: float, rtol: float = 1e-9) -> tuple[FloatArray, FloatArray]:
+    """Pseudo-inverse and null-space basis of ``E`` with an absolute threshold ``rtol * scale``.
+
+    Rows that vanish up to round-off (equalities already implied by the model, e.g. constant
+    outputs under the stop input of a velocity-input robot) must not count as constraints.
+    """
+    U, s, Vt = np.linalg.svd(E, full_matrices=True)
+    tol = rtol * max(scale, float(s[0]) if s.size else 0.0, 1e-300)
+    r = int(np.sum(s > tol))
+    pinv = Vt[:r].T @ (U[:, :r].T / s[:r, None])
+    return pinv, Vt[r:].T
+
+
 def _ab(poly: Any, name: str) -> tuple[FloatArray, FloatArray]:
     try:
         return (np.asarray(poly.A, dtype=np.float64), np.asarray(poly.b, dtype=np.float64).ravel())
@@ -144,8 +158,6 @@ class SafetyFilter(gym.Wrapper[Any, Any, Any, Any]):
         rank), an int ``n_x`` (rank ``n_u (T_ini + N) + n_x``), or None (numerical rank).
     u_reg : float
         Weight ``w_u`` of the future inputs' deviation from the stop input (uniqueness).
-    lambda_g : float
-        Weight of ``||g||^2`` (0: exact behavioural model on the chosen rank).
     correction_penalty : float
         Reward penalty per m/s of correction (0: off).
     enabled : bool
@@ -177,7 +189,6 @@ class SafetyFilter(gym.Wrapper[Any, Any, Any, Any]):
         stop_input: ArrayLike | None = None,
         model_order: str | int | None = "auto",
         u_reg: float = 1e-4,
-        lambda_g: float = 0.0,
         correction_penalty: float = 0.0,
         enabled: bool = True,
         data_seed: int = 0,
@@ -226,11 +237,15 @@ class SafetyFilter(gym.Wrapper[Any, Any, Any, Any]):
             raise SafetyFilterError(
                 f"stop_input {self.stop_input.tolist()} is not in U: pass an input in U"
             )
+        self._fu_slack = self._fu - self._Fu @ self.stop_input
+        if np.any(self._fu_slack <= 0):
+            raise SafetyFilterError(
+                f"stop_input {self.stop_input.tolist()} must lie in the interior of U"
+            )
         self.model_order = model_order
         self.u_reg = float(u_reg)
-        self.lambda_g = float(lambda_g)
-        if self.u_reg < 0 or self.lambda_g < 0:
-            raise SafetyFilterError(f"u_reg and lambda_g must be >= 0, got {u_reg}, {lambda_g}")
+        if not np.isfinite(self.u_reg) or self.u_reg <= 0:
+            raise SafetyFilterError(f"u_reg must be finite and > 0, got {u_reg}")
         self.correction_penalty = float(correction_penalty)
         if not np.isfinite(self.correction_penalty) or self.correction_penalty < 0:
             raise SafetyFilterError(
@@ -239,6 +254,7 @@ class SafetyFilter(gym.Wrapper[Any, Any, Any, Any]):
         self.filter_enabled = bool(enabled)
         self.pass_tol = float(pass_tol)
         self.primal_tol = float(primal_tol)
+        self._cert_tol = 1e-9  # absolute slack of the certificate (far below margin)
         self.solver_options = dict(solver_options or {})
         self.check_data = bool(check_data)
         self.data_seed = int(data_seed)
@@ -251,7 +267,7 @@ class SafetyFilter(gym.Wrapper[Any, Any, Any, Any]):
         self.data = data
         self.n_y = data.n_y
         self.stats: dict[str, int] = {k: 0 for k in (
-            "steps", "interventions", "solved", "qp_failures", "fallback_shifted",
+            "steps", "interventions", "certified", "solved", "qp_failures", "fallback_shifted",
             "fallback_stop", "set_switches", "set_switch_rejected")}
         self.episode_stats: dict[str, float] = {}
         self._build()
@@ -259,6 +275,7 @@ class SafetyFilter(gym.Wrapper[Any, Any, Any, Any]):
 
     # ------------------------------------------------------------------ model and QP
     def _build(self) -> None:
+        """Behavioural model, input-space reparametrisation, fast certificate and the QP."""
         t0 = time.perf_counter()
         model = BehavioralModel(self.data, self.T_ini, self.N, check=self.check_data)
         L = self.T_ini + self.N
@@ -274,45 +291,117 @@ class SafetyFilter(gym.Wrapper[Any, Any, Any, Any]):
                                         rank_rtol=rtol)
         self.model = model
         aff: AffineDeePC = model.parametrize(
-            robust=False, lambda_g=self.lambda_g, output_components=self.output_indices)
+            robust=False, lambda_g=0.0, output_components=self.output_indices)
         self.aff = aff
-        N, nu, Ti, nt = self.N, self.n_u, self.T_ini, self.n_terminal
+        N, nu, nt = self.N, self.n_u, self.n_terminal
         npos = len(self.output_indices)
-        no = aff.n_omega
-        Au, Aut, Ay, Ayt = aff.Au_omega, aff.Au_theta, aff.Ay_omega, aff.Ay_theta
-        A0, A0t, Ar, Art = Au[:nu], Aut[:nu], Au[nu:], Aut[nu:]
-        H = 2.0 * (A0.T @ A0 + self.u_reg * (Ar.T @ Ar) + aff.H_omega) + 1e-10 * np.eye(no)
-        self._G_theta = 2.0 * (A0.T @ A0t + self.u_reg * (Ar.T @ Art) + aff.H_theta)
-        self._G_prop = -2.0 * A0.T
-        self._g_const = -2.0 * self.u_reg * (Ar.T @ np.tile(self.stop_input, N - 1))
-        F = self._grower.F
-        nf = F.shape[0]
-        self._F = F
-        Fu_b = np.kron(np.eye(N), self._Fu)
-        F_b = np.kron(np.eye(N), F)
-        rows_t = np.arange((N - nt) * nu, N * nu)
-        D = np.zeros((nt * npos, N * npos))  # y_{k+1} - y_k for the last nt steps
+        if aff.n_omega < nu * N:
+            raise SafetyFilterError(
+                f"the data do not let the N={N} future inputs vary freely (n_omega="
+                f"{aff.n_omega} < n_u N = {nu * N}): collect more exciting data (T_data)"
+            )
+        # future inputs as decision variables: omega = W (u_f - Au_theta theta) (W = inverse, or
+        # the minimum-norm omega when the data leave extra directions), hence the predictor
+        # y = Py_theta theta + Py_u u_f of the behavioural model (exact on LTI data)
+        W = np.linalg.pinv(aff.Au_omega, rcond=1e-10)
+        Py_u = aff.Ay_omega @ W
+        Py_th = aff.Ay_theta - Py_u @ aff.Au_theta
+        nv = nu * (N - nt)  # free inputs u_0 .. u_{N-nt-1}; the last nt are the stop input
+        stop_t = np.tile(self.stop_input, nt)
+        Yv = Py_u[:, :nv]
+        y_c = Py_u[:, nv:] @ stop_t  # y = Py_th theta + Yv v + y_c
+        D = np.zeros((nt * npos, N * npos))  # y_{k+1} - y_k over the last nt steps
         for j in range(nt):
             k = N - nt - 1 + j  # array index of y_{N-nt+j} (y_1 at index 0)
             D[j * npos:(j + 1) * npos, k * npos:(k + 1) * npos] = -np.eye(npos)
             D[j * npos:(j + 1) * npos, (k + 1) * npos:(k + 2) * npos] = np.eye(npos)
-        C = np.vstack([Fu_b @ Au, F_b @ Ay, Au[rows_t], D @ Ay])
-        self._D_theta = np.vstack([Fu_b @ Aut, F_b @ Ayt, Aut[rows_t], D @ Ayt])
-        n_in, n_out = Fu_b.shape[0], F_b.shape[0]
-        n_eq = rows_t.size + D.shape[0]
-        self._rows_out = slice(n_in, n_in + n_out)
-        self._ub_const = np.concatenate([
-            np.tile(self._fu, N), np.full(n_out, INF),
-            np.tile(self.stop_input, nt), np.zeros(D.shape[0])])
-        self._lb_const = np.concatenate([
-            np.full(n_in + n_out, -INF), np.tile(self.stop_input, nt), np.zeros(D.shape[0])])
-        self._eq_rows = slice(n_in + n_out, n_in + n_out + n_eq)
-        self._nf = nf
-        self._H = H
-        self._C = C
-        opts = {"eps_abs": 1e-8, "max_iter": 500, **self.solver_options}
-        self._qp = PersistentDenseQP(H, C, self._lb_const, self._ub_const, None, **opts)
+        Ep, Zt = _pinv_null(D @ Yv, scale=float(np.abs(Yv).max()))
+        # v = K_th theta + k_c + Zt xi satisfies the terminal equalities
+        K_th = -Ep @ (D @ Py_th)
+        k_c = -Ep @ (D @ y_c)
+        # --- QP in xi
+        Z0, Zr = Zt[:nu], Zt[nu:]
+        w = self.u_reg
+        nx = Zt.shape[1]
+        H = 2.0 * (Z0.T @ Z0 + w * (Zr.T @ Zr)) + 1e-10 * np.eye(nx)
+        stop_r = np.tile(self.stop_input, N - nt - 1)
+        self._G_theta = 2.0 * (Z0.T @ K_th[:nu] + w * Zr.T @ K_th[nu:])
+        self._G_prop = -2.0 * Z0.T
+        self._g_const = 2.0 * (Z0.T @ k_c[:nu] + w * Zr.T @ (k_c[nu:] - stop_r))
+        F = self._grower.F
+        Fu_v = np.kron(np.eye(N - nt), self._Fu)
+        F_b = np.kron(np.eye(N), F)
+        Yth_full = Py_th + Yv @ K_th
+        yc_full = Yv @ k_c + y_c
+        C = np.vstack([Fu_v @ Zt, F_b @ Yv @ Zt])
+        self._D_theta = np.vstack([Fu_v @ K_th, F_b @ Yth_full])
+        n_in = Fu_v.shape[0]
+        self._rows_out = slice(n_in, n_in + F_b.shape[0])
+        self._ub_const = np.concatenate([np.tile(self._fu, N - nt) - Fu_v @ k_c,
+                                         np.full(F_b.shape[0], INF)])
+        self._ub_out_const = -(F_b @ yc_full)
+        self._lb_const = np.full(C.shape[0], -INF)
+        # recovery of the plan from xi
+        self._K_th, self._k_c, self._Zt = K_th, k_c, Zt
+        self._Yth_full, self._yc_full, self._Yv = Yth_full, yc_full, Yv
+        self._stop_t = stop_t
+        # --- fast certificate: u_0 = u_p, then the braking continuation (closed form)
+        self._build_certificate(Py_th, Yv, y_c, D, F_b, Fu_v, npos)
+        self._F = F
+        self._H, self._C = H, C
+        self._new_qp()
         self.build_time = time.perf_counter() - t0
+
+    def _build_certificate(self, Py_th: FloatArray, Yv: FloatArray, y_c: FloatArray,
+                           D: FloatArray, F_b: FloatArray, Fu_v: FloatArray, npos: int) -> None:
+        """Affine map ``z = [theta; u_p] -> constraint values`` of the braking candidate.
+
+        The candidate keeps ``u_0 = u_p`` and chooses ``u_1..`` to stay as close as possible to
+        ``y_1`` (``sum_k ||y_k - y_1||^2 + 1e-3 ||u||^2``) under the terminal equalities. If it
+        satisfies every constraint, the proposal is certified without the QP.
+        """
+        N, nu = self.N, self.n_u
+        n_th = Py_th.shape[1]
+        nv = Yv.shape[1]
+        Yv0, Yvr = Yv[:, :nu], Yv[:, nu:]
+        # z-affine parts (z = [theta; u_p]): y = Yz z + Yvr v_rest + y_c
+        Yz = np.hstack([Py_th, Yv0])
+        Er = D @ Yvr
+        Ez = -(D @ Yz)
+        ec = -(D @ y_c)
+        Erp, Zr = _pinv_null(Er, scale=float(np.abs(Yv).max()))
+        Dl = np.zeros(((N - 1) * npos, N * npos))  # y_k - y_1, k = 2..N
+        for k in range(1, N):
+            Dl[(k - 1) * npos:k * npos, :npos] = -np.eye(npos)
+            Dl[(k - 1) * npos:k * npos, k * npos:(k + 1) * npos] = np.eye(npos)
+        eps = 1e-3
+        # residual r = Qr v_rest + Qz z + qc and the penalty sqrt(eps) v_rest
+        Qr = np.vstack([Dl @ Yvr, np.sqrt(eps) * np.eye(nv - nu)])
+        Qz = np.vstack([Dl @ Yz, np.zeros((nv - nu, n_th + nu))])
+        qc = np.concatenate([Dl @ y_c, np.zeros(nv - nu)])
+        A = Qr @ Zr
+        Bz = Qr @ Erp @ Ez + Qz
+        bc = Qr @ Erp @ ec + qc
+        Minv = np.linalg.solve(A.T @ A + 1e-12 * np.eye(A.shape[1]), A.T)
+        Rz = Erp @ Ez - Zr @ (Minv @ Bz)
+        rc = Erp @ ec - Zr @ (Minv @ bc)
+        Vz = np.vstack([np.hstack([np.zeros((nu, n_th)), np.eye(nu)]), Rz])  # v = Vz z + vc
+        vc = np.concatenate([np.zeros(nu), rc])
+        Yfz = Yz + Yvr @ Rz
+        yfc = y_c + Yvr @ rc
+        self._cert_z = np.vstack([Fu_v @ Vz, F_b @ Yfz])
+        self._cert_c = np.concatenate([Fu_v @ vc - np.tile(self._fu, N - self.n_terminal),
+                                       F_b @ yfc])
+        self._cert_rows_out = slice(Fu_v.shape[0], Fu_v.shape[0] + F_b.shape[0])
+        self._cert_eq = (D @ Yfz, D @ yfc)
+        self._cert_v = (Vz, vc)
+        self._cert_y = (Yfz, yfc)
+        self._z = np.zeros(n_th + nu)
+
+    def _new_qp(self) -> None:
+        opts = {"eps_abs": 1e-9, "max_iter": 200, **self.solver_options}
+        self._qp = PersistentDenseQP(self._H, self._C, self._lb_const, self._ub_const, None,
+                                     **opts)
 
     # ------------------------------------------------------------------ history
     def _reset_history(self, y: FloatArray | None) -> None:
@@ -418,8 +507,10 @@ class SafetyFilter(gym.Wrapper[Any, Any, Any, Any]):
                    "active_set": self._set_id, "safe_set_h": None}
             rec["filter_time"] = time.perf_counter() - t0
             return u_p, rec
-        applied, status, solve_time, fallback = self._project(u_p)
-        corr = float(np.linalg.norm(applied - u_p))
+        u_in = self._into_input_set(u_p)
+        applied, status, solve_time, fallback = self._project(u_in)
+        du = applied - u_in
+        corr = math.sqrt(float(du @ du))
         intervened = bool(fallback is not None or corr > 0.0)
         ft = time.perf_counter() - t0
         st, es = self.stats, self.episode_stats
@@ -436,15 +527,57 @@ class SafetyFilter(gym.Wrapper[Any, Any, Any, Any]):
                "safe_set_h": None if self._h is None else self._h.copy()}
         return applied, rec
 
+    def _into_input_set(self, u: FloatArray) -> FloatArray:
+        """Scale ``u`` radially towards the stop input onto ``U`` if it lies outside.
+
+        This is how the envs map actions into ``U``; the identity inside ``U``.
+        """
+        d = u - self.stop_input
+        a = self._Fu @ d
+        slack = self._fu_slack
+        ratio = float(np.max(a / slack))
+        if ratio <= 1.0:
+            return u
+        return self.stop_input + d / ratio
+
+    def _certify(self, u_p: FloatArray, h: FloatArray) -> bool:
+        """Whether the braking candidate starting with ``u_p`` satisfies every constraint."""
+        z = self._z
+        nth = self._theta.size
+        z[:nth] = self._theta
+        z[nth:] = u_p
+        val = self._cert_z @ z + self._cert_c
+        vo = val[self._cert_rows_out].reshape(self.N, -1)
+        vo -= h
+        return bool(val.max() <= self._cert_tol)
+
+    def _cert_plan(self, u_p: FloatArray) -> tuple[FloatArray, FloatArray]:
+        z = self._z
+        Vz, vc = self._cert_v
+        Yz, yc = self._cert_y
+        v = Vz @ z + vc
+        u = np.concatenate([v, self._stop_t]).reshape(self.N, self.n_u)
+        y = (Yz @ z + yc).reshape(self.N, -1)
+        return u, y
+
     def _solve(self, u_p: FloatArray, h: FloatArray) -> QPSolution:
         th = self._theta
         off = self._D_theta @ th
         ub = self._ub_const - off
-        ub[self._rows_out] = np.tile(h, self.N) - off[self._rows_out]
-        lb = self._lb_const - off
+        uo = ub[self._rows_out]
+        np.subtract(self._ub_out_const, off[self._rows_out], out=uo)
+        uo.reshape(self.N, -1)[:] += h
+        ub[self._rows_out] = uo
         g = self._G_theta @ th + self._G_prop @ u_p + self._g_const
-        self._qp.update(g=g, l=lb, u=ub)
+        self._qp.update(g=g, u=ub)
         return self._qp.solve()
+
+    def _qp_plan(self, xi: FloatArray) -> tuple[FloatArray, FloatArray]:
+        th = self._theta
+        v = self._K_th @ th + self._k_c + self._Zt @ xi
+        u = np.concatenate([v, self._stop_t]).reshape(self.N, self.n_u)
+        y = (self._Yth_full @ th + self._yc_full + self._Yv @ (self._Zt @ xi)).reshape(self.N, -1)
+        return u, y
 
     def _accept(self, sol: QPSolution) -> bool:
         return bool(sol.x is not None and sol.found and sol.primal_residual <= self.primal_tol)
@@ -454,8 +587,17 @@ class SafetyFilter(gym.Wrapper[Any, Any, Any, Any]):
             return p[None]
         return np.vstack([p[None], self._plan_y[max(self._age - 1, 0):]])
 
+    def _switch(self, h: FloatArray) -> None:
+        self._h, self._set_id = h, self._set_id + 1
+        self.stats["set_switches"] += 1
+
     def _project(self, u_p: FloatArray) -> tuple[FloatArray, str, float, str | None]:
-        """The math: choose the set, solve the filter QP, apply the fallback chain.
+        """The math: certify the proposal or solve the filter QP; set choice; fallback chain.
+
+        Order: (1) closed-form certificate of the proposal in the active set; (2) the same in a
+        set grown around the current point and the remaining certified trajectory (switch if it
+        certifies); (3) the QP in the active set and, if it changes the proposal, in the grown
+        set (kept only if solved with a correction that is not larger); (4) fallback chain.
 
         Returns
         -------
@@ -463,48 +605,52 @@ class SafetyFilter(gym.Wrapper[Any, Any, Any, Any]):
         """
         assert self._y is not None
         p = self._y[list(self.output_indices)]
-        solve_time = 0.0
-        sol: QPSolution | None = None
-        ok = False
-        corr = np.inf
         if self._h is None:
             h0 = self._grower.grow(p, u_p)
             if h0 is not None:
-                self._h, self._set_id = h0, self._set_id + 1
-        if self._h is not None:
-            sol = self._solve(u_p, self._h)
+                self._switch(h0)
+        if self._h is not None and self._certify(u_p, self._h):
+            self._plan_u, self._plan_y = self._cert_plan(u_p)
+            self._age = 1
+            self.stats["certified"] += 1
+            return u_p.copy(), "certified", 0.0, None
+        h_new = self._grower.grow(self._tail(p), u_p)
+        if h_new is not None and (self._h is None or float(np.max(np.abs(h_new - self._h)))
+                                  > 1e-9):
+            if self._certify(u_p, h_new):
+                self._switch(h_new)
+                self._plan_u, self._plan_y = self._cert_plan(u_p)
+                self._age = 1
+                self.stats["certified"] += 1
+                return u_p.copy(), "certified", 0.0, None
+        else:
+            h_new = None
+        solve_time = 0.0
+        best: tuple[float, FloatArray, FloatArray, FloatArray | None] | None = None
+        status = "no_safe_set"
+        for h in (self._h, h_new):
+            if h is None:
+                continue
+            sol = self._solve(u_p, h)
             solve_time += sol.solve_time
-            ok = self._accept(sol)
-            if ok:
-                assert sol.x is not None
-                u0 = self.aff.Au_theta[: self.n_u] @ self._theta + self.aff.Au_omega[
-                    : self.n_u] @ sol.x
-                corr = float(np.linalg.norm(u0 - u_p))
-        if not ok or corr > self.pass_tol:
-            h_new = self._grower.grow(self._tail(p), u_p)
-            if h_new is not None and (self._h is None or not np.allclose(h_new, self._h,
-                                                                         atol=1e-9)):
-                sol2 = self._solve(u_p, h_new)
-                solve_time += sol2.solve_time
-                if self._accept(sol2):
-                    assert sol2.x is not None
-                    u02 = self.aff.Au_theta[: self.n_u] @ self._theta + self.aff.Au_omega[
-                        : self.n_u] @ sol2.x
-                    c2 = float(np.linalg.norm(u02 - u_p))
-                    if not ok or c2 <= corr:
-                        sol, ok, corr = sol2, True, c2
-                        self._h, self._set_id = h_new, self._set_id + 1
-                        self.stats["set_switches"] += 1
-                    else:
-                        self.stats["set_switch_rejected"] += 1
-                else:
+            if h is self._h or best is None:
+                status = sol.status
+            if not self._accept(sol):
+                if h is h_new:
                     self.stats["set_switch_rejected"] += 1
-                    if sol is None:
-                        sol = sol2
-        status = "no_safe_set" if sol is None else sol.status
-        if ok:
-            assert sol is not None and sol.x is not None
-            useq, yseq = self.aff.predict(self._theta, sol.x)
+                continue
+            assert sol.x is not None
+            useq, yseq = self._qp_plan(sol.x)
+            corr = float(np.linalg.norm(useq[0] - u_p))
+            if best is None or corr < best[0] - 1e-12:
+                best = (corr, useq, yseq, None if h is self._h else h)
+                status = sol.status
+            elif h is h_new:
+                self.stats["set_switch_rejected"] += 1
+        if best is not None:
+            corr, useq, yseq, h_sw = best
+            if h_sw is not None:
+                self._switch(h_sw)
             self._plan_u, self._plan_y, self._age = useq, yseq, 1
             self.stats["solved"] += 1
             if corr <= self.pass_tol:
@@ -540,9 +686,7 @@ class SafetyFilter(gym.Wrapper[Any, Any, Any, Any]):
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.__dict__.update(state)
-        opts = {"eps_abs": 1e-8, "max_iter": 500, **self.solver_options}
-        self._qp = PersistentDenseQP(self._H, self._C, self._lb_const, self._ub_const, None,
-                                     **opts)
+        self._new_qp()
 
 
 def wrap_filter(**kwargs: Any) -> Any:
