@@ -381,10 +381,23 @@ def distance_qp(
     qp.settings.verbose = False
     qp.init(P, np.zeros(2 * n), None, None, G, np.full(G.shape[0], -1e20), u)
     qp.solve()
-    if qp.results.info.status != proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED:
-        raise PlanningError(f"distance QP not solved (status {qp.results.info.status})")
-    z = np.array(qp.results.x)
-    mult = np.array(qp.results.z)
+    if qp.results.info.status == proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED:
+        z = np.array(qp.results.x)
+        mult = np.array(qp.results.z)
+    else:
+        # proxsuite occasionally reports false infeasibility on these tiny QPs: retry with Clarabel
+        import qpsolvers
+        from scipy import sparse
+
+        prob = qpsolvers.Problem(sparse.csc_matrix(P), np.zeros(2 * n), sparse.csc_matrix(G), u)
+        sol = qpsolvers.solve_problem(prob, solver="clarabel")
+        if not sol.found:
+            raise PlanningError(
+                f"distance QP not solved (proxsuite status {qp.results.info.status}, clarabel "
+                "failed too)"
+            )
+        z = np.asarray(sol.x, dtype=float)
+        mult = np.asarray(sol.z, dtype=float)
     yv, xv = z[:n], z[n:]
     return float(np.linalg.norm(yv - xv)), yv, xv, mult[: F.shape[0]], mult[F.shape[0] :]
 
