@@ -27,7 +27,7 @@ FloatArray = NDArray[np.float64]
 
 
 def polytope_edges(P: Polytope, V: FloatArray) -> NDArray[np.int64]:
-    """Vertex index pairs of the edges of ``P`` (``V`` its vertices, 2-D ccw as from ``vertices``)."""
+    """Vertex index pairs of the edges of ``P`` (``V``: its vertices, ccw in 2-D)."""
     k = V.shape[0]
     if P.dim == 2:
         i = np.arange(k)
@@ -128,7 +128,9 @@ def seg_seg(
     gen = denom > 1e-12 * a * e
     s = np.where(gen, np.clip((b * f - c * e) / np.where(gen, denom, 1.0), 0.0, 1.0), 0.0)
     t = (b * s + f) / e_s
-    s = np.where(t < 0.0, np.clip(-c / a_s, 0.0, 1.0), np.where(t > 1.0, np.clip((b - c) / a_s, 0.0, 1.0), s))
+    s = np.where(
+        t < 0.0, np.clip(-c / a_s, 0.0, 1.0), np.where(t > 1.0, np.clip((b - c) / a_s, 0.0, 1.0), s)
+    )
     t = np.clip(t, 0.0, 1.0)
     # degenerate segments (points)
     s = np.where(a_ok, s, 0.0)
@@ -161,7 +163,7 @@ def poly_dist(
     PE1: FloatArray,
     PA: FloatArray,
     Pb: FloatArray,
-    O: PolyArrays,
+    ob: PolyArrays,
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Exact distance of *disjoint* polytopes ``P_j`` and ``O_j`` (one pair per obstacle ``j``).
 
@@ -187,7 +189,7 @@ def poly_dist(
     m, _, n = PV.shape
     tol = 1e-9 * max(1.0, float(np.max(np.abs(PV))) if PV.size else 1.0)
     c1, c2, d2 = seg_seg(
-        PE0[:, :, None, :], PE1[:, :, None, :], O.E0[:, None, :, :], O.E1[:, None, :, :]
+        PE0[:, :, None, :], PE1[:, :, None, :], ob.E0[:, None, :, :], ob.E1[:, None, :, :]
     )
     d2 = d2.reshape(m, -1)
     c1 = c1.reshape(m, -1, n)
@@ -197,13 +199,13 @@ def poly_dist(
     cands_d = [d2]
     if n >= 3:
         # vertices of P onto facets of O
-        X, proj, dd = _facet_projection(PV, O.A, O.b, tol)
+        X, proj, dd = _facet_projection(PV, ob.A, ob.b, tol)
         kx, kf = dd.shape[1], dd.shape[2]
         cands_p.append(np.broadcast_to(X[:, :, None, :], (m, kx, kf, n)).reshape(m, -1, n))
         cands_q.append(proj.reshape(m, -1, n))
         cands_d.append(dd.reshape(m, -1))
         # vertices of O onto facets of P
-        X, proj, dd = _facet_projection(O.V, PA, Pb, tol)
+        X, proj, dd = _facet_projection(ob.V, PA, Pb, tol)
         kx, kf = dd.shape[1], dd.shape[2]
         cands_q.append(np.broadcast_to(X[:, :, None, :], (m, kx, kf, n)).reshape(m, -1, n))
         cands_p.append(proj.reshape(m, -1, n))
@@ -216,27 +218,27 @@ def poly_dist(
     return np.sqrt(D[rows, idx]), p, q
 
 
-def segment_dist(P0: FloatArray, P1: FloatArray, O: PolyArrays) -> FloatArray:
+def segment_dist(P0: FloatArray, P1: FloatArray, ob: PolyArrays) -> FloatArray:
     """Exact distance of each segment ``[P0_k, P1_k]`` (``(k, n)``) to each obstacle: ``(k, m)``."""
     k, n = P0.shape
-    if O.m == 0:
+    if ob.m == 0:
         return np.full((k, 0), np.inf)
     # edge-edge
     _, _, d2 = seg_seg(
-        P0[:, None, None, :], P1[:, None, None, :], O.E0[None, :, :, :], O.E1[None, :, :, :]
+        P0[:, None, None, :], P1[:, None, None, :], ob.E0[None, :, :, :], ob.E1[None, :, :, :]
     )
     best = d2.min(axis=-1)  # (k, m)
     if n >= 3:
-        tol = 1e-9 * max(1.0, float(np.max(np.abs(O.V))))
+        tol = 1e-9 * max(1.0, float(np.max(np.abs(ob.V))))
         for X in (P0, P1):
-            Xb = np.broadcast_to(X[None, :, :], (O.m, k, n))
-            _, _, dd = _facet_projection(Xb, O.A, O.b, tol)  # (m, k, kf)
+            Xb = np.broadcast_to(X[None, :, :], (ob.m, k, n))
+            _, _, dd = _facet_projection(Xb, ob.A, ob.b, tol)  # (m, k, kf)
             best = np.minimum(best, dd.min(axis=-1).T)
     dist = np.sqrt(best)
     # intersection test by clipping the segment against each polytope
     d = P1 - P0
-    num = O.b[None, :, :] - np.einsum("kn,mfn->kmf", P0, O.A)  # b - a.p
-    den = np.einsum("kn,mfn->kmf", d, O.A)  # a.d
+    num = ob.b[None, :, :] - np.einsum("kn,mfn->kmf", P0, ob.A)  # b - a.p
+    den = np.einsum("kn,mfn->kmf", d, ob.A)  # a.d
     with np.errstate(divide="ignore", invalid="ignore"):
         ratio = num / den
     t_lo = np.max(np.where(den < 0, ratio, -np.inf), axis=-1)
@@ -248,9 +250,9 @@ def segment_dist(P0: FloatArray, P1: FloatArray, O: PolyArrays) -> FloatArray:
     return np.where(hit, 0.0, dist)
 
 
-def point_dist(X: FloatArray, O: PolyArrays) -> FloatArray:
+def point_dist(X: FloatArray, ob: PolyArrays) -> FloatArray:
     """Exact distance of points ``X (k, n)`` to each obstacle: ``(k, m)`` (0 inside)."""
-    return segment_dist(X, X, O)
+    return segment_dist(X, X, ob)
 
 
 def box_dist(lo1: FloatArray, hi1: FloatArray, lo2: FloatArray, hi2: FloatArray) -> FloatArray:
@@ -260,7 +262,9 @@ def box_dist(lo1: FloatArray, hi1: FloatArray, lo2: FloatArray, hi2: FloatArray)
 
 
 def segment_box_dist(P0: FloatArray, P1: FloatArray, lo: FloatArray, hi: FloatArray) -> FloatArray:
-    """Exact distance of segments ``[P0_k, P1_k]`` (``(k, n)``) to boxes ``[lo_j, hi_j]``: ``(k, m)``.
+    """Exact distance of segments ``[P0_k, P1_k]`` (``(k, n)``) to boxes ``[lo_j, hi_j]``.
+
+    Returns a ``(k, m)`` array.
 
     ``t -> dist^2(P0 + t (P1 - P0), box)`` is a convex piecewise quadratic with breakpoints where a
     coordinate crosses a face; on every piece the minimiser is in closed form.

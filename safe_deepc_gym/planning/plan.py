@@ -114,7 +114,7 @@ class SafeSetPlan:
         return len(self.sets)
 
     def active_index(self, y: ArrayLike) -> int:
-        """Index of the active set for output ``y``: ``max{j : y in sets[j]}`` (Sec. 5); -1 if none."""
+        """Index of the active set for ``y``: ``max{j : y in sets[j]}`` (Sec. 5); -1 if none."""
         p = np.asarray(y, dtype=float)
         for j in range(len(self.sets) - 1, -1, -1):
             if self.sets[j].contains(p):
@@ -152,7 +152,12 @@ class SafeSetPlan:
         for i in range(len(sets) - 1):
             A, B = sets[i], sets[i + 1]
             if A.is_box and B.is_box:
-                r = float(np.min(np.minimum(A.bounds[1], B.bounds[1]) - np.maximum(A.bounds[0], B.bounds[0])) / 2)
+                r = float(
+                    np.min(
+                        np.minimum(A.bounds[1], B.bounds[1]) - np.maximum(A.bounds[0], B.bounds[0])
+                    )
+                    / 2
+                )
             else:
                 r = A._intersection_radius(B)
             radii.append(r)
@@ -205,7 +210,9 @@ class SafeSetPlan:
     def from_dict(cls, d: dict[str, Any]) -> SafeSetPlan:
         """Inverse of :meth:`to_dict`."""
         if not isinstance(d, dict) or d.get("format") != "safe_deepc_gym.SafeSetPlan/1":
-            raise PlanningError("not a SafeSetPlan dict (missing format 'safe_deepc_gym.SafeSetPlan/1')")
+            raise PlanningError(
+                "not a SafeSetPlan dict (missing format 'safe_deepc_gym.SafeSetPlan/1')"
+            )
         scene = Scene.from_dict(d["scene"])
         n = scene.dim
         sets = [Polytope.from_dict(s) for s in d["sets"]]
@@ -240,25 +247,28 @@ class SafeSetPlan:
         return cls.from_dict(d)
 
 
-def _set_distance(S: Polytope, O: Polytope) -> float:
+def _set_distance(S: Polytope, ob: Polytope) -> float:
     """:meth:`Polytope.distance_to`, with a Clarabel QP (via qpsolvers) if proxsuite fails."""
     try:
-        return float(S.distance_to(O))
+        return float(S.distance_to(ob))
     except ValueError:
         import qpsolvers
 
         n = S.dim
         D = np.hstack([np.eye(n), -np.eye(n)])
-        G = np.zeros((S.n_constraints + O.n_constraints, 2 * n))
+        G = np.zeros((S.n_constraints + ob.n_constraints, 2 * n))
         G[: S.n_constraints, :n] = S.A
-        G[S.n_constraints :, n:] = O.A
-        h = np.concatenate([S.b, O.b])
-        z = qpsolvers.solve_qp(D.T @ D + 1e-12 * np.eye(2 * n), np.zeros(2 * n), G, h,
-                               solver="clarabel")
+        G[S.n_constraints :, n:] = ob.A
+        h = np.concatenate([S.b, ob.b])
+        z = qpsolvers.solve_qp(
+            D.T @ D + 1e-12 * np.eye(2 * n), np.zeros(2 * n), G, h, solver="clarabel"
+        )
         if z is None:
-            raise PlanningError("verify: the distance QP failed with proxsuite and clarabel") from None
+            raise PlanningError(
+                "verify: the distance QP failed with proxsuite and clarabel"
+            ) from None
         # clarabel's points may violate the constraints by ~1e-9: project them back
-        y, x = S.project(z[:n]), O.project(z[n:])
+        y, x = S.project(z[:n]), ob.project(z[n:])
         return float(np.linalg.norm(y - x))
 
 
@@ -366,7 +376,9 @@ def plan_safe_sets(
         if S.shape[1] != sc.dim or S.shape[0] < 2:
             raise PlanningError(f"samples must be (N+1, {sc.dim}) with N >= 1, got {S.shape}")
         if not np.allclose(S[0], sc.start):
-            raise PlanningError(f"the first sample {S[0].tolist()} must be the start {sc.start.tolist()}")
+            raise PlanningError(
+                f"the first sample {S[0].tolist()} must be the start {sc.start.tolist()}"
+            )
         if not sc.target.contains(S[-1]):
             raise PlanningError(f"the last sample {S[-1].tolist()} must lie in the target")
         c = geom.clearance(S)

@@ -1,6 +1,7 @@
 """A single safe set (Sec. 4.1): the largest homothety ``Ybar(y_s, alpha)`` of the workspace.
 
-Problem (6) asks for ``alpha* = max {alpha in [0, 1] : dist(Ybar(y_s, alpha), O_i) >= d_min for all i}``.
+Problem (6) asks for ``alpha* = max {alpha in [0, 1] : dist(Ybar(y_s, alpha), O_i) >= d_min}``
+(for all obstacles ``i``).
 
 Two solvers are provided:
 
@@ -144,9 +145,7 @@ class SceneGeometry:
             hi = y_s + alpha * (self.ws_hi - y_s)
             return box_dist(lo, hi, self.olo, self.ohi)
         F, h = self.ws.A, alpha * self.ws.b + (1 - alpha) * (self.ws.A @ y_s)
-        return np.array(
-            [distance_qp(F, h, o.A, o.b)[0] for o in self.scene.obstacles], dtype=float
-        )
+        return np.array([distance_qp(F, h, o.A, o.b)[0] for o in self.scene.obstacles], dtype=float)
 
 
 def _check_samples(geom: SceneGeometry, Y: FloatArray) -> None:
@@ -231,8 +230,10 @@ def _alpha_boxes(geom: SceneGeometry, Y: FloatArray) -> tuple[FloatArray, NDArra
     return alpha_pairs[np.arange(k), idx], idx
 
 
-def _sub(O: PolyArrays, idx: NDArray[np.int64]) -> PolyArrays:
-    return PolyArrays(O.V[idx], O.A[idx], O.b[idx], O.E0[idx], O.E1[idx], O.lo[idx], O.hi[idx])
+def _sub(ob: PolyArrays, idx: NDArray[np.int64]) -> PolyArrays:
+    return PolyArrays(
+        ob.V[idx], ob.A[idx], ob.b[idx], ob.E0[idx], ob.E1[idx], ob.lo[idx], ob.hi[idx]
+    )
 
 
 def _sep_roots(
@@ -264,15 +265,15 @@ def _alpha_general(
     crossing. Started from the best of the facet normals of both sets and the direction to the
     closest obstacle point, all sample-obstacle pairs iterate together.
     """
-    O = geom.obs
+    ob = geom.obs
     W = geom.ws_arr
     VW = W.V[0]
     d = geom.d_safe
     k, n = Y.shape
-    m = O.m
+    m = ob.m
     pair_y = np.repeat(Y, m, axis=0)
     pair_o = np.tile(np.arange(m), k)
-    Op = _sub(O, pair_o)
+    Op = _sub(ob, pair_o)
     p = pair_y.shape[0]
     PV = pair_y[:, None, :]
     _, _, q0 = poly_dist(PV, PV, PV, np.zeros((p, 0, n)), np.zeros((p, 0)), Op)
@@ -310,9 +311,7 @@ def _alpha_general(
     return a[np.arange(k), idx], idx
 
 
-def alpha_exact_batch(
-    geom: SceneGeometry, Y: ArrayLike
-) -> tuple[FloatArray, NDArray[np.int64]]:
+def alpha_exact_batch(geom: SceneGeometry, Y: ArrayLike) -> tuple[FloatArray, NDArray[np.int64]]:
     """:func:`alpha_exact` for many centers at once (one vectorised pass over all pairs).
 
     Returns
@@ -369,8 +368,8 @@ def distance_qp(
     import proxsuite
 
     n = F.shape[1]
-    I = np.eye(n)
-    P = np.block([[I, -I], [-I, I]]) + 1e-12 * np.eye(2 * n)
+    eye = np.eye(n)
+    P = np.block([[eye, -eye], [-eye, eye]]) + 1e-12 * np.eye(2 * n)
     G = np.zeros((F.shape[0] + Oa.shape[0], 2 * n))
     G[: F.shape[0], :n] = F
     G[F.shape[0] :, n:] = Oa
@@ -428,7 +427,8 @@ def lemma41_certificate(
     """Explicit Lemma 4.1 multipliers from the distance QP (``lambda = nu/D``, ``mu = eta/D``).
 
     The KKT conditions of the QP give ``F^T nu = x - y`` and ``O^T eta = y - x``; dividing by the
-    distance ``D`` yields ``z = (y - x)/D`` with ``||z|| = 1`` and value ``-o^T mu - h^T lambda = D``.
+    distance ``D`` yields ``z = (y - x)/D`` with ``||z|| = 1`` and value
+    ``-o^T mu - h^T lambda = D``.
     """
     y = np.asarray(y_s, dtype=float)
     F = workspace.A
@@ -448,7 +448,7 @@ def pi_nonempty(
     alpha: float,
     feasibility: Literal["distance", "socp"] = "distance",
 ) -> bool:
-    """Is ``Pi(alpha)`` (the Lemma 4.1 system for all obstacles) non-empty?"""
+    """Return whether ``Pi(alpha)`` (the Lemma 4.1 system, all obstacles) is non-empty."""
     if geom.n_obs == 0:
         return True
     if feasibility == "distance":
@@ -478,9 +478,7 @@ def lemma41_values_socp(geom: SceneGeometry, y_s: FloatArray, alpha: float) -> F
         sizes.append(nv)
         q_parts.append(np.concatenate([h, o.b, np.zeros(n)]))
         I_n = np.eye(n)
-        eq = np.block(
-            [[np.zeros((n, mF)), o.A.T, -I_n], [F.T, np.zeros((n, mO)), I_n]]
-        )  # = 0
+        eq = np.block([[np.zeros((n, mF)), o.A.T, -I_n], [F.T, np.zeros((n, mO)), I_n]])  # = 0
         nn = -np.eye(mF + mO, nv)  # -lambda, -mu <= 0
         soc = np.zeros((n + 1, nv))
         soc[1:, mF + mO :] = -I_n
@@ -509,8 +507,12 @@ def lemma41_values_socp(geom: SceneGeometry, y_s: FloatArray, alpha: float) -> F
     settings.tol_gap_rel = 1e-10
     settings.tol_feas = 1e-10
     solver = clarabel.DefaultSolver(
-        sparse.csc_matrix((total, total)), np.concatenate(q_parts), sparse.csc_matrix(A), b,
-        cones, settings,
+        sparse.csc_matrix((total, total)),
+        np.concatenate(q_parts),
+        sparse.csc_matrix(A),
+        b,
+        cones,
+        settings,
     )
     sol = solver.solve()
     x = np.array(sol.x)

@@ -209,8 +209,12 @@ def _grid_search(
         for off in offsets:
             if tuple(off) < (0,) * len(off):
                 continue  # each undirected edge once
-            sl_a = tuple(slice(max(0, -o), dim - max(0, o)) for o, dim in zip(off, shape, strict=True))
-            sl_b = tuple(slice(max(0, o), dim - max(0, -o)) for o, dim in zip(off, shape, strict=True))
+            sl_a = tuple(
+                slice(max(0, -o), dim - max(0, o)) for o, dim in zip(off, shape, strict=True)
+            )
+            sl_b = tuple(
+                slice(max(0, o), dim - max(0, -o)) for o, dim in zip(off, shape, strict=True)
+            )
             both = free_g[sl_a] & free_g[sl_b]
             a = flat[sl_a][both]
             b = flat[sl_b][both]
@@ -262,7 +266,13 @@ def _grid_search(
                 if nd < dist[v]:
                     dist[v] = nd
                     pred[v] = u
-                    hv = math.dist([c * st for c, st in zip(coords_all[v].tolist(), step.tolist(), strict=True)], goal_c.tolist())
+                    hv = math.dist(
+                        [
+                            c * st
+                            for c, st in zip(coords_all[v].tolist(), step.tolist(), strict=True)
+                        ],
+                        goal_c.tolist(),
+                    )
                     heapq.heappush(heap, (nd + hv, nd, v))
         dist = np.where(closed, dist, np.inf)
     else:

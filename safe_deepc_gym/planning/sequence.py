@@ -48,26 +48,32 @@ class BoxSet:
 
     @property
     def bounds(self) -> tuple[FloatArray, FloatArray]:
+        """``(lo, hi)``."""
         return self.lo, self.hi
 
     @property
     def dim(self) -> int:
+        """Dimension."""
         return int(self.lo.shape[0])
 
     def contains(self, y: FloatArray, tol: float = 1e-9) -> NDArray[np.bool_] | bool:
+        """Membership with slack ``tol`` (negative: strict)."""
         inside = np.all((y >= self.lo - tol) & (y <= self.hi + tol), axis=-1)
         return bool(inside) if np.ndim(y) == 1 else inside
 
     @property
     def A(self) -> FloatArray:
+        """Facet normals ``[I; -I]``."""
         n = self.dim
         return np.vstack([np.eye(n), -np.eye(n)])
 
     @property
     def b(self) -> FloatArray:
+        """Offsets ``[hi; -lo]``."""
         return np.concatenate([self.hi, -self.lo])
 
     def polytope(self) -> Polytope:
+        """The box as a :class:`Polytope` (cached)."""
         if self._poly is None:
             self._poly = Polytope.from_bounds(self.lo, self.hi)
         return self._poly
@@ -223,7 +229,10 @@ def algorithm3(
             refs.append(0.5 * (np.maximum(lo[j], lo[i]) + np.minimum(hi[j], hi[i])))
         else:
             if bboxes is None:
-                bboxes = (np.array([S.bounds[0] for S in sets]), np.array([S.bounds[1] for S in sets]))
+                bboxes = (
+                    np.array([S.bounds[0] for S in sets]),
+                    np.array([S.bounds[1] for S in sets]),
+                )
             blo, bhi = bboxes
             cand = np.flatnonzero(
                 np.all(np.minimum(bhi[j], bhi[j + 1 :]) >= np.maximum(blo[j], blo[j + 1 :]), axis=1)

@@ -55,6 +55,7 @@ class HomothetyBuilder:
                 self._cache[y.tobytes()] = float(ai)
 
     def alpha(self, y_s: FloatArray) -> float:
+        """``alpha*`` at ``y_s`` (cached)."""
         key = y_s.tobytes()
         if key not in self._cache:
             if self.method == "exact":
@@ -63,7 +64,7 @@ class HomothetyBuilder:
                 self._cache[key] = alpha_bisection(self.geom, y_s, self.eps)
         return self._cache[key]
 
-    def __call__(self, y_s: FloatArray) -> tuple[Polytope, float]:
+    def __call__(self, y_s: FloatArray) -> tuple[Polytope | BoxSet, float]:  # noqa: D102
         a = self.alpha(y_s)
         if not a > 0:
             raise PlanningError(f"alpha = {a} at y_s = {y_s.tolist()}: the set is a point")
@@ -100,7 +101,7 @@ class BoxBuilder:
         gap = np.maximum(np.maximum(g.olo - q, q - g.ohi), 0.0)
         return np.sqrt(np.min(np.sum(gap * gap, axis=-1), axis=-1))
 
-    def __call__(self, y_s: FloatArray) -> tuple[BoxSet, float]:
+    def __call__(self, y_s: FloatArray) -> tuple[BoxSet, float]:  # noqa: D102
         g = self.geom
         d2 = g.d_safe**2
         olo, ohi = g.olo, g.ohi
@@ -155,9 +156,9 @@ class BoxBuilder:
         return BoxSet(lo, hi), float("nan")
 
 
-def _sub1(O: PolyArrays, j: int) -> PolyArrays:
+def _sub1(ob: PolyArrays, j: int) -> PolyArrays:
     sl = slice(j, j + 1)
-    return PolyArrays(O.V[sl], O.A[sl], O.b[sl], O.E0[sl], O.E1[sl], O.lo[sl], O.hi[sl])
+    return PolyArrays(ob.V[sl], ob.A[sl], ob.b[sl], ob.E0[sl], ob.E1[sl], ob.lo[sl], ob.hi[sl])
 
 
 class IrisBuilder:
@@ -177,29 +178,29 @@ class IrisBuilder:
         self, y_s: FloatArray, c: FloatArray, C: FloatArray
     ) -> tuple[FloatArray, FloatArray]:
         g = self.geom
-        O = g.obs
+        ob = g.obs
         d = g.d_safe
         A_rows = [g.ws.A]
         b_rows = [g.ws.b]
-        if O.m == 0:
+        if ob.m == 0:
             return g.ws.A, g.ws.b
         Ci = np.linalg.inv(C)
         # obstacles in ellipsoid coordinates u = C^{-1}(x - c)
-        V = np.einsum("ij,mvj->mvi", Ci, O.V - c)
-        E0 = np.einsum("ij,mvj->mvi", Ci, O.E0 - c)
-        E1 = np.einsum("ij,mvj->mvi", Ci, O.E1 - c)
-        A = np.einsum("mfj,ji->mfi", O.A, C)
+        V = np.einsum("ij,mvj->mvi", Ci, ob.V - c)
+        E0 = np.einsum("ij,mvj->mvi", Ci, ob.E0 - c)
+        E1 = np.einsum("ij,mvj->mvi", Ci, ob.E1 - c)
+        A = np.einsum("mfj,ji->mfi", ob.A, C)
         nrm = np.linalg.norm(A, axis=2, keepdims=True)
-        bb = (O.b - np.einsum("mfj,j->mf", O.A, c)) / nrm[..., 0]
+        bb = (ob.b - np.einsum("mfj,j->mf", ob.A, c)) / nrm[..., 0]
         Ot = PolyArrays(V, A / nrm, bb, E0, E1, V.min(1), V.max(1))
         n = g.dim
-        z = np.zeros((O.m, 1, n))
-        dist, _, qt = poly_dist(z, z, z, np.zeros((O.m, 0, n)), np.zeros((O.m, 0)), Ot)
+        z = np.zeros((ob.m, 1, n))
+        dist, _, qt = poly_dist(z, z, z, np.zeros((ob.m, 0, n)), np.zeros((ob.m, 0)), Ot)
         order = np.argsort(dist)
         planes_a: list[FloatArray] = []
         planes_b: list[float] = []
         for j in order:
-            Vj = O.V[j]
+            Vj = ob.V[j]
             if any(np.min(Vj @ a) - bv >= d for a, bv in zip(planes_a, planes_b, strict=True)):
                 continue
             a = Ci.T @ qt[j]
@@ -208,7 +209,7 @@ class IrisBuilder:
             gap = 1e-9 * max(1.0, g.extent)
             if not (a @ y_s < bv - gap and a @ c < bv - gap):
                 # Euclidean fallback through the closest point of the obstacle to y_s
-                Oj = _sub1(O, j)
+                Oj = _sub1(ob, j)
                 zz = y_s[None, None, :]
                 _, _, qe = poly_dist(zz, zz, zz, np.zeros((1, 0, n)), np.zeros((1, 0)), Oj)
                 a = qe[0] - y_s
@@ -250,7 +251,7 @@ class IrisBuilder:
         r = float(np.min(s / np.linalg.norm(A @ L, axis=1)))
         return x, r * L
 
-    def __call__(self, y_s: FloatArray) -> tuple[Polytope, float]:
+    def __call__(self, y_s: FloatArray) -> tuple[Polytope, float]:  # noqa: D102
         g = self.geom
         n = g.dim
         c = y_s.copy()
@@ -270,9 +271,9 @@ class IrisBuilder:
             raise PlanningError(f"IrisBuilder needs iterations >= 1, got {self.iterations}")
         # independent safety check on the obstacle vertices
         P = Polytope(A, b)
-        O = g.obs
-        for j in range(O.m):
-            sep = np.min(O.V[j] @ P.A.T, axis=0) - P.b  # per facet: min over the obstacle
+        ob = g.obs
+        for j in range(ob.m):
+            sep = np.min(ob.V[j] @ P.A.T, axis=0) - P.b  # per facet: min over the obstacle
             if not np.max(sep) >= g.d_safe - 1e-12:
                 raise PlanningError(f"IRIS region at {y_s.tolist()} is not separated from {j}")
         if not P.contains(y_s, tol=0.0):

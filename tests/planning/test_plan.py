@@ -112,7 +112,10 @@ def test_error_degenerate_and_bad_options() -> None:
 def test_error_no_free_space() -> None:
     ws = Polytope.from_bounds([0, 0], [1, 1])
     # obstacles everywhere except tiny pockets around start and target
-    obs = (Polytope.from_bounds([0.2, 0.0], [1.0, 0.75]), Polytope.from_bounds([0.0, 0.25], [0.8, 1.0]))
+    obs = (
+        Polytope.from_bounds([0.2, 0.0], [1.0, 0.75]),
+        Polytope.from_bounds([0.0, 0.25], [0.8, 1.0]),
+    )
     sc = Scene(ws, obs, np.array([0.05, 0.05]), Polytope.from_center_size([0.95, 0.95], 0.02), 0.03)
     with pytest.raises(PlanningError):
         plan_safe_sets(sc)

@@ -75,8 +75,13 @@ def test_lemma41_certificate_is_feasible() -> None:
 
 @settings(max_examples=40, deadline=None)
 @given(
-    cx=st.floats(0.3, 2.7), cy=st.floats(0.3, 1.7), w=st.floats(0.05, 0.6), h=st.floats(0.05, 0.6),
-    th=st.floats(0, np.pi), yx=st.floats(0.01, 2.99), yy=st.floats(0.01, 1.99),
+    cx=st.floats(0.3, 2.7),
+    cy=st.floats(0.3, 1.7),
+    w=st.floats(0.05, 0.6),
+    h=st.floats(0.05, 0.6),
+    th=st.floats(0, np.pi),
+    yx=st.floats(0.01, 2.99),
+    yy=st.floats(0.01, 1.99),
 )
 def test_property_exact_vs_bisection(cx, cy, w, h, th, yx, yy) -> None:
     from safe_deepc_gym.scenes import Scene
@@ -89,8 +94,13 @@ def test_property_exact_vs_bisection(cx, cy, w, h, th, yx, yy) -> None:
         if obs.distance_to_point(y) < 0.06:
             continue
         try:
-            sc = Scene(Polytope.from_bounds([0, 0], [3, 2]), (obs,), y, Polytope.from_center_size(
-                [2.95, 1.95], 0.02), 0.05)
+            sc = Scene(
+                Polytope.from_bounds([0, 0], [3, 2]),
+                (obs,),
+                y,
+                Polytope.from_center_size([2.95, 1.95], 0.02),
+                0.05,
+            )
         except ValueError:
             continue
         g = SceneGeometry(sc)

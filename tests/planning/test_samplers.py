@@ -41,7 +41,9 @@ def test_backends_same_length() -> None:
     assert abs(la - lb) < 1e-9
 
 
-@pytest.mark.parametrize("scene", [get_scene("two_obstacles"), random_scene(2, dim=3, rotated=True)])
+@pytest.mark.parametrize(
+    "scene", [get_scene("two_obstacles"), random_scene(2, dim=3, rotated=True)]
+)
 def test_rrtstar_seeded(scene) -> None:
     g = SceneGeometry(scene)
     p1 = rrt_star_path(g, seed=3)
