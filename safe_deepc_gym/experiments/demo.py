@@ -122,7 +122,15 @@ def run_demo(
     scene = base.scene
 
     t0 = time.perf_counter()
-    data = collect_data(env, cfg["T"], seed=seed)
+    anchor = roomiest_point(scene)
+    data = collect_data(
+        env,
+        cfg["T"],
+        seed=seed,
+        pre_controller=hold_position(anchor, base.output_indices),
+        dither=cfg.get("dither", 1.0),
+        reset_options={"start": anchor},
+    )
     t_data = time.perf_counter() - t0
     t0 = time.perf_counter()
     plan = plan_safe_sets(scene, seed=seed)
@@ -180,7 +188,7 @@ def run_demo(
         max_input_l1=l1,
         input_bound_ok=in_u,
         solve_ms=np.array(solve_ms) if solve_ms else np.zeros(1),
-        fallbacks=int(tracker.fallback_count),
+        fallbacks=int(tracker.stats["fallback_shifted"] + tracker.stats["fallback_stop"]),
         offline_s={"data": t_data, "plan": t_plan},
         plan=plan,
         outputs=outputs,
@@ -189,6 +197,35 @@ def run_demo(
     if out_dir is not None:
         result.figures = write_figures(result, Path(out_dir), base.output_indices, frames)
     return result
+
+
+def roomiest_point(scene: Any, n_grid: int = 60) -> FloatArray:
+    """The grid point farthest from every obstacle and from the workspace boundary.
+
+    Data are collected there, so that an excited robot has the most room around it.
+    """
+    lo, hi = scene.workspace.bounds
+    axes = [np.linspace(lo[i], hi[i], n_grid) for i in range(scene.dim)]
+    pts = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, scene.dim)
+    wall = np.min(np.minimum(pts - lo, hi - pts), axis=1)
+    room = np.minimum(scene.clearance(pts) - scene.d_min, wall)
+    return np.asarray(pts[int(np.argmax(room))], dtype=np.float64)
+
+
+def hold_position(anchor: FloatArray, output_indices: Any, gain: float = 1.0) -> Any:
+    """A model-free proportional pull back to ``anchor`` (closed-loop data collection).
+
+    The recorded (applied) inputs are the feedback plus the excitation, so the data stay
+    persistently exciting while the robot stays near where the experiment began, as a lab
+    operator would keep it with a joystick.
+    """
+    idx = list(output_indices)
+    a = np.asarray(anchor, dtype=np.float64)
+
+    def controller(y: FloatArray) -> FloatArray:
+        return gain * (a - np.asarray(y, dtype=np.float64)[idx])
+
+    return controller
 
 
 def write_figures(
