@@ -431,6 +431,8 @@ def plan_safe_sets(
         "resolution": res,
         "n_interpolated": n_interp,
         "n_samples": int(S.shape[0]),
+        "centers_before": centers_all,
+        "alphas_before": alphas_all,
         "path": {k: v for k, v in path_info.items() if k != "sampler"},
     }
     return SafeSetPlan(
