@@ -33,7 +33,9 @@ def _parser() -> argparse.ArgumentParser:
         help=f"one of {sorted(ENV_ALIASES)} or a registered SafeDeePC id (default: mecanum)",
     )
     d.add_argument("--seed", type=int, default=0, help="seed of data collection and noise")
-    d.add_argument("--out", default="demo_output", help="directory for figures (default: demo_output)")
+    d.add_argument(
+        "--out", default="demo_output", help="directory for figures (default: %(default)s)"
+    )
     d.add_argument("--gif", action="store_true", help="also write a GIF of the env's frames")
     d.add_argument("--json", action="store_true", help="print the summary as JSON")
     sub.add_parser("scenes", help="list the paper's named scenes")
@@ -49,8 +51,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         for name in SCENE_NAMES:
             s = get_scene(name)
             lo, hi = s.workspace.bounds
-            print(f"{name:18s} {s.dim}-D  {len(s.obstacles)} obstacles  size {(hi - lo).tolist()} m"
-                  f"  d_min {s.d_min} m")
+            print(
+                f"{name:18s} {s.dim}-D  {len(s.obstacles)} obstacles  size {(hi - lo).tolist()} m"
+                f"  d_min {s.d_min} m"
+            )
         return 0
     from .experiments.demo import run_demo
 

@@ -104,7 +104,7 @@ def test_random_scenes_valid_and_reproducible(dim, rotated):
         b = random_scene(seed, dim=dim, rotated=rotated)
         assert a.dim == dim and len(a.obstacles) == 6
         np.testing.assert_array_equal(a.start, b.start)
-        assert all(np.array_equal(o.A, p.A) for o, p in zip(a.obstacles, b.obstacles))
+        assert all(np.array_equal(o.A, p.A) for o, p in zip(a.obstacles, b.obstacles, strict=True))
         assert a.clearance(a.start) >= a.d_min
         assert all(o.is_box != rotated for o in a.obstacles)
 

@@ -336,7 +336,8 @@ class Polytope:
         other : Polytope
             Polytope of the same dimension.
         margin : float
-            Required inner radius of the intersection; negative values tolerate a gap of ``-margin``.
+            Required inner radius of the intersection; a negative value tolerates a gap of
+            ``-margin``.
         """
         self._check_dim(other)
         if self._is_box and other._is_box:
@@ -409,7 +410,7 @@ class Polytope:
         return float(out) if p.ndim == 1 else out
 
     def distance_to_point(self, point: ArrayLike) -> Any:
-        """Exact Euclidean distance from a point (or a batch ``(k, n)``) to the polytope; 0 inside."""
+        """Exact Euclidean distance from a point (or a batch ``(k, n)``); 0 inside."""
         p = np.asarray(point, dtype=np.float64)
         if p.shape[-1] != self.dim:
             raise GeometryError(f"point has dimension {p.shape[-1]}, polytope has {self.dim}")
