@@ -66,6 +66,7 @@ from numpy.typing import ArrayLike, NDArray
 from safe_deepc_gym.control.deepc import AffineDeePC, BehavioralModel
 from safe_deepc_gym.control.qp import INF, PersistentDenseQP, QPSolution
 from safe_deepc_gym.data.collect import collect_data
+from safe_deepc_gym.data.excitation import estimate_order
 from safe_deepc_gym.data.iodata import IOData
 from safe_deepc_gym.geometry import Polytope
 from safe_deepc_gym.wrappers.safe_sets import make_set_grower
@@ -156,6 +157,11 @@ class SafetyFilter(gym.Wrapper[Any, Any, Any, Any]):
     model_order : "auto", int or None
         Rank truncation of the data matrix: ``"auto"`` (largest gap, exact data: the numerical
         rank), an int ``n_x`` (rank ``n_u (T_ini + N) + n_x``), or None (numerical rank).
+    robust : bool, optional
+        ROPT-style slack on ``y_ini`` (weight ``lambda_sigma``) instead of the exact OPT
+        elimination; default: robust iff the data are noisy (no exact low rank).
+    lambda_sigma : float
+        Weight of the slack for the robust model.
     u_reg : float
         Weight ``w_u`` of the future inputs' deviation from the stop input (uniqueness).
     correction_penalty : float
@@ -188,6 +194,8 @@ class SafetyFilter(gym.Wrapper[Any, Any, Any, Any]):
         safe_set: str = "auto",
         stop_input: ArrayLike | None = None,
         model_order: str | int | None = "auto",
+        robust: bool | None = None,
+        lambda_sigma: float = 1e4,
         u_reg: float = 1e-4,
         correction_penalty: float = 0.0,
         enabled: bool = True,
@@ -243,6 +251,8 @@ class SafetyFilter(gym.Wrapper[Any, Any, Any, Any]):
                 f"stop_input {self.stop_input.tolist()} must lie in the interior of U"
             )
         self.model_order = model_order
+        self.robust = robust
+        self.lambda_sigma = float(lambda_sigma)
         self.u_reg = float(u_reg)
         if not np.isfinite(self.u_reg) or self.u_reg <= 0:
             raise SafetyFilterError(f"u_reg must be finite and > 0, got {u_reg}")
@@ -290,8 +300,13 @@ class SafetyFilter(gym.Wrapper[Any, Any, Any, Any]):
                 model = BehavioralModel(self.data, self.T_ini, self.N, check=False,
                                         rank_rtol=rtol)
         self.model = model
+        robust = self.robust
+        if robust is None:  # exact (noise-free) data have a low-rank Hankel matrix
+            robust = estimate_order(self.data, L) is None
+        self.robust_model = bool(robust)
         aff: AffineDeePC = model.parametrize(
-            robust=False, lambda_g=0.0, output_components=self.output_indices)
+            robust=self.robust_model, lambda_g=0.0, lambda_sigma=self.lambda_sigma,
+            output_components=self.output_indices)
         self.aff = aff
         N, nu, nt = self.N, self.n_u, self.n_terminal
         npos = len(self.output_indices)
@@ -300,12 +315,21 @@ class SafetyFilter(gym.Wrapper[Any, Any, Any, Any]):
                 f"the data do not let the N={N} future inputs vary freely (n_omega="
                 f"{aff.n_omega} < n_u N = {nu * N}): collect more exciting data (T_data)"
             )
-        # future inputs as decision variables: omega = W (u_f - Au_theta theta) (W = inverse, or
-        # the minimum-norm omega when the data leave extra directions), hence the predictor
+        # future inputs as decision variables: for given u_f, omega minimises the model's
+        # regularisation (ROPT: lambda_sigma ||sigma||^2) subject to Au (omega) = u_f (KKT,
+        # closed form; the inverse for exact data), hence the predictor
         # y = Py_theta theta + Py_u u_f of the behavioural model (exact on LTI data)
-        W = np.linalg.pinv(aff.Au_omega, rcond=1e-10)
+        A = aff.Au_omega
+        no = aff.n_omega
+        K = np.zeros((no + nu * N, no + nu * N))
+        K[:no, :no] = 2.0 * aff.H_omega
+        K[:no, no:] = A.T
+        K[no:, :no] = A
+        Kp = np.linalg.pinv(K, rcond=1e-12)[:no]
+        W = Kp[:, no:]  # omega = W (u_f - Au_theta theta) - Kp[:, :no] 2 H_theta theta
+        W_th = -W @ aff.Au_theta - 2.0 * Kp[:, :no] @ aff.H_theta
         Py_u = aff.Ay_omega @ W
-        Py_th = aff.Ay_theta - Py_u @ aff.Au_theta
+        Py_th = aff.Ay_theta + aff.Ay_omega @ W_th
         nv = nu * (N - nt)  # free inputs u_0 .. u_{N-nt-1}; the last nt are the stop input
         stop_t = np.tile(self.stop_input, nt)
         Yv = Py_u[:, :nv]

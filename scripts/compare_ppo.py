@@ -1,0 +1,62 @@
+"""Compare PPO with/without the DeePC safety filter and the standalone DeePC tracker.
+
+Thin command line around :mod:`safe_deepc_gym.experiments.ppo`::
+
+    python scripts/compare_ppo.py            # full run, writes docs/results/ppo_comparison.md
+    python scripts/compare_ppo.py --quick --out /tmp/ppo_quick
+"""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+import sys
+from dataclasses import replace
+
+from safe_deepc_gym.experiments.ppo import (
+    default_config,
+    quick_config,
+    run_comparison,
+    save_json,
+    write_report,
+)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Parse arguments, run the comparison, write the report."""
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--quick", action="store_true", help="seconds-long smoke run")
+    p.add_argument("--seeds", type=int, default=None, help="number of seeds (0..n-1)")
+    p.add_argument("--timesteps", type=int, default=None, help="env steps per trained arm")
+    p.add_argument("--eval-episodes", type=int, default=None)
+    p.add_argument("--workers", type=int, default=None, help="worker processes")
+    p.add_argument("--envs", nargs="+", default=None, help="env ids")
+    p.add_argument("--correction-penalty", type=float, default=None)
+    p.add_argument("--out", default="docs/results", help="output directory")
+    p.add_argument("--json", default=None, help="also write every episode record here")
+    a = p.parse_args(argv)
+    cfg = quick_config() if a.quick else default_config()
+    if a.seeds is not None:
+        cfg = replace(cfg, seeds=tuple(range(a.seeds)))
+    if a.timesteps is not None:
+        cfg = replace(cfg, total_timesteps=a.timesteps)
+    if a.eval_episodes is not None:
+        cfg = replace(cfg, eval_episodes=a.eval_episodes)
+    if a.workers is not None:
+        cfg = replace(cfg, workers=a.workers)
+    if a.envs is not None:
+        cfg = replace(cfg, env_ids=tuple(a.envs))
+    if a.correction_penalty is not None:
+        cfg = replace(cfg, correction_penalty=a.correction_penalty)
+    result = run_comparison(cfg)
+    cmd = "python scripts/compare_ppo.py " + " ".join(shlex.quote(x) for x in
+                                                     (argv if argv is not None else sys.argv[1:]))
+    md = write_report(result, a.out, cmd.strip())
+    if a.json:
+        save_json(result, a.json)
+    print(f"wrote {md} ({result['wall_s']:.0f} s)")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
