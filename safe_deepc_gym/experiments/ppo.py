@@ -65,7 +65,7 @@ class ComparisonConfig:
     env_ids: tuple[str, ...] = ("SafeDeePC-Mecanum-v0", "SafeDeePC-Workspace2D-v0")
     seeds: tuple[int, ...] = (0, 1, 2, 3, 4)
     total_timesteps: int = 30_000
-    eval_episodes: int = 5
+    eval_episodes: int = 1
     stress_episodes: int = 20
     max_episode_steps: int = 300
     ppo_kwargs: dict[str, Any] = field(default_factory=lambda: dict(
@@ -233,9 +233,12 @@ def run_episodes(env: gym.Env[Any, Any], act: Any, n: int, seed: int,
 # ---------------------------------------------------------------------------------- jobs
 def _job(args: tuple[str, str, int, ComparisonConfig]) -> dict[str, Any]:
     kind, env_id, seed, cfg = args
+    import warnings
+
     import torch
 
     torch.set_num_threads(1)
+    warnings.simplefilter("ignore", RuntimeWarning)  # fallbacks are counted, not printed
     t0 = time.perf_counter()
     if kind in ("ppo", "ppo_filtered"):
         out = _train_job(kind, env_id, seed, cfg)
@@ -288,7 +291,8 @@ def _tracker_job(env_id: str, seed: int, cfg: ComparisonConfig) -> dict[str, Any
     data = collect_data(env, ts["T"], seed=seed)
     plan = plan_safe_sets(base.scene, seed=seed)
     tracker = DeePCTracker(data, plan, T_ini=ts["T_ini"], N=ts["N"], robust=ts["robust"],
-                           input_set=base.input_set, output_indices=base.output_indices)
+                           input_set=base.input_set, output_indices=base.output_indices,
+                           solver_options={"max_iter": 200})
     times: list[float] = []
 
     def act(obs: Any, info: Any) -> Any:
@@ -455,7 +459,8 @@ def write_report(result: dict[str, Any], out_dir: str | Path, command: str,
         f"Command: `{command}`",
         "",
         f"Seeds {cfg['seeds']}, {cfg['total_timesteps']} env steps per trained arm, "
-        f"{cfg['eval_episodes']} deterministic evaluation episodes per seed from the scene's start, "
+        f"{cfg['eval_episodes']} deterministic evaluation episode(s) per seed from the scene's "
+        "start (deterministic policy, noise-free env: repeated episodes are identical), "
         f"time limit {cfg['max_episode_steps']} steps, wall time {result['wall_s']:.0f} s "
         f"({cfg['workers']} workers).{' QUICK MODE (smoke test).' if cfg['quick'] else ''}",
         f"PPO hyperparameters (all arms): `{cfg['ppo_kwargs']}`; filter: `{cfg['filter_kwargs']}`"

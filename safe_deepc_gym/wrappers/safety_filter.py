@@ -139,7 +139,7 @@ class SafetyFilter(gym.Wrapper[Any, Any, Any, Any]):
         ``info["output"]`` from ``reset`` and ``step``.
     data : IOData, optional
         Offline input-output data. ``None``: ``T_data`` samples of uniform inputs in ``U`` are
-        collected through ``env`` first (:func:`safe_deepc_gym.data.collect_data`, seed
+        collected through ``env.unwrapped`` first (:func:`safe_deepc_gym.data.collect_data`, seed
         ``data_seed``); the env is then reset by the caller's next ``reset``.
     T_ini, N : int
         Initial-trajectory length and prediction horizon (mecanum settings: 20 and 10).
@@ -269,7 +269,8 @@ class SafetyFilter(gym.Wrapper[Any, Any, Any, Any]):
         self.check_data = bool(check_data)
         self.data_seed = int(data_seed)
         if data is None:
-            data = collect_data(env, int(T_data), signal="uniform", seed=self.data_seed)
+            # through the base env: a short time limit must not cut the data into pieces
+            data = collect_data(base, int(T_data), signal="uniform", seed=self.data_seed)
         if not isinstance(data, IOData):
             raise SafetyFilterError(f"data must be an IOData, got {type(data).__name__}")
         if data.n_u != self.n_u:
