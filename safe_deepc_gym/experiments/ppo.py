@@ -88,7 +88,7 @@ def quick_config() -> ComparisonConfig:
     """A seconds-long smoke run (1 seed, 512 steps) for the test suite."""
     return ComparisonConfig(
         seeds=(0,), total_timesteps=512, eval_episodes=1, stress_episodes=2,
-        max_episode_steps=100,
+        max_episode_steps=60,
         ppo_kwargs=dict(n_steps=256, batch_size=64, n_epochs=2, learning_rate=3e-4, gamma=0.99),
         filter_kwargs=dict(T_ini=20, N=10, T_data=200), workers=1, progress_every=256,
         quick=True)

@@ -1,0 +1,108 @@
+"""Benchmark the DeePC safety filter's per-step overhead; prints JSON.
+
+Mecanum settings of the paper (T_ini = 20, N = 10, T = 200 data samples), noise-free env (and the
+default noisy env), for three agents: ``goal`` (heads for the target at 0.5 m/s with noise),
+``random`` (uniform actions) and ``adversarial`` (full speed at the nearest obstacle). Reported per
+agent: the unfiltered env step, the filtered env step (wrapper ``step``) and the filter time
+itself (``info["safety_filter"]["filter_time"]``: certificate, set growth, QP, bookkeeping), as
+median / p95 / max in ms, plus how often the closed-form certificate sufficed.
+
+Usage::
+
+    python scripts/bench_filter.py [--steps 3000] [--noisy]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+import safe_deepc_gym.envs  # noqa: F401
+from safe_deepc_gym.experiments.ppo import adversarial_action
+from safe_deepc_gym.wrappers import SafetyFilter
+
+
+def _stats(t: list[float]) -> dict[str, float]:
+    a = np.asarray(t) * 1e3
+    return {"median_ms": round(float(np.median(a)), 4),
+            "p95_ms": round(float(np.percentile(a, 95)), 4),
+            "max_ms": round(float(a.max()), 4), "mean_ms": round(float(a.mean()), 4)}
+
+
+def _agent(name: str, env: Any, rng: np.random.Generator) -> Any:
+    base = env.unwrapped
+    c = np.asarray(base.scene.target.center, dtype=np.float64)
+    if name == "random":
+        return lambda info: rng.uniform(-1, 1, 2)
+    if name == "adversarial":
+        return lambda info: adversarial_action(env, info["output"])
+
+    def goal(info: dict[str, Any]) -> np.ndarray:
+        d = c - info["output"][:2]
+        return 0.5 * d / max(float(np.abs(d).sum()), 1e-9) + 0.2 * rng.standard_normal(2)
+
+    return goal
+
+
+def bench(steps: int, noisy: bool, seed: int = 0) -> dict[str, Any]:
+    """Run the benchmark; returns the JSON-safe dict."""
+    kw = {} if noisy else {"measurement_noise_std": 0.0, "process_noise_std": 0.0}
+    out: dict[str, Any] = {"env_id": "SafeDeePC-Mecanum-v0", "env_kwargs": kw,
+                           "T_ini": 20, "N": 10, "T_data": 200, "steps_per_agent": steps}
+    raw = gym.make("SafeDeePC-Mecanum-v0", **kw)
+    t0 = time.perf_counter()
+    filt = SafetyFilter(gym.make("SafeDeePC-Mecanum-v0", **kw), T_ini=20, N=10, T_data=200,
+                        data_seed=seed)
+    out["build_s"] = round(time.perf_counter() - t0, 4)
+    out["margin_m"] = filt.margin
+    out["model_rank"] = filt.model.rank
+    for name in ("goal", "random", "adversarial"):
+        rng = np.random.default_rng(seed)
+        res: dict[str, Any] = {}
+        for label, env in (("unfiltered_step", raw), ("filtered_step", filt)):
+            act = _agent(name, env, np.random.default_rng(seed))
+            times: list[float] = []
+            ft: list[float] = []
+            cost = 0.0
+            _, info = env.reset(seed=seed, options={"random_start": True})
+            for _ in range(steps):
+                a = act(info)
+                t = time.perf_counter()
+                _, _, term, trunc, info = env.step(a)
+                times.append(time.perf_counter() - t)
+                cost += info["cost"]
+                if "safety_filter" in info:
+                    ft.append(info["safety_filter"]["filter_time"])
+                if term or trunc:
+                    _, info = env.reset(seed=int(rng.integers(1 << 30)),
+                                        options={"random_start": True})
+            res[label] = _stats(times)
+            res[label + "_cost_steps"] = cost
+            if ft:
+                res["filter_time"] = _stats(ft)
+        res["overhead_median_ms"] = round(res["filtered_step"]["median_ms"]
+                                          - res["unfiltered_step"]["median_ms"], 4)
+        out[name] = res
+    st = filt.stats
+    out["filter_stats"] = dict(st)
+    out["certified_fraction"] = round(st["certified"] / max(st["steps"], 1), 4)
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Command line entry point."""
+    p = argparse.ArgumentParser(description="safety-filter overhead benchmark (JSON)")
+    p.add_argument("--steps", type=int, default=3000)
+    p.add_argument("--noisy", action="store_true", help="default (noisy) mecanum env")
+    a = p.parse_args(argv)
+    print(json.dumps(bench(a.steps, a.noisy), indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
