@@ -467,6 +467,14 @@ def write_report(result: dict[str, Any], out_dir: str | Path, command: str,
         f", correction penalty {cfg['correction_penalty']}.",
         "Envs are the noise-free variants (`measurement_noise_std=0`, `process_noise_std=0`) "
         "except the rows marked *noisy env* (default noise of the env).",
+        "Filter (`SafetyFilter`, defaults): N-step DeePC prediction from the env's own data "
+        "(T_data uniform samples, Hankel rank-truncated), terminal equilibrium (last 2 inputs = "
+        "stop, outputs constant), online boxes grown face by face around the robot and the rest "
+        "of the certified trajectory, keeping d_min + margin from obstacles; margin = 1 mm + 3 "
+        "sigma of the env noise (1 mm noise-free, 1.6 cm on the default mecanum). Stress rows "
+        "`random` / `adversarial` (full speed at the nearest obstacle) start from random free "
+        "points. The filter's data collection (200 steps, before training) is not counted.",
+        "",
         "Every cell: mean ± std over seeds of the per-seed mean over episodes. `any_cost`: "
         "fraction of episodes with cost; `cost`: cumulative cost per episode; `min_clearance` in "
         "m; `mean_correction` in m/s per step.",
