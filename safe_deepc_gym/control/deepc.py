@@ -239,6 +239,10 @@ class BehavioralModel:
     check : bool
         Run the length, persistency-of-excitation and lag checks (raise ``ValueError``
         subclasses from :mod:`safe_deepc_gym.data`).
+    rank : int, optional
+        Truncate the factorisation to this rank (low-rank approximation of noisy data: an LTI
+        system with ``n_x`` states has rank ``n_u (T_ini + N) + n_x``; the discarded directions
+        are noise). ``None``: the numerical rank.
 
     Attributes
     ----------
@@ -261,6 +265,7 @@ class BehavioralModel:
         normalize: bool = True,
         rank_rtol: float = 1e-9,
         check: bool = True,
+        rank: int | None = None,
     ) -> None:
         if not isinstance(data, IOData):
             raise DataError(f"data must be an IOData, got {type(data).__name__}")
@@ -302,6 +307,10 @@ class BehavioralModel:
         r = int(np.sum(s > rank_rtol * s[0])) if s.size and s[0] > 0 else 0
         if r == 0:
             raise DataError("the data Hankel matrix is zero: the data carry no information")
+        if rank is not None:
+            if int(rank) < 1:
+                raise DataError(f"rank must be >= 1, got {rank}")
+            r = min(r, int(rank))
         self.rank = r
         self.n_cols = self.blocks.n_cols
         self._L = U[:, :r] * s[:r]  # scaled units, H_s g = L gamma with g = V_r gamma

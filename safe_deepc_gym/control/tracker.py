@@ -120,6 +120,17 @@ def _ab(poly: Any, name: str) -> tuple[FloatArray, FloatArray]:
     return A, b
 
 
+def _chebyshev(A: FloatArray, b: FloatArray) -> tuple[FloatArray | None, float]:
+    """Chebyshev centre and radius of ``{y : A y <= b}`` (``(None, -inf)`` if empty)."""
+    n = A.shape[1]
+    norms = np.linalg.norm(A, axis=1)
+    res = linprog(np.r_[np.zeros(n), -1.0], A_ub=np.hstack([A, norms[:, None]]), b_ub=b,
+                  bounds=[(None, None)] * n + [(None, None)], method="highs")
+    if res.status != 0 or res.x is None:
+        return None, -np.inf
+    return res.x[:n], float(res.x[n])
+
+
 def _center(poly: Any, A: FloatArray, b: FloatArray) -> FloatArray:
     c = getattr(poly, "center", None)
     if c is not None:
@@ -208,8 +219,11 @@ class DeePCTracker:
         Q: ArrayLike | float | None = None,  # noqa: N803
         R: ArrayLike | float | None = None,  # noqa: N803
         u_ref: ArrayLike | None = None,
-        beta_reg: float = 1e-9,
+        beta_reg: float = 1e-3,
         lambda_g_scaling: Literal["none", "columns"] = "none",
+        output_margin: float = 0.0,
+        final_approach: bool = True,
+        rank: int | None = None,
         n_x: int | None = None,
         output_shift: int = 1,
         kind: Literal["hankel", "page"] = "hankel",
@@ -234,6 +248,15 @@ class DeePCTracker:
         self.solver_options = dict(solver_options or {})
         self.rho = float(rho)
         self.beta_reg = float(beta_reg)
+        self.output_margin = float(output_margin)
+        self.rank = None if rank is None else int(rank)
+        self.final_approach = bool(final_approach)
+        if not np.isfinite(self.output_margin) or self.output_margin < 0:
+            raise TrackerConfigError(
+                f"output_margin must be a finite distance >= 0 in output units, got {output_margin}"
+            )
+        if not np.isfinite(self.beta_reg) or self.beta_reg < 0:
+            raise TrackerConfigError(f"beta_reg must be finite and >= 0, got {beta_reg}")
         self.set_tol = float(set_tol)
         self.primal_tol = float(primal_tol)
         self.output_shift = int(output_shift)
@@ -266,9 +289,6 @@ class DeePCTracker:
         self.references = np.vstack([refs, target_ref[None]])
         self.n_sets = len(sets)
         self.n_pos = n_pos
-        self._F_all = np.vstack([A for A, _ in self._sets])
-        self._h_all = np.concatenate([b for _, b in self._sets])
-        self._set_offsets = np.cumsum([0] + [A.shape[0] for A, _ in self._sets[:-1]])
         oi = tuple(range(n_pos)) if output_indices is None else tuple(int(i) for i in
                                                                          output_indices)
         if len(oi) != n_pos or any(not 0 <= i < self.n_y for i in oi):
@@ -283,6 +303,7 @@ class DeePCTracker:
                     f"reference {self.references[i]} of set {i} is not in that set: the plan's "
                     "references must lie in their sets (intersection with the next one)"
                 )
+        self._tighten_sets()
 
         # ------------------------------------------------------------ inputs
         if input_set is not None:
@@ -312,6 +333,67 @@ class DeePCTracker:
         self.reset()
 
     # ----------------------------------------------------------------- setup
+    def _tighten_sets(self) -> None:
+        """Tightened sets (``output_margin``) for the QP and the switching; final approach.
+
+        With ``output_margin = m > 0`` every set but the target is shrunk to
+        ``{y : F y <= h - m_i ||F_row||}`` with ``m_i = min(m, 0.45 r_i)`` (``r_i`` its Chebyshev
+        radius: a thin set keeps some interior), and the references are moved to the Chebyshev
+        centres of the tightened intersections ``set_i ∩ set_{i+1}`` (the deepest points of the
+        overlap, where the switch happens; for the last pair the intersection with the target).
+        If a tightened intersection is empty, the margins of both sets are halved until it is
+        not (at worst back to the plan's sets and references). The target is never tightened.
+        """
+        n = self.n_sets
+        self.margins = np.zeros(n)
+        norms_all = []
+        for F, _h in self._sets:
+            nr = np.linalg.norm(F, axis=1)
+            norms_all.append(np.where(nr > 0, nr, 1.0))
+        if self.output_margin > 0.0 and n >= 2:
+            for i in range(n - 1):
+                F, h = self._sets[i]
+                r_i = _chebyshev(F, h)[1]
+                self.margins[i] = max(0.0, min(self.output_margin, 0.45 * r_i))
+            refs = self.references.copy()
+            for i in range(n - 1):
+                for _ in range(30):
+                    Fa, ha = self._sets[i]
+                    Fb, hb = self._sets[i + 1]
+                    A = np.vstack([Fa, Fb])
+                    b = np.concatenate([ha - self.margins[i] * norms_all[i],
+                                        hb - self.margins[i + 1] * norms_all[i + 1]])
+                    c, r = _chebyshev(A, b)
+                    if c is not None and r > 1e-9:
+                        refs[i] = c
+                        break
+                    self.margins[i] *= 0.5
+                    self.margins[i + 1] *= 0.5
+                    if self.margins[i] < 1e-6 and self.margins[i + 1] < 1e-6:
+                        self.margins[i] = self.margins[i + 1] = 0.0
+                        refs[i] = self.references[i]
+                        break
+            self.references = refs
+        qsets = [(F, h - self.margins[i] * norms_all[i]) for i, (F, h) in enumerate(self._sets)]
+        # membership tests of the switching logic use the tightened sets
+        self._switch_sets = qsets
+        self._F_all = np.vstack([A for A, _ in qsets])
+        self._h_all = np.concatenate([b for _, b in qsets])
+        self._set_offsets = np.cumsum([0] + [A.shape[0] for A, _ in qsets[:-1]])
+        # final approach: the set before the target is contracted onto the target centre, and
+        # while the target is active its constraints are those of the (larger, safe) set before
+        # it, so a tiny target never makes the QP infeasible under noise
+        self._qp_sets = list(qsets)
+        self.qp_references = self.references.copy()
+        c = self.references[-1]
+        self.final_approach_active = False
+        if self.final_approach and n >= 2:
+            Fp, hp = qsets[n - 2]
+            if np.all(Fp @ c <= hp - 1e-12):
+                self.final_approach_active = True
+                self.qp_references[n - 2] = c
+                self._qp_sets[n - 1] = (Fp, hp)
+
     @staticmethod
     def _weight(W: ArrayLike | float | None, n: int, name: str) -> FloatArray:
         if W is None:
@@ -329,7 +411,7 @@ class DeePCTracker:
         t0 = time.perf_counter()
         self.model = BehavioralModel(
             data, self.T_ini, self.N, n_x=self.n_x, output_shift=self.output_shift,
-            kind=self.kind, check=self.check_data,
+            kind=self.kind, check=self.check_data, rank=self.rank,
         )
         self.aff: AffineDeePC = self.model.parametrize(
             robust=self.robust, lambda_g=self.lambda_g, lambda_sigma=self.lambda_sigma,
@@ -345,13 +427,19 @@ class DeePCTracker:
         H[:no, :no] = 2.0 * (aff.H_omega + aff.Au_omega.T @ Rb @ aff.Au_omega
                              + aff.Ay_omega.T @ Qb @ aff.Ay_omega)
         H[no, no] = 2.0 * self.beta_reg
+        # objective scaling (same minimisers): the solver sees cost / obj_scale_inv, so that the
+        # largest curvature or the beta weight is 1 (a stiff lambda_sigma otherwise makes ProxQP
+        # stall on the nearly linear pure objective)
+        k = 1.0 / max(float(np.max(np.abs(H))), abs(self.rho), 1e-12)
+        self._obj_scale = k
+        H = k * H
         self._H = 0.5 * (H + H.T)
-        self._G_theta = 2.0 * (aff.H_theta + aff.Au_omega.T @ Rb @ aff.Au_theta
-                               + aff.Ay_omega.T @ Qb @ aff.Ay_theta)
-        g_u = -2.0 * aff.Au_omega.T @ Rb @ np.tile(self.u_ref, N)
+        self._G_theta = 2.0 * k * (aff.H_theta + aff.Au_omega.T @ Rb @ aff.Au_theta
+                                   + aff.Ay_omega.T @ Qb @ aff.Ay_theta)
+        g_u = -2.0 * k * aff.Au_omega.T @ Rb @ np.tile(self.u_ref, N)
         # rows: inputs (nfu N), outputs (nF N, padded), beta_N bounds (1)
         nfu = self._Fu.shape[0]
-        nF = max(A.shape[0] for A, _ in self._sets)
+        nF = max(A.shape[0] for A, _ in self._qp_sets)
         self._nF = nF
         self._rows = {"u": slice(0, nfu * N), "y": slice(nfu * N, nfu * N + nF * N),
                       "b": slice(nfu * N + nF * N, nfu * N + nF * N + 1)}
@@ -364,8 +452,8 @@ class DeePCTracker:
         C_common[self._rows["b"].start, no] = 1.0
         self._per_set = []
         y0 = self._rows["y"].start
-        for j, (F, h) in enumerate(self._sets):
-            yr = self.references[j]
+        for j, (F, h) in enumerate(self._qp_sets):
+            yr = self.qp_references[j]
             nf = F.shape[0]
             Fp = np.zeros((nF, npos))
             Fp[:nf] = F
@@ -382,7 +470,7 @@ class DeePCTracker:
                 "C": C,
                 "Cy_theta": Fb @ aff.Ay_theta,
                 "rhs": rhs.ravel(),
-                "g0": -2.0 * aff.Ay_omega.T @ Qb @ np.tile(yr, N) + g_u,
+                "g0": -2.0 * k * aff.Ay_omega.T @ Qb @ np.tile(yr, N) + g_u,
                 "F": F, "h": h, "yr": yr, "d": d, "Fyr": F @ yr,
                 # rows with y_r on the facet (d = 0) act as hard bounds: gauge inf if violated
                 "inv_d": np.where(d > 1e-12, 1.0 / np.maximum(d, 1e-12), 1e12),
@@ -392,7 +480,7 @@ class DeePCTracker:
         self._l[self._rows["b"]] = 0.0
         self._u[self._rows["b"]] = 1.0
         self._g = np.zeros(self.n_var)
-        self._g[no] = self.rho
+        self._g[no] = k * self.rho
         self._qp_set = 0
         self._qp = make_dense_qp(self._H, self._per_set[0]["C"], self._l, self._u, self._g,
                                  solver=self.solver, **self.solver_options)
@@ -479,7 +567,7 @@ class DeePCTracker:
 
     # ------------------------------------------------------------ switching
     def _contains(self, j: int, p: FloatArray) -> bool:
-        F, h = self._sets[j]
+        F, h = self._switch_sets[j]
         return bool(np.all(F @ p <= h + self.set_tol))
 
     def _inside_all(self, p: FloatArray) -> FloatArray:
@@ -695,7 +783,7 @@ class DeePCTracker:
             t=self._t, active_set=j, switched=switched, outside_set=outside, status=sol.status,
             fallback=fallback, action=action.copy(), betas=betas,
             solve_time=sol.solve_time, setup_time=prep + sol.setup_time,
-            total_time=time.perf_counter() - t_start, objective=sol.objective,
+            total_time=time.perf_counter() - t_start, objective=sol.objective / self._obj_scale,
             primal_residual=sol.primal_residual, iterations=sol.iterations,
             sigma_norm=sigma_norm, ini_residual=ini_res, predicted_inputs=useq,
             predicted_outputs=yseq,
@@ -765,13 +853,13 @@ class DeePCTracker:
         Uf, Ysel = B.Uf, B.Yf[sel]
         Rb = np.kron(np.eye(N), self._R)
         Qb = np.kron(np.eye(N), self._Q)
-        F, h = self._sets[j]
-        yr = self.references[j]
+        F, h = self._qp_sets[j]
+        yr = self.qp_references[j]
         H = np.zeros((n, n))
         H[:K, :K] = 2.0 * (lam_g * np.eye(K) + Uf.T @ Rb @ Uf + Ysel.T @ Qb @ Ysel)
         if ns:
             H[K:K + ns, K:K + ns] = 2.0 * self.lambda_sigma * np.eye(ns)
-        H[K + ns:, K + ns:] = 2.0 * self.beta_reg * np.eye(nb)
+        H[K + ns + N, K + ns + N] = 2.0 * self.beta_reg  # beta_reg on beta_N only, as reduced
         g = np.zeros(n)
         g[:K] = -2.0 * (Uf.T @ Rb @ np.tile(self.u_ref, N) + Ysel.T @ Qb @ np.tile(yr, N))
         g[K + ns + N] = self.rho

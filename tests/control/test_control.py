@@ -165,7 +165,7 @@ def mpc_first_input(A, B, C, x0, tr, set_index):
     Qb = np.kron(np.eye(N), tr._Q)
     H = np.zeros((n, n))
     H[:N * nu, :N * nu] = 2 * (Rb + Gam.T @ Qb @ Gam)
-    H[N * nu:, N * nu:] = 2 * tr.beta_reg * np.eye(N + 1)
+    H[-1, -1] = 2 * tr.beta_reg  # the tracker regularises beta_N only
     g = np.zeros(n)
     g[:N * nu] = 2 * Gam.T @ Qb @ (Phi @ x0 - np.tile(yr, N))
     g[-1] = tr.rho
