@@ -23,14 +23,105 @@ from ..planning import SafeSetPlan, plan_safe_sets
 
 FloatArray = NDArray[np.float64]
 
-#: Settings per environment id: data length and DeePC horizons from the paper.
-#: Mecanum: Sec. 7.3 (T_ini = 20, N = 10, T = 200, robust). Quadcopter: Sec. 6.1 (T_ini = 10,
-#: N = 10, T = 246). Workspace2D: Example 2.3 (point robot, noise-free, non-robust).
+#: Settings per environment id: data length and DeePC horizons from the paper, plus the tracker
+#: options chosen per env (see docs/online.md for the measurements behind them).
+#: Mecanum: Sec. 7.3 (T_ini = 20, N = 10, T = 200, robust ROPT (12)) with Remark 5.2's tracking
+#: terms Q = 30 I, R = 0.5 I (the weights of Sec. 6.2), lambda_g = 0.1, lambda_sigma = 1e4,
+#: box safe sets (13 sets; the paper's homothetic sets are 50 thin copies of the 3.6 m x 1.5 m
+#: workspace on which the noisy closed loop needs 300-800 steps and often fails) and a 2 cm
+#: tightening of the sets against the 5 mm measurement noise. Quadcopter: Sec. 6.1 (T_ini = 10,
+#: N = 10, T = 246). Workspace2D: Example 2.3 (point robot, noise-free, OPT (11)).
 DEMO_SETTINGS: dict[str, dict[str, Any]] = {
-    "SafeDeePC-Mecanum-v0": dict(T=200, T_ini=20, N=10, robust=True, max_steps=600),
-    "SafeDeePC-Workspace2D-v0": dict(T=200, T_ini=4, N=10, robust=False, max_steps=800),
-    "SafeDeePC-Quadcopter-v0": dict(T=246, T_ini=10, N=10, robust=True, max_steps=3000),
+    "SafeDeePC-Mecanum-v0": dict(
+        T=200, T_ini=20, N=10, robust=True, max_steps=600, set_shape="box",
+        tracker=dict(Q=30.0, R=0.5, lambda_g=0.1, lambda_sigma=1e4, output_margin=0.02),
+    ),
+    "SafeDeePC-Workspace2D-v0": dict(
+        T=200, T_ini=4, N=10, robust=False, max_steps=800, set_shape="homothety",
+        tracker=dict(Q=30.0, R=0.5),
+    ),
+    "SafeDeePC-Quadcopter-v0": dict(
+        T=246, T_ini=10, N=10, robust=False, max_steps=3000, set_shape="box",
+        velocity_loop=True, n_x=12,
+        tracker=dict(Q=30.0, R=1e-3, lambda_g=0.0),
+    ),
 }
+
+
+def limit_blas_threads(n: int = 1) -> None:
+    """Limit the BLAS thread pools to ``n`` (the QPs are tiny: threads only add latency).
+
+    Uses :mod:`threadpoolctl` when installed; otherwise it sets the usual environment
+    variables, which only act if numpy has not loaded its BLAS yet.
+    """
+    import os
+
+    for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(var, str(n))
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:
+        return
+    threadpool_limits(n)
+
+
+class QuadVelocityLoop(gym.Wrapper):  # type: ignore[type-arg]
+    """Hand-tuned PD velocity/attitude loop on the measured quadcopter state (no model).
+
+    The action becomes a velocity command ``v_cmd`` (m/s, box ``|v_cmd|_inf <= v_max``); the
+    rotor thrusts are ``hover + PD``: the vertical channel ``m (g + k_v (v_z,cmd - v_z))``, the
+    horizontal channels tilt the thrust (pitch/roll commands ``k_v (v_cmd - v) / g``) and a PD
+    holds the attitude (natural frequency ``w_att``). Only the physical constants of the
+    airframe (mass, arm, inertia) enter as gains; the closed loop ``v_cmd -> y`` is what DeePC
+    learns from data and controls ("the controlled quadcopter" of Sec. 6.1). The applied thrust
+    is ``info["thrust"]``; ``info["applied_action"]`` is the velocity command.
+    """
+
+    def __init__(self, env: gym.Env, v_max: float = 0.5, k_v: float = 3.0,  # type: ignore[type-arg]
+                 w_att: float = 15.0) -> None:
+        super().__init__(env)
+        from ..geometry import Polytope
+
+        p = env.unwrapped.robot.params  # type: ignore[attr-defined]
+        self._m, self._g = p.mass_kg, p.gravity_m_s2
+        self._l, self._k = p.arm_length_m, p.yaw_torque_coefficient_m
+        self._inertia = np.array([p.inertia_xx_kg_m2, p.inertia_yy_kg_m2, p.inertia_zz_kg_m2])
+        self._kv, self._w = float(k_v), float(w_att)
+        self.v_max = float(v_max)
+        self.input_set = Polytope.from_bounds(-self.v_max * np.ones(3), self.v_max * np.ones(3))
+        self.action_space = gym.spaces.Box(-self.v_max, self.v_max, (3,), np.float64)
+        self._y = np.zeros(12)
+
+    def thrust(self, v_cmd: FloatArray) -> FloatArray:
+        """Rotor thrusts (N) for the velocity command at the last measured state."""
+        y, kv, w, z = self._y, self._kv, self._w, 0.8
+        vel, att, rate = y[3:6], y[6:9], y[9:12]
+        acc = kv * (np.asarray(v_cmd, dtype=np.float64) - vel)
+        roll_c, pitch_c = -acc[1] / self._g, acc[0] / self._g
+        ii = self._inertia
+        tr = ii[0] * (w * w * (roll_c - att[0]) - 2 * z * w * rate[0])
+        tp = ii[1] * (w * w * (pitch_c - att[1]) - 2 * z * w * rate[1])
+        ty = ii[2] * (0.25 * w * w * (0.0 - att[2]) - z * w * rate[2])
+        f = self._m * (self._g + acc[2])
+        arm, k = self._l, self._k
+        return np.array([f / 4 - tp / (2 * arm) + ty / (4 * k), f / 4 + tr / (2 * arm) - ty / (4 * k),
+                         f / 4 + tp / (2 * arm) + ty / (4 * k), f / 4 - tr / (2 * arm) - ty / (4 * k)])
+
+    def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
+        """Reset the env and remember the measured state."""
+        obs, info = self.env.reset(**kwargs)
+        self._y = np.asarray(info["output"], dtype=np.float64)
+        return obs, info
+
+    def step(self, action: Any) -> tuple[Any, Any, bool, bool, dict[str, Any]]:
+        """Apply the velocity command through the PD loop for one 0.01 s step."""
+        a = np.clip(np.asarray(action, dtype=np.float64).ravel(), -self.v_max, self.v_max)
+        obs, r, term, trunc, info = self.env.step(self.thrust(a))
+        info = dict(info)
+        info["thrust"] = np.asarray(info["applied_action"], dtype=np.float64)
+        info["applied_action"] = a
+        self._y = np.asarray(info["output"], dtype=np.float64)
+        return obs, r, term, trunc, info
 
 
 @dataclass
@@ -99,6 +190,10 @@ def run_demo(
     seed: int = 0,
     out_dir: str | Path | None = "demo_output",
     gif: bool = False,
+    set_shape: str | None = None,
+    env_kwargs: dict[str, Any] | None = None,
+    tracker_kwargs: dict[str, Any] | None = None,
+    max_steps: int | None = None,
 ) -> DemoResult:
     """Run Algorithm 4 on ``env_id`` and return what was measured.
 
@@ -112,41 +207,74 @@ def run_demo(
         Where the figures go; ``None`` writes nothing.
     gif : bool
         Also write ``trajectory.gif`` from the env's ``rgb_array`` frames.
+    set_shape : {"homothety", "box", "iris"}, optional
+        Override the per-env safe-set shape of :data:`DEMO_SETTINGS`.
+    env_kwargs : dict, optional
+        Extra ``gym.make`` arguments (e.g. ``dynamics="nonlinear"``, ``measurement_noise_std``).
+    tracker_kwargs : dict, optional
+        Override :class:`~safe_deepc_gym.control.DeePCTracker` options of :data:`DEMO_SETTINGS`.
+    max_steps : int, optional
+        Episode cap (default from :data:`DEMO_SETTINGS`).
     """
     if env_id not in DEMO_SETTINGS:
         raise ValueError(f"no demo settings for {env_id!r}; choose one of {sorted(DEMO_SETTINGS)}")
+    limit_blas_threads(1)
     cfg = DEMO_SETTINGS[env_id]
+    steps_cap = int(cfg["max_steps"] if max_steps is None else max_steps)
     render_mode = "rgb_array" if gif else None
-    env = gym.make(env_id, render_mode=render_mode, max_episode_steps=cfg["max_steps"])
+    env: Any = gym.make(env_id, render_mode=render_mode, max_episode_steps=steps_cap,
+                        **(env_kwargs or {}))
     base = env.unwrapped
     scene = base.scene
+    input_set = base.input_set
+    if cfg.get("velocity_loop"):
+        env = QuadVelocityLoop(env)
+        input_set = env.input_set
 
     t0 = time.perf_counter()
-    anchor = roomiest_point(scene)
-    data = collect_data(
-        env,
-        cfg["T"],
-        seed=seed,
-        pre_controller=hold_position(anchor, base.output_indices),
-        dither=cfg.get("dither", 1.0),
-        reset_options={"start": anchor},
-    )
+    if cfg.get("velocity_loop"):
+        # the PD loop stabilises the drone; the excitation is the velocity command
+        data = collect_data(env, cfg["T"], seed=seed, input_set=input_set)
+    else:
+        anchor = roomiest_point(scene)
+        data = collect_data(
+            env,
+            cfg["T"],
+            seed=seed,
+            pre_controller=hold_position(anchor, base.output_indices),
+            dither=cfg.get("dither", 1.0),
+            reset_options={"start": anchor},
+        )
     t_data = time.perf_counter() - t0
     t0 = time.perf_counter()
-    plan = plan_safe_sets(scene, seed=seed)
+    plan = plan_safe_sets(scene, seed=seed, set_shape=set_shape or cfg.get("set_shape",
+                                                                          "homothety"))
     t_plan = time.perf_counter() - t0
     report = plan.verify()
     if not report.ok:
         raise ValueError(f"the planned safe sets failed verification: {report.failures}")
+    tkw: dict[str, Any] = dict(cfg.get("tracker", {}))
+    tkw.update(tracker_kwargs or {})
+    n_pos, n_u = len(list(base.output_indices)), data.n_u
+    for key, n in (("Q", n_pos), ("R", n_u)):
+        if key in tkw and np.ndim(tkw[key]) == 0:
+            tkw[key] = float(tkw[key]) * np.eye(n)
+    if "n_x" in cfg:
+        tkw.setdefault("n_x", cfg["n_x"])
+        # 12 outputs of very different sizes: the exact-rank checks are numerically unreliable
+        tkw.setdefault("check_data", False)
+    t0 = time.perf_counter()
     tracker = DeePCTracker(
         data,
         plan,
         T_ini=cfg["T_ini"],
         N=cfg["N"],
         robust=cfg["robust"],
-        input_set=base.input_set,
+        input_set=input_set,
         output_indices=base.output_indices,
+        **tkw,
     )
+    t_build = time.perf_counter() - t0
     if render_mode is not None:
         base.set_safe_sets(plan.sets)
 
@@ -154,6 +282,7 @@ def run_demo(
     tracker.reset()
     ys = [np.asarray(info["output"], dtype=np.float64)]
     us: list[FloatArray] = []
+    applied_u: list[FloatArray] = []
     clear = [float(info["clearance"])]
     frames = [env.render()] if render_mode else []
     solve_ms: list[float] = []
@@ -164,8 +293,9 @@ def run_demo(
         applied = np.asarray(info.get("applied_action", action), dtype=np.float64)
         tracker.observe(applied, info["output"])
         diag = tracker.last_diagnostics
-        solve_ms.append(1e3 * float(diag.solve_time))
+        solve_ms.append(1e3 * float(diag.solve_time + diag.setup_time))
         us.append(applied)
+        applied_u.append(np.asarray(info.get("thrust", applied), dtype=np.float64))
         ys.append(np.asarray(info["output"], dtype=np.float64))
         clear.append(float(info["clearance"]))
         if render_mode:
@@ -177,7 +307,9 @@ def run_demo(
 
     inputs = np.array(us) if us else np.zeros((0, data.n_u))
     outputs = np.array(ys)
-    in_u = bool(np.all(inputs @ base.input_set.A.T <= base.input_set.b + 1e-9)) if len(us) else True
+    plant_u = np.array(applied_u) if applied_u else np.zeros((0, base.input_set.A.shape[1]))
+    in_u = bool(np.all(plant_u @ base.input_set.A.T <= base.input_set.b + 1e-9)) if len(us) \
+        else True
     l1 = float(np.max(np.abs(inputs[:, :2]).sum(axis=1))) if len(us) else 0.0
     result = DemoResult(
         env_id=env_id,
@@ -189,7 +321,7 @@ def run_demo(
         input_bound_ok=in_u,
         solve_ms=np.array(solve_ms) if solve_ms else np.zeros(1),
         fallbacks=int(tracker.stats["fallback_shifted"] + tracker.stats["fallback_stop"]),
-        offline_s={"data": t_data, "plan": t_plan},
+        offline_s={"data": t_data, "plan": t_plan, "deepc_build": t_build},
         plan=plan,
         outputs=outputs,
         inputs=inputs,
@@ -197,6 +329,34 @@ def run_demo(
     if out_dir is not None:
         result.figures = write_figures(result, Path(out_dir), base.output_indices, frames)
     return result
+
+
+def seed_table(env_id: str = "SafeDeePC-Mecanum-v0", seeds: Any = range(10),
+               **kwargs: Any) -> list[dict[str, Any]]:
+    """Run :func:`run_demo` for several seeds (no figures) and return one summary row each.
+
+    Parameters
+    ----------
+    env_id : str
+    seeds : iterable of int
+    **kwargs
+        Passed to :func:`run_demo`.
+
+    Returns
+    -------
+    list of dict
+        ``seed``, ``reached``, ``steps``, ``min_clearance_m``, ``safe``, ``fallbacks``,
+        ``solve_ms_median``, ``solve_ms_p95``.
+    """
+    rows = []
+    for s in seeds:
+        r = run_demo(env_id, seed=int(s), out_dir=None, **kwargs)
+        rows.append({"seed": int(s), "reached": r.reached, "steps": r.steps,
+                     "min_clearance_m": round(r.min_clearance, 4), "safe": r.safe,
+                     "fallbacks": r.fallbacks,
+                     "solve_ms_median": round(float(np.median(r.solve_ms)), 4),
+                     "solve_ms_p95": round(float(np.percentile(r.solve_ms, 95)), 4)})
+    return rows
 
 
 def roomiest_point(scene: Any, n_grid: int = 60) -> FloatArray:
