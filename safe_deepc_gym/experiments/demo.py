@@ -104,8 +104,8 @@ class QuadVelocityLoop(gym.Wrapper):  # type: ignore[type-arg]
         ty = ii[2] * (0.25 * w * w * (0.0 - att[2]) - z * w * rate[2])
         f = self._m * (self._g + acc[2])
         arm, k = self._l, self._k
-        return np.array([f / 4 - tp / (2 * arm) + ty / (4 * k), f / 4 + tr / (2 * arm) - ty / (4 * k),
-                         f / 4 + tp / (2 * arm) + ty / (4 * k), f / 4 - tr / (2 * arm) - ty / (4 * k)])
+        p_, r_, y_ = tp / (2 * arm), tr / (2 * arm), ty / (4 * k)
+        return np.array([f / 4 - p_ + y_, f / 4 + r_ - y_, f / 4 + p_ + y_, f / 4 - r_ - y_])
 
     def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
         """Reset the env and remember the measured state."""

@@ -385,3 +385,79 @@ def test_online_refresh_runs():
     _run_to(tr, np.zeros(2), 61)
     assert tr.model.n_cols > cols and tr.model.data.n_experiments == 2
     assert tr.data.n_experiments == 1  # the offline data are kept
+
+
+# ------------------------------------------------- pure objective, tightening
+def _mecanum_like_data(noise=0.0, seed=0):
+    # velocity-commanded base with a first-order lag (n_x = 4), closed-loop-free excitation
+    a = 0.6
+    A = np.block([[np.eye(2), DT * np.eye(2)], [np.zeros((2, 2)), a * np.eye(2)]])
+    B = np.vstack([np.zeros((2, 2)), (1 - a) * np.eye(2)])
+    C = np.hstack([np.eye(2), np.zeros((2, 2))])
+    us = excitation_signal(L1, 200, "uniform", seed=seed)
+    ys, _ = simulate(A, B, C, np.zeros((2, 2)), us)
+    if noise:
+        ys = ys + noise * np.random.default_rng(seed + 1).standard_normal(ys.shape)
+    return IOData(us, ys, DT), (A, B, C)
+
+
+@pytest.mark.parametrize("robust", [False, True])
+def test_noise_free_pure_objective_solves_without_fallback(robust):
+    """Pure (11)/(12) objective (beta_N only + regularisers) on exact-rank data: no fallback."""
+    data, (A, B, C) = _mecanum_like_data()
+    plan = SimpleNamespace(sets=[Polytope.from_bounds([-0.2, -0.2], [1.5, 0.4]),
+                                 Polytope.from_bounds([1.2, -0.2], [1.6, 1.2]),
+                                 Polytope.from_bounds([1.38, 1.0], [1.42, 1.04])],
+                           references=np.array([[1.4, 0.2], [1.4, 1.02]]))
+    tr = DeePCTracker(data, plan, T_ini=20, N=10, robust=robust, input_set=L1, n_x=4,
+                      lambda_g=1e-3 if robust else 0.0, lambda_sigma=1e4)
+    x = np.zeros(4)
+    for _ in range(60):
+        u, _ = tr.predict(None, output=C @ x)
+        assert L1.contains(u, 1e-6)
+        x = A @ x + B @ u
+    assert tr.stats["fallback_shifted"] == 0 and tr.stats["fallback_stop"] == 0
+    assert tr.stats["solved"] == 60
+    assert all(d.status == "solved" for d in tr.diagnostics)
+
+
+def test_output_margin_tightens_sets_but_not_target():
+    plan = three_boxes()
+    tr0 = DeePCTracker(point_data(), plan, T_ini=3, N=8, input_set=L1, Q=1.0, R=0.1, n_x=2)
+    tr = DeePCTracker(point_data(), plan, T_ini=3, N=8, input_set=L1, Q=1.0, R=0.1, n_x=2,
+                      output_margin=0.03)
+    assert np.all(tr.margins[:-1] > 0) and tr.margins[-1] == 0.0
+    assert np.all(tr.margins[:-1] <= 0.03 + 1e-12)
+    for i in range(len(plan.sets) - 1):
+        F, h = tr._switch_sets[i]
+        F0, h0 = tr0._switch_sets[i]
+        np.testing.assert_allclose(h, h0 - tr.margins[i] * np.linalg.norm(F0, axis=1))
+        # the moved reference lies deep in both tightened sets
+        Fn, hn = tr._switch_sets[i + 1]
+        assert np.all(F @ tr.references[i] <= h + 1e-9)
+        assert np.all(Fn @ tr.references[i] <= hn + 1e-9)
+    F, h = tr._switch_sets[-1]
+    np.testing.assert_allclose(h, plan.sets[-1].b)
+    # a thin set is not emptied: the margin is capped by its Chebyshev radius
+    thin = SimpleNamespace(sets=[Polytope.from_bounds([0, 0], [1.0, 0.02]),
+                                 Polytope.from_bounds([0.9, 0.0], [1.0, 0.5])],
+                           references=np.array([[0.95, 0.01]]))
+    tr2 = DeePCTracker(point_data(), thin, T_ini=3, N=8, input_set=L1, n_x=2, output_margin=0.5)
+    assert 0 < tr2.margins[0] <= 0.45 * 0.01 + 1e-12
+    with pytest.raises(TrackerConfigError, match="output_margin"):
+        DeePCTracker(point_data(), plan, T_ini=3, N=8, input_set=L1, n_x=2, output_margin=-1)
+
+
+def test_tightened_closed_loop_keeps_margin_with_noise():
+    plan = three_boxes()
+    tr = DeePCTracker(point_data(noise=5e-4), plan, T_ini=3, N=10, robust=True, input_set=L1,
+                      Q=1.0, R=0.1, n_x=2, output_margin=0.02)
+    x = np.zeros(2)
+    reached = False
+    for _ in range(150):
+        u, _ = tr.predict(None, output=x)
+        x = x + DT * u
+        assert any(s.contains(x, 1e-6) for s in plan.sets)
+        reached = reached or plan.sets[-1].contains(x)
+    assert reached
+    assert tr.stats["fallback_stop"] == 0

@@ -1,0 +1,52 @@
+"""Closed loops of the main job (``safe-deepc demo``): reach the target safely, inputs in U."""
+
+import warnings
+
+import numpy as np
+import pytest
+
+from safe_deepc_gym.experiments.demo import DEMO_SETTINGS, QuadVelocityLoop, run_demo
+
+
+@pytest.mark.parametrize(
+    "env_id",
+    ["SafeDeePC-Mecanum-v0", "SafeDeePC-Workspace2D-v0", "SafeDeePC-Quadcopter-v0"],
+)
+def test_demo_reaches_target_safely(env_id):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        r = run_demo(env_id, seed=0, out_dir=None)
+    assert r.reached, r.summary()
+    assert r.min_clearance >= r.d_min, r.summary()
+    assert r.input_bound_ok, r.summary()
+    assert r.steps < DEMO_SETTINGS[env_id]["max_steps"]
+
+
+def test_demo_mecanum_summary_and_figures(tmp_path):
+    r = run_demo("SafeDeePC-Mecanum-v0", seed=0, out_dir=tmp_path)
+    s = r.summary()
+    for key in ("reached", "steps", "min_clearance_m", "max_abs_vx_plus_abs_vy",
+                "solve_ms_median", "solve_ms_p95"):
+        assert key in s
+    assert s["max_abs_vx_plus_abs_vy"] <= 1.0 + 1e-9
+    assert r.fallbacks == 0
+    assert {p.split("/")[-1] for p in r.figures} == {"trajectory.png", "inputs.png"}
+
+
+def test_quad_velocity_loop_hovers_in_place():
+    import gymnasium as gym
+
+    import safe_deepc_gym  # noqa: F401
+
+    env = QuadVelocityLoop(gym.make("SafeDeePC-Quadcopter-v0"))
+    _, info = env.reset(seed=0)
+    y0 = info["output"][:3].copy()
+    for _ in range(100):
+        _, _, _, _, info = env.step(np.zeros(3))
+    np.testing.assert_allclose(info["output"][:3], y0, atol=1e-6)
+    np.testing.assert_allclose(info["thrust"], env.unwrapped.hover_thrust_n, atol=1e-6)
+
+
+def test_unknown_env_id_raises():
+    with pytest.raises(ValueError, match="no demo settings"):
+        run_demo("SafeDeePC-Nope-v0", out_dir=None)
