@@ -103,22 +103,14 @@ def poly_arrays(polys: tuple[Polytope, ...] | list[Polytope], dim: int) -> PolyA
     )
 
 
-def seg_seg(
-    p1: FloatArray, q1: FloatArray, p2: FloatArray, q2: FloatArray
-) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """Closest points ``(c1, c2)`` and squared distance of segments ``[p1,q1]``, ``[p2,q2]``.
+def _seg_params(
+    a: FloatArray, b: FloatArray, c: FloatArray, e: FloatArray, f: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """Clamped parameters ``(s, t)`` of the closest points of two segments (Ericson).
 
-    All inputs broadcast against each other with the coordinate on the last axis.
+    ``a = d1.d1``, ``b = d1.d2``, ``c = d1.r``, ``e = d2.d2``, ``f = d2.r`` with ``r = p1 - p2``
+    (all broadcast to one shape).
     """
-    d1 = q1 - p1
-    d2 = q2 - p2
-    r = p1 - p2
-    a = np.einsum("...i,...i->...", d1, d1)
-    e = np.einsum("...i,...i->...", d2, d2)
-    f = np.einsum("...i,...i->...", d2, r)
-    c = np.einsum("...i,...i->...", d1, r)
-    b = np.einsum("...i,...i->...", d1, d2)
-    a, e, f, c, b = np.broadcast_arrays(a, e, f, c, b)
     tiny = 1e-300
     a_ok = a > tiny
     e_ok = e > tiny
@@ -136,10 +128,53 @@ def seg_seg(
     s = np.where(a_ok, s, 0.0)
     t = np.where(e_ok, np.where(a_ok, t, np.clip(f / e_s, 0.0, 1.0)), 0.0)
     s = np.where(a_ok & ~e_ok, np.clip(-c / a_s, 0.0, 1.0), s)
+    return s, t
+
+
+def seg_seg(
+    p1: FloatArray, q1: FloatArray, p2: FloatArray, q2: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Closest points ``(c1, c2)`` and squared distance of segments ``[p1,q1]``, ``[p2,q2]``.
+
+    All inputs broadcast against each other with the coordinate on the last axis.
+    """
+    d1 = q1 - p1
+    d2 = q2 - p2
+    r = p1 - p2
+    a = np.einsum("...i,...i->...", d1, d1)
+    e = np.einsum("...i,...i->...", d2, d2)
+    f = np.einsum("...i,...i->...", d2, r)
+    c = np.einsum("...i,...i->...", d1, r)
+    b = np.einsum("...i,...i->...", d1, d2)
+    a, e, f, c, b = np.broadcast_arrays(a, e, f, c, b)
+    s, t = _seg_params(a, b, c, e, f)
     c1 = p1 + s[..., None] * d1
     c2 = p2 + t[..., None] * d2
     diff = c1 - c2
     return c1, c2, np.einsum("...i,...i->...", diff, diff)
+
+
+def _sq(x: FloatArray) -> FloatArray:
+    return np.sum(x * x, axis=-1)
+
+
+def _mT(x: FloatArray) -> FloatArray:
+    return x.transpose(0, 2, 1)
+
+
+def _vertex_facet_d2(
+    XA: FloatArray, b: FloatArray, G: FloatArray, tol: float
+) -> tuple[FloatArray, FloatArray]:
+    """Squared distances of points to the facets they project into (``inf`` elsewhere).
+
+    ``XA = X A^T`` ``(m, kx, kf)`` for unit facet normals ``A``, ``G = A A^T``; the projection of
+    ``x`` on facet ``f`` is ``x - s_f a_f`` with ``s_f = a_f.x - b_f``, and it lies in the polytope
+    iff ``XA_g - s_f G_fg <= b_g + tol`` for every ``g``. Returns ``(d2, s)``, both ``(m, kx, kf)``.
+    """
+    s = XA - b[:, None, :]
+    pa = XA[:, :, None, :] - s[..., None] * G[:, None, :, :]
+    inside = np.all(pa <= b[:, None, None, :] + tol, axis=-1)
+    return np.where((s > 0) & inside, s * s, np.inf), s
 
 
 def _facet_projection(
@@ -172,7 +207,7 @@ def poly_dist(
     PV, PE0, PE1 : (m, kv, n), (m, ke, n), (m, ke, n)
         Vertices and edge end points of the ``P_j``.
     PA, Pb : (m, kf, n), (m, kf)
-        Facets of the ``P_j``.
+        Facets of the ``P_j`` (unit normals).
     O : PolyArrays
         The ``m`` obstacles.
 
@@ -183,39 +218,67 @@ def poly_dist(
 
     Notes
     -----
+    All feature pairs are scored from inner products (batched matrix products, coordinates
+    relative to a vertex of ``O_j`` to keep the expansions well conditioned); the closest points
+    of the best pair are then formed explicitly and the distance is their exact norm.
+
     The result is only meaningful when the sets are disjoint (a positive value is returned for
     intersecting sets too); callers must certify disjointness first, e.g. by a separating direction.
     """
     m, _, n = PV.shape
     tol = 1e-9 * max(1.0, float(np.max(np.abs(PV))) if PV.size else 1.0)
-    c1, c2, d2 = seg_seg(
-        PE0[:, :, None, :], PE1[:, :, None, :], ob.E0[:, None, :, :], ob.E1[:, None, :, :]
-    )
-    d2 = d2.reshape(m, -1)
-    c1 = c1.reshape(m, -1, n)
-    c2 = c2.reshape(m, -1, n)
-    cands_p = [c1]
-    cands_q = [c2]
-    cands_d = [d2]
-    if n >= 3:
-        # vertices of P onto facets of O
-        X, proj, dd = _facet_projection(PV, ob.A, ob.b, tol)
-        kx, kf = dd.shape[1], dd.shape[2]
-        cands_p.append(np.broadcast_to(X[:, :, None, :], (m, kx, kf, n)).reshape(m, -1, n))
-        cands_q.append(proj.reshape(m, -1, n))
-        cands_d.append(dd.reshape(m, -1))
-        # vertices of O onto facets of P
-        X, proj, dd = _facet_projection(ob.V, PA, Pb, tol)
-        kx, kf = dd.shape[1], dd.shape[2]
-        cands_q.append(np.broadcast_to(X[:, :, None, :], (m, kx, kf, n)).reshape(m, -1, n))
-        cands_p.append(proj.reshape(m, -1, n))
-        cands_d.append(dd.reshape(m, -1))
-    D = np.concatenate(cands_d, axis=1)
-    idx = np.argmin(D, axis=1)
     rows = np.arange(m)
-    p = np.concatenate(cands_p, axis=1)[rows, idx]
-    q = np.concatenate(cands_q, axis=1)[rows, idx]
-    return np.sqrt(D[rows, idx]), p, q
+    ref = ob.V[:, :1, :]
+    P0 = PE0 - ref
+    Q0 = ob.E0 - ref
+    D1 = PE1 - PE0
+    D2 = ob.E1 - ob.E0
+    a = _sq(D1)[:, :, None]
+    e = _sq(D2)[:, None, :]
+    b = D1 @ _mT(D2)
+    P0Q0 = P0 @ _mT(Q0)
+    c = np.sum(D1 * P0, axis=-1)[:, :, None] - D1 @ _mT(Q0)
+    f = P0 @ _mT(D2) - np.sum(D2 * Q0, axis=-1)[:, None, :]
+    rr = _sq(P0)[:, :, None] + _sq(Q0)[:, None, :] - 2.0 * P0Q0
+    a, b, c, e, f = np.broadcast_arrays(a, b, c, e, f)
+    s, t = _seg_params(a, b, c, e, f)
+    d2 = rr + s * s * a + t * t * e + 2.0 * s * c - 2.0 * t * f - 2.0 * s * t * b
+    k1, k2 = d2.shape[1], d2.shape[2]
+    cands = [d2.reshape(m, -1)]
+    if n >= 3:
+        VP = PV - ref
+        VO = ob.V - ref
+        bO = ob.b - np.sum(ob.A * ref, axis=-1)
+        bP = Pb - np.sum(PA * ref, axis=-1)
+        dv, sv = _vertex_facet_d2(VP @ _mT(ob.A), bO, ob.A @ _mT(ob.A), tol)  # P's vertices
+        dw, sw = _vertex_facet_d2(VO @ _mT(PA), bP, PA @ _mT(PA), tol)  # O's vertices
+        cands += [dv.reshape(m, -1), dw.reshape(m, -1)]
+    D = np.concatenate(cands, axis=1)
+    idx = np.argmin(D, axis=1)
+    p = np.empty((m, n))
+    q = np.empty((m, n))
+    ee = idx < k1 * k2
+    if np.any(ee):
+        r_ = rows[ee]
+        i, j = np.divmod(idx[ee], k2)
+        c1, c2, _ = seg_seg(PE0[r_, i], PE1[r_, i], ob.E0[r_, j], ob.E1[r_, j])
+        p[ee], q[ee] = c1, c2
+    if n >= 3:
+        kv, kf = dv.shape[1], dv.shape[2]
+        vf = (idx >= k1 * k2) & (idx < k1 * k2 + kv * kf)
+        if np.any(vf):
+            r_ = rows[vf]
+            i, j = np.divmod(idx[vf] - k1 * k2, kf)
+            p[vf] = PV[r_, i]
+            q[vf] = PV[r_, i] - sv[r_, i, j][:, None] * ob.A[r_, j]
+        fv = idx >= k1 * k2 + kv * kf
+        if np.any(fv):
+            r_ = rows[fv]
+            kf2 = dw.shape[2]
+            i, j = np.divmod(idx[fv] - k1 * k2 - kv * kf, kf2)
+            q[fv] = ob.V[r_, i]
+            p[fv] = ob.V[r_, i] - sw[r_, i, j][:, None] * PA[r_, j]
+    return np.linalg.norm(p - q, axis=1), p, q
 
 
 def segment_dist(P0: FloatArray, P1: FloatArray, ob: PolyArrays) -> FloatArray:

@@ -52,6 +52,17 @@ FloatArray = NDArray[np.float64]
 SAFETY_MARGIN = 1e-8
 
 
+def _unique_dirs(E: FloatArray, tol: float = 1e-9) -> FloatArray:
+    """Unit directions of the rows of ``E``, one per line (sign and duplicates removed)."""
+    nrm = np.linalg.norm(E, axis=1)
+    D = E[nrm > 0] / nrm[nrm > 0, None]
+    out: list[FloatArray] = []
+    for v in D:
+        if not any(abs(abs(float(v @ w)) - 1.0) < tol for w in out):
+            out.append(v)
+    return np.array(out).reshape(-1, E.shape[1])
+
+
 class SceneGeometry:
     """Per-scene cache of the arrays the planners use (vertex enumeration happens once).
 
@@ -84,8 +95,39 @@ class SceneGeometry:
             self.olo = np.zeros((0, self.dim))
             self.ohi = np.zeros((0, self.dim))
         self.obs = poly_arrays(obs, self.dim)
+        self._sep_dirs: FloatArray | None = None
         if not self.obs_box:
             self.olo, self.ohi = self.obs.lo, self.obs.hi
+
+    # ------------------------------------------------------------------ separating axes
+    @property
+    def sep_dirs(self) -> FloatArray:
+        """Candidate separating directions per obstacle ``(m, nd, n)`` (unit, set -> obstacle).
+
+        The obstacle's inward facet normals, the workspace's outward facet normals and (3-D) both
+        signs of the cross products of their edge directions: the axes of the separating axis
+        theorem, i.e. the exact direction of every face-vertex, vertex-face and edge-edge contact
+        of ``Ybar(y_s, a)`` (whose facets and edges are parallel to the workspace's) with the
+        obstacle. Padded by repetition; computed once per scene.
+        """
+        if self._sep_dirs is None:
+            W = self.ws_arr
+            ob = self.obs
+            wdirs = _unique_dirs(W.E1[0] - W.E0[0])
+            out = []
+            for j in range(ob.m):
+                D = [-ob.A[j], W.A[0]]
+                if self.dim == 3:
+                    odirs = _unique_dirs(ob.E1[j] - ob.E0[j])
+                    X = np.cross(odirs[:, None, :], wdirs[None, :, :]).reshape(-1, 3)
+                    nx = np.linalg.norm(X, axis=1)
+                    X = X[nx > 1e-9] / nx[nx > 1e-9, None]
+                    D += [X, -X]
+                out.append(np.concatenate(D, axis=0))
+            k = max((x.shape[0] for x in out), default=1)
+            pad = [np.concatenate([x, np.repeat(x[:1], k - x.shape[0], axis=0)]) for x in out]
+            self._sep_dirs = np.stack(pad) if pad else np.zeros((0, 1, self.dim))
+        return self._sep_dirs
 
     # ------------------------------------------------------------------ clearance
     def clearance(self, X: ArrayLike) -> FloatArray:
@@ -157,7 +199,10 @@ def _check_samples(geom: SceneGeometry, Y: FloatArray) -> None:
     if not np.all(inside):
         bad = Y[np.flatnonzero(~inside)[0]]
         raise PlanningError(f"sample {bad.tolist()} is outside the workspace; move it inside")
-    c = geom.clearance(Y)
+    c = geom.clearance_lower_bound(Y)
+    low = np.flatnonzero(~(c > geom.d_safe))
+    if low.size:  # the bound is exact for boxes; re-check the rest exactly
+        c[low] = geom.clearance(Y[low])
     if not np.all(c > geom.d_safe):
         i = int(np.argmin(c))
         raise PlanningError(
@@ -236,6 +281,15 @@ def _sub(ob: PolyArrays, idx: NDArray[np.int64]) -> PolyArrays:
     )
 
 
+def _roots(s_o: FloatArray, h_w: FloatArray, uy: FloatArray, d: float) -> FloatArray:
+    """Largest ``a`` with ``s_o - uy - a (h_w - uy) >= d`` (``-inf`` if not even at ``a = 0``)."""
+    num = s_o - uy - d
+    den = h_w - uy
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r = np.where(den > 1e-15, num / den, np.inf)
+    return np.where(num >= 0, r, -np.inf)
+
+
 def _sep_roots(
     OV: FloatArray, VW: FloatArray, y: FloatArray, d: float, U: FloatArray
 ) -> FloatArray:
@@ -244,14 +298,18 @@ def _sep_roots(
     ``sep_u(a) = min_{x in O} u.x - max_{z in Ybar(y, a)} u.z`` is affine in ``a``; returns
     ``-inf`` where the direction does not even separate ``y`` by ``d``.
     """
-    s_o = np.min(np.einsum("pvn,pqn->pqv", OV, U), axis=-1)
-    h_w = np.max(np.einsum("vn,pqn->pqv", VW, U), axis=-1)
-    uy = np.einsum("pqn,pn->pq", U, y)
-    num = s_o - uy - d
-    den = h_w - uy
-    with np.errstate(divide="ignore", invalid="ignore"):
-        r = np.where(den > 1e-15, num / den, np.inf)
-    return np.where(num >= 0, r, -np.inf)
+    s_o = np.min(np.matmul(U, OV.transpose(0, 2, 1)), axis=-1)
+    h_w = np.max(U @ VW.T, axis=-1)
+    uy = np.matmul(U, y[:, :, None])[..., 0]
+    return _roots(s_o, h_w, uy, d)
+
+
+def _gauge(F: FloatArray, h: FloatArray, X: FloatArray, y: FloatArray) -> FloatArray:
+    """Smallest ``a`` with ``X in Ybar(y, a)``: ``max_j F_j (X - y) / h_j`` (``h = f - F y > 0``).
+
+    ``X`` is ``(p, v, n)``, ``y`` ``(p, n)``, ``h`` ``(p, mF)``; returns ``(p, v)``.
+    """
+    return np.max(((X - y[:, None, :]) @ F.T) / h[:, None, :], axis=-1)
 
 
 def _alpha_general(
@@ -262,36 +320,71 @@ def _alpha_general(
     For a unit ``u`` the separation ``sep_u(a)`` is an affine lower bound of ``dist(a)``; with
     ``u`` the direction between the closest points at the current ``a`` it is the tangent of the
     convex function (Danskin), so its root is the Newton step, and it never overshoots the
-    crossing. Started from the best of the facet normals of both sets and the direction to the
-    closest obstacle point, all sample-obstacle pairs iterate together.
+    crossing. All sample-obstacle pairs iterate together, started from the best of the
+    separating axes :attr:`SceneGeometry.sep_dirs` (whose support values are computed once per
+    scene, so the start costs one matrix product per pair).
+
+    Only the binding obstacle of each center is needed exactly. Every pair carries an upper
+    bound ``UB_i >= alpha_i``: the gauge of a point within ``d`` of the obstacle (its vertices
+    moved by ``d`` towards the center or against the best axis, the closest point of the
+    current iterate moved by ``d``), or the root of the best axis itself when a vertex ``z`` of
+    ``Ybar`` at that root has ``z + d u`` in the obstacle (then the axis is the contact
+    direction and the root is exact). A pair whose certified lower bound reaches its upper
+    bound is done; a pair whose lower bound exceeds the smallest upper bound of its center
+    cannot be binding (``alpha_i >= a_i > min_j UB_j >= alpha*``) and stops. Its certified
+    value stays above the returned minimum, so the result is unchanged and exact.
     """
     ob = geom.obs
     W = geom.ws_arr
     VW = W.V[0]
+    F, f = geom.ws.A, geom.ws.b
     d = geom.d_safe
     k, n = Y.shape
     m = ob.m
+    p = k * m
+    D = geom.sep_dirs  # (m, nd, n)
+    s_o = np.min(np.matmul(D, ob.V.transpose(0, 2, 1)), axis=-1)  # (m, nd)
+    h_w = np.max(D @ VW.T, axis=-1)  # (m, nd)
+    uy = np.einsum("mqn,kn->kmq", D, Y).reshape(p, -1)
+    roots = _roots(np.tile(s_o, (k, 1)), np.tile(h_w, (k, 1)), uy, d)
+    best = np.argmax(roots, axis=1)
     pair_y = np.repeat(Y, m, axis=0)
     pair_o = np.tile(np.arange(m), k)
-    Op = _sub(ob, pair_o)
-    p = pair_y.shape[0]
-    PV = pair_y[:, None, :]
-    _, _, q0 = poly_dist(PV, PV, PV, np.zeros((p, 0, n)), np.zeros((p, 0)), Op)
-    u0 = q0 - pair_y
-    u0 /= np.linalg.norm(u0, axis=1, keepdims=True)
-    U = np.concatenate(
-        [-Op.A, np.broadcast_to(W.A[0], (p,) + W.A[0].shape), u0[:, None, :]], axis=1
-    )
-    a = np.clip(_sep_roots(Op.V, VW, pair_y, d, U).max(axis=1), 0.0, 1.0)
-    tol = 1e-11 * max(1.0, geom.extent)
-    active = a < 1.0
+    a = np.clip(roots[np.arange(p), best], 0.0, 1.0)
+    hp = f[None, :] - pair_y @ F.T  # (p, mF) > 0
+    # upper bounds: obstacle vertices moved by d towards the center
+    X = ob.V[pair_o]
+    toy = pair_y[:, None, :] - X
+    X = X + d * toy / np.linalg.norm(toy, axis=-1, keepdims=True)
+    ub = np.minimum(_gauge(F, hp, X, pair_y).min(axis=1), 1.0)
+
+    def center_ub() -> FloatArray:
+        return np.repeat(ub.reshape(k, m).min(axis=1), m)
+
+    scale = max(1.0, geom.extent)
+    tol = 1e-11 * scale
+    active = (a < 1.0) & (a <= center_ub())
+    idx = np.flatnonzero(active)
+    if idx.size:
+        oi = pair_o[idx]
+        ui = D[oi, best[idx]]
+        ai = a[idx]
+        yi = pair_y[idx]
+        Xv = ob.V[oi] - d * ui[:, None, :]
+        ub_i = np.minimum(ub[idx], _gauge(F, hp[idx], Xv, yi).min(axis=1))
+        Z = yi[:, None, :] + ai[:, None, None] * (VW[None] - yi[:, None, :]) + d * ui[:, None, :]
+        viol = np.matmul(Z, ob.A[oi].transpose(0, 2, 1)) - ob.b[oi][:, None, :]
+        hit = np.any(np.all(viol <= 1e-12 * scale, axis=-1), axis=1)
+        ub_i = np.where(hit, np.minimum(ub_i, ai), ub_i)
+        ub[idx] = ub_i
+        active[idx] = (ub_i - ai > 1e-12) & (ai <= center_ub()[idx])
     for _ in range(max_iter):
         idx = np.flatnonzero(active)
         if idx.size == 0:
             break
         ai = a[idx]
         yi = pair_y[idx]
-        Oi = _sub(Op, idx)
+        Oi = _sub(ob, pair_o[idx])
         s3 = ai[:, None, None]
         y3 = yi[:, None, :]
         PVi = y3 + s3 * (VW - y3)
@@ -305,7 +398,12 @@ def _alpha_general(
         r = _sep_roots(Oi.V, VW, yi, d, u[:, None, :])[:, 0]
         new = np.maximum(ai, np.minimum(r, 1.0))
         a[idx] = new
-        active[idx] = ~conv & (new - ai > 1e-14) & (new < 1.0)
+        xu = (qq - d * u)[:, None, :]
+        ub[idx] = np.minimum(ub[idx], _gauge(F, hp[idx], xu, yi)[:, 0])
+        cub = center_ub()[idx]
+        active[idx] = (
+            ~conv & (new - ai > 1e-14) & (new < 1.0) & (new <= cub) & (ub[idx] - new > 1e-12)
+        )
     a = a.reshape(k, m)
     idx = np.argmin(a, axis=1)
     return a[np.arange(k), idx], idx
