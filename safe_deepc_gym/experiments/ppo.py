@@ -232,6 +232,15 @@ def run_episodes(env: gym.Env[Any, Any], act: Any, n: int, seed: int,
 
 # ---------------------------------------------------------------------------------- jobs
 def _job(args: tuple[str, str, int, ComparisonConfig]) -> dict[str, Any]:
+    try:
+        return _job_inner(args)
+    except Exception as e:  # noqa: BLE001 - one failed job must not lose the others
+        kind, env_id, seed, _ = args
+        return {"kind": kind, "env_id": env_id, "seed": seed, "error": repr(e), "eval": {},
+                "eval_filter_times": {}}
+
+
+def _job_inner(args: tuple[str, str, int, ComparisonConfig]) -> dict[str, Any]:
     kind, env_id, seed, cfg = args
     import warnings
 

@@ -67,7 +67,7 @@ from safe_deepc_gym.control.deepc import AffineDeePC, BehavioralModel
 from safe_deepc_gym.control.qp import INF, PersistentDenseQP, QPSolution
 from safe_deepc_gym.data.collect import collect_data
 from safe_deepc_gym.data.excitation import estimate_order
-from safe_deepc_gym.data.iodata import IOData
+from safe_deepc_gym.data.iodata import DataError, IOData
 from safe_deepc_gym.geometry import Polytope
 from safe_deepc_gym.wrappers.safe_sets import make_set_grower
 
@@ -268,6 +268,7 @@ class SafetyFilter(gym.Wrapper[Any, Any, Any, Any]):
         self.solver_options = dict(solver_options or {})
         self.check_data = bool(check_data)
         self.data_seed = int(data_seed)
+        collected = data is None
         if data is None:
             # through the base env: a short time limit must not cut the data into pieces
             data = collect_data(base, int(T_data), signal="uniform", seed=self.data_seed)
@@ -281,7 +282,20 @@ class SafetyFilter(gym.Wrapper[Any, Any, Any, Any]):
             "steps", "interventions", "certified", "solved", "qp_failures", "fallback_shifted",
             "fallback_stop", "set_switches", "set_switch_rejected")}
         self.episode_stats: dict[str, float] = {}
-        self._build()
+        for attempt in range(4):
+            try:
+                self._build()
+                break
+            except DataError:
+                # collisions during collection split the data into short experiments: collect
+                # more (twice as much each time) from random free starts
+                if not collected or attempt == 3:
+                    raise
+                more = collect_data(base, int(T_data) * 2 ** (attempt + 1), signal="uniform",
+                                    seed=self.data_seed + attempt + 1,
+                                    reset_options={"random_start": True})
+                self.data = IOData.concatenate([self.data, more])
+                self.n_y = self.data.n_y
         self._reset_history(None)
 
     # ------------------------------------------------------------------ model and QP
