@@ -55,7 +55,7 @@ Reuse API (for a DeePC safety filter or any other DeePC QP)::
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Literal
 
 import numpy as np
@@ -266,6 +266,7 @@ class BehavioralModel:
         rank_rtol: float = 1e-9,
         check: bool = True,
         rank: int | None = None,
+        relative_outputs: Sequence[int] | None = None,
     ) -> None:
         if not isinstance(data, IOData):
             raise DataError(f"data must be an IOData, got {type(data).__name__}")
@@ -287,9 +288,27 @@ class BehavioralModel:
         )
         if check:
             check_lag(self.blocks)
+        rel = () if relative_outputs is None else tuple(int(c) for c in relative_outputs)
+        if any(not 0 <= c < self.n_y for c in rel) or len(set(rel)) != len(rel):
+            raise DataError(
+                f"relative_outputs {rel} must be distinct output indices in [0, {self.n_y})"
+            )
+        self.relative_outputs = rel
+        if rel:
+            Yp, Yf = self.blocks.Yp.copy(), self.blocks.Yf.copy()
+            ny = self.n_y
+            for c in rel:
+                ref = Yp[(self.T_ini - 1) * ny + c].copy()
+                Yp[c::ny] -= ref
+                Yf[c::ny] -= ref
+            self.blocks = replace(self.blocks, Yp=Yp, Yf=Yf)
         if normalize:
             su = np.sqrt(np.mean(data.u**2, axis=0))
             sy = np.sqrt(np.mean(data.y**2, axis=0))
+            for c in rel:
+                rows = np.concatenate([self.blocks.Yp[c::self.n_y].ravel(),
+                                       self.blocks.Yf[c::self.n_y].ravel()])
+                sy[c] = np.sqrt(np.mean(rows**2))
             self.u_scale = np.where(su > 0, su, 1.0)
             self.y_scale = np.where(sy > 0, sy, 1.0)
         else:
@@ -340,18 +359,55 @@ class BehavioralModel:
         """
         rs = self._row_scale
         sl = self._slices
+        y_ini = np.array(y_ini, dtype=float).reshape(self.T_ini, self.n_y)
+        off = np.zeros(self.n_y)
+        for c in self.relative_outputs:
+            off[c] = y_ini[-1, c]
+        y_ini = y_ini - off
         w = np.concatenate([
             np.asarray(u_ini, float).ravel() / rs[sl["up"]],
-            np.asarray(y_ini, float).ravel() / rs[sl["yp"]],
+            y_ini.ravel() / rs[sl["yp"]],
             np.asarray(u, float).ravel() / rs[sl["uf"]],
         ])
         E = np.vstack([self.L_block("up"), self.L_block("yp"), self.L_block("uf")])
         gamma = np.linalg.lstsq(E, w, rcond=None)[0]
         y = (self.L_block("yf") @ gamma) * rs[sl["yf"]]
-        return y.reshape(self.N, self.n_y)
+        return y.reshape(self.N, self.n_y) + off
 
     # ------------------------------------------------------------ parametrize
-    def parametrize(
+    def parametrize(self, **kwargs: object) -> AffineDeePC:
+        """Build the exact reduced parametrisation (see :meth:`_parametrize` for the options).
+
+        Keyword arguments: ``robust``, ``lambda_g``, ``lambda_sigma``, ``output_components``,
+        ``lambda_g_scaling``, ``predictor`` (documented in :meth:`_parametrize`). With
+        ``relative_outputs`` the maps are composed with the re-centring, so that ``theta`` stays
+        the absolute initial trajectory.
+        """
+        aff = self._parametrize(**kwargs)  # type: ignore[arg-type]
+        if not self.relative_outputs:
+            return aff
+        Ti, nu, ny, N_ = self.T_ini, self.n_u, self.n_y, self.N
+        n_theta = (nu + ny) * Ti
+        T = np.eye(n_theta)
+        comps = aff.output_components
+        S = np.zeros((N_ * len(comps), n_theta))
+        for c in self.relative_outputs:
+            last = nu * Ti + (Ti - 1) * ny + c
+            for k in range(Ti):
+                T[nu * Ti + k * ny + c, last] -= 1.0
+            if c in comps:
+                j = comps.index(c)
+                S[np.arange(N_) * len(comps) + j, last] = 1.0
+        return replace(
+            aff,
+            Au_theta=aff.Au_theta @ T, Ay_theta=aff.Ay_theta @ T + S,
+            H_theta=aff.H_theta @ T, C_theta=T.T @ aff.C_theta @ T,
+            ini_residual_map=aff.ini_residual_map @ T,
+            _gamma_theta=aff._gamma_theta @ T, _xi_theta=aff._xi_theta @ T,
+            _sigma_theta=aff._sigma_theta @ T,
+        )
+
+    def _parametrize(
         self,
         *,
         robust: bool = True,
@@ -359,6 +415,7 @@ class BehavioralModel:
         lambda_sigma: float = 1e3,
         output_components: Sequence[int] | None = None,
         lambda_g_scaling: Literal["none", "columns"] = "none",
+        predictor: Literal["deepc", "least_squares"] = "deepc",
     ) -> AffineDeePC:
         """Build the exact reduced parametrisation for given regularisation weights.
 
@@ -375,6 +432,16 @@ class BehavioralModel:
             Output components exposed in ``y_sel`` (all by default).
         lambda_g_scaling : {"none", "columns"}
             "columns" multiplies ``lambda_g`` by the number of data columns.
+        predictor : {"deepc", "least_squares"}
+            "deepc" (default): (11)/(12) as written, every ``g`` consistent with the data.
+            "least_squares": the future outputs are the least-squares (minimum-norm ``g``)
+            prediction from ``[u_ini; y_ini; u]`` -- the limit of DeePC with the projection
+            regulariser ``||(I - Pi) g||^2`` of infinite weight (gamma-DDPC with the innovation
+            part set to zero, i.e. subspace predictive control). On exact LTI data it is the
+            same predictor; on noisy data it removes the noise directions of the Hankel
+            matrix that the optimiser otherwise exploits to "predict" motion without input.
+            ``omega`` is then the future input sequence (``n_u N`` variables), ``robust`` and
+            ``lambda_sigma`` have no effect (the fit residual plays the role of ``sigma``).
 
         Returns
         -------
@@ -393,6 +460,8 @@ class BehavioralModel:
             raise DataError(
                 f"output_components {comps} must be distinct indices in [0, {self.n_y})"
             )
+        if predictor not in ("deepc", "least_squares"):
+            raise DataError(f"predictor must be 'deepc' or 'least_squares', got {predictor!r}")
         lam_g = float(lambda_g) * (self.n_cols if lambda_g_scaling == "columns" else 1.0)
         lam_s = float(lambda_sigma) if robust else 0.0
         Ti, N_, nu, ny = self.T_ini, self.N, self.n_u, self.n_y
@@ -402,6 +471,8 @@ class BehavioralModel:
         Lup, Lyp, Luf, Lyf = (self.L_block(k) for k in ("up", "yp", "uf", "yf"))
         # theta (physical) -> scaled initial trajectory
         d_theta = 1.0 / np.concatenate([rs[sl["up"]], rs[sl["yp"]]])
+        if predictor == "least_squares":
+            return self._least_squares_parametrization(comps, lam_g, d_theta)
         if robust:
             E = Lup
             P_e = np.zeros((nu * Ti, n_theta))
@@ -469,4 +540,46 @@ class BehavioralModel:
             ini_residual_map=ini_res,
             _gamma_theta=G_theta, _gamma_omega=T_om, _xi_theta=xi_theta, _xi_omega=xi_omega,
             _Z=Z, _ZM=ZM, _sigma_theta=sig_theta, _sigma_zeta=B, _V=self._V,
+        )
+
+    def _least_squares_parametrization(self, comps: tuple[int, ...], lam_g: float,
+                                       d_theta: FloatArray) -> AffineDeePC:
+        """``predictor="least_squares"``: ``omega = u_f``, ``gamma = W^+ [theta; u]``."""
+        Ti, N_, nu, ny = self.T_ini, self.N, self.n_u, self.n_y
+        n_theta = (nu + ny) * Ti
+        rs, sl = self._row_scale, self._slices
+        Lup, Lyp, Luf, Lyf = (self.L_block(k) for k in ("up", "yp", "uf", "yf"))
+        W = np.vstack([Lup, Lyp, Luf])
+        U, s, Vt = np.linalg.svd(W, full_matrices=False)
+        rk = int(np.sum(s > self.rank_rtol * s[0])) if s.size and s[0] > 0 else 0
+        W_pinv = Vt[:rk].T @ (U[:, :rk].T / s[:rk, None])  # (r, n_w)
+        d_u = 1.0 / rs[sl["uf"]]
+        G_theta = W_pinv[:, :n_theta] * d_theta  # gamma = G_theta theta + G_u u (physical)
+        G_u = W_pinv[:, n_theta:] * d_u
+        sel_rows = np.array([k * ny + c for k in range(N_) for c in comps], dtype=int)
+        s_ysel = rs[sl["yf"]][sel_rows]
+        Lysel = Lyf[sel_rows]
+        n_om = nu * N_
+        Ay_theta = s_ysel[:, None] * (Lysel @ G_theta)
+        Ay_omega = s_ysel[:, None] * (Lysel @ G_u)
+        H_omega = lam_g * (G_u.T @ G_u)
+        H_theta = lam_g * (G_u.T @ G_theta)
+        C_theta = lam_g * (G_theta.T @ G_theta)
+        P_y = np.zeros((ny * Ti, n_theta))
+        P_y[:, nu * Ti:] = np.eye(ny * Ti)
+        s_yp = rs[sl["yp"]]
+        sig_theta = s_yp[:, None] * (Lyp @ G_theta) - P_y
+        E = np.vstack([Lup, Lyp])
+        ini_res = E @ W_pinv[:, :n_theta] @ np.diag(d_theta) - np.diag(d_theta)
+        r = W.shape[1]
+        return AffineDeePC(
+            T_ini=Ti, N=N_, n_u=nu, n_y=ny, output_components=comps, robust=True,
+            lambda_g=lam_g, lambda_sigma=0.0, n_omega=n_om,
+            Au_theta=np.zeros((n_om, n_theta)), Au_omega=np.eye(n_om),
+            Ay_theta=Ay_theta, Ay_omega=Ay_omega,
+            H_omega=0.5 * (H_omega + H_omega.T), H_theta=H_theta,
+            C_theta=0.5 * (C_theta + C_theta.T), ini_residual_map=ini_res,
+            _gamma_theta=G_theta, _gamma_omega=G_u, _xi_theta=np.zeros((0, n_theta)),
+            _xi_omega=np.zeros((0, n_om)), _Z=np.eye(r), _ZM=np.zeros((r, 0)),
+            _sigma_theta=sig_theta, _sigma_zeta=s_yp[:, None] * Lyp, _V=self._V,
         )

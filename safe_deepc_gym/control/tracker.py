@@ -224,6 +224,8 @@ class DeePCTracker:
         output_margin: float = 0.0,
         final_approach: bool = True,
         rank: int | None = None,
+        predictor: Literal["deepc", "least_squares"] = "deepc",
+        relative_outputs: bool = False,
         n_x: int | None = None,
         output_shift: int = 1,
         kind: Literal["hankel", "page"] = "hankel",
@@ -250,6 +252,8 @@ class DeePCTracker:
         self.beta_reg = float(beta_reg)
         self.output_margin = float(output_margin)
         self.rank = None if rank is None else int(rank)
+        self.predictor = predictor
+        self.relative_outputs = bool(relative_outputs)
         self.final_approach = bool(final_approach)
         if not np.isfinite(self.output_margin) or self.output_margin < 0:
             raise TrackerConfigError(
@@ -412,10 +416,12 @@ class DeePCTracker:
         self.model = BehavioralModel(
             data, self.T_ini, self.N, n_x=self.n_x, output_shift=self.output_shift,
             kind=self.kind, check=self.check_data, rank=self.rank,
+            relative_outputs=self.output_indices if self.relative_outputs else None,
         )
         self.aff: AffineDeePC = self.model.parametrize(
             robust=self.robust, lambda_g=self.lambda_g, lambda_sigma=self.lambda_sigma,
             output_components=self.output_indices, lambda_g_scaling=self.lambda_g_scaling,
+            predictor=self.predictor,
         )
         aff, N, npos = self.aff, self.N, self.n_pos
         no = aff.n_omega
@@ -855,6 +861,16 @@ class DeePCTracker:
         Qb = np.kron(np.eye(N), self._Q)
         F, h = self._qp_sets[j]
         yr = self.qp_references[j]
+        if self.model.relative_outputs:
+            # the data are re-centred: work in coordinates relative to the last y_ini sample
+            off = np.zeros(ny)
+            last = th[nu * Ti:].reshape(Ti, ny)[-1]
+            for c in self.model.relative_outputs:
+                off[c] = last[c]
+            th = th.copy()
+            th[nu * Ti:] = (th[nu * Ti:].reshape(Ti, ny) - off).ravel()
+            off_sel = off[list(self.output_indices)]
+            yr, h, p = yr - off_sel, h - F @ off_sel, p - off_sel
         H = np.zeros((n, n))
         H[:K, :K] = 2.0 * (lam_g * np.eye(K) + Uf.T @ Rb @ Uf + Ysel.T @ Qb @ Ysel)
         if ns:

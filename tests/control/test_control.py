@@ -461,3 +461,31 @@ def test_tightened_closed_loop_keeps_margin_with_noise():
         reached = reached or plan.sets[-1].contains(x)
     assert reached
     assert tr.stats["fallback_stop"] == 0
+
+
+@pytest.mark.parametrize("predictor", ["deepc", "least_squares"])
+def test_relative_outputs_and_least_squares_predictor(predictor):
+    """Translation-invariant re-centring and the least-squares predictor are exact on LTI data."""
+    data, (A, B, C) = _mecanum_like_data()
+    model = BehavioralModel(data, 5, 6, n_x=4, relative_outputs=(0, 1))
+    rng = np.random.default_rng(3)
+    x0 = np.r_[rng.uniform(5, 9, 2), rng.standard_normal(2)]  # far from the data
+    u_all = rng.uniform(-0.4, 0.4, (12, 2))
+    ys, _ = simulate(A, B, C, np.zeros((2, 2)), u_all, x0)
+    u_ini, y_ini, u_f, y_true = u_all[:5], ys[1:6], u_all[5:11], ys[6:12]
+    np.testing.assert_allclose(model.predict_outputs(u_ini, y_ini, u_f), y_true, atol=1e-7)
+    aff = model.parametrize(robust=False, lambda_g=0.0, predictor=predictor)
+    th = aff.theta(u_ini, y_ini)
+    om = np.linalg.lstsq(aff.Au_omega, u_f.ravel() - aff.Au_theta @ th, rcond=None)[0]
+    u_pred, y_pred = aff.predict(th, om)
+    np.testing.assert_allclose(u_pred, u_f, atol=1e-8)
+    np.testing.assert_allclose(y_pred, y_true, atol=1e-6)
+
+
+def test_relative_outputs_reduced_equals_direct():
+    tr = DeePCTracker(point_data(), three_boxes(), T_ini=3, N=8, robust=True, input_set=L1,
+                      Q=1.0, R=0.1, lambda_g=1e-3, n_x=2, relative_outputs=True,
+                      solver_options={"eps_abs": 1e-9})
+    x = _run_to(tr, np.zeros(2), 6)
+    u, _ = tr.predict(None, output=x)
+    np.testing.assert_allclose(_direct_first_input(tr, "osqp"), u, atol=2e-5)
