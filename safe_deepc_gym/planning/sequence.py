@@ -79,9 +79,132 @@ class BoxSet:
         return self._poly
 
 
-def as_polytope(S: Polytope | BoxSet) -> Polytope:
-    """Materialise a :class:`BoxSet` (polytopes pass through)."""
-    return S.polytope() if isinstance(S, BoxSet) else S
+def enumerate_vertices(
+    A: FloatArray, b: FloatArray, tol: float = 1e-9
+) -> tuple[FloatArray, NDArray[np.bool_]]:
+    """Vertices of a bounded ``{y : A y <= b}`` in 2-D/3-D by solving every ``n x n`` subsystem.
+
+    Returns the (deduplicated) vertices ``(k, n)`` and their active-constraint mask ``(k, m)``.
+    Exact up to rounding and vectorised (``C(m, n)`` tiny solves: ~0.1 ms for ``m = 12`` in 3-D).
+    """
+    from itertools import combinations
+
+    m, n = A.shape
+    combos = np.array(list(combinations(range(m), n)), dtype=np.int64)
+    M = A[combos]  # (c, n, n)
+    det = np.linalg.det(M)
+    ok = np.abs(det) > 1e-12
+    M, rhs = M[ok], b[combos[ok]]
+    V = np.linalg.solve(M, rhs[..., None])[..., 0]
+    scale = tol * max(1.0, float(np.max(np.abs(b))))
+    feas = np.all(V @ A.T <= b + scale, axis=1)
+    V = V[feas]
+    if V.shape[0] == 0:
+        return np.zeros((0, n)), np.zeros((0, m), dtype=bool)
+    key = np.round(V / scale)
+    _, first = np.unique(key, axis=0, return_index=True)
+    V = V[np.sort(first)]
+    active = np.abs(V @ A.T - b) <= scale
+    return V, active
+
+
+class HSet:
+    """A light H-polytope with its vertices and edges, used inside Algorithms 2-3.
+
+    ``{y : A y <= b}`` with unit rows, bounded, with interior. Only non-redundant rows (facets
+    touching at least ``n`` vertices) are kept; ``polytope()`` validates once for the sets that
+    are returned.
+    """
+
+    __slots__ = ("A", "b", "V", "E0", "E1", "lo", "hi", "_poly")
+    is_box = False
+
+    def __init__(self, A: FloatArray, b: FloatArray) -> None:
+        nrm = np.linalg.norm(A, axis=1)
+        A = A / nrm[:, None]
+        b = b / nrm
+        V, act = enumerate_vertices(A, b)
+        n = A.shape[1]
+        if V.shape[0] < n + 1:
+            raise PlanningError(f"the region {{A y <= b}} is flat or empty ({V.shape[0]} vertices)")
+        keep = act.sum(axis=0) >= n
+        self.A, self.b = A[keep], b[keep]
+        act = act[:, keep]
+        shared = act.astype(np.int64) @ act.T.astype(np.int64)
+        iu, ju = np.triu_indices(V.shape[0], 1)
+        e = shared[iu, ju] >= n - 1
+        self.V = V
+        self.E0, self.E1 = V[iu[e]], V[ju[e]]
+        self.lo, self.hi = V.min(axis=0), V.max(axis=0)
+        self._poly: Polytope | None = None
+
+    @property
+    def bounds(self) -> tuple[FloatArray, FloatArray]:
+        """Bounding box ``(lo, hi)`` (from the vertices)."""
+        return self.lo, self.hi
+
+    @property
+    def dim(self) -> int:
+        """Dimension."""
+        return int(self.A.shape[1])
+
+    def contains(self, y: FloatArray, tol: float = 1e-9) -> NDArray[np.bool_] | bool:
+        """Membership ``A y <= b + tol`` (negative ``tol``: strict)."""
+        inside = np.all(np.asarray(y) @ self.A.T <= self.b + tol, axis=-1)
+        return bool(inside) if np.ndim(y) == 1 else inside
+
+    def polytope(self) -> Polytope:
+        """The set as a validated :class:`Polytope` (cached)."""
+        if self._poly is None:
+            self._poly = Polytope(self.A, self.b)
+        return self._poly
+
+
+def as_polytope(S: Polytope | BoxSet | HSet) -> Polytope:
+    """Materialise a :class:`BoxSet` / :class:`HSet` (polytopes pass through)."""
+    return S.polytope() if isinstance(S, BoxSet | HSet) else S
+
+
+def _edges_meet(E0: FloatArray, E1: FloatArray, A: FloatArray, b: FloatArray, tol: float) -> bool:
+    """True if some segment ``[E0_k, E1_k]`` meets ``{A y <= b + tol}`` (clipping)."""
+    d = E1 - E0
+    num = b[None, :] + tol - E0 @ A.T
+    den = d @ A.T
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = num / den
+    t_lo = np.maximum(np.max(np.where(den < 0, ratio, -np.inf), axis=1), 0.0)
+    t_hi = np.minimum(np.min(np.where(den > 0, ratio, np.inf), axis=1), 1.0)
+    par_out = np.any((den == 0) & (num < 0), axis=1)
+    return bool(np.any((t_lo <= t_hi) & ~par_out))
+
+
+def sets_intersect(S: HSet, T: HSet, tol: float = 1e-12) -> bool:
+    """Exact non-emptiness of ``S ∩ T`` without an LP.
+
+    An extreme point of ``S ∩ T`` lies in a face of ``S`` and a face of ``T`` whose dimensions
+    add up to at most ``n``; in 2-D and 3-D one of them is an edge or a vertex, so the
+    intersection is non-empty iff an edge of one set meets the other set.
+    """
+    return _edges_meet(S.E0, S.E1, T.A, T.b, tol) or _edges_meet(T.E0, T.E1, S.A, S.b, tol)
+
+
+def _chebyshev(A: FloatArray, b: FloatArray) -> tuple[FloatArray, float]:
+    """Chebyshev center and radius of ``{A y <= b}`` (unit rows), one HiGHS LP."""
+    from scipy.optimize import linprog
+
+    m, n = A.shape
+    cost = np.zeros(n + 1)
+    cost[-1] = -1.0
+    res = linprog(
+        cost,
+        A_ub=np.hstack([A, np.ones((m, 1))]),
+        b_ub=b,
+        bounds=[(None, None)] * (n + 1),
+        method="highs",
+    )
+    if res.status != 0:
+        raise PlanningError(f"Chebyshev center LP of an intersection failed: {res.message}")
+    return np.asarray(res.x[:n], dtype=float), float(res.x[-1])
 
 
 def _enter_t(S: Polytope | BoxSet, p: FloatArray, q: FloatArray) -> float:
@@ -195,8 +318,13 @@ def _boxes(sets: list[Polytope | BoxSet]) -> tuple[FloatArray, FloatArray] | Non
     return None
 
 
+def _as_hset(S: Polytope | BoxSet | HSet) -> HSet:
+    """``S`` as an :class:`HSet` (vertices and edges enumerated once)."""
+    return S if isinstance(S, HSet) else HSet(np.asarray(S.A), np.asarray(S.b))
+
+
 def algorithm3(
-    sets: list[Polytope | BoxSet], bboxes: tuple[FloatArray, FloatArray] | None = None
+    sets: list[Polytope | BoxSet | HSet], bboxes: tuple[FloatArray, FloatArray] | None = None
 ) -> tuple[list[int], FloatArray]:
     """Simplify the sequence (Algorithm 3) and pick the reference points.
 
@@ -216,6 +344,7 @@ def algorithm3(
     """
     K = len(sets)
     boxes = _boxes(sets)
+    light: list[HSet] | None = None
     kept = [0]
     refs: list[FloatArray] = []
     j = 0
@@ -228,22 +357,25 @@ def algorithm3(
             i = j + 1 + int(np.flatnonzero(ok)[-1])
             refs.append(0.5 * (np.maximum(lo[j], lo[i]) + np.minimum(hi[j], hi[i])))
         else:
+            if light is None:
+                light = [_as_hset(S) for S in sets]
             if bboxes is None:
-                bboxes = (
-                    np.array([S.bounds[0] for S in sets]),
-                    np.array([S.bounds[1] for S in sets]),
-                )
+                bboxes = (np.array([S.lo for S in light]), np.array([S.hi for S in light]))
             blo, bhi = bboxes
             cand = np.flatnonzero(
                 np.all(np.minimum(bhi[j], bhi[j + 1 :]) >= np.maximum(blo[j], blo[j + 1 :]), axis=1)
             )
             i = j + 1
+            Sj = light[j]
             for c in cand[::-1]:
-                if c == 0 or as_polytope(sets[j]).intersects(as_polytope(sets[j + 1 + int(c)])):
+                if c == 0 or sets_intersect(Sj, light[j + 1 + int(c)]):
                     i = j + 1 + int(c)
                     break
-            inter = as_polytope(sets[j]).intersection(as_polytope(sets[i]))
-            refs.append(np.asarray(inter.center, dtype=float))
+            Si = light[i]
+            A = np.vstack([Sj.A, Si.A])
+            nrm = np.linalg.norm(A, axis=1)
+            center, _ = _chebyshev(A / nrm[:, None], np.concatenate([Sj.b, Si.b]) / nrm)
+            refs.append(center)
         kept.append(i)
         j = i
     return kept, np.array(refs).reshape(len(kept) - 1, sets[0].dim)

@@ -24,7 +24,7 @@ from ..geometry import Polytope
 from ._errors import PlanningError
 from ._kernel import PolyArrays, poly_dist
 from .safe_set import SceneGeometry, alpha_bisection, alpha_exact_batch
-from .sequence import BoxSet
+from .sequence import BoxSet, HSet
 
 FloatArray = NDArray[np.float64]
 
@@ -233,17 +233,18 @@ class IrisBuilder:
             raise PlanningError(f"IRIS: the seed {x0.tolist()} is not strictly inside its region")
         for _ in range(30):
             s = b - A @ x
-            if np.any(s <= 0):
-                break
             gvec = A.T @ (1 / s)
             H = (A / s[:, None] ** 2).T @ A
             dx = -np.linalg.solve(H, gvec)
             lam2 = float(-gvec @ dx)
-            t = 1.0
-            while np.any(b - A @ (x + t * dx) <= 0):
-                t *= 0.5
+            # damped Newton step (1 / (1 + lambda) keeps the iterate interior), capped at 0.99 of
+            # the distance to the boundary along dx
+            Ad = A @ dx
+            pos = Ad > 0
+            t_max = float(np.min(s[pos] / Ad[pos])) if np.any(pos) else np.inf
+            t = min(1.0 / (1.0 + np.sqrt(max(lam2, 0.0))) if lam2 > 0.25 else 1.0, 0.99 * t_max)
             x = x + t * dx
-            if lam2 < 1e-10:
+            if lam2 < 1e-6:
                 break
         s = b - A @ x
         H = (A / s[:, None] ** 2).T @ A
@@ -251,7 +252,7 @@ class IrisBuilder:
         r = float(np.min(s / np.linalg.norm(A @ L, axis=1)))
         return x, r * L
 
-    def __call__(self, y_s: FloatArray) -> tuple[Polytope, float]:  # noqa: D102
+    def __call__(self, y_s: FloatArray) -> tuple[HSet, float]:  # noqa: D102
         g = self.geom
         n = g.dim
         c = y_s.copy()
@@ -261,7 +262,8 @@ class IrisBuilder:
         A = b = None
         for _ in range(self.iterations):
             A, b = self._hyperplanes(y_s, c, C)
-            c_new, C_new = self._ellipsoid(A, b, y_s)
+            x0 = c if np.all(A @ c < b) else y_s  # warm start at the last center
+            c_new, C_new = self._ellipsoid(A, b, x0)
             v = abs(float(np.linalg.det(C_new)))
             c, C = c_new, C_new
             if vol > 0 and v < vol * (1 + self.tol):
@@ -269,16 +271,20 @@ class IrisBuilder:
             vol = v
         if A is None or b is None:
             raise PlanningError(f"IrisBuilder needs iterations >= 1, got {self.iterations}")
-        # independent safety check on the obstacle vertices
-        P = Polytope(A, b)
+        # independent safety check on the obstacle vertices (all rows, before pruning)
+        nrm = np.linalg.norm(A, axis=1)
+        An, bn = A / nrm[:, None], b / nrm
         ob = g.obs
-        for j in range(ob.m):
-            sep = np.min(ob.V[j] @ P.A.T, axis=0) - P.b  # per facet: min over the obstacle
-            if not np.max(sep) >= g.d_safe - 1e-12:
-                raise PlanningError(f"IRIS region at {y_s.tolist()} is not separated from {j}")
-        if not P.contains(y_s, tol=0.0):
+        if ob.m:
+            sep = np.min(ob.V @ An.T, axis=1) - bn  # (m, rows): min over each obstacle
+            bad = np.flatnonzero(~(np.max(sep, axis=1) >= g.d_safe - 1e-12))
+            if bad.size:
+                raise PlanningError(
+                    f"IRIS region at {y_s.tolist()} is not separated from obstacle {int(bad[0])}"
+                )
+        if not np.all(An @ y_s <= bn):
             raise PlanningError(f"IRIS region lost its seed {y_s.tolist()}")
-        return P, float("nan")
+        return HSet(An, bn), float("nan")
 
 
 def make_builder(
