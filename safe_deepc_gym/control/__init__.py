@@ -4,6 +4,8 @@ Modules
 -------
 :mod:`~safe_deepc_gym.control.qp`
     :class:`PersistentDenseQP` (ProxQP dense, built once, updated and warm-started per step),
+    :class:`ActiveSetDenseQP` (warm-started dual active set with a KKT certificate and a
+    ProxQP fallback, the fast path for the small strictly convex tracker QPs),
     :class:`QpsolversQP` (slow path through qpsolvers backends), :class:`QPSolution`.
 :mod:`~safe_deepc_gym.control.deepc`
     :class:`BehavioralModel` (Hankel data, normalisation, SVD) and its exact reduced
@@ -18,6 +20,7 @@ Modules
 from safe_deepc_gym.control.deepc import AffineDeePC, BehavioralModel
 from safe_deepc_gym.control.qp import (
     INF,
+    ActiveSetDenseQP,
     PersistentDenseQP,
     QPError,
     QPSolution,
@@ -28,6 +31,7 @@ from safe_deepc_gym.control.tracker import DeePCTracker, StepDiagnostics, Tracke
 
 __all__ = [
     "INF",
+    "ActiveSetDenseQP",
     "AffineDeePC",
     "BehavioralModel",
     "DeePCTracker",

@@ -38,6 +38,7 @@ FloatArray = NDArray[np.float64]
 
 __all__ = [
     "INF",
+    "ActiveSetDenseQP",
     "PersistentDenseQP",
     "QPError",
     "QPSolution",
@@ -325,6 +326,246 @@ class PersistentDenseQP:
         return names.get(st, str(st)), x
 
 
+class ActiveSetDenseQP:
+    """Warm-started dual active-set solver for small dense strictly convex QPs, ProxQP fallback.
+
+    Same interface as :class:`PersistentDenseQP` (``update``/``solve``/``reset_warm_start``).
+    Needs ``H`` positive definite (checked by a Cholesky factorisation; otherwise every solve
+    goes to ProxQP). Each solve starts from the previous active set (rows with their bound side):
+    the equality-constrained QP on the active set is solved through the precomputed
+    ``K = C H^-1 C^T`` (a ``|A| x |A|`` system), then the most negative multiplier is dropped or
+    the most violated row added, until the KKT conditions hold. In a receding-horizon loop the
+    active set rarely changes between steps, so a solve is usually one small linear solve and a
+    few matrix-vector products -- no per-call solver set-up.
+
+    Every returned solution is certified: stationarity holds by construction, and the result is
+    accepted only with multipliers ``>= -tol`` and primal violation ``<= tol``; otherwise (cycling,
+    degenerate/linearly dependent active rows, iteration limit) the same data go to a persistent
+    :class:`PersistentDenseQP` (``solver`` of the result ``"proxsuite"``, counted in
+    ``n_fallbacks``).
+
+    Parameters
+    ----------
+    H, C, l, u, g
+        As for :class:`PersistentDenseQP` (box form).
+    tol : float
+        KKT tolerance (primal violation and multiplier sign).
+    max_iter : int, optional
+        Active-set changes per solve before the fallback (default ``2 m + 10``).
+    **proxsuite_options
+        Passed to the fallback :class:`PersistentDenseQP`.
+    """
+
+    solver_name = "active_set"
+
+    def __init__(
+        self,
+        H: ArrayLike,  # noqa: N803
+        C: ArrayLike,  # noqa: N803
+        l: ArrayLike,  # noqa: E741
+        u: ArrayLike,
+        g: ArrayLike | None = None,
+        *,
+        tol: float = 1e-7,
+        max_iter: int | None = None,
+        **proxsuite_options: Any,
+    ) -> None:
+        t0 = time.perf_counter()
+        Hm = np.asarray(H, dtype=np.float64)
+        if Hm.ndim != 2 or Hm.shape[0] != Hm.shape[1]:
+            raise QPError(f"H must be square, got {Hm.shape}")
+        n = Hm.shape[0]
+        Cm = np.asarray(C, dtype=np.float64).reshape(-1, n)
+        m = Cm.shape[0]
+        self.n, self.m = n, m
+        self.H = _mat("H", 0.5 * (Hm + Hm.T), (n, n))
+        self.C = _mat("C", Cm, (m, n))
+        self.l = np.clip(_vec("l", l, m, -INF), -INF, INF)
+        self.u = np.clip(_vec("u", u, m, INF), -INF, INF)
+        self.g = _vec("g", g, n, 0.0)
+        if not tol > 0:
+            raise QPError(f"tol must be > 0, got {tol}")
+        self.tol = float(tol)
+        self.max_iter = int(2 * m + 10 if max_iter is None else max_iter)
+        self._fallback = PersistentDenseQP(self.H, self.C, self.l, self.u, self.g,
+                                           **proxsuite_options)
+        self._factor_H()
+        self._factor_C()
+        self._active: list[int] = []  # doubled row indices (>= m: lower bounds)
+        self._fb_pending: dict[str, FloatArray] = {}
+        self._setup_time = time.perf_counter() - t0
+        self.n_solves = 0
+        self.n_fallbacks = 0
+        self.n_cold_resolves = 0
+
+    def _factor_H(self) -> None:
+        import scipy.linalg
+
+        try:
+            cho = scipy.linalg.cho_factor(self.H, lower=True)
+            d = np.abs(np.diag(cho[0]))
+            # a nearly singular H (nearly linear cost) is left to ProxQP
+            self._pd = bool(d.min() > 0 and (d.max() / d.min()) ** 2 < 1e10)
+            self._Hinv = scipy.linalg.cho_solve(cho, np.eye(self.n)) if self._pd else None
+        except np.linalg.LinAlgError:
+            self._pd = False
+            self._Hinv = None
+
+    def _factor_C(self) -> None:
+        # doubled rows: j < m is "C_j x <= u_j", j >= m is "-C_j x <= -l_j"
+        if not self._pd or self.m == 0:
+            self._HiCt2 = np.zeros((self.n, 2 * self.m))
+            self._K2 = np.zeros((2 * self.m, 2 * self.m))
+            return
+        assert self._Hinv is not None
+        C2 = np.vstack([self.C, -self.C])
+        self._HiCt2 = self._Hinv @ C2.T
+        K2 = C2 @ self._HiCt2
+        self._K2 = 0.5 * (K2 + K2.T)
+
+    def update(
+        self,
+        *,
+        g: ArrayLike | None = None,
+        l: ArrayLike | None = None,  # noqa: E741
+        u: ArrayLike | None = None,
+        H: ArrayLike | None = None,  # noqa: N803
+        C: ArrayLike | None = None,  # noqa: N803
+    ) -> None:
+        """Record new QP data (same shapes); ``H`` or ``C`` changes refactorise."""
+        t0 = time.perf_counter()
+        if g is not None:
+            self.g = np.asarray(g, dtype=np.float64).reshape(self.n)
+            self._fb_pending["g"] = self.g
+        if l is not None:
+            self.l = np.clip(np.asarray(l, dtype=np.float64).reshape(self.m), -INF, INF)
+            self._fb_pending["l"] = self.l
+        if u is not None:
+            self.u = np.clip(np.asarray(u, dtype=np.float64).reshape(self.m), -INF, INF)
+            self._fb_pending["u"] = self.u
+        if H is not None:
+            Hm = _mat("H", H, (self.n, self.n))
+            self.H = 0.5 * (Hm + Hm.T)
+            self._fb_pending["H"] = self.H
+            self._factor_H()
+            self._factor_C()
+        if C is not None:
+            self.C = _mat("C", C, (self.m, self.n))
+            self._fb_pending["C"] = self.C
+            self._factor_C()
+        self._setup_time += time.perf_counter() - t0
+
+    def shift_warm_start(self, row_map: ArrayLike, keep: ArrayLike | None = None) -> None:
+        """Move the remembered active set for the next solve (receding-horizon shift).
+
+        Parameters
+        ----------
+        row_map : array_like of int, shape (m,)
+            New row index of each row (``-1``: forget it), e.g. the row of prediction step
+            ``k - 1`` for the row of step ``k``.
+        keep : array_like of int, optional
+            Rows that stay active where they are in addition (e.g. terminal constraints).
+        """
+        rm = np.asarray(row_map, dtype=int).ravel()
+        if rm.shape != (self.m,):
+            raise QPError(f"row_map must have shape ({self.m},), got {rm.shape}")
+        kp = set() if keep is None else {int(i) for i in np.asarray(keep).ravel()}
+        new: list[int] = []
+        for j in self._active:
+            r, off = (j, 0) if j < self.m else (j - self.m, self.m)
+            for cand in ((rm[r] + off) if rm[r] >= 0 else -1, j if r in kp else -1):
+                if cand >= 0 and cand not in new:
+                    new.append(int(cand))
+        self._active = new
+
+    def reset_warm_start(self) -> None:
+        """Forget the previous active set (and the fallback's warm start)."""
+        self._active = []
+        self._fallback.reset_warm_start()
+
+    def _active_set_solve(self) -> tuple[FloatArray, FloatArray] | None:
+        """KKT point ``(x, z)`` from the warm-started active-set iteration, or ``None``."""
+        if not self._pd:
+            return None
+        from scipy.linalg.lapack import dposv
+
+        assert self._Hinv is not None
+        m, tol = self.m, self.tol
+        x0 = -(self._Hinv @ self.g)
+        cx0 = self.C @ x0
+        b2 = np.concatenate([self.u, -self.l])
+        v0 = np.concatenate([cx0, -cx0]) - b2  # violation of every doubled row at x0
+        K2 = self._K2
+        act = [j for j in self._active if b2[j] < INF / 2]  # drop rows whose bound vanished
+        lam = np.zeros(0)
+        ia = np.zeros(0, dtype=int)
+        for _ in range(self.max_iter):
+            if act:
+                ia = np.array(act)
+                Kaa = K2[ia][:, ia]
+                _, lam, info = dposv(Kaa, v0[ia], lower=1)
+                if info != 0 or not np.all(np.isfinite(lam)):
+                    return None
+                kmin = int(np.argmin(lam))
+                if lam[kmin] < -tol:
+                    del act[kmin]
+                    continue
+                v = v0 - K2[:, ia] @ lam
+            else:
+                v = v0
+            j = int(np.argmax(v))
+            if v[j] <= tol:
+                lam2 = np.zeros(2 * m)
+                if act:
+                    lam2[ia] = lam
+                x = x0 - self._HiCt2[:, ia] @ lam if act else x0
+                # certify on the recovered x itself (guards against cancellation)
+                if primal_residual(self.C, self.l, self.u, x) > 10.0 * tol:
+                    return None
+                self._active = act
+                return x, lam2[:m] - lam2[m:]
+            if j in act:  # numerically dependent: cannot make progress
+                return None
+            act.append(j)
+        return None
+
+    def solve(self) -> QPSolution:
+        """Solve with the current data (active set first, then ProxQP if not certified)."""
+        setup = self._setup_time
+        self._setup_time = 0.0
+        t1 = time.perf_counter()
+        warm = bool(self._active)
+        try:
+            res = self._active_set_solve()
+        except Exception:  # noqa: BLE001 - any numerical trouble goes to the fallback
+            res = None
+        if res is not None:
+            x, z = res
+            self.n_solves += 1
+            return QPSolution(
+                x=x, z=z, status="solved", found=True,
+                objective=float(0.5 * x @ self.H @ x + self.g @ x),
+                primal_residual=primal_residual(self.C, self.l, self.u, x), dual_residual=0.0,
+                iterations=len(self._active), setup_time=setup,
+                solve_time=time.perf_counter() - t1, solver=self.solver_name, warm_started=warm,
+            )
+        self.n_fallbacks += 1
+        self._active = []
+        if self._fb_pending:
+            self._fallback.update(**self._fb_pending)
+            self._fb_pending = {}
+        sol = self._fallback.solve()
+        sol.setup_time += setup
+        sol.solve_time = time.perf_counter() - t1
+        sol.extras["active_set_fallback"] = True
+        if sol.found and sol.z is not None:
+            # warm-start the next active-set solve from ProxQP's active rows
+            zz = sol.z
+            self._active = [int(i) for i in np.flatnonzero(zz > 1e-9)] + [
+                int(i) + self.m for i in np.flatnonzero(zz < -1e-9)]
+        return sol
+
+
 class QpsolversQP:
     """Same interface as :class:`PersistentDenseQP` through :mod:`qpsolvers` (rebuilds per call).
 
@@ -456,8 +697,9 @@ def make_dense_qp(
     H, C, l, u, g
         QP data in box form.
     solver : str
-        ``"proxsuite"`` (persistent, warm-started; default) or a :mod:`qpsolvers` backend name
-        (slow path).
+        ``"proxsuite"`` (persistent, warm-started; default), ``"active_set"``
+        (:class:`ActiveSetDenseQP`: warm-started dual active set, certified, ProxQP fallback)
+        or a :mod:`qpsolvers` backend name (slow path).
     **options
         Solver settings (``eps_abs``, ``max_iter``, ... for ProxQP; backend options otherwise).
 
@@ -467,4 +709,6 @@ def make_dense_qp(
     """
     if solver == "proxsuite":
         return PersistentDenseQP(H, C, l, u, g, **options)
+    if solver == "active_set":
+        return ActiveSetDenseQP(H, C, l, u, g, **options)
     return QpsolversQP(H, C, l, u, g, solver=solver, **options)

@@ -489,3 +489,59 @@ def test_relative_outputs_reduced_equals_direct():
     x = _run_to(tr, np.zeros(2), 6)
     u, _ = tr.predict(None, output=x)
     np.testing.assert_allclose(_direct_first_input(tr, "osqp"), u, atol=2e-5)
+
+
+# ------------------------------------------------------------ active-set solver
+def test_active_set_qp_matches_clarabel_and_warm_starts():
+    from safe_deepc_gym.control import ActiveSetDenseQP
+
+    rng = np.random.default_rng(4)
+    n, m = 8, 14
+    M = rng.standard_normal((n, n))
+    H = M @ M.T + 0.1 * np.eye(n)
+    C = rng.standard_normal((m, n))
+    lo = np.where(rng.random(m) < 0.3, -1.0, -INF)
+    up = np.ones(m)
+    qp = ActiveSetDenseQP(H, C, lo, up, rng.standard_normal(n))
+    for k in range(6):
+        g = 3.0 * rng.standard_normal(n)
+        qp.update(g=g)
+        s = qp.solve()
+        ref = QpsolversQP(H, C, lo, up, g, solver="clarabel", tol_gap_abs=1e-12,
+                          tol_gap_rel=1e-12, tol_feas=1e-12).solve()
+        assert s.found and s.solver == "active_set", s.status
+        np.testing.assert_allclose(s.x, ref.x, atol=1e-6)
+        assert s.primal_residual <= 1e-6
+        if k:
+            assert s.warm_started or not qp._active
+    assert qp.n_fallbacks == 0
+    qp.shift_warm_start(np.arange(m)[::-1])
+    assert qp.solve().found
+
+
+def test_active_set_qp_falls_back_to_proxsuite_on_singular_hessian():
+    from safe_deepc_gym.control import ActiveSetDenseQP
+
+    H = np.diag([1.0, 0.0])  # LP-like direction: not strictly convex
+    C = np.array([[0.0, 1.0], [0.0, -1.0]])
+    qp = ActiveSetDenseQP(H, C, np.full(2, -INF), np.ones(2), np.array([1.0, 1.0]))
+    s = qp.solve()
+    assert s.found and s.solver == "proxsuite" and qp.n_fallbacks == 1
+    np.testing.assert_allclose(s.x, [-1.0, -1.0], atol=1e-5)
+
+
+def test_tracker_active_set_solver_agrees_with_proxsuite():
+    kw = dict(T_ini=3, N=8, input_set=L1, Q=1.0, R=0.1, n_x=2, lambda_g=1e-3)
+    a = DeePCTracker(point_data(), three_boxes(), solver_options={"eps_abs": 1e-9}, **kw)
+    b = DeePCTracker(point_data(), three_boxes(), solver="active_set", **kw)
+    x = np.zeros(2)
+    for t in range(30):
+        ua, _ = a.predict(None, output=x)
+        ub, _ = b.predict(None, output=x)
+        # ProxQP stops at eps_abs on the residuals (first inputs within ~1e-5); the active set
+        # is exact up to its KKT tolerance: compare it with the high-accuracy direct form
+        np.testing.assert_allclose(ua, ub, atol=5e-5)
+        if t % 5 == 0:
+            np.testing.assert_allclose(_direct_first_input(b, "osqp"), ub, atol=5e-6)
+        x = x + DT * ua
+    assert b.stats["fallback_stop"] == 0 and b._qp.n_fallbacks == 0
