@@ -11,22 +11,36 @@ Side by side: the same ROPT in the direct formulation (decision variable g) as a
 cvxpy problem with OSQP and Clarabel, every installed qpsolvers backend on the reduced QP, and the
 scaling of the reduced form's per-step time with the number of data columns (mosaic data).
 
+Real env configurations (data collected through the env, as ``safe-deepc demo`` does):
+``env_mecanum`` (SafeDeePC-Mecanum-v0, 5 mm noise, box sets, the demo's ROPT settings) and
+``env_quadcopter`` (SafeDeePC-Quadcopter-v0 linear, PD velocity loop, OPT); per-step times of the
+closed loop with the persistent ProxQP solver and with the warm-started active-set solver
+(:class:`~safe_deepc_gym.control.ActiveSetDenseQP`) measured side by side in the same run.
+
+BLAS threads are limited to 1 before numpy is imported (the QPs are tiny; with 2 cores the
+default thread pool adds milliseconds to the p95).
+
 Usage: ``python scripts/bench_online.py [--steps 200] [--quick]``
 """
 
 from __future__ import annotations
 
-import argparse
-import json
-import time
-import warnings
-from types import SimpleNamespace
+import os
 
-import numpy as np
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
 
-from safe_deepc_gym.control import DeePCTracker
-from safe_deepc_gym.data import IOData, excitation_signal
-from safe_deepc_gym.geometry import Polytope
+import argparse  # noqa: E402
+import json  # noqa: E402
+import time  # noqa: E402
+import warnings  # noqa: E402
+from types import SimpleNamespace  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+from safe_deepc_gym.control import DeePCTracker  # noqa: E402
+from safe_deepc_gym.data import IOData, excitation_signal  # noqa: E402
+from safe_deepc_gym.geometry import Polytope  # noqa: E402
 
 warnings.filterwarnings("ignore")
 
@@ -148,49 +162,185 @@ def replay(tr, log):
 
 # ----------------------------------------------------------------- cvxpy
 def cvxpy_direct(cfg, tr, log, solver):
+    """The tracker's QP in the direct formulation (variable g) as a parametrised cvxpy problem.
+
+    Same sets (tightened), references, weights, re-centring and beta regularisation as the
+    tracker; tolerances tight on both sides (OSQP 1e-10 with polishing, Clarabel 1e-10).
+    """
     import cvxpy as cp
 
     B = tr.model.blocks
     K, N, nu, ny, Ti = B.n_cols, tr.N, tr.n_u, tr.n_y, tr.T_ini
+    npos = len(tr.output_indices)
     sel = np.array([k * ny + c for k in range(N) for c in tr.output_indices])
     Uf, Ysel = B.Uf, B.Yf[sel]
+    rel = tr.model.relative_outputs
     probs = {}
 
     def build(j):
-        F, h = tr._sets[j]
-        yr = tr.references[j]
-        d = h - F @ yr
+        F, h = tr._qp_sets[j]
+        d = h - F @ tr.qp_references[j]
         g = cp.Variable(K)
         s = cp.Variable(ny * Ti)
         b = cp.Variable(N + 1)
         ui = cp.Parameter(nu * Ti)
         yi = cp.Parameter(ny * Ti)
+        rhs = cp.Parameter(F.shape[0])  # F y_r in the (re-centred) coordinates
+        yr = cp.Parameter(npos)
         u = Uf @ g
         y = Ysel @ g
-        cons = [B.Up @ g == ui, B.Yp @ g == yi + s, b <= 1, b >= 0, b[1:] <= b[:-1]]
+        cons = [B.Up @ g == ui, b <= 1, b >= 0, b[1:] <= b[:-1]]
+        cons.append(B.Yp @ g == yi + s if tr.robust else B.Yp @ g == yi)
+        obj = b[N] * tr.rho + tr.aff.lambda_g * cp.sum_squares(g) + tr.beta_reg * cp.square(b[N])
+        if tr.robust:
+            obj = obj + tr.lambda_sigma * cp.sum_squares(s)
         for k in range(N):
-            cons.append(tr._Fu @ u[k * nu:(k + 1) * nu] <= tr._fu)
-            cons.append(F @ y[k * len(yr):(k + 1) * len(yr)] - b[k + 1] * d <= F @ yr)
-        obj = (b[N] + tr.aff.lambda_g * cp.sum_squares(g) + tr.lambda_sigma * cp.sum_squares(s)
-               + tr.beta_reg * cp.sum_squares(b))
-        return cp.Problem(cp.Minimize(obj), cons), ui, yi, g
+            uk = u[k * nu:(k + 1) * nu]
+            yk = y[k * npos:(k + 1) * npos]
+            if tr._Fu.shape[0]:
+                cons.append(tr._Fu @ uk <= tr._fu)
+            cons.append(F @ yk - b[k + 1] * d <= rhs)
+            if np.any(tr._Q):
+                obj = obj + cp.quad_form(yk - yr, tr._Q)
+            if np.any(tr._R):
+                obj = obj + cp.quad_form(uk - tr.u_ref, tr._R)
+        return cp.Problem(cp.Minimize(obj), cons), ui, yi, rhs, yr, g, F
 
     us, ts = [], []
     for u_hist, y_hist, _y, active in log:
         if active not in probs:
             probs[active] = build(active)
-        prob, ui, yi, g = probs[active]
+        prob, ui, yi, rhs, yr, g, F = probs[active]
+        yh = y_hist[1:].copy()
+        off = np.zeros(ny)
+        for c in rel:
+            off[c] = yh[-1, c]
+        yh -= off
+        off_sel = off[list(tr.output_indices)]
         ui.value = u_hist.ravel()
-        yi.value = y_hist[1:].ravel()
+        yi.value = yh.ravel()
+        yr.value = tr.qp_references[active] - off_sel
+        rhs.value = F @ yr.value
         t0 = time.perf_counter()
-        if solver == "OSQP":
-            prob.solve(solver=cp.OSQP, eps_abs=1e-9, eps_rel=1e-9, max_iter=100000,
-                       warm_start=True)
-        else:
-            prob.solve(solver=cp.CLARABEL)
+        try:
+            if solver == "OSQP":
+                prob.solve(solver=cp.OSQP, eps_abs=1e-10, eps_rel=1e-10, max_iter=200000,
+                           polishing=True, warm_start=True)
+            else:
+                prob.solve(solver=cp.CLARABEL, tol_gap_abs=1e-10, tol_gap_rel=1e-10,
+                           tol_feas=1e-10)
+        except Exception:  # noqa: BLE001
+            g.value = None
         ts.append(time.perf_counter() - t0)
         us.append((Uf @ g.value)[:nu] if g.value is not None else np.full(nu, np.nan))
     return np.array(us), ts
+
+
+# ------------------------------------------------------------ env configurations
+def env_case(name, seed=0):
+    """Data through the env, plan and tracker options exactly as ``safe-deepc demo``."""
+    import gymnasium as gym
+
+    from safe_deepc_gym.data import collect_data
+    from safe_deepc_gym.experiments.demo import (
+        DEMO_SETTINGS,
+        QuadVelocityLoop,
+        hold_position,
+        roomiest_point,
+    )
+    from safe_deepc_gym.planning import plan_safe_sets
+
+    env_id = {"mecanum": "SafeDeePC-Mecanum-v0", "quadcopter": "SafeDeePC-Quadcopter-v0"}[name]
+    cfg = DEMO_SETTINGS[env_id]
+    env = gym.make(env_id, max_episode_steps=cfg["max_steps"])
+    base = env.unwrapped
+    input_set = base.input_set
+    if cfg.get("velocity_loop"):
+        env = QuadVelocityLoop(env)
+        input_set = env.input_set
+        data = collect_data(env, cfg["T"], seed=seed, input_set=input_set)
+    else:
+        a = roomiest_point(base.scene)
+        data = collect_data(env, cfg["T"], seed=seed, reset_options={"start": a},
+                            pre_controller=hold_position(a, base.output_indices))
+    plan = plan_safe_sets(base.scene, seed=seed, set_shape=cfg["set_shape"])
+    tkw = dict(cfg["tracker"])
+    tkw.pop("solver", None)
+    for key, n in (("Q", len(base.output_indices)), ("R", data.n_u)):
+        if key in tkw and np.ndim(tkw[key]) == 0:
+            tkw[key] = float(tkw[key]) * np.eye(n)
+    if "n_x" in cfg:
+        tkw.update(n_x=cfg["n_x"], check_data=False)
+
+    def make(solver, robust=None, **extra):
+        return DeePCTracker(data, plan, T_ini=cfg["T_ini"], N=cfg["N"],
+                            robust=cfg["robust"] if robust is None else robust,
+                            input_set=input_set, output_indices=base.output_indices,
+                            solver=solver, **{**tkw, **extra})
+
+    return env, make, cfg
+
+
+def env_closed_loop(env, tr, steps, seed=0):
+    obs, info = env.reset(seed=seed)
+    tr.reset()
+    log = []
+    reached = False
+    for _ in range(steps):
+        a, _ = tr.predict(obs, output=info["output"])
+        log.append((tr._u_hist.copy(), tr._y_hist.copy(), info["output"], tr.active_set))
+        obs, _, term, trunc, info = env.step(a)
+        tr.observe(info["applied_action"], info["output"])
+        reached = bool(info.get("is_success", False))
+        if term or trunc:
+            break
+    D = tr.diagnostics[1:]
+    return {
+        "update_plus_solve": stats_ms([d.setup_time + d.solve_time for d in D]),
+        "total_predict": stats_ms([d.total_time for d in D]),
+        "steps": len(tr.diagnostics), "reached": reached,
+        "n_omega": tr.aff.n_omega, "n_var": tr.n_var, "n_con": tr.n_con,
+        "stats": dict(tr.stats),
+    }, log
+
+
+def run_env_cases(args, out):
+    for name in ("mecanum", "quadcopter"):
+        env, make, cfg = env_case(name)
+        res = {"sizes": {k: cfg[k] for k in ("T_ini", "N", "T")},
+               "formulation": "ROPT" if cfg["robust"] else "OPT",
+               "tracker": {k: (v if np.ndim(v) == 0 else "matrix")
+                           for k, v in cfg["tracker"].items()}}
+        logs = {}
+        for solver in ("proxsuite", "active_set"):
+            r, logs[solver] = env_closed_loop(env, make(solver), cfg["max_steps"])
+            res[solver] = r
+        res["median_ratio_proxsuite_over_active_set"] = (
+            res["proxsuite"]["update_plus_solve"]["median_ms"]
+            / res["active_set"]["update_plus_solve"]["median_ms"])
+        # same states for every solver: replay the active-set run's log
+        log = logs["active_set"][: (30 if args.quick else 100)]
+        ours_u, ours_t = replay(make("active_set"), log)
+        prox_u, prox_t = replay(make("proxsuite", solver_options={"eps_abs": 1e-10,
+                                                                  "max_iter": 20000}), log)
+        res["replay_active_set"] = stats_ms(ours_t[1:])
+        res["replay_proxsuite_eps1e-10"] = {**stats_ms(prox_t[1:]), "max_first_input_diff": float(
+            np.nanmax(np.abs(prox_u - ours_u)))}
+        for solver in ("OSQP", "CLARABEL"):
+            try:
+                cu, ct = cvxpy_direct(None, make("active_set"), log, solver)
+                ok = np.all(np.isfinite(cu), axis=1)
+                res[f"cvxpy_{solver}"] = {
+                    **stats_ms(ct[1:]),
+                    "max_first_input_diff": float(np.max(np.abs(cu[ok] - ours_u[ok])))
+                    if ok.any() else None,
+                    "speedup_vs_ours_median": float(np.median(ct[1:]) / np.median(ours_t[1:])),
+                    "n_failed": int((~ok).sum()),
+                }
+            except Exception as e:  # noqa: BLE001
+                res[f"cvxpy_{solver}"] = {"error": repr(e)}
+        env.close()
+        out[f"env_{name}"] = res
 
 
 class _StdoutToStderr:
@@ -236,9 +386,13 @@ def _run(args, out, qpsolvers):
             tr = tracker(cfg, data, robust)
             r, log = closed_loop(cfg, tr, args.steps)
             res[name] = r
+            ra, _ = closed_loop(cfg, tracker(cfg, data, robust, solver="active_set"), args.steps)
+            res[f"{name}_active_set"] = ra
+            res[f"{name}_median_ratio_proxsuite_over_active_set"] = (
+                r["update_plus_solve"]["median_ms"] / ra["update_plus_solve"]["median_ms"])
             if robust:
                 ref_log = log
-                ours_u, ours_t = replay(tracker(cfg, data, True), log)
+                ours_u, ours_t = replay(tracker(cfg, data, True, solver="active_set"), log)
                 res["ROPT_replay"] = stats_ms(ours_t[1:])
         # cvxpy side by side (ROPT)
         n_cmp = 30 if args.quick else min(len(ref_log), 100)
@@ -279,9 +433,13 @@ def _run(args, out, qpsolvers):
         tr = tracker(cfg, data, True, check_data=T <= 10000)
         build = time.perf_counter() - t0
         r, _ = closed_loop(cfg, tr, min(args.steps, 100))
+        ra, _ = closed_loop(cfg, tracker(cfg, data, True, solver="active_set",
+                                         check_data=T <= 10000), min(args.steps, 100))
         scaling[str(T)] = {"columns": tr.model.n_cols, "build_s": build,
-                           "n_omega": tr.aff.n_omega, **r["update_plus_solve"]}
+                           "n_omega": tr.aff.n_omega, **r["update_plus_solve"],
+                           "active_set": ra["update_plus_solve"]}
     out["scaling_mecanum_ROPT"] = scaling
+    run_env_cases(args, out)
 
 
 if __name__ == "__main__":

@@ -34,16 +34,17 @@ FloatArray = NDArray[np.float64]
 DEMO_SETTINGS: dict[str, dict[str, Any]] = {
     "SafeDeePC-Mecanum-v0": dict(
         T=200, T_ini=20, N=10, robust=True, max_steps=600, set_shape="box",
-        tracker=dict(Q=30.0, R=0.5, lambda_g=0.1, lambda_sigma=1e4, output_margin=0.02),
+        tracker=dict(Q=30.0, R=0.5, lambda_g=0.1, lambda_sigma=1e4, output_margin=0.02,
+                     relative_outputs=True, solver="active_set"),
     ),
     "SafeDeePC-Workspace2D-v0": dict(
         T=200, T_ini=4, N=10, robust=False, max_steps=800, set_shape="homothety",
-        tracker=dict(Q=30.0, R=0.5),
+        tracker=dict(Q=30.0, R=0.5, relative_outputs=True, solver="active_set"),
     ),
     "SafeDeePC-Quadcopter-v0": dict(
         T=246, T_ini=10, N=10, robust=False, max_steps=3000, set_shape="box",
         velocity_loop=True, n_x=12,
-        tracker=dict(Q=30.0, R=1e-3, lambda_g=0.0),
+        tracker=dict(Q=30.0, R=1e-3, lambda_g=0.0, relative_outputs=True, solver="active_set"),
     ),
 }
 
