@@ -375,15 +375,31 @@ class BehavioralModel:
         return y.reshape(self.N, self.n_y) + off
 
     # ------------------------------------------------------------ parametrize
-    def parametrize(self, **kwargs: object) -> AffineDeePC:
-        """Build the exact reduced parametrisation (see :meth:`_parametrize` for the options).
+    def parametrize(
+        self,
+        *,
+        robust: bool = True,
+        lambda_g: float = 0.0,
+        lambda_sigma: float = 1e3,
+        output_components: Sequence[int] | None = None,
+        lambda_g_scaling: Literal["none", "columns"] = "none",
+        predictor: Literal["deepc", "least_squares"] = "deepc",
+    ) -> AffineDeePC:
+        """Build the exact reduced parametrisation for given regularisation weights.
 
-        Keyword arguments: ``robust``, ``lambda_g``, ``lambda_sigma``, ``output_components``,
-        ``lambda_g_scaling``, ``predictor`` (documented in :meth:`_parametrize`). With
-        ``relative_outputs`` the maps are composed with the re-centring, so that ``theta`` stays
-        the absolute initial trajectory.
+        The options are documented in :meth:`_parametrize`. With ``relative_outputs`` the maps
+        are composed with the re-centring, so that ``theta`` stays the absolute initial
+        trajectory.
+
+        Returns
+        -------
+        AffineDeePC
         """
-        aff = self._parametrize(**kwargs)  # type: ignore[arg-type]
+        aff = self._parametrize(
+            robust=robust, lambda_g=lambda_g, lambda_sigma=lambda_sigma,
+            output_components=output_components, lambda_g_scaling=lambda_g_scaling,
+            predictor=predictor,
+        )
         if not self.relative_outputs:
             return aff
         Ti, nu, ny, N_ = self.T_ini, self.n_u, self.n_y, self.N
