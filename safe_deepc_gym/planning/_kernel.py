@@ -261,8 +261,8 @@ def poly_dist(
     if np.any(ee):
         r_ = rows[ee]
         i, j = np.divmod(idx[ee], k2)
-        c1, c2, _ = seg_seg(PE0[r_, i], PE1[r_, i], ob.E0[r_, j], ob.E1[r_, j])
-        p[ee], q[ee] = c1, c2
+        p[ee] = PE0[r_, i] + s[r_, i, j][:, None] * D1[r_, i]
+        q[ee] = ob.E0[r_, j] + t[r_, i, j][:, None] * D2[r_, j]
     if n >= 3:
         kv, kf = dv.shape[1], dv.shape[2]
         vf = (idx >= k1 * k2) & (idx < k1 * k2 + kv * kf)

@@ -398,8 +398,20 @@ def _alpha_general(
         r = _sep_roots(Oi.V, VW, yi, d, u[:, None, :])[:, 0]
         new = np.maximum(ai, np.minimum(r, 1.0))
         a[idx] = new
-        xu = (qq - d * u)[:, None, :]
-        ub[idx] = np.minimum(ub[idx], _gauge(F, hp[idx], xu, yi)[:, 0])
+        # upper bound: follow the closest point p along the homothety, p(s) = y + s (p - y)
+        # lies in Ybar(y, s a); the smallest s with |p(s) - q| = d gives a point within d of O.
+        # p is the support point of Ybar in direction u, so this bound has the Newton slope and
+        # closes the gap to second order (stable root of the quadratic in s).
+        w = pp - yi
+        rv = yi - qq
+        ww = np.sum(w * w, axis=1)
+        rw = np.sum(rv * w, axis=1)
+        c0 = np.sum(rv * rv, axis=1) - d * d
+        disc = rw * rw - ww * c0
+        with np.errstate(divide="ignore", invalid="ignore"):
+            sr = c0 / (-rw + np.sqrt(np.maximum(disc, 0.0)))
+        ok = (ww > 0) & (disc >= 0) & (rw < 0) & (sr >= 1.0)
+        ub[idx[ok]] = np.minimum(ub[idx[ok]], sr[ok] * ai[ok])
         cub = center_ub()[idx]
         active[idx] = (
             ~conv & (new - ai > 1e-14) & (new < 1.0) & (new <= cub) & (ub[idx] - new > 1e-12)
