@@ -58,7 +58,13 @@ class ShapeRun:
     d_min: float
     solve_ms_median: float
     fallbacks: int
+    dt: float = float("nan")
     error: str = ""
+
+    @property
+    def time_to_target(self) -> float:
+        """Closed-loop time to the target in seconds (``nan`` if not reached)."""
+        return self.steps * self.dt if self.reached else float("nan")
 
     @property
     def safe(self) -> bool:
@@ -163,6 +169,7 @@ def run_scene(
             covered=covered_measure(plan),
             plan_s=t_plan,
             d_min=float(sc.d_min),
+            dt=float(base.dt),
         )
         try:
             tracker = DeePCTracker(
@@ -205,7 +212,9 @@ def run_scene(
 
 def _failed(scene: str, shape: str, seed: int, d_min: float, msg: str) -> ShapeRun:
     nan = float("nan")
-    return ShapeRun(scene, shape, seed, 0, 0, nan, nan, False, 0, nan, float(d_min), nan, 0, msg)
+    return ShapeRun(
+        scene, shape, seed, 0, 0, nan, nan, False, 0, nan, float(d_min), nan, 0, error=msg
+    )
 
 
 def _closed_loop(env: Any, tracker: DeePCTracker, seed: int) -> tuple[bool, int, float, float, int]:
@@ -272,6 +281,7 @@ def compare_shapes(
                     "plan_s": _med([r.plan_s for r in ok]),
                     "reached": len(reached),
                     "steps_to_target": _med([r.steps for r in reached]),
+                    "time_to_target_s": _med([r.time_to_target for r in reached]),
                     "steps_all": [r.steps if r.reached else None for r in ok],
                     "min_clearance": min((r.min_clearance for r in ok), default=float("nan")),
                     "d_min": rs[0].d_min if rs else float("nan"),
@@ -293,7 +303,7 @@ def compare_shapes(
         "shapes": list(shapes),
         "settings": settings,
         "summary": summary,
-        "runs": [asdict(r) for r in runs],
+        "runs": [asdict(r) | {"time_to_target_s": r.time_to_target} for r in runs],
     }
 
 
@@ -307,8 +317,8 @@ def markdown_table(result: dict[str, Any]) -> str:
     n = len(result["seeds"])
     lines = [
         "| scene | shape | sets | covered | plan s | reached | steps to target (median; per seed)"
-        " | min clearance / d_min | median solve ms |",
-        "|---|---|---|---|---|---|---|---|---|",
+        " | time to target s | min clearance / d_min | median solve ms |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
 
     def f(x: float | None, fmt: str) -> str:
@@ -322,6 +332,7 @@ def markdown_table(result: dict[str, Any]) -> str:
             f"| {row['scene']} | {row['shape']} | {f(row['sets'], '.0f')} | "
             f"{f(row['covered'], '.2f')} {unit} | {f(row['plan_s'], '.3f')} | "
             f"{row['reached']}/{n}{err} | {f(row['steps_to_target'], '.0f')} ({per}) | "
+            f"{f(row['time_to_target_s'], '.2f')} | "
             f"{f(row['min_clearance'], '.4f')} / {row['d_min']} | "
             f"{f(row['solve_ms_median'], '.2f')} |"
         )
