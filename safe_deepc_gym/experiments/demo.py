@@ -24,13 +24,16 @@ from ..planning import SafeSetPlan, plan_safe_sets
 FloatArray = NDArray[np.float64]
 
 #: Settings per environment id: data length and DeePC horizons from the paper, plus the tracker
-#: options chosen per env (see docs/online.md for the measurements behind them).
+#: options chosen per env (docs/online.md has the measurements behind every choice).
 #: Mecanum: Sec. 7.3 (T_ini = 20, N = 10, T = 200, robust ROPT (12)) with Remark 5.2's tracking
 #: terms Q = 30 I, R = 0.5 I (the weights of Sec. 6.2), lambda_g = 0.1, lambda_sigma = 1e4,
-#: box safe sets (13 sets; the paper's homothetic sets are 50 thin copies of the 3.6 m x 1.5 m
-#: workspace on which the noisy closed loop needs 300-800 steps and often fails) and a 2 cm
-#: tightening of the sets against the 5 mm measurement noise. Quadcopter: Sec. 6.1 (T_ini = 10,
-#: N = 10, T = 246). Workspace2D: Example 2.3 (point robot, noise-free, OPT (11)).
+#: translation-invariant (re-centred) position outputs, box safe sets (13 sets; the paper's
+#: homothetic sets are 50 thin copies of the workspace on which the noisy closed loop needs
+#: ~280 steps and grazes d_min) and a 2 cm tightening against the 5 mm measurement noise.
+#: Workspace2D: Example 2.3 (point robot, noise-free, OPT (11)) on the paper's homothetic sets.
+#: Quadcopter: Sec. 6.1 (T_ini = 10, N = 10, T = 246) through a PD velocity loop (the
+#: "controlled quadcopter"), box sets, least-squares predictor (works on the linear and the
+#: nonlinear dynamics).
 DEMO_SETTINGS: dict[str, dict[str, Any]] = {
     "SafeDeePC-Mecanum-v0": dict(
         T=200, T_ini=20, N=10, robust=True, max_steps=600, set_shape="box",
@@ -39,12 +42,13 @@ DEMO_SETTINGS: dict[str, dict[str, Any]] = {
     ),
     "SafeDeePC-Workspace2D-v0": dict(
         T=200, T_ini=4, N=10, robust=False, max_steps=800, set_shape="homothety",
-        tracker=dict(Q=30.0, R=0.5, relative_outputs=True, solver="active_set"),
+        tracker=dict(Q=30.0, R=0.5, solver="active_set"),
     ),
     "SafeDeePC-Quadcopter-v0": dict(
         T=246, T_ini=10, N=10, robust=False, max_steps=3000, set_shape="box",
         velocity_loop=True, n_x=12,
-        tracker=dict(Q=30.0, R=1e-3, lambda_g=0.0, relative_outputs=True, solver="active_set"),
+        tracker=dict(Q=30.0, R=1e-3, lambda_g=1e-3, predictor="least_squares",
+                     relative_outputs=True, solver="active_set"),
     ),
 }
 
@@ -143,6 +147,7 @@ class DemoResult:
     outputs: FloatArray
     inputs: FloatArray
     figures: list[str] = field(default_factory=list)
+    references: FloatArray | None = None
 
     @property
     def safe(self) -> bool:
@@ -258,7 +263,7 @@ def run_demo(
     tkw.update(tracker_kwargs or {})
     n_pos, n_u = len(list(base.output_indices)), data.n_u
     for key, n in (("Q", n_pos), ("R", n_u)):
-        if key in tkw and np.ndim(tkw[key]) == 0:
+        if tkw.get(key) is not None and np.ndim(tkw[key]) == 0:
             tkw[key] = float(tkw[key]) * np.eye(n)
     if "n_x" in cfg:
         tkw.setdefault("n_x", cfg["n_x"])
@@ -326,6 +331,7 @@ def run_demo(
         plan=plan,
         outputs=outputs,
         inputs=inputs,
+        references=np.asarray(tracker.qp_references[:-1], dtype=np.float64),
     )
     if out_dir is not None:
         result.figures = write_figures(result, Path(out_dir), base.output_indices, frames)
@@ -413,7 +419,8 @@ def write_figures(
         ax.add_patch(Polygon(_proj(s, dims), closed=True, fill=False, ec="tab:blue", lw=0.8,
                              alpha=0.8, label="safe sets" if k == 0 else None))
     ax.add_patch(Polygon(_proj(scene.target, dims), closed=True, color="tab:red", label="target"))
-    refs = np.asarray(result.plan.references)
+    refs = np.asarray(result.plan.references if result.references is None
+                      else result.references)
     if refs.size:
         ax.plot(refs[:, dims[0]], refs[:, dims[1]], "*", color="tab:orange", ms=8,
                 label="reference points")

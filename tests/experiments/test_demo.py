@@ -50,3 +50,19 @@ def test_quad_velocity_loop_hovers_in_place():
 def test_unknown_env_id_raises():
     with pytest.raises(ValueError, match="no demo settings"):
         run_demo("SafeDeePC-Nope-v0", out_dir=None)
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3, 4])
+def test_demo_mecanum_other_seeds(seed):
+    """Noisy data and measurements: every seed reaches the target with clearance >= 0.25 m."""
+    r = run_demo("SafeDeePC-Mecanum-v0", seed=seed, out_dir=None)
+    assert r.reached and r.safe and r.fallbacks == 0, r.summary()
+
+
+def test_demo_quadcopter_nonlinear_dynamics():
+    """The documented nonlinear result (seed 0): the same settings reach the target safely."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        r = run_demo("SafeDeePC-Quadcopter-v0", seed=0, out_dir=None,
+                     env_kwargs={"dynamics": "nonlinear"})
+    assert r.reached and r.safe, r.summary()
