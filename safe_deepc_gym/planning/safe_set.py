@@ -151,8 +151,10 @@ class SceneGeometry:
             return np.full(P.shape[0], np.inf)
         if self.obs_box:
             return self.clearance(P)
-        s = np.einsum("kn,mfn->kmf", P, self.obs.A) - self.obs.b[None]
-        return np.maximum(s.max(axis=-1).min(axis=-1), 0.0)
+        m, kf, n = self.obs.A.shape
+        # (m, kf, k) layout: the reductions run over outer axes (vectorised over the points)
+        s = (self.obs.A.reshape(m * kf, n) @ P.T).reshape(m, kf, -1) - self.obs.b[..., None]
+        return np.maximum(s.max(axis=1).min(axis=0), 0.0)
 
     def segment_clearance(self, P0: ArrayLike, P1: ArrayLike) -> FloatArray:
         """Exact minimum clearance along each segment ``[P0_k, P1_k]``: ``(k,)``."""
