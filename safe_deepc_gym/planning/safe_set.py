@@ -16,9 +16,12 @@ Two solvers are provided:
   non-increasing in ``alpha`` (partial minimisation of a jointly convex problem), so ``alpha_i`` is
   the unique crossing ``dist(alpha) = d_min``. Boxes (box workspace and box obstacles): the per-axis
   gaps are linear in ``alpha``, ``dist^2`` is piecewise quadratic, and the crossing is solved in
-  closed form for all obstacles at once. General polytopes: Newton from the left on the convex
-  function, with the derivative given by the separating direction (Danskin); every iterate is
-  certified feasible by a separating hyperplane, so the result is safe even if stopped early.
+  closed form for all obstacles at once. General polytopes: lower bounds from the separating
+  axes (support values precomputed per scene) and upper bounds from points within ``d_min`` of
+  each obstacle cull the obstacles that cannot bind; the rest run Newton from the left on the
+  convex function, with the derivative given by the separating direction (Danskin); every
+  iterate is certified feasible by a separating hyperplane, so the result is safe even if
+  stopped early, and the upper bounds certify it exact (to 1e-12 in alpha).
 
 Reading of Lemma 4.1 used here: the multipliers ``lambda`` and the vector ``z`` are *per obstacle*
 (``lambda_i``, ``z_i``); one shared pair would demand a single direction separating the set from
