@@ -326,15 +326,22 @@ def run_env_cases(args, out):
         res["replay_active_set"] = stats_ms(ours_t[1:])
         res["replay_proxsuite_eps1e-10"] = {**stats_ms(prox_t[1:]), "max_first_input_diff": float(
             np.nanmax(np.abs(prox_u - ours_u)))}
+        # the direct cvxpy form is DeePC's (variable g); a least-squares-predictor config is
+        # compared through the same tracker with predictor="deepc" on the same states
+        if cfg["tracker"].get("predictor", "deepc") != "deepc":
+            res["cvxpy_compared_predictor"] = "deepc (same states, same weights)"
+            cmp_u, cmp_t = replay(make("active_set", predictor="deepc"), log)
+        else:
+            cmp_u, cmp_t = ours_u, ours_t
         for solver in ("OSQP", "CLARABEL"):
             try:
-                cu, ct = cvxpy_direct(None, make("active_set"), log, solver)
+                cu, ct = cvxpy_direct(None, make("active_set", predictor="deepc"), log, solver)
                 ok = np.all(np.isfinite(cu), axis=1)
                 res[f"cvxpy_{solver}"] = {
                     **stats_ms(ct[1:]),
-                    "max_first_input_diff": float(np.max(np.abs(cu[ok] - ours_u[ok])))
+                    "max_first_input_diff": float(np.max(np.abs(cu[ok] - cmp_u[ok])))
                     if ok.any() else None,
-                    "speedup_vs_ours_median": float(np.median(ct[1:]) / np.median(ours_t[1:])),
+                    "speedup_vs_ours_median": float(np.median(ct[1:]) / np.median(cmp_t[1:])),
                     "n_failed": int((~ok).sum()),
                 }
             except Exception as e:  # noqa: BLE001

@@ -326,6 +326,19 @@ class PersistentDenseQP:
         return names.get(st, str(st)), x
 
 
+def _dposv() -> Any:
+    """LAPACK ``dposv`` (Cholesky solve of a small SPD system), imported once."""
+    global _DPOSV
+    if _DPOSV is None:
+        from scipy.linalg.lapack import dposv
+
+        _DPOSV = dposv
+    return _DPOSV
+
+
+_DPOSV: Any = None
+
+
 class ActiveSetDenseQP:
     """Warm-started dual active-set solver for small dense strictly convex QPs, ProxQP fallback.
 
@@ -349,7 +362,8 @@ class ActiveSetDenseQP:
     H, C, l, u, g
         As for :class:`PersistentDenseQP` (box form).
     tol : float
-        KKT tolerance (primal violation and multiplier sign).
+        Primal tolerance (largest accepted constraint violation). Multiplier signs are
+        checked to ``1e-11`` relative to the largest multiplier (attribute ``dual_tol``).
     max_iter : int, optional
         Active-set changes per solve before the fallback (default ``2 m + 10``).
     **proxsuite_options
@@ -386,9 +400,12 @@ class ActiveSetDenseQP:
         if not tol > 0:
             raise QPError(f"tol must be > 0, got {tol}")
         self.tol = float(tol)
+        self.dual_tol = 1e-11
         self.max_iter = int(2 * m + 10 if max_iter is None else max_iter)
         self._fallback = PersistentDenseQP(self.H, self.C, self.l, self.u, self.g,
                                            **proxsuite_options)
+        self._c_cache: dict[int, tuple[Any, FloatArray, FloatArray]] = {}
+        self._last_residual = 0.0
         self._factor_H()
         self._factor_C()
         self._active: list[int] = []  # doubled row indices (>= m: lower bounds)
@@ -411,17 +428,25 @@ class ActiveSetDenseQP:
             self._pd = False
             self._Hinv = None
 
-    def _factor_C(self) -> None:
+    def _factor_C(self, key: ArrayLike | None = None) -> None:
         # doubled rows: j < m is "C_j x <= u_j", j >= m is "-C_j x <= -l_j"
         if not self._pd or self.m == 0:
             self._HiCt2 = np.zeros((self.n, 2 * self.m))
             self._K2 = np.zeros((2 * self.m, 2 * self.m))
+            return
+        # a caller that switches between a few constraint matrices (one per safe set) passes
+        # the same array objects again: reuse their factorisations
+        hit = self._c_cache.get(id(key)) if key is not None else None
+        if hit is not None and hit[0] is key:
+            self._HiCt2, self._K2 = hit[1], hit[2]
             return
         assert self._Hinv is not None
         C2 = np.vstack([self.C, -self.C])
         self._HiCt2 = self._Hinv @ C2.T
         K2 = C2 @ self._HiCt2
         self._K2 = 0.5 * (K2 + K2.T)
+        if key is not None and len(self._c_cache) < 256:
+            self._c_cache[id(key)] = (key, self._HiCt2, self._K2)
 
     def update(
         self,
@@ -447,12 +472,13 @@ class ActiveSetDenseQP:
             Hm = _mat("H", H, (self.n, self.n))
             self.H = 0.5 * (Hm + Hm.T)
             self._fb_pending["H"] = self.H
+            self._c_cache.clear()
             self._factor_H()
             self._factor_C()
         if C is not None:
             self.C = _mat("C", C, (self.m, self.n))
             self._fb_pending["C"] = self.C
-            self._factor_C()
+            self._factor_C(key=C)
         self._setup_time += time.perf_counter() - t0
 
     def shift_warm_start(self, row_map: ArrayLike, keep: ArrayLike | None = None) -> None:
@@ -485,48 +511,73 @@ class ActiveSetDenseQP:
 
     def _active_set_solve(self) -> tuple[FloatArray, FloatArray] | None:
         """KKT point ``(x, z)`` from the warm-started active-set iteration, or ``None``."""
-        if not self._pd:
+        if not self._pd or self._Hinv is None:
             return None
-        from scipy.linalg.lapack import dposv
-
-        assert self._Hinv is not None
+        dposv = _dposv()
         m, tol = self.m, self.tol
         x0 = -(self._Hinv @ self.g)
         cx0 = self.C @ x0
         b2 = np.concatenate([self.u, -self.l])
-        v0 = np.concatenate([cx0, -cx0]) - b2  # violation of every doubled row at x0
+        v0 = np.concatenate([cx0, -cx0])
+        v0 -= b2  # violation of every doubled row at x0
         K2 = self._K2
         act = [j for j in self._active if b2[j] < INF / 2]  # drop rows whose bound vanished
         lam = np.zeros(0)
         ia = np.zeros(0, dtype=int)
+        block = True  # add every violated row at once until that meets a dependent set
+        prev: list[int] = []
         for _ in range(self.max_iter):
             if act:
                 ia = np.array(act)
                 Kaa = K2[ia][:, ia]
                 _, lam, info = dposv(Kaa, v0[ia], lower=1)
-                if info != 0 or not np.all(np.isfinite(lam)):
+                if info != 0:
+                    if block and len(act) > len(prev) + 1:
+                        block, act = False, list(prev)  # undo the block, go one at a time
+                        continue
                     return None
-                kmin = int(np.argmin(lam))
-                if lam[kmin] < -tol:
+                kmin = int(lam.argmin())
+                lmin = float(lam[kmin])
+                # multiplier signs are checked much tighter than the primal violation: with an
+                # ill-conditioned H a small wrong-sign multiplier moves x by |lam| ||H^-1||
+                if lmin < -self.dual_tol * max(1.0, float(lam.max()), -lmin):
+                    if not lmin > -np.inf:  # NaN/inf multipliers
+                        return None
                     del act[kmin]
                     continue
                 v = v0 - K2[:, ia] @ lam
             else:
                 v = v0
-            j = int(np.argmax(v))
+            j = int(v.argmax())
             if v[j] <= tol:
                 lam2 = np.zeros(2 * m)
                 if act:
                     lam2[ia] = lam
                 x = x0 - self._HiCt2[:, ia] @ lam if act else x0
                 # certify on the recovered x itself (guards against cancellation)
-                if primal_residual(self.C, self.l, self.u, x) > 10.0 * tol:
+                cx = self.C @ x
+                res = max(0.0, float((cx - self.u).max()), float((self.l - cx).max()))
+                if not res <= 10.0 * tol:
                     return None
                 self._active = act
+                self._last_residual = res
                 return x, lam2[:m] - lam2[m:]
             if j in act:  # numerically dependent: cannot make progress
                 return None
-            act.append(j)
+            prev = list(act)
+            if block:
+                viol = np.flatnonzero(v > tol)
+                room = max(1, self.n - len(act))
+                new = [int(i) for i in viol[np.argsort(-v[viol])] if int(i) not in act]
+                # a row and its opposite bound are never active together
+                seen = {i % m for i in act}
+                for i in new:
+                    if i % m not in seen and room > 0:
+                        act.append(i)
+                        seen.add(i % m)
+                        room -= 1
+            else:
+                act.append(j)
         return None
 
     def solve(self) -> QPSolution:
@@ -544,8 +595,8 @@ class ActiveSetDenseQP:
             self.n_solves += 1
             return QPSolution(
                 x=x, z=z, status="solved", found=True,
-                objective=float(0.5 * x @ self.H @ x + self.g @ x),
-                primal_residual=primal_residual(self.C, self.l, self.u, x), dual_residual=0.0,
+                objective=float(0.5 * x @ (self.H @ x) + self.g @ x),
+                primal_residual=self._last_residual, dual_residual=0.0,
                 iterations=len(self._active), setup_time=setup,
                 solve_time=time.perf_counter() - t1, solver=self.solver_name, warm_started=warm,
             )

@@ -490,6 +490,10 @@ class DeePCTracker:
         self._qp_set = 0
         self._qp = make_dense_qp(self._H, self._per_set[0]["C"], self._l, self._u, self._g,
                                  solver=self.solver, **self.solver_options)
+        if hasattr(self._qp, "shift_warm_start"):  # active-set solver: cache every set's rows
+            for ps in self._per_set[::-1]:
+                self._qp.update(C=ps["C"])
+            self._qp.solve()
         self.build_time = time.perf_counter() - t0
 
     # ------------------------------------------------------------- episodes
