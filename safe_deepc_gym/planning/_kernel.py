@@ -240,7 +240,6 @@ def poly_dist(
     c = np.sum(D1 * P0, axis=-1)[:, :, None] - D1 @ _mT(Q0)
     f = P0 @ _mT(D2) - np.sum(D2 * Q0, axis=-1)[:, None, :]
     rr = _sq(P0)[:, :, None] + _sq(Q0)[:, None, :] - 2.0 * P0Q0
-    a, b, c, e, f = np.broadcast_arrays(a, b, c, e, f)
     s, t = _seg_params(a, b, c, e, f)
     d2 = rr + s * s * a + t * t * e + 2.0 * s * c - 2.0 * t * f - 2.0 * s * t * b
     k1, k2 = d2.shape[1], d2.shape[2]
