@@ -167,7 +167,9 @@ class DeePCTracker:
     stop_input : array_like, optional
         Last-resort fallback input (default zeros); must lie in ``U``.
     solver : str
-        "proxsuite" (persistent, default) or a qpsolvers backend name (slow path).
+        "proxsuite" (persistent, default), "active_set" (:class:`~safe_deepc_gym.control.qp.
+        ActiveSetDenseQP`: warm-started, KKT-certified, ProxQP fallback; 1.5-3x faster per step
+        and more accurate here, see docs/online.md) or a qpsolvers backend name (slow path).
     rho : float
         Weight of ``beta_N``.
     Q, R : array_like, optional
@@ -176,9 +178,31 @@ class DeePCTracker:
     u_ref : array_like, optional
         Input reference of the ``R`` term (e.g. the hover thrust), default zeros.
     beta_reg : float
-        Tiny quadratic weight on the betas making the solution unique (default 1e-9).
+        Quadratic weight on ``beta_N`` (default 1e-3). ``rho beta + beta_reg beta^2`` is strictly
+        increasing on ``[0, 1]``, so the pure objective keeps its minimisers in ``beta_N``, and
+        the QP is not LP-like (ProxQP failed on every step of noise-free data with 1e-9). The
+        objective is also divided by its largest curvature before the solver sees it (same
+        minimisers; ``diagnostics.objective`` is in the original units).
     lambda_g_scaling : {"none", "columns"}
-        See :mod:`safe_deepc_gym.control.deepc`.
+        See :mod:`safe_deepc_gym.control.deepc` (``||g||^2`` of a fixed trajectory shrinks like
+        ``1/K`` with ``K`` data columns; "columns" multiplies ``lambda_g`` by ``K``).
+    output_margin : float
+        Constraint tightening in output units (metres): every set but the target shrinks by
+        ``m_i = min(output_margin, 0.45 r_i)`` (``r_i`` its Chebyshev radius) along each facet
+        normal; the references move to the Chebyshev centres of the tightened intersections
+        (margins halved where an intersection would be empty). Attribute ``margins``. 0: off.
+    final_approach : bool
+        Contract the set before the target onto the target's centre, and use that set's
+        constraints while the (small) target is active (default True).
+    rank : int, optional
+        Truncate the data factorisation to this rank (see :class:`BehavioralModel`).
+    predictor : {"deepc", "least_squares"}
+        See :meth:`BehavioralModel._parametrize`: "least_squares" uses the least-squares
+        prediction (projection regulariser in its limit), robust to noise / mild nonlinearity.
+    relative_outputs : bool
+        Treat the constrained output components (positions) as translation invariant: the data
+        and the initial trajectory are re-centred on their last sample (exact for robots; removes
+        the position bias of noisy predictors far from where the data were taken).
     n_x : int, optional
         State-dimension bound used by the data checks.
     output_shift : {1, 0}
