@@ -524,8 +524,9 @@ class ActiveSetDenseQP:
         act = [j for j in self._active if b2[j] < INF / 2]  # drop rows whose bound vanished
         lam = np.zeros(0)
         ia = np.zeros(0, dtype=int)
-        block = True  # add every violated row at once until that meets a dependent set
+        block = True  # add/drop every offending row at once until that meets trouble
         prev: list[int] = []
+        seen_sets: set[tuple[int, ...]] = set()
         for _ in range(self.max_iter):
             if act:
                 ia = np.array(act)
@@ -540,10 +541,19 @@ class ActiveSetDenseQP:
                 lmin = float(lam[kmin])
                 # multiplier signs are checked much tighter than the primal violation: with an
                 # ill-conditioned H a small wrong-sign multiplier moves x by |lam| ||H^-1||
-                if lmin < -self.dual_tol * max(1.0, float(lam.max()), -lmin):
+                thr = -self.dual_tol * max(1.0, float(lam.max()), -lmin)
+                if lmin < thr:
                     if not lmin > -np.inf:  # NaN/inf multipliers
                         return None
-                    del act[kmin]
+                    if block:
+                        key = tuple(sorted(act))
+                        if key in seen_sets:  # cycling: fall back to one change at a time
+                            block = False
+                        seen_sets.add(key)
+                    if block:
+                        act = [a for a, lv in zip(act, lam.tolist(), strict=True) if lv >= thr]
+                    else:
+                        del act[kmin]
                     continue
                 v = v0 - K2[:, ia] @ lam
             else:
