@@ -7,13 +7,17 @@ warm-started ProxQP solver (:mod:`safe_deepc_gym.control.qp`).
 Problem solved at time ``t`` with the active set ``Y_i = {y : F y <= h}`` and reference ``y_r``
 (on the position components ``output_indices`` of the output only; other components free)::
 
-    min  rho beta_N + lambda_g ||g||^2 + lambda_sigma ||sigma||^2            (sigma: ROPT only)
+    min  rho beta_N + beta_reg beta_N^2 + lambda_g ||g||^2 + lambda_sigma ||sigma||^2
          + sum_k ||y_{k|t} - y_r||_Q^2 + ||u_{k|t} - u_ref||_R^2             (Remark 5.2, optional)
     s.t. behavioural model H g = [u_ini; y_ini (+ sigma); u; y]
          F_u u_{k|t} <= f_u                                k = 0..N-1
          F y_{k|t} - beta_k (h - F y_r) <= F y_r           k = 1..N   (contraction, linear)
          F y_t     - beta_0 (h - F y_r) <= F y_r           (measured y_t: a lower bound on beta_0)
          1 >= beta_0 >= beta_1 >= ... >= beta_N >= 0
+
+(sigma: ROPT only). With ``output_margin`` the sets ``Y_i`` are the tightened ones (all but the
+target), see :meth:`DeePCTracker._tighten_sets`; with ``final_approach`` the set before the target
+is contracted onto the target's centre.
 
 Exact elimination of the intermediate betas: the sets ``(1 - beta) y_r + beta Y_i`` are nested
 (increasing in ``beta``, as ``y_r`` lies in ``Y_i``) and only ``beta_N`` is costed, so any feasible
