@@ -382,19 +382,24 @@ class DeePCTracker:
         for F, _h in self._sets:
             nr = np.linalg.norm(F, axis=1)
             norms_all.append(np.where(nr > 0, nr, 1.0))
+        # facets whose outside (up to the margin) lies in a neighbouring set need no tightening:
+        # crossing them enters another safe set
+        self.facet_weights = [np.ones(F.shape[0]) for F, _ in self._sets]
         if self.output_margin > 0.0 and n >= 2:
             for i in range(n - 1):
                 F, h = self._sets[i]
                 r_i = _chebyshev(F, h)[1]
                 self.margins[i] = max(0.0, min(self.output_margin, 0.45 * r_i))
+                self.facet_weights[i] = self._uncovered_facets(i, self.margins[i])
             refs = self.references.copy()
+            wts = self.facet_weights
             for i in range(n - 1):
                 for _ in range(30):
                     Fa, ha = self._sets[i]
                     Fb, hb = self._sets[i + 1]
                     A = np.vstack([Fa, Fb])
-                    b = np.concatenate([ha - self.margins[i] * norms_all[i],
-                                        hb - self.margins[i + 1] * norms_all[i + 1]])
+                    b = np.concatenate([ha - self.margins[i] * wts[i] * norms_all[i],
+                                        hb - self.margins[i + 1] * wts[i + 1] * norms_all[i + 1]])
                     c, r = _chebyshev(A, b)
                     if c is not None and r > 1e-9:
                         refs[i] = c
@@ -406,7 +411,8 @@ class DeePCTracker:
                         refs[i] = self.references[i]
                         break
             self.references = refs
-        qsets = [(F, h - self.margins[i] * norms_all[i]) for i, (F, h) in enumerate(self._sets)]
+        qsets = [(F, h - self.margins[i] * self.facet_weights[i] * norms_all[i])
+                 for i, (F, h) in enumerate(self._sets)]
         # membership tests of the switching logic use the tightened sets
         self._switch_sets = qsets
         self._F_all = np.vstack([A for A, _ in qsets])
@@ -425,6 +431,35 @@ class DeePCTracker:
                 self.final_approach_active = True
                 self.qp_references[n - 2] = c
                 self._qp_sets[n - 1] = (Fp, hp)
+
+    def _uncovered_facets(self, i: int, m: float) -> FloatArray:
+        """1 for each facet of set ``i`` to tighten, 0 if its outside lies in a neighbour.
+
+        A facet is covered when all its vertices, pushed outwards by ``m`` along the facet
+        normal, lie in set ``i - 1`` or all in set ``i + 1`` (convexity makes this sufficient).
+        """
+        F, h = self._sets[i]
+        w = np.ones(F.shape[0])
+        if m <= 0.0:
+            return w
+        try:
+            from safe_deepc_gym.geometry import Polytope
+
+            V = Polytope(F, h).vertices()
+        except Exception:  # noqa: BLE001 - no vertices (unbounded/degenerate): tighten all
+            return w
+        norms = np.linalg.norm(F, axis=1)
+        nbrs = [self._sets[k] for k in (i - 1, i + 1) if 0 <= k < self.n_sets]
+        for f in range(F.shape[0]):
+            on = np.abs(V @ F[f] - h[f]) <= 1e-9 * max(1.0, abs(h[f]))
+            if not np.any(on) or norms[f] == 0:
+                continue
+            P = V[on] + (1.0001 * m) * F[f] / norms[f]
+            for Fn, hn in nbrs:
+                if np.all(P @ Fn.T <= hn + 1e-12):
+                    w[f] = 0.0
+                    break
+        return w
 
     @staticmethod
     def _weight(W: ArrayLike | float | None, n: int, name: str) -> FloatArray:

@@ -431,13 +431,16 @@ def test_output_margin_tightens_sets_but_not_target():
     for i in range(len(plan.sets) - 1):
         F, h = tr._switch_sets[i]
         F0, h0 = tr0._switch_sets[i]
-        np.testing.assert_allclose(h, h0 - tr.margins[i] * np.linalg.norm(F0, axis=1))
+        w = tr.facet_weights[i]
+        np.testing.assert_allclose(h, h0 - tr.margins[i] * w * np.linalg.norm(F0, axis=1))
         # the moved reference lies deep in both tightened sets
         Fn, hn = tr._switch_sets[i + 1]
         assert np.all(F @ tr.references[i] <= h + 1e-9)
         assert np.all(Fn @ tr.references[i] <= hn + 1e-9)
     F, h = tr._switch_sets[-1]
     np.testing.assert_allclose(h, plan.sets[-1].b)
+    # set 0's facet x <= 1 opens into set 1 (covered: not tightened); its other facets are
+    np.testing.assert_array_equal(tr.facet_weights[0], (plan.sets[0].A[:, 0] <= 0.5) * 1.0)
     # a thin set is not emptied: the margin is capped by its Chebyshev radius
     thin = SimpleNamespace(sets=[Polytope.from_bounds([0, 0], [1.0, 0.02]),
                                  Polytope.from_bounds([0.9, 0.0], [1.0, 0.5])],
