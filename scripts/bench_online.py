@@ -328,14 +328,18 @@ def run_env_cases(args, out):
             np.nanmax(np.abs(prox_u - ours_u)))}
         # the direct cvxpy form is DeePC's (variable g); a least-squares-predictor config is
         # compared through the same tracker with predictor="deepc" on the same states
+        # (as ROPT: OPT's hard y_ini on nearly exact, float32-rounded data is fitted in the
+        # least-squares sense by the reduced form but imposed exactly by the direct one)
+        cmp_kw: dict = {}
         if cfg["tracker"].get("predictor", "deepc") != "deepc":
-            res["cvxpy_compared_predictor"] = "deepc (same states, same weights)"
-            cmp_u, cmp_t = replay(make("active_set", predictor="deepc"), log)
+            cmp_kw = {"predictor": "deepc", "robust": True, "lambda_sigma": 1e4}
+            res["cvxpy_compared_as"] = "ROPT with predictor='deepc' (same states, same weights)"
+            cmp_u, cmp_t = replay(make("active_set", **cmp_kw), log)
         else:
             cmp_u, cmp_t = ours_u, ours_t
         for solver in ("OSQP", "CLARABEL"):
             try:
-                cu, ct = cvxpy_direct(None, make("active_set", predictor="deepc"), log, solver)
+                cu, ct = cvxpy_direct(None, make("active_set", **cmp_kw), log, solver)
                 ok = np.all(np.isfinite(cu), axis=1)
                 res[f"cvxpy_{solver}"] = {
                     **stats_ms(ct[1:]),
