@@ -9,11 +9,15 @@ Thin command line around :mod:`safe_deepc_gym.experiments.ppo`::
 from __future__ import annotations
 
 import argparse
+import os
 import shlex
 import sys
 from dataclasses import replace
 
-from safe_deepc_gym.experiments.ppo import (
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")  # before numpy loads: the QPs are tiny, threads add latency
+
+from safe_deepc_gym.experiments.ppo import (  # noqa: E402 - after the thread limits
     default_config,
     quick_config,
     run_comparison,

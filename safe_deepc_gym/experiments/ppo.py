@@ -6,7 +6,13 @@ Arms, on every env id and seed (the same SB3 PPO hyperparameters everywhere):
 2. ``ppo_filtered``: PPO trained and evaluated under :class:`~safe_deepc_gym.wrappers.SafetyFilter`;
 3. ``ppo_eval_filtered``: the policy of arm 1 evaluated under the filter;
 4. ``deepc_tracker``: the standalone :class:`~safe_deepc_gym.control.DeePCTracker` on the chain of
-   :func:`~safe_deepc_gym.planning.plan_safe_sets` (no learning).
+   :func:`~safe_deepc_gym.planning.plan_safe_sets` (no learning), built exactly as the demo
+   builds it (:func:`build_demo_tracker`: the closed-loop ``hold_position`` data collection at
+   ``roomiest_point``, the plan's set shape and the tracker options of
+   :data:`safe_deepc_gym.experiments.demo.DEMO_SETTINGS` for the env id). It runs on the same
+   noise-free env variant as the PPO arms (row ``deepc_tracker``) and on the env's default
+   (noisy for mecanum) variant, the one the demo settings were tuned for (row
+   ``deepc_tracker (default env)``).
 
 Measured per episode (training episodes of the PPO arms and evaluation episodes of all arms):
 return, success, length, any cost, cumulative cost, minimum clearance; for filtered episodes the
@@ -34,6 +40,7 @@ from safe_deepc_gym.wrappers import SafetyFilter
 
 __all__ = [
     "ARMS",
+    "build_demo_tracker",
     "ComparisonConfig",
     "adversarial_action",
     "default_config",
@@ -51,28 +58,20 @@ NOISE_FREE: dict[str, dict[str, Any]] = {
     "SafeDeePC-Mecanum-v0": {"measurement_noise_std": 0.0, "process_noise_std": 0.0},
 }
 
-#: Tracker settings (paper's horizons; same as the demo).
-TRACKER_SETTINGS: dict[str, dict[str, Any]] = {
-    "SafeDeePC-Mecanum-v0": dict(T=200, T_ini=20, N=10, robust=True),
-    "SafeDeePC-Workspace2D-v0": dict(T=200, T_ini=4, N=10, robust=False),
-}
-
-
 @dataclass
 class ComparisonConfig:
     """Settings of one comparison run (see :func:`default_config`)."""
 
     env_ids: tuple[str, ...] = ("SafeDeePC-Mecanum-v0", "SafeDeePC-Workspace2D-v0")
     seeds: tuple[int, ...] = (0, 1, 2, 3, 4)
-    total_timesteps: int = 30_000
+    total_timesteps: int = 100_000
     eval_episodes: int = 1
     stress_episodes: int = 20
     max_episode_steps: int = 300
     ppo_kwargs: dict[str, Any] = field(default_factory=lambda: dict(
         n_steps=1024, batch_size=64, n_epochs=10, learning_rate=3e-4, gamma=0.99,
         gae_lambda=0.95, ent_coef=0.0, clip_range=0.2))
-    filter_kwargs: dict[str, Any] = field(default_factory=lambda: dict(T_ini=20, N=10,
-                                                                       T_data=200))
+    filter_kwargs: dict[str, Any] = field(default_factory=lambda: dict(T_ini=20, N=10))
     correction_penalty: float = 0.0
     workers: int = 2
     progress_every: int = 5_000
@@ -80,7 +79,11 @@ class ComparisonConfig:
 
 
 def default_config() -> ComparisonConfig:
-    """The full run (5 seeds, 30k steps per trained arm, 2 envs; about 15 min on 2 cores)."""
+    """The full run: 5 seeds, 100k env steps per trained arm, 2 envs, 2 worker processes.
+
+    PPO costs about 0.9 ms per env step unfiltered and 1.1-1.3 ms filtered on one core of this
+    machine, so the 20 training jobs take about 20-30 min on 2 cores (the issue's bar: 60 min).
+    """
     return ComparisonConfig()
 
 
@@ -90,7 +93,7 @@ def quick_config() -> ComparisonConfig:
         seeds=(0,), total_timesteps=512, eval_episodes=1, stress_episodes=2,
         max_episode_steps=60,
         ppo_kwargs=dict(n_steps=256, batch_size=64, n_epochs=2, learning_rate=3e-4, gamma=0.99),
-        filter_kwargs=dict(T_ini=20, N=10, T_data=200), workers=1, progress_every=256,
+        filter_kwargs=dict(T_ini=20, N=10), workers=1, progress_every=256,
         quick=True)
 
 
@@ -246,7 +249,10 @@ def _job_inner(args: tuple[str, str, int, ComparisonConfig]) -> dict[str, Any]:
 
     import torch
 
+    from safe_deepc_gym.experiments.demo import limit_blas_threads
+
     torch.set_num_threads(1)
+    limit_blas_threads(1)
     warnings.simplefilter("ignore", RuntimeWarning)  # fallbacks are counted, not printed
     t0 = time.perf_counter()
     if kind in ("ppo", "ppo_filtered"):
@@ -289,37 +295,75 @@ def _train_job(kind: str, env_id: str, seed: int, cfg: ComparisonConfig) -> dict
     return out
 
 
-def _tracker_job(env_id: str, seed: int, cfg: ComparisonConfig) -> dict[str, Any]:
+def build_demo_tracker(env: gym.Env[Any, Any], env_id: str, seed: int) -> Any:
+    """The standalone :class:`~safe_deepc_gym.control.DeePCTracker` exactly as the demo builds it.
+
+    Data: :func:`~safe_deepc_gym.data.collect_data` of ``DEMO_SETTINGS[env_id]["T"]`` samples
+    in closed loop (``hold_position`` at ``roomiest_point``, dither 1, reset there); plan:
+    :func:`~safe_deepc_gym.planning.plan_safe_sets` with the demo's set shape; tracker: the
+    demo's horizons, ``robust`` flag and tracker options (scalar ``Q``/``R`` become multiples of
+    the identity, as in :func:`~safe_deepc_gym.experiments.demo.run_demo`).
+
+    Parameters
+    ----------
+    env : gymnasium.Env
+        The env to collect the data through (its ``unwrapped`` gives scene and input set).
+    env_id : str
+        A key of :data:`~safe_deepc_gym.experiments.demo.DEMO_SETTINGS` without a velocity loop.
+    seed : int
+        Seeds the data collection and the planner (as ``run_demo(seed=...)``).
+    """
     from safe_deepc_gym.control import DeePCTracker
     from safe_deepc_gym.data import collect_data
+    from safe_deepc_gym.experiments.demo import DEMO_SETTINGS, hold_position, roomiest_point
     from safe_deepc_gym.planning import plan_safe_sets
 
-    ts = TRACKER_SETTINGS[env_id]
-    env = make_env(env_id, cfg, filtered=False, seed=seed)
+    if env_id not in DEMO_SETTINGS or DEMO_SETTINGS[env_id].get("velocity_loop"):
+        raise ValueError(
+            f"no direct-input demo settings for {env_id!r}; choose one of "
+            f"{sorted(k for k, v in DEMO_SETTINGS.items() if not v.get('velocity_loop'))}")
+    ds = DEMO_SETTINGS[env_id]
     base = env.unwrapped
-    data = collect_data(env, ts["T"], seed=seed)
-    plan = plan_safe_sets(base.scene, seed=seed)
-    tracker = DeePCTracker(data, plan, T_ini=ts["T_ini"], N=ts["N"], robust=ts["robust"],
-                           input_set=base.input_set, output_indices=base.output_indices,
-                           solver_options={"max_iter": 200})
-    times: list[float] = []
+    anchor = roomiest_point(base.scene)
+    # through the base env: the demo's time limit (600) never cuts its T samples, a shorter one
+    # (quick mode) must not either
+    data = collect_data(base, ds["T"], seed=seed,
+                        pre_controller=hold_position(anchor, base.output_indices),
+                        dither=ds.get("dither", 1.0), reset_options={"start": anchor})
+    plan = plan_safe_sets(base.scene, seed=seed, set_shape=ds.get("set_shape", "homothety"))
+    tkw: dict[str, Any] = dict(ds.get("tracker", {}))
+    n_pos, n_u = len(list(base.output_indices)), data.n_u
+    for key, n in (("Q", n_pos), ("R", n_u)):
+        if tkw.get(key) is not None and np.ndim(tkw[key]) == 0:
+            tkw[key] = float(tkw[key]) * np.eye(n)
+    return DeePCTracker(data, plan, T_ini=ds["T_ini"], N=ds["N"], robust=ds["robust"],
+                        input_set=base.input_set, output_indices=base.output_indices, **tkw)
 
-    def act(obs: Any, info: Any) -> Any:
-        if "applied_action" in info:
-            tracker.observe(info["applied_action"], info["output"])
-        else:
-            tracker.reset()
-        a, _ = tracker.predict(obs, output=info["output"])
-        d = tracker.last_diagnostics
-        if d is not None:
-            times.append(float(d.total_time))
-        return a
 
-    st = run_episodes(env, act, cfg.eval_episodes, seed)
-    return {"eval": {"deepc_tracker": st.episodes},
-            "eval_filter_times": {"deepc_tracker": _times(times)},
-            "tracker_fallbacks": int(tracker.stats["fallback_shifted"]
-                                     + tracker.stats["fallback_stop"])}
+def _tracker_job(env_id: str, seed: int, cfg: ComparisonConfig) -> dict[str, Any]:
+    out: dict[str, Any] = {"eval": {}, "eval_filter_times": {}, "tracker_fallbacks": {}}
+    for name, noisy in (("deepc_tracker", False), ("deepc_tracker (default env)", True)):
+        env = make_env(env_id, cfg, filtered=False, seed=seed, noisy=noisy)
+        tracker = build_demo_tracker(env, env_id, seed)
+        times: list[float] = []
+
+        def act(obs: Any, info: Any, tracker: Any = tracker, times: list[float] = times) -> Any:
+            if "applied_action" in info:
+                tracker.observe(info["applied_action"], info["output"])
+            else:
+                tracker.reset()
+            a, _ = tracker.predict(obs, output=info["output"])
+            d = tracker.last_diagnostics
+            if d is not None:
+                times.append(float(d.total_time))
+            return a
+
+        st = run_episodes(env, act, cfg.eval_episodes, seed)
+        out["eval"][name] = st.episodes
+        out["eval_filter_times"][name] = _times(times)
+        out["tracker_fallbacks"][name] = int(tracker.stats["fallback_shifted"]
+                                             + tracker.stats["fallback_stop"])
+    return out
 
 
 def _stress_job(env_id: str, seed: int, cfg: ComparisonConfig, noisy: bool) -> dict[str, Any]:

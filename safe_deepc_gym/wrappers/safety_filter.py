@@ -73,7 +73,14 @@ from safe_deepc_gym.wrappers.safe_sets import make_set_grower
 
 FloatArray = NDArray[np.float64]
 
-__all__ = ["SafetyFilter", "SafetyFilterError", "select_rank", "wrap_filter"]
+__all__ = [
+    "SafetyFilter",
+    "SafetyFilterError",
+    "default_data_length",
+    "env_noise_std",
+    "select_rank",
+    "wrap_filter",
+]
 
 
 class SafetyFilterError(ValueError):
@@ -104,6 +111,28 @@ def select_rank(singular_values: ArrayLike, min_rank: int, min_gap: float = 10.0
     ratios = s[min_rank - 1 : n - 1] / np.maximum(s[min_rank:], tiny)
     j = int(np.argmax(ratios))
     return min_rank + j if ratios[j] >= min_gap else n
+
+
+#: Default number of data samples on a noise-free env and on a noisy one.
+T_DATA_EXACT = 200
+T_DATA_NOISY = 1000
+
+
+def env_noise_std(base: Any) -> float:
+    """Sum of the env's measurement and process noise standard deviations (0 if absent)."""
+    return float(getattr(base, "measurement_noise_std", 0.0) or 0.0) + float(
+        getattr(base, "process_noise_std", 0.0) or 0.0)
+
+
+def default_data_length(noise_std: float) -> int:
+    """The filter's default ``T_data``: 200 samples for exact data, 1000 for noisy data.
+
+    Rule: exact (noise-free) LTI data give an exact predictor from any persistently exciting
+    length, so the paper's 200 samples suffice; with noisy outputs the least-squares predictor's
+    error falls roughly like ``1 / sqrt(T)``, and 1000 samples bring the one-step prediction
+    error well below the margin of ``3 sigma`` (measured on ``SafeDeePC-Mecanum-v0``).
+    """
+    return T_DATA_NOISY if noise_std > 0.0 else T_DATA_EXACT
 
 
 def _pinv_null(E: FloatArray, scale: float, rtol: float = 1e-9) -> tuple[FloatArray, FloatArray]:
@@ -144,7 +173,13 @@ class SafetyFilter(gym.Wrapper[Any, Any, Any, Any]):
     T_ini, N : int
         Initial-trajectory length and prediction horizon (mecanum settings: 20 and 10).
     T_data : int, optional
-        Samples to collect when ``data`` is None (default 200).
+        Samples to collect when ``data`` is None. Default (:func:`default_data_length`): 200
+        on a noise-free env (the paper's mecanum length: exact data, an exact predictor), 1000
+        when the env reports measurement or process noise (``measurement_noise_std`` /
+        ``process_noise_std`` > 0): the rank-truncated, least-squares predictor averages the
+        noise over the data, and 200 noisy samples leave a prediction error of the order of
+        the margin (measured: cost in 80-100 % of the stress episodes on the noisy mecanum
+        with 200 samples, see docs/results/ppo_comparison.md).
     n_terminal : int
         ``n_t``: number of final predicted inputs fixed to the stop input (outputs constant).
     margin : float, optional
@@ -188,7 +223,7 @@ class SafetyFilter(gym.Wrapper[Any, Any, Any, Any]):
         *,
         T_ini: int = 20,  # noqa: N803
         N: int = 10,  # noqa: N803
-        T_data: int = 200,  # noqa: N803
+        T_data: int | None = None,  # noqa: N803
         n_terminal: int = 2,
         margin: float | None = None,
         safe_set: str = "auto",
@@ -225,11 +260,14 @@ class SafetyFilter(gym.Wrapper[Any, Any, Any, Any]):
             raise SafetyFilterError(
                 f"n_terminal must be in [1, N-1] = [1, {self.N - 1}], got {n_terminal}"
             )
+        noise = env_noise_std(base)
         if margin is None:
-            noise = float(getattr(base, "measurement_noise_std", 0.0) or 0.0) + float(
-                getattr(base, "process_noise_std", 0.0) or 0.0
-            )
             margin = 1e-3 + 3.0 * noise
+        if T_data is None:
+            T_data = default_data_length(noise)
+        if int(T_data) < 1:
+            raise SafetyFilterError(f"T_data must be a positive number of samples, got {T_data}")
+        self.T_data = int(T_data)
         self.margin = float(margin)
         if not np.isfinite(self.margin) or self.margin < 0:
             raise SafetyFilterError(f"margin must be finite and >= 0, got {margin}")
