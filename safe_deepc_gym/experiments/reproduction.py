@@ -4,10 +4,12 @@
     The Sec. 6.2 comparison on ``two_obstacles`` with the point robot
     (``SafeDeePC-Workspace2D-v0``, noise-free): Algorithm 4 (:class:`DeePCTracker`), MIP-based
     DeePC, subspace-identification DeePC and model-based MPC; offline / online time, running steps
-    ``t_end``, time per step, control cost ``J_p`` and minimum clearance of every method.
-:func:`run_scene_alg4`
-    Algorithm 4 on ``quadcopter_walls`` (Sec. 6.1) or ``six_obstacles`` (Example 2.3 / 5.3): the
-    number of safe sets before and after Algorithm 3, offline time, online time per step, steps.
+    ``t_end``, time per step, control cost ``J_p`` and minimum clearance of every method. Table 1
+    uses the paper's homothetic safe sets.
+:func:`~safe_deepc_gym.experiments.repro_scenes.run_scene_alg4`
+    Algorithm 4 on ``quadcopter_walls`` (Sec. 6.1) or ``six_obstacles`` (Example 4.6 / 5.3)
+    through the demo's pipeline (``experiments.demo``), with the paper's homothetic set counts
+    alongside.
 :func:`reproduce_all`
     Runs everything, writes the PNGs into ``docs/figures/repro_*`` and the markdown
     ``docs/reproduction.md`` (one command regenerates every table and figure).
@@ -18,12 +20,13 @@ Measurements
   the MILP), the N4SID identification, and building the controller (Hankel SVD / condensing /
   QP set-up). Collecting the data is an experiment on the robot, not computation; its wall time
   is reported separately and not counted.
-* *online time*: the summed wall-clock time of the controller calls (measurement in, input out:
-  switching logic, QP update and solve, fallback checks), not only the solver's own time.
+* *online time* (Table 1): the summed wall-clock time of the controller calls (measurement in,
+  input out: switching logic, QP update and solve, fallback checks), not only the solver's time.
 * ``t_end``: the first step at which the output is in the target set.
 * ``J_p = sum_{t=1}^{t_end} ||y_t - y_end||_Q^2 + ||u_{t-1}||_R^2`` with ``Q = diag(30, 30)``,
   ``R = diag(0.5, 0.5)`` and ``y_end`` the target point (1.4, 0.8); ``u_{t-1}`` is the input that
-  produced ``y_t``.
+  produced ``y_t`` (the literal formula of Sec. 6.2). ``dt * J_p`` is reported beside it as our
+  reading of the paper's scaling (see :func:`jp_lower_bound`).
 * clearance: the exact distance of ``y_t`` to the nearest obstacle, ``t = 0..t_end``.
 """
 
@@ -52,15 +55,27 @@ from ..control.baselines import (
 )
 from ..data import collect_data
 from ..planning import plan_safe_sets
+from .demo import DEMO_SETTINGS, limit_blas_threads
+from .repro_plot import draw_scene, mpl, proj
+from .repro_scenes import (
+    PAPER_SCENES,
+    SceneRun,
+    plot_sets_before_after,
+    plot_tracking,
+    run_scene_alg4,
+    scenes_markdown,
+)
 
 FloatArray = NDArray[np.float64]
 
 __all__ = [
     "PAPER_SCENES",
     "PAPER_TABLE1",
+    "TABLE1_WEIGHTS",
     "MethodRun",
     "SceneRun",
     "Table1Result",
+    "jp_lower_bound",
     "reproduce_all",
     "run_scene_alg4",
     "run_table1",
@@ -81,21 +96,13 @@ PAPER_CLEARANCE: dict[str, str] = {
     "Subspace identification DeePC": ">= d_min",
     "MPC": "violates d_min",
 }
-#: Sec. 6.1 / Example 4.6 numbers: sets before -> after Algorithm 3, offline s, online s/step,
-#: control steps.
-PAPER_SCENES: dict[str, dict[str, float | None]] = {
-    "quadcopter_walls": {"sets_before": 77, "sets_after": 25, "offline_s": 34.445,
-                         "online_per_step_s": 0.0047, "steps": 100, "online_s": 0.47},
-    "six_obstacles": {"sets_before": 56, "sets_after": 16, "offline_s": None,
-                      "online_per_step_s": None, "steps": None, "online_s": None},
-}
-#: Environment and DeePC settings per scene (quadcopter: Sec. 6.1, T_ini = 10, N = 10, T = 246).
-SCENE_SETTINGS: dict[str, dict[str, Any]] = {
-    "quadcopter_walls": dict(env_id="SafeDeePC-Quadcopter-v0", T=246, T_ini=10, N=10,
-                             robust=True, max_steps=3000, weights=(30.0, 0.005), dither=0.05),
-    "six_obstacles": dict(env_id="SafeDeePC-Workspace2D-v0", T=200, T_ini=4, N=10,
-                          robust=False, max_steps=800, weights=(30.0, 0.005)),
-}
+#: Remark 5.2 weights ``(q, r)`` (``Q = q I``, ``R = r I``) of Algorithm 4 and of the subspace
+#: baseline in Table 1: the paper's ``Q`` of ``J_p`` on the tracking error and no input penalty
+#: (the inputs are limited by ``U`` alone). The demo's Workspace2D weights ``(30, 0.5)`` (the
+#: paper's ``J_p`` weights) are run beside them (``reproduce_all``), see docs/reproduction.md.
+TABLE1_WEIGHTS: tuple[float, float] = (30.0, 0.0)
+#: The point robot; its DEMO_SETTINGS tracker options (solver, ...) are used with Q, R overridden.
+WS2D = "SafeDeePC-Workspace2D-v0"
 Q_COST = np.diag([30.0, 30.0])
 R_COST = np.diag([0.5, 0.5])
 METHODS = tuple(PAPER_TABLE1)
@@ -118,6 +125,12 @@ class MethodRun:
     fallbacks: int = 0
     planned_path: FloatArray | None = None
     extras: dict[str, Any] = field(default_factory=dict)
+    dt: float = 0.1
+
+    @property
+    def cost_dt(self) -> float:
+        """``dt * J_p``: our reading of the paper's scaling (see :func:`jp_lower_bound`)."""
+        return self.dt * self.cost
 
     @property
     def offline_total(self) -> float:
@@ -146,6 +159,7 @@ class MethodRun:
             "online_per_step_s": round(self.per_step, 7),
             "step_time_max_s": round(float(np.max(self.step_times)), 6) if self.steps else 0.0,
             "J_p": round(self.cost, 4),
+            "dt_J_p": round(self.cost_dt, 4),
             "min_clearance_m": round(self.min_clearance, 5),
             "fallbacks": self.fallbacks,
             **{k: v for k, v in self.extras.items() if isinstance(v, (int, float, str, bool))},
@@ -172,6 +186,34 @@ def _cost(outputs: FloatArray, inputs: FloatArray, y_end: FloatArray) -> float:
     e = outputs[1:] - y_end
     return float(np.einsum("ti,ij,tj->", e, Q_COST, e)
                  + np.einsum("ti,ij,tj->", inputs, R_COST, inputs))
+
+
+def jp_lower_bound(start: Any, y_end: Any, *, step: float = 0.1, q: float = 30.0) -> float:
+    """A lower bound of the literal ``J_p`` of Sec. 6.2 over *every* admissible trajectory.
+
+    With ``y_{t+1} = y_t + dt u_t`` and ``|u_x| + |u_y| <= 1`` the output moves at most
+    ``step = dt * max ||u||_2 = 0.1`` m per step, so ``||y_t - y_end|| >= d_0 - t step`` and
+    ``J_p >= q sum_{t>=1} max(0, d_0 - t step)^2`` (the input term dropped), whatever the obstacles.
+
+    Parameters
+    ----------
+    start, y_end : array_like
+        The start and the target point.
+    step : float
+        Largest distance covered in one step (m).
+    q : float
+        ``Q = q I``.
+
+    Returns
+    -------
+    float
+    """
+    if not step > 0:
+        raise ValueError(f"step must be > 0 (metres per step), got {step}")
+    d0 = float(np.linalg.norm(np.asarray(y_end, dtype=np.float64)
+                              - np.asarray(start, dtype=np.float64)))
+    t = np.arange(1, int(np.ceil(d0 / step)) + 1)
+    return float(q * np.sum(np.maximum(d0 - t * step, 0.0) ** 2))
 
 
 def _closed_loop(
@@ -215,9 +257,10 @@ def run_table1(
     T_ini: int = 4,  # noqa: N803
     N: int = 10,  # noqa: N803
     max_steps: int = 400,
-    alg4_weights: tuple[float, float] | None = (30.0, 0.005),
+    alg4_weights: tuple[float, float] | None = TABLE1_WEIGHTS,
     mip_options: dict[str, Any] | None = None,
     methods: tuple[str, ...] = METHODS,
+    set_shape: str = "homothety",
 ) -> Table1Result:
     """Run the Sec. 6.2 comparison on ``two_obstacles``.
 
@@ -234,10 +277,13 @@ def run_table1(
     alg4_weights : (q, r) or None
         Remark 5.2 weights ``Q = q I``, ``R = r I`` of Algorithm 4 *and* of the subspace
         baseline (same objective for both); ``None``: the pure objective ``beta_N`` of (11).
+        Algorithm 4's other tracker options are the demo's (``DEMO_SETTINGS[WS2D]["tracker"]``).
     mip_options : dict, optional
         Passed to :func:`~safe_deepc_gym.control.baselines.plan_mip_path`.
     methods : tuple of str
         Subset of the four method names.
+    set_shape : {"homothety", "box", "iris"}
+        Safe-set shape of the planner (Table 1: the paper's homothetic sets).
 
     Returns
     -------
@@ -259,7 +305,7 @@ def run_table1(
     t_data = time.perf_counter() - t0
 
     t0 = time.perf_counter()
-    plan = plan_safe_sets(scene, seed=seed)
+    plan = plan_safe_sets(scene, seed=seed, set_shape=set_shape)
     t_plan = time.perf_counter() - t0
     qw = None if alg4_weights is None else (alg4_weights[0] * np.eye(2),
                                             alg4_weights[1] * np.eye(2))
@@ -271,15 +317,17 @@ def run_table1(
         runs[name] = MethodRun(
             name=name, offline_s=offline, online_s=float(ts.sum()), steps=len(us),
             reached=reached, cost=_cost(ys, us, y_end), clearance=cl, outputs=ys, inputs=us,
-            step_times=ts, fallbacks=fallbacks, planned_path=path, extras=extras,
+            step_times=ts, fallbacks=fallbacks, planned_path=path, extras=extras, dt=dt,
         )
 
     # --- Algorithm 4 -------------------------------------------------------------------
     if "Algorithm 4" in methods:
+        tkw = {k: v for k, v in DEMO_SETTINGS[WS2D].get("tracker", {}).items()
+               if k not in ("Q", "R")}
         t0 = time.perf_counter()
         tracker = DeePCTracker(
             data, plan, T_ini=T_ini, N=N, robust=False, input_set=U, output_indices=oi,
-            Q=None if qw is None else qw[0], R=None if qw is None else qw[1],
+            Q=None if qw is None else qw[0], R=None if qw is None else qw[1], **tkw,
         )
         t_build = time.perf_counter() - t0
         tracker.reset()
@@ -332,7 +380,13 @@ def run_table1(
                _plan_path(plan, scene))
     env.close()
     settings = {"seed": seed, "T": T, "T_ini": T_ini, "N": N, "max_steps": max_steps,
-                "alg4_weights": alg4_weights, "n_data_experiments": data.n_experiments}
+                "alg4_weights": alg4_weights, "n_data_experiments": data.n_experiments,
+                "set_shape": set_shape, "n_sets": len(plan.sets),
+                "n_sets_before": int(plan.n_sets_before_simplification),
+                "alg4_tracker_options": {k: v for k, v in
+                                         DEMO_SETTINGS[WS2D].get("tracker", {}).items()
+                                         if k not in ("Q", "R")},
+                "jp_lower_bound": jp_lower_bound(scene.start, y_end)}
     return Table1Result(runs, scene, plan, mip_pts, settings, t_data)
 
 
@@ -368,7 +422,10 @@ def table1_markdown(result: Table1Result) -> str:
         lambda m: f"{PAPER_TABLE1[m][2]}")
     row("Online computation time per step (s)", lambda r: _fmt(r.per_step, 5),
         lambda m: _fmt(PAPER_TABLE1[m][3], 4))
-    row("Control cost J_p", lambda r: _fmt(r.cost, 2), lambda m: _fmt(PAPER_TABLE1[m][4], 2))
+    row("Control cost J_p (literal formula)", lambda r: _fmt(r.cost, 2),
+        lambda m: _fmt(PAPER_TABLE1[m][4], 2))
+    row("Control cost dt * J_p (our reading of the paper's scaling)",
+        lambda r: _fmt(r.cost_dt, 2), lambda m: _fmt(PAPER_TABLE1[m][4], 2))
     d = float(result.scene.d_min)
     row(f"Minimum clearance (m), d_min = {d}",
         lambda r: _fmt(r.min_clearance, 4) + (" ✓" if r.min_clearance >= d - 1e-9 else " ✗"),
@@ -377,59 +434,17 @@ def table1_markdown(result: Table1Result) -> str:
 
 
 # ------------------------------------------------------------------------------ figures
-def _mpl() -> Any:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-def _draw_scene(ax: Any, scene: Any, dims: tuple[int, int] = (0, 1)) -> None:
-    from matplotlib.patches import Polygon
-
-    for o in scene.obstacles:
-        ax.add_patch(Polygon(_proj(o, dims), closed=True, color="0.65", zorder=1))
-        if scene.dim == 2:
-            # the d_min-inflated outline (Minkowski sum with a disc, as the boundary of clearance)
-            lo, hi = o.bounds
-            r = scene.d_min
-            from matplotlib.patches import FancyBboxPatch
-
-            ax.add_patch(FancyBboxPatch(lo, hi[0] - lo[0], hi[1] - lo[1],
-                                        boxstyle=f"round,pad={r}", fill=False, ec="0.45",
-                                        ls=":", lw=0.8, zorder=1))
-    ax.add_patch(Polygon(_proj(scene.target, dims), closed=True, color="tab:red", zorder=3))
-    lo, hi = scene.workspace.bounds
-    ax.set_xlim(lo[dims[0]], hi[dims[0]])
-    ax.set_ylim(lo[dims[1]], hi[dims[1]])
-    ax.set_aspect("equal")
-
-
-def _proj(poly: Any, dims: tuple[int, int]) -> FloatArray:
-    V = np.asarray(poly.vertices())[:, list(dims)]
-    if V.shape[0] > 2:
-        from scipy.spatial import ConvexHull
-
-        try:
-            V = V[ConvexHull(V).vertices]
-        except Exception:  # noqa: BLE001 - degenerate projection: draw the raw vertices
-            pass
-    return V
-
-
 def plot_fig11(result: Table1Result, path: Path) -> Path:
     """Fig. 11: (a) MIP path and MIP-DeePC; (b) Algorithm 4, subspace DeePC and MPC."""
     from matplotlib.patches import Polygon
 
-    plt = _mpl()
+    plt = mpl()
     fig, axs = plt.subplots(1, 2, figsize=(12, 4.4))
     sc = result.scene
     colors = {"Algorithm 4": "tab:blue", "Subspace identification DeePC": "tab:green",
               "MPC": "c", "MIP-based DeePC": "k"}
     ax = axs[0]
-    _draw_scene(ax, sc)
+    draw_scene(ax, sc)
     if "MIP-based DeePC" in result.runs:
         r = result.runs["MIP-based DeePC"]
         ax.plot(result.mip_path[:, 0], result.mip_path[:, 1], "r:.", ms=4, lw=1.2,
@@ -439,9 +454,9 @@ def plot_fig11(result: Table1Result, path: Path) -> Path:
     ax.set_title("(a) MIP-based DeePC")
     ax.legend(loc="lower right", fontsize=7)
     ax = axs[1]
-    _draw_scene(ax, sc)
+    draw_scene(ax, sc)
     for k, s in enumerate(list(result.plan.sets)[:-1]):
-        ax.add_patch(Polygon(_proj(s, (0, 1)), closed=True, fill=False, ec="tab:blue",
+        ax.add_patch(Polygon(proj(s, (0, 1)), closed=True, fill=False, ec="tab:blue",
                              lw=0.6, alpha=0.5, label="safe sets" if k == 0 else None))
     pp = _plan_path(result.plan, sc)
     ax.plot(pp[:, 0], pp[:, 1], "r:*", ms=6, lw=1.2, label="planned path (references)")
@@ -464,7 +479,7 @@ def plot_fig11(result: Table1Result, path: Path) -> Path:
 
 def plot_fig12(result: Table1Result, path: Path) -> Path:
     """Fig. 12: minimum distance to the obstacles per step, against ``d_min``."""
-    plt = _mpl()
+    plt = mpl()
     fig, ax = plt.subplots(figsize=(8, 4))
     styles = {"MIP-based DeePC": "k", "Algorithm 4": "tab:blue",
               "Subspace identification DeePC": "tab:green", "MPC": "c"}
@@ -481,215 +496,6 @@ def plot_fig12(result: Table1Result, path: Path) -> Path:
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
-
-
-# --------------------------------------------------------------- quadcopter / six obstacles
-@dataclass
-class SceneRun:
-    """Algorithm 4 on one of the paper's scenes."""
-
-    scene_name: str
-    env_id: str
-    plan: Any
-    sets_before: int | None
-    sets_after: int
-    offline_s: dict[str, float]
-    run: MethodRun
-    settings: dict[str, Any]
-
-    def summary(self) -> dict[str, Any]:
-        """JSON-safe summary."""
-        return {"scene": self.scene_name, "env_id": self.env_id,
-                "sets_before": self.sets_before, "sets_after": self.sets_after,
-                **self.run.summary(), "settings": self.settings}
-
-
-def _sets_before(plan: Any) -> int | None:
-    n = getattr(plan, "n_sets_before_simplification", None)
-    if n is not None:
-        return int(n)
-    raw = _raw_sets(plan)
-    return None if raw is None else len(raw) + 1
-
-
-def _hover_lqr(base: Any) -> Callable[[FloatArray], FloatArray]:
-    """Stabilising hover feedback for *collecting* quadcopter data (closed-loop data, Sec. 6.1).
-
-    The paper collects the data of "the controlled quadcopter"; an LQR on the hover
-    linearisation keeps the drone near its start while the dither excites it. Only data
-    collection uses it; Algorithm 4 never sees the model.
-    """
-    import scipy.linalg
-
-    from ..dynamics.quadcopter import hover_linearization, zoh_discretize
-
-    a, b = hover_linearization(base.robot.params)
-    A, B = zoh_discretize(a, b, float(base.dt))
-    Qx = np.diag([10.0] * 3 + [1.0] * 3 + [1.0] * 3 + [0.1] * 3)
-    Ru = np.eye(B.shape[1])
-    P = scipy.linalg.solve_discrete_are(A, B, Qx, Ru)
-    K = np.linalg.solve(Ru + B.T @ P @ B, B.T @ P @ A)
-    x_ref = np.zeros(A.shape[0])
-    x_ref[:3] = np.asarray(base.scene.start, dtype=np.float64)
-    u_h = float(base.robot.hover_thrust_n)
-
-    def pre(y: FloatArray) -> FloatArray:
-        return u_h - K @ (np.asarray(y, dtype=np.float64) - x_ref)
-
-    return pre
-
-
-def run_scene_alg4(scene_name: str, *, seed: int = 0, max_steps: int | None = None) -> SceneRun:
-    """Algorithm 4 end to end on ``quadcopter_walls`` or ``six_obstacles``.
-
-    Parameters
-    ----------
-    scene_name : {"quadcopter_walls", "six_obstacles"}
-    seed : int
-        Seeds data, env and planner.
-    max_steps : int, optional
-        Episode cap (default from ``SCENE_SETTINGS``).
-
-    Returns
-    -------
-    SceneRun
-    """
-    if scene_name not in SCENE_SETTINGS:
-        raise ValueError(f"scene_name must be one of {sorted(SCENE_SETTINGS)}, got "
-                         f"{scene_name!r}")
-    cfg = SCENE_SETTINGS[scene_name]
-    steps = int(max_steps if max_steps is not None else cfg["max_steps"])
-    env = gym.make(cfg["env_id"], scene=scene_name, max_episode_steps=steps + 1)
-    base = env.unwrapped
-    scene = base.scene
-    oi = base.output_indices
-    pre = _hover_lqr(base) if scene.dim == 3 else None
-    data = collect_data(env, cfg["T"], seed=seed, pre_controller=pre,
-                        dither=cfg.get("dither", 1.0))
-    t0 = time.perf_counter()
-    plan = plan_safe_sets(scene, seed=seed)
-    t_plan = time.perf_counter() - t0
-    q, r = cfg["weights"]
-    n_pos = len(list(oi))
-    n_u = base.input_set.A.shape[1]
-    u_ref = None if pre is None else np.full(n_u, float(base.robot.hover_thrust_n))
-    t0 = time.perf_counter()
-    tracker = DeePCTracker(data, plan, T_ini=cfg["T_ini"], N=cfg["N"], robust=cfg["robust"],
-                           input_set=base.input_set, output_indices=oi,
-                           Q=q * np.eye(n_pos), R=r * np.eye(n_u), u_ref=u_ref,
-                           stop_input=u_ref)
-    t_build = time.perf_counter() - t0
-    tracker.reset()
-    ys, us, cl, ts, reached = _closed_loop(
-        env, seed, lambda y, info: tracker.predict(None, output=y)[0],
-        lambda u, y: tracker.observe(u, y), steps, oi)
-    env.close()
-    st = tracker.stats
-    y_end = np.asarray(scene.target.center, dtype=np.float64)
-    e = ys[1:] - y_end
-    run = MethodRun(
-        name="Algorithm 4", offline_s={"planning": t_plan, "deepc_build": t_build},
-        online_s=float(ts.sum()), steps=len(us), reached=reached,
-        cost=float(np.sum(e * e)), clearance=cl, outputs=ys, inputs=us, step_times=ts,
-        fallbacks=int(st.get("fallback_shifted", 0) + st.get("fallback_stop", 0)),
-        planned_path=_plan_path(plan, scene),
-    )
-    return SceneRun(scene_name, cfg["env_id"], plan, _sets_before(plan), len(plan.sets),
-                    run.offline_s, run, {k: v for k, v in cfg.items() if k != "env_id"}
-                    | {"seed": seed})
-
-
-def _draw_sets(ax: Any, sets: Any, dims: tuple[int, int], color: str, label: str,
-               lw: float = 0.7, alpha: float = 0.6) -> None:
-    from matplotlib.patches import Polygon
-
-    for k, s in enumerate(sets):
-        ax.add_patch(Polygon(_proj(s, dims), closed=True, fill=False, ec=color, lw=lw,
-                             alpha=alpha, label=label if k == 0 else None, zorder=2))
-
-
-def _raw_sets(plan: Any) -> Any:
-    """The sets of Algorithm 2 without the target (``SafeSetPlan.sets_before``), or None."""
-    v = getattr(plan, "sets_before", None)
-    if not v:
-        return None
-    sets = list(v)
-    target = getattr(getattr(plan, "scene", None), "target", None)
-    if target is not None and sets and sets[-1] is target:
-        sets = sets[:-1]
-    return sets
-
-
-def _scene_views(scene: Any) -> list[tuple[int, int]]:
-    return [(0, 1)] if scene.dim == 2 else [(0, 1), (0, 2)]
-
-
-def plot_sets_before_after(srun: SceneRun, path: Path, fig_no: str) -> Path | None:
-    """Figs. 6 / 9: the safe sets of Algorithm 2 (a) and after Algorithm 3 (b)."""
-    raw = _raw_sets(srun.plan)
-    plt = _mpl()
-    scene = srun.plan.scene if hasattr(srun.plan, "scene") else None
-    if scene is None:
-        return None
-    views = _scene_views(scene)
-    panels = [("(a) Algorithm 2", raw)] if raw is not None else []
-    panels.append(("(b) Algorithm 3", list(srun.plan.sets)[:-1]))
-    fig, axs = plt.subplots(len(views), len(panels), squeeze=False,
-                            figsize=(6 * len(panels), (4.2 if scene.dim == 2 else 2.6)
-                                     * len(views)))
-    for c, (title, sets) in enumerate(panels):
-        for r, dims in enumerate(views):
-            ax = axs[r][c]
-            _draw_scene(ax, scene, dims)
-            _draw_sets(ax, sets, dims, "tab:blue", f"{len(sets)} safe sets")
-            if c == len(panels) - 1:
-                refs = np.asarray(srun.plan.references).reshape(-1, scene.dim)
-                ax.plot(refs[:, dims[0]], refs[:, dims[1]], "*", color="tab:orange", ms=6,
-                        label="reference points", zorder=4)
-            ax.set_xlabel("xyz"[dims[0]] + " (m)")
-            ax.set_ylabel("xyz"[dims[1]] + " (m)")
-            ax.set_title(f"{title}: {len(sets)} sets" + ("" if scene.dim == 2 else
-                                                          f" ({'xyz'[dims[0]]}-"
-                                                          f"{'xyz'[dims[1]]} view)"), fontsize=9)
-            ax.legend(fontsize=6, loc="upper left")
-    fig.suptitle(f"{srun.scene_name}: safe sets before and after simplification (cf. Fig. "
-                 f"{fig_no})", fontsize=10)
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
-
-
-def plot_tracking(srun: SceneRun, path: Path, fig_no: str) -> Path:
-    """Figs. 7 / 10: the closed-loop trajectory of Algorithm 4 over the safe sets."""
-    plt = _mpl()
-    scene = srun.plan.scene
-    views = _scene_views(scene)
-    fig, axs = plt.subplots(len(views), 1, squeeze=False,
-                            figsize=(9, 4.2 if scene.dim == 2 else 2.8 * len(views)))
-    color = "tab:blue" if scene.dim == 2 else "tab:green"
-    pos = srun.run.outputs
-    for r, dims in enumerate(views):
-        ax = axs[r][0]
-        _draw_scene(ax, scene, dims)
-        _draw_sets(ax, list(srun.plan.sets)[:-1], dims, "tab:blue", "safe sets", 0.5, 0.4)
-        refs = np.asarray(srun.plan.references).reshape(-1, scene.dim)
-        ax.plot(refs[:, dims[0]], refs[:, dims[1]], "*", color="tab:orange", ms=7,
-                label="reference points", zorder=4)
-        ax.plot(pos[:, dims[0]], pos[:, dims[1]], "-*", color=color, ms=3, lw=1,
-                label="trajectory (Algorithm 4)", zorder=5)
-        ax.set_xlabel("xyz"[dims[0]] + " (m)")
-        ax.set_ylabel("xyz"[dims[1]] + " (m)")
-        ax.legend(fontsize=6, loc="upper left")
-    axs[0][0].set_title(f"{srun.scene_name}: tracking under Algorithm 4 (cf. Fig. {fig_no}); "
-                        f"{srun.run.steps} steps, min clearance {srun.run.min_clearance:.3f} m",
-                        fontsize=9)
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
 
@@ -733,33 +539,6 @@ def bar_check(result: Table1Result) -> list[tuple[str, bool, str]]:
     ]
 
 
-def scenes_markdown(sruns: list[SceneRun]) -> str:
-    """Markdown table of the Algorithm 4 scene runs (ours / paper)."""
-    head = ("| Scene | Sets before -> after Alg. 3 | Offline time (s) | Online time (s) | "
-            "Online time per step (s) | Control steps | Reached | Min clearance (m) / d_min |")
-    sep = "| --- | --- | --- | --- | --- | --- | --- | --- |"
-    rows = [head, sep]
-    for s in sruns:
-        p = PAPER_SCENES.get(s.scene_name, {})
-
-        def pv(key: str, nd: int | None = None, _p: dict = p) -> str:
-            v = _p.get(key)
-            if v is None:
-                return "n/a"
-            return f"{v:.{nd}f}" if nd is not None else f"{int(v)}"
-
-        before = "?" if s.sets_before is None else str(s.sets_before)
-        r = s.run
-        rows.append(
-            f"| {s.scene_name} | {before} -> {s.sets_after} / {pv('sets_before')} -> "
-            f"{pv('sets_after')} | {r.offline_total:.3f} / {pv('offline_s', 3)} | "
-            f"{r.online_s:.3f} / {pv('online_s', 2)} | {r.per_step:.5f} / "
-            f"{pv('online_per_step_s', 4)} | {r.steps} / {pv('steps')} | {r.reached} | "
-            f"{r.min_clearance:.4f} / {s.plan.scene.d_min} |"
-        )
-    return "\n".join(rows) + "\n"
-
-
 def reproduce_all(
     *,
     doc_path: str | Path = "docs/reproduction.md",
@@ -790,8 +569,10 @@ def reproduce_all(
     """
     fig_dir = Path(fig_dir)
     doc_path = Path(doc_path)
+    limit_blas_threads(1)
     t_start = time.perf_counter()
     table = run_table1(seed=seed)
+    variants = table1_variants(seed=seed)
     figs = {
         "fig11": plot_fig11(table, fig_dir / "repro_fig11_trajectories.png"),
         "fig12": plot_fig12(table, fig_dir / "repro_fig12_clearance.png"),
@@ -815,6 +596,7 @@ def reproduce_all(
         "seed": seed,
         "table1": table.rows(),
         "table1_settings": table.settings,
+        "table1_variants": variants,
         "data_collection_s": round(table.data_collection_s, 4),
         "scenes": [s.summary() for s in sruns],
         "scene_failures": failures,
@@ -830,6 +612,40 @@ def reproduce_all(
     return record
 
 
+def table1_variants(*, seed: int = 0) -> list[dict[str, Any]]:
+    """Algorithm 4 (and the subspace baseline) on ``two_obstacles`` with other settings.
+
+    * the demo's Workspace2D weights ``Q = 30 I, R = 0.5 I`` (the paper's ``J_p`` weights) on
+      the homothetic sets, for both set-based controllers;
+    * the pure objective ``beta_N`` of (11), Algorithm 4 only;
+    * the Table 1 weights on **box** safe sets (the demo's shape for the quadcopter and the
+      mecanum robot), Algorithm 4 only -- not the paper's sets, so not in Table 1.
+
+    Returns
+    -------
+    list of dict
+        ``label``, ``method``, ``set_shape``, ``weights``, ``n_sets`` and the run's summary.
+    """
+    demo_w = DEMO_SETTINGS[WS2D].get("tracker", {})
+    w_demo = (float(demo_w.get("Q", 30.0)), float(demo_w.get("R", 0.5)))
+    out: list[dict[str, Any]] = []
+    for label, kw in (
+        (f"demo weights Q = {w_demo[0]:g} I, R = {w_demo[1]:g} I, homothetic sets",
+         dict(alg4_weights=w_demo, methods=("Algorithm 4", "Subspace identification DeePC"))),
+        ("pure objective beta_N of (11) (no Remark 5.2 terms), homothetic sets",
+         dict(alg4_weights=None, methods=("Algorithm 4",))),
+        (f"Table 1 weights Q = {TABLE1_WEIGHTS[0]:g} I, R = {TABLE1_WEIGHTS[1]:g} I, box sets",
+         dict(set_shape="box", methods=("Algorithm 4",))),
+    ):
+        res = run_table1(seed=seed, **kw)  # type: ignore[arg-type]
+        for row in res.rows():
+            wts = res.settings["alg4_weights"]
+            out.append({"label": label, "set_shape": res.settings["set_shape"],
+                        "weights": None if wts is None else list(wts),
+                        "n_sets": res.settings["n_sets"], **row})
+    return out
+
+
 def _rel(p: Path, doc: Path) -> str:
     try:
         return str(Path(p).resolve().relative_to(doc.resolve().parent))
@@ -840,16 +656,18 @@ def _rel(p: Path, doc: Path) -> str:
 def _document(table: Table1Result, sruns: list[SceneRun], figs: dict[str, Path],
               record: dict[str, Any], doc: Path, command: str) -> str:
     r = table.runs
+    st = table.settings
     d_min = float(table.scene.d_min)
     m = record["machine"]
+    w = st["alg4_weights"]
     lines = [
         "# Reproduction of the paper's numerical results",
         "",
         "<!-- generated by safe_deepc_gym.experiments.reproduction.reproduce_all; do not edit "
         "by hand: rerun the command below -->",
         "",
-        "Every table and figure on this page is produced by one command (about "
-        f"{record['wall_time_s']:.0f} s here):",
+        "Every table and figure on this page is produced by one command, run from the "
+        f"repository root (it took {record['wall_time_s']:.0f} s here):",
         "",
         "```bash",
         command,
@@ -860,22 +678,27 @@ def _document(table: Table1Result, sruns: list[SceneRun], figs: dict[str, Path],
         f"[`{_rel(Path(doc.parent / 'figures' / 'repro_results.json'), doc)}`]"
         "(figures/repro_results.json). Runs are seeded (seed "
         f"{record['seed']}): data, planner and environments repeat exactly; only the timings "
-        "vary from run to run.",
+        "vary from run to run (and with the load of the machine).",
         "",
         f"Machine: {m['cpu']}; Python {m['python']}, numpy {m['numpy']}, scipy {m['scipy']} "
-        f"(HiGHS), highspy {m['highspy']}, proxsuite {m['proxsuite']}. The paper used YALMIP "
-        "with CasADi 3.6.2 on an Intel i7-10700KF (3.8 GHz).",
+        f"(HiGHS), highspy {m['highspy']}, proxsuite {m['proxsuite']}; BLAS limited to one "
+        "thread. The paper used YALMIP with CasADi 3.6.2 on an Intel i7-10700KF (3.8 GHz).",
         "",
         "## Table 1: comparison on the two-obstacle scene (Sec. 6.2)",
         "",
         "Each cell is **ours / paper**. Point robot `SafeDeePC-Workspace2D-v0` with "
         "`scene=\"two_obstacles\"` (start (0.05, 0.15), target point (1.4, 0.8), "
-        f"d_min = {d_min} m), noise-free; one data set of T = {table.settings['T']} samples "
-        f"(uniform inputs in U) shared by all data-driven methods; T_ini = "
-        f"{table.settings['T_ini']}, N = {table.settings['N']} for every predictive "
-        "controller.",
+        f"d_min = {d_min} m, y+ = y + 0.1 u, |u_x| + |u_y| <= 1), noise-free; one data set of "
+        f"T = {st['T']} samples (uniform inputs in U) shared by all data-driven methods; "
+        f"T_ini = {st['T_ini']}, N = {st['N']} for every predictive controller. Set shape: the "
+        f"paper's **homothetic** sets ({st['n_sets_before']} -> {st['n_sets']} sets by "
+        "Algorithms 2 -> 3, target included).",
         "",
         table1_markdown(table),
+        "The `dt * J_p` row is ours multiplied by dt = 0.1 s, beside the paper's J_p: it is "
+        "our reading of the paper's normalisation (argument below), not the paper's formula "
+        "as printed.",
+        "",
         "Offline time breakdown (s): "
         + "; ".join(
             f"{name}: " + ", ".join(f"{k} {v:.4f}" for k, v in run.offline_s.items())
@@ -890,16 +713,35 @@ def _document(table: Table1Result, sruns: list[SceneRun], figs: dict[str, Path],
                   "| --- | --- | --- |"]
         lines += [f"| {c} | {'yes' if ok else 'NO'} | {mm} |" for c, ok, mm in bar]
         lines.append("")
+    variants = record.get("table1_variants", [])
+    if variants:
+        lines += [
+            "### Algorithm 4 with other settings (measured, not in Table 1)",
+            "",
+            "| Settings | Method | Sets | t_end | J_p | dt * J_p | Online time per step (s) | "
+            "Min clearance (m) |",
+            "| --- | --- | --- | --- | --- | --- | --- | --- |",
+        ]
+        for v in variants:
+            lines.append(
+                f"| {v['label']} | {v['method']} | {v['n_sets']} | {v['t_end']}"
+                f"{'' if v['reached'] else ' (not reached)'} | {v['J_p']:.2f} | "
+                f"{v['dt_J_p']:.2f} | {v['online_per_step_s']:.5f} | "
+                f"{v['min_clearance_m']:.4f} |"
+            )
+        lines.append("")
+    sub = r.get("Subspace identification DeePC")
+    tr_opts = ", ".join(f"{k}={v!r}" for k, v in st.get("alg4_tracker_options", {}).items())
     lines += [
         "### Methods as implemented",
         "",
-        "* **Algorithm 4**: `plan_safe_sets` (Algorithms 1-3) and "
+        "* **Algorithm 4**: `plan_safe_sets` (Algorithms 1-3, homothetic sets) and "
         "`safe_deepc_gym.control.DeePCTracker` (OPT (11), switching of Algorithm 4) with the "
-        "Remark 5.2 objective "
+        "demo's Workspace2D tracker options (" + (tr_opts or "none") + ") and the Remark 5.2 "
+        "objective "
         + ("`beta_N + sum ||y - y_r||_Q^2 + ||u||_R^2`, Q = "
-           f"{table.settings['alg4_weights'][0]} I, R = {table.settings['alg4_weights'][1]} I"
-           if table.settings["alg4_weights"] is not None else "`beta_N` (pure (11))")
-        + ".",
+           f"{w[0]:g} I, R = {w[1]:g} I" if w is not None else "`beta_N` (pure (11))")
+        + " (the same weights for the subspace baseline; choice explained below).",
         "* **MIP-based DeePC**: `control.baselines.plan_mip_path`, a MILP (HiGHS) path of "
         "one waypoint per sampling period with the step bound `|dx| + |dy| <= 0.1` m, waypoints "
         "outside the obstacles inflated by d_min through big-M face selection (binary per "
@@ -910,11 +752,11 @@ def _document(table: Table1Result, sruns: list[SceneRun], figs: dict[str, Path],
         "`BehavioralModel` and ProxQP core.",
         "* **Subspace identification DeePC**: the same plan; a state-space model identified "
         "from the same data by PO-MOESP (`control.baselines.n4sid`, order "
-        f"{r['Subspace identification DeePC'].extras.get('n4sid_order', '?') if 'Subspace identification DeePC' in r else '?'}"  # noqa: E501
+        f"{sub.extras.get('n4sid_order', '?') if sub is not None else '?'}"
         " selected from the singular values) replaces the behavioural model in problem (11): "
         "same safe sets, contraction constraints, monotone betas, objective and target "
-        "switching (`SubspaceSafeSetController`); the state is estimated by least squares "
-        "from the last T_ini samples.",
+        "switching (`SubspaceSafeSetController`, ProxQP); the state is estimated by least "
+        "squares from the last T_ini samples.",
         "* **MPC**: the true model `y+ = y + 0.1 u`, tracking the planned path (start, the "
         "plan's reference points, the target point) time-parameterised at the input bound "
         "(0.1 m of 1-norm per step), quadratic cost Q = diag(30, 30), R = diag(0.5, 0.5), "
@@ -923,9 +765,9 @@ def _document(table: Table1Result, sruns: list[SceneRun], figs: dict[str, Path],
         f"![Fig. 11 equivalent]({_rel(figs['fig11'], doc)})",
         "",
         "*Fig. 11 equivalent: (a) the MILP path (red) and the MIP-based DeePC trajectory; (b) "
-        "the safe sets, the planned path (red) and the trajectories of Algorithm 4 (blue), "
-        "subspace identification DeePC (green) and MPC (cyan). Dotted rounded outlines: the "
-        "obstacles inflated by d_min.*",
+        "the homothetic safe sets, the planned path (red) and the trajectories of Algorithm 4 "
+        "(blue), subspace identification DeePC (green) and MPC (cyan). Dotted rounded "
+        "outlines: the obstacles inflated by d_min.*",
         "",
         f"![Fig. 12 equivalent]({_rel(figs['fig12'], doc)})",
         "",
@@ -934,38 +776,62 @@ def _document(table: Table1Result, sruns: list[SceneRun], figs: dict[str, Path],
         "",
         "## Quadcopter (Sec. 6.1) and six obstacles (Example 4.6 / 5.3): Algorithm 4",
         "",
-        "Each cell is **ours / paper** (n/a: the paper gives no number).",
+        "The tracked runs are the demo's pipeline (`safe_deepc_gym.experiments.demo.run_demo` "
+        "with `DEMO_SETTINGS`, the same as `safe-deepc demo --env ...`): data collection, set "
+        "shape, horizons and tracker options are imported, not copied. Each cell is **ours / "
+        "paper** (n/a: the paper gives no number). The paper's set counts are for its "
+        "**homothetic** sets; ours for that shape are in the third column, computed on the same "
+        "scene with the same planner. The column *Tracked sets* is the plan the run follows "
+        "(its shape in the second column). Counts include the target set. Offline time = "
+        "planning of the tracked sets + building the tracker (data collection not counted); "
+        "online time = the tracker's QP update + solve per step (`StepDiagnostics`).",
         "",
         scenes_markdown(sruns),
     ]
     for name, err in record.get("scene_failures", {}).items():
         lines.append(f"* `{name}`: the run FAILED with `{err}`.")
     for s in sruns:
+        cfg = s.settings
+        h = s.homothety
         lines.append(
-            f"* `{s.scene_name}` ({s.env_id}, T = {s.settings['T']}, T_ini = "
-            f"{s.settings['T_ini']}, N = {s.settings['N']}, "
-            f"{'ROPT (12)' if s.settings['robust'] else 'OPT (11)'}): offline "
+            f"* `{s.scene_name}` ({s.env_id}, T = {cfg.get('T')}, T_ini = {cfg.get('T_ini')}, "
+            f"N = {cfg.get('N')}, {'ROPT (12)' if cfg.get('robust') else 'OPT (11)'}, tracked "
+            f"set shape **{s.set_shape}**"
+            + (", PD velocity loop" if cfg.get("velocity_loop") else "")
+            + f", tracker {cfg.get('tracker')}): offline "
             + ", ".join(f"{k} {v:.4f} s" for k, v in s.offline_s.items())
-            + f"; fallbacks {s.run.fallbacks}."
+            + f" (data not counted); QP time per step mean {1e3 * s.per_step:.3f} ms, p95 "
+            f"{1e3 * float(np.percentile(s.qp_s, 95)):.3f} ms; whole closed loop (controller, "
+            "switching, env simulation, plan verification) "
+            f"{1e3 * s.loop_per_step:.3f} ms per step (upper bound); fallbacks {s.fallbacks}"
+            + ("" if h is None or h.plan is s.plan else
+               f"; homothetic plan {h.sets_before} -> {h.sets_after} sets in "
+               f"{h.planning_s:.3f} s")
+            + "."
         )
     lines.append("")
     for key, cap in (
-        ("fig9", "Fig. 9 equivalent: quadcopter safe sets from Algorithm 2 (a) and after "
-                 "Algorithm 3 (b), x-y and x-z views."),
-        ("fig10", "Fig. 10 equivalent: quadcopter trajectory under Algorithm 4 over the safe "
-                  "sets (x-y and x-z views)."),
-        ("fig6", "Fig. 6 equivalent: six-obstacle safe sets from Algorithm 2 (a) and after "
-                 "Algorithm 3 (b)."),
-        ("fig7", "Fig. 7 equivalent: tracking under Algorithm 4 in the six-obstacle scene."),
+        ("fig9", "Fig. 9 equivalent: quadcopter safe sets, x-y and x-z views: the paper's "
+                 "homothetic sets from Algorithm 2 (a) and after Algorithm 3 (b), and the box "
+                 "sets the tracked run follows (c)."),
+        ("fig10", "Fig. 10 equivalent: quadcopter trajectory under Algorithm 4 (green) over the "
+                  "box safe sets, x-y and x-z views (walls translucent), and a y-z section at "
+                  "each wall: grey = the wall's blocks, white = the hole, black = the "
+                  "trajectory inside the wall's x-range."),
+        ("fig6", "Fig. 6 equivalent: six-obstacle homothetic safe sets from Algorithm 2 (a) and "
+                 "after Algorithm 3 (b)."),
+        ("fig7", "Fig. 7 equivalent: tracking under Algorithm 4 in the six-obstacle scene "
+                 "(homothetic sets)."),
     ):
         if key in figs:
             lines += [f"![{cap}]({_rel(figs[key], doc)})", "", f"*{cap}*", ""]
-    lines += _differences(table, sruns)
+    lines += _differences(table, sruns, record)
     return "\n".join(lines) + "\n"
 
 
-def _differences(table: Table1Result, sruns: list[SceneRun]) -> list[str]:
+def _differences(table: Table1Result, sruns: list[SceneRun], record: dict[str, Any]) -> list[str]:
     r = table.runs
+    st = table.settings
     d_min = float(table.scene.d_min)
     out = ["## Where and why our numbers differ", ""]
     out.append(
@@ -976,36 +842,86 @@ def _differences(table: Table1Result, sruns: list[SceneRun]) -> list[str]:
         "safe sets, depend on the layout and cannot match exactly; only the orders of "
         "magnitude and the qualitative comparison are comparable."
     )
+    lb = float(st.get("jp_lower_bound", float("nan")))
+    d0 = float(np.linalg.norm(np.asarray(table.scene.target.center)
+                              - np.asarray(table.scene.start)))
+    mean_s = [run.cost / max(run.steps, 1) for run in r.values()] or [float("nan")]
     if r:
-        costs = ", ".join(f"{n} {run.cost:.1f}" for n, run in r.items())
+        costs = ", ".join(f"{n} {run.cost:.1f} (dt * J_p {run.cost_dt:.1f})"
+                          for n, run in r.items())
         out.append(
-            "* **Control cost J_p.** Ours is the literal formula of Sec. 6.2 (" + costs
-            + "). The paper's values (42-48) are about an order of magnitude smaller than "
-            "the literal sum for a 1.5 m trip with Q = 30 I over ~40 steps, which suggests a "
-            "different scaling in the paper (e.g. a factor dt, or a shorter summation); "
-            "compare the methods' ratios, not the absolute values."
+            "* **Control cost J_p.** Ours is the literal formula of Sec. 6.2: " + costs
+            + ". The paper's values (42.56-48.29) cannot be that formula in these units: the "
+            "robot moves at most 0.1 m per step (|u_x| + |u_y| <= 1, dt = 0.1 s), so already "
+            "the first summand is at least 30 (1.498 - 0.1)^2 = 58.6, and every admissible "
+            "trajectory from (0.05, 0.15) to (1.4, 0.8), obstacles or not, has J_p >= "
+            f"{lb:.1f} (`jp_lower_bound`: the straight line at the speed limit). The most "
+            "plausible normalisation is a factor dt (J_p as the Riemann sum of the integral "
+            f"cost): the bound becomes {0.1 * lb:.1f}, the paper's values lie above it, and the "
+            "paper's fastest method (MPC, 39 steps) has the smallest cost, as with ours. Other "
+            "readings do not fit: summing from t = 0 or t = 1 changes J_p by one term "
+            f"(<= 30 d_0^2 = {30 * d0 ** 2:.1f}); y_end is given in the text; the mean per "
+            f"step (ours {min(mean_s):.1f}-{max(mean_s):.1f}) is about 30 d_0^2 / 3 = "
+            f"{10 * d0 ** 2:.1f} for any trajectory approaching at a constant speed, half the "
+            "paper's values. Our `dt * J_p` row is therefore the one to compare with the "
+            "paper's numbers: MIP-based DeePC and MPC land within 15-40 % of the paper's; "
+            "Algorithm 4 (and the subspace baseline) stay about 2.5x above it because our run "
+            "takes more steps at a larger distance (next items)."
         )
     out.append(
-        "* **Hardware and solvers.** We solve every QP with ProxQP (dense, warm-started, "
-        "built once) on an exact reduced DeePC parametrisation whose size does not grow with "
-        "the data, and plan with closed-form safe-set scalings for boxes; the paper calls "
-        "YALMIP + CasADi, which rebuilds the problem every step. This, not the CPU, explains "
-        "most of the gap in online and offline times. The MILP is solved by HiGHS (scipy), "
-        "the paper's MIP solver is not named."
+        "* **Hardware and solvers.** We solve the QPs with an active-set solver (Algorithm 4, "
+        "the demo's choice) or ProxQP (baselines), built once, on an exact reduced DeePC "
+        "parametrisation whose size does not grow with the data, and plan with closed-form "
+        "safe-set scalings for boxes; the paper calls YALMIP + CasADi, which rebuilds the "
+        "problem every step. This, not the CPU, explains most of the gap in online and offline "
+        "times. The MILP is solved by HiGHS (scipy), the paper's MIP solver is not named."
     )
     alg4 = r.get("Algorithm 4")
+    variants = record.get("table1_variants", [])
+    vdemo = next((v for v in variants if v["method"] == "Algorithm 4"
+                  and v["set_shape"] == "homothety"), None)
+    vbox = next((v for v in variants if v["set_shape"] == "box"), None)
     if alg4 is not None:
+        w = st["alg4_weights"]
         out.append(
-            f"* **Running steps of Algorithm 4.** Ours {alg4.steps} against the paper's 41: the "
-            "paper's homothetic safe sets (scaled copies of the 1.5 m x 1 m workspace) are small "
-            "in the 0.15 m wide free corridors of our reconstructed layout, so Algorithm 3 "
-            f"keeps {alg4.extras.get('n_sets', '?')} sets; the tracker converges into every "
-            "intersection before it switches (Algorithm 4), which costs a few steps per set. "
-            "MIP-based DeePC and MPC follow a time-indexed path at the input bound and are "
-            "faster, at the price of their clearance. Our Remark 5.2 weights (Q = 30 I, "
-            "R = 0.005 I) are a tuning of ours (the paper gives none); the pure objective "
-            "beta_N of (11) did not reach the target within 400 steps here."
+            f"* **Running steps of Algorithm 4.** Ours {alg4.steps} against the paper's 41. "
+            "Algorithm 4 (line 3) advances the active set by at most one per step, so t_end is "
+            f"at least the number of sets minus one: {st['n_sets']} homothetic sets here "
+            f"(Algorithm 3 from {st['n_sets_before']}), because the paper's homothetic sets are "
+            "scaled copies of the 1.5 m x 1 m workspace and are small in the free corridors of "
+            f"our reconstructed layout; our {alg4.steps} steps are close to that floor. The "
+            "paper's 41 steps imply at most 42 sets in its layout. MIP-based DeePC and MPC "
+            "follow a time-indexed path at the input bound and are faster, at the price of "
+            "their clearance."
         )
+        msg = (
+            f"* **Weights of Algorithm 4 and the subspace baseline.** Table 1 uses Q = {w[0]:g} I "
+            f"(the paper's Q of J_p) on the tracking error to the reference point and R = "
+            f"{w[1]:g} I: the inputs are limited by U alone (the paper gives no tracker weights;"
+            " only the ratio Q/R matters here, and t_end stops improving above Q/R ~ 6e4). "
+        )
+        if vdemo is not None:
+            msg += (
+                "The demo's Workspace2D weights (Q = 30 I, R = 0.5 I, the J_p weights) take "
+                f"{vdemo['t_end']} steps (J_p {vdemo['J_p']:.1f}): the reference point of each "
+                "small homothetic set is a few centimetres away, so the tracking term is tiny "
+                "against the input term and the robot crawls from set to set. "
+            )
+        vpure = next((v for v in variants if v["weights"] is None), None)
+        if vpure is not None:
+            msg += ("The pure objective beta_N of (11) "
+                    + (f"reached the target in {vpure['t_end']} steps." if vpure["reached"] else
+                       f"did not reach the target within {vpure['t_end']} steps (minimum "
+                       f"clearance {vpure['min_clearance_m']:.3f} m: it stalls early; not "
+                       "diagnosed further)."))
+        if vbox is not None:
+            msg += (
+                f" With box safe sets (not the paper's shape) the same weights need "
+                f"{vbox['n_sets']} sets and {vbox['t_end']} steps (J_p {vbox['J_p']:.1f}, "
+                f"dt * J_p {vbox['dt_J_p']:.1f}, min clearance {vbox['min_clearance_m']:.4f} m)"
+                ": the step count is a property of the set chain, not of the controller."
+            )
+        out.append(msg)
     mip = r.get("MIP-based DeePC")
     mpc = r.get("MPC")
     if mip is not None:
@@ -1027,50 +943,62 @@ def _differences(table: Table1Result, sruns: list[SceneRun]) -> list[str]:
             "reference polyline joins the plan's reference points, which lie in the "
             "intersections of adjacent safe sets; the segments between them, and the lag of the "
             "quadratic tracking, are not constrained by the obstacles. The paper reports a "
-            "violation for MPC (Fig. 12); with our reconstructed layout the outcome depends on "
-            "where the intersections of the safe sets lie."
+            "violation for MPC (Fig. 12)."
         )
     sub = r.get("Subspace identification DeePC")
-    alg = r.get("Algorithm 4")
-    if sub is not None and alg is not None:
+    if sub is not None and alg4 is not None:
         out.append(
             "* **Subspace identification DeePC vs Algorithm 4.** On noise-free data of the "
             "point robot, N4SID recovers the model exactly (order "
             f"{sub.extras.get('n4sid_order', '?')}), so both controllers solve the same problem "
             f"and their trajectories coincide up to solver tolerances (t_end {sub.steps} vs "
-            f"{alg.steps}, J_p {sub.cost:.2f} vs {alg.cost:.2f}). The paper's differences come "
+            f"{alg4.steps}, J_p {sub.cost:.2f} vs {alg4.cost:.2f}). The paper's differences come "
             "from its identification and solver set-up; the identification itself takes "
             f"{sub.offline_s.get('n4sid', float('nan')):.4f} s here (paper: about 6 s of the "
             "12.365 s)."
         )
     for s in sruns:
         p = PAPER_SCENES.get(s.scene_name, {})
+        h = s.homothety
         if s.scene_name == "quadcopter_walls":
+            ex = s.extras
             out.append(
-                f"* **Quadcopter: not reproduced.** Algorithm 4 "
-                f"{'reached' if s.run.reached else 'did NOT reach'} the target: the episode "
-                f"ended after {s.run.steps} steps with {s.run.fallbacks} QP fallbacks "
-                "(minimum clearance to the walls "
-                f"{s.run.min_clearance:.3f} m, so it left the workspace rather than hit a "
-                "wall). The data are closed-loop (an LQR hover pre-controller on the hover "
-                "model plus dither, for data collection only); with T_ini = N = 10 at 0.01 s "
-                "the horizon is 0.1 s for a 12-state unstable system; the many fallbacks show "
-                "that the QP of ROPT (12) with our weights is often not solved. We have not "
-                "diagnosed the cause further. This needs tuning work on the "
-                "quadcopter tracker (horizon, weights, lambda_g) that is still open. The "
-                "planning numbers (sets, offline time) are valid. "
-                "Our quadcopter is the 12-state hover linearisation (linear "
-                "ZOH env dynamics), the control period 0.01 s; the paper's 100 control steps "
-                "for a 10 m hall would need about 8 m/s, so the step count is reported, not "
-                f"reproduced (ours: {s.run.steps}, reached: {s.run.reached}). Sets before "
-                f"-> after simplification: {s.sets_before} -> {s.sets_after} (paper "
-                f"{p.get('sets_before')} -> {p.get('sets_after')}); our A* resolution and wall "
-                "reconstruction determine the first number."
+                f"* **Quadcopter.** Algorithm 4 {'reached' if s.reached else 'did NOT reach'} "
+                f"the target in {s.steps} control steps (paper: {p.get('steps')}), minimum "
+                f"clearance {s.min_clearance:.3f} m >= d_min = {s.d_min} m, {s.fallbacks} QP "
+                "fallbacks. The demo's pipeline: the drone is flown through a model-free PD "
+                "velocity/attitude loop (`QuadVelocityLoop`, the paper's \"controlled "
+                "quadcopter\"), DeePC commands velocities in a box of "
+                f"+-{ex.get('velocity_command_bound_m_s', '?')} m/s, data of T = 246 samples "
+                "through the loop, least-squares predictor, box safe sets. **Control steps:** "
+                f"the target is {ex.get('x_distance_m', '?')} m further along x, so at the "
+                f"velocity bound at least {ex.get('min_steps_at_bound', '?')} steps of 0.01 s "
+                f"are needed (mean x-speed flown {ex.get('mean_x_speed_m_s', '?')} m/s); the "
+                "paper's 100 steps would mean at least "
+                f"{ex.get('paper_steps_speed_m_s', '?')} m/s in a 10 m hall with 0.8 m holes "
+                "(ERRATA, Sec. 6.1). We report the paper's count, we do not reproduce it; the "
+                "per-step time is comparable, the total online time is not (ours covers "
+                f"{s.steps / 100:.0f}x more steps). **Sets:** the paper's 77 -> 25 are "
+                "homothetic sets; ours for "
+                f"that shape are {h.sets_before if h else '?'} -> "
+                f"{h.sets_after if h else '?'} (the A* resolution and the reconstructed walls "
+                "set the first number; Algorithm 3 keeps "
+                + (f"{h.sets_after / h.sets_before:.2f}" if h else "?")
+                + " of them against the paper's 25/77 = 0.32). The tracked run follows the "
+                "box plan "
+                f"({s.sets_before} -> {s.sets_after}), which the demo uses because the thin "
+                "homothetic copies of the 10 x 3 x 3 m hall are slow to traverse. "
+                f"**Offline time** {s.offline_total:.3f} s against 34.445 s (planning "
+                f"{s.offline_s.get('plan', float('nan')):.3f} s, tracker build "
+                f"{s.offline_s.get('deepc_build', float('nan')):.3f} s; a first call in a fresh "
+                "process adds one-off import/initialisation time to the build)."
             )
         if s.scene_name == "six_obstacles":
             out.append(
-                f"* **Six obstacles.** Sets before -> after: {s.sets_before} -> "
-                f"{s.sets_after} (paper 56 -> 16) on the reconstructed layout."
+                f"* **Six obstacles.** Homothetic sets (the tracked shape, the demo's "
+                f"Workspace2D settings): {s.sets_before} -> {s.sets_after} (paper 56 -> 16) on "
+                f"the reconstructed layout; reached in {s.steps} steps, minimum clearance "
+                f"{s.min_clearance:.4f} m >= d_min = {s.d_min} m."
             )
     out.append("")
     return out
