@@ -463,8 +463,10 @@ def plot_fig11(result: Table1Result, path: Path) -> Path:
     for m in ("Algorithm 4", "Subspace identification DeePC", "MPC"):
         if m in result.runs:
             r = result.runs[m]
-            ax.plot(r.outputs[:, 0], r.outputs[:, 1], "-*", color=colors[m], ms=3, lw=1,
-                    label=m)
+            thick = m == "Algorithm 4"  # drawn wide underneath: the subspace run may coincide
+            ax.plot(r.outputs[:, 0], r.outputs[:, 1], "-*", color=colors[m],
+                    ms=7 if thick else 3, lw=4 if thick else 1, alpha=0.45 if thick else 1.0,
+                    label=m + (" (wide line)" if thick else ""))
     ax.set_title("(b) Algorithm 4, subspace identification DeePC and MPC")
     ax.legend(loc="lower right", fontsize=7)
     for a in axs:
@@ -486,8 +488,10 @@ def plot_fig12(result: Table1Result, path: Path) -> Path:
     for m in METHODS:
         if m in result.runs:
             r = result.runs[m]
-            ax.plot(np.arange(r.clearance.size), r.clearance, ":.", color=styles[m], ms=4,
-                    label=f"{m} (min {r.min_clearance:.3f} m)")
+            thick = m == "Algorithm 4"  # drawn wide underneath: the subspace run may coincide
+            ax.plot(np.arange(r.clearance.size), r.clearance, ":.", color=styles[m],
+                    ms=8 if thick else 4, lw=4 if thick else 1.5, alpha=0.45 if thick else 1.0,
+                    label=f"{m} (min {r.min_clearance:.3f} m)" + (", wide" if thick else ""))
     ax.axhline(result.scene.d_min, color="r", ls="--", label=f"d_min = {result.scene.d_min} m")
     ax.set_xlabel("time step")
     ax.set_ylabel("distance to the nearest obstacle (m)")
@@ -766,13 +770,15 @@ def _document(table: Table1Result, sruns: list[SceneRun], figs: dict[str, Path],
         "",
         "*Fig. 11 equivalent: (a) the MILP path (red) and the MIP-based DeePC trajectory; (b) "
         "the homothetic safe sets, the planned path (red) and the trajectories of Algorithm 4 "
-        "(blue), subspace identification DeePC (green) and MPC (cyan). Dotted rounded "
-        "outlines: the obstacles inflated by d_min.*",
+        "(blue, wide), subspace identification DeePC (green; it coincides with Algorithm 4 on "
+        "these noise-free data) and MPC (cyan). Dotted rounded outlines: the obstacles "
+        "inflated by d_min.*",
         "",
         f"![Fig. 12 equivalent]({_rel(figs['fig12'], doc)})",
         "",
-        "*Fig. 12 equivalent: distance of the robot to the nearest obstacle at every step; red: "
-        f"d_min = {d_min} m.*",
+        "*Fig. 12 equivalent: distance of the robot to the nearest obstacle at every step "
+        "(black: MIP-based DeePC, blue wide: Algorithm 4, green: subspace identification DeePC, "
+        f"cyan: MPC); red: d_min = {d_min} m.*",
         "",
         "## Quadcopter (Sec. 6.1) and six obstacles (Example 4.6 / 5.3): Algorithm 4",
         "",
