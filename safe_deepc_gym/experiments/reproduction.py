@@ -337,9 +337,18 @@ def run_table1(
             lambda u, y: tracker.observe(u, y), max_steps, oi,
         )
         st = tracker.stats
+        active = np.array([d.active_set for d in tracker.diagnostics], dtype=int)
+        adv = np.diff(active) if active.size > 1 else np.zeros(0, dtype=int)
+        refs = np.asarray(plan.references, dtype=np.float64).reshape(-1, scene.dim)
+        gaps = np.linalg.norm(np.diff(_plan_path(plan, scene), axis=0), axis=1)
         finish("Algorithm 4", {"planning": t_plan, "deepc_build": t_build}, res,
                int(st.get("fallback_shifted", 0) + st.get("fallback_stop", 0)),
-               _plan_path(plan, scene), n_sets=len(plan.sets))
+               _plan_path(plan, scene), n_sets=len(plan.sets),
+               steps_with_switch=int(np.count_nonzero(adv > 0)),
+               max_sets_advanced_per_step=int(adv.max(initial=0)),
+               n_references=int(refs.shape[0]),
+               mean_reference_spacing_m=float(gaps.mean()) if gaps.size else 0.0,
+               planned_path_length_m=float(gaps.sum()))
 
     # --- MIP-based DeePC ---------------------------------------------------------------
     mip_pts = np.zeros((0, 2))
@@ -863,16 +872,18 @@ def _differences(table: Table1Result, sruns: list[SceneRun], record: dict[str, A
             "trajectory from (0.05, 0.15) to (1.4, 0.8), obstacles or not, has J_p >= "
             f"{lb:.1f} (`jp_lower_bound`: the straight line at the speed limit). The most "
             "plausible normalisation is a factor dt (J_p as the Riemann sum of the integral "
-            f"cost): the bound becomes {0.1 * lb:.1f}, the paper's values lie above it, and the "
-            "paper's fastest method (MPC, 39 steps) has the smallest cost, as with ours. Other "
+            f"cost): the bound becomes {0.1 * lb:.1f}, the paper's values lie above it, and they "
+            "grow with the paper's step counts (39, 41, 42, 44 steps), as ours do. Other "
             "readings do not fit: summing from t = 0 or t = 1 changes J_p by one term "
             f"(<= 30 d_0^2 = {30 * d0 ** 2:.1f}); y_end is given in the text; the mean per "
             f"step (ours {min(mean_s):.1f}-{max(mean_s):.1f}) is about 30 d_0^2 / 3 = "
             f"{10 * d0 ** 2:.1f} for any trajectory approaching at a constant speed, half the "
             "paper's values. Our `dt * J_p` row is therefore the one to compare with the "
-            "paper's numbers: MIP-based DeePC and MPC land within 15-40 % of the paper's; "
-            "Algorithm 4 (and the subspace baseline) stay about 2.5x above it because our run "
-            "takes more steps at a larger distance (next items)."
+            "paper's numbers: ours / paper = "
+            + ", ".join(f"{n} {run.cost_dt / PAPER_TABLE1[n][4]:.2f}" for n, run in r.items()
+                        if n in PAPER_TABLE1)
+            + "; Algorithm 4 (and the subspace baseline) stay furthest above because our run "
+            "takes more steps (next items)."
         )
     out.append(
         "* **Hardware and solvers.** We solve the QPs with an active-set solver (Algorithm 4, "
@@ -889,16 +900,23 @@ def _differences(table: Table1Result, sruns: list[SceneRun], record: dict[str, A
     vbox = next((v for v in variants if v["set_shape"] == "box"), None)
     if alg4 is not None:
         w = st["alg4_weights"]
+        ex = alg4.extras
         out.append(
             f"* **Running steps of Algorithm 4.** Ours {alg4.steps} against the paper's 41. "
-            "Algorithm 4 (line 3) advances the active set by at most one per step, so t_end is "
-            f"at least the number of sets minus one: {st['n_sets']} homothetic sets here "
-            f"(Algorithm 3 from {st['n_sets_before']}), because the paper's homothetic sets are "
-            "scaled copies of the 1.5 m x 1 m workspace and are small in the free corridors of "
-            f"our reconstructed layout; our {alg4.steps} steps are close to that floor. The "
-            "paper's 41 steps imply at most 42 sets in its layout. MIP-based DeePC and MPC "
-            "follow a time-indexed path at the input bound and are faster, at the price of "
-            "their clearance."
+            "Every step of Algorithm 4 heads for the active set's reference point y_i^r (the "
+            "objective and the contraction constraints of (11) pull the prediction to it), and "
+            f"our chain has {st['n_sets']} homothetic sets (Algorithm 3 from "
+            f"{st['n_sets_before']}): the paper's sets are scaled copies of the 1.5 m x 1 m "
+            "workspace and are small in the free corridors of our reconstructed layout. Their "
+            f"{ex.get('n_references', '?')} reference points are on average "
+            f"{ex.get('mean_reference_spacing_m', float('nan')):.3f} m apart along a "
+            f"{ex.get('planned_path_length_m', float('nan')):.2f} m path, less than the 0.1 m "
+            "one step can cover, so the robot passes about one set per step: measured, the "
+            f"active set advanced in {ex.get('steps_with_switch', '?')} of the {alg4.steps} "
+            f"steps, by at most {ex.get('max_sets_advanced_per_step', '?')} set(s) at a time. "
+            "The step count is set by the chain of sets more than by the controller (box sets "
+            "below). MIP-based DeePC and MPC follow a time-indexed path at the input bound and "
+            "are faster, at the price of their clearance."
         )
         msg = (
             f"* **Weights of Algorithm 4 and the subspace baseline.** Table 1 uses Q = {w[0]:g} I "
