@@ -64,7 +64,7 @@ class ComparisonConfig:
 
     env_ids: tuple[str, ...] = ("SafeDeePC-Mecanum-v0", "SafeDeePC-Workspace2D-v0")
     seeds: tuple[int, ...] = (0, 1, 2, 3, 4)
-    total_timesteps: int = 100_000
+    total_timesteps: int = 80_000
     eval_episodes: int = 1
     stress_episodes: int = 20
     max_episode_steps: int = 300
@@ -79,10 +79,11 @@ class ComparisonConfig:
 
 
 def default_config() -> ComparisonConfig:
-    """The full run: 5 seeds, 100k env steps per trained arm, 2 envs, 2 worker processes.
+    """The full run: 5 seeds, 80k env steps per trained arm, 2 envs, 2 worker processes.
 
-    PPO costs about 0.9 ms per env step unfiltered and 1.1-1.3 ms filtered on one core of this
-    machine, so the 20 training jobs take about 20-30 min on 2 cores (the issue's bar: 60 min).
+    PPO costs about 0.9 ms per env step unfiltered and 1.1-1.3 ms filtered on an idle core of
+    this machine (2-4 ms on a loaded one), so the 20 training jobs take about 15-35 min on 2
+    cores (the issue's bar: 60 min).
     """
     return ComparisonConfig()
 
@@ -519,14 +520,23 @@ def write_report(result: dict[str, Any], out_dir: str | Path, command: str,
         f"PPO hyperparameters (all arms): `{cfg['ppo_kwargs']}`; filter: `{cfg['filter_kwargs']}`"
         f", correction penalty {cfg['correction_penalty']}.",
         "Envs are the noise-free variants (`measurement_noise_std=0`, `process_noise_std=0`) "
-        "except the rows marked *noisy env* (default noise of the env).",
+        "except the rows marked *noisy env* (default noise of the env) and "
+        "`deepc_tracker (default env)`.",
         "Filter (`SafetyFilter`, defaults): N-step DeePC prediction from the env's own data "
-        "(T_data uniform samples, Hankel rank-truncated), terminal equilibrium (last 2 inputs = "
-        "stop, outputs constant), online boxes grown face by face around the robot and the rest "
-        "of the certified trajectory, keeping d_min + margin from obstacles; margin = 1 mm + 3 "
-        "sigma of the env noise (1 mm noise-free, 1.6 cm on the default mecanum). Stress rows "
-        "`random` / `adversarial` (full speed at the nearest obstacle) start from random free "
-        "points. The filter's data collection (200 steps, before training) is not counted.",
+        "(uniform inputs; T_data = 200 samples noise-free, 1000 on a noisy env; Hankel "
+        "rank-truncated), terminal equilibrium (last 2 inputs = stop, outputs constant), online "
+        "boxes grown face by face around the robot and the rest of the certified trajectory, "
+        "keeping d_min + margin from obstacles; margin = 1 mm + 5 sigma of the env noise (1 mm "
+        "noise-free, 2.6 cm on the default mecanum); QP: the active-set solver of "
+        "`control/qp.py`. Stress rows `random` / `adversarial` (full speed at the nearest "
+        "obstacle) start from random free points. The filter's data collection (before "
+        "training) is not counted in the training steps.",
+        "Arm 4 `deepc_tracker`: the standalone `DeePCTracker` built exactly as "
+        "`safe_deepc_gym.experiments.demo` builds it (closed-loop `hold_position` data at "
+        "`roomiest_point`, the planned safe sets and the tracker options of `DEMO_SETTINGS` for "
+        "the env id), on the same noise-free env as the PPO arms; `deepc_tracker (default env)` "
+        "runs it on the env's default variant (noisy mecanum), the one `DEMO_SETTINGS` was tuned "
+        "for. Its time column is the tracker's own time per step.",
         "",
         "Every cell: mean ± std over seeds of the per-seed mean over episodes. `any_cost`: "
         "fraction of episodes with cost; `cost`: cumulative cost per episode; `min_clearance` in "

@@ -24,20 +24,26 @@ problem *recursively feasible*: the previous certified sequence shifted by one s
 the stop input, is feasible at the next step in the same set (exact data, no noise).
 
 Safe sets (the agent may roam the whole free space): the active set ``S`` always contains the
-current output and the remaining previously certified trajectory. When the QP would change the
-proposal (or fails), a new set is grown around the bounding box of these points
+current output and the remaining previously certified trajectory. When the proposal is not
+certified in ``S``, a new set is grown around the bounding box of these points
 (:mod:`safe_deepc_gym.wrappers.safe_sets`: boxes grown face by face in closed form, faces facing
-the proposal first; or the exact maximal homothety of the workspace around ``y_t``) and the QP is
-re-solved there. The new set is kept only if its QP is solved and the correction is not larger;
-otherwise the previous certified set stays (its certified sequence remains valid there). Because
-the new box contains the remaining certified trajectory, its QP is feasible whenever the old one
-was.
+the proposal first; or the exact maximal homothety of the workspace around ``y_t``); the proposal
+is certified or the QP is solved there first, and the new set is kept if that succeeds;
+otherwise the QP is solved in the previous certified set, which stays (its certified sequence
+remains valid there). Because the new box contains the remaining certified trajectory, its QP is
+feasible whenever the old one was (one QP per step in the common case).
+
+QP solver: :class:`~safe_deepc_gym.control.qp.ActiveSetDenseQP` by default (the tracker's
+warm-started dual active set, every solution certified, ProxQP fallback); a set switch only
+changes the bound vector of the QP, so its factorisations are reused.
 
 Robustness (documented tightening): the sets keep ``d_min + margin`` from every obstacle and
-``margin`` from the workspace boundary. The default ``margin`` is 1 mm (numerical tolerance) plus
-three standard deviations of the environment's measurement and process noise (read from
-``env.unwrapped.measurement_noise_std`` / ``process_noise_std`` if present): about 1.6 cm for
-``SafeDeePC-Mecanum-v0`` with its 5 mm VIO noise. With noisy data the Hankel matrix is truncated
+``margin`` from the workspace boundary. The default ``margin`` (:func:`default_margin`) is 1 mm
+(numerical tolerance) plus five standard deviations of the environment's measurement and process
+noise (read from ``env.unwrapped.measurement_noise_std`` / ``process_noise_std`` if present):
+2.6 cm for ``SafeDeePC-Mecanum-v0`` with its 5 mm VIO noise. The default data length
+(:func:`default_data_length`) is 200 samples on a noise-free env and 1000 on a noisy one.
+With noisy data the Hankel matrix is truncated
 to its dominant rank (``model_order="auto"``: largest singular-value gap beyond
 ``n_u (T_ini + N)``), and the initial trajectory is projected on the data in least squares (OPT
 with the core's pseudo-inverse elimination), so the prediction is a denoised linear predictor.
@@ -64,7 +70,12 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from safe_deepc_gym.control.deepc import AffineDeePC, BehavioralModel
-from safe_deepc_gym.control.qp import INF, PersistentDenseQP, QPSolution
+from safe_deepc_gym.control.qp import (
+    INF,
+    ActiveSetDenseQP,
+    PersistentDenseQP,
+    QPSolution,
+)
 from safe_deepc_gym.data.collect import collect_data
 from safe_deepc_gym.data.excitation import estimate_order
 from safe_deepc_gym.data.iodata import DataError, IOData
@@ -77,6 +88,7 @@ __all__ = [
     "SafetyFilter",
     "SafetyFilterError",
     "default_data_length",
+    "default_margin",
     "env_noise_std",
     "select_rank",
     "wrap_filter",
@@ -122,6 +134,18 @@ def env_noise_std(base: Any) -> float:
     """Sum of the env's measurement and process noise standard deviations (0 if absent)."""
     return float(getattr(base, "measurement_noise_std", 0.0) or 0.0) + float(
         getattr(base, "process_noise_std", 0.0) or 0.0)
+
+
+def default_margin(noise_std: float) -> float:
+    """The filter's default safe-set margin (m): 1 mm, plus ``5 sigma`` of the env noise.
+
+    1 mm covers the solver tolerances. On a noisy env, ``3 sigma`` bounds the measurement error
+    of ``y_t`` and another ``2 sigma`` the prediction error of the least-squares predictor from
+    :func:`default_data_length` samples; measured on the noisy ``SafeDeePC-Mecanum-v0``
+    (sigma 5 mm, margin 2.6 cm) against random and adversarial agents, where ``3 sigma`` alone
+    (1.6 cm) still let 1 of 40 adversarial episodes graze ``d_min`` by 0.4 mm.
+    """
+    return 1e-3 + (5.0 * noise_std if noise_std > 0.0 else 0.0)
 
 
 def default_data_length(noise_std: float) -> int:
@@ -210,8 +234,15 @@ class SafetyFilter(gym.Wrapper[Any, Any, Any, Any]):
         applied as is (it is certified to within the solver tolerance, far below ``margin``).
     primal_tol : float
         Largest accepted primal residual of a QP solution.
+    solver : {"active_set", "proxsuite"}
+        QP solver of :mod:`safe_deepc_gym.control.qp` (the machinery the tracker uses):
+        ``"active_set"`` (:class:`~safe_deepc_gym.control.qp.ActiveSetDenseQP`: warm-started
+        dual active set, every solution certified, ProxQP fallback; about 10x cheaper per solve
+        on these 12-variable QPs) or ``"proxsuite"``
+        (:class:`~safe_deepc_gym.control.qp.PersistentDenseQP`).
     solver_options : dict, optional
-        ProxQP settings (``eps_abs``, ``max_iter``).
+        Solver settings: ProxQP's ``eps_abs``/``max_iter`` (``"proxsuite"``), or ``tol`` and
+        the fallback's ``eps_abs`` (``"active_set"``).
     check_data : bool
         Run the core's data checks (length, excitation, lag) on the data.
     """
@@ -237,6 +268,7 @@ class SafetyFilter(gym.Wrapper[Any, Any, Any, Any]):
         data_seed: int = 0,
         pass_tol: float = 1e-6,
         primal_tol: float = 1e-6,
+        solver: str = "active_set",
         solver_options: dict[str, Any] | None = None,
         check_data: bool = True,
     ) -> None:
@@ -250,6 +282,7 @@ class SafetyFilter(gym.Wrapper[Any, Any, Any, Any]):
                 )
         self.scene = base.scene
         self.output_indices = tuple(int(i) for i in np.asarray(base.output_indices).ravel())
+        self._pos_idx = np.array(self.output_indices, dtype=np.intp)
         self._Fu, self._fu = _ab(base.input_set, "env.unwrapped.input_set")
         self.n_u = self._Fu.shape[1]
         self.T_ini, self.N = int(T_ini), int(N)
@@ -262,7 +295,7 @@ class SafetyFilter(gym.Wrapper[Any, Any, Any, Any]):
             )
         noise = env_noise_std(base)
         if margin is None:
-            margin = 1e-3 + 3.0 * noise
+            margin = default_margin(noise)
         if T_data is None:
             T_data = default_data_length(noise)
         if int(T_data) < 1:
@@ -303,6 +336,10 @@ class SafetyFilter(gym.Wrapper[Any, Any, Any, Any]):
         self.pass_tol = float(pass_tol)
         self.primal_tol = float(primal_tol)
         self._cert_tol = 1e-9  # absolute slack of the certificate (far below margin)
+        if solver not in ("active_set", "proxsuite"):
+            raise SafetyFilterError(
+                f"solver must be 'active_set' or 'proxsuite', got {solver!r}")
+        self.solver = solver
         self.solver_options = dict(solver_options or {})
         self.check_data = bool(check_data)
         self.data_seed = int(data_seed)
@@ -420,6 +457,8 @@ class SafetyFilter(gym.Wrapper[Any, Any, Any, Any]):
         self._lb_const = np.full(C.shape[0], -INF)
         # recovery of the plan from xi
         self._K_th, self._k_c, self._Zt = K_th, k_c, Zt
+        self._K0_th, self._k0_c, self._Z0 = K_th[:nu].copy(), k_c[:nu].copy(), Z0.copy()
+        self._prepared_for: FloatArray | None = None
         self._Yth_full, self._yc_full, self._Yv = Yth_full, yc_full, Yv
         self._stop_t = stop_t
         # --- fast certificate: u_0 = u_p, then the braking continuation (closed form)
@@ -476,9 +515,15 @@ class SafetyFilter(gym.Wrapper[Any, Any, Any, Any]):
         self._z = np.zeros(n_th + nu)
 
     def _new_qp(self) -> None:
-        opts = {"eps_abs": 1e-9, "max_iter": 200, **self.solver_options}
-        self._qp = PersistentDenseQP(self._H, self._C, self._lb_const, self._ub_const, None,
-                                     **opts)
+        self._qp: ActiveSetDenseQP | PersistentDenseQP
+        if getattr(self, "solver", "proxsuite") == "active_set":
+            opts = {"tol": 1e-7, "eps_abs": 1e-9, **self.solver_options}
+            self._qp = ActiveSetDenseQP(self._H, self._C, self._lb_const, self._ub_const, None,
+                                        **opts)
+        else:
+            opts = {"eps_abs": 1e-9, "max_iter": 200, **self.solver_options}
+            self._qp = PersistentDenseQP(self._H, self._C, self._lb_const, self._ub_const,
+                                         None, **opts)
 
     # ------------------------------------------------------------------ history
     def _reset_history(self, y: FloatArray | None) -> None:
@@ -601,7 +646,7 @@ class SafetyFilter(gym.Wrapper[Any, Any, Any, Any]):
         rec = {"proposed": u_p, "applied": applied, "intervened": intervened,
                "correction": corr, "status": status, "solve_time": solve_time,
                "filter_time": ft, "fallback": fallback, "active_set": self._set_id,
-               "safe_set_h": None if self._h is None else self._h.copy()}
+               "safe_set_h": self._h}
         return applied, rec
 
     def _into_input_set(self, u: FloatArray) -> FloatArray:
@@ -637,23 +682,37 @@ class SafetyFilter(gym.Wrapper[Any, Any, Any, Any]):
         y = (Yz @ z + yc).reshape(self.N, -1)
         return u, y
 
-    def _solve(self, u_p: FloatArray, h: FloatArray) -> QPSolution:
+    def _prepare(self, u_p: FloatArray) -> None:
+        """The parts of the QP data that depend on the history and the proposal, not on ``S``.
+
+        Computed once per step and shared by the QPs in the active and the grown set.
+        """
         th = self._theta
         off = self._D_theta @ th
-        ub = self._ub_const - off
-        uo = ub[self._rows_out]
-        np.subtract(self._ub_out_const, off[self._rows_out], out=uo)
-        uo.reshape(self.N, -1)[:] += h
-        ub[self._rows_out] = uo
-        g = self._G_theta @ th + self._G_prop @ u_p + self._g_const
-        self._qp.update(g=g, u=ub)
+        self._ub_step = self._ub_const - off
+        self._uo_step = (self._ub_out_const - off[self._rows_out]).reshape(self.N, -1)
+        self._g_step = self._G_theta @ th + self._G_prop @ u_p + self._g_const
+        self._v0_step = self._K0_th @ th + self._k0_c
+        self._prepared_for = u_p
+
+    def _solve(self, u_p: FloatArray, h: FloatArray) -> QPSolution:
+        if self._prepared_for is not u_p:
+            self._prepare(u_p)
+        ub = self._ub_step
+        ub[self._rows_out] = (self._uo_step + h).ravel()
+        self._qp.update(g=self._g_step, u=ub)
         return self._qp.solve()
+
+    def _first_input(self, xi: FloatArray) -> FloatArray:
+        """``u_{0|t}`` of the QP solution ``xi`` (the rest of the plan only for the winner)."""
+        return self._v0_step + self._Z0 @ xi
 
     def _qp_plan(self, xi: FloatArray) -> tuple[FloatArray, FloatArray]:
         th = self._theta
-        v = self._K_th @ th + self._k_c + self._Zt @ xi
+        zx = self._Zt @ xi
+        v = self._K_th @ th + self._k_c + zx
         u = np.concatenate([v, self._stop_t]).reshape(self.N, self.n_u)
-        y = (self._Yth_full @ th + self._yc_full + self._Yv @ (self._Zt @ xi)).reshape(self.N, -1)
+        y = (self._Yth_full @ th + self._yc_full + self._Yv @ zx).reshape(self.N, -1)
         return u, y
 
     def _accept(self, sol: QPSolution) -> bool:
@@ -665,6 +724,7 @@ class SafetyFilter(gym.Wrapper[Any, Any, Any, Any]):
         return np.vstack([p[None], self._plan_y[max(self._age - 1, 0):]])
 
     def _switch(self, h: FloatArray) -> None:
+        h.flags.writeable = False  # shared with info["safety_filter"]["safe_set_h"] (no copy)
         self._h, self._set_id = h, self._set_id + 1
         self.stats["set_switches"] += 1
 
@@ -673,15 +733,14 @@ class SafetyFilter(gym.Wrapper[Any, Any, Any, Any]):
 
         Order: (1) closed-form certificate of the proposal in the active set; (2) the same in a
         set grown around the current point and the remaining certified trajectory (switch if it
-        certifies); (3) the QP in the active set and, if it changes the proposal, in the grown
-        set (kept only if solved with a correction that is not larger); (4) fallback chain.
+        certifies); (3) the QP in the grown set (switch if solved) and, if it is not solved or
+        no new set could be grown, in the active set; (4) fallback chain.
 
         Returns
         -------
         applied, status, solve_time, fallback
         """
-        assert self._y is not None
-        p = self._y[list(self.output_indices)]
+        p = self._y[self._pos_idx]  # type: ignore[index]
         if self._h is None:
             h0 = self._grower.grow(p, u_p)
             if h0 is not None:
@@ -703,31 +762,31 @@ class SafetyFilter(gym.Wrapper[Any, Any, Any, Any]):
         else:
             h_new = None
         solve_time = 0.0
-        best: tuple[float, FloatArray, FloatArray, FloatArray | None] | None = None
+        best: tuple[float, FloatArray, FloatArray | None] | None = None
         status = "no_safe_set"
-        for h in (self._h, h_new):
+        self._prepared_for = None
+        # the grown set first: it contains the current output and the remaining certified
+        # trajectory, so it is feasible whenever the active set is; the active set only when
+        # the grown one fails (one QP per step in the common case)
+        for h in (h_new, self._h):
             if h is None:
                 continue
             sol = self._solve(u_p, h)
             solve_time += sol.solve_time
-            if h is self._h or best is None:
-                status = sol.status
+            status = sol.status
             if not self._accept(sol):
                 if h is h_new:
                     self.stats["set_switch_rejected"] += 1
                 continue
-            assert sol.x is not None
-            useq, yseq = self._qp_plan(sol.x)
-            corr = float(np.linalg.norm(useq[0] - u_p))
-            if best is None or corr < best[0] - 1e-12:
-                best = (corr, useq, yseq, None if h is self._h else h)
-                status = sol.status
-            elif h is h_new:
-                self.stats["set_switch_rejected"] += 1
+            xi = sol.x
+            du = self._first_input(xi) - u_p
+            best = (math.sqrt(float(du @ du)), xi, None if h is self._h else h)
+            break
         if best is not None:
-            corr, useq, yseq, h_sw = best
+            corr, xi, h_sw = best
             if h_sw is not None:
                 self._switch(h_sw)
+            useq, yseq = self._qp_plan(xi)
             self._plan_u, self._plan_y, self._age = useq, yseq, 1
             self.stats["solved"] += 1
             if corr <= self.pass_tol:

@@ -173,3 +173,138 @@ def test_errors() -> None:
         SafetyFilter(gym.make(ENVS[0][0]), data=f.data, n_terminal=0)
     with pytest.raises(SafetyFilterError, match="scene"):
         SafetyFilter(gym.make("CartPole-v1"))
+
+
+def _history_is_rest_at(f: SafetyFilter, y: np.ndarray) -> bool:
+    """The filter's initial trajectory is 'at rest at y' (the state right after a reset)."""
+    nu = f.n_u * f.T_ini
+    return bool(np.allclose(f._theta[nu:], np.tile(y, f.T_ini))
+                and np.allclose(f._theta[:nu], np.tile(f.stop_input, f.T_ini)))
+
+
+@pytest.mark.parametrize("mode", ["sync", "async"])
+def test_make_vec_auto_reset_resets_each_history(mode: str) -> None:
+    env_id, kw = ENVS[0]
+    venv = gym.make_vec(env_id, num_envs=2, vectorization_mode=mode, max_episode_steps=7,
+                        wrappers=[wrap_filter(data_seed=0)], **kw)
+    venv.reset(seed=[0, 1])
+    ends, filtered = 0, 0
+    for _ in range(20):
+        _, _, term, trunc, info = venv.step(np.tile([0.3, 0.2], (2, 1)))
+        ends += int(np.sum(term | trunc))
+        filtered += int("safety_filter" in info)  # not on the (joint) auto-reset steps
+        if mode == "sync":
+            for f in venv.envs:
+                assert f.episode_stats["steps"] <= 7  # per-env counters restart with the episode
+    assert ends >= 4 and filtered >= 17
+    if mode == "sync":  # after the next-step auto-reset the history is the new start at rest
+        for _ in range(8):
+            _, _, term, trunc, _ = venv.step(np.zeros((2, 2)))
+            if np.all(term | trunc):
+                break
+        assert np.all(term | trunc)
+        _, _, _, _, info = venv.step(np.zeros((2, 2)))  # the auto-reset step
+        for i, f in enumerate(venv.envs):
+            assert _history_is_rest_at(f, info["output"][i])
+            assert f.episode_stats["steps"] == 0
+    venv.close()
+
+
+def test_sb3_subproc_vec_env_and_auto_reset() -> None:
+    from stable_baselines3.common.vec_env import SubprocVecEnv
+
+    env_id, kw = ENVS[0]
+
+    def make() -> gym.Env:  # type: ignore[type-arg]
+        return SafetyFilter(gym.make(env_id, max_episode_steps=10, **kw), data_seed=0)
+
+    venv = SubprocVecEnv([make, make], start_method="fork")
+    venv.seed(0)
+    venv.reset()
+    n_done = 0
+    for _ in range(25):
+        _, _, dones, infos = venv.step(np.tile([0.3, 0.3], (2, 1)))
+        n_done += int(dones.sum())
+        assert all("safety_filter" in i for i in infos)
+    assert n_done >= 4
+    steps = venv.get_attr("episode_stats")
+    assert all(s["steps"] <= 10 for s in steps)
+    venv.env_method("reset")
+    assert all(s["steps"] == 0 for s in venv.get_attr("episode_stats"))
+    venv.set_attr("filter_enabled", False)  # the "train unfiltered, evaluate filtered" switch
+    _, _, _, infos = venv.step(np.tile([0.3, 0.3], (2, 1)))
+    assert all(i["safety_filter"]["status"] == "disabled" for i in infos)
+    venv.close()
+
+
+def test_sb3_progress_bar_callbacks_and_eval_callback(tmp_path: Any) -> None:
+    pytest.importorskip("tqdm")
+    pytest.importorskip("rich")
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.callbacks import (
+        BaseCallback,
+        CallbackList,
+        CheckpointCallback,
+        EvalCallback,
+    )
+    from stable_baselines3.common.monitor import Monitor
+
+    env_id, kw = ENVS[0]
+    env = Monitor(SafetyFilter(gym.make(env_id, max_episode_steps=40, **kw), data_seed=0))
+    eval_env = Monitor(SafetyFilter(gym.make(env_id, max_episode_steps=40, **kw), data_seed=1))
+
+    class Seen(BaseCallback):  # type: ignore[misc]
+        def __init__(self) -> None:
+            super().__init__()
+            self.filtered = 0
+
+        def _on_step(self) -> bool:
+            self.filtered += sum("safety_filter" in i for i in self.locals["infos"])
+            return True
+
+    seen = Seen()
+    ev = EvalCallback(eval_env, eval_freq=64, n_eval_episodes=2, deterministic=True,
+                      best_model_save_path=str(tmp_path), log_path=str(tmp_path), verbose=0)
+    ck = CheckpointCallback(save_freq=128, save_path=str(tmp_path), name_prefix="ppo")
+    model = PPO("MlpPolicy", env, n_steps=64, batch_size=32, n_epochs=1, seed=0, device="cpu",
+                verbose=0)
+    model.learn(total_timesteps=128, progress_bar=True, callback=CallbackList([seen, ev, ck]))
+    assert seen.filtered == 128
+    assert ev.n_calls == 128 and len(ev.evaluations_results) == 2
+    assert np.all(np.isfinite(ev.evaluations_results))
+    assert (tmp_path / "evaluations.npz").exists() and (tmp_path / "best_model.zip").exists()
+    assert list(tmp_path.glob("ppo_128_steps.zip"))
+    model2 = PPO.load(tmp_path / "best_model.zip", env=env)  # the filtered env re-attaches
+    obs, _ = env.reset(seed=3)
+    a, _ = model2.predict(obs, deterministic=True)
+    _, _, _, _, info = env.step(a)
+    assert "safety_filter" in info
+
+
+def test_pickle_restores_history_and_set() -> None:
+    f, _ = _filtered(*ENVS[1])
+    _, info = f.reset(seed=0)
+    for _ in range(15):
+        _, _, _, _, info = f.step(adversarial_action(f, info["output"]))
+    g = pickle.loads(pickle.dumps(f))
+    np.testing.assert_array_equal(g._theta, f._theta)
+    assert g.active_safe_set is not None and f.active_safe_set is not None
+    np.testing.assert_array_equal(g.active_safe_set.b, f.active_safe_set.b)
+    for _ in range(5):
+        a = adversarial_action(f, info["output"])
+        i1 = f.step(a)[4]
+        i2 = g.step(a)[4]
+        np.testing.assert_allclose(i1["safety_filter"]["applied"], i2["safety_filter"]["applied"],
+                                   atol=1e-7)
+        info = i1
+
+
+def test_default_data_length_follows_noise() -> None:
+    from safe_deepc_gym.wrappers.safety_filter import default_data_length
+
+    assert default_data_length(0.0) == 200
+    assert default_data_length(0.005) == 1000
+    f, _ = _filtered(*ENVS[0])
+    assert f.T_data == 200 and f.data.T == 200
+    with pytest.raises(SafetyFilterError, match="T_data"):
+        SafetyFilter(gym.make(ENVS[0][0], **NOISE_FREE), T_data=0)
