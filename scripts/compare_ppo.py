@@ -38,7 +38,23 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--correction-penalty", type=float, default=None)
     p.add_argument("--out", default="docs/results", help="output directory")
     p.add_argument("--json", default=None, help="also write every episode record here")
+    p.add_argument("--from-json", default=None,
+                   help="only re-render the report from a saved --json result (no run)")
+    p.add_argument("--command", default=None,
+                   help="with --from-json: the command that produced the result (if the JSON "
+                        "does not record it)")
     a = p.parse_args(argv)
+    if a.from_json:
+        import json
+
+        with open(a.from_json) as fh:
+            result = json.load(fh)
+        run_cmd = result.get("command") or a.command or "(not recorded)"
+        render = "python scripts/compare_ppo.py " + " ".join(
+            shlex.quote(x) for x in (argv if argv is not None else sys.argv[1:]))
+        md = write_report(result, a.out, run_cmd, rendered_by=render)
+        print(f"wrote {md} from {a.from_json}")
+        return 0
     cfg = quick_config() if a.quick else default_config()
     if a.seeds is not None:
         cfg = replace(cfg, seeds=tuple(range(a.seeds)))
@@ -52,9 +68,10 @@ def main(argv: list[str] | None = None) -> int:
         cfg = replace(cfg, env_ids=tuple(a.envs))
     if a.correction_penalty is not None:
         cfg = replace(cfg, correction_penalty=a.correction_penalty)
-    result = run_comparison(cfg)
     cmd = "python scripts/compare_ppo.py " + " ".join(shlex.quote(x) for x in
                                                      (argv if argv is not None else sys.argv[1:]))
+    result = run_comparison(cfg)
+    result["command"] = cmd.strip()
     md = write_report(result, a.out, cmd.strip())
     if a.json:
         save_json(result, a.json)

@@ -40,6 +40,7 @@ from safe_deepc_gym.wrappers import SafetyFilter
 
 __all__ = [
     "ARMS",
+    "bar_lines",
     "build_demo_tracker",
     "ComparisonConfig",
     "adversarial_action",
@@ -64,7 +65,7 @@ class ComparisonConfig:
 
     env_ids: tuple[str, ...] = ("SafeDeePC-Mecanum-v0", "SafeDeePC-Workspace2D-v0")
     seeds: tuple[int, ...] = (0, 1, 2, 3, 4)
-    total_timesteps: int = 80_000
+    total_timesteps: int = 60_000
     eval_episodes: int = 1
     stress_episodes: int = 20
     max_episode_steps: int = 300
@@ -79,10 +80,10 @@ class ComparisonConfig:
 
 
 def default_config() -> ComparisonConfig:
-    """The full run: 5 seeds, 80k env steps per trained arm, 2 envs, 2 worker processes.
+    """The full run: 5 seeds, 60k env steps per trained arm, 2 envs, 2 worker processes.
 
     PPO costs about 0.9 ms per env step unfiltered and 1.1-1.3 ms filtered on an idle core of
-    this machine (2-4 ms on a loaded one), so the 20 training jobs take about 15-35 min on 2
+    this machine (2-4 ms on a loaded one), so the 20 training jobs take about 12-35 min on 2
     cores (the issue's bar: 60 min).
     """
     return ComparisonConfig()
@@ -497,9 +498,73 @@ def _curves(summ: dict[str, Any], out_dir: Path, total: int) -> list[str]:
     return files
 
 
+_FILTERED_EVAL = ("ppo_filtered", "ppo_eval_filtered", "random", "adversarial")
+
+
+def _pooled(by_seed: dict[Any, list[dict[str, Any]]], key: str) -> float:
+    return float(sum(e[key] for eps in by_seed.values() for e in eps))
+
+
+def bar_lines(result: dict[str, Any], summ: dict[str, Any] | None = None) -> list[str]:
+    """The issue's bar, checked on the result (markdown lines; failed jobs listed first)."""
+    summ = summarize(result) if summ is None else summ
+    lines = ["## The bar, checked on this run", ""]
+    failed = [j for j in result["jobs"] if "error" in j]
+    for j in failed:
+        lines.append(f"- FAILED job {j['kind']} {j['env_id']} seed {j['seed']}: {j['error']}")
+    lines += ["| env | check | value | met |", "|---|---|---|---|"]
+    for env_id, s in summ.items():
+        ev, tr = s["eval"], s["train"]
+        short = env_id.split("-")[1]
+        for arm in _FILTERED_EVAL:
+            if arm in ev:
+                c = _pooled(ev[arm], "cost")
+                n = sum(len(v) for v in ev[arm].values())
+                lines.append(f"| {short} | eval cost under the filter, `{arm}` (noise-free) | "
+                             f"{c:g} cost steps in {n} episodes | {'yes' if c == 0 else 'NO'} |")
+        for arm in ("random (noisy env)", "adversarial (noisy env)"):
+            if arm in ev:
+                eps = [e for v in ev[arm].values() for e in v]
+                frac = float(np.mean([e["any_cost"] for e in eps]))
+                lines.append(f"| {short} | noisy env, `{arm.split()[0]}`: episodes with cost "
+                             f"(reported, no bar) | {frac:.0%} of {len(eps)} "
+                             f"({_pooled(ev[arm], 'cost'):g} cost steps) | - |")
+        if "ppo" in ev and "ppo_filtered" in ev:
+            sf, su = _per_seed(ev["ppo_filtered"], "success"), _per_seed(ev["ppo"], "success")
+            ok = float(np.mean(sf)) >= float(np.mean(su))
+            lines.append(f"| {short} | eval success: filtered PPO >= PPO | {_ms(sf)} vs "
+                         f"{_ms(su)} | {'yes' if ok else 'NO'} |")
+        if "ppo" in tr and "ppo_filtered" in tr:
+            cf, cu = _pooled(tr["ppo_filtered"], "cost"), _pooled(tr["ppo"], "cost")
+            lines.append(f"| {short} | training cost: filtered PPO < PPO (cost steps, all "
+                         f"seeds) | {cf:g} vs {cu:g} | {'yes' if cf < cu else 'NO'} |")
+        meds = {arm: float(np.mean([t["median_ms"] for t in ts]))
+                for arm, ts in s["times"].items() if not arm.startswith("deepc_tracker")}
+        if meds:
+            worst = max(meds, key=lambda k: meds[k])
+            lines.append(f"| {short} | filter time per step, median (worst arm `{worst}`) | "
+                         f"{meds[worst]:.3f} ms | {'yes' if meds[worst] <= 0.5 else 'NO'} |")
+    lines.append("")
+    return lines
+
+
 def write_report(result: dict[str, Any], out_dir: str | Path, command: str,
-                 md_name: str = "ppo_comparison.md") -> Path:
-    """Write the markdown tables and the learning-curve PNGs (``ppo_<env>_curves.png``)."""
+                 md_name: str = "ppo_comparison.md", rendered_by: str | None = None) -> Path:
+    """Write the markdown tables and the learning-curve PNGs (``ppo_<env>_curves.png``).
+
+    Parameters
+    ----------
+    result : dict
+        :func:`run_comparison`'s result (or its saved JSON).
+    out_dir : path
+        Where the markdown and the PNGs go.
+    command : str
+        The command that ran the comparison (written into the report).
+    md_name : str
+        File name of the markdown.
+    rendered_by : str, optional
+        The command that re-rendered the report from a saved result, if not the run itself.
+    """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     cfg = result["config"]
@@ -510,7 +575,8 @@ def write_report(result: dict[str, Any], out_dir: str | Path, command: str,
         "",
         "Generated by `scripts/compare_ppo.py` (logic in `safe_deepc_gym/experiments/ppo.py`).",
         "",
-        f"Command: `{command}`",
+        f"Command: `{command}`" + (f" (report re-rendered from its saved result with "
+                                   f"`{rendered_by}`)" if rendered_by else ""),
         "",
         f"Seeds {cfg['seeds']}, {cfg['total_timesteps']} env steps per trained arm, "
         f"{cfg['eval_episodes']} deterministic evaluation episode(s) per seed from the scene's "
@@ -543,6 +609,7 @@ def write_report(result: dict[str, Any], out_dir: str | Path, command: str,
         "m; `mean_correction` in m/s per step.",
         "",
     ]
+    lines += bar_lines(result, summ)
     for env_id, s in summ.items():
         lines += [f"## {env_id}", "", "### During training", ""]
         lines += _table(s["train"], True)

@@ -445,15 +445,20 @@ class SafetyFilter(gym.Wrapper[Any, Any, Any, Any]):
         F = self._grower.F
         Fu_v = np.kron(np.eye(N - nt), self._Fu)
         F_b = np.kron(np.eye(N), F)
+        # the QP constrains y_1 .. y_{N-nt}: the terminal equalities make y_{N-nt+1..N} equal to
+        # y_{N-nt} exactly (null-space parametrisation), and their duplicate rows would make the
+        # active set degenerate (more active rows than variables when the robot is pinned)
+        self._n_out_blocks = N - nt
+        F_q = F_b[: (N - nt) * F.shape[0]]
         Yth_full = Py_th + Yv @ K_th
         yc_full = Yv @ k_c + y_c
-        C = np.vstack([Fu_v @ Zt, F_b @ Yv @ Zt])
-        self._D_theta = np.vstack([Fu_v @ K_th, F_b @ Yth_full])
+        C = np.vstack([Fu_v @ Zt, F_q @ Yv @ Zt])
+        self._D_theta = np.vstack([Fu_v @ K_th, F_q @ Yth_full])
         n_in = Fu_v.shape[0]
-        self._rows_out = slice(n_in, n_in + F_b.shape[0])
+        self._rows_out = slice(n_in, n_in + F_q.shape[0])
         self._ub_const = np.concatenate([np.tile(self._fu, N - nt) - Fu_v @ k_c,
-                                         np.full(F_b.shape[0], INF)])
-        self._ub_out_const = -(F_b @ yc_full)
+                                         np.full(F_q.shape[0], INF)])
+        self._ub_out_const = -(F_q @ yc_full)
         self._lb_const = np.full(C.shape[0], -INF)
         # recovery of the plan from xi
         self._K_th, self._k_c, self._Zt = K_th, k_c, Zt
@@ -517,7 +522,7 @@ class SafetyFilter(gym.Wrapper[Any, Any, Any, Any]):
     def _new_qp(self) -> None:
         self._qp: ActiveSetDenseQP | PersistentDenseQP
         if getattr(self, "solver", "proxsuite") == "active_set":
-            opts = {"tol": 1e-7, "eps_abs": 1e-9, **self.solver_options}
+            opts = {"tol": 1e-7, "max_iter": 30, "eps_abs": 1e-8, **self.solver_options}
             self._qp = ActiveSetDenseQP(self._H, self._C, self._lb_const, self._ub_const, None,
                                         **opts)
         else:
@@ -690,7 +695,7 @@ class SafetyFilter(gym.Wrapper[Any, Any, Any, Any]):
         th = self._theta
         off = self._D_theta @ th
         self._ub_step = self._ub_const - off
-        self._uo_step = (self._ub_out_const - off[self._rows_out]).reshape(self.N, -1)
+        self._uo_step = (self._ub_out_const - off[self._rows_out]).reshape(self._n_out_blocks, -1)
         self._g_step = self._G_theta @ th + self._G_prop @ u_p + self._g_const
         self._v0_step = self._K0_th @ th + self._k0_c
         self._prepared_for = u_p
