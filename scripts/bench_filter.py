@@ -1,7 +1,8 @@
 """Benchmark the DeePC safety filter's per-step overhead; prints JSON.
 
-Mecanum settings of the paper (T_ini = 20, N = 10, T = 200 data samples), noise-free env (and the
-default noisy env), for three agents: ``goal`` (heads for the target at 0.5 m/s with noise),
+Mecanum settings of the paper (T_ini = 20, N = 10; the filter's default data length: 200 samples
+on the noise-free env, 1000 on the default noisy one), noise-free env and/or the default noisy
+env, for three agents: ``goal`` (heads for the target at 0.5 m/s with noise),
 ``random`` (uniform actions) and ``adversarial`` (full speed at the nearest obstacle). Reported per
 agent: the unfiltered env step, the filtered env step (wrapper ``step``) and the filter time
 itself (``info["safety_filter"]["filter_time"]``: certificate, set growth, QP, bookkeeping), as
@@ -9,22 +10,29 @@ median / p95 / max in ms, plus how often the closed-form certificate sufficed.
 
 Usage::
 
-    python scripts/bench_filter.py [--steps 3000] [--noisy]
+    python scripts/bench_filter.py [--steps 3000] [--variant noise_free|noisy|both]
+
+BLAS runs single-threaded (set before numpy loads). Numbers depend on the machine's load: the
+p95/max columns in particular pick up scheduler preemption on a busy 2-core machine.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import time
 from typing import Any
 
-import gymnasium as gym
-import numpy as np
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
 
-import safe_deepc_gym.envs  # noqa: F401
-from safe_deepc_gym.experiments.ppo import adversarial_action
-from safe_deepc_gym.wrappers import SafetyFilter
+import gymnasium as gym  # noqa: E402
+import numpy as np  # noqa: E402
+
+import safe_deepc_gym.envs  # noqa: F401, E402
+from safe_deepc_gym.experiments.ppo import adversarial_action  # noqa: E402
+from safe_deepc_gym.wrappers import SafetyFilter  # noqa: E402
 
 
 def _stats(t: list[float]) -> dict[str, float]:
@@ -49,21 +57,24 @@ def _agent(name: str, env: Any, rng: np.random.Generator) -> Any:
     return goal
 
 
-def bench(steps: int, noisy: bool, seed: int = 0) -> dict[str, Any]:
+def bench(steps: int, noisy: bool, seed: int = 0, **filter_kwargs: Any) -> dict[str, Any]:
     """Run the benchmark; returns the JSON-safe dict."""
     kw = {} if noisy else {"measurement_noise_std": 0.0, "process_noise_std": 0.0}
     out: dict[str, Any] = {"env_id": "SafeDeePC-Mecanum-v0", "env_kwargs": kw,
-                           "T_ini": 20, "N": 10, "T_data": 200, "steps_per_agent": steps}
+                           "T_ini": 20, "N": 10, "steps_per_agent": steps}
     raw = gym.make("SafeDeePC-Mecanum-v0", **kw)
     t0 = time.perf_counter()
-    filt = SafetyFilter(gym.make("SafeDeePC-Mecanum-v0", **kw), T_ini=20, N=10, T_data=200,
-                        data_seed=seed)
+    filt = SafetyFilter(gym.make("SafeDeePC-Mecanum-v0", **kw), T_ini=20, N=10, data_seed=seed,
+                        **filter_kwargs)
     out["build_s"] = round(time.perf_counter() - t0, 4)
+    out["T_data"] = filt.T_data
+    out["solver"] = filt.solver
     out["margin_m"] = filt.margin
     out["model_rank"] = filt.model.rank
     for name in ("goal", "random", "adversarial"):
         rng = np.random.default_rng(seed)
         res: dict[str, Any] = {}
+        before = dict(filt.stats)
         for label, env in (("unfiltered_step", raw), ("filtered_step", filt)):
             act = _agent(name, env, np.random.default_rng(seed))
             times: list[float] = []
@@ -85,12 +96,15 @@ def bench(steps: int, noisy: bool, seed: int = 0) -> dict[str, Any]:
             res[label + "_cost_steps"] = cost
             if ft:
                 res["filter_time"] = _stats(ft)
+        res["filter_stats"] = {k: v - before[k] for k, v in filt.stats.items()}
         res["overhead_median_ms"] = round(res["filtered_step"]["median_ms"]
                                           - res["unfiltered_step"]["median_ms"], 4)
         out[name] = res
     st = filt.stats
     out["filter_stats"] = dict(st)
     out["certified_fraction"] = round(st["certified"] / max(st["steps"], 1), 4)
+    out["qp_solves"] = int(getattr(filt._qp, "n_solves", 0))
+    out["qp_proxsuite_fallbacks"] = int(getattr(filt._qp, "n_fallbacks", 0))
     return out
 
 
@@ -98,9 +112,14 @@ def main(argv: list[str] | None = None) -> int:
     """Command line entry point."""
     p = argparse.ArgumentParser(description="safety-filter overhead benchmark (JSON)")
     p.add_argument("--steps", type=int, default=3000)
-    p.add_argument("--noisy", action="store_true", help="default (noisy) mecanum env")
+    p.add_argument("--variant", choices=("noise_free", "noisy", "both"), default="both",
+                   help="noise-free mecanum, the default (noisy) one, or both")
+    p.add_argument("--solver", default=None, help="SafetyFilter solver (default: its default)")
     a = p.parse_args(argv)
-    print(json.dumps(bench(a.steps, a.noisy), indent=1))
+    fkw = {} if a.solver is None else {"solver": a.solver}
+    res = {v: bench(a.steps, v == "noisy", **fkw) for v in ("noise_free", "noisy")
+           if a.variant in (v, "both")}
+    print(json.dumps(res, indent=1))
     return 0
 
 

@@ -355,7 +355,7 @@ class SafetyFilter(gym.Wrapper[Any, Any, Any, Any]):
         self.n_y = data.n_y
         self.stats: dict[str, int] = {k: 0 for k in (
             "steps", "interventions", "certified", "solved", "qp_failures", "fallback_shifted",
-            "fallback_stop", "set_switches", "set_switch_rejected")}
+            "fallback_stop", "set_switches", "set_switch_rejected", "band_start_sets")}
         self.episode_stats: dict[str, float] = {}
         for attempt in range(4):
             try:
@@ -728,6 +728,26 @@ class SafetyFilter(gym.Wrapper[Any, Any, Any, Any]):
             return p[None]
         return np.vstack([p[None], self._plan_y[max(self._age - 1, 0):]])
 
+    def _first_set_in_band(self, p: FloatArray, u_p: FloatArray) -> FloatArray | None:
+        """A first safe set when ``p`` is closer than ``d_min + margin`` to an obstacle/wall.
+
+        Grown with the margin reduced to half of the room ``p`` leaves (its clearance beyond
+        ``d_min`` and its distance to the workspace boundary); the set is kept until the robot
+        has moved away and a set with the full margin can be grown. ``None`` if ``p`` itself is
+        closer than ``d_min`` (then the stop input is applied, counted).
+        """
+        sc = self.scene
+        ws = sc.workspace
+        wall = float(np.min((ws.b - ws.A @ p) / np.linalg.norm(ws.A, axis=1)))
+        room = min(float(sc.clearance(p)) - sc.d_min, wall)
+        if not room > 0.0:
+            return None
+        h = make_set_grower(sc, self.safe_set_kind, 0.5 * min(room, self.margin)).grow(p, u_p)
+        if h is None:
+            return None
+        self.stats["band_start_sets"] += 1
+        return np.asarray(h, dtype=np.float64)
+
     def _switch(self, h: FloatArray) -> None:
         h.flags.writeable = False  # shared with info["safety_filter"]["safe_set_h"] (no copy)
         self._h, self._set_id = h, self._set_id + 1
@@ -748,6 +768,10 @@ class SafetyFilter(gym.Wrapper[Any, Any, Any, Any]):
         p = self._y[self._pos_idx]  # type: ignore[index]
         if self._h is None:
             h0 = self._grower.grow(p, u_p)
+            if h0 is None:
+                # the output starts inside the margin band (clearance in [d_min, d_min +
+                # margin)): a first set with the margin only where there is room for it
+                h0 = self._first_set_in_band(p, u_p)
             if h0 is not None:
                 self._switch(h0)
         if self._h is not None and self._certify(u_p, self._h):

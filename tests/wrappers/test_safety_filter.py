@@ -308,3 +308,21 @@ def test_default_data_length_follows_noise() -> None:
     assert f.T_data == 200 and f.data.T == 200
     with pytest.raises(SafetyFilterError, match="T_data"):
         SafetyFilter(gym.make(ENVS[0][0], **NOISE_FREE), T_data=0)
+
+
+def test_start_inside_the_margin_band_is_not_a_stuck_stop() -> None:
+    # obstacle 0 of mecanum_lab spans x in [0.6, 0.9], y in [0, 0.6]; d_min = 0.25: start 1 cm
+    # outside d_min, with a 5 cm margin (no set with the full margin contains the start)
+    f, rec = _filtered(*ENVS[1], margin=0.05)
+    start = np.array([0.6 - 0.26, 0.3])
+    assert f.scene.d_min <= f.scene.clearance(start) < f.scene.d_min + f.margin
+    _, info = f.reset(seed=0, options={"start": start})
+    for _ in range(15):
+        _, _, _, _, info = f.step(np.array([-0.3, 0.0]))  # away from the obstacle
+        assert info["cost"] == 0.0
+    assert f.stats["fallback_stop"] == 0 and f.stats["band_start_sets"] == 1
+    assert info["output"][0] < start[0] - 0.05  # it moved
+    _, info = f.reset(seed=0, options={"start": start})
+    for _ in range(40):  # and towards it: held off d_min
+        _, _, _, _, info = f.step(np.array([0.5, 0.0]))
+        assert info["cost"] == 0.0
