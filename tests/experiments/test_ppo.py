@@ -33,12 +33,29 @@ def test_compare_ppo_quick(tmp_path: Path) -> None:
 
 
 @pytest.mark.expensive
-def test_filtered_training_has_no_cost(tmp_path: Path) -> None:
+@pytest.mark.parametrize("env_id", ["SafeDeePC-Workspace2D-v0", "SafeDeePC-Mecanum-v0"])
+def test_filtered_training_has_no_cost(tmp_path: Path, env_id: str) -> None:
     from dataclasses import replace
 
     from safe_deepc_gym.experiments.ppo import _job, quick_config
 
     cfg = replace(quick_config(), total_timesteps=4096, eval_episodes=1)
-    out = _job(("ppo_filtered", "SafeDeePC-Workspace2D-v0", 0, cfg))
+    out = _job(("ppo_filtered", env_id, 0, cfg))
+    assert "error" not in out, out.get("error")
     assert sum(e["cost"] for e in out["train"]) == 0.0
     assert sum(e["cost"] for e in out["eval"]["ppo_filtered"]) == 0.0
+
+
+@pytest.mark.expensive
+def test_tracker_arm_is_the_demo_tracker() -> None:
+    from dataclasses import replace
+
+    from safe_deepc_gym.experiments.ppo import _job, quick_config
+
+    cfg = replace(quick_config(), max_episode_steps=300)
+    out = _job(("deepc_tracker", "SafeDeePC-Workspace2D-v0", 0, cfg))
+    assert "error" not in out, out.get("error")
+    for arm in ("deepc_tracker", "deepc_tracker (default env)"):
+        (ep,) = out["eval"][arm]
+        assert ep["success"] == 1.0 and ep["cost"] == 0.0  # the demo reaches it in 83 steps
+        assert out["eval_filter_times"][arm]["median_ms"] < 5.0

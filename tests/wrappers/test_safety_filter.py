@@ -238,8 +238,11 @@ def test_sb3_subproc_vec_env_and_auto_reset() -> None:
 
 
 def test_sb3_progress_bar_callbacks_and_eval_callback(tmp_path: Any) -> None:
-    pytest.importorskip("tqdm")
-    pytest.importorskip("rich")
+    import importlib.util
+
+    # SB3's progress bar needs tqdm and rich (stable-baselines3[extra]); without them the
+    # callbacks are still tested
+    bar = all(importlib.util.find_spec(m) is not None for m in ("tqdm", "rich"))
     from stable_baselines3 import PPO
     from stable_baselines3.common.callbacks import (
         BaseCallback,
@@ -268,7 +271,7 @@ def test_sb3_progress_bar_callbacks_and_eval_callback(tmp_path: Any) -> None:
     ck = CheckpointCallback(save_freq=128, save_path=str(tmp_path), name_prefix="ppo")
     model = PPO("MlpPolicy", env, n_steps=64, batch_size=32, n_epochs=1, seed=0, device="cpu",
                 verbose=0)
-    model.learn(total_timesteps=128, progress_bar=True, callback=CallbackList([seen, ev, ck]))
+    model.learn(total_timesteps=128, progress_bar=bar, callback=CallbackList([seen, ev, ck]))
     assert seen.filtered == 128
     assert ev.n_calls == 128 and len(ev.evaluations_results) == 2
     assert np.all(np.isfinite(ev.evaluations_results))
