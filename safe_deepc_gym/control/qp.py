@@ -351,8 +351,10 @@ class ActiveSetDenseQP:
     active set rarely changes between steps, so a solve is usually one small linear solve and a
     few matrix-vector products -- no per-call solver set-up.
 
-    Every returned solution is certified: stationarity holds by construction, and the result is
-    accepted only with multipliers ``>= -tol`` and primal violation ``<= tol``; otherwise (cycling,
+    Every returned solution is certified: the result is accepted only with multipliers of the
+    right sign (``dual_tol``, relative), primal violation ``<= tol`` and the stationarity residual
+    ``||H x + g + C^T z||_inf <= stat_tol max(1, ||g||_inf)`` (1e-8), all computed on the returned
+    ``x``; otherwise (cycling,
     degenerate/linearly dependent active rows, iteration limit) the same data go to a persistent
     :class:`PersistentDenseQP` (``solver`` of the result ``"proxsuite"``, counted in
     ``n_fallbacks``).
@@ -401,6 +403,7 @@ class ActiveSetDenseQP:
             raise QPError(f"tol must be > 0, got {tol}")
         self.tol = float(tol)
         self.dual_tol = 1e-11
+        self.stat_tol = 1e-8
         self.max_iter = int(2 * m + 10 if max_iter is None else max_iter)
         self._fallback = PersistentDenseQP(self.H, self.C, self.l, self.u, self.g,
                                            **proxsuite_options)
@@ -569,9 +572,15 @@ class ActiveSetDenseQP:
                 res = max(0.0, float((cx - self.u).max()), float((self.l - cx).max()))
                 if not res <= 10.0 * tol:
                     return None
+                z = lam2[:m] - lam2[m:]
+                # stationarity checked explicitly: H^-1 is inexact when H is ill-conditioned
+                st = self.H @ x + self.g + self.C.T @ z
+                scale = max(1.0, float(np.abs(self.g).max()))
+                if not float(np.abs(st).max()) <= self.stat_tol * scale:
+                    return None
                 self._active = act
                 self._last_residual = res
-                return x, lam2[:m] - lam2[m:]
+                return x, z
             if j in act:  # numerically dependent: cannot make progress
                 return None
             prev = list(act)
