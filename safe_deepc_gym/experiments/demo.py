@@ -147,6 +147,8 @@ class DemoResult:
     outputs: FloatArray
     inputs: FloatArray
     figures: list[str] = field(default_factory=list)
+    #: inputs as applied to the plant (the rotor thrusts for the quadcopter), checked against U
+    plant_inputs: FloatArray = field(default_factory=lambda: np.zeros((0, 2)))
     references: FloatArray | None = None
 
     @property
@@ -163,6 +165,8 @@ class DemoResult:
             "min_clearance_m": round(self.min_clearance, 4),
             "d_min_m": self.d_min,
             "max_abs_vx_plus_abs_vy": round(self.max_input_l1, 4),
+            "plant_input_min": round(float(self.plant_inputs.min(initial=np.inf)), 4),
+            "plant_input_max": round(float(self.plant_inputs.max(initial=-np.inf)), 4),
             "inputs_in_U": self.input_bound_ok,
             "solve_ms_median": round(float(np.median(self.solve_ms)), 4),
             "solve_ms_p95": round(float(np.percentile(self.solve_ms, 95)), 4),
@@ -180,8 +184,14 @@ class DemoResult:
             f" in {self.steps} steps",
             f"  minimum clearance {s['min_clearance_m']} m (d_min {self.d_min} m)"
             f" -> {'safe' if self.min_clearance >= self.d_min - 1e-9 else 'UNSAFE'}",
-            f"  max |v_x|+|v_y| {s['max_abs_vx_plus_abs_vy']} (bound 1), inputs in U: "
-            f"{self.input_bound_ok}",
+            (
+                f"  max |v_x|+|v_y| {s['max_abs_vx_plus_abs_vy']} (bound 1), inputs in U: "
+                f"{self.input_bound_ok}"
+                if self.plant_inputs.shape[1] == 2
+                else f"  DeePC velocity commands max |v_x|+|v_y| {s['max_abs_vx_plus_abs_vy']}; "
+                f"rotor thrusts in [{s['plant_input_min']}, {s['plant_input_max']}] N, "
+                f"all in U: {self.input_bound_ok}"
+            ),
             f"  DeePC solve time median {s['solve_ms_median']} ms, p95 {s['solve_ms_p95']} ms,"
             f" fallbacks {self.fallbacks}",
             f"  offline: {s['offline_s']}  ({s['n_safe_sets']} safe sets)",
@@ -324,6 +334,7 @@ def run_demo(
         min_clearance=float(np.min(clear)),
         d_min=scene.d_min,
         max_input_l1=l1,
+        plant_inputs=plant_u,
         input_bound_ok=in_u,
         solve_ms=np.array(solve_ms) if solve_ms else np.zeros(1),
         fallbacks=int(tracker.stats["fallback_shifted"] + tracker.stats["fallback_stop"]),
