@@ -132,6 +132,37 @@ def primal_residual(C: FloatArray, l: FloatArray, u: FloatArray, x: FloatArray) 
     return float(max(0.0, np.max(cx - u), np.max(l - cx)))
 
 
+def _record_update(
+    qp: Any,
+    pending: dict[str, FloatArray],
+    g: ArrayLike | None,
+    l: ArrayLike | None,  # noqa: E741
+    u: ArrayLike | None,
+    H: ArrayLike | None,  # noqa: N803
+    C: ArrayLike | None,  # noqa: N803
+) -> None:
+    """Store new QP data on ``qp`` (shapes checked, bounds clipped to +-INF, H symmetrised).
+
+    Every changed item is also put in ``pending`` for the backend's next update.
+    """
+    if g is not None:
+        qp.g = np.asarray(g, dtype=np.float64).reshape(qp.n)
+        pending["g"] = qp.g
+    if l is not None:
+        qp.l = np.clip(np.asarray(l, dtype=np.float64).reshape(qp.m), -INF, INF)
+        pending["l"] = qp.l
+    if u is not None:
+        qp.u = np.clip(np.asarray(u, dtype=np.float64).reshape(qp.m), -INF, INF)
+        pending["u"] = qp.u
+    if H is not None:
+        Hm = _mat("H", H, (qp.n, qp.n))
+        qp.H = 0.5 * (Hm + Hm.T)
+        pending["H"] = qp.H
+    if C is not None:
+        qp.C = _mat("C", C, (qp.m, qp.n))
+        pending["C"] = qp.C
+
+
 class PersistentDenseQP:
     """ProxQP dense solver built once and updated/warm-started every step.
 
@@ -221,22 +252,7 @@ class PersistentDenseQP:
     ) -> None:
         """Record new QP data (same shapes); applied at the next :meth:`solve`."""
         t0 = time.perf_counter()
-        if g is not None:
-            self.g = np.asarray(g, dtype=np.float64).reshape(self.n)
-            self._pending["g"] = self.g
-        if l is not None:
-            self.l = np.clip(np.asarray(l, dtype=np.float64).reshape(self.m), -INF, INF)
-            self._pending["l"] = self.l
-        if u is not None:
-            self.u = np.clip(np.asarray(u, dtype=np.float64).reshape(self.m), -INF, INF)
-            self._pending["u"] = self.u
-        if H is not None:
-            Hm = _mat("H", H, (self.n, self.n))
-            self.H = 0.5 * (Hm + Hm.T)
-            self._pending["H"] = self.H
-        if C is not None:
-            self.C = _mat("C", C, (self.m, self.n))
-            self._pending["C"] = self.C
+        _record_update(self, self._pending, g, l, u, H, C)
         self._setup_time += time.perf_counter() - t0
 
     def reset_warm_start(self) -> None:
@@ -462,25 +478,12 @@ class ActiveSetDenseQP:
     ) -> None:
         """Record new QP data (same shapes); ``H`` or ``C`` changes refactorise."""
         t0 = time.perf_counter()
-        if g is not None:
-            self.g = np.asarray(g, dtype=np.float64).reshape(self.n)
-            self._fb_pending["g"] = self.g
-        if l is not None:
-            self.l = np.clip(np.asarray(l, dtype=np.float64).reshape(self.m), -INF, INF)
-            self._fb_pending["l"] = self.l
-        if u is not None:
-            self.u = np.clip(np.asarray(u, dtype=np.float64).reshape(self.m), -INF, INF)
-            self._fb_pending["u"] = self.u
+        _record_update(self, self._fb_pending, g, l, u, H, C)
         if H is not None:
-            Hm = _mat("H", H, (self.n, self.n))
-            self.H = 0.5 * (Hm + Hm.T)
-            self._fb_pending["H"] = self.H
             self._c_cache.clear()
             self._factor_H()
             self._factor_C()
         if C is not None:
-            self.C = _mat("C", C, (self.m, self.n))
-            self._fb_pending["C"] = self.C
             self._factor_C(key=C)
         self._setup_time += time.perf_counter() - t0
 
