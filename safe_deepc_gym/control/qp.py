@@ -692,18 +692,8 @@ class QpsolversQP:
         H: ArrayLike | None = None,  # noqa: N803
         C: ArrayLike | None = None,  # noqa: N803
     ) -> None:
-        """Record new QP data (same shapes)."""
-        if g is not None:
-            self.g = np.asarray(g, dtype=np.float64).reshape(self.n)
-        if l is not None:
-            self.l = np.clip(np.asarray(l, dtype=np.float64).reshape(self.m), -INF, INF)
-        if u is not None:
-            self.u = np.clip(np.asarray(u, dtype=np.float64).reshape(self.m), -INF, INF)
-        if H is not None:
-            Hm = np.asarray(H, dtype=np.float64)
-            self.H = 0.5 * (Hm + Hm.T)
-        if C is not None:
-            self.C = np.asarray(C, dtype=np.float64).reshape(self.m, self.n)
+        """Record new QP data (same shapes); the problem is rebuilt at every solve anyway."""
+        _record_update(self, {}, g, l, u, H, C)
 
     def reset_warm_start(self) -> None:
         """No-op (the slow path never warm-starts)."""
