@@ -103,6 +103,17 @@ def map_to_l1_ball(u: list[float], radius: float) -> tuple[list[float], bool]:
     return u, False
 
 
+def _inside(p: list[float], box: Any, poly: Polytope) -> bool:
+    """Membership of ``p`` in ``poly``; plain float compares when its bounds ``box`` are given."""
+    if box is not None:
+        lo, hi = box
+        for x, a, b in zip(p, lo, hi):  # noqa: B905
+            if x < a or x > b:
+                return False
+        return True
+    return bool(poly.contains(np.asarray(p)))
+
+
 class SafeDeePCEnv(gym.Env[np.ndarray, np.ndarray]):
     """Base class of the ``SafeDeePC-*`` environments; see the module docstring.
 
@@ -272,22 +283,10 @@ class SafeDeePCEnv(gym.Env[np.ndarray, np.ndarray]):
         return float(self.scene.clearance(np.asarray(p)))
 
     def _in_workspace(self, p: list[float]) -> bool:
-        if self._ws_box is not None:
-            lo, hi = self._ws_box
-            for x, a, b in zip(p, lo, hi):  # noqa: B905
-                if x < a or x > b:
-                    return False
-            return True
-        return bool(self.scene.workspace.contains(np.asarray(p)))
+        return _inside(p, self._ws_box, self.scene.workspace)
 
     def _in_target(self, p: list[float]) -> bool:
-        if self._target_box is not None:
-            lo, hi = self._target_box
-            for x, a, b in zip(p, lo, hi):  # noqa: B905
-                if x < a or x > b:
-                    return False
-            return True
-        return bool(self.scene.target.contains(np.asarray(p)))
+        return _inside(p, self._target_box, self.scene.target)
 
     def _dist_to_target(self, p: list[float]) -> float:
         return math.dist(p, self._target_center)
