@@ -360,20 +360,21 @@ class ActiveSetDenseQP:
 
     Same interface as :class:`PersistentDenseQP` (``update``/``solve``/``reset_warm_start``).
     Needs ``H`` positive definite (checked by a Cholesky factorisation; otherwise every solve
-    goes to ProxQP). Each solve starts from the previous active set (rows with their bound side):
-    the equality-constrained QP on the active set is solved through the precomputed
-    ``K = C H^-1 C^T`` (a ``|A| x |A|`` system), then the most negative multiplier is dropped or
-    the most violated row added, until the KKT conditions hold. In a receding-horizon loop the
-    active set rarely changes between steps, so a solve is usually one small linear solve and a
-    few matrix-vector products -- no per-call solver set-up.
+    goes to ProxQP). The iteration is Goldfarb and Idnani's dual method (Math. Programming 27,
+    1983) written on the precomputed ``K = C H^-1 C^T``: each solve starts from the previous
+    active set (the largest independent part of it whose multipliers are >= 0, a dual-feasible
+    start), then repeatedly raises the multiplier of the most violated row; an active row whose
+    multiplier reaches zero first is dropped (a partial step), which is also how rows that are
+    linearly dependent on the active ones (degenerate vertices, parallel rows) are handled. In a
+    receding-horizon loop the active set rarely changes between steps, so a solve is usually
+    one small linear solve and a few matrix-vector products -- no per-call solver set-up.
 
     Every returned solution is certified: the result is accepted only with multipliers of the
-    right sign (``dual_tol``, relative), primal violation ``<= tol`` and the stationarity residual
-    ``||H x + g + C^T z||_inf <= stat_tol max(1, ||g||_inf)`` (1e-8), all computed on the returned
-    ``x``; otherwise (cycling,
-    degenerate/linearly dependent active rows, iteration limit) the same data go to a persistent
-    :class:`PersistentDenseQP` (``solver`` of the result ``"proxsuite"``, counted in
-    ``n_fallbacks``).
+    right sign (``dual_tol``, relative), primal violation ``<= 10 tol`` and the stationarity
+    residual ``||H x + g + C^T z||_inf <= stat_tol max(1, ||g||_inf)`` (1e-8), all computed on
+    the returned ``x``; otherwise (infeasible data, iteration limit, numerical trouble) the same
+    data go to a persistent :class:`PersistentDenseQP` (``solver`` of the result
+    ``"proxsuite"``, counted in ``n_fallbacks``).
 
     Parameters
     ----------
@@ -383,7 +384,7 @@ class ActiveSetDenseQP:
         Primal tolerance (largest accepted constraint violation). Multiplier signs are
         checked to ``1e-11`` relative to the largest multiplier (attribute ``dual_tol``).
     max_iter : int, optional
-        Active-set changes per solve before the fallback (default ``2 m + 10``).
+        Rows added per solve before the fallback (default ``2 m + 10``).
     **proxsuite_options
         Passed to the fallback :class:`PersistentDenseQP`.
     """
@@ -420,6 +421,7 @@ class ActiveSetDenseQP:
         self.tol = float(tol)
         self.dual_tol = 1e-11
         self.stat_tol = 1e-8
+        self._dep_tol = 1e-10  # relative Schur complement of a dependent row
         self.max_iter = int(2 * m + 10 if max_iter is None else max_iter)
         self._fallback = PersistentDenseQP(self.H, self.C, self.l, self.u, self.g,
                                            **proxsuite_options)
@@ -515,12 +517,55 @@ class ActiveSetDenseQP:
         self._active = []
         self._fallback.reset_warm_start()
 
+    def _dual_feasible_start(self, act: list[int], v0: FloatArray
+                             ) -> tuple[list[int], FloatArray]:
+        """Largest usable part of the warm-start set: independent rows, multipliers >= 0.
+
+        Rows are taken in order while ``K_AA`` stays positive definite (linearly independent
+        normals), then rows with negative multipliers are dropped until every multiplier of
+        the equality-constrained solution on the set is >= 0: a dual-feasible start.
+        """
+        dposv = _dposv()
+        K2 = self._K2
+        while act:
+            ia = np.array(act)
+            _, lam, info = dposv(K2[ia][:, ia], v0[ia], lower=1)
+            if info != 0:  # dependent rows: keep a greedily chosen independent subset
+                keep: list[int] = []
+                for j in act:
+                    d = float(K2[j, j])
+                    if keep:
+                        ik = np.array(keep)
+                        d -= float(K2[j, ik] @ np.linalg.solve(K2[ik][:, ik], K2[ik, j]))
+                    if d > self._dep_tol * max(float(K2[j, j]), 1e-300):
+                        keep.append(j)
+                if len(keep) == len(act):
+                    return [], np.zeros(0)
+                act = keep
+                continue
+            if not np.all(np.isfinite(lam)):
+                return [], np.zeros(0)
+            if lam.min() >= 0.0:
+                return act, lam
+            act = [a for a, lv in zip(act, lam.tolist(), strict=True) if lv > 0.0]
+        return [], np.zeros(0)
+
     def _active_set_solve(self) -> tuple[FloatArray, FloatArray] | None:
-        """KKT point ``(x, z)`` from the warm-started active-set iteration, or ``None``."""
+        """KKT point ``(x, z)`` from the warm-started dual (Goldfarb-Idnani) iteration.
+
+        Invariant: ``x = x0 - H^-1 C_A^T lam_A`` is the minimiser subject to the active rows
+        ``A`` (linearly independent, ``lam_A >= 0``). Each iteration picks the most violated
+        row ``p`` and raises its multiplier: the step moves ``x`` along ``H^-1 n_p`` projected
+        onto the active rows. A full step makes ``p`` active; a partial step (an active
+        multiplier reaches 0 first) drops that row and continues with ``p`` -- which is also
+        how a ``p`` linearly dependent on the active rows (degenerate vertex, duplicated or
+        parallel rows) is handled. ``None``: not strictly convex, infeasible, or no
+        convergence within ``max_iter`` (the caller falls back to ProxQP).
+        """
         if not self._pd or self._Hinv is None:
             return None
         dposv = _dposv()
-        m, tol = self.m, self.tol
+        tol = self.tol
         x0 = -(self._Hinv @ self.g)
         cx0 = self.C @ x0
         b2 = np.concatenate([self.u, -self.l])
@@ -528,79 +573,83 @@ class ActiveSetDenseQP:
         v0 -= b2  # violation of every doubled row at x0
         K2 = self._K2
         act = [j for j in self._active if b2[j] < INF / 2]  # drop rows whose bound vanished
-        lam = np.zeros(0)
-        ia = np.zeros(0, dtype=int)
-        block = True  # add/drop every offending row at once until that meets trouble
-        prev: list[int] = []
-        seen_sets: set[tuple[int, ...]] = set()
+        act, lam = self._dual_feasible_start(act, v0)
+        dep_tol = self._dep_tol
         for _ in range(self.max_iter):
             if act:
                 ia = np.array(act)
-                Kaa = K2[ia][:, ia]
-                _, lam, info = dposv(Kaa, v0[ia], lower=1)
-                if info != 0:
-                    if block and len(act) > len(prev) + 1:
-                        block, act = False, list(prev)  # undo the block, go one at a time
-                        continue
-                    return None
-                kmin = int(lam.argmin())
-                lmin = float(lam[kmin])
-                # multiplier signs are checked much tighter than the primal violation: with an
-                # ill-conditioned H a small wrong-sign multiplier moves x by |lam| ||H^-1||
-                thr = -self.dual_tol * max(1.0, float(lam.max()), -lmin)
-                if lmin < thr:
-                    if not lmin > -np.inf:  # NaN/inf multipliers
-                        return None
-                    if block:
-                        key = tuple(sorted(act))
-                        if key in seen_sets:  # cycling: fall back to one change at a time
-                            block = False
-                        seen_sets.add(key)
-                    if block:
-                        act = [a for a, lv in zip(act, lam.tolist(), strict=True) if lv >= thr]
-                    else:
-                        del act[kmin]
-                    continue
                 v = v0 - K2[:, ia] @ lam
             else:
+                ia = np.zeros(0, dtype=int)
                 v = v0
-            j = int(v.argmax())
-            if v[j] <= tol:
-                lam2 = np.zeros(2 * m)
-                if act:
-                    lam2[ia] = lam
+            p = int(v.argmax())
+            vp = float(v[p])
+            if vp <= tol:
                 x = x0 - self._HiCt2[:, ia] @ lam if act else x0
-                # certify on the recovered x itself (guards against cancellation)
-                cx = self.C @ x
-                res = max(0.0, float((cx - self.u).max()), float((self.l - cx).max()))
-                if not res <= 10.0 * tol:
-                    return None
-                z = lam2[:m] - lam2[m:]
-                # stationarity checked explicitly: H^-1 is inexact when H is ill-conditioned
-                st = self.H @ x + self.g + self.C.T @ z
-                scale = max(1.0, float(np.abs(self.g).max()))
-                if not float(np.abs(st).max()) <= self.stat_tol * scale:
-                    return None
-                self._active = act
-                self._last_residual = res
-                return x, z
-            if j in act:  # numerically dependent: cannot make progress
-                return None
-            prev = list(act)
-            if block:
-                viol = np.flatnonzero(v > tol)
-                room = max(1, self.n - len(act))
-                new = [int(i) for i in viol[np.argsort(-v[viol])] if int(i) not in act]
-                # a row and its opposite bound are never active together
-                seen = {i % m for i in act}
-                for i in new:
-                    if i % m not in seen and room > 0:
-                        act.append(i)
-                        seen.add(i % m)
-                        room -= 1
+                return self._certify(x, ia, lam)
+            lam_p = 0.0
+            # raise lam_p until p is satisfied, dropping rows whose multiplier reaches 0
+            for _inner in range(self.n + 1):
+                kpp = float(K2[p, p])
+                if act:
+                    ia = np.array(act)
+                    kap = K2[ia, p]
+                    _, r, info = dposv(K2[ia][:, ia], kap, lower=1)
+                    if info != 0 or not np.all(np.isfinite(r)):
+                        return None
+                    curv = kpp - float(kap @ r)
+                else:
+                    r = np.zeros(0)
+                    curv = kpp
+                t_full = vp / curv if curv > dep_tol * max(kpp, 1e-300) else np.inf
+                t_part, k = np.inf, -1
+                if act:
+                    pos = np.flatnonzero(r > 1e-14 * max(1.0, float(np.abs(r).max())))
+                    if pos.size:
+                        ratios = lam[pos] / r[pos]
+                        kk = int(ratios.argmin())
+                        t_part, k = float(ratios[kk]), int(pos[kk])
+                if t_full == np.inf and t_part == np.inf:
+                    # p depends on the active rows with no room to move: the QP is infeasible,
+                    # or p's violation is rounding at a degenerate vertex (certify decides)
+                    x = x0 - self._HiCt2[:, ia] @ lam if act else x0
+                    return self._certify(x, ia, lam)
+                if t_full <= t_part:
+                    lam = np.append(lam - t_full * r, lam_p + t_full) if act else \
+                        np.array([lam_p + t_full])
+                    act = act + [p]
+                    break
+                lam = lam - t_part * r
+                lam_p += t_part
+                vp -= t_part * curv
+                lam = np.delete(lam, k)
+                del act[k]
             else:
-                act.append(j)
+                return None
         return None
+
+    def _certify(self, x: FloatArray, ia: NDArray[np.intp], lam: FloatArray
+                 ) -> tuple[FloatArray, FloatArray] | None:
+        """Accept ``(x, z)`` only if primal feasibility and stationarity hold on ``x`` itself."""
+        m, tol = self.m, self.tol
+        cx = self.C @ x
+        res = max(0.0, float((cx - self.u).max()), float((self.l - cx).max())) if m else 0.0
+        if not res <= 10.0 * tol:
+            return None
+        lam2 = np.zeros(2 * m)
+        if ia.size:
+            if float(lam.min()) < -self.dual_tol * max(1.0, float(np.abs(lam).max())):
+                return None
+            lam2[ia] = np.maximum(lam, 0.0)
+        z = lam2[:m] - lam2[m:]
+        # stationarity checked explicitly: H^-1 is inexact when H is ill-conditioned
+        st = self.H @ x + self.g + self.C.T @ z
+        scale = max(1.0, float(np.abs(self.g).max()))
+        if not float(np.abs(st).max()) <= self.stat_tol * scale:
+            return None
+        self._active = [int(j) for j in ia]
+        self._last_residual = res
+        return x, z
 
     def solve(self) -> QPSolution:
         """Solve with the current data (active set first, then ProxQP if not certified)."""
