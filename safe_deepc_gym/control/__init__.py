@@ -5,7 +5,9 @@ Modules
 :mod:`~safe_deepc_gym.control.qp`
     :class:`PersistentDenseQP` (ProxQP dense, built once, updated and warm-started per step),
     :class:`ActiveSetDenseQP` (warm-started dual active set with a KKT certificate and a
-    ProxQP fallback, the fast path for the small strictly convex tracker QPs),
+    ProxQP fallback, written here), :class:`DaqpDenseQP` (the same kind of method in C through
+    a persistent DAQP model, certified, ProxQP fallback: the fast path of the demo and the
+    safety filter),
     :class:`QpsolversQP` (slow path through qpsolvers backends), :class:`QPSolution`.
 :mod:`~safe_deepc_gym.control.deepc`
     :class:`BehavioralModel` (Hankel data, normalisation, SVD) and its exact reduced
@@ -21,6 +23,7 @@ from safe_deepc_gym.control.deepc import AffineDeePC, BehavioralModel
 from safe_deepc_gym.control.qp import (
     INF,
     ActiveSetDenseQP,
+    DaqpDenseQP,
     PersistentDenseQP,
     QPError,
     QPSolution,
@@ -34,6 +37,7 @@ __all__ = [
     "ActiveSetDenseQP",
     "AffineDeePC",
     "BehavioralModel",
+    "DaqpDenseQP",
     "DeePCTracker",
     "PersistentDenseQP",
     "QPError",

@@ -39,6 +39,7 @@ FloatArray = NDArray[np.float64]
 __all__ = [
     "INF",
     "ActiveSetDenseQP",
+    "DaqpDenseQP",
     "PersistentDenseQP",
     "QPError",
     "QPSolution",
@@ -353,6 +354,23 @@ def _dposv() -> Any:
 
 
 _DPOSV: Any = None
+
+
+def _fallback_solve(owner: Any, setup: float, t1: float) -> QPSolution:
+    """Solve ``owner``'s current data with its persistent ProxQP fallback (counted).
+
+    ``owner`` has ``_fallback`` (:class:`PersistentDenseQP`), ``_fb_pending`` (data recorded
+    since the fallback's last solve) and ``n_fallbacks``.
+    """
+    owner.n_fallbacks += 1
+    if owner._fb_pending:
+        owner._fallback.update(**owner._fb_pending)
+        owner._fb_pending = {}
+    sol: QPSolution = owner._fallback.solve()
+    sol.setup_time += setup
+    sol.solve_time = time.perf_counter() - t1
+    sol.extras["active_set_fallback"] = True
+    return sol
 
 
 class ActiveSetDenseQP:
@@ -671,21 +689,181 @@ class ActiveSetDenseQP:
                 iterations=len(self._active), setup_time=setup,
                 solve_time=time.perf_counter() - t1, solver=self.solver_name, warm_started=warm,
             )
-        self.n_fallbacks += 1
         self._active = []
-        if self._fb_pending:
-            self._fallback.update(**self._fb_pending)
-            self._fb_pending = {}
-        sol = self._fallback.solve()
-        sol.setup_time += setup
-        sol.solve_time = time.perf_counter() - t1
-        sol.extras["active_set_fallback"] = True
+        sol = _fallback_solve(self, setup, t1)
         if sol.found and sol.z is not None:
             # warm-start the next active-set solve from ProxQP's active rows
             zz = sol.z
             self._active = [int(i) for i in np.flatnonzero(zz > 1e-9)] + [
                 int(i) + self.m for i in np.flatnonzero(zz < -1e-9)]
         return sol
+
+
+class DaqpDenseQP:
+    """DAQP (dual active-set, C) through a persistent ``daqp.Model``, certified, ProxQP fallback.
+
+    Same interface as :class:`PersistentDenseQP`. DAQP (Arnstroem, Bemporad and Axehill, IEEE
+    TAC 2022) is a dual active-set method for small dense strictly convex QPs written for
+    embedded MPC; the model is set up once, ``update`` passes the changed vectors (or ``H``,
+    ``C``) and every solve warm-starts from the previous working set. Each result is checked
+    independently of DAQP on the returned ``x`` and multipliers: primal violation
+    ``<= primal_tol``, stationarity ``||H x + g + C^T z||_inf <= stat_tol max(1, ||g||_inf)``
+    and the duality gap (signs and complementarity of the multipliers). Anything else (a DAQP
+    status other than optimal, a failed check, an exception) goes to a persistent
+    :class:`PersistentDenseQP` on the same data, counted in ``n_fallbacks``.
+
+    Parameters
+    ----------
+    H, C, l, u, g
+        As for :class:`PersistentDenseQP` (box form; ``+-INF`` for absent bounds).
+    primal_tol : float
+        DAQP's primal tolerance and the accepted violation of the check (default 1e-7).
+    stat_tol : float
+        Relative stationarity tolerance of the check (default 1e-7).
+    iter_limit : int
+        DAQP iteration limit (default 1000).
+    **proxsuite_options
+        Passed to the fallback :class:`PersistentDenseQP`.
+    """
+
+    solver_name = "daqp"
+
+    def __init__(
+        self,
+        H: ArrayLike,  # noqa: N803
+        C: ArrayLike,  # noqa: N803
+        l: ArrayLike,  # noqa: E741
+        u: ArrayLike,
+        g: ArrayLike | None = None,
+        *,
+        primal_tol: float = 1e-7,
+        stat_tol: float = 1e-7,
+        iter_limit: int = 1000,
+        **proxsuite_options: Any,
+    ) -> None:
+        try:
+            import daqp
+        except ImportError as e:  # pragma: no cover - daqp is a dependency
+            raise QPError("daqp is not installed: pip install daqp") from e
+        t0 = time.perf_counter()
+        Hm = np.asarray(H, dtype=np.float64)
+        if Hm.ndim != 2 or Hm.shape[0] != Hm.shape[1]:
+            raise QPError(f"H must be square, got {Hm.shape}")
+        n = Hm.shape[0]
+        Cm = np.asarray(C, dtype=np.float64).reshape(-1, n)
+        m = Cm.shape[0]
+        self.n, self.m = n, m
+        self.H = _mat("H", 0.5 * (Hm + Hm.T), (n, n))
+        self.C = _mat("C", Cm, (m, n))
+        self.l = np.clip(_vec("l", l, m, -INF), -INF, INF)
+        self.u = np.clip(_vec("u", u, m, INF), -INF, INF)
+        self.g = _vec("g", g, n, 0.0)
+        for name, val in (("primal_tol", primal_tol), ("stat_tol", stat_tol)):
+            if not (np.isfinite(val) and val > 0):
+                raise QPError(f"{name} must be a positive number, got {val}")
+        if int(iter_limit) < 1:
+            raise QPError(f"iter_limit must be >= 1, got {iter_limit}")
+        self.primal_tol, self.stat_tol = float(primal_tol), float(stat_tol)
+        self._model = daqp.Model()
+        self._settings = {"primal_tol": self.primal_tol, "iter_limit": int(iter_limit)}
+        self._fallback = PersistentDenseQP(self.H, self.C, self.l, self.u, self.g,
+                                           **proxsuite_options)
+        self._setup_model()
+        self._pending: dict[str, FloatArray] = {}
+        self._fb_pending: dict[str, FloatArray] = {}
+        self._setup_time = time.perf_counter() - t0
+        self.n_solves = 0
+        self.n_fallbacks = 0
+        self.n_cold_resolves = 0
+
+    def _setup_model(self) -> None:
+        """(Re)build the DAQP workspace from the current data: the next solve is cold."""
+        self._model.setup(self.H, self.g, self.C, self.u, self.l,
+                          np.zeros(self.m, dtype=np.int32))
+        self._model.settings = self._settings
+        self._cold = True
+
+    def update(
+        self,
+        *,
+        g: ArrayLike | None = None,
+        l: ArrayLike | None = None,  # noqa: E741
+        u: ArrayLike | None = None,
+        H: ArrayLike | None = None,  # noqa: N803
+        C: ArrayLike | None = None,  # noqa: N803
+    ) -> None:
+        """Record new QP data (same shapes); applied at the next :meth:`solve`."""
+        t0 = time.perf_counter()
+        _record_update(self, self._pending, g, l, u, H, C)
+        for k, v in self._pending.items():
+            self._fb_pending[k] = v
+        self._setup_time += time.perf_counter() - t0
+
+    def reset_warm_start(self) -> None:
+        """Forget the working set (the next DAQP solve is cold) and the fallback's warm start."""
+        self._pending = {}
+        self._setup_model()
+        self._fallback.reset_warm_start()
+
+    def _flush(self) -> None:
+        p = self._pending
+        if p:
+            self._model.update(H=p.get("H"), f=p.get("g"), A=p.get("C"), bupper=p.get("u"),
+                               blower=p.get("l"))
+            self._pending = {}
+
+    def _check(self, x: FloatArray, z: FloatArray) -> tuple[float, float] | None:
+        """``(primal residual, objective)`` if ``(x, z)`` passes the KKT check, else ``None``.
+
+        Primal: ``l - tol <= C x <= u + tol``. Dual and complementarity: the duality gap
+        ``sum_i z_i^+ (u - C x)_i + z_i^- (C x - l)_i`` (a multiplier on an absent bound makes
+        it huge). Stationarity: ``||H x + g + C^T z||_inf``. NaNs fail every comparison.
+        """
+        cx = self.C @ x
+        su = self.u - cx
+        sl = cx - self.l
+        res = max(0.0, -float(min(su.min(), sl.min())))
+        if not res <= self.primal_tol:
+            return None
+        zp = np.maximum(z, 0.0)
+        gap = float(zp @ su - (z - zp) @ sl)
+        hx = self.H @ x
+        st = float(np.abs(hx + self.g + self.C.T @ z).max())
+        scale = self.stat_tol * max(1.0, float(np.abs(self.g).max()))
+        if not (st <= scale and gap <= scale * max(1.0, float(np.abs(x).max()))):
+            return None
+        return res, float(0.5 * x @ hx + self.g @ x)
+
+    def solve(self) -> QPSolution:
+        """Solve with the current data (DAQP first, ProxQP if DAQP's result is not certified)."""
+        setup = self._setup_time
+        self._setup_time = 0.0
+        t1 = time.perf_counter()
+        ok: tuple[float, float] | None = None
+        warm = not self._cold
+        try:
+            self._flush()
+            x_, _, flag, info = self._model.solve()
+            self._cold = False
+            if flag == 1:
+                x = np.asarray(x_, dtype=np.float64)
+                z = np.asarray(info["lam"], dtype=np.float64)
+                if x.shape == (self.n,) and z.shape == (self.m,):
+                    ok = self._check(x, z)
+        except Exception:  # noqa: BLE001 - any trouble goes to the fallback
+            ok = None
+            self._pending = {}
+            self._setup_model()
+        if ok is not None:
+            self.n_solves += 1
+            return QPSolution(
+                x=x, z=z, status="solved", found=True, objective=ok[1],
+                primal_residual=ok[0], dual_residual=0.0, iterations=int(info["iterations"]),
+                setup_time=setup, solve_time=time.perf_counter() - t1,
+                solver=self.solver_name, warm_started=warm,
+            )
+        self._cold = True  # DAQP's working set is not the fallback's solution's
+        return _fallback_solve(self, setup, t1)
 
 
 class QpsolversQP:
@@ -801,7 +979,7 @@ def make_dense_qp(
     *,
     solver: str = "proxsuite",
     **options: Any,
-) -> PersistentDenseQP | QpsolversQP:
+) -> PersistentDenseQP | ActiveSetDenseQP | DaqpDenseQP | QpsolversQP:
     """Create the solver object for ``solver``.
 
     Parameters
@@ -811,16 +989,19 @@ def make_dense_qp(
     solver : str
         ``"proxsuite"`` (persistent, warm-started; default), ``"active_set"``
         (:class:`ActiveSetDenseQP`: warm-started dual active set, certified, ProxQP fallback)
-        or a :mod:`qpsolvers` backend name (slow path).
+        ``"daqp"`` (:class:`DaqpDenseQP`: persistent DAQP model, warm-started, certified,
+        ProxQP fallback) or a :mod:`qpsolvers` backend name (slow path).
     **options
         Solver settings (``eps_abs``, ``max_iter``, ... for ProxQP; backend options otherwise).
 
     Returns
     -------
-    PersistentDenseQP or QpsolversQP
+    PersistentDenseQP, ActiveSetDenseQP, DaqpDenseQP or QpsolversQP
     """
     if solver == "proxsuite":
         return PersistentDenseQP(H, C, l, u, g, **options)
     if solver == "active_set":
         return ActiveSetDenseQP(H, C, l, u, g, **options)
+    if solver == "daqp":
+        return DaqpDenseQP(H, C, l, u, g, **options)
     return QpsolversQP(H, C, l, u, g, solver=solver, **options)

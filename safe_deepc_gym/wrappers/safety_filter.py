@@ -73,6 +73,7 @@ from safe_deepc_gym.control.deepc import AffineDeePC, BehavioralModel
 from safe_deepc_gym.control.qp import (
     INF,
     ActiveSetDenseQP,
+    DaqpDenseQP,
     PersistentDenseQP,
     QPSolution,
 )
@@ -234,15 +235,18 @@ class SafetyFilter(gym.Wrapper[Any, Any, Any, Any]):
         applied as is (it is certified to within the solver tolerance, far below ``margin``).
     primal_tol : float
         Largest accepted primal residual of a QP solution.
-    solver : {"active_set", "proxsuite"}
+    solver : {"daqp", "active_set", "proxsuite"}
         QP solver of :mod:`safe_deepc_gym.control.qp` (the machinery the tracker uses):
-        ``"active_set"`` (:class:`~safe_deepc_gym.control.qp.ActiveSetDenseQP`: warm-started
-        dual active set, every solution certified, ProxQP fallback; about 10x cheaper per solve
-        on these 12-variable QPs) or ``"proxsuite"``
+        ``"daqp"`` (default; :class:`~safe_deepc_gym.control.qp.DaqpDenseQP`: persistent DAQP
+        dual active-set model, warm-started, every solution KKT-checked, ProxQP fallback),
+        ``"active_set"`` (:class:`~safe_deepc_gym.control.qp.ActiveSetDenseQP`: the same
+        method in numpy, about 6x slower per solve on the noisy mecanum, see
+        ``scripts/bench_filter.py``) or ``"proxsuite"``
         (:class:`~safe_deepc_gym.control.qp.PersistentDenseQP`).
     solver_options : dict, optional
-        Solver settings: ProxQP's ``eps_abs``/``max_iter`` (``"proxsuite"``), or ``tol`` and
-        the fallback's ``eps_abs`` (``"active_set"``).
+        Solver settings: ``primal_tol``/``iter_limit`` (``"daqp"``), ``tol``/``max_iter``
+        (``"active_set"``), ProxQP's ``eps_abs``/``max_iter`` (``"proxsuite"``, and the
+        fallback of the other two).
     check_data : bool
         Run the core's data checks (length, excitation, lag) on the data.
     """
@@ -268,7 +272,7 @@ class SafetyFilter(gym.Wrapper[Any, Any, Any, Any]):
         data_seed: int = 0,
         pass_tol: float = 1e-6,
         primal_tol: float = 1e-6,
-        solver: str = "active_set",
+        solver: str = "daqp",
         solver_options: dict[str, Any] | None = None,
         check_data: bool = True,
     ) -> None:
@@ -336,9 +340,9 @@ class SafetyFilter(gym.Wrapper[Any, Any, Any, Any]):
         self.pass_tol = float(pass_tol)
         self.primal_tol = float(primal_tol)
         self._cert_tol = 1e-9  # absolute slack of the certificate (far below margin)
-        if solver not in ("active_set", "proxsuite"):
+        if solver not in ("daqp", "active_set", "proxsuite"):
             raise SafetyFilterError(
-                f"solver must be 'active_set' or 'proxsuite', got {solver!r}")
+                f"solver must be 'daqp', 'active_set' or 'proxsuite', got {solver!r}")
         self.solver = solver
         self.solver_options = dict(solver_options or {})
         self.check_data = bool(check_data)
@@ -520,15 +524,19 @@ class SafetyFilter(gym.Wrapper[Any, Any, Any, Any]):
         self._z = np.zeros(n_th + nu)
 
     def _new_qp(self) -> None:
-        self._qp: ActiveSetDenseQP | PersistentDenseQP
-        if getattr(self, "solver", "proxsuite") == "active_set":
-            opts = {"tol": 1e-7, "max_iter": 30, "eps_abs": 1e-8, **self.solver_options}
-            self._qp = ActiveSetDenseQP(self._H, self._C, self._lb_const, self._ub_const, None,
-                                        **opts)
+        self._qp: DaqpDenseQP | ActiveSetDenseQP | PersistentDenseQP
+        solver = getattr(self, "solver", "proxsuite")
+        # the ProxQP fallback mostly meets infeasible QPs: a short iteration budget
+        fb = {"eps_abs": 1e-8 if solver != "proxsuite" else 1e-9, "max_iter": 200}
+        args = (self._H, self._C, self._lb_const, self._ub_const, None)
+        if solver == "daqp":
+            self._qp = DaqpDenseQP(*args, **{"primal_tol": 1e-7, **fb, **self.solver_options})
+        elif solver == "active_set":
+            # max_iter is the active-set solver's own limit here (rows added per solve)
+            opts = {"eps_abs": 1e-8, "tol": 1e-7, "max_iter": 30, **self.solver_options}
+            self._qp = ActiveSetDenseQP(*args, **opts)
         else:
-            opts = {"eps_abs": 1e-9, "max_iter": 200, **self.solver_options}
-            self._qp = PersistentDenseQP(self._H, self._C, self._lb_const, self._ub_const,
-                                         None, **opts)
+            self._qp = PersistentDenseQP(*args, **{**fb, **self.solver_options})
 
     # ------------------------------------------------------------------ history
     def _reset_history(self, y: FloatArray | None) -> None:

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from safe_deepc_gym.control import ActiveSetDenseQP
-from safe_deepc_gym.control.qp import INF, QpsolversQP
+from safe_deepc_gym.control.qp import INF, QpsolversQP, make_dense_qp
 
 
 def degenerate_qps(seed: int, count: int):
@@ -60,3 +60,78 @@ def test_active_set_detects_infeasible_dependent_rows():
     s = qp.solve()
     assert qp.n_fallbacks == 1 and s.solver == "proxsuite"
     assert not s.found
+
+
+@pytest.mark.parametrize("seed", [0, 3])
+def test_daqp_matches_clarabel_on_degenerate_qps(seed):
+    from safe_deepc_gym.control import DaqpDenseQP
+
+    warnings.filterwarnings("ignore")
+    checked = 0
+    for H, C, lo, up, gs in degenerate_qps(seed, 60):
+        qp = make_dense_qp(H, C, lo, up, gs[0], solver="daqp")
+        assert isinstance(qp, DaqpDenseQP)
+        for g in gs:
+            qp.update(g=g)
+            s = qp.solve()
+            ref = QpsolversQP(H, C, lo, up, g, solver="clarabel", tol_gap_abs=1e-12,
+                              tol_gap_rel=1e-12, tol_feas=1e-12).solve()
+            assert s.found, s.status
+            assert s.primal_residual <= 1e-6
+            if ref.found:
+                np.testing.assert_allclose(s.x, ref.x, atol=1e-5)
+                checked += 1
+    assert checked >= 200
+
+
+def test_daqp_updates_bounds_and_matrices_and_warm_starts():
+    from safe_deepc_gym.control import DaqpDenseQP
+
+    rng = np.random.default_rng(7)
+    n, m = 6, 10
+    M = rng.standard_normal((n, n))
+    H = M @ M.T + np.eye(n)
+    C = rng.standard_normal((m, n))
+    up = np.ones(m)
+    qp = DaqpDenseQP(H, C, np.full(m, -INF), up)
+    for k in range(5):
+        g = 4.0 * rng.standard_normal(n)
+        C2 = C + 0.1 * k * rng.standard_normal((m, n))
+        up2 = up + 0.1 * k
+        qp.update(g=g, C=C2, u=up2)
+        s = qp.solve()
+        ref = QpsolversQP(H, C2, np.full(m, -INF), up2, g, solver="clarabel",
+                          tol_gap_abs=1e-12, tol_gap_rel=1e-12, tol_feas=1e-12).solve()
+        assert s.found and s.solver == "daqp" and s.warm_started == (k > 0)
+        np.testing.assert_allclose(s.x, ref.x, atol=1e-6)
+        # the multipliers satisfy stationarity (checked by the adapter, re-checked here)
+        np.testing.assert_allclose(H @ s.x + g + C2.T @ s.z, 0.0, atol=1e-6)
+    qp.reset_warm_start()
+    s = qp.solve()
+    assert s.found and not s.warm_started
+    assert qp.n_fallbacks == 0
+
+
+def test_daqp_infeasible_goes_to_counted_proxsuite_fallback():
+    from safe_deepc_gym.control import DaqpDenseQP
+
+    qp = DaqpDenseQP(np.eye(1), np.array([[1.0], [-1.0]]), np.full(2, -INF),
+                     np.array([-1.0, -1.0]), np.zeros(1), max_iter=50)
+    s = qp.solve()
+    assert qp.n_fallbacks == 1 and s.solver == "proxsuite" and not s.found
+    assert s.extras["active_set_fallback"]
+    # feasible again: DAQP takes over
+    qp.update(u=np.array([1.0, 1.0]))
+    s = qp.solve()
+    assert s.found and s.solver == "daqp"
+    np.testing.assert_allclose(s.x, [0.0], atol=1e-12)
+
+
+@pytest.mark.parametrize("kw", [{"primal_tol": 0.0}, {"stat_tol": float("nan")},
+                                {"iter_limit": 0}])
+def test_daqp_rejects_bad_settings(kw):
+    from safe_deepc_gym.control import DaqpDenseQP
+    from safe_deepc_gym.control.qp import QPError
+
+    with pytest.raises(QPError, match=next(iter(kw))):
+        DaqpDenseQP(np.eye(2), np.eye(2), -np.ones(2), np.ones(2), **kw)
