@@ -722,6 +722,10 @@ class DaqpDenseQP:
         Relative stationarity tolerance of the check (default 1e-7).
     iter_limit : int
         DAQP iteration limit (default 1000).
+    daqp_settings : dict, optional
+        Further DAQP settings (keys of ``daqp.Model().settings``). Default ``eta_prox =
+        1e-9``: DAQP regularises a singular ``H`` (OPT on exact data) with proximal outer
+        iterations, and this tolerance makes their result pass the stationarity check.
     **proxsuite_options
         Passed to the fallback :class:`PersistentDenseQP`.
     """
@@ -739,6 +743,7 @@ class DaqpDenseQP:
         primal_tol: float = 1e-7,
         stat_tol: float = 1e-7,
         iter_limit: int = 1000,
+        daqp_settings: dict[str, float] | None = None,
         **proxsuite_options: Any,
     ) -> None:
         try:
@@ -765,7 +770,13 @@ class DaqpDenseQP:
             raise QPError(f"iter_limit must be >= 1, got {iter_limit}")
         self.primal_tol, self.stat_tol = float(primal_tol), float(stat_tol)
         self._model = daqp.Model()
-        self._settings = {"primal_tol": self.primal_tol, "iter_limit": int(iter_limit)}
+        known = set(self._model.settings)
+        extra = dict(daqp_settings or {})
+        unknown = sorted(set(extra) - known)
+        if unknown:
+            raise QPError(f"unknown DAQP settings {unknown}; valid keys: {sorted(known)}")
+        self._settings = {"primal_tol": self.primal_tol, "iter_limit": int(iter_limit),
+                          "eta_prox": 1e-9, **extra}
         self._fallback = PersistentDenseQP(self.H, self.C, self.l, self.u, self.g,
                                            **proxsuite_options)
         self._setup_model()

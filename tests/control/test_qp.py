@@ -135,3 +135,18 @@ def test_daqp_rejects_bad_settings(kw):
 
     with pytest.raises(QPError, match=next(iter(kw))):
         DaqpDenseQP(np.eye(2), np.eye(2), -np.ones(2), np.ones(2), **kw)
+
+
+def test_daqp_rejects_unknown_settings_and_solves_singular_hessian():
+    from safe_deepc_gym.control import DaqpDenseQP
+    from safe_deepc_gym.control.qp import QPError
+
+    with pytest.raises(QPError, match="unknown DAQP settings"):
+        DaqpDenseQP(np.eye(2), np.eye(2), -np.ones(2), np.ones(2), daqp_settings={"tol": 1.0})
+    # LP-like direction (H singular) with a bounded optimum: DAQP's proximal iterations
+    H = np.diag([1.0, 0.0])
+    C = np.array([[0.0, 1.0], [0.0, -1.0]])
+    qp = DaqpDenseQP(H, C, np.full(2, -INF), np.ones(2), np.array([1.0, 1.0]))
+    s = qp.solve()
+    assert s.found and s.solver == "daqp" and qp.n_fallbacks == 0
+    np.testing.assert_allclose(s.x, [-1.0, -1.0], atol=1e-6)
