@@ -593,8 +593,9 @@ def write_report(result: dict[str, Any], out_dir: str | Path, command: str,
         "rank-truncated), terminal equilibrium (last 2 inputs = stop, outputs constant), online "
         "boxes grown face by face around the robot and the rest of the certified trajectory, "
         "keeping d_min + margin from obstacles; margin = 1 mm + 5 sigma of the env noise (1 mm "
-        "noise-free, 2.6 cm on the default mecanum); QP: the active-set solver of "
-        "`control/qp.py`. Stress rows `random` / `adversarial` (full speed at the nearest "
+        "noise-free, 2.6 cm on the default mecanum); QP: the filter's default solver, "
+        "`DaqpDenseQP` of `control/qp.py` (DAQP dual active set, KKT-checked, ProxQP "
+        "fallback). Stress rows `random` / `adversarial` (full speed at the nearest "
         "obstacle) start from random free points. The filter's data collection (before "
         "training) is not counted in the training steps.",
         "Arm 4 `deepc_tracker`: the standalone `DeePCTracker` built exactly as "
