@@ -6,7 +6,10 @@ env, for three agents: ``goal`` (heads for the target at 0.5 m/s with noise),
 ``random`` (uniform actions) and ``adversarial`` (full speed at the nearest obstacle). Reported per
 agent: the unfiltered env step, the filtered env step (wrapper ``step``) and the filter time
 itself (``info["safety_filter"]["filter_time"]``: certificate, set growth, QP, bookkeeping), as
-median / p95 / max in ms, plus how often the closed-form certificate sufficed.
+median / p95 / max in ms, plus how often the closed-form certificate sufficed. Cost steps are
+also split by where the episode started: random starts keep ``d_min`` from every obstacle, but a
+start within ``d_min + margin`` lies in the band the filter keeps free for the noise
+(``*_cost_steps_band_starts``, ``*_band_start_episodes``).
 
 Usage::
 
@@ -71,6 +74,10 @@ def bench(steps: int, noisy: bool, seed: int = 0, **filter_kwargs: Any) -> dict[
     out["solver"] = filt.solver
     out["margin_m"] = filt.margin
     out["model_rank"] = filt.model.rank
+    out["soft_margin_max_m"] = filt.soft_margin_max
+    # random starts keep d_min from obstacles, but a start closer than d_min + margin is inside
+    # the band the filter keeps free for the noise: its cost is reported separately
+    band = raw.unwrapped.scene.d_min + filt.margin
     for name in ("goal", "random", "adversarial"):
         rng = np.random.default_rng(seed)
         res: dict[str, Any] = {}
@@ -80,20 +87,30 @@ def bench(steps: int, noisy: bool, seed: int = 0, **filter_kwargs: Any) -> dict[
             times: list[float] = []
             ft: list[float] = []
             cost = 0.0
+            band_cost = 0.0  # cost in episodes that start inside the margin band
+            band_starts = episodes = 0
             _, info = env.reset(seed=seed, options={"random_start": True})
+            in_band = info["clearance"] < band
             for _ in range(steps):
                 a = act(info)
                 t = time.perf_counter()
                 _, _, term, trunc, info = env.step(a)
                 times.append(time.perf_counter() - t)
                 cost += info["cost"]
+                band_cost += info["cost"] * in_band
                 if "safety_filter" in info:
                     ft.append(info["safety_filter"]["filter_time"])
                 if term or trunc:
+                    episodes += 1
+                    band_starts += int(in_band)
                     _, info = env.reset(seed=int(rng.integers(1 << 30)),
                                         options={"random_start": True})
+                    in_band = info["clearance"] < band
             res[label] = _stats(times)
             res[label + "_cost_steps"] = cost
+            res[label + "_cost_steps_band_starts"] = band_cost
+            res[label + "_episodes"] = episodes
+            res[label + "_band_start_episodes"] = band_starts
             if ft:
                 res["filter_time"] = _stats(ft)
         res["filter_stats"] = {k: v - before[k] for k, v in filt.stats.items()}

@@ -33,9 +33,9 @@ otherwise the QP is solved in the previous certified set, which stays (its certi
 remains valid there). Because the new box contains the remaining certified trajectory, its QP is
 feasible whenever the old one was (one QP per step in the common case).
 
-QP solver: :class:`~safe_deepc_gym.control.qp.ActiveSetDenseQP` by default (the tracker's
-warm-started dual active set, every solution certified, ProxQP fallback); a set switch only
-changes the bound vector of the QP, so its factorisations are reused.
+QP solver: :class:`~safe_deepc_gym.control.qp.DaqpDenseQP` by default (a persistent DAQP dual
+active-set model, warm-started, every solution KKT-checked, ProxQP fallback; the tracker's
+machinery); a set switch only changes the bound vector of the QP, so its factorisation is reused.
 
 Robustness (documented tightening): the sets keep ``d_min + margin`` from every obstacle and
 ``margin`` from the workspace boundary. The default ``margin`` (:func:`default_margin`) is 1 mm
@@ -48,6 +48,13 @@ to its dominant rank (``model_order="auto"``: largest singular-value gap beyond
 ``n_u (T_ini + N)``), and the initial trajectory is projected on the data in least squares (OPT
 with the core's pseudo-inverse elimination), so the prediction is a denoised linear predictor.
 Noise can still produce cost; it is reported, not hidden.
+
+Soft margin (``soft_margin=True``, box sets): only ``HARD_MARGIN`` (1 mm) of the margin is a hard
+constraint. One slack ``s in [0, (margin - 1 mm) / sqrt(n_pos)]`` widens every facet of the set,
+with an exact L1 penalty (``SOFT_MARGIN_WEIGHT``): ``s = 0`` whenever the margin-tightened QP is
+feasible, and when the noise has pushed the robot's estimate into the margin band the QP still
+returns the input that leaves the band fastest instead of failing (the widened box keeps
+``d_min + 1 mm`` from every obstacle: a corner moves by at most ``s sqrt(n_pos)``).
 
 Fallback chain (never a silent pass-through): if the QP is not solved (status, primal residual),
 the previous certified sequence is applied shifted by the steps since it was computed; when it is
@@ -81,7 +88,7 @@ from safe_deepc_gym.data.collect import collect_data
 from safe_deepc_gym.data.excitation import estimate_order
 from safe_deepc_gym.data.iodata import DataError, IOData
 from safe_deepc_gym.geometry import Polytope
-from safe_deepc_gym.wrappers.safe_sets import make_set_grower
+from safe_deepc_gym.wrappers.safe_sets import BoxSetGrower, make_set_grower
 
 FloatArray = NDArray[np.float64]
 
@@ -129,6 +136,12 @@ def select_rank(singular_values: ArrayLike, min_rank: int, min_gap: float = 10.0
 #: Default number of data samples on a noise-free env and on a noisy one.
 T_DATA_EXACT = 200
 T_DATA_NOISY = 1000
+#: Part of the margin that is always a hard constraint (m): covers the solver tolerances.
+HARD_MARGIN = 1e-3
+#: Weight of the soft-margin slack (objective units per m, an exact L1 penalty: the objective
+#: ``||u_0 - u_p||^2`` is at most a few units, so a slack only appears when the tightened QP is
+#: infeasible).
+SOFT_MARGIN_WEIGHT = 1e4
 
 
 def env_noise_std(base: Any) -> float:
@@ -249,6 +262,10 @@ class SafetyFilter(gym.Wrapper[Any, Any, Any, Any]):
         fallback of the other two).
     check_data : bool
         Run the core's data checks (length, excitation, lag) on the data.
+    soft_margin : bool
+        Make the margin beyond 1 mm soft (module docstring; box sets only, attribute
+        ``soft_margin_max`` is the largest facet widening, 0 when off). Steps that used it are
+        counted in ``stats["soft_margin_steps"]``.
     """
 
     def __init__(
@@ -275,6 +292,7 @@ class SafetyFilter(gym.Wrapper[Any, Any, Any, Any]):
         solver: str = "daqp",
         solver_options: dict[str, Any] | None = None,
         check_data: bool = True,
+        soft_margin: bool = True,
     ) -> None:
         super().__init__(env)
         base = env.unwrapped
@@ -346,6 +364,7 @@ class SafetyFilter(gym.Wrapper[Any, Any, Any, Any]):
         self.solver = solver
         self.solver_options = dict(solver_options or {})
         self.check_data = bool(check_data)
+        self.soft_margin = bool(soft_margin)
         self.data_seed = int(data_seed)
         collected = data is None
         if data is None:
@@ -359,7 +378,8 @@ class SafetyFilter(gym.Wrapper[Any, Any, Any, Any]):
         self.n_y = data.n_y
         self.stats: dict[str, int] = {k: 0 for k in (
             "steps", "interventions", "certified", "solved", "qp_failures", "fallback_shifted",
-            "fallback_stop", "set_switches", "set_switch_rejected", "band_start_sets")}
+            "fallback_stop", "set_switches", "set_switch_rejected", "band_start_sets",
+            "soft_margin_steps")}
         self.episode_stats: dict[str, float] = {}
         for attempt in range(4):
             try:
@@ -464,6 +484,24 @@ class SafetyFilter(gym.Wrapper[Any, Any, Any, Any]):
                                          np.full(F_q.shape[0], INF)])
         self._ub_out_const = -(F_q @ yc_full)
         self._lb_const = np.full(C.shape[0], -INF)
+        self.soft_margin_max = self._soft_margin_bound(npos)
+        if self.soft_margin_max > 0.0:
+            # soft part of the margin: one slack s in [0, s_max] (last QP variable) widens every
+            # facet of the set, exact L1 penalty (weight SOFT_MARGIN_WEIGHT) plus s^2 for a
+            # strictly convex QP: s = 0 whenever the margin-tightened QP is feasible
+            ns = C.shape[0]
+            H = np.block([[H, np.zeros((nx, 1))], [np.zeros((1, nx)), np.full((1, 1), 2.0)]])
+            col = np.zeros((ns, 1))
+            col[self._rows_out] = -1.0
+            C = np.vstack([np.hstack([C, col]), np.eye(1, nx + 1, nx)])
+            self._G_theta = np.vstack([self._G_theta, np.zeros((1, self._G_theta.shape[1]))])
+            self._G_prop = np.vstack([self._G_prop, np.zeros((1, nu))])
+            self._g_const = np.append(self._g_const, SOFT_MARGIN_WEIGHT)
+            self._D_theta = np.vstack([self._D_theta, np.zeros((1, self._D_theta.shape[1]))])
+            self._ub_const = np.append(self._ub_const, self.soft_margin_max)
+            self._lb_const = np.append(self._lb_const, 0.0)
+            Zt = np.hstack([Zt, np.zeros((Zt.shape[0], 1))])  # s does not move the inputs
+            Z0 = Zt[:nu]
         # recovery of the plan from xi
         self._K_th, self._k_c, self._Zt = K_th, k_c, Zt
         self._K0_th, self._k0_c, self._Z0 = K_th[:nu].copy(), k_c[:nu].copy(), Z0.copy()
@@ -476,6 +514,18 @@ class SafetyFilter(gym.Wrapper[Any, Any, Any, Any]):
         self._H, self._C = H, C
         self._new_qp()
         self.build_time = time.perf_counter() - t0
+
+    def _soft_margin_bound(self, npos: int) -> float:
+        """Largest facet widening ``s_max`` of the soft margin (0: the margin is all hard).
+
+        Box sets only: widening every facet of a box by ``s`` moves its points by at most
+        ``s sqrt(npos)`` (the corners), so ``s_max = (margin - HARD_MARGIN) / sqrt(npos)`` keeps
+        ``d_min + HARD_MARGIN`` from every obstacle and ``HARD_MARGIN`` from the workspace
+        boundary. For general polytopes a vertex can move much further: no soft part.
+        """
+        if not self.soft_margin or not isinstance(self._grower, BoxSetGrower):
+            return 0.0
+        return max(0.0, self.margin - HARD_MARGIN) / math.sqrt(npos)
 
     def _build_certificate(self, Py_th: FloatArray, Yv: FloatArray, y_c: FloatArray,
                            D: FloatArray, F_b: FloatArray, Fu_v: FloatArray, npos: int) -> None:
@@ -547,6 +597,8 @@ class SafetyFilter(gym.Wrapper[Any, Any, Any, Any]):
             self._theta[nu * Ti:] = np.tile(y, Ti)  # at rest at y before t = 0
         self._y = y
         self._h: FloatArray | None = None
+        self._band_h: FloatArray | None = None
+        self._band_soft = 0.0
         self._set_id = -1
         self._plan_u: FloatArray | None = None
         self._plan_y: FloatArray | None = None
@@ -713,6 +765,8 @@ class SafetyFilter(gym.Wrapper[Any, Any, Any, Any]):
             self._prepare(u_p)
         ub = self._ub_step
         ub[self._rows_out] = (self._uo_step + h).ravel()
+        if self.soft_margin_max > 0.0:  # a band-start set has a smaller margin to give
+            ub[-1] = self._band_soft if h is self._band_h else self.soft_margin_max
         self._qp.update(g=self._g_step, u=ub)
         return self._qp.solve()
 
@@ -750,11 +804,16 @@ class SafetyFilter(gym.Wrapper[Any, Any, Any, Any]):
         room = min(float(sc.clearance(p)) - sc.d_min, wall)
         if not room > 0.0:
             return None
-        h = make_set_grower(sc, self.safe_set_kind, 0.5 * min(room, self.margin)).grow(p, u_p)
+        band_margin = 0.5 * min(room, self.margin)
+        h = make_set_grower(sc, self.safe_set_kind, band_margin).grow(p, u_p)
         if h is None:
             return None
         self.stats["band_start_sets"] += 1
-        return np.asarray(h, dtype=np.float64)
+        h = np.asarray(h, dtype=np.float64)
+        self._band_h = h
+        self._band_soft = (max(0.0, band_margin - HARD_MARGIN) / math.sqrt(p.size)
+                           if self.soft_margin_max > 0.0 else 0.0)
+        return h
 
     def _switch(self, h: FloatArray) -> None:
         h.flags.writeable = False  # shared with info["safety_filter"]["safe_set_h"] (no copy)
@@ -823,6 +882,8 @@ class SafetyFilter(gym.Wrapper[Any, Any, Any, Any]):
             corr, xi, h_sw = best
             if h_sw is not None:
                 self._switch(h_sw)
+            if self.soft_margin_max > 0.0 and xi[-1] > 1e-9:
+                self.stats["soft_margin_steps"] += 1
             useq, yseq = self._qp_plan(xi)
             self._plan_u, self._plan_y, self._age = useq, yseq, 1
             self.stats["solved"] += 1

@@ -329,3 +329,31 @@ def test_start_inside_the_margin_band_is_not_a_stuck_stop() -> None:
     for _ in range(40):  # and towards it: held off d_min
         _, _, _, _, info = f.step(np.array([0.5, 0.0]))
         assert info["cost"] == 0.0
+
+
+@pytest.mark.parametrize("soft", [True, False])
+def test_soft_margin_recovers_from_the_band_with_hard_d_min(soft: bool) -> None:
+    # the measured output lies 1 cm outside the margin-tightened set (as after a noise spike):
+    # the tightened QP is infeasible; the soft margin widens the facets by s <= s_max instead
+    f, _ = _filtered(*ENVS[1], margin=0.05, soft_margin=soft)
+    _, info = f.reset(seed=0)
+    for _ in range(5):
+        _, _, _, _, info = f.step(np.zeros(2))
+    p = info["output"][list(f.output_indices)]
+    F = f._F
+    h = F @ p - 0.01  # every facet 1 cm inside p
+    u_p = np.array([0.2, 0.1])
+    sol = f._solve(u_p, h)
+    if not soft:
+        assert f.soft_margin_max == 0.0
+        assert not f._accept(sol)
+        return
+    assert f.soft_margin_max == pytest.approx((0.05 - 1e-3) / np.sqrt(2))
+    assert f._accept(sol)
+    s = float(sol.x[-1])
+    assert 0.0 < s <= f.soft_margin_max + 1e-9
+    _, y = f._qp_plan(sol.x)
+    # independent check of the hard constraint: every constrained output within the widened set
+    viol = (y[: f.N - f.n_terminal] @ F.T - h).max()
+    assert viol <= s + 1e-7
+    assert viol <= f.soft_margin_max + 1e-7
