@@ -9,7 +9,7 @@
 
 from gymnasium.envs.registration import register, registry
 
-from safe_deepc_gym.envs.base import SafeDeePCEnv
+from safe_deepc_gym.envs.base import SafeDeePCEnv, unwrap_safe_env
 from safe_deepc_gym.envs.mecanum import MecanumEnv
 from safe_deepc_gym.envs.quadcopter import QuadcopterEnv
 from safe_deepc_gym.envs.workspace2d import Workspace2DEnv
@@ -34,4 +34,5 @@ __all__ = [
     "QuadcopterEnv",
     "SafeDeePCEnv",
     "Workspace2DEnv",
+    "unwrap_safe_env",
 ]

@@ -451,3 +451,33 @@ class SafeDeePCEnv(gym.Env[np.ndarray, np.ndarray]):
         state = self.__dict__.copy()
         state["_renderer"] = None  # matplotlib figures are rebuilt lazily
         return state
+
+
+def unwrap_safe_env(env: gym.Env[Any, Any]) -> SafeDeePCEnv:
+    """The :class:`SafeDeePCEnv` under ``env``'s wrappers (``env.unwrapped``, typed).
+
+    ``gym.make`` returns a generic ``gym.Env``; this accessor gives typed access to the scene,
+    ``output_indices``, ``input_set`` and ``dt`` of a ``SafeDeePC-*`` environment.
+
+    Parameters
+    ----------
+    env : gymnasium.Env
+        A ``SafeDeePC-*`` environment, possibly wrapped.
+
+    Returns
+    -------
+    SafeDeePCEnv
+        ``env.unwrapped``.
+
+    Raises
+    ------
+    TypeError
+        If ``env.unwrapped`` is not a :class:`SafeDeePCEnv`.
+    """
+    base = env.unwrapped
+    if not isinstance(base, SafeDeePCEnv):
+        raise TypeError(
+            f"expected a SafeDeePC-* environment, got {type(base).__name__}; "
+            "create it with gym.make('SafeDeePC-...')."
+        )
+    return base
