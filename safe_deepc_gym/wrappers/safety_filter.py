@@ -295,7 +295,7 @@ class SafetyFilter(gym.Wrapper[Any, Any, Any, Any]):
         soft_margin: bool = True,
     ) -> None:
         super().__init__(env)
-        base = env.unwrapped
+        base: Any = env.unwrapped  # duck-typed: any env exposing a Scene
         for attr in ("scene", "input_set", "output_indices"):
             if not hasattr(base, attr):
                 raise SafetyFilterError(
@@ -467,8 +467,8 @@ class SafetyFilter(gym.Wrapper[Any, Any, Any, Any]):
         self._G_prop = -2.0 * Z0.T
         self._g_const = 2.0 * (Z0.T @ k_c[:nu] + w * Zr.T @ (k_c[nu:] - stop_r))
         F = self._grower.F
-        Fu_v = np.kron(np.eye(N - nt), self._Fu)
-        F_b = np.kron(np.eye(N), F)
+        Fu_v: FloatArray = np.kron(np.eye(N - nt), self._Fu).astype(np.float64, copy=False)
+        F_b: FloatArray = np.kron(np.eye(N), F)
         # the QP constrains y_1 .. y_{N-nt}: the terminal equalities make y_{N-nt+1..N} equal to
         # y_{N-nt} exactly (null-space parametrisation), and their duplicate rows would make the
         # active set degenerate (more active rows than variables when the robot is pinned)
@@ -632,8 +632,9 @@ class SafetyFilter(gym.Wrapper[Any, Any, Any, Any]):
               ) -> tuple[Any, dict[str, Any]]:
         """Reset the env and the filter's history, safe set and fallback state."""
         obs, info = self.env.reset(seed=seed, options=options)
-        if self.env.unwrapped.scene is not self.scene:  # options["scene"] changed it
-            self.scene = self.env.unwrapped.scene
+        base: Any = self.env.unwrapped  # duck-typed: any env exposing a Scene
+        if base.scene is not self.scene:  # options["scene"] changed it
+            self.scene = base.scene
             self._grower = make_set_grower(self.scene, self.safe_set_kind, self.margin)
         self._reset_history(self._read_output(info))
         return obs, info
@@ -875,6 +876,8 @@ class SafetyFilter(gym.Wrapper[Any, Any, Any, Any]):
                     self.stats["set_switch_rejected"] += 1
                 continue
             xi = sol.x
+            if xi is None:  # _accept guarantees a solution; keeps the type checker informed
+                continue
             du = self._first_input(xi) - u_p
             best = (math.sqrt(float(du @ du)), xi, None if h is self._h else h)
             break
