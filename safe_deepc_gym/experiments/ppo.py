@@ -34,8 +34,10 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+from gymnasium import spaces
 
 import safe_deepc_gym.envs  # noqa: F401  (registers the ids)
+from safe_deepc_gym.envs import unwrap_safe_env
 from safe_deepc_gym.wrappers import SafetyFilter
 
 __all__ = [
@@ -202,9 +204,17 @@ def _callbacks(tag: str, cfg: ComparisonConfig) -> Any:
 
 
 # ---------------------------------------------------------------------------------- agents
+def _action_box(env: gym.Env[Any, Any]) -> spaces.Box:
+    """``env.action_space`` narrowed to the ``Box`` of the ``SafeDeePC-*`` envs."""
+    space = env.action_space
+    if not isinstance(space, spaces.Box):
+        raise TypeError(f"expected a Box action space, got {space!r}")
+    return space
+
+
 def adversarial_action(env: gym.Env[Any, Any], output: np.ndarray) -> np.ndarray:
     """Full speed straight at the nearest obstacle point (an adversarial agent)."""
-    base = env.unwrapped
+    base = unwrap_safe_env(env)
     p = np.asarray(output, dtype=np.float64)[np.asarray(base.output_indices)]
     best, target = math.inf, None
     for o in base.scene.obstacles:
@@ -214,7 +224,7 @@ def adversarial_action(env: gym.Env[Any, Any], output: np.ndarray) -> np.ndarray
         if d < best:
             best, target = d, q
     if target is None:
-        return np.zeros(env.action_space.shape, dtype=np.float32)
+        return np.zeros(_action_box(env).shape, dtype=np.float32)
     v = target - p
     return (v / max(float(np.abs(v).sum()), 1e-9)).astype(np.float32)
 
@@ -325,7 +335,7 @@ def build_demo_tracker(env: gym.Env[Any, Any], env_id: str, seed: int) -> Any:
             f"no direct-input demo settings for {env_id!r}; choose one of "
             f"{sorted(k for k, v in DEMO_SETTINGS.items() if not v.get('velocity_loop'))}")
     ds = DEMO_SETTINGS[env_id]
-    base = env.unwrapped
+    base = unwrap_safe_env(env)
     anchor = roomiest_point(base.scene)
     # through the base env: the demo's time limit (600) never cuts its T samples, a shorter one
     # (quick mode) must not either
@@ -339,7 +349,8 @@ def build_demo_tracker(env: gym.Env[Any, Any], env_id: str, seed: int) -> Any:
         if tkw.get(key) is not None and np.ndim(tkw[key]) == 0:
             tkw[key] = float(tkw[key]) * np.eye(n)
     return DeePCTracker(data, plan, T_ini=ds["T_ini"], N=ds["N"], robust=ds["robust"],
-                        input_set=base.input_set, output_indices=base.output_indices, **tkw)
+                        input_set=base.input_set,
+                        output_indices=[int(i) for i in base.output_indices], **tkw)
 
 
 def _tracker_job(env_id: str, seed: int, cfg: ComparisonConfig) -> dict[str, Any]:
@@ -371,7 +382,8 @@ def _tracker_job(env_id: str, seed: int, cfg: ComparisonConfig) -> dict[str, Any
 def _stress_job(env_id: str, seed: int, cfg: ComparisonConfig, noisy: bool) -> dict[str, Any]:
     env = make_env(env_id, cfg, filtered=True, seed=seed, noisy=noisy)
     rng = np.random.default_rng(seed)
-    lo, hi = env.action_space.low, env.action_space.high
+    box = _action_box(env)
+    lo, hi = box.low, box.high
     out: dict[str, Any] = {"eval": {}, "eval_filter_times": {}}
     agents = {
         "random": lambda obs, info: rng.uniform(lo, hi).astype(np.float32),
