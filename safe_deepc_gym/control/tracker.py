@@ -9,13 +9,19 @@ Problem solved at time ``t`` with the active set ``Y_i = {y : F y <= h}`` and re
 
     min  rho beta_N + beta_reg beta_N^2 + lambda_g ||g||^2 + lambda_sigma ||sigma||^2
          + sum_k ||y_{k|t} - y_r||_Q^2 + ||u_{k|t} - u_ref||_R^2             (Remark 5.2, optional)
+         + sum_k ||y^o_{k|t} - y^o_ref||_{Q_other}^2           (other outputs, optional)
     s.t. behavioural model H g = [u_ini; y_ini (+ sigma); u; y]
          F_u u_{k|t} <= f_u                                k = 0..N-1
          F y_{k|t} - beta_k (h - F y_r) <= F y_r           k = 1..N   (contraction, linear)
          F y_t     - beta_0 (h - F y_r) <= F y_r           (measured y_t: a lower bound on beta_0)
          1 >= beta_0 >= beta_1 >= ... >= beta_N >= 0
 
-(sigma: ROPT only). With ``output_margin`` the sets ``Y_i`` are the tightened ones (all but the
+(sigma: ROPT only; ``y^o`` the non-position output components ``other_outputs``, e.g. the
+velocities, attitudes and rates of a quadcopter, pulled towards the equilibrium ``y^o_ref = 0`` to
+damp them). With ``lookahead = r`` the ``Q`` term tracks, instead of ``y_r``, the point
+``y_t + min(1, r / ||y_r - y_t||) (y_r - y_t)`` (a "carrot" at most ``r`` ahead of the measured
+position on the segment to ``y_r``; the contraction constraints and ``beta_N`` keep ``y_r``). With
+``output_margin`` the sets ``Y_i`` are the tightened ones (all but the
 target), see :meth:`DeePCTracker._tighten_sets`; with ``final_approach`` the set before the target
 is contracted onto the target's centre.
 
@@ -62,7 +68,7 @@ from __future__ import annotations
 import time
 import warnings
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, Literal
 
 import numpy as np
@@ -181,6 +187,25 @@ class DeePCTracker:
         scalars mean multiples of the identity. ``None``: pure (11)/(12) objective.
     u_ref : array_like, optional
         Input reference of the ``R`` term (e.g. the hover thrust), default zeros.
+    Q_other : array_like or float, optional
+        Quadratic weight on the *non-position* output components ``other_outputs`` of every
+        predicted output, ``sum_k ||y^o_{k|t} - y_other_ref||_{Q_other}^2`` (a scalar, a
+        diagonal (n_other,) or an (n_other, n_other) PSD matrix). Pulls e.g. the velocities,
+        attitudes and rates of a quadcopter towards the equilibrium (0) -- damping that a short
+        horizon on a chain of integrators needs. ``None`` (default): off, the QP is unchanged.
+    other_outputs : sequence of int, optional
+        Output components of the ``Q_other`` term (default: every component not in
+        ``output_indices``). Must not overlap ``output_indices``.
+    y_other_ref : array_like, optional
+        Reference of the ``Q_other`` term (n_other,), default zeros (the equilibrium).
+    lookahead : float, optional
+        Carrot distance (output units, > 0) of the ``Q`` term: it tracks the point of the segment
+        from the measured position ``y_t`` to ``y_r`` that is at most ``lookahead`` away from
+        ``y_t`` (``y_r`` itself once closer). Without it the unconstrained closed loop is a linear
+        feedback, so its speed is proportional to the distance to ``y_r`` (fast far away, an
+        exponentially slow final approach); with it the Q term pulls equally hard everywhere
+        until ``y_r`` is within ``lookahead``. The constraints and ``beta_N`` still use ``y_r``.
+        ``None`` (default): off.
     beta_reg : float
         Quadratic weight on ``beta_N`` (default 1e-3). ``rho beta + beta_reg beta^2`` is strictly
         increasing on ``[0, 1]``, so the pure objective keeps its minimisers in ``beta_N``, and
@@ -247,6 +272,10 @@ class DeePCTracker:
         Q: ArrayLike | float | None = None,  # noqa: N803
         R: ArrayLike | float | None = None,  # noqa: N803
         u_ref: ArrayLike | None = None,
+        Q_other: ArrayLike | float | None = None,  # noqa: N803
+        other_outputs: Sequence[int] | None = None,
+        y_other_ref: ArrayLike | None = None,
+        lookahead: float | None = None,
         beta_reg: float = 1e-3,
         lambda_g_scaling: Literal["none", "columns"] = "none",
         output_margin: float = 0.0,
@@ -358,6 +387,13 @@ class DeePCTracker:
                       else np.asarray(u_ref, dtype=np.float64).ravel())
         self._Q = self._weight(Q, n_pos, "Q")
         self._R = self._weight(R, self.n_u, "R")
+        self._init_other(Q_other, other_outputs, y_other_ref)
+        if lookahead is not None and (not np.isfinite(lookahead) or float(lookahead) <= 0):
+            raise TrackerConfigError(
+                "lookahead must be a finite distance > 0 in output units (or None), got "
+                f"{lookahead}"
+            )
+        self.lookahead = None if lookahead is None else float(lookahead)
 
         self._build(data)
         self.stats: dict[str, int] = {}
@@ -461,6 +497,42 @@ class DeePCTracker:
                     break
         return w
 
+    def _init_other(self, Q_other: ArrayLike | float | None,  # noqa: N803
+                     other_outputs: Sequence[int] | None, y_other_ref: ArrayLike | None) -> None:
+        """Validate the ``Q_other`` term (weights on the non-position output components)."""
+        if other_outputs is None:
+            oo = tuple(c for c in range(self.n_y) if c not in self.output_indices)
+        else:
+            oo = tuple(int(c) for c in other_outputs)
+        if (any(not 0 <= c < self.n_y for c in oo) or len(set(oo)) != len(oo)
+                or set(oo) & set(self.output_indices)):
+            raise TrackerConfigError(
+                f"other_outputs {oo} must be distinct output indices in [0, {self.n_y}) that are "
+                f"not position components {self.output_indices}"
+            )
+        if Q_other is None:
+            self.other_outputs: tuple[int, ...] = ()
+            self._Q_other = np.zeros((0, 0))
+            self.y_other_ref = np.zeros(0)
+            return
+        if not oo:
+            raise TrackerConfigError(
+                "Q_other is given but there are no other output components (every output is a "
+                "position component): drop Q_other or pass other_outputs"
+            )
+        if not np.all(np.isfinite(np.asarray(Q_other, dtype=np.float64))):
+            raise TrackerConfigError(f"Q_other must be finite, got {Q_other}")
+        self.other_outputs = oo
+        self._Q_other = self._weight(Q_other, len(oo), "Q_other")
+        ref = (np.zeros(len(oo)) if y_other_ref is None
+               else np.asarray(y_other_ref, dtype=np.float64).ravel())
+        if ref.shape != (len(oo),) or not np.all(np.isfinite(ref)):
+            raise TrackerConfigError(
+                f"y_other_ref must be {len(oo)} finite values (one per other output), got shape "
+                f"{ref.shape}"
+            )
+        self.y_other_ref = ref
+
     @staticmethod
     def _weight(W: ArrayLike | float | None, n: int, name: str) -> FloatArray:
         if W is None:
@@ -481,20 +553,35 @@ class DeePCTracker:
             kind=self.kind, check=self.check_data, rank=self.rank,
             relative_outputs=self.output_indices if self.relative_outputs else None,
         )
-        self.aff: AffineDeePC = self.model.parametrize(
+        comps = self.output_indices + self.other_outputs
+        aff_all = self.model.parametrize(
             robust=self.robust, lambda_g=self.lambda_g, lambda_sigma=self.lambda_sigma,
-            output_components=self.output_indices, lambda_g_scaling=self.lambda_g_scaling,
+            output_components=comps, lambda_g_scaling=self.lambda_g_scaling,
             predictor=self.predictor,
         )
-        aff, N, npos = self.aff, self.N, self.n_pos
+        N, npos = self.N, self.n_pos
+        n_c = len(comps)
+        pos_rows = np.array([k * n_c + j for k in range(N) for j in range(npos)], dtype=int)
+        oth_rows = np.array([k * n_c + j for k in range(N) for j in range(npos, n_c)],
+                            dtype=int)
+        # the constrained position rows; the other rows (Q_other) are kept separately
+        self.aff: AffineDeePC = aff_all if not self.other_outputs else replace(
+            aff_all, output_components=self.output_indices,
+            Ay_theta=aff_all.Ay_theta[pos_rows], Ay_omega=aff_all.Ay_omega[pos_rows],
+        )
+        self._Ao_theta = aff_all.Ay_theta[oth_rows]
+        self._Ao_omega = aff_all.Ay_omega[oth_rows]
+        aff = self.aff
         no = aff.n_omega
         # decision variables [omega; beta_N] (intermediate betas eliminated exactly)
         self.n_var = no + 1
         Rb = np.kron(np.eye(N), self._R)
         Qb = np.kron(np.eye(N), self._Q)
+        Qob = np.kron(np.eye(N), self._Q_other)
         H = np.zeros((self.n_var, self.n_var))
         H[:no, :no] = 2.0 * (aff.H_omega + aff.Au_omega.T @ Rb @ aff.Au_omega
-                             + aff.Ay_omega.T @ Qb @ aff.Ay_omega)
+                             + aff.Ay_omega.T @ Qb @ aff.Ay_omega
+                             + self._Ao_omega.T @ Qob @ self._Ao_omega)
         H[no, no] = 2.0 * self.beta_reg
         # objective scaling (same minimisers): the solver sees cost / obj_scale_inv, so that the
         # largest curvature or the beta weight is 1 (a stiff lambda_sigma otherwise makes ProxQP
@@ -504,8 +591,12 @@ class DeePCTracker:
         H = k * H
         self._H = 0.5 * (H + H.T)
         self._G_theta = 2.0 * k * (aff.H_theta + aff.Au_omega.T @ Rb @ aff.Au_theta
-                                   + aff.Ay_omega.T @ Qb @ aff.Ay_theta)
-        g_u = -2.0 * k * aff.Au_omega.T @ Rb @ np.tile(self.u_ref, N)
+                                   + aff.Ay_omega.T @ Qb @ aff.Ay_theta
+                                   + self._Ao_omega.T @ Qob @ self._Ao_theta)
+        # linear term of the Q part per unit shift of its reference (lookahead)
+        self._Mq = -2.0 * k * aff.Ay_omega.T @ Qb @ np.kron(np.ones((N, 1)), np.eye(npos))
+        g_u = -2.0 * k * (aff.Au_omega.T @ Rb @ np.tile(self.u_ref, N)
+                          + self._Ao_omega.T @ Qob @ np.tile(self.y_other_ref, N))
         # rows: inputs (nfu N), outputs (nF N, padded), beta_N bounds (1)
         nfu = self._Fu.shape[0]
         nF = max(A.shape[0] for A, _ in self._qp_sets)
@@ -777,6 +868,8 @@ class DeePCTracker:
         t0 = time.perf_counter()
         g = self._g
         g[:no] = self._G_theta @ theta + ps["g0"]
+        if self.lookahead is not None:
+            g[:no] += self._Mq @ (self.q_reference(j, p) - ps["yr"])
         u = self._u
         u[self._rows["u"]] = self._fu_tile - self._Cu_theta @ theta
         u[self._rows["y"]] = ps["rhs"] - ps["Cy_theta"] @ theta
@@ -791,6 +884,30 @@ class DeePCTracker:
         prep = time.perf_counter() - t0
         sol = self._qp.solve()
         return self._finish(sol, theta, j, switched, outside, prep, t_start)
+
+    def q_reference(self, j: int, p: ArrayLike) -> FloatArray:
+        """Reference of the ``Q`` term for active set ``j`` at position ``p`` (``lookahead``).
+
+        Parameters
+        ----------
+        j : int
+            Active set index.
+        p : array_like (n_pos,)
+            Measured position components of the output.
+
+        Returns
+        -------
+        ndarray (n_pos,)
+            ``qp_references[j]`` without ``lookahead``; otherwise the point of the segment from
+            ``p`` to it at distance at most ``lookahead`` from ``p``.
+        """
+        yr = self.qp_references[j]
+        if self.lookahead is None:
+            return yr.copy()
+        pp = np.asarray(p, dtype=np.float64).ravel()
+        d = yr - pp
+        n = float(np.linalg.norm(d))
+        return yr.copy() if n <= self.lookahead else pp + (self.lookahead / n) * d
 
     @staticmethod
     def _gauge(ps: dict[str, Any], P: FloatArray) -> FloatArray:
@@ -928,6 +1045,7 @@ class DeePCTracker:
         Qb = np.kron(np.eye(N), self._Q)
         F, h = self._qp_sets[j]
         yr = self.qp_references[j]
+        yq = self.q_reference(j, p)
         if self.model.relative_outputs:
             # the data are re-centred: work in coordinates relative to the last y_ini sample
             off = np.zeros(ny)
@@ -937,14 +1055,19 @@ class DeePCTracker:
             th = th.copy()
             th[nu * Ti:] = (th[nu * Ti:].reshape(Ti, ny) - off).ravel()
             off_sel = off[list(self.output_indices)]
-            yr, h, p = yr - off_sel, h - F @ off_sel, p - off_sel
+            yr, h, p, yq = yr - off_sel, h - F @ off_sel, p - off_sel, yq - off_sel
+        sel_o = np.array([k * ny + c for k in range(N) for c in self.other_outputs], dtype=int)
+        Yo = B.Yf[sel_o]
+        Qob = np.kron(np.eye(N), self._Q_other)
         H = np.zeros((n, n))
-        H[:K, :K] = 2.0 * (lam_g * np.eye(K) + Uf.T @ Rb @ Uf + Ysel.T @ Qb @ Ysel)
+        H[:K, :K] = 2.0 * (lam_g * np.eye(K) + Uf.T @ Rb @ Uf + Ysel.T @ Qb @ Ysel
+                           + Yo.T @ Qob @ Yo)
         if ns:
             H[K:K + ns, K:K + ns] = 2.0 * self.lambda_sigma * np.eye(ns)
         H[K + ns + N, K + ns + N] = 2.0 * self.beta_reg  # beta_reg on beta_N only, as reduced
         g = np.zeros(n)
-        g[:K] = -2.0 * (Uf.T @ Rb @ np.tile(self.u_ref, N) + Ysel.T @ Qb @ np.tile(yr, N))
+        g[:K] = -2.0 * (Uf.T @ Rb @ np.tile(self.u_ref, N) + Ysel.T @ Qb @ np.tile(yq, N)
+                        + Yo.T @ Qob @ np.tile(self.y_other_ref, N))
         g[K + ns + N] = self.rho
         rows_C, rows_l, rows_u = [], [], []
         u_ini, y_ini = th[: nu * Ti], th[nu * Ti:]
