@@ -37,6 +37,13 @@ def _parser() -> argparse.ArgumentParser:
         "--out", default="demo_output", help="directory for figures (default: %(default)s)"
     )
     d.add_argument("--gif", action="store_true", help="also write a GIF of the env's frames")
+    d.add_argument(
+        "--quad-mode",
+        choices=("thrust", "velocity"),
+        default=None,
+        help="quadcopter only: DeePC on the rotor thrusts (default) or on the velocity commands "
+        "of the PD loop",
+    )
     d.add_argument("--json", action="store_true", help="print the summary as JSON")
     sub.add_parser("scenes", help="list the paper's named scenes")
     return p
@@ -60,7 +67,8 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     env_id = ENV_ALIASES.get(args.env.lower(), args.env)
     try:
-        result = run_demo(env_id, seed=args.seed, out_dir=args.out, gif=args.gif)
+        result = run_demo(env_id, seed=args.seed, out_dir=args.out, gif=args.gif,
+                          quad_mode=args.quad_mode)
     except ValueError as e:
         print(f"safe-deepc demo: error: {e}", file=sys.stderr)
         return 2

@@ -31,9 +31,14 @@ FloatArray = NDArray[np.float64]
 #: homothetic sets are 50 thin copies of the workspace on which the noisy closed loop needs
 #: ~280 steps and grazes d_min) and a 2 cm tightening against the 5 mm measurement noise.
 #: Workspace2D: Example 2.3 (point robot, noise-free, OPT (11)) on the paper's homothetic sets.
-#: Quadcopter: Sec. 6.1 (T_ini = 10, N = 10, T = 246) through a PD velocity loop (the
-#: "controlled quadcopter"), box sets, least-squares predictor (works on the linear and the
-#: nonlinear dynamics).
+#: Quadcopter: Sec. 6.1 (T_ini = 10, N = 10, T = 246, OPT (11)) directly on the four rotor
+#: thrusts (the env's own action, U = [0, 2.4525]^4 N) with the full 12-state output: data
+#: collected around hover with a position-hold pre-controller (data collection only), Remark 5.2
+#: terms Q = 1000 I on the position, R = I on ``u - u_hover`` (``u_ref`` = the hover thrust),
+#: damping weights ``Q_other`` on velocities (20), attitudes (30) and rates (1) towards the
+#: equilibrium 0, a 0.5 m ``lookahead`` of the Q term, box sets, least-squares predictor (works
+#: on the linear and the nonlinear dynamics). ``quad_mode="velocity"``
+#: (:data:`QUAD_VELOCITY_SETTINGS`) is the earlier DeePC-over-a-PD-velocity-loop variant.
 DEMO_SETTINGS: dict[str, dict[str, Any]] = {
     "SafeDeePC-Mecanum-v0": dict(
         T=200, T_ini=20, N=10, robust=True, max_steps=600, set_shape="box",
@@ -46,11 +51,25 @@ DEMO_SETTINGS: dict[str, dict[str, Any]] = {
     ),
     "SafeDeePC-Quadcopter-v0": dict(
         T=246, T_ini=10, N=10, robust=False, max_steps=3000, set_shape="box",
-        velocity_loop=True, n_x=12,
-        tracker=dict(Q=30.0, R=1e-3, lambda_g=1e-3, predictor="least_squares",
-                     relative_outputs=True, solver="active_set"),
+        quad_mode="thrust", n_x=12, dither=0.3, hold_gain=1.0,
+        tracker=dict(Q=1000.0, R=1.0, Q_other=[20.0] * 3 + [30.0] * 3 + [1.0] * 3,
+                     lookahead=0.5, predictor="least_squares", relative_outputs=True,
+                     solver="daqp"),
     ),
 }
+
+#: ``run_demo("SafeDeePC-Quadcopter-v0", quad_mode="velocity")``: DeePC commands velocities of
+#: the hand-tuned PD loop :class:`QuadVelocityLoop` (which computes the thrusts); the previous
+#: default (docs/online.md).
+QUAD_VELOCITY_SETTINGS: dict[str, Any] = dict(
+    T=246, T_ini=10, N=10, robust=False, max_steps=3000, set_shape="box",
+    quad_mode="velocity", velocity_loop=True, n_x=12,
+    tracker=dict(Q=30.0, R=1e-3, lambda_g=1e-3, predictor="least_squares",
+                 relative_outputs=True, solver="active_set"),
+)
+
+#: The quadcopter modes of :func:`run_demo` (``quad_mode``).
+QUAD_MODES: tuple[str, ...] = ("thrust", "velocity")
 
 
 def limit_blas_threads(n: int = 1) -> None:
@@ -99,7 +118,12 @@ class QuadVelocityLoop(gym.Wrapper):  # type: ignore[type-arg]
 
     def thrust(self, v_cmd: FloatArray) -> FloatArray:
         """Rotor thrusts (N) for the velocity command at the last measured state."""
-        y, kv, w, z = self._y, self._kv, self._w, 0.8
+        return self.thrust_at(self._y, v_cmd)
+
+    def thrust_at(self, y: FloatArray, v_cmd: FloatArray) -> FloatArray:
+        """Rotor thrusts (N) of the PD loop for the velocity command at the 12-state ``y``."""
+        y = np.asarray(y, dtype=np.float64)
+        kv, w, z = self._kv, self._w, 0.8
         vel, att, rate = y[3:6], y[6:9], y[9:12]
         acc = kv * (np.asarray(v_cmd, dtype=np.float64) - vel)
         roll_c, pitch_c = -acc[1] / self._g, acc[0] / self._g
@@ -150,6 +174,8 @@ class DemoResult:
     #: inputs as applied to the plant (the rotor thrusts for the quadcopter), checked against U
     plant_inputs: FloatArray = field(default_factory=lambda: np.zeros((0, 2)))
     references: FloatArray | None = None
+    #: bounding box ``(lower, upper)`` of the plant's input set U (for the figures)
+    plant_input_bounds: tuple[FloatArray, FloatArray] | None = None
 
     @property
     def safe(self) -> bool:
@@ -188,6 +214,9 @@ class DemoResult:
                 f"  max |v_x|+|v_y| {s['max_abs_vx_plus_abs_vy']} (bound 1), inputs in U: "
                 f"{self.input_bound_ok}"
                 if self.plant_inputs.shape[1] == 2
+                else f"  DeePC inputs = rotor thrusts in [{s['plant_input_min']}, "
+                f"{s['plant_input_max']}] N, all in U: {self.input_bound_ok}"
+                if self.inputs.shape[1] == self.plant_inputs.shape[1]
                 else f"  DeePC velocity commands max |v_x|+|v_y| {s['max_abs_vx_plus_abs_vy']}; "
                 f"rotor thrusts in [{s['plant_input_min']}, {s['plant_input_max']}] N, "
                 f"all in U: {self.input_bound_ok}"
@@ -210,6 +239,7 @@ def run_demo(
     env_kwargs: dict[str, Any] | None = None,
     tracker_kwargs: dict[str, Any] | None = None,
     max_steps: int | None = None,
+    quad_mode: str | None = None,
 ) -> DemoResult:
     """Run Algorithm 4 on ``env_id`` and return what was measured.
 
@@ -231,11 +261,22 @@ def run_demo(
         Override :class:`~safe_deepc_gym.control.DeePCTracker` options of :data:`DEMO_SETTINGS`.
     max_steps : int, optional
         Episode cap (default from :data:`DEMO_SETTINGS`).
+    quad_mode : {"thrust", "velocity"}, optional
+        Quadcopter only: "thrust" (default, :data:`DEMO_SETTINGS`) runs DeePC directly on the
+        rotor thrusts; "velocity" (:data:`QUAD_VELOCITY_SETTINGS`) runs it on the velocity
+        commands of :class:`QuadVelocityLoop`.
     """
     if env_id not in DEMO_SETTINGS:
         raise ValueError(f"no demo settings for {env_id!r}; choose one of {sorted(DEMO_SETTINGS)}")
-    limit_blas_threads(1)
     cfg = DEMO_SETTINGS[env_id]
+    if quad_mode is not None:
+        if "quad_mode" not in cfg:
+            raise ValueError(f"quad_mode is for the quadcopter only, not {env_id!r}")
+        if quad_mode not in QUAD_MODES:
+            raise ValueError(f"quad_mode must be one of {list(QUAD_MODES)}, got {quad_mode!r}")
+        if quad_mode == "velocity":
+            cfg = QUAD_VELOCITY_SETTINGS
+    limit_blas_threads(1)
     steps_cap = int(cfg["max_steps"] if max_steps is None else max_steps)
     render_mode = "rgb_array" if gif else None
     env: Any = gym.make(env_id, render_mode=render_mode, max_episode_steps=steps_cap,
@@ -248,9 +289,22 @@ def run_demo(
         input_set = env.input_set
 
     t0 = time.perf_counter()
+    thrust_mode = cfg.get("quad_mode") == "thrust"
     if cfg.get("velocity_loop"):
         # the PD loop stabilises the drone; the excitation is the velocity command
         data = collect_data(env, cfg["T"], seed=seed, input_set=input_set)
+    elif thrust_mode:
+        # excitation around hover (the centre of U) on the thrusts, a position hold keeps the
+        # drone near its start during the T samples; only the recorded data reach DeePC
+        anchor = np.asarray(scene.start, dtype=np.float64)
+        data = collect_data(
+            env,
+            cfg["T"],
+            seed=seed,
+            pre_controller=quad_hold_position(env, anchor, gain=cfg.get("hold_gain", 1.0)),
+            dither=cfg.get("dither", 1.0),
+            reset_options={"start": anchor},
+        )
     else:
         anchor = roomiest_point(scene)
         data = collect_data(
@@ -275,6 +329,11 @@ def run_demo(
     for key, n in (("Q", n_pos), ("R", n_u)):
         if tkw.get(key) is not None and np.ndim(tkw[key]) == 0:
             tkw[key] = float(tkw[key]) * np.eye(n)
+    if thrust_mode:
+        # Remark 5.2's input reference and the fallback input: the hover thrust m g / 4
+        hover = np.full(n_u, float(base.hover_thrust_n))
+        tkw.setdefault("u_ref", hover)
+        tkw.setdefault("stop_input", hover)
     if "n_x" in cfg:
         tkw.setdefault("n_x", cfg["n_x"])
         # 12 outputs of very different sizes: the exact-rank checks are numerically unreliable
@@ -343,6 +402,7 @@ def run_demo(
         outputs=outputs,
         inputs=inputs,
         references=np.asarray(tracker.qp_references[:-1], dtype=np.float64),
+        plant_input_bounds=_box_bounds(base.input_set),
     )
     if out_dir is not None:
         result.figures = write_figures(result, Path(out_dir), base.output_indices, frames)
@@ -402,6 +462,46 @@ def hold_position(anchor: FloatArray, output_indices: Any, gain: float = 1.0) ->
 
     def controller(y: FloatArray) -> FloatArray:
         return gain * (a - np.asarray(y, dtype=np.float64)[idx])
+
+    return controller
+
+
+def quad_hold_position(env: Any, anchor: FloatArray, gain: float = 1.0,
+                       v_max: float = 0.5) -> Any:
+    """Rotor-thrust pre-controller that keeps the quadcopter near ``anchor`` (data only).
+
+    The quadcopter analogue of :func:`hold_position` for closed-loop data collection on the
+    thrusts: a proportional velocity command ``clip(gain (anchor - p), +-v_max)`` flown by the PD
+    loop of :class:`QuadVelocityLoop` (gains from the airframe constants only). The recorded
+    inputs are these thrusts plus the excitation; DeePC itself never sees this controller.
+
+    Parameters
+    ----------
+    env : gymnasium.Env
+        A ``SafeDeePC-Quadcopter-v0`` env (its airframe constants set the PD gains).
+    anchor : array_like (3,)
+        Position to hold (m).
+    gain : float
+        Position gain (1/s), > 0.
+    v_max : float
+        Bound of the velocity command (m/s), > 0.
+
+    Returns
+    -------
+    callable
+        ``y (12,) -> thrusts (4,)``.
+    """
+    if not (np.isfinite(gain) and gain > 0 and np.isfinite(v_max) and v_max > 0):
+        raise ValueError(f"gain and v_max must be finite and > 0, got {gain}, {v_max}")
+    loop = QuadVelocityLoop(env, v_max=v_max)
+    a = np.asarray(anchor, dtype=np.float64).ravel()
+    if a.shape != (3,):
+        raise ValueError(f"anchor must be a 3-D position, got shape {a.shape}")
+
+    def controller(y: FloatArray) -> FloatArray:
+        yy = np.asarray(y, dtype=np.float64)
+        v = np.clip(gain * (a - yy[:3]), -v_max, v_max)
+        return loop.thrust_at(yy, v)
 
     return controller
 
@@ -470,6 +570,26 @@ def write_figures(
         plt.close(fig)
         written.append(str(p))
 
+    if result.inputs.shape[0] and result.inputs.shape[1] == 4:
+        # DeePC on the rotor thrusts (quadcopter, quad_mode="thrust"): thrusts and U
+        fig, ax = plt.subplots(figsize=(7, 3.5))
+        t = np.arange(result.inputs.shape[0])
+        for i in range(4):
+            ax.step(t, result.inputs[:, i], where="post", lw=0.8, label=f"$T_{i + 1}$")
+        if result.plant_input_bounds is not None:
+            lo_u, hi_u = result.plant_input_bounds
+            ax.axhline(float(np.min(lo_u)), color="tab:green", lw=1, label="bounds of U")
+            ax.axhline(float(np.max(hi_u)), color="tab:green", lw=1)
+        ax.set_xlabel("step")
+        ax.set_ylabel("rotor thrust (N)")
+        ax.set_title("DeePC inputs: rotor thrusts and U (cf. Fig. 15)")
+        ax.legend(fontsize=7, ncol=5)
+        fig.tight_layout()
+        p = out / "inputs.png"
+        fig.savefig(p, dpi=120)
+        plt.close(fig)
+        written.append(str(p))
+
     if frames:
         from PIL import Image
 
@@ -479,6 +599,15 @@ def write_figures(
             imgs[0].save(p, save_all=True, append_images=imgs[1:], duration=50, loop=0)
             written.append(str(p))
     return written
+
+
+def _box_bounds(poly: Any) -> tuple[FloatArray, FloatArray] | None:
+    """Bounding box of a polytope (``None`` if it has no vertices to compute)."""
+    try:
+        V = np.asarray(poly.vertices(), dtype=np.float64)
+    except Exception:  # noqa: BLE001 - figures only: no bounds drawn
+        return None
+    return V.min(axis=0), V.max(axis=0)
 
 
 def _proj(poly: Any, dims: tuple[int, int]) -> FloatArray:

@@ -1,0 +1,109 @@
+"""DeePC directly on the quadcopter's rotor thrusts (``safe-deepc demo --env quadcopter``)."""
+
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import safe_deepc_gym  # noqa: F401
+from safe_deepc_gym.cli import main
+from safe_deepc_gym.data import collect_data
+from safe_deepc_gym.experiments.demo import (
+    DEMO_SETTINGS,
+    QUAD_VELOCITY_SETTINGS,
+    quad_hold_position,
+    run_demo,
+)
+
+QUAD = "SafeDeePC-Quadcopter-v0"
+T_MAX = 2.4525
+
+
+def _run(**kw):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        return run_demo(QUAD, out_dir=None, **kw)
+
+
+def _assert_safe_thrust_flight(r):
+    assert r.reached, r.summary()
+    assert r.min_clearance >= r.d_min, r.summary()
+    assert r.input_bound_ok and r.fallbacks == 0, r.summary()
+    # the DeePC inputs are the rotor thrusts themselves, inside U = [0, T_max]^4
+    assert r.inputs.shape[1] == 4
+    np.testing.assert_array_equal(r.inputs, r.plant_inputs)
+    assert r.plant_inputs.min() >= 0.0 and r.plant_inputs.max() <= T_MAX
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_thrust_mode_linear_reaches_target_safely(seed):
+    r = _run(seed=seed)
+    _assert_safe_thrust_flight(r)
+    assert r.steps < 1500, r.summary()
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_thrust_mode_nonlinear_reaches_target_safely(seed):
+    r = _run(seed=seed, env_kwargs={"dynamics": "nonlinear"})
+    _assert_safe_thrust_flight(r)
+
+
+def test_thrust_mode_plain_deepc_opt_on_linear():
+    """The exact DeePC OPT (11) predictor (no least squares) flies the same on linear data."""
+    r = _run(seed=0, tracker_kwargs={"predictor": "deepc"})
+    _assert_safe_thrust_flight(r)
+
+
+def test_thrust_mode_without_damping_fails():
+    """Position tracking alone over 0.1 s of a chain of integrators diverges (why Q_other)."""
+    r = _run(seed=0, tracker_kwargs={"Q_other": None, "lookahead": None}, max_steps=400)
+    assert not r.reached
+    assert r.fallbacks > 0 or r.min_clearance < r.d_min
+
+
+def test_velocity_mode_still_available():
+    r = _run(seed=0, quad_mode="velocity", max_steps=150)
+    assert r.inputs.shape[1] == 3 and r.plant_inputs.shape[1] == 4
+    assert not r.reached and r.safe and r.fallbacks == 0
+    assert QUAD_VELOCITY_SETTINGS["velocity_loop"] and DEMO_SETTINGS[QUAD]["quad_mode"] == "thrust"
+
+
+def test_quad_mode_errors():
+    with pytest.raises(ValueError, match="quad_mode must be one of"):
+        run_demo(QUAD, out_dir=None, quad_mode="attitude")
+    with pytest.raises(ValueError, match="quadcopter only"):
+        run_demo("SafeDeePC-Mecanum-v0", out_dir=None, quad_mode="thrust")
+    env = gym.make(QUAD)
+    with pytest.raises(ValueError, match="3-D position"):
+        quad_hold_position(env, [1.0, 2.0])
+    with pytest.raises(ValueError, match="must be finite and > 0"):
+        quad_hold_position(env, [1.0, 0.5, 0.5], gain=0.0)
+
+
+def test_thrust_data_collection_stays_near_the_start():
+    """Excitation around hover with the position hold: T = 246 samples, drone within 10 cm."""
+    cfg = DEMO_SETTINGS[QUAD]
+    env = gym.make(QUAD)
+    start = env.unwrapped.scene.start
+    data = collect_data(env, cfg["T"], seed=0, dither=cfg["dither"],
+                        pre_controller=quad_hold_position(env, start),
+                        reset_options={"start": start})
+    assert data.u.shape == (cfg["T"], 4) and data.n_experiments == 1
+    assert np.max(np.abs(data.y[:, :3] - start)) < 0.1
+    assert data.u.min() >= 0.0 and data.u.max() <= T_MAX
+    # persistently exciting: the thrusts vary on every rotor
+    assert np.all(data.u.std(axis=0) > 0.05)
+
+
+def test_cli_quad_mode(tmp_path, capsys):
+    assert main(["demo", "--env", "mecanum", "--quad-mode", "thrust", "--out",
+                 str(tmp_path)]) == 2
+    assert "quadcopter only" in capsys.readouterr().err
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        assert main(["demo", "--env", "quadcopter", "--quad-mode", "thrust", "--out",
+                     str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "reached the target" in out and "DeePC inputs = rotor thrusts" in out
+    assert {p.name for p in tmp_path.iterdir()} >= {"trajectory.png", "inputs.png"}
