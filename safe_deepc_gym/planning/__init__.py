@@ -17,12 +17,15 @@ from .safe_set import (
 )
 from .samplers import SampledPath, astar_path, default_resolution, rrt_star_path
 from .sequence import algorithm2, algorithm3
+from .shapes import SET_SHAPES, SetShape, is_set_shape
 
 __all__ = [
     "PlanningError",
+    "SET_SHAPES",
     "SafeSetPlan",
     "SampledPath",
     "SceneGeometry",
+    "SetShape",
     "VerifyReport",
     "algorithm2",
     "algorithm3",
@@ -31,6 +34,7 @@ __all__ = [
     "alpha_exact_batch",
     "astar_path",
     "default_resolution",
+    "is_set_shape",
     "lemma41_certificate",
     "pi_nonempty",
     "plan_safe_sets",

@@ -7,7 +7,7 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, Literal, overload
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -17,8 +17,8 @@ from ..scenes import Scene, resolve_scene
 from ._errors import PlanningError
 from .safe_set import SceneGeometry
 from .samplers import SampledPath, astar_path, rrt_star_path
-from .sequence import BoxSet, algorithm2, algorithm3, as_polytope
-from .shapes import make_builder
+from .sequence import SetLike, algorithm2, algorithm3, as_polytope
+from .shapes import SetShape, make_builder
 
 FloatArray = NDArray[np.float64]
 
@@ -275,13 +275,19 @@ def _set_distance(S: Polytope, ob: Polytope) -> float:
 class LazySets(Sequence[Polytope]):
     """A list of sets that become :class:`Polytope` objects only when accessed."""
 
-    def __init__(self, items: Sequence[Polytope | BoxSet]) -> None:
+    def __init__(self, items: Sequence[SetLike]) -> None:
         self._items = list(items)
 
     def __len__(self) -> int:
         return len(self._items)
 
-    def __getitem__(self, i):  # type: ignore[no-untyped-def]
+    @overload
+    def __getitem__(self, i: int) -> Polytope: ...
+
+    @overload
+    def __getitem__(self, i: slice) -> list[Polytope]: ...
+
+    def __getitem__(self, i: int | slice) -> Polytope | list[Polytope]:
         if isinstance(i, slice):
             return [as_polytope(s) for s in self._items[i]]
         return as_polytope(self._items[i])
@@ -304,7 +310,7 @@ def plan_safe_sets(
     *,
     sampler: Literal["astar", "rrtstar"] = "astar",
     method: Literal["exact", "bisection"] = "exact",
-    set_shape: Literal["homothety", "box", "iris"] = "homothety",
+    set_shape: SetShape = "homothety",
     resolution: float | None = None,
     connectivity: int | None = None,
     spacing: float | None = None,

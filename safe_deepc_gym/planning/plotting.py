@@ -52,7 +52,7 @@ def plot_search(ax: Any, plan: SafeSetPlan) -> Any:
     if E.size:
         d = E[:, 1] - E[:, 0]
         ang = (np.arctan2(d[:, 1], d[:, 0]) + np.pi) / (2 * np.pi)
-        ax.add_collection(LineCollection(E, colors=_cmap()(ang), lw=0.5))
+        ax.add_collection(LineCollection(list(E), colors=_cmap()(ang), lw=0.5))
     ax.plot(*plan.waypoints.T, "-", color="k", lw=1.5)
     ax.set_title(f"{plan.info.get('sampler', '')} search")
     return ax

@@ -15,7 +15,7 @@ both sets - the most robust switching point for the tracker).
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
@@ -160,7 +160,11 @@ class HSet:
         return self._poly
 
 
-def as_polytope(S: Polytope | BoxSet | HSet) -> Polytope:
+#: A set of Algorithms 2-3: a validated :class:`Polytope` or one of the light sets above.
+SetLike = Polytope | BoxSet | HSet
+
+
+def as_polytope(S: SetLike) -> Polytope:
     """Materialise a :class:`BoxSet` / :class:`HSet` (polytopes pass through)."""
     return S.polytope() if isinstance(S, BoxSet | HSet) else S
 
@@ -207,7 +211,7 @@ def _chebyshev(A: FloatArray, b: FloatArray) -> tuple[FloatArray, float]:
     return np.asarray(res.x[:n], dtype=float), float(res.x[-1])
 
 
-def _enter_t(S: Polytope | BoxSet, p: FloatArray, q: FloatArray) -> float:
+def _enter_t(S: SetLike, p: FloatArray, q: FloatArray) -> float:
     """Smallest ``t`` in [0, 1] with ``p + t (q - p)`` in ``S`` (``q`` must be in ``S``)."""
     d = q - p
     num = S.b - S.A @ p
@@ -221,12 +225,12 @@ def _enter_t(S: Polytope | BoxSet, p: FloatArray, q: FloatArray) -> float:
 def algorithm2(
     samples: FloatArray,
     target: Polytope,
-    build: Callable[[FloatArray], tuple[Polytope | BoxSet, float]],
+    build: Callable[[FloatArray], tuple[SetLike, float]],
     clearance: Callable[[FloatArray], FloatArray],
     d_safe: float,
     depth: float = 0.1,
     max_sets: int | None = None,
-) -> tuple[list[Polytope | BoxSet], FloatArray, FloatArray, int]:
+) -> tuple[list[SetLike], FloatArray, FloatArray, int]:
     """Build the safe-set sequence from samples (Algorithm 2).
 
     Parameters
@@ -247,7 +251,7 @@ def algorithm2(
 
     Returns
     -------
-    sets : list of Polytope (the last is the target)
+    sets : list of Polytope, BoxSet or HSet (the last is the target)
     centers : (N_set, n) the ``y_i^s`` of all sets but the target
     alphas : (N_set,) their alphas (NaN for non-homothetic shapes)
     n_interpolated : int
@@ -261,7 +265,7 @@ def algorithm2(
     buf = np.empty((N + cap + 1, samples.shape[1]))
     buf[:N] = samples[:N]
     L = N
-    sets: list[Polytope | BoxSet] = [target]
+    sets: list[SetLike] = [target]
     centers: list[FloatArray] = []
     alphas: list[float] = []
     anchor = samples[-1]
@@ -312,25 +316,25 @@ def algorithm2(
     return sets, np.array(centers), np.array(alphas), n_interp
 
 
-def _boxes(sets: list[Polytope | BoxSet]) -> tuple[FloatArray, FloatArray] | None:
+def _boxes(sets: Sequence[SetLike]) -> tuple[FloatArray, FloatArray] | None:
     if all(S.is_box for S in sets):
         return np.array([S.bounds[0] for S in sets]), np.array([S.bounds[1] for S in sets])
     return None
 
 
-def _as_hset(S: Polytope | BoxSet | HSet) -> HSet:
+def _as_hset(S: SetLike) -> HSet:
     """``S`` as an :class:`HSet` (vertices and edges enumerated once)."""
     return S if isinstance(S, HSet) else HSet(np.asarray(S.A), np.asarray(S.b))
 
 
 def algorithm3(
-    sets: list[Polytope | BoxSet | HSet], bboxes: tuple[FloatArray, FloatArray] | None = None
+    sets: Sequence[SetLike], bboxes: tuple[FloatArray, FloatArray] | None = None
 ) -> tuple[list[int], FloatArray]:
     """Simplify the sequence (Algorithm 3) and pick the reference points.
 
     Parameters
     ----------
-    sets : list of Polytope
+    sets : sequence of Polytope, BoxSet or HSet
         Output of Algorithm 2 (neighbours intersect; the last is the target).
     bboxes : (lo, hi), optional
         Bounding boxes of the sets (used to skip LPs for non-box sets).

@@ -15,7 +15,7 @@ Every builder maps a center ``y_s`` (clearance ``> d_min``) to a convex polytope
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Literal, TypeGuard, get_args
 
 import numpy as np
 from numpy.typing import NDArray
@@ -27,6 +27,16 @@ from .safe_set import SceneGeometry, alpha_bisection, alpha_exact_batch
 from .sequence import BoxSet, HSet
 
 FloatArray = NDArray[np.float64]
+
+#: The ``set_shape`` options of :func:`~safe_deepc_gym.planning.plan_safe_sets`.
+SetShape = Literal["homothety", "box", "iris"]
+#: The values of :data:`SetShape`, in order.
+SET_SHAPES: tuple[SetShape, ...] = get_args(SetShape)
+
+
+def is_set_shape(value: object) -> TypeGuard[SetShape]:
+    """True if ``value`` is one of :data:`SET_SHAPES` (narrows ``str`` to :data:`SetShape`)."""
+    return value in SET_SHAPES
 
 
 class HomothetyBuilder:
@@ -290,12 +300,12 @@ class IrisBuilder:
 def make_builder(
     geom: SceneGeometry,
     set_shape: str,
-    method: str,
+    method: Literal["exact", "bisection"],
     eps: float,
 ) -> HomothetyBuilder | BoxBuilder | IrisBuilder:
     """Factory for the ``set_shape`` option of :func:`plan_safe_sets`."""
     if set_shape == "homothety":
-        return HomothetyBuilder(geom, method=method, eps=eps)  # type: ignore[arg-type]
+        return HomothetyBuilder(geom, method=method, eps=eps)
     if set_shape == "box":
         return BoxBuilder(geom)
     if set_shape == "iris":
