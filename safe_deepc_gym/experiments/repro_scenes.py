@@ -31,6 +31,7 @@ from numpy.typing import NDArray
 
 import safe_deepc_gym.envs  # noqa: F401  (registers the environments)
 
+from ..envs import unwrap_safe_env
 from ..planning import plan_safe_sets
 from . import demo
 from .repro_plot import draw_scene, draw_sets, mpl, proj, scene_views
@@ -202,8 +203,9 @@ def run_scene_alg4(scene_name: str, *, seed: int = 0, max_steps: int | None = No
     env_id = SCENE_ENVS[scene_name]
     cfg = demo.DEMO_SETTINGS[env_id]
     probe = gym.make(env_id, scene=scene_name)
-    oi = list(probe.unwrapped.output_indices)
-    dt = float(probe.unwrapped.dt)
+    probe_base = unwrap_safe_env(probe)
+    oi = list(probe_base.output_indices)
+    dt = float(probe_base.dt)
     probe.close()
     t0 = time.perf_counter()
     res = demo.run_demo(env_id, seed=seed, out_dir=None, env_kwargs={"scene": scene_name},

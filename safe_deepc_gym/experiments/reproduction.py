@@ -54,7 +54,8 @@ from ..control.baselines import (
     timed_reference,
 )
 from ..data import collect_data
-from ..planning import plan_safe_sets
+from ..envs import unwrap_safe_env
+from ..planning import SetShape, plan_safe_sets
 from .demo import DEMO_SETTINGS, limit_blas_threads
 from .repro_plot import draw_scene, mpl, proj
 from .repro_scenes import (
@@ -260,7 +261,7 @@ def run_table1(
     alg4_weights: tuple[float, float] | None = TABLE1_WEIGHTS,
     mip_options: dict[str, Any] | None = None,
     methods: tuple[str, ...] = METHODS,
-    set_shape: str = "homothety",
+    set_shape: SetShape = "homothety",
 ) -> Table1Result:
     """Run the Sec. 6.2 comparison on ``two_obstacles``.
 
@@ -294,9 +295,9 @@ def run_table1(
         raise ValueError(f"unknown methods {sorted(unknown)}; choose from {list(METHODS)}")
     env = gym.make("SafeDeePC-Workspace2D-v0", scene="two_obstacles",
                    max_episode_steps=max_steps + 1)
-    base = env.unwrapped
+    base = unwrap_safe_env(env)
     scene = base.scene
-    oi = base.output_indices
+    oi = [int(i) for i in base.output_indices]
     U = base.input_set
     dt = float(base.dt)
     y_end = np.asarray(scene.target.center, dtype=np.float64)
@@ -642,15 +643,17 @@ def table1_variants(*, seed: int = 0) -> list[dict[str, Any]]:
     demo_w = DEMO_SETTINGS[WS2D].get("tracker", {})
     w_demo = (float(demo_w.get("Q", 30.0)), float(demo_w.get("R", 0.5)))
     out: list[dict[str, Any]] = []
-    for label, kw in (
+    # (label, alg4_weights, methods, set_shape)
+    variants: tuple[tuple[str, tuple[float, float] | None, tuple[str, ...], SetShape], ...] = (
         (f"demo weights Q = {w_demo[0]:g} I, R = {w_demo[1]:g} I, homothetic sets",
-         dict(alg4_weights=w_demo, methods=("Algorithm 4", "Subspace identification DeePC"))),
+         w_demo, ("Algorithm 4", "Subspace identification DeePC"), "homothety"),
         ("pure objective beta_N of (11) (no Remark 5.2 terms), homothetic sets",
-         dict(alg4_weights=None, methods=("Algorithm 4",))),
+         None, ("Algorithm 4",), "homothety"),
         (f"Table 1 weights Q = {TABLE1_WEIGHTS[0]:g} I, R = {TABLE1_WEIGHTS[1]:g} I, box sets",
-         dict(set_shape="box", methods=("Algorithm 4",))),
-    ):
-        res = run_table1(seed=seed, **kw)  # type: ignore[arg-type]
+         TABLE1_WEIGHTS, ("Algorithm 4",), "box"),
+    )
+    for label, weights, methods, shape in variants:
+        res = run_table1(seed=seed, alg4_weights=weights, methods=methods, set_shape=shape)
         for row in res.rows():
             wts = res.settings["alg4_weights"]
             out.append({"label": label, "set_shape": res.settings["set_shape"],

@@ -16,7 +16,7 @@ import statistics
 import time
 from collections.abc import Iterable, Sequence
 from dataclasses import asdict, dataclass
-from typing import Any
+from typing import Any, TypedDict
 
 import gymnasium as gym
 import numpy as np
@@ -24,13 +24,14 @@ from numpy.typing import NDArray
 
 from ..control import DeePCTracker
 from ..data import collect_data
-from ..planning import SafeSetPlan, plan_safe_sets
+from ..envs import unwrap_safe_env
+from ..planning import SET_SHAPES, SafeSetPlan, SetShape, is_set_shape, plan_safe_sets
 from .demo import DEMO_SETTINGS, hold_position, limit_blas_threads, roomiest_point
 
 FloatArray = NDArray[np.float64]
 
 #: Shapes compared (``plan_safe_sets(set_shape=...)``).
-SHAPES: tuple[str, ...] = ("homothety", "box", "iris")
+SHAPES: tuple[SetShape, ...] = SET_SHAPES
 
 #: Scene -> (env id, extra ``gym.make`` arguments). Workspace2D is noise-free by default;
 #: the mecanum env keeps its default 5 mm measurement noise.
@@ -70,6 +71,20 @@ class ShapeRun:
     def safe(self) -> bool:
         """True clearance at least ``d_min`` at every step."""
         return bool(self.min_clearance >= self.d_min - 1e-9)
+
+
+class _PlanFields(TypedDict):
+    """The :class:`ShapeRun` fields known once the plan is built (before the closed loop)."""
+
+    scene: str
+    shape: str
+    seed: int
+    sets: int
+    sets_before: int
+    covered: float
+    plan_s: float
+    d_min: float
+    dt: float
 
 
 def covered_measure(plan: SafeSetPlan, n: int = 20000, seed: int = 0) -> float:
@@ -130,7 +145,7 @@ def run_scene(
     """
     if scene not in CASES:
         raise ValueError(f"unknown scene {scene!r}; choose one of {sorted(CASES)}")
-    bad = [s for s in shapes if s not in SHAPES]
+    bad = [s for s in shapes if not is_set_shape(s)]
     if bad:
         raise ValueError(f"unknown shapes {bad}; choose from {list(SHAPES)}")
     env_id, env_kwargs = CASES[scene]
@@ -138,8 +153,8 @@ def run_scene(
     cap = int(cfg["max_steps"] if max_steps is None else max_steps)
     T = int(cfg["T"] if data_length is None else data_length)
     limit_blas_threads(1)
-    env: Any = gym.make(env_id, max_episode_steps=cap, **env_kwargs)
-    base = env.unwrapped
+    env = gym.make(env_id, max_episode_steps=cap, **env_kwargs)
+    base = unwrap_safe_env(env)
     sc = base.scene
     anchor = roomiest_point(sc)
     data = collect_data(
@@ -152,7 +167,7 @@ def run_scene(
     )
     tkw = _tracker_kwargs(cfg, len(list(base.output_indices)), data.n_u)
     runs = []
-    for shape in shapes:
+    for shape in filter(is_set_shape, shapes):  # all of them (checked above), typed SetShape
         t0 = time.perf_counter()
         try:
             plan = plan_safe_sets(sc, set_shape=shape, seed=seed)
@@ -160,7 +175,7 @@ def run_scene(
             runs.append(_failed(scene, shape, seed, sc.d_min, f"planning: {e}"))
             continue
         t_plan = time.perf_counter() - t0
-        common = dict(
+        common = _PlanFields(
             scene=scene,
             shape=shape,
             seed=seed,
@@ -179,7 +194,7 @@ def run_scene(
                 N=cfg["N"],
                 robust=cfg["robust"],
                 input_set=base.input_set,
-                output_indices=base.output_indices,
+                output_indices=[int(i) for i in base.output_indices],
                 **tkw,
             )
             reached, steps, clear, solve_ms, fallbacks = _closed_loop(env, tracker, seed)
