@@ -453,8 +453,8 @@ class Polytope:
         G[self.n_constraints :, n:] = other.A
         h = np.concatenate([self._b, other.b])
         z = solve_small_qp(P, np.zeros(2 * n), G, h)
-        gap = float(np.linalg.norm(z[:n] - z[n:]))
-        return 0.0 if gap < 1e-9 else gap
+        dist = float(np.linalg.norm(z[:n] - z[n:]))
+        return 0.0 if dist < 1e-9 else dist
 
     # ------------------------------------------------------------------ enumeration
     def vertices(self) -> FloatArray:
