@@ -221,7 +221,8 @@ class IOData:
 
     def append_experiment(self, u: ArrayLike, y: ArrayLike) -> IOData:
         """Return a new data set with ``(u, y)`` added as a separate experiment."""
-        return IOData.concatenate([self, IOData(u, y, self.dt)], metadata=self.metadata)
+        new = IOData(_as_2d("u", u), _as_2d("y", y), self.dt)
+        return IOData.concatenate([self, new], metadata=self.metadata)
 
     def __repr__(self) -> str:
         return (
