@@ -27,7 +27,7 @@ eigenvalues are recovered to round-off.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -97,8 +97,8 @@ class StateSpaceModel:
         return int(self.C.shape[0])
 
     def eigenvalues(self) -> NDArray[np.complex128]:
-        """Eigenvalues of ``A`` (invariant under similarity)."""
-        return np.linalg.eigvals(self.A)
+        """Eigenvalues of ``A`` (invariant under similarity), as complex numbers."""
+        return np.asarray(np.linalg.eigvals(self.A), dtype=np.complex128)
 
     def markov_parameters(self, k: int) -> FloatArray:
         """The first ``k`` Markov parameters ``D, CB, CAB, ...`` stacked, shape (k, l, m)."""
@@ -309,7 +309,8 @@ def n4sid(
     Wp = np.vstack([Up, Yp])
     # 2. LQ factorisation of [Uf; Wp; Yf]
     M = np.vstack([Uf, Wp, Yf]) / np.sqrt(n_cols)
-    R = np.linalg.qr(M.T, mode="r")
+    # numpy's stub types every mode as QRResult; mode="r" returns the array R alone
+    R = cast(FloatArray, np.linalg.qr(M.T, mode="r"))
     L = R.T
     a, b = i * m, i * m + Wp.shape[0]
     L42 = L[b:, a:b]

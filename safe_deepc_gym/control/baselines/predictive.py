@@ -325,7 +325,7 @@ class ContractionQP:
         self.qp = PersistentDenseQP(H, C, self._l, self._u, eps_abs=eps_abs)
         self._rhs = np.full(n_y_rows, INF)
         self._g0 = np.zeros(nw)
-        self._Fb = np.zeros((n_y_rows, N * ny))
+        self._Fb: FloatArray = np.zeros((n_y_rows, N * ny))
         self._yr = np.zeros(ny)
         self._F = np.zeros((0, ny))
         self._h = np.zeros(0)
@@ -347,7 +347,7 @@ class ContractionQP:
         nf = F.shape[0]
         Fp = np.zeros((nF, p.n_y))
         Fp[:nf] = F
-        Fb = np.kron(np.eye(N), Fp)
+        Fb = np.asarray(np.kron(np.eye(N), Fp), dtype=np.float64)
         C = self._C
         r = self._n_u_rows
         C[r : r + self._n_y_rows] = 0.0
