@@ -177,9 +177,11 @@ class DeePCTracker:
     stop_input : array_like, optional
         Last-resort fallback input (default zeros); must lie in ``U``.
     solver : str
-        "proxsuite" (persistent, default), "active_set" (:class:`~safe_deepc_gym.control.qp.
-        ActiveSetDenseQP`: warm-started, KKT-certified, ProxQP fallback; 1.5-3x faster per step
-        and more accurate here, see docs/online.md) or a qpsolvers backend name (slow path).
+        "proxsuite" (persistent ProxQP, default), "daqp" (:class:`~safe_deepc_gym.control.qp.
+        DaqpDenseQP`: persistent DAQP dual active-set model, warm-started, KKT-checked, ProxQP
+        fallback; 2.5-4x faster per step, the demo's choice, see docs/online.md),
+        "active_set" (:class:`~safe_deepc_gym.control.qp.ActiveSetDenseQP`: the same kind of
+        method in numpy) or a qpsolvers backend name (slow path).
     rho : float
         Weight of ``beta_N``.
     Q, R : array_like, optional
