@@ -736,7 +736,7 @@ class DeePCTracker:
         F, h = self._switch_sets[j]
         return bool(np.all(F @ p <= h + self.set_tol))
 
-    def _inside_all(self, p: FloatArray) -> FloatArray:
+    def _inside_all(self, p: FloatArray) -> NDArray[np.bool_]:
         """Boolean array: which sets contain ``p`` (one matrix-vector product)."""
         viol = self._F_all @ p - self._h_all
         return np.maximum.reduceat(viol, self._set_offsets) <= self.set_tol

@@ -19,7 +19,7 @@ from numpy.typing import NDArray
 
 from ..control import DeePCTracker
 from ..data import collect_data
-from ..planning import SafeSetPlan, plan_safe_sets
+from ..planning import SET_SHAPES, SafeSetPlan, is_set_shape, plan_safe_sets
 
 FloatArray = NDArray[np.float64]
 
@@ -317,8 +317,10 @@ def run_demo(
         )
     t_data = time.perf_counter() - t0
     t0 = time.perf_counter()
-    plan = plan_safe_sets(scene, seed=seed, set_shape=set_shape or cfg.get("set_shape",
-                                                                          "homothety"))
+    shape = set_shape or cfg.get("set_shape", "homothety")
+    if not is_set_shape(shape):
+        raise ValueError(f"set_shape must be one of {SET_SHAPES}, got {shape!r}")
+    plan = plan_safe_sets(scene, seed=seed, set_shape=shape)
     t_plan = time.perf_counter() - t0
     report = plan.verify()
     if not report.ok:
@@ -368,7 +370,8 @@ def run_demo(
         applied = np.asarray(info.get("applied_action", action), dtype=np.float64)
         tracker.observe(applied, info["output"])
         diag = tracker.last_diagnostics
-        solve_ms.append(1e3 * float(diag.solve_time + diag.setup_time))
+        if diag is not None:
+            solve_ms.append(1e3 * float(diag.solve_time + diag.setup_time))
         us.append(applied)
         applied_u.append(np.asarray(info.get("thrust", applied), dtype=np.float64))
         ys.append(np.asarray(info["output"], dtype=np.float64))
