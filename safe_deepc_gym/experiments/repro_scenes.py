@@ -3,11 +3,27 @@
 The tracked runs are *the demo's pipeline*, not a second tuning: :func:`run_scene_alg4` calls
 :func:`safe_deepc_gym.experiments.demo.run_demo` with the env's :data:`~.demo.DEMO_SETTINGS`
 (data collection, safe-set shape, DeePC horizons and :class:`~safe_deepc_gym.control.DeePCTracker`
-options). For the quadcopter the demo tracks **box** safe sets through a PD velocity loop
-(:class:`~.demo.QuadVelocityLoop`); the paper's set count (77 -> 25) is about its *homothetic*
-sets, so the homothetic plan of the same scene is computed alongside (:func:`homothety_count`)
-and reported next to the tracked plan. ``six_obstacles`` runs the demo's Workspace2D settings,
-which track the paper's homothetic sets.
+options). For the quadcopter the demo's default (``quad_mode="thrust"``, the paper's Sec. 6.1
+setting) flies DeePC directly on the four rotor thrusts, the env's own input set
+``U = [0, 2.4525]^4`` N, with the full measured 12-state as output: the T = 246 data samples are
+collected around hover with the model-free position hold :func:`~.demo.quad_hold_position`
+(data collection only), the tracker adds Remark 5.2's terms with the hover thrust as ``u_ref``,
+velocity/attitude/rate damping (``Q_other``) and a ``lookahead`` of the position term, and tracks
+**box** safe sets. ``quad_mode="velocity"`` (:data:`~.demo.QUAD_VELOCITY_SETTINGS`) runs the
+earlier variant, DeePC over the PD velocity loop :class:`~.demo.QuadVelocityLoop`. The paper's
+set count (77 -> 25) is about its *homothetic* sets, so the homothetic plan of the same scene is
+computed alongside (:func:`homothety_count`) and reported next to the tracked plan.
+``six_obstacles`` runs the demo's Workspace2D settings, which track the paper's homothetic sets.
+
+Quadcopter measurements (``SceneRun.extras``)
+---------------------------------------------
+Both modes: ``quad_mode``, the x-distance from the start to the target centre, the mean x-speed
+that distance implies over the run, the peak x-speed, the peak and mean speed ``|v|`` and the
+peak ``|attitude|`` of the measured states, the range of the applied rotor thrusts against the
+bounds of ``U`` (and whether every thrust is in ``U``), the hover thrust, and
+``paper_steps_speed_m_s``, the mean x-speed the paper's 100 steps of 0.01 s would need. Velocity
+mode only: the bound of the velocity command and the steps the x-distance needs at that bound
+(nothing bounds the speed directly in thrust mode: U, the sets and the weights set it).
 
 Timing
 ------
@@ -40,6 +56,7 @@ FloatArray = NDArray[np.float64]
 
 __all__ = [
     "PAPER_SCENES",
+    "QUAD_MODE_LABELS",
     "SCENE_ENVS",
     "HomothetyCount",
     "SceneRun",
@@ -62,6 +79,11 @@ PAPER_SCENES: dict[str, dict[str, float | None]] = {
 SCENE_ENVS: dict[str, str] = {
     "quadcopter_walls": "SafeDeePC-Quadcopter-v0",
     "six_obstacles": "SafeDeePC-Workspace2D-v0",
+}
+#: How the documents name the demo's quadcopter modes (``run_demo(quad_mode=...)``).
+QUAD_MODE_LABELS: dict[str, str] = {
+    "thrust": "DeePC on the rotor thrusts",
+    "velocity": "PD velocity loop",
 }
 
 
@@ -128,6 +150,18 @@ class SceneRun:
     extras: dict[str, Any] = field(default_factory=dict)
 
     @property
+    def quad_mode(self) -> str | None:
+        """The demo's quadcopter mode of the run (``"thrust"``, ``"velocity"``; else ``None``)."""
+        mode = self.settings.get("quad_mode")
+        return None if mode is None else str(mode)
+
+    @property
+    def pipeline(self) -> str | None:
+        """Label of the quadcopter pipeline (:data:`QUAD_MODE_LABELS`), ``None`` for other envs."""
+        mode = self.quad_mode
+        return None if mode is None else QUAD_MODE_LABELS.get(mode, mode)
+
+    @property
     def offline_total(self) -> float:
         """Planning + DeePC build (s); data collection is an experiment and not counted."""
         return float(sum(v for k, v in self.offline_s.items() if k != "data"))
@@ -174,13 +208,48 @@ def _jsonable(cfg: dict[str, Any]) -> dict[str, Any]:
             out[k] = _jsonable(v)
         elif isinstance(v, (int, float, str, bool)) or v is None:
             out[k] = v
+        elif isinstance(v, (list, tuple)) and all(
+                isinstance(x, (int, float, str, bool)) for x in v):
+            out[k] = list(v)
         else:
             out[k] = repr(v)
     return out
 
 
+def _quad_extras(res: Any, pos: FloatArray, plan: Any, dt: float, mode: str,
+                 hover_thrust: float) -> dict[str, Any]:
+    """What the quadcopter run flew: speeds, attitudes, thrusts vs ``U`` (see the module doc)."""
+    x_span = float(plan.scene.target.center[0] - plan.scene.start[0])
+    y = np.asarray(res.outputs, dtype=np.float64)
+    speed = np.linalg.norm(y[1:, 3:6], axis=1)
+    thrust = np.asarray(res.plant_inputs, dtype=np.float64)
+    ex: dict[str, Any] = {
+        "quad_mode": mode,
+        "x_distance_m": round(x_span, 3),
+        "mean_x_speed_m_s": round(x_span / (res.steps * dt), 4),
+        "max_x_speed_m_s": round(float(np.max(np.abs(np.diff(pos[:, 0]))) / dt), 4),
+        "max_speed_m_s": round(float(speed.max()), 4),
+        "mean_speed_m_s": round(float(speed.mean()), 4),
+        "max_abs_attitude_rad": round(float(np.max(np.abs(y[:, 6:9]))), 4),
+        "thrust_min_n": round(float(thrust.min()), 4),
+        "thrust_max_n": round(float(thrust.max()), 4),
+        "hover_thrust_n": round(hover_thrust, 4),
+        "thrusts_in_U": bool(res.input_bound_ok),
+        "paper_steps_speed_m_s": round(x_span / (100 * dt), 2),
+    }
+    if res.plant_input_bounds is not None:
+        lo, hi = res.plant_input_bounds
+        ex["U_thrust_lo_n"] = round(float(np.min(lo)), 4)
+        ex["U_thrust_hi_n"] = round(float(np.max(hi)), 4)
+    if mode == "velocity":
+        v_max = float(inspect.signature(demo.QuadVelocityLoop).parameters["v_max"].default)
+        ex["velocity_command_bound_m_s"] = v_max
+        ex["min_steps_at_bound"] = int(np.ceil(x_span / (v_max * dt)))
+    return ex
+
+
 def run_scene_alg4(scene_name: str, *, seed: int = 0, max_steps: int | None = None,
-                   with_homothety: bool = True) -> SceneRun:
+                   with_homothety: bool = True, quad_mode: str | None = None) -> SceneRun:
     """Algorithm 4 on ``scene_name`` through the demo pipeline (``demo.run_demo``).
 
     Parameters
@@ -193,6 +262,9 @@ def run_scene_alg4(scene_name: str, *, seed: int = 0, max_steps: int | None = No
     with_homothety : bool
         Also plan the paper's homothetic sets when the demo tracks another shape (set counts
         for the comparison with the paper).
+    quad_mode : {"thrust", "velocity"}, optional
+        ``quadcopter_walls`` only: the demo's quadcopter mode (default: the demo's,
+        ``"thrust"``; ``"velocity"`` runs :data:`~.demo.QUAD_VELOCITY_SETTINGS`).
 
     Returns
     -------
@@ -202,14 +274,23 @@ def run_scene_alg4(scene_name: str, *, seed: int = 0, max_steps: int | None = No
         raise ValueError(f"scene_name must be one of {sorted(SCENE_ENVS)}, got {scene_name!r}")
     env_id = SCENE_ENVS[scene_name]
     cfg = demo.DEMO_SETTINGS[env_id]
+    if quad_mode is not None:
+        if "quad_mode" not in cfg:
+            raise ValueError(f"quad_mode is for quadcopter_walls only, not {scene_name!r}")
+        if quad_mode not in demo.QUAD_MODES:
+            raise ValueError(f"quad_mode must be one of {list(demo.QUAD_MODES)}, "
+                             f"got {quad_mode!r}")
+        if quad_mode == "velocity":
+            cfg = demo.QUAD_VELOCITY_SETTINGS
     probe = gym.make(env_id, scene=scene_name)
     probe_base = unwrap_safe_env(probe)
     oi = list(probe_base.output_indices)
     dt = float(probe_base.dt)
+    hover = float(getattr(probe_base, "hover_thrust_n", float("nan")))
     probe.close()
     t0 = time.perf_counter()
     res = demo.run_demo(env_id, seed=seed, out_dir=None, env_kwargs={"scene": scene_name},
-                        max_steps=max_steps)
+                        max_steps=max_steps, quad_mode=quad_mode)
     wall = time.perf_counter() - t0
     offline = {k: float(v) for k, v in res.offline_s.items()}
     loop = max(wall - sum(offline.values()), 0.0)
@@ -224,14 +305,7 @@ def run_scene_alg4(scene_name: str, *, seed: int = 0, max_steps: int | None = No
                               offline.get("plan", float("nan")), plan))
     extras: dict[str, Any] = {}
     if scene_name == "quadcopter_walls" and len(pos) > 1:
-        x_span = float(plan.scene.target.center[0] - plan.scene.start[0])
-        extras["x_distance_m"] = round(x_span, 3)
-        extras["mean_x_speed_m_s"] = round(x_span / (res.steps * dt), 4)
-        v_max = float(inspect.signature(demo.QuadVelocityLoop).parameters["v_max"].default)
-        extras["max_x_speed_m_s"] = round(float(np.max(np.abs(np.diff(pos[:, 0]))) / dt), 4)
-        extras["velocity_command_bound_m_s"] = v_max
-        extras["min_steps_at_bound"] = int(np.ceil(x_span / (v_max * dt)))
-        extras["paper_steps_speed_m_s"] = round(x_span / (100 * dt), 2)
+        extras = _quad_extras(res, pos, plan, dt, str(cfg.get("quad_mode", "thrust")), hover)
     settings = _jsonable({k: v for k, v in cfg.items()}) | {"seed": seed}
     return SceneRun(
         scene_name=scene_name, env_id=env_id, set_shape=shape, plan=plan,
@@ -265,8 +339,9 @@ def scenes_markdown(sruns: list[SceneRun]) -> str:
 
         h = s.homothety
         hom = "?" if h is None else f"{h.sets_before} -> {h.sets_after}"
+        name = s.scene_name if s.pipeline is None else f"{s.scene_name}, {s.pipeline}"
         rows.append(
-            f"| {s.scene_name} | {s.set_shape} | {hom} / {pv('sets_before')} -> "
+            f"| {name} | {s.set_shape} | {hom} / {pv('sets_before')} -> "
             f"{pv('sets_after')} | {s.sets_before} -> {s.sets_after} | "
             f"{s.offline_total:.3f} / {pv('offline_s', 3)} | {s.online_s:.3f} / "
             f"{pv('online_s', 2)} | {s.per_step:.5f} / {pv('online_per_step_s', 4)} | "
@@ -398,7 +473,9 @@ def plot_tracking(srun: SceneRun, path: Path, fig_no: str) -> Path:
         ax.set_ylabel("z (m)")
         ax.legend(fontsize=6, loc="upper right")
     main[0].figure.suptitle(
-        f"{srun.scene_name}: tracking under Algorithm 4 (cf. Fig. {fig_no}); "
+        f"{srun.scene_name}: tracking under Algorithm 4"
+        + ("" if srun.pipeline is None else f" ({srun.pipeline})")
+        + f" (cf. Fig. {fig_no}); "
         f"{'reached' if srun.reached else 'NOT reached'} in {srun.steps} steps, min clearance "
         f"{srun.min_clearance:.3f} m (d_min {srun.d_min} m)", fontsize=10)
     fig.tight_layout()

@@ -107,6 +107,14 @@ WS2D = "SafeDeePC-Workspace2D-v0"
 Q_COST = np.diag([30.0, 30.0])
 R_COST = np.diag([0.5, 0.5])
 METHODS = tuple(PAPER_TABLE1)
+#: How the documents name the tracker's ``solver`` options: ``(name, what it is)``.
+SOLVER_NAMES: dict[str, tuple[str, str]] = {
+    "daqp": ("DAQP", "a dual active-set solver in C, persistent model, KKT-checked, ProxQP "
+                     "fallback"),
+    "active_set": ("our numpy Goldfarb-Idnani solver", "dual active set, KKT-checked, ProxQP "
+                                                       "fallback"),
+    "proxsuite": ("ProxQP", "dense backend, persistent, warm-started"),
+}
 
 
 @dataclass
@@ -519,7 +527,7 @@ def _versions() -> dict[str, str]:
     out = {"python": platform.python_version()}
     from importlib.metadata import PackageNotFoundError, version
 
-    for mod in ("numpy", "scipy", "proxsuite", "highspy", "gymnasium", "matplotlib"):
+    for mod in ("numpy", "scipy", "proxsuite", "daqp", "highspy", "gymnasium", "matplotlib"):
         try:
             out[mod] = version(mod)
         except PackageNotFoundError:  # pragma: no cover - optional
@@ -656,9 +664,11 @@ def table1_variants(*, seed: int = 0) -> list[dict[str, Any]]:
         res = run_table1(seed=seed, alg4_weights=weights, methods=methods, set_shape=shape)
         for row in res.rows():
             wts = res.settings["alg4_weights"]
+            last = np.asarray(res.runs[row["method"]].outputs, dtype=np.float64)[-1]
             out.append({"label": label, "set_shape": res.settings["set_shape"],
                         "weights": None if wts is None else list(wts),
-                        "n_sets": res.settings["n_sets"], **row})
+                        "n_sets": res.settings["n_sets"],
+                        "final_position": [round(float(x), 4) for x in last], **row})
     return out
 
 
@@ -697,7 +707,8 @@ def _document(table: Table1Result, sruns: list[SceneRun], figs: dict[str, Path],
         "vary from run to run (and with the load of the machine).",
         "",
         f"Machine: {m['cpu']}; Python {m['python']}, numpy {m['numpy']}, scipy {m['scipy']} "
-        f"(HiGHS), highspy {m['highspy']}, proxsuite {m['proxsuite']}; BLAS limited to one "
+        f"(HiGHS), highspy {m['highspy']}, proxsuite {m['proxsuite']}, daqp "
+        f"{m.get('daqp', '?')}; BLAS limited to one "
         "thread. The paper used YALMIP with CasADi 3.6.2 on an Intel i7-10700KF (3.8 GHz).",
         "",
         "## Table 1: comparison on the two-obstacle scene (Sec. 6.2)",
@@ -815,11 +826,13 @@ def _document(table: Table1Result, sruns: list[SceneRun], figs: dict[str, Path],
             f"* `{s.scene_name}` ({s.env_id}, T = {cfg.get('T')}, T_ini = {cfg.get('T_ini')}, "
             f"N = {cfg.get('N')}, {'ROPT (12)' if cfg.get('robust') else 'OPT (11)'}, tracked "
             f"set shape **{s.set_shape}**"
-            + (", PD velocity loop" if cfg.get("velocity_loop") else "")
+            + ("" if s.pipeline is None else f", {s.pipeline} (`quad_mode={s.quad_mode!r}`)")
             + f", tracker {cfg.get('tracker')}): offline "
             + ", ".join(f"{k} {v:.4f} s" for k, v in s.offline_s.items())
-            + f" (data not counted); QP time per step mean {1e3 * s.per_step:.3f} ms, p95 "
-            f"{1e3 * float(np.percentile(s.qp_s, 95)):.3f} ms; whole closed loop (controller, "
+            + f" (data not counted); QP time per step mean {1e3 * s.per_step:.3f} ms, median "
+            f"{1e3 * float(np.median(s.qp_s)):.3f} ms, p95 "
+            f"{1e3 * float(np.percentile(s.qp_s, 95)):.3f} ms, max "
+            f"{1e3 * float(np.max(s.qp_s)):.3f} ms; whole closed loop (controller, "
             "switching, env simulation, plan verification) "
             f"{1e3 * s.loop_per_step:.3f} ms per step (upper bound); fallbacks {s.fallbacks}"
             + ("" if h is None or h.plan is s.plan else
@@ -828,14 +841,17 @@ def _document(table: Table1Result, sruns: list[SceneRun], figs: dict[str, Path],
             + "."
         )
     lines.append("")
+    quad = next((q for q in sruns if q.scene_name == "quadcopter_walls"), None)
     for key, cap in (
         ("fig9", "Fig. 9 equivalent: quadcopter safe sets, x-y and x-z views: the paper's "
                  "homothetic sets from Algorithm 2 (a) and after Algorithm 3 (b), and the box "
                  "sets the tracked run follows (c)."),
-        ("fig10", "Fig. 10 equivalent: quadcopter trajectory under Algorithm 4 (green) over the "
-                  "box safe sets, x-y and x-z views (walls translucent), and a y-z section at "
-                  "each wall: grey = the wall's blocks, white = the hole, black = the "
-                  "trajectory inside the wall's x-range."),
+        ("fig10", "Fig. 10 equivalent: quadcopter trajectory under Algorithm 4 (green"
+                  + ("" if quad is None or quad.pipeline is None else f"; {quad.pipeline}")
+                  + f") over the {'box' if quad is None else quad.set_shape} safe sets, x-y "
+                  "and x-z views (walls translucent), and a y-z section at each wall: grey = "
+                  "the wall's blocks, white = the hole, black = the trajectory inside the "
+                  "wall's x-range."),
         ("fig6", "Fig. 6 equivalent: six-obstacle homothetic safe sets from Algorithm 2 (a) and "
                  "after Algorithm 3 (b)."),
         ("fig7", "Fig. 7 equivalent: tracking under Algorithm 4 in the six-obstacle scene "
@@ -845,6 +861,112 @@ def _document(table: Table1Result, sruns: list[SceneRun], figs: dict[str, Path],
             lines += [f"![{cap}]({_rel(figs[key], doc)})", "", f"*{cap}*", ""]
     lines += _differences(table, sruns, record)
     return "\n".join(lines) + "\n"
+
+
+def _num(v: Any) -> str:
+    """A scalar weight as ``%g`` (anything else as given)."""
+    return f"{v:g}" if isinstance(v, (int, float)) else str(v)
+
+
+def _damping_text(q_other: Any) -> str:
+    """``Q_other`` of the quadcopter as words: velocity / attitude / rate weights."""
+    q = np.asarray(q_other, dtype=np.float64).ravel() if q_other is not None else np.zeros(0)
+    if q.size == 9 and all(np.all(q[k:k + 3] == q[k]) for k in (0, 3, 6)):
+        return (f"velocities ({q[0]:g}), attitudes ({q[3]:g}) and rates ({q[6]:g}) towards "
+                "the equilibrium 0")
+    return f"the non-position outputs ({q_other})"
+
+
+def _quadcopter_difference(s: SceneRun, p: dict[str, Any]) -> str:
+    """The "Quadcopter." item of the differences: the run's pipeline and what it flew."""
+    ex = s.extras
+    h = s.homothety
+    cfg = s.settings
+    tr = cfg.get("tracker", {}) if isinstance(cfg.get("tracker"), dict) else {}
+    head = (
+        f"* **Quadcopter ({s.pipeline}, `quad_mode={s.quad_mode!r}`).** Algorithm 4 "
+        f"{'reached' if s.reached else 'did NOT reach'} the target in {s.steps} control steps "
+        f"(paper: {p.get('steps')}), minimum clearance {s.min_clearance:.3f} m >= d_min = "
+        f"{s.d_min} m, {s.fallbacks} QP fallbacks. "
+    )
+    lo, hi = ex.get("U_thrust_lo_n", float("nan")), ex.get("U_thrust_hi_n", float("nan"))
+    tmin, tmax = ex.get("thrust_min_n", float("nan")), ex.get("thrust_max_n", float("nan"))
+    flown = (
+        f"rotor thrusts in [{tmin:.3f}, {tmax:.3f}] N ({100 * (tmax - tmin) / (hi - lo):.0f} % "
+        f"of the range of U = [{lo:g}, {hi:g}]^4 N; all in U: {ex.get('thrusts_in_U')}), "
+        f"speed |v| (Euclidean) at most {ex.get('max_speed_m_s', float('nan')):.2f} m/s (mean "
+        f"{ex.get('mean_speed_m_s', float('nan')):.2f} m/s), |attitude| <= "
+        f"{ex.get('max_abs_attitude_rad', float('nan')):.3f} rad"
+    )
+    predictor = str(tr.get("predictor", "deepc")).replace("_", "-")
+    steps_paper = float(p.get("steps") or 100)
+    paper_v = ex.get("paper_steps_speed_m_s", float("nan"))
+    mean_vx = ex.get("mean_x_speed_m_s", float("nan"))
+    if s.quad_mode == "thrust":
+        hover = ex.get("hover_thrust_n", float("nan"))
+        dither = float(cfg.get("dither", 1.0))
+        body = (
+            "The demo's pipeline is the paper's Sec. 6.1 setting: DeePC's inputs are the four "
+            f"rotor thrusts, the env's own input set U = [{lo:g}, {hi:g}]^4 N, its output the "
+            f"full measured 12-state; OPT (11) with T_ini = {cfg.get('T_ini')}, N = "
+            f"{cfg.get('N')}. **Data:** T = {cfg.get('T')} samples collected around hover "
+            "(the paper samples the inputs uniformly from U; open loop, uniform thrusts make "
+            "the drone leave the workspace within about 60 steps, docs/online.md): the thrusts "
+            "of a model-free position hold (`demo.quad_hold_position`: a proportional pull "
+            f"back to the start, gain {cfg.get('hold_gain', 1.0):g} s^-1, flown by the PD gains "
+            "of `QuadVelocityLoop`, which use only mass, arm and inertia) plus the uniform "
+            f"excitation as dither {dither:g} (hover +- {dither * (hi - lo) / 2:.3f} N); the "
+            "hold serves the data collection only, DeePC never sees it. **Tracker:** Remark "
+            f"5.2's terms Q = {_num(tr.get('Q'))} I on the position and R = "
+            f"{_num(tr.get('R'))} I on "
+            f"u - u_hover (u_ref = the hover thrust m g / 4 = {hover:.4f} N, also the "
+            "fallback input), `Q_other` damping of the "
+            + _damping_text(tr.get("Q_other"))
+            + f", a {tr.get('lookahead')} m `lookahead` of the Q term, "
+            f"{predictor} predictor, solver `{tr.get('solver')}`, {s.set_shape} safe sets. "
+            "**Flown:** " + flown + ". "
+            f"**Control steps:** the target is {ex.get('x_distance_m', '?')} m further along "
+            "x. In this mode nothing bounds the speed but U and the sets: the weights set a "
+            "near-constant cruise (the lookahead makes the pull of the Q term the same at "
+            "every distance; the damping keeps the flight moderate, less of it crashes, "
+            "docs/online.md), "
+            f"mean x-speed {mean_vx} m/s, peak x-speed {ex.get('max_x_speed_m_s', '?')} m/s, "
+            f"hence {s.steps} steps of 0.01 s. The paper's {steps_paper:.0f} steps would need "
+            f"a mean x-speed of {paper_v} m/s ({paper_v / mean_vx:.0f}x ours, "
+            f"{paper_v / ex.get('max_speed_m_s', float('nan')):.0f}x our peak speed) through "
+            "0.8 m holes in a 10 m hall (ERRATA, Sec. 6.1). "
+        )
+    else:
+        body = (
+            "The demo's velocity-mode pipeline (`QUAD_VELOCITY_SETTINGS`): the drone is flown "
+            "through a model-free PD velocity/attitude loop (`QuadVelocityLoop`, the \"controlled "
+            "quadcopter\" reading of Sec. 6.1), DeePC commands velocities in a box of "
+            f"+-{ex.get('velocity_command_bound_m_s', '?')} m/s, data of T = {cfg.get('T')} "
+            f"samples through the loop, {predictor} predictor, solver `{tr.get('solver')}`, "
+            f"{s.set_shape} safe sets. **Flown:** "
+            + flown + ". **Control steps:** the target is "
+            f"{ex.get('x_distance_m', '?')} m further along x, so at the velocity bound at "
+            f"least {ex.get('min_steps_at_bound', '?')} steps of 0.01 s are needed (mean "
+            f"x-speed flown {mean_vx} m/s); the paper's {steps_paper:.0f} steps would mean at "
+            f"least {paper_v} m/s in a 10 m hall with 0.8 m holes (ERRATA, Sec. 6.1). "
+        )
+    tail = (
+        "We report the paper's count, we do not reproduce it; the per-step time is comparable, "
+        f"the total online time is not (ours covers {s.steps / steps_paper:.0f}x more steps). "
+        "**Sets:** the paper's 77 -> 25 are homothetic sets; ours for that shape are "
+        f"{h.sets_before if h else '?'} -> {h.sets_after if h else '?'} (the A* resolution and "
+        "the reconstructed walls set the first number; Algorithm 3 keeps "
+        + (f"{h.sets_after / h.sets_before:.2f}" if h else "?")
+        + " of them against the paper's 25/77 = 0.32). The tracked run follows the "
+        f"{s.set_shape} plan ({s.sets_before} -> {s.sets_after}), which the demo uses because "
+        "the homothetic copies of the 10 x 3 x 3 m hall that fit through the wall holes are "
+        "tiny and slow to traverse (docs/online.md, *Set shapes*). "
+        f"**Offline time** {s.offline_total:.3f} s against 34.445 s (planning "
+        f"{s.offline_s.get('plan', float('nan')):.3f} s, tracker build "
+        f"{s.offline_s.get('deepc_build', float('nan')):.3f} s; a first call in a fresh "
+        "process adds one-off import/initialisation time to the build)."
+    )
+    return head + body + tail
 
 
 def _differences(table: Table1Result, sruns: list[SceneRun], record: dict[str, Any]) -> list[str]:
@@ -888,13 +1010,17 @@ def _differences(table: Table1Result, sruns: list[SceneRun], record: dict[str, A
             + "; Algorithm 4 (and the subspace baseline) stay furthest above because our run "
             "takes more steps (next items)."
         )
+    solver = str(st.get("alg4_tracker_options", {}).get("solver", "proxsuite"))
     out.append(
-        "* **Hardware and solvers.** We solve the QPs with an active-set solver (Algorithm 4, "
-        "the demo's choice) or ProxQP (baselines), built once, on an exact reduced DeePC "
-        "parametrisation whose size does not grow with the data, and plan with closed-form "
-        "safe-set scalings for boxes; the paper calls YALMIP + CasADi, which rebuilds the "
-        "problem every step. This, not the CPU, explains most of the gap in online and offline "
-        "times. The MILP is solved by HiGHS (scipy), the paper's MIP solver is not named."
+        "* **Hardware and solvers.** We solve the QPs of Algorithm 4 with "
+        + "{}, the demo's choice ({})".format(
+            *SOLVER_NAMES.get(solver, (f"`{solver}`", "tracker option")))
+        + " and those of the baselines with ProxQP, built once, on an "
+        "exact reduced DeePC parametrisation whose size does not grow with the data, and plan "
+        "with closed-form safe-set scalings for boxes; the paper calls YALMIP + CasADi, which "
+        "rebuilds the problem every step. This, not the CPU, explains most of the gap in online "
+        "and offline times. The MILP is solved by HiGHS (scipy), the paper's MIP solver is not "
+        "named."
     )
     alg4 = r.get("Algorithm 4")
     variants = record.get("table1_variants", [])
@@ -938,9 +1064,14 @@ def _differences(table: Table1Result, sruns: list[SceneRun], record: dict[str, A
         if vpure is not None:
             msg += ("The pure objective beta_N of (11) "
                     + (f"reached the target in {vpure['t_end']} steps." if vpure["reached"] else
-                       f"did not reach the target within {vpure['t_end']} steps (minimum "
-                       f"clearance {vpure['min_clearance_m']:.3f} m: it stalls early; not "
-                       "diagnosed further)."))
+                       f"did not reach the target within {vpure['t_end']} steps: it stalls "
+                       "at ("
+                       + ", ".join(f"{x:.2f}" for x in vpure.get("final_position", []))
+                       + f"), minimum clearance {vpure['min_clearance_m']:.3f} m. Without the "
+                       "Remark 5.2 terms (and with lambda_g = 0 in OPT) the Hessian is singular "
+                       "in the input directions, so "
+                       "the minimiser is not unique and where the robot stalls depends on the "
+                       "QP solver; not diagnosed further."))
         if vbox is not None:
             msg += (
                 f" With box safe sets (not the paper's shape) the same weights need "
@@ -986,40 +1117,8 @@ def _differences(table: Table1Result, sruns: list[SceneRun], record: dict[str, A
         )
     for s in sruns:
         p = PAPER_SCENES.get(s.scene_name, {})
-        h = s.homothety
         if s.scene_name == "quadcopter_walls":
-            ex = s.extras
-            out.append(
-                f"* **Quadcopter.** Algorithm 4 {'reached' if s.reached else 'did NOT reach'} "
-                f"the target in {s.steps} control steps (paper: {p.get('steps')}), minimum "
-                f"clearance {s.min_clearance:.3f} m >= d_min = {s.d_min} m, {s.fallbacks} QP "
-                "fallbacks. The demo's pipeline: the drone is flown through a model-free PD "
-                "velocity/attitude loop (`QuadVelocityLoop`, the paper's \"controlled "
-                "quadcopter\"), DeePC commands velocities in a box of "
-                f"+-{ex.get('velocity_command_bound_m_s', '?')} m/s, data of T = 246 samples "
-                "through the loop, least-squares predictor, box safe sets. **Control steps:** "
-                f"the target is {ex.get('x_distance_m', '?')} m further along x, so at the "
-                f"velocity bound at least {ex.get('min_steps_at_bound', '?')} steps of 0.01 s "
-                f"are needed (mean x-speed flown {ex.get('mean_x_speed_m_s', '?')} m/s); the "
-                "paper's 100 steps would mean at least "
-                f"{ex.get('paper_steps_speed_m_s', '?')} m/s in a 10 m hall with 0.8 m holes "
-                "(ERRATA, Sec. 6.1). We report the paper's count, we do not reproduce it; the "
-                "per-step time is comparable, the total online time is not (ours covers "
-                f"{s.steps / 100:.0f}x more steps). **Sets:** the paper's 77 -> 25 are "
-                "homothetic sets; ours for "
-                f"that shape are {h.sets_before if h else '?'} -> "
-                f"{h.sets_after if h else '?'} (the A* resolution and the reconstructed walls "
-                "set the first number; Algorithm 3 keeps "
-                + (f"{h.sets_after / h.sets_before:.2f}" if h else "?")
-                + " of them against the paper's 25/77 = 0.32). The tracked run follows the "
-                "box plan "
-                f"({s.sets_before} -> {s.sets_after}), which the demo uses because the thin "
-                "homothetic copies of the 10 x 3 x 3 m hall are slow to traverse. "
-                f"**Offline time** {s.offline_total:.3f} s against 34.445 s (planning "
-                f"{s.offline_s.get('plan', float('nan')):.3f} s, tracker build "
-                f"{s.offline_s.get('deepc_build', float('nan')):.3f} s; a first call in a fresh "
-                "process adds one-off import/initialisation time to the build)."
-            )
+            out.append(_quadcopter_difference(s, p))
         if s.scene_name == "six_obstacles":
             out.append(
                 f"* **Six obstacles.** Homothetic sets (the tracked shape, the demo's "
