@@ -5,17 +5,64 @@ whole ``predict`` call (``total``). Configurations (synthetic LTI systems of the
 output noise so that the Hankel matrices have full rank, the worst case for the reduced size):
 
 * mecanum-like: n_u=2, n_y=2, T_ini=20, N=10, T=200, U = {|v_x| + |v_y| <= 1};
-* quadcopter-like: n_u=4, n_y=12, T_ini=10, N=10, T=246, U = [0, 2.4525]^4, 3 position outputs.
+* quadcopter-like: n_u=4, n_y=12, T_ini=10, N=10, T=246, thrust deviations from hover in
+  U = [-2.4525, 2.4525]^4, 3 position outputs.
 
-Side by side: the same ROPT in the direct formulation (decision variable g) as a parametrised
-cvxpy problem with OSQP and Clarabel, every installed qpsolvers backend on the reduced QP, and the
+Real env configurations (data collected through the env, plan and tracker options as
+``safe-deepc demo`` does, :data:`~safe_deepc_gym.experiments.demo.DEMO_SETTINGS`): ``env_mecanum``
+(SafeDeePC-Mecanum-v0, 5 mm noise, box sets, ROPT) and ``env_quadcopter``
+(SafeDeePC-Quadcopter-v0 linear, OPT with ``predictor="least_squares"``, and the demo's
+``Q``/``R``/``u_ref``/``Q_other``/``lookahead`` terms); per-step times of the
+closed loop with the persistent ProxQP solver and with the warm-started active-set solver
+(:class:`~safe_deepc_gym.control.ActiveSetDenseQP`) measured side by side in the same run, and the
 scaling of the reduced form's per-step time with the number of data columns (mosaic data).
 
-Real env configurations (data collected through the env, as ``safe-deepc demo`` does):
-``env_mecanum`` (SafeDeePC-Mecanum-v0, 5 mm noise, box sets, the demo's ROPT settings) and
-``env_quadcopter`` (SafeDeePC-Quadcopter-v0 linear, PD velocity loop, OPT); per-step times of the
-closed loop with the persistent ProxQP solver and with the warm-started active-set solver
-(:class:`~safe_deepc_gym.control.ActiveSetDenseQP`) measured side by side in the same run.
+Cross-checks. Each one solves the SAME optimisation problem written two ways, on the SAME states:
+a closed loop is logged (history, current output, active set), and every solver is *replayed* on
+the logged states (``replay``), so no solver's trajectory depends on its own earlier answers. Each
+replayed step starts without the tracker's fallback state (``_prev_useq``), and a step on which the
+tracker did not accept the backend's solution (not solved, primal residual > ``primal_tol``, input
+outside ``U``: the tracker would apply a fallback input) is counted in ``n_not_solved`` and left
+out of ``max_first_input_diff``. ``max_first_input_diff`` is the largest ``|u_0 - u_0^ours|``
+(first optimal input) over the compared states, against our active-set solution (KKT-certified);
+``agrees`` means every state solved and ``max_first_input_diff <= 1e-4`` (:data:`AGREE_TOL`).
+
+* ``cvxpy_OSQP`` / ``cvxpy_CLARABEL`` (synthetic ROPT, ``env_mecanum``): the tracker's DeePC
+  problem (11)/(12) in the *direct* formulation, decision variable ``g`` over all data columns
+  (``U_p g = u_ini``, ``Y_p g = y_ini (+ sigma)``, ``u = U_f g``, ``y = Y_f g``,
+  ``lambda_g ||g||^2``, the full monotone beta chain), as a parametrised cvxpy problem, versus the
+  exact reduced QP of :mod:`safe_deepc_gym.control.deepc` (``cvxpy_direct``, :data:`CVXPY_TIGHT`).
+* ``env_quadcopter`` ``cvxpy_OSQP`` / ``cvxpy_CLARABEL``: the tracker uses
+  ``predictor="least_squares"``, whose reduced form is ``u_f = omega`` and
+  ``gamma = W^+ [theta; u_f]`` with ``W = [L_up; L_yp; L_uf]`` (``L = U_r S_r`` of the RMS-scaled,
+  re-centred Hankel matrix truncated at its numerical rank ``r``; ``W^+`` truncated at ``rk``),
+  ``y_f = s_y L_yf gamma`` and ``lambda_g ||gamma||^2``. With ``g = V_r gamma`` this is exactly
+  ``g = M^+ w``: the *minimum-norm least-squares* solution of ``M g = w`` with ``M`` the rows
+  ``[U_p; Y_p; U_f]`` of the scaled rank-``r`` Hankel matrix and ``w = [u_ini; y_ini; u_f]`` scaled
+  and re-centred. The direct form (``cvxpy_direct_least_squares``) keeps ``g`` (all data columns)
+  and ``u_f`` as variables with ``P_k^T (M g - w) = 0`` (normal equations: the fit residual is
+  orthogonal to the range of ``M``, ``P_k`` its ``rk`` left singular vectors) and
+  ``Q_perp^T g = 0`` (``g`` in the row space of ``M``, i.e. minimum norm), ``y_f = Y_f g``,
+  ``lambda_g ||g||^2``. The data scaling, rank truncation and re-centring are recomputed in the
+  script (``least_squares_direct_data``; scaling and rank are checked against the library's).
+  Clarabel runs at 1e-14 (:data:`CVXPY_CLARABEL_LS`, looser only where it cannot reach it, counted
+  in ``statuses``), OSQP as in :data:`CVXPY_TIGHT`. Here ``M`` does not have full row rank
+  (``rank_M`` < ``rows_M``), so the equality ``[U_p; Y_p; U_f] g = w`` (plus minimum norm) is the
+  same problem only where ``w`` lies in the range of ``M``; on the linear env's logged states it
+  does (``max_rel_fit_residual`` ~1e-13), on noisy data it need not. The earlier comparison of
+  this config through ``predictor="deepc"`` ROPT (a different problem, on both sides) is kept as
+  ``cvxpy_deepc_ROPT_*`` on the first 30 states.
+* ``qpsolvers_reduced``: every installed qpsolvers backend on the tracker's reduced QP (synthetic
+  ROPT; always through the qpsolvers slow path ``QpsolversQP``, also for a name the library
+  handles itself such as ``"daqp"``), with tight settings appropriate to each backend
+  (:data:`QPSOLVERS_TIGHT`, reasons in :data:`QPSOLVERS_NOTES`); the default tolerances are kept
+  as ``default_tolerances`` for the record. The reduced QP of the pure objective is nearly flat
+  (``reduced_qp_hessian``: smallest eigenvalue ~1e-7 relative to the largest), so a residual
+  ``eps`` moves the first input by up to ``~eps / eig_min``: default tolerances (and HiGHS'
+  default ``qp_regularization_value = 1e-7``, ProxQP's default proximal ``rho = 1e-6``, OSQP's
+  default polishing ``delta = 1e-6``) differ by 0.03-1 in the first input.
+* ``replay_proxsuite_eps1e-10`` (env configs): the persistent ProxQP solver of the tracker at
+  ``eps_abs = 1e-10`` versus the active set, same states.
 
 BLAS threads are limited to 1 before numpy is imported (the QPs are tiny; with 2 cores the
 default thread pool adds milliseconds to the p95).
@@ -34,6 +81,7 @@ import argparse  # noqa: E402
 import json  # noqa: E402
 import time  # noqa: E402
 import warnings  # noqa: E402
+from collections import Counter  # noqa: E402
 from types import SimpleNamespace  # noqa: E402
 
 import numpy as np  # noqa: E402
@@ -43,6 +91,70 @@ from safe_deepc_gym.data import IOData, excitation_signal  # noqa: E402
 from safe_deepc_gym.geometry import Polytope  # noqa: E402
 
 warnings.filterwarnings("ignore")
+
+#: Largest first-input difference for two solutions of the same problem to "agree".
+AGREE_TOL = 1e-4
+
+#: Tight settings per qpsolvers backend for the reduced QP (names as qpsolvers forwards them).
+QPSOLVERS_TIGHT: dict[str, dict] = {
+    # interior point: gap/feasibility 1e-14, and a static KKT regularisation (default 1e-8) far
+    # below the Hessian's smallest eigenvalue, removed by tight iterative refinement
+    "clarabel": dict(tol_gap_abs=1e-14, tol_gap_rel=1e-14, tol_feas=1e-14, tol_ktratio=1e-12,
+                     max_iter=500, static_regularization_constant=1e-13,
+                     iterative_refinement_reltol=1e-16, iterative_refinement_abstol=1e-16,
+                     iterative_refinement_max_iter=50),
+    # proximal ALM: absolute residuals 1e-12 and a proximal weight rho (default 1e-6) below the
+    # Hessian's smallest eigenvalue
+    "proxqp": dict(eps_abs=1e-12, eps_rel=0.0, rho=1e-9, max_iter=100000),
+    # ADMM + polishing: 1e-10 absolute, then the polishing KKT solve with a small regularisation
+    # delta (default 1e-6) and enough refinement steps (default 3) to remove it
+    "osqp": dict(eps_abs=1e-10, eps_rel=0.0, polishing=True, delta=1e-10, polish_refine_iter=200,
+                 max_iter=1000000),
+    # active set: no Hessian regularisation (default qp_regularization_value 1e-7), 1e-10
+    # feasibility/optimality tolerances
+    "highs": dict(qp_regularization_value=0.0, primal_feasibility_tolerance=1e-10,
+                  dual_feasibility_tolerance=1e-10, optimality_tolerance=1e-10),
+    # first order (Douglas-Rachford + Anderson acceleration): 1e-12 and many iterations
+    "scs": dict(eps_abs=1e-12, eps_rel=1e-12, max_iters=1000000),
+    # dual active set (exact linear algebra): primal tolerance 1e-10 (default 1e-6)
+    "daqp": dict(primal_tol=1e-10, dual_tol=1e-12),
+    # Goldfarb-Idnani dual active set: no tolerance settings
+    "quadprog": {},
+}
+
+#: Why each backend's defaults are not enough on this QP (measured with this script).
+QPSOLVERS_NOTES: dict[str, str] = {
+    "clarabel": "defaults tol_gap 1e-8: objective-level accuracy; on the flat directions the "
+                "first input then moves by ~1e-2; 1e-12 gives ~2e-4, 1e-14 with static "
+                "regularisation 1e-13 agrees",
+    "proxqp": "default proximal rho 1e-6 exceeds the Hessian's smallest eigenvalue: inaccurate "
+              "solutions and spurious PRIMAL_INFEASIBLE; eps_abs 1e-10 alone: ~5e-4",
+    "osqp": "defaults eps 1e-3: rejected steps (primal residual > 1e-5, tracker fallback); "
+            "polishing with the default delta 1e-6 and 3 refinement steps is off by ~1e-3",
+    "highs": "default qp_regularization_value 1e-7 adds 1e-7 I to a Hessian whose smallest "
+             "eigenvalue is ~1e-7: first input off by ~0.1-0.4",
+    "scs": "defaults eps 1e-4 (first order): rejected steps and ~1 differences; 1e-10 is "
+           "not enough on the quadcopter-like QP (~1e-3)",
+    "daqp": "dual active set: the defaults already agree (exact solve on the active set)",
+    "quadprog": "dual active set without tolerances: agrees as it is",
+}
+
+#: cvxpy solver settings of the direct forms (tight on the direct side).
+CVXPY_TIGHT: dict[str, dict] = {
+    "OSQP": dict(eps_abs=1e-10, eps_rel=1e-10, max_iter=200000, polishing=True, warm_start=True),
+    "CLARABEL": dict(tol_gap_abs=1e-10, tol_gap_rel=1e-10, tol_feas=1e-10),
+}
+
+#: Clarabel settings of the least-squares direct form, tightest first: a state is re-solved at
+#: the next entry only if the previous one did not return "optimal" (the tolerance used is in
+#: ``statuses``). 1e-10 left up to 3e-3 in the first input over 100 states, 1e-12 up to 7e-5
+#: (velocity-loop quadcopter); the static KKT regularisation 1e-6 (default 1e-8, removed by the
+#: iterative refinement) avoids NumericalError on the dense equality rows.
+CVXPY_CLARABEL_LS = [
+    dict(tol_gap_abs=tol, tol_gap_rel=tol, tol_feas=tol, tol_ktratio=min(1e-6, 100 * tol),
+         max_iter=500, static_regularization_constant=1e-6)
+    for tol in (1e-14, 1e-12, 1e-10)
+]
 
 
 def stats_ms(v):
@@ -148,92 +260,284 @@ def closed_loop(cfg, tr, steps, seed=1):
 
 
 def replay(tr, log):
-    """Same states as a logged run; returns first inputs and per-step update+solve times."""
-    us, ts = [], []
+    """Same states as a logged run.
+
+    Returns the first inputs, the per-step update+solve times and whether the tracker accepted
+    the solver's solution on each state (``False``: it applied a fallback input instead). The
+    tracker's fallback state is cleared before every replayed state, so a failed solve never
+    reuses the optimal sequence of the previously *replayed* state.
+    """
+    us, ts, ok = [], [], []
     for u_hist, y_hist, y, active in log:
         tr.set_history(u_hist, y_hist)
         tr._active = active
+        tr._prev_useq, tr._shift = None, 0
         u, _ = tr.predict(None, output=y)
         d = tr.last_diagnostics
         us.append(u)
         ts.append(d.setup_time + d.solve_time)
-    return np.array(us), ts
+        ok.append(d.fallback is None)
+    return np.array(us), ts, np.array(ok, dtype=bool)
+
+
+def compare(u, ok, ours_u, ours_ok, tol=AGREE_TOL):
+    """First-input comparison on the states where both sides solved."""
+    both = ok & ours_ok
+    diff = float(np.max(np.abs(u[both] - ours_u[both]))) if both.any() else None
+    return {"max_first_input_diff": diff, "n_compared": int(both.sum()),
+            "n_not_solved": int((~ok).sum()),
+            "agrees": bool(diff is not None and diff <= tol and ok.all() and ours_ok.all())}
+
+
+def reduced_hessian(tr):
+    """Eigenvalues of the reduced QP's Hessian as the solver sees it (objective scaled)."""
+    ev = np.linalg.eigvalsh(tr._H)
+    return {"eig_min": float(ev[0]), "eig_max": float(ev[-1]),
+            "condition": float(ev[-1] / ev[0]) if ev[0] > 0 else None}
 
 
 # ----------------------------------------------------------------- cvxpy
+def _step_values(tr, u_hist, y_hist, y, active):
+    """Per-step data of the direct forms, in the re-centred coordinates of the data.
+
+    Returns ``u_ini``, ``y_ini`` (re-centred on the last sample of the relative components), the
+    set reference ``y_r``, the ``Q``-term reference (``lookahead`` "carrot" on the segment from
+    the measured position to ``y_r``, if the tracker has one) and ``F y_r``.
+    """
+    ny = tr.n_y
+    oi = list(tr.output_indices)
+    yh = y_hist[1:].copy()
+    off = np.zeros(ny)
+    for c in tr.model.relative_outputs:
+        off[c] = yh[-1, c]
+    yh -= off
+    off_sel = off[oi]
+    yr = tr.qp_references[active]
+    yq = yr.copy()
+    look = getattr(tr, "lookahead", None)
+    if look is not None:
+        p = np.asarray(y, dtype=np.float64)[oi]
+        dist = float(np.linalg.norm(yr - p))
+        if dist > look:
+            yq = p + (look / dist) * (yr - p)
+    F, _h = tr._qp_sets[active]
+    return u_hist.ravel(), yh.ravel(), yr - off_sel, yq - off_sel, F @ (yr - off_sel)
+
+
+def _other_terms(tr):
+    """``Q_other`` term of the tracker (weights on non-position outputs), if it has one."""
+    oo = tuple(getattr(tr, "other_outputs", ()) or ())
+    Qo = np.asarray(getattr(tr, "_Q_other", np.zeros((0, 0))), dtype=np.float64)
+    yo_ref = np.asarray(getattr(tr, "y_other_ref", np.zeros(len(oo))), dtype=np.float64)
+    return oo, Qo, yo_ref
+
+
+def _tracking_problem(cp, tr, j, u, y, yo, b, yq, rhs):
+    """Objective and constraints shared by the direct forms (everything but the predictor).
+
+    ``u`` (n_u N), ``y`` (n_pos N, re-centred) and ``yo`` (other outputs, or None) are cvxpy
+    expressions of the predicted trajectory; ``b`` the full beta chain (N + 1); ``yq``, ``rhs``
+    parameters (``Q``-term reference, ``F y_r``). Same sets (tightened), references, weights and
+    beta regularisation as the tracker; the chain ``1 >= b_0 >= ... >= b_N >= 0`` with
+    ``F y_k - b_k (h - F y_r) <= F y_r`` (the tracker keeps only ``b_N``, an exact elimination).
+    """
+    F, h = tr._qp_sets[j]
+    d = h - F @ tr.qp_references[j]
+    N, nu = tr.N, tr.n_u
+    npos = len(tr.output_indices)
+    oo, Qo, yo_ref = _other_terms(tr)
+    cons = [b <= 1, b >= 0, b[1:] <= b[:-1]]
+    obj = b[N] * tr.rho + tr.beta_reg * cp.square(b[N])
+    for k in range(N):
+        uk = u[k * nu:(k + 1) * nu]
+        yk = y[k * npos:(k + 1) * npos]
+        if tr._Fu.shape[0]:
+            cons.append(tr._Fu @ uk <= tr._fu)
+        cons.append(F @ yk - b[k + 1] * d <= rhs)
+        if np.any(tr._Q):
+            obj = obj + cp.quad_form(yk - yq, tr._Q)
+        if np.any(tr._R):
+            obj = obj + cp.quad_form(uk - tr.u_ref, tr._R)
+        if yo is not None and np.any(Qo):
+            obj = obj + cp.quad_form(yo[k * len(oo):(k + 1) * len(oo)] - yo_ref, Qo)
+    return obj, cons
+
+
+def _solve(cp, prob, solver, options):
+    """Solve; ``options`` a dict or a list of dicts tried in turn until one is "optimal"."""
+    ladder = options if isinstance(options, list) else [options]
+    t0 = time.perf_counter()
+    for opts in ladder:
+        try:
+            prob.solve(solver=getattr(cp, solver), **opts)
+            status = prob.status
+        except Exception as e:  # noqa: BLE001
+            status = f"error: {type(e).__name__}"
+        if status == "optimal":
+            if len(ladder) > 1:
+                status = f"optimal (tol {opts.get('tol_gap_rel', opts.get('eps_abs'))})"
+            break
+    return time.perf_counter() - t0, status
+
+
+def _optimal(status):
+    return status == "optimal" or status.startswith("optimal (tol")
+
+
 def cvxpy_direct(cfg, tr, log, solver):
-    """The tracker's QP in the direct formulation (variable g) as a parametrised cvxpy problem.
+    """The tracker's DeePC QP in the direct formulation (variable g), parametrised cvxpy problem.
 
     Same sets (tightened), references, weights, re-centring and beta regularisation as the
-    tracker; tolerances tight on both sides (OSQP 1e-10 with polishing, Clarabel 1e-10).
+    tracker; tolerances tight on the direct side (:data:`CVXPY_TIGHT`). Returns the first inputs
+    (NaN where the solve did not return an optimal solution), times and statuses.
     """
     import cvxpy as cp
 
     B = tr.model.blocks
     K, N, nu, ny, Ti = B.n_cols, tr.N, tr.n_u, tr.n_y, tr.T_ini
-    npos = len(tr.output_indices)
     sel = np.array([k * ny + c for k in range(N) for c in tr.output_indices])
+    oo, _Qo, _ = _other_terms(tr)
+    sel_o = np.array([k * ny + c for k in range(N) for c in oo], dtype=int)
     Uf, Ysel = B.Uf, B.Yf[sel]
-    rel = tr.model.relative_outputs
     probs = {}
 
     def build(j):
-        F, h = tr._qp_sets[j]
-        d = h - F @ tr.qp_references[j]
+        F = tr._qp_sets[j][0]
         g = cp.Variable(K)
         s = cp.Variable(ny * Ti)
         b = cp.Variable(N + 1)
         ui = cp.Parameter(nu * Ti)
         yi = cp.Parameter(ny * Ti)
         rhs = cp.Parameter(F.shape[0])  # F y_r in the (re-centred) coordinates
-        yr = cp.Parameter(npos)
-        u = Uf @ g
-        y = Ysel @ g
-        cons = [B.Up @ g == ui, b <= 1, b >= 0, b[1:] <= b[:-1]]
+        yq = cp.Parameter(len(tr.output_indices))
+        yo = B.Yf[sel_o] @ g if len(oo) else None
+        obj, cons = _tracking_problem(cp, tr, j, Uf @ g, Ysel @ g, yo, b, yq, rhs)
+        cons.append(B.Up @ g == ui)
         cons.append(B.Yp @ g == yi + s if tr.robust else B.Yp @ g == yi)
-        obj = b[N] * tr.rho + tr.aff.lambda_g * cp.sum_squares(g) + tr.beta_reg * cp.square(b[N])
+        obj = obj + tr.aff.lambda_g * cp.sum_squares(g)
         if tr.robust:
             obj = obj + tr.lambda_sigma * cp.sum_squares(s)
-        for k in range(N):
-            uk = u[k * nu:(k + 1) * nu]
-            yk = y[k * npos:(k + 1) * npos]
-            if tr._Fu.shape[0]:
-                cons.append(tr._Fu @ uk <= tr._fu)
-            cons.append(F @ yk - b[k + 1] * d <= rhs)
-            if np.any(tr._Q):
-                obj = obj + cp.quad_form(yk - yr, tr._Q)
-            if np.any(tr._R):
-                obj = obj + cp.quad_form(uk - tr.u_ref, tr._R)
-        return cp.Problem(cp.Minimize(obj), cons), ui, yi, rhs, yr, g, F
+        return cp.Problem(cp.Minimize(obj), cons), (ui, yi, yq, rhs), g
 
-    us, ts = [], []
-    for u_hist, y_hist, _y, active in log:
+    us, ts, sts = [], [], []
+    for u_hist, y_hist, y, active in log:
         if active not in probs:
             probs[active] = build(active)
-        prob, ui, yi, rhs, yr, g, F = probs[active]
-        yh = y_hist[1:].copy()
-        off = np.zeros(ny)
-        for c in rel:
-            off[c] = yh[-1, c]
-        yh -= off
-        off_sel = off[list(tr.output_indices)]
-        ui.value = u_hist.ravel()
-        yi.value = yh.ravel()
-        yr.value = tr.qp_references[active] - off_sel
-        rhs.value = F @ yr.value
-        t0 = time.perf_counter()
-        try:
-            if solver == "OSQP":
-                prob.solve(solver=cp.OSQP, eps_abs=1e-10, eps_rel=1e-10, max_iter=200000,
-                           polishing=True, warm_start=True)
-            else:
-                prob.solve(solver=cp.CLARABEL, tol_gap_abs=1e-10, tol_gap_rel=1e-10,
-                           tol_feas=1e-10)
-        except Exception:  # noqa: BLE001
-            g.value = None
-        ts.append(time.perf_counter() - t0)
-        us.append((Uf @ g.value)[:nu] if g.value is not None else np.full(nu, np.nan))
-    return np.array(us), ts
+        prob, (ui, yi, yq, rhs), g = probs[active]
+        ui.value, yi.value, _yr, yq.value, rhs.value = _step_values(tr, u_hist, y_hist, y, active)
+        t, status = _solve(cp, prob, solver, CVXPY_TIGHT[solver])
+        ts.append(t)
+        sts.append(status)
+        us.append((Uf @ g.value)[:nu] if _optimal(status) and g.value is not None
+                  else np.full(nu, np.nan))
+    return np.array(us), ts, sts
+
+
+def least_squares_direct_data(tr):
+    """Data of the least-squares predictor's direct form, recomputed from the Hankel blocks.
+
+    The library's reduced form (``BehavioralModel._least_squares_parametrization``) works with
+    ``L = U_r S_r`` of ``H_s = H / s`` (``H`` the Hankel blocks with the position components
+    re-centred on the last ``y_ini`` sample of each column, ``s`` the per-channel RMS of the data,
+    re-centred channels over their Hankel rows; numerical rank ``r``: singular values above
+    ``rank_rtol`` times the largest) and ``W = [L_up; L_yp; L_uf]`` with the pseudo-inverse
+    truncated the same way (rank ``rk``). Since ``g = V_r gamma``, ``W^+ = V_r^T M^+`` for the rows
+    ``M = [U_p; Y_p; U_f]`` of the rank-``r`` approximation ``H_r = U_r S_r V_r^T`` of ``H_s``.
+    """
+    m = tr.model
+    B = m.blocks
+    nu, ny, Ti, N = tr.n_u, tr.n_y, tr.T_ini, tr.N
+    su = np.sqrt(np.mean(m.data.u ** 2, axis=0))
+    sy = np.sqrt(np.mean(m.data.y ** 2, axis=0))
+    for c in m.relative_outputs:
+        sy[c] = np.sqrt(np.mean(np.concatenate([B.Yp[c::ny].ravel(), B.Yf[c::ny].ravel()]) ** 2))
+    su, sy = np.where(su > 0, su, 1.0), np.where(sy > 0, sy, 1.0)
+    rs = np.concatenate([np.tile(su, Ti), np.tile(sy, Ti), np.tile(su, N), np.tile(sy, N)])
+    U, s, Vt = np.linalg.svd(B.stacked() / rs[:, None], full_matrices=False)
+    r = int(np.sum(s > m.rank_rtol * s[0]))
+    if tr.rank is not None:
+        r = min(r, int(tr.rank))
+    Hr = (U[:, :r] * s[:r]) @ Vt[:r]
+    n_w = (nu + ny) * Ti + nu * N
+    M = Hr[:n_w]
+    P, sw, Qt = np.linalg.svd(M, full_matrices=True)
+    rk = int(np.sum(sw > m.rank_rtol * sw[0]))
+    return {"rs": rs, "Hr": Hr, "M": M, "Pk": P[:, :rk], "Qperp": Qt[rk:].T, "r": r, "rk": rk,
+            "n_w": n_w, "K": B.n_cols,
+            "row_scale_matches_library": bool(np.allclose(rs, m._row_scale, rtol=1e-12, atol=0)),
+            "rank_matches_library": bool(r == m.rank)}
+
+
+def cvxpy_direct_least_squares(tr, log, solver):
+    """The tracker's least-squares-predictor QP in a direct form with ``g`` over all columns.
+
+    Variables ``g`` (K), ``u`` (n_u N), the beta chain; with ``w = [u_ini; y_ini; u] / s``
+    (re-centred, scaled) the predictor is ``P_k^T (M g - w) = 0`` (normal equations of the rank-
+    ``rk`` fit) and ``Q_perp^T g = 0`` (``g`` in the row space of ``M``: minimum norm), i.e.
+    ``g = M^+ w``; ``y = s_yf Y_f g`` from the same rank-``r`` matrix; ``lambda_g ||g||^2``.
+    Returns the first inputs (NaN where not optimal), times, statuses, the data of
+    :func:`least_squares_direct_data` and the largest relative fit residual
+    ``||M g - w|| / ||w||``.
+    """
+    import cvxpy as cp
+
+    D = least_squares_direct_data(tr)
+    nu, ny, Ti, N = tr.n_u, tr.n_y, tr.T_ini, tr.N
+    n_th, n_w = (nu + ny) * Ti, D["n_w"]
+    rs, Hr, M = D["rs"], D["Hr"], D["M"]
+    oo, _Qo, _ = _other_terms(tr)
+    sel = np.array([k * ny + c for k in range(N) for c in tr.output_indices])
+    sel_o = np.array([k * ny + c for k in range(N) for c in oo], dtype=int)
+    Yf = Hr[n_w:] * rs[n_w:, None]  # physical units
+    s_w = rs[:n_w]
+    probs = {}
+
+    def build(j):
+        F = tr._qp_sets[j][0]
+        g = cp.Variable(D["K"])
+        u = cp.Variable(nu * N)
+        b = cp.Variable(N + 1)
+        th = cp.Parameter(n_th)  # [u_ini; y_ini], re-centred and scaled
+        rhs = cp.Parameter(F.shape[0])
+        yq = cp.Parameter(len(tr.output_indices))
+        w = cp.hstack([th, cp.multiply(1.0 / s_w[n_th:], u)])
+        yo = Yf[sel_o] @ g if len(oo) else None
+        obj, cons = _tracking_problem(cp, tr, j, u, Yf[sel] @ g, yo, b, yq, rhs)
+        cons += [D["Pk"].T @ (M @ g) == D["Pk"].T @ w, D["Qperp"].T @ g == 0]
+        obj = obj + tr.aff.lambda_g * cp.sum_squares(g)
+        return cp.Problem(cp.Minimize(obj), cons), (th, yq, rhs), g, u
+
+    us, ts, sts, fit = [], [], [], []
+    for u_hist, y_hist, y, active in log:
+        if active not in probs:
+            probs[active] = build(active)
+        prob, (th, yq, rhs), g, u = probs[active]
+        ui, yi, _yr, yq.value, rhs.value = _step_values(tr, u_hist, y_hist, y, active)
+        th.value = np.concatenate([ui, yi]) / s_w[:n_th]
+        opts = CVXPY_CLARABEL_LS if solver == "CLARABEL" else CVXPY_TIGHT[solver]
+        t, status = _solve(cp, prob, solver, opts)
+        ts.append(t)
+        sts.append(status)
+        if _optimal(status) and u.value is not None:
+            us.append(u.value[:nu].copy())
+            wv = np.concatenate([th.value, u.value / s_w[n_th:]])
+            fit.append(float(np.linalg.norm(M @ g.value - wv) / np.linalg.norm(wv)))
+        else:
+            us.append(np.full(nu, np.nan))
+    return np.array(us), ts, sts, D, (max(fit) if fit else None)
+
+
+def cvxpy_entry(cu, ct, sts, ours_u, ours_t, ours_ok, options):
+    """JSON entry of a cvxpy comparison."""
+    ok = np.all(np.isfinite(cu), axis=1)
+    return {
+        **stats_ms(ct[1:]),
+        **compare(cu, ok, ours_u, ours_ok),
+        "speedup_vs_ours_median": float(np.median(ct[1:]) / np.median(ours_t[1:])),
+        "n_failed": int((~ok).sum()),
+        "statuses": dict(Counter(sts)),
+        "options": options,
+    }
 
 
 # ------------------------------------------------------------ env configurations
@@ -242,33 +546,40 @@ def env_case(name, seed=0):
     import gymnasium as gym
 
     from safe_deepc_gym.data import collect_data
-    from safe_deepc_gym.experiments.demo import (
-        DEMO_SETTINGS,
-        QuadVelocityLoop,
-        hold_position,
-        roomiest_point,
-    )
+    from safe_deepc_gym.experiments import demo
     from safe_deepc_gym.planning import plan_safe_sets
 
     env_id = {"mecanum": "SafeDeePC-Mecanum-v0", "quadcopter": "SafeDeePC-Quadcopter-v0"}[name]
-    cfg = DEMO_SETTINGS[env_id]
+    cfg = demo.DEMO_SETTINGS[env_id]
     env = gym.make(env_id, max_episode_steps=cfg["max_steps"])
     base = env.unwrapped
     input_set = base.input_set
+    thrust_mode = cfg.get("quad_mode") == "thrust"
     if cfg.get("velocity_loop"):
-        env = QuadVelocityLoop(env)
+        env = demo.QuadVelocityLoop(env)
         input_set = env.input_set
         data = collect_data(env, cfg["T"], seed=seed, input_set=input_set)
-    else:
-        a = roomiest_point(base.scene)
+    elif thrust_mode:
+        a = np.asarray(base.scene.start, dtype=np.float64)
         data = collect_data(env, cfg["T"], seed=seed, reset_options={"start": a},
-                            pre_controller=hold_position(a, base.output_indices))
+                            pre_controller=demo.quad_hold_position(
+                                env, a, gain=cfg.get("hold_gain", 1.0)),
+                            dither=cfg.get("dither", 1.0))
+    else:
+        a = demo.roomiest_point(base.scene)
+        data = collect_data(env, cfg["T"], seed=seed, reset_options={"start": a},
+                            pre_controller=demo.hold_position(a, base.output_indices),
+                            dither=cfg.get("dither", 1.0))
     plan = plan_safe_sets(base.scene, seed=seed, set_shape=cfg["set_shape"])
     tkw = dict(cfg["tracker"])
     tkw.pop("solver", None)
     for key, n in (("Q", len(base.output_indices)), ("R", data.n_u)):
-        if key in tkw and np.ndim(tkw[key]) == 0:
+        if tkw.get(key) is not None and np.ndim(tkw[key]) == 0:
             tkw[key] = float(tkw[key]) * np.eye(n)
+    if thrust_mode:
+        hover = np.full(data.n_u, float(base.hover_thrust_n))
+        tkw.setdefault("u_ref", hover)
+        tkw.setdefault("stop_input", hover)
     if "n_x" in cfg:
         tkw.update(n_x=cfg["n_x"], check_data=False)
 
@@ -304,13 +615,16 @@ def env_closed_loop(env, tr, steps, seed=0):
     }, log
 
 
+def _jsonable(v):
+    return v if np.ndim(v) == 0 else "matrix" if np.ndim(v) == 2 else "vector"
+
+
 def run_env_cases(args, out):
     for name in ("mecanum", "quadcopter"):
         env, make, cfg = env_case(name)
         res = {"sizes": {k: cfg[k] for k in ("T_ini", "N", "T")},
                "formulation": "ROPT" if cfg["robust"] else "OPT",
-               "tracker": {k: (v if np.ndim(v) == 0 else "matrix")
-                           for k, v in cfg["tracker"].items()}}
+               "tracker": {k: _jsonable(v) for k, v in cfg["tracker"].items()}}
         logs = {}
         for solver in ("proxsuite", "active_set"):
             r, logs[solver] = env_closed_loop(env, make(solver), cfg["max_steps"])
@@ -320,36 +634,60 @@ def run_env_cases(args, out):
             / res["active_set"]["update_plus_solve"]["median_ms"])
         # same states for every solver: replay the active-set run's log
         log = logs["active_set"][: (30 if args.quick else 100)]
-        ours_u, ours_t = replay(make("active_set"), log)
-        prox_u, prox_t = replay(make("proxsuite", solver_options={"eps_abs": 1e-10,
-                                                                  "max_iter": 20000}), log)
-        res["replay_active_set"] = stats_ms(ours_t[1:])
-        res["replay_proxsuite_eps1e-10"] = {**stats_ms(prox_t[1:]), "max_first_input_diff": float(
-            np.nanmax(np.abs(prox_u - ours_u)))}
-        # the direct cvxpy form is DeePC's (variable g); a least-squares-predictor config is
-        # compared through the same tracker with predictor="deepc" on the same states
-        # (as ROPT: OPT's hard y_ini on nearly exact, float32-rounded data is fitted in the
-        # least-squares sense by the reduced form but imposed exactly by the direct one)
-        cmp_kw: dict = {}
-        if cfg["tracker"].get("predictor", "deepc") != "deepc":
+        ours_u, ours_t, ours_ok = replay(make("active_set"), log)
+        prox_u, prox_t, prox_ok = replay(make("proxsuite", solver_options={"eps_abs": 1e-10,
+                                                                           "max_iter": 20000}), log)
+        res["replay_active_set"] = {**stats_ms(ours_t[1:]), "n_not_solved": int((~ours_ok).sum())}
+        res["replay_proxsuite_eps1e-10"] = {**stats_ms(prox_t[1:]),
+                                            **compare(prox_u, prox_ok, ours_u, ours_ok)}
+        if cfg["tracker"].get("predictor", "deepc") == "least_squares":
+            # the tracker's own problem: the least-squares predictor in a direct form in g
+            res["cvxpy_compared_as"] = (
+                "the tracker's problem (predictor='least_squares') in the direct form: g over all "
+                "columns, P_k^T (M g - w) = 0 and Q_perp^T g = 0 (g = M^+ w, minimum-norm least "
+                "squares), same states")
+            for solver in ("OSQP", "CLARABEL"):
+                try:
+                    cu, ct, sts, D, fit = cvxpy_direct_least_squares(make("active_set"), log,
+                                                                     solver)
+                    res[f"cvxpy_{solver}"] = {**cvxpy_entry(
+                        cu, ct, sts, ours_u, ours_t, ours_ok,
+                        CVXPY_CLARABEL_LS if solver == "CLARABEL" else CVXPY_TIGHT[solver]),
+                        "max_rel_fit_residual": fit}
+                    prev = res.get("least_squares_direct_form", {}).get("max_rel_fit_residual")
+                    res["least_squares_direct_form"] = {
+                        "columns": D["K"], "rank_r": D["r"], "rows_M": D["n_w"],
+                        "rank_M": D["rk"],
+                        "max_rel_fit_residual": max((f for f in (prev, fit) if f is not None),
+                                                    default=None),
+                        "row_scale_matches_library": D["row_scale_matches_library"],
+                        "rank_matches_library": D["rank_matches_library"]}
+                except Exception as e:  # noqa: BLE001
+                    res[f"cvxpy_{solver}"] = {"error": repr(e)}
+            # kept from the earlier version of this check (not the tracker's problem: both
+            # sides use predictor="deepc" as ROPT), on the first 30 states for the time budget
             cmp_kw = {"predictor": "deepc", "robust": True, "lambda_sigma": 1e4}
-            res["cvxpy_compared_as"] = "ROPT with predictor='deepc' (same states, same weights)"
-            cmp_u, cmp_t = replay(make("active_set", **cmp_kw), log)
+            log_d = log[:30]
+            res["cvxpy_deepc_ROPT_compared_as"] = (
+                f"not the tracker's problem: the first {len(log_d)} states with "
+                "predictor='deepc' as ROPT, reduced vs direct DeePC form")
+            cmp_u, cmp_t, cmp_ok = replay(make("active_set", **cmp_kw), log_d)
+            for solver in ("OSQP", "CLARABEL"):
+                try:
+                    cu, ct, sts = cvxpy_direct(None, make("active_set", **cmp_kw), log_d, solver)
+                    res[f"cvxpy_deepc_ROPT_{solver}"] = cvxpy_entry(
+                        cu, ct, sts, cmp_u, cmp_t, cmp_ok, CVXPY_TIGHT[solver])
+                except Exception as e:  # noqa: BLE001
+                    res[f"cvxpy_deepc_ROPT_{solver}"] = {"error": repr(e)}
         else:
-            cmp_u, cmp_t = ours_u, ours_t
-        for solver in ("OSQP", "CLARABEL"):
-            try:
-                cu, ct = cvxpy_direct(None, make("active_set", **cmp_kw), log, solver)
-                ok = np.all(np.isfinite(cu), axis=1)
-                res[f"cvxpy_{solver}"] = {
-                    **stats_ms(ct[1:]),
-                    "max_first_input_diff": float(np.max(np.abs(cu[ok] - cmp_u[ok])))
-                    if ok.any() else None,
-                    "speedup_vs_ours_median": float(np.median(ct[1:]) / np.median(cmp_t[1:])),
-                    "n_failed": int((~ok).sum()),
-                }
-            except Exception as e:  # noqa: BLE001
-                res[f"cvxpy_{solver}"] = {"error": repr(e)}
+            res["cvxpy_compared_as"] = "the tracker's DeePC problem in the direct form in g"
+            for solver in ("OSQP", "CLARABEL"):
+                try:
+                    cu, ct, sts = cvxpy_direct(None, make("active_set"), log, solver)
+                    res[f"cvxpy_{solver}"] = cvxpy_entry(cu, ct, sts, ours_u, ours_t, ours_ok,
+                                                         CVXPY_TIGHT[solver])
+                except Exception as e:  # noqa: BLE001
+                    res[f"cvxpy_{solver}"] = {"error": repr(e)}
         env.close()
         out[f"env_{name}"] = res
 
@@ -382,10 +720,54 @@ def main():
     args = ap.parse_args()
     import qpsolvers
 
-    out = {"note": "times in ms; update_plus_solve = QP data update + ProxQP solve"}
+    out = {"note": "times in ms; update_plus_solve = QP data update + ProxQP solve",
+           "agree_tol": AGREE_TOL}
+    t0 = time.perf_counter()
     with _StdoutToStderr():
         _run(args, out, qpsolvers)
+    out["wall_time_s"] = time.perf_counter() - t0
     print(json.dumps(out, indent=1))
+
+
+def qpsolvers_tracker(cfg, data, backend, options):
+    """The synthetic ROPT tracker on the qpsolvers slow path (``QpsolversQP``) with ``backend``.
+
+    Built on the slow path and then switched to ``backend``, so that names the library handles
+    itself (``"daqp"``: its persistent ``DaqpDenseQP``) are also solved through qpsolvers.
+    """
+    from safe_deepc_gym.control.qp import QpsolversQP
+
+    tr = tracker(cfg, data, True, solver="clarabel")
+    assert isinstance(tr._qp, QpsolversQP)
+    tr._qp.solver_name, tr._qp.options = backend, dict(options)
+    return tr
+
+
+def qpsolvers_backends(cfg, data, log, ours_u, ours_ok, qpsolvers):
+    """Every installed qpsolvers backend on the reduced QP, tight settings and the defaults."""
+    backends = {}
+    for s in qpsolvers.available_solvers:
+        entry: dict = {}
+        try:
+            opts = QPSOLVERS_TIGHT.get(s, {})
+            bu, bt, bok = replay(qpsolvers_tracker(cfg, data, s, opts), log)
+            entry = {**stats_ms(bt[1:]), **compare(bu, bok, ours_u, ours_ok), "options": opts}
+            if s not in QPSOLVERS_TIGHT:
+                entry["options_note"] = "no tight settings known for this backend: its defaults"
+            if not entry["agrees"]:
+                entry["reason"] = (
+                    f"not within {AGREE_TOL:g} at the tight settings ({entry['n_not_solved']} "
+                    f"states not solved, max diff {entry['max_first_input_diff']}); "
+                    + QPSOLVERS_NOTES.get(s, ""))
+            if s in QPSOLVERS_NOTES:
+                entry["note"] = QPSOLVERS_NOTES[s]
+            du, dt, dok = replay(qpsolvers_tracker(cfg, data, s, {}), log)
+            entry["default_tolerances"] = {**stats_ms(dt[1:]), **compare(du, dok, ours_u,
+                                                                         ours_ok)}
+        except Exception as e:  # noqa: BLE001
+            entry = {**entry, "error": repr(e)}
+        backends[s] = entry
+    return backends
 
 
 def _run(args, out, qpsolvers):
@@ -403,35 +785,23 @@ def _run(args, out, qpsolvers):
                 r["update_plus_solve"]["median_ms"] / ra["update_plus_solve"]["median_ms"])
             if robust:
                 ref_log = log
-                ours_u, ours_t = replay(tracker(cfg, data, True, solver="active_set"), log)
-                res["ROPT_replay"] = stats_ms(ours_t[1:])
+                tra = tracker(cfg, data, True, solver="active_set")
+                ours_u, ours_t, ours_ok = replay(tra, log)
+                res["ROPT_replay"] = {**stats_ms(ours_t[1:]),
+                                      "n_not_solved": int((~ours_ok).sum())}
+                res["reduced_qp_hessian"] = reduced_hessian(tra)
         # cvxpy side by side (ROPT)
         n_cmp = 30 if args.quick else min(len(ref_log), 100)
         for solver in ("OSQP", "CLARABEL"):
             try:
-                cu, ct = cvxpy_direct(cfg, tr, ref_log[:n_cmp], solver)
-                ok = np.all(np.isfinite(cu), axis=1)
-                diff = float(np.max(np.abs(cu[ok] - ours_u[:n_cmp][ok]))) if ok.any() else None
-                res[f"cvxpy_{solver}"] = {
-                    **stats_ms(ct[1:]),
-                    "max_first_input_diff": diff,
-                    "speedup_vs_ours_median": float(np.median(ct[1:]) / np.median(ours_t[1:])),
-                    "n_failed": int((~ok).sum()),
-                }
+                cu, ct, sts = cvxpy_direct(cfg, tr, ref_log[:n_cmp], solver)
+                res[f"cvxpy_{solver}"] = cvxpy_entry(cu, ct, sts, ours_u[:n_cmp], ours_t[:n_cmp],
+                                                     ours_ok[:n_cmp], CVXPY_TIGHT[solver])
             except Exception as e:  # noqa: BLE001
                 res[f"cvxpy_{solver}"] = {"error": repr(e)}
         # every qpsolvers backend on the reduced QP
-        backends = {}
-        for s in qpsolvers.available_solvers:
-            try:
-                trb = tracker(cfg, data, True, solver=s)
-                bu, bt = replay(trb, ref_log[:n_cmp])
-                backends[s] = {**stats_ms(bt[1:]),
-                               "max_first_input_diff": float(np.nanmax(np.abs(
-                                   bu - ours_u[:n_cmp])))}
-            except Exception as e:  # noqa: BLE001
-                backends[s] = {"error": repr(e)}
-        res["qpsolvers_reduced"] = backends
+        res["qpsolvers_reduced"] = qpsolvers_backends(cfg, data, ref_log[:n_cmp], ours_u[:n_cmp],
+                                                      ours_ok[:n_cmp], qpsolvers)
         out[cfg["name"]] = res
 
     # scaling with the number of data columns (mecanum ROPT, mosaic data)
