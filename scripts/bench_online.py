@@ -13,9 +13,12 @@ Real env configurations (data collected through the env, plan and tracker option
 (SafeDeePC-Mecanum-v0, 5 mm noise, box sets, ROPT) and ``env_quadcopter``
 (SafeDeePC-Quadcopter-v0 linear, OPT with ``predictor="least_squares"``, and the demo's
 ``Q``/``R``/``u_ref``/``Q_other``/``lookahead`` terms); per-step times of the
-closed loop with the persistent ProxQP solver and with the warm-started active-set solver
-(:class:`~safe_deepc_gym.control.ActiveSetDenseQP`) measured side by side in the same run, and the
-scaling of the reduced form's per-step time with the number of data columns (mosaic data).
+closed loop with the persistent ProxQP solver (the tracker's default), the warm-started
+active-set solver (:class:`~safe_deepc_gym.control.ActiveSetDenseQP`) and the persistent DAQP
+model (:class:`~safe_deepc_gym.control.DaqpDenseQP`, the demo's solver) measured side by side in
+the same run (``*_daqp`` rows; ``*_daqp_replay`` / ``replay_daqp``: DAQP on the active set's
+logged states, first-input difference), and the scaling of the reduced form's per-step time with
+the number of data columns (mosaic data).
 
 Cross-checks. Each one solves the SAME optimisation problem written two ways, on the SAME states:
 a closed loop is logged (history, current output, active set), and every solver is *replayed* on
@@ -626,18 +629,23 @@ def run_env_cases(args, out):
                "formulation": "ROPT" if cfg["robust"] else "OPT",
                "tracker": {k: _jsonable(v) for k, v in cfg["tracker"].items()}}
         logs = {}
-        for solver in ("proxsuite", "active_set"):
-            r, logs[solver] = env_closed_loop(env, make(solver), cfg["max_steps"])
+        for solver in ("proxsuite", "active_set", "daqp"):
+            trs = make(solver)
+            r, logs[solver] = env_closed_loop(env, trs, cfg["max_steps"])
+            r["qp_proxsuite_fallbacks"] = int(getattr(trs._qp, "n_fallbacks", 0))
             res[solver] = r
-        res["median_ratio_proxsuite_over_active_set"] = (
-            res["proxsuite"]["update_plus_solve"]["median_ms"]
-            / res["active_set"]["update_plus_solve"]["median_ms"])
+        for other in ("active_set", "daqp"):
+            res[f"median_ratio_proxsuite_over_{other}"] = (
+                res["proxsuite"]["update_plus_solve"]["median_ms"]
+                / res[other]["update_plus_solve"]["median_ms"])
         # same states for every solver: replay the active-set run's log
         log = logs["active_set"][: (30 if args.quick else 100)]
         ours_u, ours_t, ours_ok = replay(make("active_set"), log)
         prox_u, prox_t, prox_ok = replay(make("proxsuite", solver_options={"eps_abs": 1e-10,
                                                                            "max_iter": 20000}), log)
         res["replay_active_set"] = {**stats_ms(ours_t[1:]), "n_not_solved": int((~ours_ok).sum())}
+        du, dt_, dok = replay(make("daqp"), log)
+        res["replay_daqp"] = {**stats_ms(dt_[1:]), **compare(du, dok, ours_u, ours_ok)}
         res["replay_proxsuite_eps1e-10"] = {**stats_ms(prox_t[1:]),
                                             **compare(prox_u, prox_ok, ours_u, ours_ok)}
         if cfg["tracker"].get("predictor", "deepc") == "least_squares":
@@ -783,6 +791,12 @@ def _run(args, out, qpsolvers):
             res[f"{name}_active_set"] = ra
             res[f"{name}_median_ratio_proxsuite_over_active_set"] = (
                 r["update_plus_solve"]["median_ms"] / ra["update_plus_solve"]["median_ms"])
+            trd = tracker(cfg, data, robust, solver="daqp")
+            rd, _ = closed_loop(cfg, trd, args.steps)
+            rd["qp_proxsuite_fallbacks"] = int(trd._qp.n_fallbacks)
+            res[f"{name}_daqp"] = rd
+            res[f"{name}_median_ratio_proxsuite_over_daqp"] = (
+                r["update_plus_solve"]["median_ms"] / rd["update_plus_solve"]["median_ms"])
             if robust:
                 ref_log = log
                 tra = tracker(cfg, data, True, solver="active_set")
@@ -790,6 +804,10 @@ def _run(args, out, qpsolvers):
                 res["ROPT_replay"] = {**stats_ms(ours_t[1:]),
                                       "n_not_solved": int((~ours_ok).sum())}
                 res["reduced_qp_hessian"] = reduced_hessian(tra)
+                # DAQP on the same states as the active set (and so as cvxpy below)
+                du, dt_, dok = replay(tracker(cfg, data, True, solver="daqp"), log)
+                res["ROPT_daqp_replay"] = {**stats_ms(dt_[1:]),
+                                           **compare(du, dok, ours_u, ours_ok)}
         # cvxpy side by side (ROPT)
         n_cmp = 30 if args.quick else min(len(ref_log), 100)
         for solver in ("OSQP", "CLARABEL"):
@@ -816,9 +834,12 @@ def _run(args, out, qpsolvers):
         r, _ = closed_loop(cfg, tr, min(args.steps, 100))
         ra, _ = closed_loop(cfg, tracker(cfg, data, True, solver="active_set",
                                          check_data=T <= 10000), min(args.steps, 100))
+        rd, _ = closed_loop(cfg, tracker(cfg, data, True, solver="daqp",
+                                         check_data=T <= 10000), min(args.steps, 100))
         scaling[str(T)] = {"columns": tr.model.n_cols, "build_s": build,
                            "n_omega": tr.aff.n_omega, **r["update_plus_solve"],
-                           "active_set": ra["update_plus_solve"]}
+                           "active_set": ra["update_plus_solve"],
+                           "daqp": rd["update_plus_solve"]}
     out["scaling_mecanum_ROPT"] = scaling
     run_env_cases(args, out)
 
