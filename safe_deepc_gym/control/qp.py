@@ -133,6 +133,29 @@ def primal_residual(C: FloatArray, l: FloatArray, u: FloatArray, x: FloatArray) 
     return float(max(0.0, np.max(cx - u), np.max(l - cx)))
 
 
+def _check_data(
+    H: ArrayLike,  # noqa: N803
+    C: ArrayLike,  # noqa: N803
+    l: ArrayLike | None,  # noqa: E741
+    u: ArrayLike | None,
+    g: ArrayLike | None,
+) -> tuple[int, int, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
+    """Validated box-form QP data ``(n, m, H, C, l, u, g)``.
+
+    ``H`` is symmetrised, bounds are clipped to ``+-INF`` (absent: ``-INF`` / ``INF``), ``g``
+    defaults to zeros. Raises :class:`QPError` for wrong shapes or non-finite matrices.
+    """
+    Hm = np.asarray(H, dtype=np.float64)
+    if Hm.ndim != 2 or Hm.shape[0] != Hm.shape[1]:
+        raise QPError(f"H must be square, got {Hm.shape}")
+    n = Hm.shape[0]
+    Cm = np.asarray(C, dtype=np.float64).reshape(-1, n)
+    m = Cm.shape[0]
+    return (n, m, _mat("H", 0.5 * (Hm + Hm.T), (n, n)), _mat("C", Cm, (m, n)),
+            np.clip(_vec("l", l, m, -INF), -INF, INF), np.clip(_vec("u", u, m, INF), -INF, INF),
+            _vec("g", g, n, 0.0))
+
+
 def _record_update(
     qp: Any,
     pending: dict[str, FloatArray],
@@ -213,19 +236,9 @@ class PersistentDenseQP:
         except ImportError as e:  # pragma: no cover - proxsuite is a dependency
             raise QPError("proxsuite is not installed: pip install proxsuite") from e
         self._proxsuite = proxsuite
-        Hm = np.asarray(H, dtype=np.float64)
-        if Hm.ndim != 2 or Hm.shape[0] != Hm.shape[1]:
-            raise QPError(f"H must be square, got {Hm.shape}")
-        n = Hm.shape[0]
-        Cm = np.asarray(C, dtype=np.float64).reshape(-1, n)
-        m = Cm.shape[0]
-        self.n, self.m = n, m
         t0 = time.perf_counter()
-        self.H = _mat("H", 0.5 * (Hm + Hm.T), (n, n))
-        self.C = _mat("C", Cm, (m, n))
-        self.l = np.clip(_vec("l", l, m, -INF), -INF, INF)
-        self.u = np.clip(_vec("u", u, m, INF), -INF, INF)
-        self.g = _vec("g", g, n, 0.0)
+        self.n, self.m, self.H, self.C, self.l, self.u, self.g = _check_data(H, C, l, u, g)
+        n, m = self.n, self.m
         self.warm_start = bool(warm_start)
         self._qp = proxsuite.proxqp.dense.QP(n, 0, m)
         s = self._qp.settings
@@ -422,18 +435,8 @@ class ActiveSetDenseQP:
         **proxsuite_options: Any,
     ) -> None:
         t0 = time.perf_counter()
-        Hm = np.asarray(H, dtype=np.float64)
-        if Hm.ndim != 2 or Hm.shape[0] != Hm.shape[1]:
-            raise QPError(f"H must be square, got {Hm.shape}")
-        n = Hm.shape[0]
-        Cm = np.asarray(C, dtype=np.float64).reshape(-1, n)
-        m = Cm.shape[0]
-        self.n, self.m = n, m
-        self.H = _mat("H", 0.5 * (Hm + Hm.T), (n, n))
-        self.C = _mat("C", Cm, (m, n))
-        self.l = np.clip(_vec("l", l, m, -INF), -INF, INF)
-        self.u = np.clip(_vec("u", u, m, INF), -INF, INF)
-        self.g = _vec("g", g, n, 0.0)
+        self.n, self.m, self.H, self.C, self.l, self.u, self.g = _check_data(H, C, l, u, g)
+        m = self.m
         if not tol > 0:
             raise QPError(f"tol must be > 0, got {tol}")
         self.tol = float(tol)
@@ -751,18 +754,7 @@ class DaqpDenseQP:
         except ImportError as e:  # pragma: no cover - daqp is a dependency
             raise QPError("daqp is not installed: pip install daqp") from e
         t0 = time.perf_counter()
-        Hm = np.asarray(H, dtype=np.float64)
-        if Hm.ndim != 2 or Hm.shape[0] != Hm.shape[1]:
-            raise QPError(f"H must be square, got {Hm.shape}")
-        n = Hm.shape[0]
-        Cm = np.asarray(C, dtype=np.float64).reshape(-1, n)
-        m = Cm.shape[0]
-        self.n, self.m = n, m
-        self.H = _mat("H", 0.5 * (Hm + Hm.T), (n, n))
-        self.C = _mat("C", Cm, (m, n))
-        self.l = np.clip(_vec("l", l, m, -INF), -INF, INF)
-        self.u = np.clip(_vec("u", u, m, INF), -INF, INF)
-        self.g = _vec("g", g, n, 0.0)
+        self.n, self.m, self.H, self.C, self.l, self.u, self.g = _check_data(H, C, l, u, g)
         for name, val in (("primal_tol", primal_tol), ("stat_tol", stat_tol)):
             if not (np.isfinite(val) and val > 0):
                 raise QPError(f"{name} must be a positive number, got {val}")
@@ -910,14 +902,7 @@ class QpsolversQP:
             )
         self._qpsolvers = qpsolvers
         self.solver_name = solver
-        Hm = np.asarray(H, dtype=np.float64)
-        self.n = Hm.shape[0]
-        self.H = 0.5 * (Hm + Hm.T)
-        self.C = np.asarray(C, dtype=np.float64).reshape(-1, self.n)
-        self.m = self.C.shape[0]
-        self.l = np.clip(_vec("l", l, self.m, -INF), -INF, INF)
-        self.u = np.clip(_vec("u", u, self.m, INF), -INF, INF)
-        self.g = _vec("g", g, self.n, 0.0)
+        self.n, self.m, self.H, self.C, self.l, self.u, self.g = _check_data(H, C, l, u, g)
         self.options = solver_options
         self.n_solves = 0
 
