@@ -62,6 +62,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from safe_deepc_gym.data.excitation import (
+    channel_scale,
     check_lag,
     check_length,
     check_persistency_of_excitation,
@@ -233,7 +234,8 @@ class BehavioralModel:
     kind : {"hankel", "page"}
         Data matrix type.
     normalize : bool
-        Per-channel RMS normalisation before the factorisation.
+        Per-channel RMS normalisation before the factorisation (a zero or round-off channel,
+        see :func:`safe_deepc_gym.data.excitation.channel_scale`, is left unscaled).
     rank_rtol : float
         Relative singular-value threshold of the numerical rank (on normalised data).
     check : bool
@@ -309,8 +311,9 @@ class BehavioralModel:
                 rows = np.concatenate([self.blocks.Yp[c::self.n_y].ravel(),
                                        self.blocks.Yf[c::self.n_y].ravel()])
                 sy[c] = np.sqrt(np.mean(rows**2))
-            self.u_scale = np.where(su > 0, su, 1.0)
-            self.y_scale = np.where(sy > 0, sy, 1.0)
+            # zero or round-off channels stay unscaled (no spurious ranks)
+            self.u_scale = channel_scale(su)
+            self.y_scale = channel_scale(sy)
         else:
             self.u_scale = np.ones(self.n_u)
             self.y_scale = np.ones(self.n_y)

@@ -25,6 +25,8 @@ from safe_deepc_gym.data.iodata import DataLengthError, ExcitationError, IOData,
 FloatArray = NDArray[np.float64]
 
 __all__ = [
+    "ZERO_CHANNEL_RTOL",
+    "channel_scale",
     "check_data",
     "check_lag",
     "check_length",
@@ -70,9 +72,35 @@ def numerical_rank(M: ArrayLike, rtol: float = DEFAULT_RANK_RTOL) -> tuple[int, 
     return int(np.sum(s > rtol * s[0])), s
 
 
+#: A channel whose RMS is at most this fraction of the largest RMS of its group (inputs or
+#: outputs) is treated as zero by the normalisations: left unscaled instead of blown up to unit
+#: size (e.g. the round-off yaw, 1e-17, of a quadcopter that never yaws would add spurious ranks).
+ZERO_CHANNEL_RTOL = 1e-12
+
+
+def channel_scale(rms: ArrayLike) -> FloatArray:
+    """Per-channel normalisation scale from RMS values.
+
+    Parameters
+    ----------
+    rms : array_like, shape (n,)
+        Root mean square of each channel.
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        The RMS, or 1 for a channel that is zero or round-off (RMS ``<= ZERO_CHANNEL_RTOL``
+        times the largest one).
+    """
+    r = np.asarray(rms, dtype=np.float64)
+    big = float(r.max()) if r.size else 0.0
+    if not big > 0.0:
+        return np.ones_like(r)
+    return np.where(r > ZERO_CHANNEL_RTOL * big, r, 1.0)
+
+
 def _channel_scale(w: FloatArray) -> FloatArray:
-    rms = np.sqrt(np.mean(w**2, axis=0))
-    return np.where(rms > 0.0, rms, 1.0)
+    return channel_scale(np.sqrt(np.mean(w**2, axis=0)))
 
 
 def required_length(n_u: int, T_ini: int, N: int, n_x: int) -> int:  # noqa: N803
@@ -231,8 +259,7 @@ def check_lag(blocks: HankelBlocks, *, rtol: float = DEFAULT_RANK_RTOL) -> bool:
         if M.shape[0] == 0:
             return M
         blk = M.reshape(-1, n, M.shape[1])
-        rms = np.sqrt(np.mean(blk**2, axis=(0, 2)))
-        rms = np.where(rms > 0, rms, 1.0)
+        rms = channel_scale(np.sqrt(np.mean(blk**2, axis=(0, 2))))
         return (blk / rms[None, :, None]).reshape(M.shape)
 
     Up = rows_scaled(blocks.Up, blocks.n_u)
