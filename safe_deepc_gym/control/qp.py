@@ -187,7 +187,47 @@ def _record_update(
         pending["C"] = qp.C
 
 
-class PersistentDenseQP:
+class _DenseQP:
+    """Bookkeeping shared by the solver objects: validated data and :meth:`update`.
+
+    Subclasses set ``n, m, H, C, l, u, g`` (:func:`_check_data`) and ``_setup_time`` and
+    implement ``_apply_update(changed)``, which receives the validated changed items.
+    """
+
+    n: int
+    m: int
+    H: FloatArray
+    C: FloatArray
+    l: FloatArray  # noqa: E741
+    u: FloatArray
+    g: FloatArray
+    _setup_time: float = 0.0
+
+    def update(
+        self,
+        *,
+        g: ArrayLike | None = None,
+        l: ArrayLike | None = None,  # noqa: E741
+        u: ArrayLike | None = None,
+        H: ArrayLike | None = None,  # noqa: N803
+        C: ArrayLike | None = None,  # noqa: N803
+    ) -> None:
+        """Record new QP data (same shapes; bounds clipped to +-INF, ``H`` symmetrised).
+
+        Applied at the next ``solve``; the time spent here is part of that solve's
+        ``setup_time``.
+        """
+        t0 = time.perf_counter()
+        changed: dict[str, FloatArray] = {}
+        _record_update(self, changed, g, l, u, H, C)
+        self._apply_update(changed)
+        self._setup_time += time.perf_counter() - t0
+
+    def _apply_update(self, changed: dict[str, FloatArray]) -> None:
+        raise NotImplementedError
+
+
+class PersistentDenseQP(_DenseQP):
     """ProxQP dense solver built once and updated/warm-started every step.
 
     Parameters
@@ -255,19 +295,8 @@ class PersistentDenseQP:
         self.n_cold_resolves = 0
 
     # ----------------------------------------------------------------- update
-    def update(
-        self,
-        *,
-        g: ArrayLike | None = None,
-        l: ArrayLike | None = None,  # noqa: E741
-        u: ArrayLike | None = None,
-        H: ArrayLike | None = None,  # noqa: N803
-        C: ArrayLike | None = None,  # noqa: N803
-    ) -> None:
-        """Record new QP data (same shapes); applied at the next :meth:`solve`."""
-        t0 = time.perf_counter()
-        _record_update(self, self._pending, g, l, u, H, C)
-        self._setup_time += time.perf_counter() - t0
+    def _apply_update(self, changed: dict[str, FloatArray]) -> None:
+        self._pending.update(changed)  # one ProxQP update call at the next solve
 
     def reset_warm_start(self) -> None:
         """Forget the previous solution: the next solve is cold."""
@@ -386,7 +415,7 @@ def _fallback_solve(owner: Any, setup: float, t1: float) -> QPSolution:
     return sol
 
 
-class ActiveSetDenseQP:
+class ActiveSetDenseQP(_DenseQP):
     """Warm-started dual active-set solver for small dense strictly convex QPs, ProxQP fallback.
 
     Same interface as :class:`PersistentDenseQP` (``update``/``solve``/``reset_warm_start``).
@@ -490,25 +519,15 @@ class ActiveSetDenseQP:
         if key is not None and len(self._c_cache) < 256:
             self._c_cache[id(key)] = (key, self._HiCt2, self._K2)
 
-    def update(
-        self,
-        *,
-        g: ArrayLike | None = None,
-        l: ArrayLike | None = None,  # noqa: E741
-        u: ArrayLike | None = None,
-        H: ArrayLike | None = None,  # noqa: N803
-        C: ArrayLike | None = None,  # noqa: N803
-    ) -> None:
-        """Record new QP data (same shapes); ``H`` or ``C`` changes refactorise."""
-        t0 = time.perf_counter()
-        _record_update(self, self._fb_pending, g, l, u, H, C)
-        if H is not None:
+    def _apply_update(self, changed: dict[str, FloatArray]) -> None:
+        """``H`` or ``C`` changes refactorise (a ``C`` seen before reuses its factors)."""
+        self._fb_pending.update(changed)
+        if "H" in changed:
             self._c_cache.clear()
             self._factor_H()
             self._factor_C()
-        if C is not None:
-            self._factor_C(key=C)
-        self._setup_time += time.perf_counter() - t0
+        if "C" in changed:
+            self._factor_C(key=changed["C"])
 
     def shift_warm_start(self, row_map: ArrayLike, keep: ArrayLike | None = None) -> None:
         """Move the remembered active set for the next solve (receding-horizon shift).
@@ -702,7 +721,7 @@ class ActiveSetDenseQP:
         return sol
 
 
-class DaqpDenseQP:
+class DaqpDenseQP(_DenseQP):
     """DAQP (dual active-set, C) through a persistent ``daqp.Model``, certified, ProxQP fallback.
 
     Same interface as :class:`PersistentDenseQP`. DAQP (Arnstroem, Bemporad and Axehill, IEEE
@@ -786,21 +805,9 @@ class DaqpDenseQP:
         self._model.settings = self._settings
         self._cold = True
 
-    def update(
-        self,
-        *,
-        g: ArrayLike | None = None,
-        l: ArrayLike | None = None,  # noqa: E741
-        u: ArrayLike | None = None,
-        H: ArrayLike | None = None,  # noqa: N803
-        C: ArrayLike | None = None,  # noqa: N803
-    ) -> None:
-        """Record new QP data (same shapes); applied at the next :meth:`solve`."""
-        t0 = time.perf_counter()
-        _record_update(self, self._pending, g, l, u, H, C)
-        for k, v in self._pending.items():
-            self._fb_pending[k] = v
-        self._setup_time += time.perf_counter() - t0
+    def _apply_update(self, changed: dict[str, FloatArray]) -> None:
+        self._pending.update(changed)  # DAQP's model at the next solve
+        self._fb_pending.update(changed)  # the fallback's, if it is needed
 
     def reset_warm_start(self) -> None:
         """Forget the working set (the next DAQP solve is cold) and the fallback's warm start."""
@@ -869,7 +876,7 @@ class DaqpDenseQP:
         return _fallback_solve(self, setup, t1)
 
 
-class QpsolversQP:
+class QpsolversQP(_DenseQP):
     """Same interface as :class:`PersistentDenseQP` through :mod:`qpsolvers` (rebuilds per call).
 
     Parameters
@@ -906,17 +913,8 @@ class QpsolversQP:
         self.options = solver_options
         self.n_solves = 0
 
-    def update(
-        self,
-        *,
-        g: ArrayLike | None = None,
-        l: ArrayLike | None = None,  # noqa: E741
-        u: ArrayLike | None = None,
-        H: ArrayLike | None = None,  # noqa: N803
-        C: ArrayLike | None = None,  # noqa: N803
-    ) -> None:
-        """Record new QP data (same shapes); the problem is rebuilt at every solve anyway."""
-        _record_update(self, {}, g, l, u, H, C)
+    def _apply_update(self, changed: dict[str, FloatArray]) -> None:
+        """Nothing to do: the problem is rebuilt at every solve anyway."""
 
     def reset_warm_start(self) -> None:
         """No-op (the slow path never warm-starts)."""
