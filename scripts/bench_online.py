@@ -550,7 +550,6 @@ def env_case(name, seed=0):
 
     from safe_deepc_gym.data import collect_data
     from safe_deepc_gym.experiments import demo
-    from safe_deepc_gym.planning import plan_safe_sets
 
     env_id = {"mecanum": "SafeDeePC-Mecanum-v0", "quadcopter": "SafeDeePC-Quadcopter-v0"}[name]
     cfg = demo.DEMO_SETTINGS[env_id]
@@ -573,7 +572,7 @@ def env_case(name, seed=0):
         data = collect_data(env, cfg["T"], seed=seed, reset_options={"start": a},
                             pre_controller=demo.hold_position(a, base.output_indices),
                             dither=cfg.get("dither", 1.0))
-    plan = plan_safe_sets(base.scene, seed=seed, set_shape=cfg["set_shape"])
+    plan = demo.demo_plan(base.scene, cfg, seed=seed)
     tkw = dict(cfg["tracker"])
     tkw.pop("solver", None)
     for key, n in (("Q", len(base.output_indices)), ("R", data.n_u)):

@@ -29,7 +29,10 @@ FloatArray = NDArray[np.float64]
 #: terms Q = 30 I, R = 0.5 I (the weights of Sec. 6.2), lambda_g = 0.1, lambda_sigma = 1e4,
 #: translation-invariant (re-centred) position outputs, box safe sets (13 sets; the paper's
 #: homothetic sets are 50 thin copies of the workspace on which the noisy closed loop needs
-#: ~280 steps and grazes d_min) and a 2 cm tightening against the 5 mm measurement noise.
+#: ~280 steps and grazes d_min), planned with a 1 cm planning margin (``plan_margin``: the sets
+#: keep d_min + 1 cm from the obstacles; min clearance over seeds 0-9: 0.2692 m instead of
+#: 0.2505 m without it, 96 instead of 89 steps) and a 2 cm tightening against the 5 mm
+#: measurement noise.
 #: Workspace2D: Example 2.3 (point robot, noise-free, OPT (11)) on the paper's homothetic sets.
 #: Quadcopter: Sec. 6.1 (T_ini = 10, N = 10, T = 246, OPT (11)) directly on the four rotor
 #: thrusts (the env's own action, U = [0, 2.4525]^4 N) with the full 12-state output: data
@@ -41,7 +44,7 @@ FloatArray = NDArray[np.float64]
 #: (:data:`QUAD_VELOCITY_SETTINGS`) is the earlier DeePC-over-a-PD-velocity-loop variant.
 DEMO_SETTINGS: dict[str, dict[str, Any]] = {
     "SafeDeePC-Mecanum-v0": dict(
-        T=200, T_ini=20, N=10, robust=True, max_steps=600, set_shape="box",
+        T=200, T_ini=20, N=10, robust=True, max_steps=600, set_shape="box", plan_margin=0.01,
         tracker=dict(Q=30.0, R=0.5, lambda_g=0.1, lambda_sigma=1e4, output_margin=0.02,
                      relative_outputs=True, solver="daqp"),
     ),
@@ -317,10 +320,7 @@ def run_demo(
         )
     t_data = time.perf_counter() - t0
     t0 = time.perf_counter()
-    shape = set_shape or cfg.get("set_shape", "homothety")
-    if not is_set_shape(shape):
-        raise ValueError(f"set_shape must be one of {SET_SHAPES}, got {shape!r}")
-    plan = plan_safe_sets(scene, seed=seed, set_shape=shape)
+    plan = demo_plan(scene, cfg, seed=seed, set_shape=set_shape)
     t_plan = time.perf_counter() - t0
     report = plan.verify()
     if not report.ok:
@@ -410,6 +410,48 @@ def run_demo(
     if out_dir is not None:
         result.figures = write_figures(result, Path(out_dir), base.output_indices, frames)
     return result
+
+
+def demo_plan(scene: Any, settings: dict[str, Any], *, seed: int = 0,
+              set_shape: str | None = None) -> SafeSetPlan:
+    """The demo's offline phase: Algorithms 1-3 with the settings' shape and planning margin.
+
+    Parameters
+    ----------
+    scene : Scene
+        The env's scene (its ``d_min`` is the safety requirement).
+    settings : dict
+        An entry of :data:`DEMO_SETTINGS`: ``set_shape`` (default "homothety") and
+        ``plan_margin`` (m, default 0): the sets are planned for ``d_min + plan_margin``, so the
+        tracked sets keep that much more room for measurement noise; the env's cost, the
+        clearance checks and the reports still use the scene's ``d_min``.
+    seed : int
+    set_shape : str, optional
+        Overrides ``settings["set_shape"]``.
+
+    Returns
+    -------
+    SafeSetPlan
+    """
+    import dataclasses
+
+    shape = set_shape or settings.get("set_shape", "homothety")
+    if not is_set_shape(shape):
+        raise ValueError(f"set_shape must be one of {SET_SHAPES}, got {shape!r}")
+    margin = float(settings.get("plan_margin", 0.0))
+    if not (np.isfinite(margin) and margin >= 0.0):
+        raise ValueError(f"plan_margin must be a finite number >= 0 (m), got {margin}")
+    planning_scene = scene
+    if margin > 0.0:
+        try:
+            planning_scene = dataclasses.replace(scene, d_min=scene.d_min + margin)
+        except ValueError as e:
+            raise ValueError(
+                f"plan_margin {margin} m is too large for scene {scene.name!r}: with d_min + "
+                f"plan_margin = {scene.d_min + margin} m the scene is invalid ({e}); use a "
+                "smaller plan_margin"
+            ) from e
+    return plan_safe_sets(planning_scene, seed=seed, set_shape=shape)
 
 
 def seed_table(env_id: str = "SafeDeePC-Mecanum-v0", seeds: Any = range(10),

@@ -312,7 +312,8 @@ def build_demo_tracker(env: gym.Env[Any, Any], env_id: str, seed: int) -> Any:
 
     Data: :func:`~safe_deepc_gym.data.collect_data` of ``DEMO_SETTINGS[env_id]["T"]`` samples
     in closed loop (``hold_position`` at ``roomiest_point``, dither 1, reset there); plan:
-    :func:`~safe_deepc_gym.planning.plan_safe_sets` with the demo's set shape; tracker: the
+    :func:`~safe_deepc_gym.experiments.demo.demo_plan` (the demo's set shape and planning
+    margin); tracker: the
     demo's horizons, ``robust`` flag and tracker options (scalar ``Q``/``R`` become multiples of
     the identity, as in :func:`~safe_deepc_gym.experiments.demo.run_demo`).
 
@@ -327,8 +328,12 @@ def build_demo_tracker(env: gym.Env[Any, Any], env_id: str, seed: int) -> Any:
     """
     from safe_deepc_gym.control import DeePCTracker
     from safe_deepc_gym.data import collect_data
-    from safe_deepc_gym.experiments.demo import DEMO_SETTINGS, hold_position, roomiest_point
-    from safe_deepc_gym.planning import plan_safe_sets
+    from safe_deepc_gym.experiments.demo import (
+        DEMO_SETTINGS,
+        demo_plan,
+        hold_position,
+        roomiest_point,
+    )
 
     if env_id not in DEMO_SETTINGS or DEMO_SETTINGS[env_id].get("velocity_loop"):
         raise ValueError(
@@ -342,7 +347,7 @@ def build_demo_tracker(env: gym.Env[Any, Any], env_id: str, seed: int) -> Any:
     data = collect_data(base, ds["T"], seed=seed,
                         pre_controller=hold_position(anchor, base.output_indices),
                         dither=ds.get("dither", 1.0), reset_options={"start": anchor})
-    plan = plan_safe_sets(base.scene, seed=seed, set_shape=ds.get("set_shape", "homothety"))
+    plan = demo_plan(base.scene, ds, seed=seed)
     tkw: dict[str, Any] = dict(ds.get("tracker", {}))
     n_pos, n_u = len(list(base.output_indices)), data.n_u
     for key, n in (("Q", n_pos), ("R", n_u)):

@@ -66,3 +66,21 @@ def test_demo_quadcopter_nonlinear_dynamics():
         r = run_demo("SafeDeePC-Quadcopter-v0", seed=0, out_dir=None,
                      env_kwargs={"dynamics": "nonlinear"})
     assert r.reached and r.safe, r.summary()
+
+
+def test_demo_plan_margin_keeps_more_room_and_rejects_bad_values():
+    from safe_deepc_gym.experiments.demo import demo_plan
+    from safe_deepc_gym.scenes import get_scene
+
+    scene = get_scene("mecanum_lab")
+    cfg = DEMO_SETTINGS["SafeDeePC-Mecanum-v0"]
+    assert cfg["plan_margin"] > 0
+    plan = demo_plan(scene, cfg, seed=0)
+    # independent check on the env's scene: every set keeps d_min + plan_margin
+    for s in plan.sets:
+        gap = min(s.distance_to(o) for o in scene.obstacles)
+        assert gap >= scene.d_min + cfg["plan_margin"] - 1e-6
+    with pytest.raises(ValueError, match="plan_margin"):
+        demo_plan(scene, {**cfg, "plan_margin": -0.01})
+    with pytest.raises(ValueError, match="plan_margin .* too large"):
+        demo_plan(scene, {**cfg, "plan_margin": 5.0})
