@@ -41,7 +41,8 @@ FloatArray = NDArray[np.float64]
 #: damping weights ``Q_other`` on velocities (20), attitudes (30) and rates (1) towards the
 #: equilibrium 0, a 0.5 m ``lookahead`` of the Q term, box sets, least-squares predictor (works
 #: on the linear and the nonlinear dynamics). ``quad_mode="velocity"``
-#: (:data:`QUAD_VELOCITY_SETTINGS`) is the earlier DeePC-over-a-PD-velocity-loop variant.
+#: (:data:`QUAD_VELOCITY_SETTINGS`) is the earlier DeePC-over-a-PD-velocity-loop variant; with
+#: measurement noise :func:`run_demo` uses :data:`QUAD_NOISY_SETTINGS` (these are noise-free).
 DEMO_SETTINGS: dict[str, dict[str, Any]] = {
     "SafeDeePC-Mecanum-v0": dict(
         T=200, T_ini=20, N=10, robust=True, max_steps=600, set_shape="box", plan_margin=0.01,
@@ -73,6 +74,71 @@ QUAD_VELOCITY_SETTINGS: dict[str, Any] = dict(
 
 #: The quadcopter modes of :func:`run_demo` (``quad_mode``).
 QUAD_MODES: tuple[str, ...] = ("thrust", "velocity")
+
+#: ``run_demo("SafeDeePC-Quadcopter-v0", env_kwargs={"measurement_noise_std": s})`` with ``s > 0``
+#: (thrust mode): the noisy-measurement variant of the thrust-level settings, picked by
+#: :func:`demo_settings` (docs/online.md, "Nonlinear quadcopter dynamics", has the measurements).
+#: Four changes to :data:`DEMO_SETTINGS` ``["SafeDeePC-Quadcopter-v0"]``, all data-only:
+#: T = 3000 samples instead of the paper's 246 (a deviation from Sec. 6.1: with 200 regressors
+#: ``[u_ini; y_ini; u]`` and 226 Hankel columns the least-squares predictor interpolates the
+#: noise; more columns average it out), the full-range dither 1.0 (uniform thrusts in U around
+#: the hold, about 3.5x the signal RMS of dither 0.3; the drone stays within 0.23 m and 0.22 rad
+#: of hover during the 30 s of data), a 6 cm ``output_margin`` and the attitude damping 100
+#: instead of 30. Measured (linear): 1 mm noise 30/30 seeds reached and safe, 0 fallbacks; 5 mm
+#: 19/20 reached, 20/20 safe (the other hovers); 0.1 mm 10/10; noise-free it also flies (1337
+#: steps). Nonlinear dynamics: 1 mm 5/5 seeds, 5 mm 4/5 with one collision (not solved).
+QUAD_NOISY_SETTINGS: dict[str, Any] = dict(
+    T=3000, T_ini=10, N=10, robust=False, max_steps=3000, set_shape="box",
+    quad_mode="thrust", n_x=12, dither=1.0, hold_gain=1.0,
+    tracker=dict(Q=1000.0, R=1.0, Q_other=[20.0] * 3 + [100.0] * 3 + [1.0] * 3,
+                 lookahead=0.5, output_margin=0.06, predictor="least_squares",
+                 relative_outputs=True, solver="daqp"),
+)
+
+
+def demo_settings(env_id: str, quad_mode: str | None = None,
+                  measurement_noise_std: float = 0.0,
+                  noise_settings: bool | None = None) -> dict[str, Any]:
+    """The settings :func:`run_demo` uses for ``env_id`` (an entry of :data:`DEMO_SETTINGS`).
+
+    Parameters
+    ----------
+    env_id : str
+        A key of :data:`DEMO_SETTINGS`.
+    quad_mode : {"thrust", "velocity"}, optional
+        Quadcopter only; "velocity" gives :data:`QUAD_VELOCITY_SETTINGS`.
+    measurement_noise_std : float
+        The env's measurement noise; quadcopter thrust mode with a value > 0 gives
+        :data:`QUAD_NOISY_SETTINGS` (unless ``noise_settings`` says otherwise).
+    noise_settings : bool, optional
+        Force (True) or refuse (False) :data:`QUAD_NOISY_SETTINGS` in quadcopter thrust mode;
+        ``None`` (default): by the noise level.
+
+    Returns
+    -------
+    dict
+        The settings (not a copy: do not modify).
+    """
+    if env_id not in DEMO_SETTINGS:
+        raise ValueError(f"no demo settings for {env_id!r}; choose one of {sorted(DEMO_SETTINGS)}")
+    cfg = DEMO_SETTINGS[env_id]
+    if quad_mode is not None:
+        if "quad_mode" not in cfg:
+            raise ValueError(f"quad_mode is for the quadcopter only, not {env_id!r}")
+        if quad_mode not in QUAD_MODES:
+            raise ValueError(f"quad_mode must be one of {list(QUAD_MODES)}, got {quad_mode!r}")
+        if quad_mode == "velocity":
+            return QUAD_VELOCITY_SETTINGS
+    if noise_settings is not None and "quad_mode" not in cfg:
+        raise ValueError(f"noise_settings is for the quadcopter only, not {env_id!r}")
+    noise = float(measurement_noise_std)
+    if not (np.isfinite(noise) and noise >= 0.0):
+        raise ValueError(f"measurement_noise_std must be finite and >= 0, got {noise}")
+    if cfg.get("quad_mode") == "thrust":
+        use = noise > 0.0 if noise_settings is None else bool(noise_settings)
+        if use:
+            return QUAD_NOISY_SETTINGS
+    return cfg
 
 
 def limit_blas_threads(n: int = 1) -> None:
@@ -243,6 +309,7 @@ def run_demo(
     tracker_kwargs: dict[str, Any] | None = None,
     max_steps: int | None = None,
     quad_mode: str | None = None,
+    noise_settings: bool | None = None,
 ) -> DemoResult:
     """Run Algorithm 4 on ``env_id`` and return what was measured.
 
@@ -267,18 +334,20 @@ def run_demo(
     quad_mode : {"thrust", "velocity"}, optional
         Quadcopter only: "thrust" (default, :data:`DEMO_SETTINGS`) runs DeePC directly on the
         rotor thrusts; "velocity" (:data:`QUAD_VELOCITY_SETTINGS`) runs it on the velocity
-        commands of :class:`QuadVelocityLoop`.
+        commands of :class:`QuadVelocityLoop`. In thrust mode with measurement noise
+        (``env_kwargs["measurement_noise_std"] > 0``) the settings are
+        :data:`QUAD_NOISY_SETTINGS` (see :func:`demo_settings`).
+    noise_settings : bool, optional
+        Quadcopter thrust mode: force (True) or refuse (False) :data:`QUAD_NOISY_SETTINGS`;
+        ``None`` (default) picks them when the measurement noise is > 0.
     """
     if env_id not in DEMO_SETTINGS:
         raise ValueError(f"no demo settings for {env_id!r}; choose one of {sorted(DEMO_SETTINGS)}")
-    cfg = DEMO_SETTINGS[env_id]
-    if quad_mode is not None:
-        if "quad_mode" not in cfg:
-            raise ValueError(f"quad_mode is for the quadcopter only, not {env_id!r}")
-        if quad_mode not in QUAD_MODES:
-            raise ValueError(f"quad_mode must be one of {list(QUAD_MODES)}, got {quad_mode!r}")
-        if quad_mode == "velocity":
-            cfg = QUAD_VELOCITY_SETTINGS
+    noise = (env_kwargs or {}).get("measurement_noise_std")
+    if noise is None:
+        noise = gym.spec(env_id).kwargs.get("measurement_noise_std", 0.0)
+    cfg = demo_settings(env_id, quad_mode, measurement_noise_std=float(noise),
+                        noise_settings=noise_settings)
     limit_blas_threads(1)
     steps_cap = int(cfg["max_steps"] if max_steps is None else max_steps)
     render_mode = "rgb_array" if gif else None

@@ -1,0 +1,97 @@
+"""Thrust-level quadcopter DeePC under measurement noise (``QUAD_NOISY_SETTINGS``)."""
+
+import warnings
+
+import numpy as np
+import pytest
+
+import safe_deepc_gym  # noqa: F401
+from safe_deepc_gym.experiments.demo import (
+    DEMO_SETTINGS,
+    QUAD_NOISY_SETTINGS,
+    QUAD_VELOCITY_SETTINGS,
+    demo_settings,
+    run_demo,
+)
+
+QUAD = "SafeDeePC-Quadcopter-v0"
+T_MAX = 2.4525
+
+
+def _run(noise, **kw):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        env_kwargs = {"measurement_noise_std": noise, **kw.pop("env_kwargs", {})}
+        return run_demo(QUAD, out_dir=None, env_kwargs=env_kwargs, **kw)
+
+
+def _crashed(r):
+    """Collision (clearance below d_min) or an episode ended early (left the workspace)."""
+    return r.min_clearance < r.d_min or (not r.reached and r.steps < 3000)
+
+
+def test_settings_selection_by_noise_level():
+    assert demo_settings(QUAD) is DEMO_SETTINGS[QUAD]
+    assert demo_settings(QUAD, measurement_noise_std=0.0) is DEMO_SETTINGS[QUAD]
+    assert demo_settings(QUAD, measurement_noise_std=1e-3) is QUAD_NOISY_SETTINGS
+    assert demo_settings(QUAD, "thrust", measurement_noise_std=1e-4) is QUAD_NOISY_SETTINGS
+    assert demo_settings(QUAD, measurement_noise_std=1e-3, noise_settings=False) is \
+        DEMO_SETTINGS[QUAD]
+    assert demo_settings(QUAD, noise_settings=True) is QUAD_NOISY_SETTINGS
+    # velocity mode and the other envs are not affected by the noise level
+    assert demo_settings(QUAD, "velocity", measurement_noise_std=1e-3) is QUAD_VELOCITY_SETTINGS
+    for env_id in ("SafeDeePC-Mecanum-v0", "SafeDeePC-Workspace2D-v0"):
+        assert demo_settings(env_id, measurement_noise_std=5e-3) is DEMO_SETTINGS[env_id]
+        with pytest.raises(ValueError, match="quadcopter only"):
+            demo_settings(env_id, noise_settings=True)
+    with pytest.raises(ValueError, match=">= 0"):
+        demo_settings(QUAD, measurement_noise_std=-1.0)
+    # the noise-free default keeps the paper's data length and its tuned weights
+    d = DEMO_SETTINGS[QUAD]
+    assert (d["T"], d["dither"]) == (246, 0.3)
+    assert "output_margin" not in d["tracker"]
+    assert d["tracker"]["Q_other"] == [20.0] * 3 + [30.0] * 3 + [1.0] * 3
+    n = QUAD_NOISY_SETTINGS
+    assert (n["T_ini"], n["N"], n["quad_mode"]) == (10, 10, "thrust")
+
+
+def test_default_settings_crash_under_1mm_noise():
+    """Why the noisy settings exist: the T = 246 settings crash at 1 mm (seed 0)."""
+    r = _run(1e-3, seed=0, noise_settings=False)
+    assert not r.reached and _crashed(r), r.summary()
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_noisy_settings_reach_safely_at_1mm(seed):
+    r = _run(1e-3, seed=seed)
+    assert r.reached, r.summary()
+    assert r.min_clearance >= r.d_min + 0.1, r.summary()
+    assert r.input_bound_ok and r.fallbacks == 0, r.summary()
+    assert r.plant_inputs.min() >= 0.0 and r.plant_inputs.max() <= T_MAX
+    # moderate flight: the noise does not shake the attitude (noise-free: <= 0.11 rad)
+    assert np.abs(r.outputs[:, 6:9]).max() < 0.1, r.summary()
+
+
+def test_noisy_settings_reach_safely_at_0p1mm_seed0():
+    """Seed 0 collided at 0.1 mm with the noise-free settings."""
+    r = _run(1e-4, seed=0)
+    assert r.reached and r.safe and r.fallbacks == 0, r.summary()
+
+
+def test_noisy_settings_also_fly_noise_free():
+    r = _run(0.0, seed=0, noise_settings=True)
+    assert r.reached and r.safe and r.fallbacks == 0, r.summary()
+
+
+def test_noisy_settings_5mm_no_crash():
+    """5 mm: seeds 0-4 all safe (no collision, no workspace exit), at least 4 reach."""
+    rs = [_run(5e-3, seed=s) for s in range(5)]
+    assert not any(_crashed(r) for r in rs), [r.summary() for r in rs]
+    assert all(r.input_bound_ok for r in rs)
+    assert sum(r.reached for r in rs) >= 4, [r.summary() for r in rs]
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_noisy_settings_nonlinear_1mm(seed):
+    r = _run(1e-3, seed=seed, env_kwargs={"dynamics": "nonlinear"})
+    assert r.reached and r.safe and r.fallbacks == 0, r.summary()
