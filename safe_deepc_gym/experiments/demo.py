@@ -86,7 +86,7 @@ QUAD_MODES: tuple[str, ...] = ("thrust", "velocity")
 #: of hover during the 30 s of data), a 6 cm ``output_margin`` and the attitude damping 100
 #: instead of 30. Measured (linear): 1 mm noise 30/30 seeds reached and safe, 0 fallbacks; 5 mm
 #: 19/20 reached, 20/20 safe (the other hovers); 0.1 mm 10/10; noise-free it also flies (1337
-#: steps). Nonlinear dynamics: 1 mm 5/5 seeds, 5 mm 4/5 with one collision (not solved).
+#: steps). Nonlinear dynamics: 1 mm 10/10 seeds, 5 mm 8/10 with two crashes (not solved).
 QUAD_NOISY_SETTINGS: dict[str, Any] = dict(
     T=3000, T_ini=10, N=10, robust=False, max_steps=3000, set_shape="box",
     quad_mode="thrust", n_x=12, dither=1.0, hold_gain=1.0,

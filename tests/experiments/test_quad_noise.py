@@ -93,5 +93,6 @@ def test_noisy_settings_5mm_no_crash():
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_noisy_settings_nonlinear_1mm(seed):
+    """Nonlinear dynamics at 1 mm (seeds 0-9 all reach, docs/online.md)."""
     r = _run(1e-3, seed=seed, env_kwargs={"dynamics": "nonlinear"})
     assert r.reached and r.safe and r.fallbacks == 0, r.summary()
