@@ -44,6 +44,14 @@ def _parser() -> argparse.ArgumentParser:
         help="quadcopter only: DeePC on the rotor thrusts (default) or on the velocity commands "
         "of the PD loop",
     )
+    d.add_argument(
+        "--measurement-noise",
+        type=float,
+        default=None,
+        metavar="STD",
+        help="std (m, rad) of the env's output noise instead of its default (e.g. 0.001 for the "
+        "quadcopter; noisy quadcopters use QUAD_NOISY_SETTINGS)",
+    )
     d.add_argument("--json", action="store_true", help="print the summary as JSON")
     sub.add_parser("scenes", help="list the paper's named scenes")
     return p
@@ -66,9 +74,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     from .experiments.demo import run_demo
 
     env_id = ENV_ALIASES.get(args.env.lower(), args.env)
+    noise = args.measurement_noise
+    if noise is not None and not (noise >= 0.0 and noise < float("inf")):
+        print(f"safe-deepc demo: error: --measurement-noise must be a finite std >= 0, got "
+              f"{noise}", file=sys.stderr)
+        return 2
+    env_kwargs = None if noise is None else {"measurement_noise_std": noise}
     try:
         result = run_demo(env_id, seed=args.seed, out_dir=args.out, gif=args.gif,
-                          quad_mode=args.quad_mode)
+                          quad_mode=args.quad_mode, env_kwargs=env_kwargs)
     except ValueError as e:
         print(f"safe-deepc demo: error: {e}", file=sys.stderr)
         return 2

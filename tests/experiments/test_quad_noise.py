@@ -96,3 +96,15 @@ def test_noisy_settings_nonlinear_1mm(seed):
     """Nonlinear dynamics at 1 mm (seeds 0-9 all reach, docs/online.md)."""
     r = _run(1e-3, seed=seed, env_kwargs={"dynamics": "nonlinear"})
     assert r.reached and r.safe and r.fallbacks == 0, r.summary()
+
+
+def test_cli_measurement_noise_flag(tmp_path, capsys):
+    from safe_deepc_gym.cli import main
+
+    assert main(["demo", "--measurement-noise", "-1", "--out", str(tmp_path)]) == 2
+    assert "--measurement-noise" in capsys.readouterr().err
+    # the env gets the noise; run_demo then picks QUAD_NOISY_SETTINGS for it
+    assert main(["demo", "--env", "quadcopter", "--measurement-noise", "0.001", "--json",
+                 "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert '"reached": true' in out
