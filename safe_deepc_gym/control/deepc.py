@@ -454,11 +454,15 @@ class BehavioralModel:
         predictor : {"deepc", "least_squares"}
             "deepc" (default): (11)/(12) as written, every ``g`` consistent with the data.
             "least_squares": the future outputs are the least-squares (minimum-norm ``g``)
-            prediction from ``[u_ini; y_ini; u]`` -- the limit of DeePC with the projection
-            regulariser ``||(I - Pi) g||^2`` of infinite weight (gamma-DDPC with the innovation
-            part set to zero, i.e. subspace predictive control). On exact LTI data it is the
-            same predictor; on noisy data it removes the noise directions of the Hankel
-            matrix that the optimiser otherwise exploits to "predict" motion without input.
+            prediction from ``[u_ini; y_ini; u]``: ``g = M^+ w`` with ``M`` the (scaled,
+            rank-truncated) rows ``[U_p; Y_p; U_f]`` and ``w`` the data vector (gamma-DDPC with
+            the innovation part set to zero, i.e. subspace predictive control). Where ``w`` lies
+            in the range of ``M`` (``M`` of full row rank, or exact data) this is the limit of
+            DeePC with the projection regulariser ``||(I - Pi) g||^2`` of infinite weight;
+            otherwise the fit also leaves a residual on the input rows, and the applied input is
+            ``u`` itself. On exact LTI data it is the same predictor as "deepc"; on noisy data
+            it removes the noise directions of the Hankel matrix that the optimiser otherwise
+            exploits to "predict" motion without input.
             ``omega`` is then the future input sequence (``n_u N`` variables), ``robust`` and
             ``lambda_sigma`` have no effect (the fit residual plays the role of ``sigma``).
 
