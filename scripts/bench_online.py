@@ -548,48 +548,20 @@ def env_case(name, seed=0):
     """Data through the env, plan and tracker options exactly as ``safe-deepc demo``."""
     import gymnasium as gym
 
-    from safe_deepc_gym.data import collect_data
     from safe_deepc_gym.experiments import demo
 
     env_id = {"mecanum": "SafeDeePC-Mecanum-v0", "quadcopter": "SafeDeePC-Quadcopter-v0"}[name]
     cfg = demo.DEMO_SETTINGS[env_id]
     env = gym.make(env_id, max_episode_steps=cfg["max_steps"])
-    base = env.unwrapped
-    input_set = base.input_set
-    thrust_mode = cfg.get("quad_mode") == "thrust"
     if cfg.get("velocity_loop"):
         env = demo.QuadVelocityLoop(env)
-        input_set = env.input_set
-        data = collect_data(env, cfg["T"], seed=seed, input_set=input_set)
-    elif thrust_mode:
-        a = np.asarray(base.scene.start, dtype=np.float64)
-        data = collect_data(env, cfg["T"], seed=seed, reset_options={"start": a},
-                            pre_controller=demo.quad_hold_position(
-                                env, a, gain=cfg.get("hold_gain", 1.0)),
-                            dither=cfg.get("dither", 1.0))
-    else:
-        a = demo.roomiest_point(base.scene)
-        data = collect_data(env, cfg["T"], seed=seed, reset_options={"start": a},
-                            pre_controller=demo.hold_position(a, base.output_indices),
-                            dither=cfg.get("dither", 1.0))
-    plan = demo.demo_plan(base.scene, cfg, seed=seed)
-    tkw = dict(cfg["tracker"])
-    tkw.pop("solver", None)
-    for key, n in (("Q", len(base.output_indices)), ("R", data.n_u)):
-        if tkw.get(key) is not None and np.ndim(tkw[key]) == 0:
-            tkw[key] = float(tkw[key]) * np.eye(n)
-    if thrust_mode:
-        hover = np.full(data.n_u, float(base.hover_thrust_n))
-        tkw.setdefault("u_ref", hover)
-        tkw.setdefault("stop_input", hover)
-    if "n_x" in cfg:
-        tkw.update(n_x=cfg["n_x"], check_data=False)
+    data = demo.demo_data(env, cfg, seed=seed)
+    plan = demo.demo_plan(env.unwrapped.scene, cfg, seed=seed)
 
     def make(solver, robust=None, **extra):
-        return DeePCTracker(data, plan, T_ini=cfg["T_ini"], N=cfg["N"],
-                            robust=cfg["robust"] if robust is None else robust,
-                            input_set=input_set, output_indices=base.output_indices,
-                            solver=solver, **{**tkw, **extra})
+        if robust is not None:
+            extra["robust"] = robust
+        return demo.demo_tracker(env, data, plan, cfg, solver=solver, **extra)
 
     return env, make, cfg
 

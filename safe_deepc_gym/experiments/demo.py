@@ -18,7 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..control import DeePCTracker
-from ..data import collect_data
+from ..data import IOData, collect_data
 from ..planning import SET_SHAPES, SafeSetPlan, is_set_shape, plan_safe_sets
 
 FloatArray = NDArray[np.float64]
@@ -355,38 +355,11 @@ def run_demo(
                         **(env_kwargs or {}))
     base = env.unwrapped
     scene = base.scene
-    input_set = base.input_set
     if cfg.get("velocity_loop"):
         env = QuadVelocityLoop(env)
-        input_set = env.input_set
 
     t0 = time.perf_counter()
-    thrust_mode = cfg.get("quad_mode") == "thrust"
-    if cfg.get("velocity_loop"):
-        # the PD loop stabilises the drone; the excitation is the velocity command
-        data = collect_data(env, cfg["T"], seed=seed, input_set=input_set)
-    elif thrust_mode:
-        # excitation around hover (the centre of U) on the thrusts, a position hold keeps the
-        # drone near its start during the T samples; only the recorded data reach DeePC
-        anchor = np.asarray(scene.start, dtype=np.float64)
-        data = collect_data(
-            env,
-            cfg["T"],
-            seed=seed,
-            pre_controller=quad_hold_position(env, anchor, gain=cfg.get("hold_gain", 1.0)),
-            dither=cfg.get("dither", 1.0),
-            reset_options={"start": anchor},
-        )
-    else:
-        anchor = roomiest_point(scene)
-        data = collect_data(
-            env,
-            cfg["T"],
-            seed=seed,
-            pre_controller=hold_position(anchor, base.output_indices),
-            dither=cfg.get("dither", 1.0),
-            reset_options={"start": anchor},
-        )
+    data = demo_data(env, cfg, seed=seed)
     t_data = time.perf_counter() - t0
     t0 = time.perf_counter()
     plan = demo_plan(scene, cfg, seed=seed, set_shape=set_shape)
@@ -394,32 +367,8 @@ def run_demo(
     report = plan.verify()
     if not report.ok:
         raise ValueError(f"the planned safe sets failed verification: {report.failures}")
-    tkw: dict[str, Any] = dict(cfg.get("tracker", {}))
-    tkw.update(tracker_kwargs or {})
-    n_pos, n_u = len(list(base.output_indices)), data.n_u
-    for key, n in (("Q", n_pos), ("R", n_u)):
-        if tkw.get(key) is not None and np.ndim(tkw[key]) == 0:
-            tkw[key] = float(tkw[key]) * np.eye(n)
-    if thrust_mode:
-        # Remark 5.2's input reference and the fallback input: the hover thrust m g / 4
-        hover = np.full(n_u, float(base.hover_thrust_n))
-        tkw.setdefault("u_ref", hover)
-        tkw.setdefault("stop_input", hover)
-    if "n_x" in cfg:
-        tkw.setdefault("n_x", cfg["n_x"])
-        # 12 outputs of very different sizes: the exact-rank checks are numerically unreliable
-        tkw.setdefault("check_data", False)
     t0 = time.perf_counter()
-    tracker = DeePCTracker(
-        data,
-        plan,
-        T_ini=cfg["T_ini"],
-        N=cfg["N"],
-        robust=cfg["robust"],
-        input_set=input_set,
-        output_indices=base.output_indices,
-        **tkw,
-    )
+    tracker = demo_tracker(env, data, plan, cfg, **(tracker_kwargs or {}))
     t_build = time.perf_counter() - t0
     if render_mode is not None:
         base.set_safe_sets(plan.sets)
@@ -479,6 +428,79 @@ def run_demo(
     if out_dir is not None:
         result.figures = write_figures(result, Path(out_dir), base.output_indices, frames)
     return result
+
+
+def demo_data(env: Any, settings: dict[str, Any], *, seed: int = 0) -> IOData:
+    """The demo's data collection through ``env`` (model-free, only the recorded data are used).
+
+    Parameters
+    ----------
+    env : gymnasium.Env
+        The env (a :class:`QuadVelocityLoop` for the quadcopter's velocity mode).
+    settings : dict
+        An entry of :data:`DEMO_SETTINGS` (``T``, ``dither``, ``quad_mode``, ``hold_gain``).
+    seed : int
+
+    Returns
+    -------
+    IOData
+        Velocity loop: uniform velocity commands through the PD loop. Quadcopter thrust mode:
+        excitation around hover on the thrusts under a position hold at the start. Otherwise:
+        excitation under a position hold at :func:`roomiest_point` of the scene.
+    """
+    base = env.unwrapped
+    if isinstance(env, QuadVelocityLoop):
+        # the PD loop stabilises the drone; the excitation is the velocity command
+        return collect_data(env, settings["T"], seed=seed, input_set=env.input_set)
+    if settings.get("quad_mode") == "thrust":
+        # excitation around hover (the centre of U) on the thrusts, a position hold keeps the
+        # drone near its start during the T samples
+        anchor = np.asarray(base.scene.start, dtype=np.float64)
+        hold = quad_hold_position(env, anchor, gain=settings.get("hold_gain", 1.0))
+    else:
+        anchor = roomiest_point(base.scene)
+        hold = hold_position(anchor, base.output_indices)
+    return collect_data(env, settings["T"], seed=seed, pre_controller=hold,
+                        dither=settings.get("dither", 1.0), reset_options={"start": anchor})
+
+
+def demo_tracker(env: Any, data: IOData, plan: SafeSetPlan, settings: dict[str, Any],
+                 **overrides: Any) -> DeePCTracker:
+    """The demo's :class:`~safe_deepc_gym.control.DeePCTracker` for ``env``.
+
+    Parameters
+    ----------
+    env : gymnasium.Env
+        The env the tracker will drive (its ``unwrapped`` gives ``U`` and the output indices;
+        a :class:`QuadVelocityLoop` gives its velocity box as ``U``).
+    data : IOData
+    plan : SafeSetPlan
+    settings : dict
+        An entry of :data:`DEMO_SETTINGS`: horizons, ``robust``, ``tracker`` options, ``n_x``.
+    **overrides
+        Tracker options replacing the settings' ones (``robust`` included).
+
+    Returns
+    -------
+    DeePCTracker
+        In quadcopter thrust mode ``u_ref`` and ``stop_input`` default to the hover thrust;
+        with ``n_x`` in the settings the exact-rank data checks are off (12 outputs of very
+        different sizes make them numerically unreliable).
+    """
+    base = env.unwrapped
+    tkw: dict[str, Any] = {**settings.get("tracker", {}), **overrides}
+    if settings.get("quad_mode") == "thrust":
+        # Remark 5.2's input reference and the fallback input: the hover thrust m g / 4
+        hover = np.full(data.n_u, float(base.hover_thrust_n))
+        tkw.setdefault("u_ref", hover)
+        tkw.setdefault("stop_input", hover)
+    if "n_x" in settings:
+        tkw.setdefault("n_x", settings["n_x"])
+        tkw.setdefault("check_data", False)
+    input_set = env.input_set if isinstance(env, QuadVelocityLoop) else base.input_set
+    return DeePCTracker(data, plan, T_ini=settings["T_ini"], N=settings["N"],
+                        robust=tkw.pop("robust", settings["robust"]), input_set=input_set,
+                        output_indices=[int(i) for i in base.output_indices], **tkw)
 
 
 def demo_plan(scene: Any, settings: dict[str, Any], *, seed: int = 0,

@@ -310,12 +310,10 @@ def _train_job(kind: str, env_id: str, seed: int, cfg: ComparisonConfig) -> dict
 def build_demo_tracker(env: gym.Env[Any, Any], env_id: str, seed: int) -> Any:
     """The standalone :class:`~safe_deepc_gym.control.DeePCTracker` exactly as the demo builds it.
 
-    Data: :func:`~safe_deepc_gym.data.collect_data` of ``DEMO_SETTINGS[env_id]["T"]`` samples
-    in closed loop (``hold_position`` at ``roomiest_point``, dither 1, reset there); plan:
-    :func:`~safe_deepc_gym.experiments.demo.demo_plan` (the demo's set shape and planning
-    margin); tracker: the
-    demo's horizons, ``robust`` flag and tracker options (scalar ``Q``/``R`` become multiples of
-    the identity, as in :func:`~safe_deepc_gym.experiments.demo.run_demo`).
+    The demo's own three steps of :mod:`safe_deepc_gym.experiments.demo`: :func:`demo_data`
+    (``DEMO_SETTINGS[env_id]["T"]`` samples under a position hold at ``roomiest_point``),
+    :func:`demo_plan` (the demo's set shape and planning margin) and :func:`demo_tracker` (the
+    demo's horizons, ``robust`` flag and tracker options).
 
     Parameters
     ----------
@@ -326,13 +324,11 @@ def build_demo_tracker(env: gym.Env[Any, Any], env_id: str, seed: int) -> Any:
     seed : int
         Seeds the data collection and the planner (as ``run_demo(seed=...)``).
     """
-    from safe_deepc_gym.control import DeePCTracker
-    from safe_deepc_gym.data import collect_data
     from safe_deepc_gym.experiments.demo import (
         DEMO_SETTINGS,
+        demo_data,
         demo_plan,
-        hold_position,
-        roomiest_point,
+        demo_tracker,
     )
 
     if env_id not in DEMO_SETTINGS or DEMO_SETTINGS[env_id].get("velocity_loop"):
@@ -341,21 +337,10 @@ def build_demo_tracker(env: gym.Env[Any, Any], env_id: str, seed: int) -> Any:
             f"{sorted(k for k, v in DEMO_SETTINGS.items() if not v.get('velocity_loop'))}")
     ds = DEMO_SETTINGS[env_id]
     base = unwrap_safe_env(env)
-    anchor = roomiest_point(base.scene)
     # through the base env: the demo's time limit (600) never cuts its T samples, a shorter one
     # (quick mode) must not either
-    data = collect_data(base, ds["T"], seed=seed,
-                        pre_controller=hold_position(anchor, base.output_indices),
-                        dither=ds.get("dither", 1.0), reset_options={"start": anchor})
-    plan = demo_plan(base.scene, ds, seed=seed)
-    tkw: dict[str, Any] = dict(ds.get("tracker", {}))
-    n_pos, n_u = len(list(base.output_indices)), data.n_u
-    for key, n in (("Q", n_pos), ("R", n_u)):
-        if tkw.get(key) is not None and np.ndim(tkw[key]) == 0:
-            tkw[key] = float(tkw[key]) * np.eye(n)
-    return DeePCTracker(data, plan, T_ini=ds["T_ini"], N=ds["N"], robust=ds["robust"],
-                        input_set=base.input_set,
-                        output_indices=[int(i) for i in base.output_indices], **tkw)
+    data = demo_data(base, ds, seed=seed)
+    return demo_tracker(base, data, demo_plan(base.scene, ds, seed=seed), ds)
 
 
 def _tracker_job(env_id: str, seed: int, cfg: ComparisonConfig) -> dict[str, Any]:

@@ -23,10 +23,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..control import DeePCTracker
-from ..data import collect_data
 from ..envs import unwrap_safe_env
 from ..planning import SET_SHAPES, SafeSetPlan, SetShape, is_set_shape, plan_safe_sets
-from .demo import DEMO_SETTINGS, hold_position, limit_blas_threads, roomiest_point
+from .demo import DEMO_SETTINGS, demo_data, demo_tracker, limit_blas_threads
 
 FloatArray = NDArray[np.float64]
 
@@ -108,14 +107,6 @@ def covered_measure(plan: SafeSetPlan, n: int = 20000, seed: int = 0) -> float:
     return float(cov.mean() * np.prod(hi - lo))
 
 
-def _tracker_kwargs(cfg: dict[str, Any], n_pos: int, n_u: int) -> dict[str, Any]:
-    tkw: dict[str, Any] = dict(cfg.get("tracker", {}))
-    for key, n in (("Q", n_pos), ("R", n_u)):
-        if key in tkw and np.ndim(tkw[key]) == 0:
-            tkw[key] = float(tkw[key]) * np.eye(n)
-    return tkw
-
-
 def run_scene(
     scene: str,
     seed: int,
@@ -156,16 +147,7 @@ def run_scene(
     env = gym.make(env_id, max_episode_steps=cap, **env_kwargs)
     base = unwrap_safe_env(env)
     sc = base.scene
-    anchor = roomiest_point(sc)
-    data = collect_data(
-        env,
-        T,
-        seed=seed,
-        pre_controller=hold_position(anchor, base.output_indices),
-        dither=cfg.get("dither", 1.0),
-        reset_options={"start": anchor},
-    )
-    tkw = _tracker_kwargs(cfg, len(list(base.output_indices)), data.n_u)
+    data = demo_data(env, {**cfg, "T": T}, seed=seed)
     runs = []
     for shape in filter(is_set_shape, shapes):  # all of them (checked above), typed SetShape
         t0 = time.perf_counter()
@@ -187,16 +169,7 @@ def run_scene(
             dt=float(base.dt),
         )
         try:
-            tracker = DeePCTracker(
-                data,
-                plan,
-                T_ini=cfg["T_ini"],
-                N=cfg["N"],
-                robust=cfg["robust"],
-                input_set=base.input_set,
-                output_indices=[int(i) for i in base.output_indices],
-                **tkw,
-            )
+            tracker = demo_tracker(env, data, plan, cfg)
             reached, steps, clear, solve_ms, fallbacks = _closed_loop(env, tracker, seed)
         except ValueError as e:
             runs.append(
