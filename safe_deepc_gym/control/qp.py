@@ -187,6 +187,31 @@ def _record_update(
         pending["C"] = qp.C
 
 
+def _kkt_residuals(
+    qp: Any, x: FloatArray, z: FloatArray
+) -> tuple[float, float, FloatArray, FloatArray, FloatArray]:
+    """KKT residuals of ``(x, z)`` on ``qp``'s box-form data, computed from the data alone.
+
+    Returns
+    -------
+    primal : float
+        Largest violation of ``l <= C x <= u`` (0 when feasible).
+    stationarity : float
+        ``||H x + g + C^T z||_inf`` relative to ``max(1, ||g||_inf)``.
+    su, sl : ndarray
+        Slacks ``u - C x`` and ``C x - l``.
+    hx : ndarray
+        ``H x`` (for the objective).
+    """
+    cx = qp.C @ x
+    su = qp.u - cx
+    sl = cx - qp.l
+    primal = max(0.0, -float(min(su.min(), sl.min()))) if qp.m else 0.0
+    hx = qp.H @ x
+    stat = float(np.abs(hx + qp.g + qp.C.T @ z).max()) / max(1.0, float(np.abs(qp.g).max()))
+    return primal, stat, su, sl, hx
+
+
 class _DenseQP:
     """Bookkeeping shared by the solver objects: validated data and :meth:`update`.
 
@@ -477,6 +502,7 @@ class ActiveSetDenseQP(_DenseQP):
                                            **proxsuite_options)
         self._c_cache: dict[int, tuple[Any, FloatArray, FloatArray]] = {}
         self._last_residual = 0.0
+        self._last_objective = float("nan")
         self._factor_H()
         self._factor_C()
         self._active: list[int] = []  # doubled row indices (>= m: lower bounds)
@@ -671,24 +697,20 @@ class ActiveSetDenseQP(_DenseQP):
     def _certify(self, x: FloatArray, ia: NDArray[np.intp], lam: FloatArray
                  ) -> tuple[FloatArray, FloatArray] | None:
         """Accept ``(x, z)`` only if primal feasibility and stationarity hold on ``x`` itself."""
-        m, tol = self.m, self.tol
-        cx = self.C @ x
-        res = max(0.0, float((cx - self.u).max()), float((self.l - cx).max())) if m else 0.0
-        if not res <= 10.0 * tol:
+        m = self.m
+        if ia.size and float(lam.min()) < -self.dual_tol * max(1.0, float(np.abs(lam).max())):
             return None
         lam2 = np.zeros(2 * m)
         if ia.size:
-            if float(lam.min()) < -self.dual_tol * max(1.0, float(np.abs(lam).max())):
-                return None
             lam2[ia] = np.maximum(lam, 0.0)
         z = lam2[:m] - lam2[m:]
         # stationarity checked explicitly: H^-1 is inexact when H is ill-conditioned
-        st = self.H @ x + self.g + self.C.T @ z
-        scale = max(1.0, float(np.abs(self.g).max()))
-        if not float(np.abs(st).max()) <= self.stat_tol * scale:
+        res, stat, _, _, hx = _kkt_residuals(self, x, z)
+        if not (res <= 10.0 * self.tol and stat <= self.stat_tol):
             return None
         self._active = [int(j) for j in ia]
         self._last_residual = res
+        self._last_objective = float(0.5 * x @ hx + self.g @ x)
         return x, z
 
     def solve(self) -> QPSolution:
@@ -706,7 +728,7 @@ class ActiveSetDenseQP(_DenseQP):
             self.n_solves += 1
             return QPSolution(
                 x=x, z=z, status="solved", found=True,
-                objective=float(0.5 * x @ (self.H @ x) + self.g @ x),
+                objective=self._last_objective,
                 primal_residual=self._last_residual, dual_residual=0.0,
                 iterations=len(self._active), setup_time=setup,
                 solve_time=time.perf_counter() - t1, solver=self.solver_name, warm_started=warm,
@@ -829,18 +851,14 @@ class DaqpDenseQP(_DenseQP):
         ``sum_i z_i^+ (u - C x)_i + z_i^- (C x - l)_i`` (a multiplier on an absent bound makes
         it huge). Stationarity: ``||H x + g + C^T z||_inf``. NaNs fail every comparison.
         """
-        cx = self.C @ x
-        su = self.u - cx
-        sl = cx - self.l
-        res = max(0.0, -float(min(su.min(), sl.min())))
+        res, stat, su, sl, hx = _kkt_residuals(self, x, z)
         if not res <= self.primal_tol:
             return None
         zp = np.maximum(z, 0.0)
         gap = float(zp @ su - (z - zp) @ sl)
-        hx = self.H @ x
-        st = float(np.abs(hx + self.g + self.C.T @ z).max())
-        scale = self.stat_tol * max(1.0, float(np.abs(self.g).max()))
-        if not (st <= scale and gap <= scale * max(1.0, float(np.abs(x).max()))):
+        tol = self.stat_tol
+        if not (stat <= tol and gap <= tol * max(1.0, float(np.abs(self.g).max()))
+                * max(1.0, float(np.abs(x).max()))):
             return None
         return res, float(0.5 * x @ hx + self.g @ x)
 
