@@ -440,3 +440,16 @@ def _random_rotation(rng: np.random.Generator, dim: int) -> FloatArray:
     if np.linalg.det(q) < 0:
         q[:, 0] = -q[:, 0]
     return q
+
+
+def roomiest_point(scene: Scene, n_grid: int = 60) -> FloatArray:
+    """The grid point farthest from every obstacle and from the workspace boundary.
+
+    Data are collected there, so that an excited robot has the most room around it.
+    """
+    lo, hi = scene.workspace.bounds
+    axes = [np.linspace(lo[i], hi[i], n_grid) for i in range(scene.dim)]
+    pts = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, scene.dim)
+    wall = np.min(np.minimum(pts - lo, hi - pts), axis=1)
+    room = np.minimum(scene.clearance(pts) - scene.d_min, wall)
+    return np.asarray(pts[int(np.argmax(room))], dtype=np.float64)

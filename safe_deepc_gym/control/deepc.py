@@ -61,6 +61,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from safe_deepc_gym._linalg import pinv_and_null
 from safe_deepc_gym.data.excitation import (
     channel_scale,
     check_lag,
@@ -87,18 +88,6 @@ def _svd_wide(Hs: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray | None
         return U, s, V
     U, s, Vt = np.linalg.svd(Hs, full_matrices=False)
     return U, s, Vt.T
-
-
-def _null_and_pinv(E: FloatArray, rtol: float) -> tuple[FloatArray, FloatArray, int]:
-    """Pseudo-inverse of ``E`` (m_e, r) and an orthonormal basis of its null space."""
-    r = E.shape[1]
-    if E.shape[0] == 0:
-        return np.zeros((r, 0)), np.eye(r), 0
-    U, s, Vt = np.linalg.svd(E, full_matrices=True)
-    rank = int(np.sum(s > rtol * s[0])) if s.size and s[0] > 0 else 0
-    pinv = Vt[:rank].T @ (U[:, :rank].T / s[:rank, None])
-    Z = Vt[rank:].T
-    return pinv, Z, rank
 
 
 @dataclass(frozen=True)
@@ -503,7 +492,7 @@ class BehavioralModel:
         else:
             E = np.vstack([Lup, Lyp])
             P_e = np.diag(d_theta)
-        E_pinv, Z, _ = _null_and_pinv(E, self.rank_rtol)
+        E_pinv, Z, _ = pinv_and_null(E, self.rank_rtol)
         G_theta = E_pinv @ P_e  # gamma = G_theta theta + Z zeta
         ini_res = E @ G_theta - P_e
         # selected future rows (scaled)

@@ -27,6 +27,7 @@ from safe_deepc_gym.data.excitation import (
     estimate_order,
     numerical_rank,
     required_length,
+    select_rank,
 )
 from safe_deepc_gym.data.hankel import (
     HankelBlocks,
@@ -35,6 +36,7 @@ from safe_deepc_gym.data.hankel import (
     mosaic_hankel,
     page_matrix,
 )
+from safe_deepc_gym.data.hold import QuadAttitudeLoop, hold_position, quad_hold_position
 from safe_deepc_gym.data.io import FORMAT_VERSION, load_data, save_data
 from safe_deepc_gym.data.iodata import (
     DataError,
@@ -55,6 +57,7 @@ __all__ = [
     "IOData",
     "InputSampler",
     "LagError",
+    "QuadAttitudeLoop",
     "check_data",
     "check_lag",
     "check_length",
@@ -64,10 +67,13 @@ __all__ = [
     "excitation_signal",
     "hankel_blocks",
     "hankel_matrix",
+    "hold_position",
     "load_data",
     "mosaic_hankel",
     "numerical_rank",
     "page_matrix",
+    "quad_hold_position",
     "required_length",
+    "select_rank",
     "save_data",
 ]

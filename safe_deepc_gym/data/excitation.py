@@ -25,6 +25,7 @@ from safe_deepc_gym.data.iodata import DataLengthError, ExcitationError, IOData,
 FloatArray = NDArray[np.float64]
 
 __all__ = [
+    "select_rank",
     "ZERO_CHANNEL_RTOL",
     "channel_scale",
     "check_data",
@@ -304,3 +305,29 @@ def check_data(
     """
     check_length(data, T_ini, N, n_x)
     check_persistency_of_excitation(data, int(T_ini) + int(N) + int(n_x), rtol=rtol)
+
+
+def select_rank(singular_values: ArrayLike, min_rank: int, min_gap: float = 10.0) -> int:
+    """Rank at the largest singular-value gap at or after ``min_rank`` (low-rank denoising).
+
+    Parameters
+    ----------
+    singular_values : array_like
+        Descending singular values.
+    min_rank : int
+        Smallest admissible rank (``n_u (T_ini + N)`` for a behavioural model).
+    min_gap : float
+        The gap ratio ``s[r-1] / s[r]`` must exceed this, else the full length is returned.
+
+    Returns
+    -------
+    int
+    """
+    s = np.asarray(singular_values, dtype=np.float64)
+    n = s.size
+    if n <= min_rank + 1:
+        return n
+    tiny = max(s[0], 1.0) * 1e-300
+    ratios = s[min_rank - 1 : n - 1] / np.maximum(s[min_rank:], tiny)
+    j = int(np.argmax(ratios))
+    return min_rank + j if ratios[j] >= min_gap else n

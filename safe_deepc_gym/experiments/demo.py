@@ -15,212 +15,42 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-from numpy.typing import NDArray
 
+from .._threads import limit_blas_threads
+from .._typing import FloatArray
 from ..control import DeePCTracker
 from ..data import IOData, collect_data
+from ..data.hold import hold_position, quad_hold_position
+from ..envs.profiles import (
+    DEMO_SETTINGS,
+    QUAD_MODES,
+    QUAD_NOISY_SETTINGS,
+    QUAD_VELOCITY_SETTINGS,
+    demo_settings,
+)
 from ..planning import SET_SHAPES, SafeSetPlan, is_set_shape, plan_safe_sets
+from ..scenes import roomiest_point
+from ..wrappers.quad_velocity_loop import QuadVelocityLoop
 
-FloatArray = NDArray[np.float64]
-
-#: Settings per environment id: data length and DeePC horizons from the paper, plus the tracker
-#: options chosen per env (docs/online.md has the measurements behind every choice).
-#: Mecanum: Sec. 7.3 (T_ini = 20, N = 10, T = 200, robust ROPT (12)) with Remark 5.2's tracking
-#: terms Q = 30 I, R = 0.5 I (the weights of Sec. 6.2), lambda_g = 0.1, lambda_sigma = 1e4,
-#: translation-invariant (re-centred) position outputs, box safe sets (13 sets; the paper's
-#: homothetic sets are 50 thin copies of the workspace on which the noisy closed loop needs
-#: ~280 steps and grazes d_min), planned with a 1 cm planning margin (``plan_margin``: the sets
-#: keep d_min + 1 cm from the obstacles; min clearance over seeds 0-9: 0.2692 m instead of
-#: 0.2505 m without it, 96 instead of 89 steps) and a 2 cm tightening against the 5 mm
-#: measurement noise.
-#: Workspace2D: Example 2.3 (point robot, noise-free, OPT (11)) on the paper's homothetic sets.
-#: Quadcopter: Sec. 6.1 (T_ini = 10, N = 10, T = 246, OPT (11)) directly on the four rotor
-#: thrusts (the env's own action, U = [0, 2.4525]^4 N) with the full 12-state output: data
-#: collected around hover with a position-hold pre-controller (data collection only), Remark 5.2
-#: terms Q = 1000 I on the position, R = I on ``u - u_hover`` (``u_ref`` = the hover thrust),
-#: damping weights ``Q_other`` on velocities (20), attitudes (30) and rates (1) towards the
-#: equilibrium 0, a 0.5 m ``lookahead`` of the Q term, box sets, least-squares predictor (works
-#: on the linear and the nonlinear dynamics). ``quad_mode="velocity"``
-#: (:data:`QUAD_VELOCITY_SETTINGS`) is the earlier DeePC-over-a-PD-velocity-loop variant; with
-#: measurement noise :func:`run_demo` uses :data:`QUAD_NOISY_SETTINGS` (these are noise-free).
-DEMO_SETTINGS: dict[str, dict[str, Any]] = {
-    "SafeDeePC-Mecanum-v0": dict(
-        T=200, T_ini=20, N=10, robust=True, max_steps=600, set_shape="box", plan_margin=0.01,
-        tracker=dict(Q=30.0, R=0.5, lambda_g=0.1, lambda_sigma=1e4, output_margin=0.02,
-                     relative_outputs=True, solver="daqp"),
-    ),
-    "SafeDeePC-Workspace2D-v0": dict(
-        T=200, T_ini=4, N=10, robust=False, max_steps=800, set_shape="homothety",
-        tracker=dict(Q=30.0, R=0.5, solver="daqp"),
-    ),
-    "SafeDeePC-Quadcopter-v0": dict(
-        T=246, T_ini=10, N=10, robust=False, max_steps=3000, set_shape="box",
-        quad_mode="thrust", n_x=12, dither=0.3, hold_gain=1.0,
-        tracker=dict(Q=1000.0, R=1.0, Q_other=[20.0] * 3 + [30.0] * 3 + [1.0] * 3,
-                     lookahead=0.5, predictor="least_squares", relative_outputs=True,
-                     solver="daqp"),
-    ),
-}
-
-#: ``run_demo("SafeDeePC-Quadcopter-v0", quad_mode="velocity")``: DeePC commands velocities of
-#: the hand-tuned PD loop :class:`QuadVelocityLoop` (which computes the thrusts); the previous
-#: default (docs/online.md).
-QUAD_VELOCITY_SETTINGS: dict[str, Any] = dict(
-    T=246, T_ini=10, N=10, robust=False, max_steps=3000, set_shape="box",
-    quad_mode="velocity", velocity_loop=True, n_x=12,
-    tracker=dict(Q=30.0, R=1e-3, lambda_g=1e-3, predictor="least_squares",
-                 relative_outputs=True, solver="active_set"),
-)
-
-#: The quadcopter modes of :func:`run_demo` (``quad_mode``).
-QUAD_MODES: tuple[str, ...] = ("thrust", "velocity")
-
-#: ``run_demo("SafeDeePC-Quadcopter-v0", env_kwargs={"measurement_noise_std": s})`` with ``s > 0``
-#: (thrust mode): the noisy-measurement variant of the thrust-level settings, picked by
-#: :func:`demo_settings` (docs/online.md, "Nonlinear quadcopter dynamics", has the measurements).
-#: Four changes to :data:`DEMO_SETTINGS` ``["SafeDeePC-Quadcopter-v0"]``, all data-only:
-#: T = 3000 samples instead of the paper's 246 (a deviation from Sec. 6.1: with 200 regressors
-#: ``[u_ini; y_ini; u]`` and 226 Hankel columns the least-squares predictor interpolates the
-#: noise; more columns average it out), the full-range dither 1.0 (uniform thrusts in U around
-#: the hold, about 3.5x the signal RMS of dither 0.3; the drone stays within 0.23 m and 0.22 rad
-#: of hover during the 30 s of data), a 6 cm ``output_margin`` and the attitude damping 100
-#: instead of 30. Measured (linear): 1 mm noise 30/30 seeds reached and safe, 0 fallbacks; 5 mm
-#: 19/20 reached, 20/20 safe (the other hovers); 0.1 mm 10/10; noise-free it also flies (1337
-#: steps). Nonlinear dynamics: 1 mm 10/10 seeds, 5 mm 8/10 with two crashes (not solved).
-QUAD_NOISY_SETTINGS: dict[str, Any] = dict(
-    T=3000, T_ini=10, N=10, robust=False, max_steps=3000, set_shape="box",
-    quad_mode="thrust", n_x=12, dither=1.0, hold_gain=1.0,
-    tracker=dict(Q=1000.0, R=1.0, Q_other=[20.0] * 3 + [100.0] * 3 + [1.0] * 3,
-                 lookahead=0.5, output_margin=0.06, predictor="least_squares",
-                 relative_outputs=True, solver="daqp"),
-)
-
-
-def demo_settings(env_id: str, quad_mode: str | None = None,
-                  measurement_noise_std: float = 0.0,
-                  noise_settings: bool | None = None) -> dict[str, Any]:
-    """The settings :func:`run_demo` uses for ``env_id`` (an entry of :data:`DEMO_SETTINGS`).
-
-    Parameters
-    ----------
-    env_id : str
-        A key of :data:`DEMO_SETTINGS`.
-    quad_mode : {"thrust", "velocity"}, optional
-        Quadcopter only; "velocity" gives :data:`QUAD_VELOCITY_SETTINGS`.
-    measurement_noise_std : float
-        The env's measurement noise; quadcopter thrust mode with a value > 0 gives
-        :data:`QUAD_NOISY_SETTINGS` (unless ``noise_settings`` says otherwise).
-    noise_settings : bool, optional
-        Force (True) or refuse (False) :data:`QUAD_NOISY_SETTINGS` in quadcopter thrust mode;
-        ``None`` (default): by the noise level.
-
-    Returns
-    -------
-    dict
-        The settings (not a copy: do not modify).
-    """
-    if env_id not in DEMO_SETTINGS:
-        raise ValueError(f"no demo settings for {env_id!r}; choose one of {sorted(DEMO_SETTINGS)}")
-    cfg = DEMO_SETTINGS[env_id]
-    if quad_mode is not None:
-        if "quad_mode" not in cfg:
-            raise ValueError(f"quad_mode is for the quadcopter only, not {env_id!r}")
-        if quad_mode not in QUAD_MODES:
-            raise ValueError(f"quad_mode must be one of {list(QUAD_MODES)}, got {quad_mode!r}")
-        if quad_mode == "velocity":
-            return QUAD_VELOCITY_SETTINGS
-    if noise_settings is not None and "quad_mode" not in cfg:
-        raise ValueError(f"noise_settings is for the quadcopter only, not {env_id!r}")
-    noise = float(measurement_noise_std)
-    if not (np.isfinite(noise) and noise >= 0.0):
-        raise ValueError(f"measurement_noise_std must be finite and >= 0, got {noise}")
-    if cfg.get("quad_mode") == "thrust":
-        use = noise > 0.0 if noise_settings is None else bool(noise_settings)
-        if use:
-            return QUAD_NOISY_SETTINGS
-    return cfg
-
-
-def limit_blas_threads(n: int = 1) -> None:
-    """Limit the BLAS thread pools to ``n`` (the QPs are tiny: threads only add latency).
-
-    Uses :mod:`threadpoolctl` when installed; otherwise it sets the usual environment
-    variables, which only act if numpy has not loaded its BLAS yet.
-    """
-    import os
-
-    for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
-        os.environ.setdefault(var, str(n))
-    try:
-        from threadpoolctl import threadpool_limits
-    except ImportError:
-        return
-    threadpool_limits(n)
-
-
-class QuadVelocityLoop(gym.Wrapper):  # type: ignore[type-arg]
-    """Hand-tuned PD velocity/attitude loop on the measured quadcopter state (no model).
-
-    The action becomes a velocity command ``v_cmd`` (m/s, box ``|v_cmd|_inf <= v_max``); the
-    rotor thrusts are ``hover + PD``: the vertical channel ``m (g + k_v (v_z,cmd - v_z))``, the
-    horizontal channels tilt the thrust (pitch/roll commands ``k_v (v_cmd - v) / g``) and a PD
-    holds the attitude (natural frequency ``w_att``). Only the physical constants of the
-    airframe (mass, arm, inertia) enter as gains; the closed loop ``v_cmd -> y`` is what DeePC
-    learns from data and controls ("the controlled quadcopter" of Sec. 6.1). The applied thrust
-    is ``info["thrust"]``; ``info["applied_action"]`` is the velocity command.
-    """
-
-    def __init__(self, env: gym.Env, v_max: float = 0.5, k_v: float = 3.0,  # type: ignore[type-arg]
-                 w_att: float = 15.0) -> None:
-        super().__init__(env)
-        from ..geometry import Polytope
-
-        p = env.unwrapped.robot.params  # type: ignore[attr-defined]
-        self._m, self._g = p.mass_kg, p.gravity_m_s2
-        self._l, self._k = p.arm_length_m, p.yaw_torque_coefficient_m
-        self._inertia = np.array([p.inertia_xx_kg_m2, p.inertia_yy_kg_m2, p.inertia_zz_kg_m2])
-        self._kv, self._w = float(k_v), float(w_att)
-        self.v_max = float(v_max)
-        self.input_set = Polytope.from_bounds(-self.v_max * np.ones(3), self.v_max * np.ones(3))
-        self.action_space = gym.spaces.Box(-self.v_max, self.v_max, (3,), np.float64)
-        self._y = np.zeros(12)
-
-    def thrust(self, v_cmd: FloatArray) -> FloatArray:
-        """Rotor thrusts (N) for the velocity command at the last measured state."""
-        return self.thrust_at(self._y, v_cmd)
-
-    def thrust_at(self, y: FloatArray, v_cmd: FloatArray) -> FloatArray:
-        """Rotor thrusts (N) of the PD loop for the velocity command at the 12-state ``y``."""
-        y = np.asarray(y, dtype=np.float64)
-        kv, w, z = self._kv, self._w, 0.8
-        vel, att, rate = y[3:6], y[6:9], y[9:12]
-        acc = kv * (np.asarray(v_cmd, dtype=np.float64) - vel)
-        roll_c, pitch_c = -acc[1] / self._g, acc[0] / self._g
-        ii = self._inertia
-        tr = ii[0] * (w * w * (roll_c - att[0]) - 2 * z * w * rate[0])
-        tp = ii[1] * (w * w * (pitch_c - att[1]) - 2 * z * w * rate[1])
-        ty = ii[2] * (0.25 * w * w * (0.0 - att[2]) - z * w * rate[2])
-        f = self._m * (self._g + acc[2])
-        arm, k = self._l, self._k
-        p_, r_, y_ = tp / (2 * arm), tr / (2 * arm), ty / (4 * k)
-        return np.array([f / 4 - p_ + y_, f / 4 + r_ - y_, f / 4 + p_ + y_, f / 4 - r_ - y_])
-
-    def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
-        """Reset the env and remember the measured state."""
-        obs, info = self.env.reset(**kwargs)
-        self._y = np.asarray(info["output"], dtype=np.float64)
-        return obs, info
-
-    def step(self, action: Any) -> tuple[Any, Any, bool, bool, dict[str, Any]]:
-        """Apply the velocity command through the PD loop for one 0.01 s step."""
-        a = np.clip(np.asarray(action, dtype=np.float64).ravel(), -self.v_max, self.v_max)
-        obs, r, term, trunc, info = self.env.step(self.thrust(a))
-        info = dict(info)
-        info["thrust"] = np.asarray(info["applied_action"], dtype=np.float64)
-        info["applied_action"] = a
-        self._y = np.asarray(info["output"], dtype=np.float64)
-        return obs, r, term, trunc, info
-
+__all__ = [
+    "DEMO_SETTINGS",
+    "QUAD_MODES",
+    "QUAD_NOISY_SETTINGS",
+    "QUAD_VELOCITY_SETTINGS",
+    "DemoResult",
+    "QuadVelocityLoop",
+    "demo_data",
+    "demo_plan",
+    "demo_settings",
+    "demo_tracker",
+    "hold_position",
+    "limit_blas_threads",
+    "quad_hold_position",
+    "roomiest_point",
+    "run_demo",
+    "seed_table",
+    "write_figures",
+]
 
 @dataclass
 class DemoResult:
@@ -571,75 +401,6 @@ def seed_table(env_id: str = "SafeDeePC-Mecanum-v0", seeds: Any = range(10),
                      "solve_ms_median": round(float(np.median(r.solve_ms)), 4),
                      "solve_ms_p95": round(float(np.percentile(r.solve_ms, 95)), 4)})
     return rows
-
-
-def roomiest_point(scene: Any, n_grid: int = 60) -> FloatArray:
-    """The grid point farthest from every obstacle and from the workspace boundary.
-
-    Data are collected there, so that an excited robot has the most room around it.
-    """
-    lo, hi = scene.workspace.bounds
-    axes = [np.linspace(lo[i], hi[i], n_grid) for i in range(scene.dim)]
-    pts = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, scene.dim)
-    wall = np.min(np.minimum(pts - lo, hi - pts), axis=1)
-    room = np.minimum(scene.clearance(pts) - scene.d_min, wall)
-    return np.asarray(pts[int(np.argmax(room))], dtype=np.float64)
-
-
-def hold_position(anchor: FloatArray, output_indices: Any, gain: float = 1.0) -> Any:
-    """A model-free proportional pull back to ``anchor`` (closed-loop data collection).
-
-    The recorded (applied) inputs are the feedback plus the excitation, so the data stay
-    persistently exciting while the robot stays near where the experiment began, as a lab
-    operator would keep it with a joystick.
-    """
-    idx = list(output_indices)
-    a = np.asarray(anchor, dtype=np.float64)
-
-    def controller(y: FloatArray) -> FloatArray:
-        return gain * (a - np.asarray(y, dtype=np.float64)[idx])
-
-    return controller
-
-
-def quad_hold_position(env: Any, anchor: FloatArray, gain: float = 1.0,
-                       v_max: float = 0.5) -> Any:
-    """Rotor-thrust pre-controller that keeps the quadcopter near ``anchor`` (data only).
-
-    The quadcopter analogue of :func:`hold_position` for closed-loop data collection on the
-    thrusts: a proportional velocity command ``clip(gain (anchor - p), +-v_max)`` flown by the PD
-    loop of :class:`QuadVelocityLoop` (gains from the airframe constants only). The recorded
-    inputs are these thrusts plus the excitation; DeePC itself never sees this controller.
-
-    Parameters
-    ----------
-    env : gymnasium.Env
-        A ``SafeDeePC-Quadcopter-v0`` env (its airframe constants set the PD gains).
-    anchor : array_like (3,)
-        Position to hold (m).
-    gain : float
-        Position gain (1/s), > 0.
-    v_max : float
-        Bound of the velocity command (m/s), > 0.
-
-    Returns
-    -------
-    callable
-        ``y (12,) -> thrusts (4,)``.
-    """
-    if not (np.isfinite(gain) and gain > 0 and np.isfinite(v_max) and v_max > 0):
-        raise ValueError(f"gain and v_max must be finite and > 0, got {gain}, {v_max}")
-    loop = QuadVelocityLoop(env, v_max=v_max)
-    a = np.asarray(anchor, dtype=np.float64).ravel()
-    if a.shape != (3,):
-        raise ValueError(f"anchor must be a 3-D position, got shape {a.shape}")
-
-    def controller(y: FloatArray) -> FloatArray:
-        yy = np.asarray(y, dtype=np.float64)
-        v = np.clip(gain * (a - yy[:3]), -v_max, v_max)
-        return loop.thrust_at(yy, v)
-
-    return controller
 
 
 def write_figures(

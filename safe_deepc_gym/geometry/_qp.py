@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from .polytope import GeometryError
+from .errors import GeometryError
 
 
 def solve_small_qp(

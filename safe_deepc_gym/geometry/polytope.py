@@ -12,17 +12,14 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 from scipy.optimize import linprog
 
-FloatArray = NDArray[np.float64]
+from .._typing import FloatArray
+from .errors import GeometryError
 
 #: Default tolerance of membership and feasibility tests (in the units of the polytope, e.g. m).
 DEFAULT_TOL = 1e-9
-
-
-class GeometryError(ValueError):
-    """Raised for invalid polytopes or failed geometric computations."""
 
 
 def _readonly(x: FloatArray) -> FloatArray:

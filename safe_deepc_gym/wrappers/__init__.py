@@ -6,6 +6,7 @@ whose N-step data-driven prediction stays in a convex safe set around the robot 
 equilibrium; see :mod:`safe_deepc_gym.wrappers.safety_filter`.
 """
 
+from safe_deepc_gym.wrappers.quad_velocity_loop import QuadVelocityLoop
 from safe_deepc_gym.wrappers.safe_sets import BoxSetGrower, HomothetySetGrower, make_set_grower
 from safe_deepc_gym.wrappers.safety_filter import (
     SafetyFilter,
@@ -17,6 +18,7 @@ from safe_deepc_gym.wrappers.safety_filter import (
 __all__ = [
     "BoxSetGrower",
     "HomothetySetGrower",
+    "QuadVelocityLoop",
     "SafetyFilter",
     "SafetyFilterError",
     "make_set_grower",

@@ -76,6 +76,7 @@ import gymnasium as gym
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from safe_deepc_gym._linalg import pinv_and_null
 from safe_deepc_gym.control.deepc import AffineDeePC, BehavioralModel
 from safe_deepc_gym.control.qp import (
     INF,
@@ -85,7 +86,7 @@ from safe_deepc_gym.control.qp import (
     QPSolution,
 )
 from safe_deepc_gym.data.collect import collect_data
-from safe_deepc_gym.data.excitation import estimate_order
+from safe_deepc_gym.data.excitation import estimate_order, select_rank
 from safe_deepc_gym.data.iodata import DataError, IOData
 from safe_deepc_gym.geometry import Polytope
 from safe_deepc_gym.wrappers.safe_sets import BoxSetGrower, make_set_grower
@@ -105,32 +106,6 @@ __all__ = [
 
 class SafetyFilterError(ValueError):
     """Invalid safety-filter configuration or environment."""
-
-
-def select_rank(singular_values: ArrayLike, min_rank: int, min_gap: float = 10.0) -> int:
-    """Rank at the largest singular-value gap at or after ``min_rank`` (low-rank denoising).
-
-    Parameters
-    ----------
-    singular_values : array_like
-        Descending singular values.
-    min_rank : int
-        Smallest admissible rank (``n_u (T_ini + N)`` for a behavioural model).
-    min_gap : float
-        The gap ratio ``s[r-1] / s[r]`` must exceed this, else the full length is returned.
-
-    Returns
-    -------
-    int
-    """
-    s = np.asarray(singular_values, dtype=np.float64)
-    n = s.size
-    if n <= min_rank + 1:
-        return n
-    tiny = max(s[0], 1.0) * 1e-300
-    ratios = s[min_rank - 1 : n - 1] / np.maximum(s[min_rank:], tiny)
-    j = int(np.argmax(ratios))
-    return min_rank + j if ratios[j] >= min_gap else n
 
 
 #: Default number of data samples on a noise-free env and on a noisy one.
@@ -171,19 +146,6 @@ def default_data_length(noise_std: float) -> int:
     error well below the margin of ``3 sigma`` (measured on ``SafeDeePC-Mecanum-v0``).
     """
     return T_DATA_NOISY if noise_std > 0.0 else T_DATA_EXACT
-
-
-def _pinv_null(E: FloatArray, scale: float, rtol: float = 1e-9) -> tuple[FloatArray, FloatArray]:
-    """Pseudo-inverse and null-space basis of ``E`` with an absolute threshold ``rtol * scale``.
-
-    Rows that vanish up to round-off (equalities already implied by the model, e.g. constant
-    outputs under the stop input of a velocity-input robot) must not count as constraints.
-    """
-    U, s, Vt = np.linalg.svd(E, full_matrices=True)
-    tol = rtol * max(scale, float(s[0]) if s.size else 0.0, 1e-300)
-    r = int(np.sum(s > tol))
-    pinv = Vt[:r].T @ (U[:, :r].T / s[:r, None])
-    return pinv, Vt[r:].T
 
 
 def _ab(poly: Any, name: str) -> tuple[FloatArray, FloatArray]:
@@ -453,7 +415,7 @@ class SafetyFilter(gym.Wrapper[Any, Any, Any, Any]):
             k = N - nt - 1 + j  # array index of y_{N-nt+j} (y_1 at index 0)
             D[j * npos:(j + 1) * npos, k * npos:(k + 1) * npos] = -np.eye(npos)
             D[j * npos:(j + 1) * npos, (k + 1) * npos:(k + 2) * npos] = np.eye(npos)
-        Ep, Zt = _pinv_null(D @ Yv, scale=float(np.abs(Yv).max()))
+        Ep, Zt, _ = pinv_and_null(D @ Yv, 1e-9, floor=max(float(np.abs(Yv).max()), 1e-300))
         # v = K_th theta + k_c + Zt xi satisfies the terminal equalities
         K_th = -Ep @ (D @ Py_th)
         k_c = -Ep @ (D @ y_c)
@@ -544,7 +506,7 @@ class SafetyFilter(gym.Wrapper[Any, Any, Any, Any]):
         Er = D @ Yvr
         Ez = -(D @ Yz)
         ec = -(D @ y_c)
-        Erp, Zr = _pinv_null(Er, scale=float(np.abs(Yv).max()))
+        Erp, Zr, _ = pinv_and_null(Er, 1e-9, floor=max(float(np.abs(Yv).max()), 1e-300))
         Dl = np.zeros(((N - 1) * npos, N * npos))  # y_k - y_1, k = 2..N
         for k in range(1, N):
             Dl[(k - 1) * npos:k * npos, :npos] = -np.eye(npos)
