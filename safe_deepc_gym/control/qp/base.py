@@ -1,0 +1,258 @@
+"""The dense box-form QP every solver of :mod:`safe_deepc_gym.control.qp` solves, and its result.
+
+Every solver object solves
+
+    minimize    1/2 x^T H x + g^T x
+    subject to  l <= C x <= u,
+
+with ``H`` (n x n) symmetric positive semidefinite and ``C`` (m x n). This is ProxQP's native
+form: an equality row has ``l_i = u_i``, a one-sided row ``l_i = -INF`` or ``u_i = +INF``, and a
+padding row is a zero row with ``l = -INF, u = +INF``. The structure (``n``, ``m``) is fixed when
+the object is built; only the values change.
+
+The interface shared by all backends (:class:`_DenseQP`):
+
+* ``update(g=..., l=..., u=..., H=..., C=...)`` records new values (shapes checked, bounds
+  clipped to ``+-INF``, ``H`` symmetrised) and hands the changed items to the backend's
+  ``_apply_update`` hook; the time spent is reported as the next solve's ``setup_time``.
+* ``solve()`` returns a :class:`QPSolution` and never raises for a solver failure.
+* ``reset_warm_start()`` makes the next solve cold.
+
+The optimality conditions (KKT) of ``(x, z)``, with ``z_i > 0`` for an active upper bound and
+``z_i < 0`` for an active lower bound, are
+
+    primal:          l <= C x <= u,
+    stationarity:    H x + g + C^T z = 0,
+    complementarity: z_i^+ (u - C x)_i = 0 and z_i^- (C x - l)_i = 0;
+
+:func:`primal_residual` and :meth:`_DenseQP._kkt_residuals` evaluate them from the data alone,
+independently of any solver.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from safe_deepc_gym._typing import FloatArray
+
+__all__ = ["INF", "QPError", "QPSolution", "check_data", "primal_residual"]
+
+#: Value used for absent bounds (ProxQP accepts it as infinite).
+INF = 1e20
+
+
+class QPError(ValueError):
+    """Invalid QP data (shapes, non-finite matrices) or an unknown solver."""
+
+
+@dataclass
+class QPSolution:
+    """Result of one QP solve (qpsolvers-like).
+
+    Attributes
+    ----------
+    x : ndarray or None
+        Primal solution (``None`` if the solver returned nothing usable).
+    z : ndarray or None
+        Multipliers of ``l <= C x <= u`` (positive: upper bound active).
+    status : str
+        ``"solved"``, ``"max_iter"``, ``"primal_infeasible"``, ``"dual_infeasible"``,
+        ``"closest_primal_feasible"``, ``"nan"``, ``"error"`` or ``"not_run"``.
+    found : bool
+        ``status == "solved"`` and ``x`` finite.
+    objective : float
+        ``1/2 x^T H x + g^T x`` (``nan`` if no ``x``).
+    primal_residual : float
+        ``max(0, max(C x - u), max(l - C x))`` computed independently of the solver.
+    dual_residual : float
+        As reported by the solver (``nan`` if unknown).
+    iterations : int
+    setup_time : float
+        Seconds spent in data updates since the previous solve (``update``/``init``).
+    solve_time : float
+        Wall-clock seconds of the solve call.
+    solver : str
+    warm_started : bool
+    extras : dict
+    """
+
+    x: FloatArray | None
+    z: FloatArray | None = None
+    status: str = "not_run"
+    found: bool = False
+    objective: float = float("nan")
+    primal_residual: float = float("inf")
+    dual_residual: float = float("nan")
+    iterations: int = 0
+    setup_time: float = 0.0
+    solve_time: float = 0.0
+    solver: str = ""
+    warm_started: bool = False
+    extras: dict[str, Any] = field(default_factory=dict)
+
+    def is_optimal(self, primal_tol: float = 1e-5) -> bool:
+        """``found`` and primal residual below ``primal_tol``."""
+        return bool(self.found and self.primal_residual <= primal_tol)
+
+
+def _vec(name: str, v: ArrayLike | None, n: int, default: float) -> FloatArray:
+    if v is None:
+        return np.full(n, default)
+    a = np.asarray(v, dtype=np.float64).ravel()
+    if a.shape != (n,):
+        raise QPError(f"{name} must have shape ({n},), got {a.shape}")
+    if np.any(np.isnan(a)):
+        raise QPError(f"{name} has NaN entries at {np.flatnonzero(np.isnan(a))[:5].tolist()}")
+    return a
+
+
+def _mat(name: str, M: ArrayLike, shape: tuple[int, int]) -> FloatArray:
+    a = np.asarray(M, dtype=np.float64)
+    if a.shape != shape:
+        raise QPError(f"{name} must have shape {shape}, got {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise QPError(f"{name} has non-finite entries; replace them by numbers")
+    return a
+
+
+def primal_residual(C: FloatArray, l: FloatArray, u: FloatArray, x: FloatArray) -> float:  # noqa: E741
+    """Largest violation of ``l <= C x <= u`` (0 when feasible)."""
+    if C.shape[0] == 0:
+        return 0.0
+    cx = C @ x
+    return float(max(0.0, np.max(cx - u), np.max(l - cx)))
+
+
+def check_data(
+    H: ArrayLike,  # noqa: N803
+    C: ArrayLike,  # noqa: N803
+    l: ArrayLike | None,  # noqa: E741
+    u: ArrayLike | None,
+    g: ArrayLike | None,
+) -> tuple[int, int, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
+    """Validated box-form QP data ``(n, m, H, C, l, u, g)``.
+
+    ``H`` is symmetrised, bounds are clipped to ``+-INF`` (absent: ``-INF`` / ``INF``), ``g``
+    defaults to zeros. Raises :class:`QPError` for wrong shapes or non-finite matrices.
+    """
+    Hm = np.asarray(H, dtype=np.float64)
+    if Hm.ndim != 2 or Hm.shape[0] != Hm.shape[1]:
+        raise QPError(f"H must be square, got {Hm.shape}")
+    n = Hm.shape[0]
+    Cm = np.asarray(C, dtype=np.float64).reshape(-1, n)
+    m = Cm.shape[0]
+    return (n, m, _mat("H", 0.5 * (Hm + Hm.T), (n, n)), _mat("C", Cm, (m, n)),
+            np.clip(_vec("l", l, m, -INF), -INF, INF), np.clip(_vec("u", u, m, INF), -INF, INF),
+            _vec("g", g, n, 0.0))
+
+
+class _DenseQP:
+    """Validated QP data and :meth:`update`, shared by every solver object.
+
+    Parameters
+    ----------
+    H, C, l, u, g
+        Box-form data (:func:`check_data`; ``l``/``u`` ``None``: absent, ``g`` ``None``: 0).
+
+    Notes
+    -----
+    Subclasses call ``super().__init__(H, C, l, u, g)`` and implement ``solve``,
+    ``reset_warm_start`` and ``_apply_update(changed)``, which receives the validated changed
+    items (keys among ``"g", "l", "u", "H", "C"``; the values are the new attributes).
+    """
+
+    solver_name: str
+    n: int
+    m: int
+    H: FloatArray
+    C: FloatArray
+    l: FloatArray  # noqa: E741
+    u: FloatArray
+    g: FloatArray
+    _setup_time: float = 0.0
+
+    def __init__(
+        self,
+        H: ArrayLike,  # noqa: N803
+        C: ArrayLike,  # noqa: N803
+        l: ArrayLike | None,  # noqa: E741
+        u: ArrayLike | None,
+        g: ArrayLike | None,
+    ) -> None:
+        self.n, self.m, self.H, self.C, self.l, self.u, self.g = check_data(H, C, l, u, g)
+
+    def update(
+        self,
+        *,
+        g: ArrayLike | None = None,
+        l: ArrayLike | None = None,  # noqa: E741
+        u: ArrayLike | None = None,
+        H: ArrayLike | None = None,  # noqa: N803
+        C: ArrayLike | None = None,  # noqa: N803
+    ) -> None:
+        """Record new QP data (same shapes; bounds clipped to +-INF, ``H`` symmetrised).
+
+        Applied at the next ``solve``; the time spent here is part of that solve's
+        ``setup_time``.
+        """
+        t0 = time.perf_counter()
+        changed: dict[str, FloatArray] = {}
+        if g is not None:
+            self.g = np.asarray(g, dtype=np.float64).reshape(self.n)
+            changed["g"] = self.g
+        if l is not None:
+            self.l = np.clip(np.asarray(l, dtype=np.float64).reshape(self.m), -INF, INF)
+            changed["l"] = self.l
+        if u is not None:
+            self.u = np.clip(np.asarray(u, dtype=np.float64).reshape(self.m), -INF, INF)
+            changed["u"] = self.u
+        if H is not None:
+            Hm = _mat("H", H, (self.n, self.n))
+            self.H = 0.5 * (Hm + Hm.T)
+            changed["H"] = self.H
+        if C is not None:
+            self.C = _mat("C", C, (self.m, self.n))
+            changed["C"] = self.C
+        self._apply_update(changed)
+        self._setup_time += time.perf_counter() - t0
+
+    def _apply_update(self, changed: dict[str, FloatArray]) -> None:
+        raise NotImplementedError
+
+    def reset_warm_start(self) -> None:
+        """Forget the previous solution: the next solve is cold."""
+        raise NotImplementedError
+
+    def solve(self) -> QPSolution:
+        """Solve with the current data (never raises for a solver failure)."""
+        raise NotImplementedError
+
+    def _kkt_residuals(
+        self, x: FloatArray, z: FloatArray
+    ) -> tuple[float, float, FloatArray, FloatArray, FloatArray]:
+        """KKT residuals of ``(x, z)`` on the current data, computed from the data alone.
+
+        Returns
+        -------
+        primal : float
+            Largest violation of ``l <= C x <= u`` (0 when feasible).
+        stationarity : float
+            ``||H x + g + C^T z||_inf`` relative to ``max(1, ||g||_inf)``.
+        su, sl : ndarray
+            Slacks ``u - C x`` and ``C x - l``.
+        hx : ndarray
+            ``H x`` (for the objective).
+        """
+        cx = self.C @ x
+        su = self.u - cx
+        sl = cx - self.l
+        primal = max(0.0, -float(min(su.min(), sl.min()))) if self.m else 0.0
+        hx = self.H @ x
+        stat = float(np.abs(hx + self.g + self.C.T @ z).max()) / max(
+            1.0, float(np.abs(self.g).max()))
+        return primal, stat, su, sl, hx

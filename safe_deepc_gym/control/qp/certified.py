@@ -1,0 +1,215 @@
+"""Certified solvers: an independent KKT check of every answer and a counted ProxQP fallback.
+
+The dual active-set solvers (:class:`~safe_deepc_gym.control.qp.active_set.ActiveSetDenseQP`,
+:class:`~safe_deepc_gym.control.qp.daqp.DaqpDenseQP`) are fast on the small strictly convex QPs
+of a receding-horizon loop, but they need ``H`` positive definite, they can stop at their
+iteration limit, and an infeasible QP is only a failed iteration for them. So no answer of theirs
+is used unchecked. :class:`CertifiedDenseQP` runs the backend and accepts ``(x, z)`` only if the
+optimality conditions hold on the returned ``x`` and multipliers ``z`` themselves, evaluated from
+the QP data alone (:meth:`CertifiedDenseQP._kkt_check`):
+
+    primal violation      max(0, C x - u, l - C x)            <= primal_tol,
+    stationarity          ||H x + g + C^T z||_inf             <= stat_tol max(1, ||g||_inf),
+    duality gap           sum_i z_i^+ (u - C x)_i + z_i^- (C x - l)_i
+                                          <= stat_tol max(1, ||g||_inf) max(1, ||x||_inf)
+
+(the gap is optional: it checks the multipliers' signs and complementarity, and a multiplier on
+an absent bound makes it huge). Anything else -- a backend failure, a failed check, an
+exception -- solves the same data with :class:`ProxQPFallback`, one persistent ProxQP per solver
+object that receives every update lazily (only when it is needed) and counts its solves
+(``n_fallbacks``; results are marked ``extras["active_set_fallback"]``).
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any, NamedTuple
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from safe_deepc_gym._typing import FloatArray
+from safe_deepc_gym.control.qp.base import QPSolution, _DenseQP
+from safe_deepc_gym.control.qp.proxqp import PersistentDenseQP
+
+__all__ = ["Certified", "CertifiedDenseQP", "ProxQPFallback"]
+
+
+class Certified(NamedTuple):
+    """A backend answer that passed the KKT check."""
+
+    x: FloatArray
+    z: FloatArray
+    primal_residual: float
+    objective: float
+    iterations: int
+
+
+class ProxQPFallback:
+    """A persistent ProxQP on a certified solver's data, brought up to date only when used.
+
+    Parameters
+    ----------
+    H, C, l, u, g
+        The owner's validated box-form data at construction.
+    **proxsuite_options
+        Passed to :class:`PersistentDenseQP`.
+
+    Attributes
+    ----------
+    solver : PersistentDenseQP
+    n_calls : int
+        Solves so far (the owner's ``n_fallbacks``).
+    """
+
+    def __init__(
+        self,
+        H: FloatArray,  # noqa: N803
+        C: FloatArray,  # noqa: N803
+        l: FloatArray,  # noqa: E741
+        u: FloatArray,
+        g: FloatArray,
+        **proxsuite_options: Any,
+    ) -> None:
+        self.solver = PersistentDenseQP(H, C, l, u, g, **proxsuite_options)
+        self._pending: dict[str, FloatArray] = {}
+        self.n_calls = 0
+
+    def record(self, changed: dict[str, FloatArray]) -> None:
+        """Remember data changed since the last fallback solve (applied at the next one)."""
+        self._pending.update(changed)
+
+    def reset_warm_start(self) -> None:
+        """The next fallback solve is cold."""
+        self.solver.reset_warm_start()
+
+    def solve(self, setup: float, t1: float) -> QPSolution:
+        """Solve the current data (counted).
+
+        Parameters
+        ----------
+        setup : float
+            The owner's set-up seconds, added to the result's ``setup_time``.
+        t1 : float
+            ``time.perf_counter()`` when the owner's solve began (``solve_time`` counts from it).
+        """
+        self.n_calls += 1
+        if self._pending:
+            self.solver.update(**self._pending)
+            self._pending = {}
+        sol = self.solver.solve()
+        sol.setup_time += setup
+        sol.solve_time = time.perf_counter() - t1
+        sol.extras["active_set_fallback"] = True
+        return sol
+
+
+class CertifiedDenseQP(_DenseQP):
+    """A fast backend whose answers are KKT-checked, with a counted ProxQP fallback.
+
+    Parameters
+    ----------
+    H, C, l, u, g
+        Box-form data (as for :class:`PersistentDenseQP`).
+    **proxsuite_options
+        Passed to the fallback's :class:`PersistentDenseQP`.
+
+    Notes
+    -----
+    Subclasses implement the backend hooks: ``_backend_solve()`` (a :class:`Certified` answer
+    or ``None``), ``_backend_update(changed)``, ``_backend_reset()``, ``_backend_warm()``
+    (whether the next backend solve is warm-started) and optionally ``_backend_failed()``
+    (after an exception) and ``_after_fallback(sol)``.
+    """
+
+    def __init__(
+        self,
+        H: ArrayLike,  # noqa: N803
+        C: ArrayLike,  # noqa: N803
+        l: ArrayLike,  # noqa: E741
+        u: ArrayLike,
+        g: ArrayLike | None = None,
+        **proxsuite_options: Any,
+    ) -> None:
+        super().__init__(H, C, l, u, g)
+        self.fallback = ProxQPFallback(self.H, self.C, self.l, self.u, self.g,
+                                       **proxsuite_options)
+        self.n_solves = 0
+        self.n_cold_resolves = 0
+
+    @property
+    def n_fallbacks(self) -> int:
+        """Solves that went to the ProxQP fallback."""
+        return self.fallback.n_calls
+
+    # ------------------------------------------------------------ interface
+    def _apply_update(self, changed: dict[str, FloatArray]) -> None:
+        self.fallback.record(changed)
+        self._backend_update(changed)
+
+    def reset_warm_start(self) -> None:
+        """Forget the backend's warm start and the fallback's."""
+        self._backend_reset()
+        self.fallback.reset_warm_start()
+
+    def solve(self) -> QPSolution:
+        """Solve with the current data (the backend first, ProxQP if not certified)."""
+        setup = self._setup_time
+        self._setup_time = 0.0
+        t1 = time.perf_counter()
+        warm = self._backend_warm()
+        res: Certified | None
+        try:
+            res = self._backend_solve()
+        except Exception:  # noqa: BLE001 - any numerical trouble goes to the fallback
+            res = None
+            self._backend_failed()
+        if res is not None:
+            self.n_solves += 1
+            return QPSolution(
+                x=res.x, z=res.z, status="solved", found=True, objective=res.objective,
+                primal_residual=res.primal_residual, dual_residual=0.0,
+                iterations=res.iterations, setup_time=setup,
+                solve_time=time.perf_counter() - t1, solver=self.solver_name, warm_started=warm,
+            )
+        sol = self.fallback.solve(setup, t1)
+        self._after_fallback(sol)
+        return sol
+
+    def _kkt_check(self, x: FloatArray, z: FloatArray, primal_tol: float, stat_tol: float,
+                   *, gap: bool) -> tuple[float, float] | None:
+        """``(primal residual, objective)`` if ``(x, z)`` passes the KKT check, else ``None``.
+
+        Primal violation ``<= primal_tol``, relative stationarity ``<= stat_tol`` and, with
+        ``gap``, the duality gap ``<= stat_tol max(1, ||g||_inf) max(1, ||x||_inf)``. NaNs fail
+        every comparison.
+        """
+        res, stat, su, sl, hx = self._kkt_residuals(x, z)
+        if not (res <= primal_tol and stat <= stat_tol):
+            return None
+        if gap:
+            zp = np.maximum(z, 0.0)
+            dgap = float(zp @ su - (z - zp) @ sl)
+            if not dgap <= stat_tol * max(1.0, float(np.abs(self.g).max())) \
+                    * max(1.0, float(np.abs(x).max())):
+                return None
+        return res, float(0.5 * x @ hx + self.g @ x)
+
+    # -------------------------------------------------------- backend hooks
+    def _backend_solve(self) -> Certified | None:
+        raise NotImplementedError
+
+    def _backend_update(self, changed: dict[str, FloatArray]) -> None:
+        raise NotImplementedError
+
+    def _backend_reset(self) -> None:
+        raise NotImplementedError
+
+    def _backend_warm(self) -> bool:
+        raise NotImplementedError
+
+    def _backend_failed(self) -> None:
+        """After an exception in ``_backend_solve`` (default: nothing)."""
+
+    def _after_fallback(self, sol: QPSolution) -> None:
+        """After a fallback solve, e.g. to warm-start the backend from it (default: nothing)."""

@@ -1,0 +1,150 @@
+"""DAQP, a dual active-set solver in C, through a persistent ``daqp.Model``, certified.
+
+DAQP (Arnstroem, Bemporad and Axehill, IEEE TAC 2022) solves small dense strictly convex QPs
+for embedded MPC. Like Goldfarb-Idnani (:mod:`~safe_deepc_gym.control.qp.active_set`) it
+works in the dual: with ``H = R^T R`` the QP is a least-distance problem (the distance of
+``R x + R^-T g`` to the origin), whose dual is a nonnegative least-squares problem in the
+multipliers. A dual active-set iteration adds the most violated constraint and removes rows
+whose multipliers would turn negative, updating an LDL^T factorisation of
+``M_AA = C_A H^-1 C_A^T`` at each change of the working set instead of refactorising it.
+A singular ``H`` (OPT on exact data has a flat direction) is regularised by proximal outer
+iterations ``H + eps I`` around the previous iterate (setting ``eta_prox``), which converge to
+a solution of the original QP.
+
+:class:`DaqpDenseQP` sets the model up once; ``update`` passes the changed vectors (or ``H``,
+``C``) at the next solve, and every solve warm-starts from the previous working set. DAQP's
+answer is checked independently with the duality-gap KKT check of
+:mod:`~safe_deepc_gym.control.qp.certified`; anything else goes to the counted ProxQP fallback.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from safe_deepc_gym._typing import FloatArray
+from safe_deepc_gym.control.qp.base import QPError, QPSolution
+from safe_deepc_gym.control.qp.certified import Certified, CertifiedDenseQP
+
+__all__ = ["DaqpDenseQP"]
+
+
+class DaqpDenseQP(CertifiedDenseQP):
+    """DAQP (dual active-set, C) through a persistent ``daqp.Model``, certified, ProxQP fallback.
+
+    Same interface as :class:`~safe_deepc_gym.control.qp.proxqp.PersistentDenseQP`. Each
+    result is checked independently of DAQP on the returned ``x`` and multipliers: primal
+    violation ``<= primal_tol``, stationarity ``||H x + g + C^T z||_inf <= stat_tol max(1,
+    ||g||_inf)`` and the duality gap (signs and complementarity of the multipliers). Anything
+    else (a DAQP status other than optimal, a failed check, an exception) goes to a persistent
+    ProxQP on the same data, counted in ``n_fallbacks``.
+
+    Parameters
+    ----------
+    H, C, l, u, g
+        As for :class:`PersistentDenseQP` (box form; ``+-INF`` for absent bounds).
+    primal_tol : float
+        DAQP's primal tolerance and the accepted violation of the check (default 1e-7).
+    stat_tol : float
+        Relative stationarity tolerance of the check (default 1e-7).
+    iter_limit : int
+        DAQP iteration limit (default 1000).
+    daqp_settings : dict, optional
+        Further DAQP settings (keys of ``daqp.Model().settings``). Default ``eta_prox =
+        1e-9``: DAQP regularises a singular ``H`` (OPT on exact data) with proximal outer
+        iterations, and this tolerance makes their result pass the stationarity check.
+    **proxsuite_options
+        Passed to the fallback :class:`PersistentDenseQP`.
+    """
+
+    solver_name = "daqp"
+
+    def __init__(
+        self,
+        H: ArrayLike,  # noqa: N803
+        C: ArrayLike,  # noqa: N803
+        l: ArrayLike,  # noqa: E741
+        u: ArrayLike,
+        g: ArrayLike | None = None,
+        *,
+        primal_tol: float = 1e-7,
+        stat_tol: float = 1e-7,
+        iter_limit: int = 1000,
+        daqp_settings: dict[str, float] | None = None,
+        **proxsuite_options: Any,
+    ) -> None:
+        try:
+            import daqp
+        except ImportError as e:  # pragma: no cover - daqp is a dependency
+            raise QPError("daqp is not installed: pip install daqp") from e
+        t0 = time.perf_counter()
+        super().__init__(H, C, l, u, g, **proxsuite_options)
+        for name, val in (("primal_tol", primal_tol), ("stat_tol", stat_tol)):
+            if not (np.isfinite(val) and val > 0):
+                raise QPError(f"{name} must be a positive number, got {val}")
+        if int(iter_limit) < 1:
+            raise QPError(f"iter_limit must be >= 1, got {iter_limit}")
+        self.primal_tol, self.stat_tol = float(primal_tol), float(stat_tol)
+        self._model = daqp.Model()
+        known = set(self._model.settings)
+        extra = dict(daqp_settings or {})
+        unknown = sorted(set(extra) - known)
+        if unknown:
+            raise QPError(f"unknown DAQP settings {unknown}; valid keys: {sorted(known)}")
+        self._settings = {"primal_tol": self.primal_tol, "iter_limit": int(iter_limit),
+                          "eta_prox": 1e-9, **extra}
+        self._setup_model()
+        self._pending: dict[str, FloatArray] = {}
+        self._setup_time = time.perf_counter() - t0
+
+    def _setup_model(self) -> None:
+        """(Re)build the DAQP workspace from the current data: the next solve is cold."""
+        self._model.setup(self.H, self.g, self.C, self.u, self.l,
+                          np.zeros(self.m, dtype=np.int32))
+        self._model.settings = self._settings
+        self._cold = True
+
+    def _flush(self) -> None:
+        p = self._pending
+        if p:
+            self._model.update(H=p.get("H"), f=p.get("g"), A=p.get("C"), bupper=p.get("u"),
+                               blower=p.get("l"))
+            self._pending = {}
+
+    # ---------------------------------------------------------- backend hooks
+    def _backend_update(self, changed: dict[str, FloatArray]) -> None:
+        self._pending.update(changed)  # DAQP's model at the next solve
+
+    def _backend_reset(self) -> None:
+        """Forget the working set: the next DAQP solve is cold."""
+        self._pending = {}
+        self._setup_model()
+
+    def _backend_warm(self) -> bool:
+        return not self._cold
+
+    def _backend_failed(self) -> None:
+        self._pending = {}
+        self._setup_model()
+
+    def _after_fallback(self, sol: QPSolution) -> None:
+        self._cold = True  # DAQP's working set is not the fallback's solution's
+
+    def _backend_solve(self) -> Certified | None:
+        """DAQP's answer if it is optimal and passes the KKT check (with the duality gap)."""
+        self._flush()
+        x_, _, flag, info = self._model.solve()
+        self._cold = False
+        if flag != 1:
+            return None
+        x = np.asarray(x_, dtype=np.float64)
+        z = np.asarray(info["lam"], dtype=np.float64)
+        if x.shape != (self.n,) or z.shape != (self.m,):
+            return None
+        ok = self._kkt_check(x, z, self.primal_tol, self.stat_tol, gap=True)
+        if ok is None:
+            return None
+        return Certified(x, z, ok[0], ok[1], int(info["iterations"]))
