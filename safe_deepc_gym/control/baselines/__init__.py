@@ -1,18 +1,4 @@
-"""Baselines of the paper's comparison (Sec. 6.2, Table 1).
-
-Modules
--------
-:mod:`~safe_deepc_gym.control.baselines.mip_path`
-    :func:`plan_mip_path`: MILP waypoint path with big-M obstacle avoidance (HiGHS).
-:mod:`~safe_deepc_gym.control.baselines.n4sid`
-    :func:`n4sid`: PO-MOESP subspace identification, :class:`StateSpaceModel`.
-:mod:`~safe_deepc_gym.control.baselines.predictive`
-    Affine predictors (DeePC or state space) and the tracking / contraction QPs on the control
-    room's persistent ProxQP core.
-:mod:`~safe_deepc_gym.control.baselines.controllers`
-    :class:`MIPDeePC`, :class:`ReferenceTrackingDeePC`, :class:`SubspaceSafeSetController`,
-    :class:`ModelMPC`.
-"""
+"""Moved: see safe_deepc_gym.baselines (the predictors and QPs stay in .predictive here)."""
 
 from safe_deepc_gym.control.baselines.controllers import (
     MIPDeePC,
