@@ -17,8 +17,8 @@ done, e.g. [20]" and tracks it with DeePC:
   :class:`safe_deepc_gym.control.BehavioralModel` and the persistent ProxQP core.
 
 Only the waypoints are safe: the robot tracking the straight segments between them may cut the
-corners of the inflated obstacles (Fig. 11 and 12 of the paper), which is what the comparison
-exposes. :class:`MIPDeePC` is the standard DeePC whose reference is the MIP path.
+corners of the inflated obstacles (Fig. 1 of the paper; Fig. 12 shows it in the comparison).
+:class:`MIPDeePC` is the standard DeePC whose reference is the MIP path.
 """
 
 from __future__ import annotations
