@@ -101,8 +101,9 @@ def test_solver_failure_triggers_counted_fallback(monkeypatch: pytest.MonkeyPatc
         _, _, _, _, info = f.step(adversarial_action(f, info["output"]))
     plan = f.planned_outputs
     assert plan is not None
-    monkeypatch.setattr(f, "_certify", lambda u, h: False)
-    monkeypatch.setattr(f, "_solve", lambda u, h: QPSolution(None, status="primal_infeasible"))
+    monkeypatch.setattr(f.certificate, "check", lambda theta, u, h: False)
+    monkeypatch.setattr(f.filter_qp, "solve",
+                        lambda h, slack_max=None: QPSolution(None, status="primal_infeasible"))
     before = dict(f.stats)
     kinds = []
     for _ in range(f.N + 2):
@@ -178,8 +179,9 @@ def test_errors() -> None:
 def _history_is_rest_at(f: SafetyFilter, y: np.ndarray) -> bool:
     """The filter's initial trajectory is 'at rest at y' (the state right after a reset)."""
     nu = f.n_u * f.T_ini
-    return bool(np.allclose(f._theta[nu:], np.tile(y, f.T_ini))
-                and np.allclose(f._theta[:nu], np.tile(f.stop_input, f.T_ini)))
+    theta = f.initial_trajectory
+    return bool(np.allclose(theta[nu:], np.tile(y, f.T_ini))
+                and np.allclose(theta[:nu], np.tile(f.stop_input, f.T_ini)))
 
 
 @pytest.mark.parametrize("mode", ["sync", "async"])
@@ -290,7 +292,7 @@ def test_pickle_restores_history_and_set() -> None:
     for _ in range(15):
         _, _, _, _, info = f.step(adversarial_action(f, info["output"]))
     g = pickle.loads(pickle.dumps(f))
-    np.testing.assert_array_equal(g._theta, f._theta)
+    np.testing.assert_array_equal(g.initial_trajectory, f.initial_trajectory)
     assert g.active_safe_set is not None and f.active_safe_set is not None
     np.testing.assert_array_equal(g.active_safe_set.b, f.active_safe_set.b)
     for _ in range(5):
@@ -340,19 +342,22 @@ def test_soft_margin_recovers_from_the_band_with_hard_d_min(soft: bool) -> None:
     for _ in range(5):
         _, _, _, _, info = f.step(np.zeros(2))
     p = info["output"][list(f.output_indices)]
-    F = f._F
+    qp = f.filter_qp
+    F = qp.F
     h = F @ p - 0.01  # every facet 1 cm inside p
     u_p = np.array([0.2, 0.1])
-    sol = f._solve(u_p, h)
+    qp.prepare(f.initial_trajectory, u_p)
+    sol = qp.solve(h)
     if not soft:
         assert f.soft_margin_max == 0.0
-        assert not f._accept(sol)
+        assert not sol.is_optimal(f.primal_tol)
         return
     assert f.soft_margin_max == pytest.approx((0.05 - 1e-3) / np.sqrt(2))
-    assert f._accept(sol)
-    s = float(sol.x[-1])
+    assert sol.is_optimal(f.primal_tol) and sol.x is not None
+    s = qp.slack(sol.x)
+    assert s == float(sol.x[-1])
     assert 0.0 < s <= f.soft_margin_max + 1e-9
-    _, y = f._qp_plan(sol.x)
+    _, y = qp.plan(f.initial_trajectory, sol.x)
     # independent check of the hard constraint: every constrained output within the widened set
     viol = (y[: f.N - f.n_terminal] @ F.T - h).max()
     assert viol <= s + 1e-7

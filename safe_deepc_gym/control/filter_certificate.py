@@ -1,0 +1,133 @@
+"""Closed-form certificate of a proposed input for the DeePC safety filter (no QP).
+
+The filter's predictor (:mod:`safe_deepc_gym.control.filter_qp`) maps the initial trajectory
+``theta = [u_ini; y_ini]`` and the free inputs ``v = [u_0; ...; u_{N-n_t-1}]`` (the last ``n_t``
+inputs are the stop input) to the predicted outputs ``y = Py_theta theta + Yv v + y_c``. The
+*braking candidate* of a proposal ``u_p`` keeps ``u_0 = u_p`` and picks the other free inputs
+that keep the prediction closest to ``y_1``::
+
+    min_{u_1..}  sum_{k=2..N} ||y_k - y_1||^2 + eps ||v_rest||^2      (eps = 1e-3)
+    s.t.         y_{N-n_t} = ... = y_N                                  (terminal equilibrium)
+
+Its minimiser is affine in ``z = [theta; u_p]``, so every constraint value of the candidate
+(inputs in ``U``, outputs in the safe set ``F y_k <= h``) is an affine function ``M z + c - h``.
+The proposal is certified in a set when ``max(M z + c - h) <= tol``: one matrix-vector product
+per set, no QP. A certified candidate is a feasible point of the filter QP whose first input is
+the proposal itself, so the QP would return ``u_p`` too.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from safe_deepc_gym._linalg import pinv_and_null
+from safe_deepc_gym._typing import FloatArray
+
+__all__ = ["BrakingCertificate"]
+
+#: Weight of the inputs in the braking candidate's least-squares objective.
+BRAKING_INPUT_WEIGHT = 1e-3
+
+
+class BrakingCertificate:
+    """Affine map ``z = [theta; u_p] -> constraint values`` of the braking candidate.
+
+    Parameters
+    ----------
+    Py_th : ndarray, shape (N n_pos, n_theta)
+        Predicted positions per unit of the initial trajectory.
+    Yv : ndarray, shape (N n_pos, n_u (N - n_t))
+        Predicted positions per unit of the free inputs.
+    y_c : ndarray, shape (N n_pos,)
+        Predicted positions of the ``n_t`` stop inputs.
+    D : ndarray, shape (n_t n_pos, N n_pos)
+        Terminal differences ``y_{k+1} - y_k`` over the last ``n_t`` steps.
+    F_b : ndarray, shape (N m, N n_pos)
+        Block-diagonal safe-set facets (``m`` facets per output).
+    Fu_v : ndarray, shape (n_in, n_u (N - n_t))
+        Block-diagonal input-set facets of the free inputs.
+    fu : ndarray, shape (m_u,)
+        Offsets of the input set ``U = {u : Fu u <= fu}``.
+    stop_t : ndarray, shape (n_u n_t,)
+        The stop input repeated ``n_t`` times.
+    N, n_terminal, n_u, n_pos : int
+        Horizon, number of final stop inputs, input dimension and number of position
+        components.
+    tol : float
+        Absolute slack of the certificate (far below any safety margin).
+    """
+
+    def __init__(self, Py_th: FloatArray, Yv: FloatArray, y_c: FloatArray, D: FloatArray,
+                 F_b: FloatArray, Fu_v: FloatArray, fu: FloatArray, stop_t: FloatArray, *,
+                 N: int, n_terminal: int, n_u: int, n_pos: int, tol: float = 1e-9) -> None:  # noqa: N803
+        nu, npos = n_u, n_pos
+        n_th = Py_th.shape[1]
+        nv = Yv.shape[1]
+        Yv0, Yvr = Yv[:, :nu], Yv[:, nu:]
+        # z-affine parts (z = [theta; u_p]): y = Yz z + Yvr v_rest + y_c
+        Yz = np.hstack([Py_th, Yv0])
+        Er = D @ Yvr
+        Ez = -(D @ Yz)
+        ec = -(D @ y_c)
+        Erp, Zr, _ = pinv_and_null(Er, 1e-9, floor=max(float(np.abs(Yv).max()), 1e-300))
+        Dl = np.zeros(((N - 1) * npos, N * npos))  # y_k - y_1, k = 2..N
+        for k in range(1, N):
+            Dl[(k - 1) * npos:k * npos, :npos] = -np.eye(npos)
+            Dl[(k - 1) * npos:k * npos, k * npos:(k + 1) * npos] = np.eye(npos)
+        eps = BRAKING_INPUT_WEIGHT
+        # residual r = Qr v_rest + Qz z + qc and the penalty sqrt(eps) v_rest
+        Qr = np.vstack([Dl @ Yvr, np.sqrt(eps) * np.eye(nv - nu)])
+        Qz = np.vstack([Dl @ Yz, np.zeros((nv - nu, n_th + nu))])
+        qc = np.concatenate([Dl @ y_c, np.zeros(nv - nu)])
+        A = Qr @ Zr
+        Bz = Qr @ Erp @ Ez + Qz
+        bc = Qr @ Erp @ ec + qc
+        Minv = np.linalg.solve(A.T @ A + 1e-12 * np.eye(A.shape[1]), A.T)
+        Rz = Erp @ Ez - Zr @ (Minv @ Bz)
+        rc = Erp @ ec - Zr @ (Minv @ bc)
+        Vz = np.vstack([np.hstack([np.zeros((nu, n_th)), np.eye(nu)]), Rz])  # v = Vz z + vc
+        vc = np.concatenate([np.zeros(nu), rc])
+        Yfz = Yz + Yvr @ Rz
+        yfc = y_c + Yvr @ rc
+        self._M = np.vstack([Fu_v @ Vz, F_b @ Yfz])
+        self._c = np.concatenate([Fu_v @ vc - np.tile(fu, N - n_terminal), F_b @ yfc])
+        self._rows_out = slice(Fu_v.shape[0], Fu_v.shape[0] + F_b.shape[0])
+        self._v = (Vz, vc)
+        self._y = (Yfz, yfc)
+        self._stop_t = stop_t
+        self._z = np.zeros(n_th + nu)
+        self.N, self.n_u, self.tol = N, nu, float(tol)
+
+    def _load(self, theta: FloatArray, u_p: FloatArray) -> FloatArray:
+        z = self._z
+        nth = theta.size
+        z[:nth] = theta
+        z[nth:] = u_p
+        return z
+
+    def check(self, theta: FloatArray, u_p: FloatArray, h: FloatArray) -> bool:
+        """Whether the braking candidate starting with ``u_p`` satisfies every constraint.
+
+        Parameters
+        ----------
+        theta : ndarray, shape (n_theta,)
+            Initial trajectory ``[u_ini; y_ini]``.
+        u_p : ndarray, shape (n_u,)
+            Proposed first input (already in ``U``).
+        h : ndarray, shape (m,)
+            Offsets of the safe set ``{y_pos : F y_pos <= h}``.
+        """
+        val = self._M @ self._load(theta, u_p) + self._c
+        vo = val[self._rows_out].reshape(self.N, -1)
+        vo -= h
+        return bool(val.max() <= self.tol)
+
+    def plan(self, theta: FloatArray, u_p: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Inputs ``u_{0..N-1}`` (N, n_u) and positions ``y_{1..N}`` (N, n_pos) of the candidate."""
+        z = self._load(theta, u_p)
+        Vz, vc = self._v
+        Yz, yc = self._y
+        v = Vz @ z + vc
+        u = np.concatenate([v, self._stop_t]).reshape(self.N, self.n_u)
+        y = (Yz @ z + yc).reshape(self.N, -1)
+        return u, y

@@ -1,0 +1,85 @@
+"""What the safety filter remembers within an episode: its initial trajectory and its plan.
+
+* ``theta = [u_ini; y_ini]``: the last ``T_ini`` applied inputs and the last ``T_ini`` outputs,
+  ending with the current output ``y_t`` (DeePC's initial trajectory). After a reset the robot
+  is taken to have rested at ``y_0`` under the stop input before ``t = 0``.
+* The last certified plan: inputs ``u_{0..N-1}`` and predicted positions ``y_{1..N}``, and its
+  age (steps since it was certified). When no QP is solved, the fallback chain applies the plan
+  shifted by its age (``"shifted"``: it is still certified, exact data) and, once it is used up,
+  the stop input (``"stop"``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from safe_deepc_gym._typing import FloatArray
+
+__all__ = ["FilterEpisode"]
+
+
+class FilterEpisode:
+    """The filter's initial trajectory ``theta``, current output and last certified plan.
+
+    Parameters
+    ----------
+    T_ini, N : int
+        Initial-trajectory length and prediction horizon.
+    n_y : int
+        Output dimension.
+    stop_input : ndarray, shape (n_u,)
+        The equilibrium input.
+    """
+
+    def __init__(self, T_ini: int, N: int, n_y: int, stop_input: FloatArray) -> None:  # noqa: N803
+        self.T_ini, self.N, self.n_y = T_ini, N, n_y
+        self.stop_input = stop_input
+        self.n_u = stop_input.size
+        self.reset(None)
+
+    def reset(self, y: FloatArray | None) -> None:
+        """At rest at ``y`` under the stop input (``y`` None: no output yet); no plan."""
+        Ti, nu = self.T_ini, self.n_u
+        self.theta = np.zeros((nu + self.n_y) * Ti)
+        self.theta[: nu * Ti] = np.tile(self.stop_input, Ti)
+        if y is not None:
+            self.theta[nu * Ti:] = np.tile(y, Ti)  # at rest at y before t = 0
+        self.y = y
+        self.plan_u: FloatArray | None = None
+        self.plan_y: FloatArray | None = None
+        self.age = 0
+
+    def push(self, u: FloatArray, y: FloatArray) -> None:
+        """Append the applied input ``u`` and the new output ``y`` (the oldest sample drops)."""
+        th, nu, ny, Ti = self.theta, self.n_u, self.n_y, self.T_ini
+        nU = nu * Ti
+        th[: nU - nu] = th[nu:nU]
+        th[nU - nu: nU] = u
+        th[nU: nU + ny * (Ti - 1)] = th[nU + ny:]
+        th[nU + ny * (Ti - 1):] = y
+        self.y = y
+
+    def replace_output(self, y: FloatArray) -> None:
+        """Make ``y`` the current output (the last sample of ``theta``)."""
+        if self.y is not None and np.array_equal(y, self.y):
+            return
+        self.theta[-self.n_y:] = y
+        self.y = y
+
+    def keep(self, u: FloatArray, y: FloatArray) -> None:
+        """A newly certified plan (age 1: its first input is applied now)."""
+        self.plan_u, self.plan_y, self.age = u, y, 1
+
+    def tail(self, p: FloatArray) -> FloatArray:
+        """``p`` and the positions of the plan not yet reached, shape (k, n_pos)."""
+        if self.plan_y is None:
+            return p[None]
+        return np.vstack([p[None], self.plan_y[max(self.age - 1, 0):]])
+
+    def fallback(self) -> tuple[FloatArray, str]:
+        """The next input of the fallback chain and its kind (``"shifted"`` or ``"stop"``)."""
+        if self.plan_u is not None and self.age < self.N:
+            u = self.plan_u[self.age].copy()
+            self.age += 1
+            return u, "shifted"
+        return self.stop_input.copy(), "stop"

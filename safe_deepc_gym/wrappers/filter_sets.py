@@ -1,0 +1,132 @@
+"""The safety filter's active safe set and where its next one comes from.
+
+Every set is ``S = {y_pos : F y_pos <= h}`` with the fixed ``F`` of the scene's grower
+(:mod:`safe_deepc_gym.wrappers.safe_sets`), so a set change only changes the QP's bounds. The
+sets keep ``d_min + margin`` from every obstacle and ``margin`` from the workspace boundary.
+
+* First set of an episode: grown around the current position ``p``. If ``p`` lies in the
+  margin band (clearance in ``[d_min, d_min + margin)``), no such set exists; the first set is
+  then grown with the margin reduced to half of the room ``p`` leaves
+  (``0.5 min(clearance - d_min, wall distance, margin)``), and its soft-margin slack shrinks
+  accordingly.
+* Later sets: grown around ``p`` and the rest of the certified plan (their bounding box), faces
+  facing the proposal first. A grown set contains the remaining certified trajectory, so the
+  filter QP is feasible in it whenever it is in the active set (recursive feasibility).
+
+Switches are counted in ``stats["set_switches"]``, band starts in ``stats["band_start_sets"]``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from safe_deepc_gym._typing import FloatArray
+from safe_deepc_gym.control.filter_qp import slack_bound
+from safe_deepc_gym.geometry import Polytope
+from safe_deepc_gym.wrappers.safe_sets import BoxSetGrower, make_set_grower
+
+__all__ = ["FilterSets"]
+
+
+class FilterSets:
+    """The filter's active safe set ``h``, its first set per episode, grown sets and switches.
+
+    Parameters
+    ----------
+    scene : Scene
+        Obstacles, workspace and ``d_min``.
+    kind : {"auto", "box", "homothety"}
+        Set construction (:func:`~safe_deepc_gym.wrappers.safe_sets.make_set_grower`).
+    margin : float
+        Robustness margin (m).
+    stats : dict
+        The filter's counters (``set_switches`` and ``band_start_sets`` are incremented here).
+    """
+
+    def __init__(self, scene: Any, kind: str, margin: float, stats: dict[str, int]) -> None:
+        self.kind, self.margin, self.stats = kind, float(margin), stats
+        self.scene = scene
+        self.grower = make_set_grower(scene, kind, self.margin)
+        #: Facet normals ``F`` of the sets the filter QP was built for.
+        self.F: FloatArray = np.asarray(self.grower.F, dtype=np.float64)
+        #: Whether the sets are boxes. The soft margin applies only to boxes: widening every
+        #: facet by ``s`` moves a box's points by at most ``s sqrt(n_pos)`` (the corners), a
+        #: general polytope's vertices much further.
+        self.is_box = isinstance(self.grower, BoxSetGrower)
+        self.reset()
+
+    def reset(self) -> None:
+        """No active set (a new episode)."""
+        self.h: FloatArray | None = None
+        self.set_id = -1
+        self._band_h: FloatArray | None = None
+        self._band_slack = 0.0
+
+    def set_scene(self, scene: Any) -> None:
+        """Grow the next sets in ``scene`` (a reset with a new scene)."""
+        if scene is not self.scene:
+            self.scene = scene
+            self.grower = make_set_grower(scene, self.kind, self.margin)
+
+    @property
+    def polytope(self) -> Polytope | None:
+        """The active set as a :class:`Polytope` (``None`` before the first one)."""
+        return None if self.h is None else Polytope(self.F, self.h)
+
+    def slack_max(self, h: FloatArray) -> float | None:
+        """Soft-margin slack bound of ``h``: the band set's own, else None (the default)."""
+        return self._band_slack if h is self._band_h else None
+
+    def switch(self, h: FloatArray) -> None:
+        """Make ``h`` the active set (read-only from now on: shared with the info dicts)."""
+        h.flags.writeable = False  # shared with info["safety_filter"]["safe_set_h"] (no copy)
+        self.h, self.set_id = h, self.set_id + 1
+        self.stats["set_switches"] += 1
+
+    def start(self, p: FloatArray, u_p: FloatArray, soft: bool) -> None:
+        """Switch to a first set around ``p`` (none if even a band set fails).
+
+        ``soft``: the filter QP has a soft-margin slack (a band set gets its own bound).
+        """
+        h0 = self.grower.grow(p, u_p)
+        if h0 is None:
+            # the output starts inside the margin band (clearance in [d_min, d_min + margin)):
+            # a first set with the margin only where there is room for it
+            h0 = self._first_set_in_band(p, u_p, soft)
+        if h0 is not None:
+            self.switch(h0)
+
+    def grow(self, points: FloatArray, u_p: FloatArray) -> FloatArray | None:
+        """A set around ``points`` (towards ``u_p``); None if none or the same as the active."""
+        h_new = self.grower.grow(points, u_p)
+        if h_new is not None and (self.h is None or float(np.max(np.abs(h_new - self.h)))
+                                  > 1e-9):
+            return h_new  # type: ignore[no-any-return]
+        return None
+
+    def _first_set_in_band(self, p: FloatArray, u_p: FloatArray, soft: bool
+                           ) -> FloatArray | None:
+        """A first safe set when ``p`` is closer than ``d_min + margin`` to an obstacle/wall.
+
+        Grown with the margin reduced to half of the room ``p`` leaves (its clearance beyond
+        ``d_min`` and its distance to the workspace boundary); the set is kept until the robot
+        has moved away and a set with the full margin can be grown. ``None`` if ``p`` itself is
+        closer than ``d_min`` (then the stop input is applied, counted).
+        """
+        sc = self.scene
+        ws = sc.workspace
+        wall = float(np.min((ws.b - ws.A @ p) / np.linalg.norm(ws.A, axis=1)))
+        room = min(float(sc.clearance(p)) - sc.d_min, wall)
+        if not room > 0.0:
+            return None
+        band_margin = 0.5 * min(room, self.margin)
+        h = make_set_grower(sc, self.kind, band_margin).grow(p, u_p)
+        if h is None:
+            return None
+        self.stats["band_start_sets"] += 1
+        h = np.asarray(h, dtype=np.float64)
+        self._band_h = h
+        self._band_slack = slack_bound(band_margin, p.size) if soft else 0.0
+        return h
