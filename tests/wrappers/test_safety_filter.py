@@ -362,3 +362,37 @@ def test_soft_margin_recovers_from_the_band_with_hard_d_min(soft: bool) -> None:
     viol = (y[: f.N - f.n_terminal] @ F.T - h).max()
     assert viol <= s + 1e-7
     assert viol <= f.soft_margin_max + 1e-7
+
+
+def test_certified_proposal_is_the_qp_solution_too() -> None:
+    f, _ = _filtered(*ENVS[1])
+    _, info = f.reset(seed=0, options={"start": np.array([0.3, 0.3])})
+    for _ in range(3):
+        _, _, _, _, info = f.step(np.array([0.1, 0.05]))
+    u_p = np.array([0.1, 0.05])
+    h = info["safety_filter"]["safe_set_h"]
+    assert h is not None and info["safety_filter"]["status"] == "certified"
+    theta = f.initial_trajectory
+    assert f.certificate.check(theta, u_p, h)
+    u_c, y_c = f.certificate.plan(theta, u_p)
+    np.testing.assert_array_equal(u_c[0], u_p)
+    np.testing.assert_array_equal(u_c[f.N - f.n_terminal:], 0.0)  # the stop input at the end
+    assert np.all(y_c[: f.N - f.n_terminal] @ f.filter_qp.F.T <= h + 1e-9)
+    qp = f.filter_qp
+    qp.prepare(theta, u_p)
+    sol = qp.solve(h)
+    assert sol.is_optimal(f.primal_tol) and sol.x is not None
+    np.testing.assert_allclose(qp.first_input(sol.x), u_p, atol=1e-6)
+    assert qp.backend is not None and qp.solver == f.solver == "daqp"
+
+
+def test_filter_qp_solve_needs_prepare() -> None:
+    from safe_deepc_gym.control.filter_qp import FilterQP
+
+    f, _ = _filtered(*ENVS[0])
+    qp = FilterQP(f.aff, np.eye(2), np.ones(2), f.filter_qp.F, np.zeros(2), N=f.N,
+                  n_terminal=f.n_terminal, u_reg=f.u_reg)
+    with pytest.raises(SafetyFilterError, match="prepare"):
+        qp.solve(np.ones(qp.F.shape[0]))
+    with pytest.raises(SafetyFilterError, match="solver"):
+        SafetyFilter(gym.make(ENVS[0][0], **NOISE_FREE), data=f.data, solver="cvxpy")

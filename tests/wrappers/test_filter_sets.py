@@ -1,0 +1,61 @@
+"""Tests of the filter's safe sets: first set, band start, grown sets, switches."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from safe_deepc_gym.control.filter_qp import slack_bound
+from safe_deepc_gym.scenes import get_scene
+from safe_deepc_gym.wrappers.filter_sets import FilterSets
+
+STATS = {"set_switches": 0, "band_start_sets": 0}
+
+
+def test_first_set_grown_sets_and_switches() -> None:
+    scene = get_scene("mecanum_lab")
+    sets = FilterSets(scene, "auto", 0.01, dict(STATS))
+    assert sets.is_box and sets.polytope is None and sets.set_id == -1
+    p, u = np.array([0.3, 0.3]), np.array([0.1, 0.0])
+    sets.start(p, u, soft=True)
+    assert sets.h is not None and sets.set_id == 0 and sets.stats["set_switches"] == 1
+    assert not sets.h.flags.writeable
+    poly = sets.polytope
+    assert poly is not None and poly.contains(p)
+    assert sets.slack_max(sets.h) is None  # a full-margin set: the QP's own bound
+    assert sets.grow(p, u) is None  # the same set again
+    h = sets.grow(np.array([[0.3, 0.95], [0.8, 0.95]]), u)  # towards the gap right of p
+    assert h is not None and sets.h is not None and not np.allclose(h, sets.h)
+    sets.switch(h)
+    assert sets.set_id == 1 and sets.stats["set_switches"] == 2
+    sets.reset()
+    assert sets.h is None and sets.set_id == -1
+
+
+def test_band_start_has_a_smaller_margin_and_slack() -> None:
+    scene = get_scene("mecanum_lab")  # obstacle 0: x in [0.6, 0.9], y in [0, 0.6]
+    margin = 0.05
+    sets = FilterSets(scene, "auto", margin, dict(STATS))
+    p = np.array([0.6 - 0.26, 0.3])  # 1 cm outside d_min = 0.25
+    assert sets.grower.grow(p, None) is None  # no set with the full margin holds p
+    sets.start(p, np.zeros(2), soft=True)
+    assert sets.h is not None and sets.stats["band_start_sets"] == 1
+    room = float(scene.clearance(p)) - scene.d_min
+    assert sets.slack_max(sets.h) == pytest.approx(slack_bound(0.5 * room, 2))
+    hard = FilterSets(scene, "auto", margin, dict(STATS))
+    hard.start(p, np.zeros(2), soft=False)
+    assert hard.h is not None and hard.slack_max(hard.h) == 0.0
+    inside = FilterSets(scene, "auto", margin, dict(STATS))
+    inside.start(np.array([0.6 - 0.2, 0.3]), np.zeros(2), soft=True)  # closer than d_min
+    assert inside.h is None and inside.stats["band_start_sets"] == 0
+
+
+def test_set_scene_changes_the_grower_only_for_a_new_scene() -> None:
+    scene = get_scene("mecanum_lab")
+    sets = FilterSets(scene, "auto", 0.01, dict(STATS))
+    grower = sets.grower
+    sets.set_scene(scene)
+    assert sets.grower is grower
+    other = get_scene("six_obstacles")
+    sets.set_scene(other)
+    assert sets.scene is other and sets.grower is not grower
