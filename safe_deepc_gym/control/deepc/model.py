@@ -1,4 +1,4 @@
-"""Behavioural model from data and its exact reduced (size-independent) parametrisation.
+"""Behavioural model from data: Hankel blocks, channel normalisation, SVD factorisation.
 
 Behavioural model (Sec. 2.1, 5.1): with the Hankel blocks ``H = [U_p; Y_p; U_f; Y_f]`` of the
 data, ``(u_ini, y_ini, u, y)`` is a trajectory iff ``H g = [u_ini; y_ini; u; y]`` for some ``g``.
@@ -11,57 +11,33 @@ This needs a strictly proper system (``D = 0``, true for position outputs of rob
 ``output_shift=0`` (the paper's literal indexing, any ``D``) ``y_ini`` ends at ``y_{t-1}`` and
 ``y = [y_{0|t}, ..., y_{N-1|t}]``.
 
-Exact reduction. Every cost of OPT (11) / ROPT (12) and of the tracking terms depends on ``g``
-only through ``H g``, except ``lambda_g ||g||^2``, which is minimised, for a given ``H g``, by the
-``g`` in the row space of ``H``. With the thin SVD ``H_s = U_r S_r V_r^T`` of the channel-normalised
-matrix (rank ``r <= (n_u + n_y)(T_ini + N)``), ``g = V_r gamma`` gives ``H_s g = L gamma`` with
-``L = U_r S_r`` and ``||g|| = ||gamma||``. The equality rows for the initial trajectory
-(``U_p g = u_ini``, and for OPT also ``Y_p g = y_ini``) are eliminated as
-``gamma = E^+ e + Z zeta`` (``Z`` a null-space basis of ``E``, so ``||gamma||^2 = ||E^+ e||^2 +
-||zeta||^2``). Finally only the directions of ``zeta`` that move the constrained/costed predicted
-signals (the future inputs and the selected output components) are kept as decision variables
-``omega``; the others are minimised out in closed form (Schur complement). Result: an affine map
-
-    u_f   = Au_theta @ theta + Au_omega @ omega              (n_u N)
-    y_sel = Ay_theta @ theta + Ay_omega @ omega              (n_sel N, time-major)
-    reg   = omega^T H_omega omega + 2 (H_theta theta)^T omega + theta^T C_theta theta
-
-with ``theta = [u_ini; y_ini]`` in physical units and ``reg = lambda_g ||g||^2 + lambda_sigma
-||sigma||^2`` at the optimal eliminated variables. ``omega`` has at most ``(n_u + n_sel) N``
-entries whatever the number of data columns; the per-step cost is a few small matrix-vector
-products. Everything is exact (no approximation beyond the numerical rank threshold).
-
 Scaling. Data are normalised per channel (RMS) before the SVD so that long or badly excited data
-sets stay well conditioned; all maps above are returned in physical units. ``||g||^2`` does not
-depend on this row scaling. It does depend on the number of columns ``K``: for a fixed
-trajectory the minimum-norm ``g`` shrinks like ``1/K`` in ``||g||^2`` (``H H^T`` grows like
-``K``). ``lambda_g_scaling="columns"`` therefore multiplies ``lambda_g`` by ``K`` so that one value
-of ``lambda_g`` ("per column") has the same effect for any data length; the default ``"none"`` is
-the paper's literal ``lambda_g ||g||^2``.
+sets stay well conditioned; every map built from the factorisation is in physical units.
+``||g||^2`` does not depend on this row scaling. It does depend on the number of columns ``K``:
+for a fixed trajectory the minimum-norm ``g`` shrinks like ``1/K`` in ``||g||^2`` (``H H^T``
+grows like ``K``). ``lambda_g_scaling="columns"`` therefore multiplies ``lambda_g`` by ``K`` so
+that one value of ``lambda_g`` ("per column") has the same effect for any data length; the
+default ``"none"`` is the paper's literal ``lambda_g ||g||^2``.
 
-Reuse API (for a DeePC safety filter or any other DeePC QP)::
-
-    model = BehavioralModel(data, T_ini, N)                 # once
-    aff = model.parametrize(robust=True, lambda_g=..., lambda_sigma=...,
-                            output_components=range(n_y))  # once; picks the outputs you need
-    # per step: theta = aff.theta(u_ini, y_ini)
-    #   u_f   = aff.Au_theta @ theta + aff.Au_omega @ omega
-    #   y_sel = aff.Ay_theta @ theta + aff.Ay_omega @ omega
-    #   cost  = omega' aff.H_omega omega + 2 (aff.H_theta @ theta)' omega + your terms
-    # build H, C once, solve with control.qp.PersistentDenseQP, update g/l/u each step;
-    # aff.recover(omega, theta) returns gamma, g (if stored), sigma for diagnostics.
+:meth:`BehavioralModel.parametrize` returns the exact reduced parametrisation
+(:mod:`~safe_deepc_gym.control.deepc.reduction`) or the least-squares one
+(:mod:`~safe_deepc_gym.control.deepc.least_squares`) as an
+:class:`~safe_deepc_gym.control.deepc.predictor.AffineDeePC`.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from dataclasses import replace
 from typing import Literal
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
-from safe_deepc_gym._linalg import pinv_and_null
+from safe_deepc_gym._typing import FloatArray
+from safe_deepc_gym.control.deepc.least_squares import least_squares_parametrization
+from safe_deepc_gym.control.deepc.predictor import AffineDeePC
+from safe_deepc_gym.control.deepc.reduction import reduced_parametrization
 from safe_deepc_gym.data.excitation import (
     channel_scale,
     check_lag,
@@ -72,9 +48,7 @@ from safe_deepc_gym.data.excitation import (
 from safe_deepc_gym.data.hankel import HankelBlocks, hankel_blocks
 from safe_deepc_gym.data.iodata import DataError, IOData
 
-FloatArray = NDArray[np.float64]
-
-__all__ = ["AffineDeePC", "BehavioralModel"]
+__all__ = ["BehavioralModel"]
 
 
 def _svd_wide(Hs: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray | None]:
@@ -89,118 +63,6 @@ def _svd_wide(Hs: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray | None
     U, s, Vt = np.linalg.svd(Hs, full_matrices=False)
     return U, s, Vt.T
 
-
-@dataclass(frozen=True)
-class AffineDeePC:
-    """Exact reduced DeePC parametrisation (see the module docstring).
-
-    Attributes
-    ----------
-    T_ini, N, n_u, n_y : int
-    output_components : tuple of int
-        Output components present in ``y_sel`` (for every predicted step).
-    robust : bool
-        ROPT (slack ``sigma`` on ``y_ini``) or OPT (hard ``y_ini``).
-    lambda_g, lambda_sigma : float
-        Effective weights (``lambda_g`` after the optional column scaling).
-    n_omega : int
-        Number of decision variables ``omega``.
-    Au_theta, Au_omega : ndarray
-        ``u_f = Au_theta theta + Au_omega omega`` (physical units, time-major).
-    Ay_theta, Ay_omega : ndarray
-        ``y_sel = Ay_theta theta + Ay_omega omega``.
-    H_omega, H_theta, C_theta : ndarray
-        Regularisation ``omega^T H_omega omega + 2 (H_theta theta)^T omega + theta^T C_theta
-        theta`` (equals ``lambda_g ||g||^2 + lambda_sigma ||sigma||^2``).
-    ini_residual_map : ndarray
-        ``E gamma - e`` at ``omega``-independent part (scaled units): nonzero for OPT when the
-        initial trajectory is not consistent with the data (noise); zero otherwise.
-    """
-
-    T_ini: int
-    N: int
-    n_u: int
-    n_y: int
-    output_components: tuple[int, ...]
-    robust: bool
-    lambda_g: float
-    lambda_sigma: float
-    n_omega: int
-    Au_theta: FloatArray
-    Au_omega: FloatArray
-    Ay_theta: FloatArray
-    Ay_omega: FloatArray
-    H_omega: FloatArray
-    H_theta: FloatArray
-    C_theta: FloatArray
-    ini_residual_map: FloatArray
-    # recovery maps
-    _gamma_theta: FloatArray
-    _gamma_omega: FloatArray
-    _xi_theta: FloatArray
-    _xi_omega: FloatArray
-    _Z: FloatArray
-    _ZM: FloatArray
-    _sigma_theta: FloatArray
-    _sigma_zeta: FloatArray
-    _V: FloatArray | None
-
-    @property
-    def n_theta(self) -> int:
-        """Length of ``theta = [u_ini; y_ini]``."""
-        return (self.n_u + self.n_y) * self.T_ini
-
-    def theta(self, u_ini: ArrayLike, y_ini: ArrayLike) -> FloatArray:
-        """Stack the initial trajectory into ``theta``.
-
-        Parameters
-        ----------
-        u_ini : array_like, shape (T_ini, n_u) or (n_u T_ini,)
-            Oldest first.
-        y_ini : array_like, shape (T_ini, n_y) or (n_y T_ini,)
-            Oldest first (with ``output_shift=1`` the last row is the current ``y_t``).
-
-        Returns
-        -------
-        ndarray, shape (n_theta,)
-        """
-        u = np.asarray(u_ini, dtype=np.float64).ravel()
-        y = np.asarray(y_ini, dtype=np.float64).ravel()
-        if u.size != self.n_u * self.T_ini or y.size != self.n_y * self.T_ini:
-            raise DataError(
-                f"u_ini/y_ini must have {self.T_ini} samples of {self.n_u}/{self.n_y} entries, "
-                f"got sizes {u.size} and {y.size}"
-            )
-        return np.concatenate([u, y])
-
-    def predict(self, theta: FloatArray, omega: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """Predicted ``u_f`` (N, n_u) and ``y_sel`` (N, n_sel) for ``omega``."""
-        u = self.Au_theta @ theta + self.Au_omega @ omega
-        y = self.Ay_theta @ theta + self.Ay_omega @ omega
-        return u.reshape(self.N, self.n_u), y.reshape(self.N, len(self.output_components))
-
-    def regularization(self, theta: FloatArray, omega: FloatArray) -> float:
-        """``lambda_g ||g||^2 + lambda_sigma ||sigma||^2`` at the optimal eliminated variables."""
-        return float(
-            omega @ self.H_omega @ omega
-            + 2.0 * (self.H_theta @ theta) @ omega
-            + theta @ self.C_theta @ theta
-        )
-
-    def recover(self, theta: FloatArray, omega: FloatArray) -> dict[str, FloatArray | None]:
-        """Recover ``gamma``, ``g`` (if the data basis is stored) and ``sigma`` (ROPT).
-
-        Returns
-        -------
-        dict
-            ``gamma`` (r,), ``g`` (K,) or None, ``sigma`` (n_y T_ini,) (zeros for OPT).
-        """
-        xi = self._xi_theta @ theta + self._xi_omega @ omega
-        zeta = self._gamma_omega @ omega + self._ZM @ xi
-        gamma = self._gamma_theta @ theta + self._Z @ zeta
-        sigma = self._sigma_theta @ theta + self._sigma_zeta @ zeta
-        g = None if self._V is None else self._V @ gamma
-        return {"gamma": gamma, "g": g, "sigma": sigma, "zeta": zeta}
 
 
 class BehavioralModel:
@@ -332,6 +194,21 @@ class BehavioralModel:
                            ("uf", self.n_u * N_), ("yf", self.n_y * N_)):
             self._slices[name] = slice(i0, i0 + size)
             i0 += size
+
+    @property
+    def row_scale(self) -> FloatArray:
+        """Per-row scale of ``[U_p; Y_p; U_f; Y_f]`` (the channel RMS values, tiled)."""
+        return self._row_scale
+
+    @property
+    def block_slices(self) -> dict[str, slice]:
+        """Rows of the blocks ``"up" | "yp" | "uf" | "yf"`` in the stacked data matrix."""
+        return self._slices
+
+    @property
+    def data_basis(self) -> FloatArray | None:
+        """``V_r`` (``g = V_r gamma``), ``None`` when too large to store."""
+        return self._V
 
     # ----------------------------------------------------------------- access
     def L_block(self, name: str) -> FloatArray:  # noqa: N802
@@ -476,122 +353,9 @@ class BehavioralModel:
             raise DataError(f"predictor must be 'deepc' or 'least_squares', got {predictor!r}")
         lam_g = float(lambda_g) * (self.n_cols if lambda_g_scaling == "columns" else 1.0)
         lam_s = float(lambda_sigma) if robust else 0.0
-        Ti, N_, nu, ny = self.T_ini, self.N, self.n_u, self.n_y
-        n_theta = (nu + ny) * Ti
-        rs = self._row_scale
-        sl = self._slices
-        Lup, Lyp, Luf, Lyf = (self.L_block(k) for k in ("up", "yp", "uf", "yf"))
+        rs, sl = self._row_scale, self._slices
         # theta (physical) -> scaled initial trajectory
         d_theta = 1.0 / np.concatenate([rs[sl["up"]], rs[sl["yp"]]])
         if predictor == "least_squares":
-            return self._least_squares_parametrization(comps, lam_g, d_theta)
-        if robust:
-            E = Lup
-            P_e = np.zeros((nu * Ti, n_theta))
-            P_e[:, : nu * Ti] = np.diag(d_theta[: nu * Ti])
-        else:
-            E = np.vstack([Lup, Lyp])
-            P_e = np.diag(d_theta)
-        E_pinv, Z, _ = pinv_and_null(E, self.rank_rtol)
-        G_theta = E_pinv @ P_e  # gamma = G_theta theta + Z zeta
-        ini_res = E @ G_theta - P_e
-        # selected future rows (scaled)
-        sel_rows = np.array([k * ny + c for k in range(N_) for c in comps], dtype=int)
-        Lysel = Lyf[sel_rows]
-        s_uf = rs[sl["uf"]]
-        s_ysel = rs[sl["yf"]][sel_rows]
-        M = np.vstack([Luf @ Z, Lysel @ Z])
-        nz = Z.shape[1]
-        if nz > 0 and M.size:
-            UM, sM, VMt = np.linalg.svd(M, full_matrices=True)
-            rM = int(np.sum(sM > self.rank_rtol * sM[0])) if sM[0] > 0 else 0
-        else:
-            UM, sM, VMt, rM = np.zeros((M.shape[0], 0)), np.zeros(0), np.zeros((nz, nz)), 0
-        T_om = VMt[:rM].T / sM[:rM]  # zeta = T_om omega + ZM xi
-        ZM = VMt[rM:].T
-        UMr = UM[:, :rM]
-        # affine maps, physical units
-        Au_theta = s_uf[:, None] * (Luf @ G_theta)
-        Au_omega = s_uf[:, None] * UMr[: nu * N_]
-        Ay_theta = s_ysel[:, None] * (Lysel @ G_theta)
-        Ay_omega = s_ysel[:, None] * UMr[nu * N_ :]
-        # regularisation in zeta: zeta' P zeta + 2 (P_th theta)' zeta + theta' C0 theta
-        s_yp = rs[sl["yp"]]
-        P_y = np.zeros((ny * Ti, n_theta))
-        P_y[:, nu * Ti :] = np.eye(ny * Ti)
-        if robust:
-            sig_theta = s_yp[:, None] * (Lyp @ G_theta) - P_y  # sigma = sig_theta th + B zeta
-            B = s_yp[:, None] * (Lyp @ Z)
-        else:
-            sig_theta = np.zeros((ny * Ti, n_theta))
-            B = np.zeros((ny * Ti, nz))
-        P = lam_g * np.eye(nz) + lam_s * (B.T @ B)
-        P_th = lam_s * (B.T @ sig_theta)
-        C0 = lam_g * (G_theta.T @ G_theta) + lam_s * (sig_theta.T @ sig_theta)
-        # eliminate xi
-        if ZM.shape[1] > 0:
-            Pxx = ZM.T @ P @ ZM
-            Kx = np.linalg.pinv(Pxx, rcond=1e-12, hermitian=True)
-            xi_omega = -Kx @ (ZM.T @ P @ T_om)
-            xi_theta = -Kx @ (ZM.T @ P_th)
-        else:
-            xi_omega = np.zeros((0, rM))
-            xi_theta = np.zeros((0, n_theta))
-        # zeta = Zo omega + Zt theta
-        Zo = T_om + ZM @ xi_omega
-        Zt = ZM @ xi_theta
-        H_omega = Zo.T @ P @ Zo
-        H_theta = Zo.T @ (P @ Zt + P_th)
-        C_theta = Zt.T @ P @ Zt + 2.0 * Zt.T @ P_th + C0
-        C_theta = 0.5 * (C_theta + C_theta.T)
-        return AffineDeePC(
-            T_ini=Ti, N=N_, n_u=nu, n_y=ny, output_components=comps, robust=bool(robust),
-            lambda_g=lam_g, lambda_sigma=lam_s, n_omega=rM,
-            Au_theta=Au_theta, Au_omega=Au_omega, Ay_theta=Ay_theta, Ay_omega=Ay_omega,
-            H_omega=0.5 * (H_omega + H_omega.T), H_theta=H_theta, C_theta=C_theta,
-            ini_residual_map=ini_res,
-            _gamma_theta=G_theta, _gamma_omega=T_om, _xi_theta=xi_theta, _xi_omega=xi_omega,
-            _Z=Z, _ZM=ZM, _sigma_theta=sig_theta, _sigma_zeta=B, _V=self._V,
-        )
-
-    def _least_squares_parametrization(self, comps: tuple[int, ...], lam_g: float,
-                                       d_theta: FloatArray) -> AffineDeePC:
-        """``predictor="least_squares"``: ``omega = u_f``, ``gamma = W^+ [theta; u]``."""
-        Ti, N_, nu, ny = self.T_ini, self.N, self.n_u, self.n_y
-        n_theta = (nu + ny) * Ti
-        rs, sl = self._row_scale, self._slices
-        Lup, Lyp, Luf, Lyf = (self.L_block(k) for k in ("up", "yp", "uf", "yf"))
-        W = np.vstack([Lup, Lyp, Luf])
-        U, s, Vt = np.linalg.svd(W, full_matrices=False)
-        rk = int(np.sum(s > self.rank_rtol * s[0])) if s.size and s[0] > 0 else 0
-        W_pinv = Vt[:rk].T @ (U[:, :rk].T / s[:rk, None])  # (r, n_w)
-        d_u = 1.0 / rs[sl["uf"]]
-        G_theta = W_pinv[:, :n_theta] * d_theta  # gamma = G_theta theta + G_u u (physical)
-        G_u = W_pinv[:, n_theta:] * d_u
-        sel_rows = np.array([k * ny + c for k in range(N_) for c in comps], dtype=int)
-        s_ysel = rs[sl["yf"]][sel_rows]
-        Lysel = Lyf[sel_rows]
-        n_om = nu * N_
-        Ay_theta = s_ysel[:, None] * (Lysel @ G_theta)
-        Ay_omega = s_ysel[:, None] * (Lysel @ G_u)
-        H_omega = lam_g * (G_u.T @ G_u)
-        H_theta = lam_g * (G_u.T @ G_theta)
-        C_theta = lam_g * (G_theta.T @ G_theta)
-        P_y = np.zeros((ny * Ti, n_theta))
-        P_y[:, nu * Ti:] = np.eye(ny * Ti)
-        s_yp = rs[sl["yp"]]
-        sig_theta = s_yp[:, None] * (Lyp @ G_theta) - P_y
-        E = np.vstack([Lup, Lyp])
-        ini_res = E @ W_pinv[:, :n_theta] @ np.diag(d_theta) - np.diag(d_theta)
-        r = W.shape[1]
-        return AffineDeePC(
-            T_ini=Ti, N=N_, n_u=nu, n_y=ny, output_components=comps, robust=True,
-            lambda_g=lam_g, lambda_sigma=0.0, n_omega=n_om,
-            Au_theta=np.zeros((n_om, n_theta)), Au_omega=np.eye(n_om),
-            Ay_theta=Ay_theta, Ay_omega=Ay_omega,
-            H_omega=0.5 * (H_omega + H_omega.T), H_theta=H_theta,
-            C_theta=0.5 * (C_theta + C_theta.T), ini_residual_map=ini_res,
-            _gamma_theta=G_theta, _gamma_omega=G_u, _xi_theta=np.zeros((0, n_theta)),
-            _xi_omega=np.zeros((0, n_om)), _Z=np.eye(r), _ZM=np.zeros((r, 0)),
-            _sigma_theta=sig_theta, _sigma_zeta=s_yp[:, None] * Lyp, _V=self._V,
-        )
+            return least_squares_parametrization(self, comps, lam_g, d_theta)
+        return reduced_parametrization(self, comps, robust, lam_g, lam_s, d_theta)
