@@ -1,25 +1,36 @@
-"""DeePC control: behavioural model, exact reduced QP, persistent solver, safe-set tracker.
+"""DeePC control: behavioural model, the reduced contraction QP, solvers, the safe-set tracker.
 
 Modules
 -------
-:mod:`~safe_deepc_gym.control.qp`
-    :class:`PersistentDenseQP` (ProxQP dense, built once, updated and warm-started per step),
-    :class:`ActiveSetDenseQP` (warm-started dual active set with a KKT certificate and a
-    ProxQP fallback, written here), :class:`DaqpDenseQP` (the same kind of method in C through
-    a persistent DAQP model, certified, ProxQP fallback: the fast path of the demo and the
-    safety filter),
-    :class:`QpsolversQP` (slow path through qpsolvers backends), :class:`QPSolution`.
 :mod:`~safe_deepc_gym.control.deepc`
-    :class:`BehavioralModel` (Hankel data, normalisation, SVD) and its exact reduced
-    parametrisation :class:`AffineDeePC` (affine maps from the initial trajectory and a small
-    decision vector to predicted inputs/outputs and the regularisation cost). Reusable by other
-    DeePC QPs (e.g. a safety filter).
+    :class:`BehavioralModel` (Hankel data, normalisation, SVD) and the affine predictors
+    :class:`AffineDeePC` (exact reduced DeePC parametrisation) and :class:`AffinePredictor`
+    (also from a state-space model).
+:mod:`~safe_deepc_gym.control.contraction`
+    The reduced QP of OPT (11) / ROPT (12) with the Remark 5.2 terms (:class:`ContractionRows`),
+    and :class:`ContractionQP` on a persistent ProxQP. :mod:`~.tracking_qp`: the tracking QP (10).
+:mod:`~safe_deepc_gym.control.qp`
+    Persistent dense QP solvers (ProxQP, DAQP, a numpy active set, qpsolvers backends).
+:mod:`~safe_deepc_gym.control.switching`, :mod:`~.history`, :mod:`~.fallback`
+    Algorithm 4's target switching, the ``(u_ini, y_ini)`` window, the fallback chain.
 :mod:`~safe_deepc_gym.control.tracker`
-    :class:`DeePCTracker`: OPT (11) / ROPT (12) safe-set tracking with the switching of
-    Algorithm 4, an SB3-like ``predict``, diagnostics and a counted fallback.
+    :class:`DeePCTracker`: safe-set tracking (Algorithm 4) with an SB3-like ``predict``,
+    configured by :class:`TrackerConfig` (:mod:`~.config`), sets tightened by
+    :mod:`~.tightening`, per-step :class:`StepDiagnostics`.
 """
 
-from safe_deepc_gym.control.deepc import AffineDeePC, BehavioralModel
+from safe_deepc_gym.control.config import TrackerConfig, TrackerConfigError
+from safe_deepc_gym.control.contraction import ContractionQP, ContractionRows
+from safe_deepc_gym.control.deepc import (
+    AffineDeePC,
+    AffinePredictor,
+    BehavioralModel,
+    predictor_from_deepc,
+    predictor_from_state_space,
+)
+from safe_deepc_gym.control.diagnostics import StepDiagnostics
+from safe_deepc_gym.control.fallback import FallbackChain
+from safe_deepc_gym.control.history import IOHistory
 from safe_deepc_gym.control.qp import (
     INF,
     ActiveSetDenseQP,
@@ -30,20 +41,34 @@ from safe_deepc_gym.control.qp import (
     QpsolversQP,
     make_dense_qp,
 )
-from safe_deepc_gym.control.tracker import DeePCTracker, StepDiagnostics, TrackerConfigError
+from safe_deepc_gym.control.switching import SetSwitcher, carrot_reference, next_active_set
+from safe_deepc_gym.control.tracker import DeePCTracker
+from safe_deepc_gym.control.tracking_qp import TrackingQP
 
 __all__ = [
     "INF",
     "ActiveSetDenseQP",
     "AffineDeePC",
+    "AffinePredictor",
     "BehavioralModel",
+    "ContractionQP",
+    "ContractionRows",
     "DaqpDenseQP",
     "DeePCTracker",
+    "FallbackChain",
+    "IOHistory",
     "PersistentDenseQP",
     "QPError",
     "QPSolution",
     "QpsolversQP",
+    "SetSwitcher",
     "StepDiagnostics",
+    "TrackerConfig",
     "TrackerConfigError",
+    "TrackingQP",
+    "carrot_reference",
     "make_dense_qp",
+    "next_active_set",
+    "predictor_from_deepc",
+    "predictor_from_state_space",
 ]

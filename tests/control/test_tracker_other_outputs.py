@@ -4,6 +4,7 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from oracles import direct_qp
 
 from safe_deepc_gym.control import DeePCTracker, TrackerConfigError
 from safe_deepc_gym.control.qp import INF, QpsolversQP
@@ -55,7 +56,7 @@ def mpc_first_input(A, B, x0, tr):
     """Model-based MPC with the tracker's cost (incl. Q_other, lookahead) and constraints."""
     N, nu, ny = tr.N, tr.n_u, 4
     j = tr.active_set
-    F, h = tr._qp_sets[j]
+    F, h = tr.tightened.qp_sets[j]
     yr = tr.qp_references[j]
     yq = tr.q_reference(j, x0[:2])
     Phi = np.vstack([np.linalg.matrix_power(A, k) for k in range(1, N + 1)])
@@ -68,8 +69,8 @@ def mpc_first_input(A, B, x0, tr):
     Gp, Go = Gam[pos], Gam[oth]
     fp, fo = (Phi @ x0)[pos], (Phi @ x0)[oth]
     n = N * nu + 1  # inputs and beta_N
-    Qb, Rb = np.kron(np.eye(N), tr._Q), np.kron(np.eye(N), tr._R)
-    Qob = np.kron(np.eye(N), tr._Q_other)
+    Qb, Rb = np.kron(np.eye(N), tr.setup.Q), np.kron(np.eye(N), tr.setup.R)
+    Qob = np.kron(np.eye(N), tr.setup.Q_other)
     H = np.zeros((n, n))
     H[:-1, :-1] = 2 * (Rb + Gp.T @ Qb @ Gp + Go.T @ Qob @ Go)
     H[-1, -1] = 2 * tr.beta_reg
@@ -120,7 +121,7 @@ def test_reduced_equals_direct_form_with_new_terms():
         u, _ = tr.predict(None, output=x)
         x = A @ x + B @ u
     u, _ = tr.predict(None, output=x)
-    qp, first = tr.direct_qp()
+    qp, first = direct_qp(tr)
     qp.solver_name = "osqp"
     qp.options = {"eps_abs": 1e-10, "eps_rel": 1e-10, "max_iter": 400000, "polishing": True}
     sol = qp.solve()

@@ -1,13 +1,16 @@
+"""DeePCTracker: reduced QP vs the direct form and model-based MPC, closed loops, fallback."""
+
 import warnings
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from oracles import direct_qp
+from tracker_cases import DT, L1, point_data, simulate, three_boxes
 
 from safe_deepc_gym.control import (
     BehavioralModel,
     DeePCTracker,
-    PersistentDenseQP,
     QPSolution,
     QpsolversQP,
     TrackerConfigError,
@@ -22,77 +25,8 @@ from safe_deepc_gym.data import (
 )
 from safe_deepc_gym.geometry import Polytope
 
-DT = 0.1
-L1 = Polytope(np.array([[1, 1], [1, -1], [-1, 1], [-1, -1.0]]), np.ones(4))
-
-
-def simulate(A, B, C, D, us, x0=None):
-    x = np.zeros(A.shape[0]) if x0 is None else np.array(x0, float)
-    ys = []
-    for u in us:
-        ys.append(C @ x + D @ u)
-        x = A @ x + B @ u
-    return np.array(ys), x
-
-
-def random_system(seed, nx=3, nu=2, ny=2, D=False):
-    rng = np.random.default_rng(seed)
-    M = rng.standard_normal((nx, nx))
-    A = 0.9 * M / max(abs(np.linalg.eigvals(M)))
-    B = rng.standard_normal((nx, nu))
-    C = rng.standard_normal((ny, nx))
-    Dm = rng.standard_normal((ny, nu)) if D else np.zeros((ny, nu))
-    return A, B, C, Dm
-
-
-def point_data(T=200, seed=0, noise=0.0):
-    us = excitation_signal(L1, T, "uniform", seed=seed)
-    ys = np.cumsum(np.vstack([np.zeros((1, 2)), DT * us[:-1]]), axis=0)
-    if noise:
-        ys = ys + noise * np.random.default_rng(seed + 1).standard_normal(ys.shape)
-    return IOData(us, ys, DT)
-
-
-def three_boxes():
-    return SimpleNamespace(
-        sets=[
-            Polytope.from_bounds([-0.1, -0.1], [1.0, 0.3]),
-            Polytope.from_bounds([0.8, -0.1], [1.1, 1.0]),
-            Polytope.from_bounds([0.9, 0.85], [1.0, 0.95]),
-        ],
-        references=np.array([[0.9, 0.1], [0.95, 0.9]]),
-    )
-
 
 # --------------------------------------------------------------------------- behaviour
-@pytest.mark.parametrize("shift,D", [(1, False), (0, True)])
-def test_predictions_equal_true_model(shift, D):
-    A, B, C, Dm = random_system(1, D=D)
-    T_ini, N = 4, 6
-    us = np.random.default_rng(0).uniform(-1, 1, (150, 2))
-    ys, _ = simulate(A, B, C, Dm, us)
-    model = BehavioralModel(IOData(us, ys), T_ini, N, n_x=3, output_shift=shift)
-    rng = np.random.default_rng(5)
-    x0 = rng.standard_normal(3)
-    u_all = rng.uniform(-1, 1, (T_ini + N + 1, 2))
-    y_all, _ = simulate(A, B, C, Dm, u_all, x0)
-    if shift:
-        u_ini, y_ini = u_all[:T_ini], y_all[1:T_ini + 1]
-        u_f, y_true = u_all[T_ini:T_ini + N], y_all[T_ini + 1:T_ini + N + 1]
-    else:
-        u_ini, y_ini = u_all[:T_ini], y_all[:T_ini]
-        u_f, y_true = u_all[T_ini:T_ini + N], y_all[T_ini:T_ini + N]
-    np.testing.assert_allclose(model.predict_outputs(u_ini, y_ini, u_f), y_true, atol=1e-7)
-    # the affine reduced map reproduces the same prediction for OPT
-    aff = model.parametrize(robust=False, lambda_g=0.0)
-    th = aff.theta(u_ini, y_ini)
-    # find omega reproducing u_f by least squares, then compare outputs
-    om = np.linalg.lstsq(aff.Au_omega, u_f.ravel() - aff.Au_theta @ th, rcond=None)[0]
-    u_pred, y_pred = aff.predict(th, om)
-    np.testing.assert_allclose(u_pred, u_f, atol=1e-8)
-    np.testing.assert_allclose(y_pred, y_true, atol=1e-7)
-
-
 def test_reduced_size_independent_of_T():
     sizes = []
     for T in (200, 2000):
@@ -111,7 +45,7 @@ def _run_to(tr, x, steps):
 
 
 def _direct_first_input(tr, solver="osqp"):
-    qp, first = tr.direct_qp()
+    qp, first = direct_qp(tr)
     qp.solver_name = solver
     if solver == "osqp":
         qp.options = {"eps_abs": 1e-9, "eps_rel": 1e-9, "max_iter": 200000, "polishing": True,
@@ -150,7 +84,7 @@ def test_qpsolvers_slow_path_agrees():
 def mpc_first_input(A, B, C, x0, tr, set_index):
     """Model-based MPC QP with the tracker's cost and constraints (full beta chain)."""
     N, nu = tr.N, tr.n_u
-    F, h = tr._sets[set_index]
+    F, h = tr.setup.sets[set_index]
     yr = tr.references[set_index]
     nx = A.shape[0]
     # y_{k} = C A^k x0 + sum C A^{k-1-j} B u_j, k = 1..N
@@ -161,8 +95,8 @@ def mpc_first_input(A, B, C, x0, tr, set_index):
             Gam[(k - 1) * C.shape[0]:k * C.shape[0], j * nu:(j + 1) * nu] = (
                 C @ np.linalg.matrix_power(A, k - 1 - j) @ B)
     n = N * nu + N + 1
-    Rb = np.kron(np.eye(N), tr._R)
-    Qb = np.kron(np.eye(N), tr._Q)
+    Rb = np.kron(np.eye(N), tr.setup.R)
+    Qb = np.kron(np.eye(N), tr.setup.Q)
     H = np.zeros((n, n))
     H[:N * nu, :N * nu] = 2 * (Rb + Gam.T @ Qb @ Gam)
     H[-1, -1] = 2 * tr.beta_reg  # the tracker regularises beta_N only
@@ -277,7 +211,7 @@ def test_output_reading_paths():
     with pytest.raises(TrackerConfigError, match="output must have 2"):
         tr.predict(np.ones(7))
     tr.predict(np.zeros(2), episode_start=np.array([True]))
-    assert tr._t == 1
+    assert tr.t == 1
     tr.observe(np.zeros(2), np.array([0.01, 0.0]))
     tr.predict(None, output=np.array([0.01, 0.0]))
 
@@ -310,49 +244,13 @@ def test_bad_configurations():
                      T_ini=3, N=8, input_set=L1, n_x=2)
 
 
-# ----------------------------------------------------------- solver robustness
-def test_proxsuite_first_solve_cold_regression():
-    rng = np.random.default_rng(0)
-    n, m = 6, 9
-    M = rng.standard_normal((n, n))
-    H = M @ M.T + np.eye(n)
-    C = rng.standard_normal((m, n))
-    g = rng.standard_normal(n)
-    qp = PersistentDenseQP(H, C, np.full(m, -INF), np.ones(m), g)
-    s1 = qp.solve()
-    assert s1.found and not s1.warm_started and np.all(np.isfinite(s1.x))
-    ref = QpsolversQP(H, C, np.full(m, -INF), np.ones(m), g, solver="clarabel").solve()
-    np.testing.assert_allclose(s1.x, ref.x, atol=1e-5)
-    qp.update(g=1.1 * g)
-    s2 = qp.solve()
-    assert s2.found and s2.warm_started and s2.primal_residual < 1e-6
-
-
-def test_proxsuite_nan_warm_start_is_resolved_cold(monkeypatch):
-    rng = np.random.default_rng(1)
-    n, m = 4, 6
-    H = np.eye(n)
-    C = rng.standard_normal((m, n))
-    qp = PersistentDenseQP(H, C, np.full(m, -INF), np.ones(m), rng.standard_normal(n))
-    assert qp.solve().found
-    orig = qp._run
-
-    def poisoned(warm):
-        orig(warm)
-        if warm:
-            qp._qp.results.x[:] = np.nan
-
-    monkeypatch.setattr(qp, "_run", poisoned)
-    s = qp.solve()
-    assert s.found and not s.warm_started and qp.n_cold_resolves == 1
-
-
+# ----------------------------------------------------------------- fallback
 def test_solver_failure_uses_counted_fallback(monkeypatch):
     tr = DeePCTracker(point_data(), three_boxes(), T_ini=3, N=4, input_set=L1, Q=1.0, R=0.1,
                       n_x=2, stop_input=[0.0, 0.0])
     x = _run_to(tr, np.zeros(2), 3)
     plan_u = tr.last_diagnostics.predicted_inputs.copy()
-    monkeypatch.setattr(tr._qp, "solve", lambda: QPSolution(None, status="max_iter"))
+    monkeypatch.setattr(tr.qp, "solve", lambda: QPSolution(None, status="max_iter"))
     acts = []
     with pytest.warns(RuntimeWarning, match="fallback"):
         for _ in range(5):
@@ -429,15 +327,15 @@ def test_output_margin_tightens_sets_but_not_target():
     assert np.all(tr.margins[:-1] > 0) and tr.margins[-1] == 0.0
     assert np.all(tr.margins[:-1] <= 0.03 + 1e-12)
     for i in range(len(plan.sets) - 1):
-        F, h = tr._switch_sets[i]
-        F0, h0 = tr0._switch_sets[i]
+        F, h = tr.switcher.sets[i]
+        F0, h0 = tr0.switcher.sets[i]
         w = tr.facet_weights[i]
         np.testing.assert_allclose(h, h0 - tr.margins[i] * w * np.linalg.norm(F0, axis=1))
         # the moved reference lies deep in both tightened sets
-        Fn, hn = tr._switch_sets[i + 1]
+        Fn, hn = tr.switcher.sets[i + 1]
         assert np.all(F @ tr.references[i] <= h + 1e-9)
         assert np.all(Fn @ tr.references[i] <= hn + 1e-9)
-    F, h = tr._switch_sets[-1]
+    F, h = tr.switcher.sets[-1]
     np.testing.assert_allclose(h, plan.sets[-1].b)
     # set 0's facet x <= 1 opens into set 1 (covered: not tightened); its other facets are
     np.testing.assert_array_equal(tr.facet_weights[0], (plan.sets[0].A[:, 0] <= 0.5) * 1.0)
@@ -494,45 +392,6 @@ def test_relative_outputs_reduced_equals_direct():
     np.testing.assert_allclose(_direct_first_input(tr, "osqp"), u, atol=2e-5)
 
 
-# ------------------------------------------------------------ active-set solver
-def test_active_set_qp_matches_clarabel_and_warm_starts():
-    from safe_deepc_gym.control import ActiveSetDenseQP
-
-    rng = np.random.default_rng(4)
-    n, m = 8, 14
-    M = rng.standard_normal((n, n))
-    H = M @ M.T + 0.1 * np.eye(n)
-    C = rng.standard_normal((m, n))
-    lo = np.where(rng.random(m) < 0.3, -1.0, -INF)
-    up = np.ones(m)
-    qp = ActiveSetDenseQP(H, C, lo, up, rng.standard_normal(n))
-    for k in range(6):
-        g = 3.0 * rng.standard_normal(n)
-        qp.update(g=g)
-        s = qp.solve()
-        ref = QpsolversQP(H, C, lo, up, g, solver="clarabel", tol_gap_abs=1e-12,
-                          tol_gap_rel=1e-12, tol_feas=1e-12).solve()
-        assert s.found and s.solver == "active_set", s.status
-        np.testing.assert_allclose(s.x, ref.x, atol=1e-6)
-        assert s.primal_residual <= 1e-6
-        if k:
-            assert s.warm_started or not qp._active
-    assert qp.n_fallbacks == 0
-    qp.shift_warm_start(np.arange(m)[::-1])
-    assert qp.solve().found
-
-
-def test_active_set_qp_falls_back_to_proxsuite_on_singular_hessian():
-    from safe_deepc_gym.control import ActiveSetDenseQP
-
-    H = np.diag([1.0, 0.0])  # LP-like direction: not strictly convex
-    C = np.array([[0.0, 1.0], [0.0, -1.0]])
-    qp = ActiveSetDenseQP(H, C, np.full(2, -INF), np.ones(2), np.array([1.0, 1.0]))
-    s = qp.solve()
-    assert s.found and s.solver == "proxsuite" and qp.n_fallbacks == 1
-    np.testing.assert_allclose(s.x, [-1.0, -1.0], atol=1e-5)
-
-
 def test_tracker_active_set_solver_agrees_with_proxsuite():
     kw = dict(T_ini=3, N=8, input_set=L1, Q=1.0, R=0.1, n_x=2, lambda_g=1e-3)
     a = DeePCTracker(point_data(), three_boxes(), solver_options={"eps_abs": 1e-9}, **kw)
@@ -547,4 +406,4 @@ def test_tracker_active_set_solver_agrees_with_proxsuite():
         if t % 5 == 0:
             np.testing.assert_allclose(_direct_first_input(b, "osqp"), ub, atol=5e-6)
         x = x + DT * ua
-    assert b.stats["fallback_stop"] == 0 and b._qp.n_fallbacks == 0
+    assert b.stats["fallback_stop"] == 0 and b.qp.n_fallbacks == 0

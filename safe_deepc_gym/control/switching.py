@@ -1,0 +1,129 @@
+"""Target switching of Algorithm 4 over a sequence of safe sets ``Y_0, ..., Y_{M-1}``.
+
+The last set is the target. At the first step the active set is the highest-index set that
+contains the measured output ``y_0``. Afterwards the index increases while ``y_t`` lies in the
+current set *and* the next one (``y_t in Y_i ∩ Y_{i+1}``: the reference of ``Y_i`` lies in that
+intersection, so the contraction of (11)/(12) towards it leads there), and never decreases unless
+``y_t`` has left the current set; then it becomes the highest set containing ``y_t``. If ``y_t``
+lies in no set, the index is kept and the step is flagged ``outside``.
+
+:func:`next_active_set` is the rule on a membership mask (any membership test);
+:class:`SetSwitcher` adds the membership tests of half-space sets (one matrix-vector product for
+all sets) and keeps the active index. :func:`carrot_reference` is the reference of the tracking
+term with a ``lookahead`` (a point at most ``lookahead`` ahead of ``y_t`` on the segment to
+``y_r``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from safe_deepc_gym._typing import BoolArray, FloatArray
+
+__all__ = ["SetSwitcher", "carrot_reference", "next_active_set"]
+
+
+def next_active_set(prev: int | None, inside: Sequence[bool] | BoolArray
+                    ) -> tuple[int, bool, bool]:
+    """One step of Algorithm 4's switching rule.
+
+    Parameters
+    ----------
+    prev : int or None
+        The active index of the previous step (``None`` at the first step).
+    inside : sequence of bool
+        ``inside[j]``: the measured output lies in set ``j``.
+
+    Returns
+    -------
+    (active, switched, outside)
+        The new index, whether it changed (never at the first step), and whether the output
+        lies in no set (first step) or neither in the active set nor in any other.
+    """
+    idx = np.flatnonzero(np.asarray(inside, dtype=bool)).tolist()
+    if prev is None:
+        return (max(idx) if idx else 0), False, not idx
+    i = prev
+    if inside[i]:
+        while i + 1 < len(inside) and inside[i + 1]:
+            i += 1
+        outside = False
+    elif idx:
+        i = max(idx)
+        outside = False
+    else:
+        outside = True
+    return i, i != prev, outside
+
+
+class SetSwitcher:
+    """Active-set index of Algorithm 4 over half-space sets ``{p : F p <= h}``.
+
+    Parameters
+    ----------
+    sets : sequence of (F, h)
+        The sets in plan order (the last the target).
+    set_tol : float
+        Tolerance of the membership tests (``F p <= h + set_tol``).
+    """
+
+    def __init__(self, sets: Sequence[tuple[FloatArray, FloatArray]], set_tol: float) -> None:
+        self.sets = list(sets)
+        self.set_tol = float(set_tol)
+        self._F_all = np.vstack([A for A, _ in self.sets])
+        self._h_all = np.concatenate([b for _, b in self.sets])
+        self._offsets = np.cumsum([0] + [A.shape[0] for A, _ in self.sets[:-1]])
+        self.active: int | None = None
+
+    @property
+    def n_sets(self) -> int:
+        """Number of sets."""
+        return len(self.sets)
+
+    def reset(self) -> None:
+        """Forget the active set (a new episode)."""
+        self.active = None
+
+    def contains(self, j: int, p: FloatArray) -> bool:
+        """Whether set ``j`` contains ``p``."""
+        F, h = self.sets[j]
+        return bool(np.all(F @ p <= h + self.set_tol))
+
+    def inside_all(self, p: FloatArray) -> BoolArray:
+        """Boolean array: which sets contain ``p`` (one matrix-vector product)."""
+        viol = self._F_all @ p - self._h_all
+        return np.maximum.reduceat(viol, self._offsets) <= self.set_tol
+
+    def update(self, p: FloatArray) -> tuple[bool, bool]:
+        """Switch for the measured position ``p``; returns ``(switched, outside)``."""
+        self.active, switched, outside = next_active_set(self.active, self.inside_all(p))
+        return switched, outside
+
+
+def carrot_reference(y_r: FloatArray, p: ArrayLike, lookahead: float | None) -> FloatArray:
+    """Reference of the tracking term: ``y_r``, or the point ``lookahead`` ahead of ``p``.
+
+    Parameters
+    ----------
+    y_r : ndarray (n_pos,)
+        The set's reference.
+    p : array_like (n_pos,)
+        Measured position.
+    lookahead : float or None
+        Carrot distance (output units); ``None``: ``y_r``.
+
+    Returns
+    -------
+    ndarray (n_pos,)
+        ``y_r`` (a copy) when ``lookahead`` is ``None`` or ``y_r`` is within it, otherwise
+        ``p + lookahead (y_r - p) / ||y_r - p||``.
+    """
+    if lookahead is None:
+        return y_r.copy()
+    pp = np.asarray(p, dtype=np.float64).ravel()
+    d = y_r - pp
+    n = float(np.linalg.norm(d))
+    return y_r.copy() if n <= lookahead else pp + (lookahead / n) * d

@@ -1,0 +1,49 @@
+"""Algorithm 4's switching rule, the half-space switcher and the carrot reference."""
+
+import numpy as np
+
+from safe_deepc_gym.control.switching import SetSwitcher, carrot_reference, next_active_set
+from safe_deepc_gym.geometry import Polytope
+
+
+def boxes():
+    return [Polytope.from_bounds([0, 0], [2, 1]), Polytope.from_bounds([1.5, 0], [3, 1]),
+            Polytope.from_bounds([2.8, 0.4], [3, 0.6])]
+
+
+def test_rule_first_step_takes_the_highest_containing_set():
+    assert next_active_set(None, [True, True, False]) == (1, False, False)
+    assert next_active_set(None, [False, False, False]) == (0, False, True)
+
+
+def test_rule_advances_through_intersections_and_never_back_while_inside():
+    assert next_active_set(0, [True, True, True]) == (2, True, False)
+    assert next_active_set(1, [True, True, False]) == (1, False, False)
+    # left the current set: the highest set containing y_t, even a lower one
+    assert next_active_set(2, [True, False, False]) == (0, True, False)
+    # in no set: keep the index, flag outside
+    assert next_active_set(1, [False, False, False]) == (1, False, True)
+
+
+def test_switcher_matches_the_rule_on_its_membership_tests():
+    sets = [(p.A, p.b) for p in boxes()]
+    sw = SetSwitcher(sets, 1e-9)
+    rng = np.random.default_rng(0)
+    prev = None
+    for p in rng.uniform([-0.5, -0.5], [3.5, 1.5], (200, 2)):
+        mask = [bool(np.all(A @ p <= b + 1e-9)) for A, b in sets]
+        assert sw.inside_all(p).tolist() == mask
+        assert [sw.contains(j, p) for j in range(3)] == mask
+        expected = next_active_set(prev, mask)
+        assert sw.update(p) == expected[1:]
+        assert sw.active == expected[0]
+        prev = expected[0]
+    sw.reset()
+    assert sw.active is None and sw.n_sets == 3
+
+
+def test_carrot_reference():
+    yr = np.array([3.0, 0.0])
+    np.testing.assert_array_equal(carrot_reference(yr, [0.0, 0.0], None), yr)
+    np.testing.assert_allclose(carrot_reference(yr, [0.0, 0.0], 1.0), [1.0, 0.0])
+    np.testing.assert_array_equal(carrot_reference(yr, [2.5, 0.0], 1.0), yr)
