@@ -121,6 +121,7 @@ class DeePCTracker:
         self.margins, self.facet_weights = ts.margins, ts.facet_weights
         self.references, self.qp_references = ts.references, ts.qp_references
         self.final_approach_active = ts.final_approach_active
+        # also under their earlier names (scripts read them)
         self._qp_sets, self._Fu, self._fu, self._Q, self._R = ts.qp_sets, s.Fu, s.fu, s.Q, s.R
 
         self.switcher = SetSwitcher(ts.switch_sets, c.set_tol)
@@ -150,8 +151,7 @@ class DeePCTracker:
         )
         N, npos, n_c = c.N, self.n_pos, len(comps)
         pos_rows = np.array([k * n_c + j for k in range(N) for j in range(npos)], dtype=int)
-        oth_rows = np.array([k * n_c + j for k in range(N) for j in range(npos, n_c)],
-                            dtype=int)
+        oth_rows = np.array([k * n_c + j for k in range(N) for j in range(npos, n_c)], dtype=int)
         # the constrained position rows; the other rows (Q_other) are kept separately
         self.aff: AffineDeePC = aff_all if not self.other_outputs else replace(
             aff_all, output_components=self.output_indices,

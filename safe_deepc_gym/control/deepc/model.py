@@ -254,55 +254,10 @@ class BehavioralModel:
         lambda_g_scaling: Literal["none", "columns"] = "none",
         predictor: Literal["deepc", "least_squares"] = "deepc",
     ) -> AffineDeePC:
-        """Build the exact reduced parametrisation for given regularisation weights.
+        """Build the affine parametrisation for given regularisation weights.
 
-        The options are documented in :meth:`_parametrize`. With ``relative_outputs`` the maps
-        are composed with the re-centring, so that ``theta`` stays the absolute initial
-        trajectory.
-
-        Returns
-        -------
-        AffineDeePC
-        """
-        aff = self._parametrize(
-            robust=robust, lambda_g=lambda_g, lambda_sigma=lambda_sigma,
-            output_components=output_components, lambda_g_scaling=lambda_g_scaling,
-            predictor=predictor,
-        )
-        if not self.relative_outputs:
-            return aff
-        Ti, nu, ny, N_ = self.T_ini, self.n_u, self.n_y, self.N
-        n_theta = (nu + ny) * Ti
-        T = np.eye(n_theta)
-        comps = aff.output_components
-        S = np.zeros((N_ * len(comps), n_theta))
-        for c in self.relative_outputs:
-            last = nu * Ti + (Ti - 1) * ny + c
-            for k in range(Ti):
-                T[nu * Ti + k * ny + c, last] -= 1.0
-            if c in comps:
-                j = comps.index(c)
-                S[np.arange(N_) * len(comps) + j, last] = 1.0
-        return replace(
-            aff,
-            Au_theta=aff.Au_theta @ T, Ay_theta=aff.Ay_theta @ T + S,
-            H_theta=aff.H_theta @ T, C_theta=T.T @ aff.C_theta @ T,
-            ini_residual_map=aff.ini_residual_map @ T,
-            _gamma_theta=aff._gamma_theta @ T, _xi_theta=aff._xi_theta @ T,
-            _sigma_theta=aff._sigma_theta @ T,
-        )
-
-    def _parametrize(
-        self,
-        *,
-        robust: bool = True,
-        lambda_g: float = 0.0,
-        lambda_sigma: float = 1e3,
-        output_components: Sequence[int] | None = None,
-        lambda_g_scaling: Literal["none", "columns"] = "none",
-        predictor: Literal["deepc", "least_squares"] = "deepc",
-    ) -> AffineDeePC:
-        """Build the exact reduced parametrisation for given regularisation weights.
+        With ``relative_outputs`` the maps are composed with the re-centring, so that ``theta``
+        stays the absolute initial trajectory.
 
         Parameters
         ----------
@@ -357,5 +312,31 @@ class BehavioralModel:
         # theta (physical) -> scaled initial trajectory
         d_theta = 1.0 / np.concatenate([rs[sl["up"]], rs[sl["yp"]]])
         if predictor == "least_squares":
-            return least_squares_parametrization(self, comps, lam_g, d_theta)
-        return reduced_parametrization(self, comps, robust, lam_g, lam_s, d_theta)
+            aff = least_squares_parametrization(self, comps, lam_g, d_theta)
+        else:
+            aff = reduced_parametrization(self, comps, robust, lam_g, lam_s, d_theta)
+        return self._recentred(aff) if self.relative_outputs else aff
+
+    def _recentred(self, aff: AffineDeePC) -> AffineDeePC:
+        """Compose the maps with the re-centring of ``relative_outputs`` (absolute ``theta``)."""
+        Ti, nu, ny, N_ = self.T_ini, self.n_u, self.n_y, self.N
+        n_theta = (nu + ny) * Ti
+        T = np.eye(n_theta)
+        comps = aff.output_components
+        S = np.zeros((N_ * len(comps), n_theta))
+        for c in self.relative_outputs:
+            last = nu * Ti + (Ti - 1) * ny + c
+            for k in range(Ti):
+                T[nu * Ti + k * ny + c, last] -= 1.0
+            if c in comps:
+                j = comps.index(c)
+                S[np.arange(N_) * len(comps) + j, last] = 1.0
+        return replace(
+            aff,
+            Au_theta=aff.Au_theta @ T, Ay_theta=aff.Ay_theta @ T + S,
+            H_theta=aff.H_theta @ T, C_theta=T.T @ aff.C_theta @ T,
+            ini_residual_map=aff.ini_residual_map @ T,
+            _gamma_theta=aff._gamma_theta @ T, _xi_theta=aff._xi_theta @ T,
+            _sigma_theta=aff._sigma_theta @ T,
+        )
+
