@@ -21,16 +21,13 @@ The affine predictors and the tracking / contraction QPs they solve (:class:`Aff
 :class:`TrackingQP`, :class:`ContractionQP`) belong to the control room and are re-exported.
 """
 
-# The control room's predictors are imported first: importing them initialises
-# safe_deepc_gym.control.baselines, whose re-exports import this package's modules, so it must
-# run before any of them (the relative imports below sort after this absolute one).
-from safe_deepc_gym.control.baselines.predictive import (
+from safe_deepc_gym.control.contraction import ContractionQP
+from safe_deepc_gym.control.deepc.predictor import (
     AffinePredictor,
-    ContractionQP,
-    TrackingQP,
     predictor_from_deepc,
     predictor_from_state_space,
 )
+from safe_deepc_gym.control.tracking_qp import TrackingQP
 
 from .loop import timed_reference
 from .mip_deepc import MIPDeePC, ReferenceTrackingDeePC

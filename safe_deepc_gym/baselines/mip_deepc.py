@@ -32,8 +32,9 @@ from numpy.typing import ArrayLike
 from safe_deepc_gym._typing import FloatArray
 from safe_deepc_gym.baselines.loop import BaselineLoop, reference_window
 from safe_deepc_gym.baselines.mip_path import MIPPath, plan_mip_path
-from safe_deepc_gym.control.baselines.predictive import TrackingQP, predictor_from_deepc
 from safe_deepc_gym.control.deepc import BehavioralModel
+from safe_deepc_gym.control.deepc.predictor import predictor_from_deepc
+from safe_deepc_gym.control.tracking_qp import TrackingQP
 from safe_deepc_gym.scenes import Scene
 
 __all__ = ["MIPDeePC", "ReferenceTrackingDeePC"]

@@ -23,7 +23,8 @@ from numpy.typing import ArrayLike
 
 from safe_deepc_gym._typing import FloatArray
 from safe_deepc_gym.baselines.loop import BaselineLoop, reference_window
-from safe_deepc_gym.control.baselines.predictive import TrackingQP, predictor_from_state_space
+from safe_deepc_gym.control.deepc.predictor import predictor_from_state_space
+from safe_deepc_gym.control.tracking_qp import TrackingQP
 
 __all__ = ["ModelMPC"]
 

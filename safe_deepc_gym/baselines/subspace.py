@@ -31,7 +31,9 @@ from numpy.typing import ArrayLike
 from safe_deepc_gym._typing import FloatArray
 from safe_deepc_gym.baselines.loop import BaselineLoop
 from safe_deepc_gym.baselines.n4sid import StateSpaceModel, n4sid
-from safe_deepc_gym.control.baselines.predictive import ContractionQP, predictor_from_state_space
+from safe_deepc_gym.control.contraction import ContractionQP
+from safe_deepc_gym.control.deepc.predictor import predictor_from_state_space
+from safe_deepc_gym.control.switching import next_active_set
 from safe_deepc_gym.geometry import as_halfspaces
 
 __all__ = ["SubspaceSafeSetController"]
@@ -61,7 +63,7 @@ class SubspaceSafeSetController(BaselineLoop):
     window : int
         Past samples used by the least-squares state estimate (>= the observability index).
     rho, Q, R : float, array_like
-        Objective of :class:`~safe_deepc_gym.control.baselines.predictive.ContractionQP` (use
+        Objective of :class:`~safe_deepc_gym.control.contraction.ContractionQP` (use
         the same as Algorithm 4).
     order, block_rows : int, optional
         Passed to :func:`~.n4sid.n4sid` (default automatic order, 10 block rows).
@@ -136,19 +138,10 @@ class SubspaceSafeSetController(BaselineLoop):
         return bool(np.all(F @ p <= h + self.set_tol))
 
     def _update_active(self, p: FloatArray) -> None:
-        inside = [j for j in range(len(self.sets)) if self._inside(j, p)]
-        if self.active is None:
-            self.active = max(inside) if inside else 0
-            return
-        i = self.active
-        if self._inside(i, p):
-            while i + 1 < len(self.sets) and self._inside(i + 1, p):
-                i += 1
-        elif inside:
-            i = max(inside)
-        if i != self.active:
+        inside = [self._inside(j, p) for j in range(len(self.sets))]
+        self.active, switched, _ = next_active_set(self.active, inside)
+        if switched:
             self.switch_steps.append(self.t)
-        self.active = i
 
     def control(self, y: ArrayLike) -> FloatArray:
         """Input ``u_t`` for the measured output ``y_t`` (Algorithm 4 with the N4SID model)."""

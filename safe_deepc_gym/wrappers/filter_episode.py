@@ -14,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from safe_deepc_gym._typing import FloatArray
+from safe_deepc_gym.control.fallback import FallbackChain
 
 __all__ = ["FilterEpisode"]
 
@@ -35,6 +36,7 @@ class FilterEpisode:
         self.T_ini, self.N, self.n_y = T_ini, N, n_y
         self.stop_input = stop_input
         self.n_u = stop_input.size
+        self.chain = FallbackChain(stop_input, horizon=N)
         self.reset(None)
 
     def reset(self, y: FloatArray | None) -> None:
@@ -45,9 +47,7 @@ class FilterEpisode:
         if y is not None:
             self.theta[nu * Ti:] = np.tile(y, Ti)  # at rest at y before t = 0
         self.y = y
-        self.plan_u: FloatArray | None = None
-        self.plan_y: FloatArray | None = None
-        self.age = 0
+        self.chain.reset()
 
     def push(self, u: FloatArray, y: FloatArray) -> None:
         """Append the applied input ``u`` and the new output ``y`` (the oldest sample drops)."""
@@ -66,9 +66,24 @@ class FilterEpisode:
         self.theta[-self.n_y:] = y
         self.y = y
 
+    @property
+    def plan_u(self) -> FloatArray | None:
+        """Inputs of the last certified plan (None before the first one)."""
+        return self.chain.plan
+
+    @property
+    def plan_y(self) -> FloatArray | None:
+        """Predicted positions of the last certified plan."""
+        return self.chain.plan_outputs
+
+    @property
+    def age(self) -> int:
+        """Steps since the plan was certified."""
+        return self.chain.age
+
     def keep(self, u: FloatArray, y: FloatArray) -> None:
         """A newly certified plan (age 1: its first input is applied now)."""
-        self.plan_u, self.plan_y, self.age = u, y, 1
+        self.chain.accept(u, y)
 
     def tail(self, p: FloatArray) -> FloatArray:
         """``p`` and the positions of the plan not yet reached, shape (k, n_pos)."""
@@ -78,8 +93,4 @@ class FilterEpisode:
 
     def fallback(self) -> tuple[FloatArray, str]:
         """The next input of the fallback chain and its kind (``"shifted"`` or ``"stop"``)."""
-        if self.plan_u is not None and self.age < self.N:
-            u = self.plan_u[self.age].copy()
-            self.age += 1
-            return u, "shifted"
-        return self.stop_input.copy(), "stop"
+        return self.chain.next()

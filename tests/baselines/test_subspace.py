@@ -1,6 +1,6 @@
 """Tests of the subspace identification DeePC (safe_deepc_gym.baselines.subspace).
 
-Also the contraction QP of problem (11) it solves (control.baselines.predictive).
+Also the contraction QP of problem (11) it solves (control.contraction).
 """
 
 from __future__ import annotations

@@ -1,14 +1,10 @@
-"""Moved: see safe_deepc_gym.baselines (the predictors and QPs stay in .predictive here)."""
+"""Moved: see safe_deepc_gym.baselines; the predictors and QPs stay in safe_deepc_gym.control.
 
-from safe_deepc_gym.control.baselines.controllers import (
-    MIPDeePC,
-    ModelMPC,
-    ReferenceTrackingDeePC,
-    SubspaceSafeSetController,
-    timed_reference,
-)
-from safe_deepc_gym.control.baselines.mip_path import MIPPath, MIPPathError, plan_mip_path
-from safe_deepc_gym.control.baselines.n4sid import IdentificationError, StateSpaceModel, n4sid
+The old names resolve lazily (with a DeprecationWarning): this package sits in ``control/``,
+one floor below ``baselines/``, so it must not import it eagerly.
+"""
+
+from safe_deepc_gym._moved import moved_names
 from safe_deepc_gym.control.baselines.predictive import (
     AffinePredictor,
     ContractionQP,
@@ -20,18 +16,21 @@ from safe_deepc_gym.control.baselines.predictive import (
 __all__ = [
     "AffinePredictor",
     "ContractionQP",
-    "IdentificationError",
-    "MIPDeePC",
-    "MIPPath",
-    "MIPPathError",
-    "ModelMPC",
-    "ReferenceTrackingDeePC",
-    "StateSpaceModel",
-    "SubspaceSafeSetController",
     "TrackingQP",
-    "n4sid",
-    "plan_mip_path",
     "predictor_from_deepc",
     "predictor_from_state_space",
-    "timed_reference",
 ]
+
+__getattr__ = moved_names(__name__, {
+    "IdentificationError": "safe_deepc_gym.baselines.n4sid",
+    "MIPDeePC": "safe_deepc_gym.baselines.mip_deepc",
+    "MIPPath": "safe_deepc_gym.baselines.mip_path",
+    "MIPPathError": "safe_deepc_gym.baselines.mip_path",
+    "ModelMPC": "safe_deepc_gym.baselines.mpc",
+    "ReferenceTrackingDeePC": "safe_deepc_gym.baselines.mip_deepc",
+    "StateSpaceModel": "safe_deepc_gym.baselines.n4sid",
+    "SubspaceSafeSetController": "safe_deepc_gym.baselines.subspace",
+    "n4sid": "safe_deepc_gym.baselines.n4sid",
+    "plan_mip_path": "safe_deepc_gym.baselines.mip_path",
+    "timed_reference": "safe_deepc_gym.baselines.loop",
+})

@@ -1,14 +1,11 @@
-"""Moved: see safe_deepc_gym.baselines.mip_deepc, .subspace, .mpc and .loop."""
+"""Moved: see safe_deepc_gym.baselines (mip_deepc, subspace, mpc, loop)."""
 
-from safe_deepc_gym.baselines.loop import timed_reference
-from safe_deepc_gym.baselines.mip_deepc import MIPDeePC, ReferenceTrackingDeePC
-from safe_deepc_gym.baselines.mpc import ModelMPC
-from safe_deepc_gym.baselines.subspace import SubspaceSafeSetController
+from safe_deepc_gym._moved import moved_names
 
-__all__ = [
-    "MIPDeePC",
-    "ModelMPC",
-    "ReferenceTrackingDeePC",
-    "SubspaceSafeSetController",
-    "timed_reference",
-]
+__getattr__ = moved_names(__name__, {
+    "MIPDeePC": "safe_deepc_gym.baselines.mip_deepc",
+    "ModelMPC": "safe_deepc_gym.baselines.mpc",
+    "ReferenceTrackingDeePC": "safe_deepc_gym.baselines.mip_deepc",
+    "SubspaceSafeSetController": "safe_deepc_gym.baselines.subspace",
+    "timed_reference": "safe_deepc_gym.baselines.loop",
+})
