@@ -3,14 +3,14 @@
 from __future__ import annotations
 
 import numpy as np
-from numpy.typing import NDArray
 
+from .._typing import FloatArray
 from .errors import GeometryError
 
 
 def solve_small_qp(
-    P: NDArray[np.float64], q: NDArray[np.float64], G: NDArray[np.float64], h: NDArray[np.float64]
-) -> NDArray[np.float64]:
+    P: FloatArray, q: FloatArray, G: FloatArray, h: FloatArray
+) -> FloatArray:
     """Solve ``min 1/2 x'Px + q'x  s.t.  G x <= h`` with proxsuite (dense, tight tolerances).
 
     Raises
@@ -35,12 +35,12 @@ def solve_small_qp(
 
 
 def _polish(
-    P: NDArray[np.float64],
-    q: NDArray[np.float64],
-    G: NDArray[np.float64],
-    h: NDArray[np.float64],
-    x: NDArray[np.float64],
-) -> NDArray[np.float64]:
+    P: FloatArray,
+    q: FloatArray,
+    G: FloatArray,
+    h: FloatArray,
+    x: FloatArray,
+) -> FloatArray:
     """Refine a first-order solution by solving the KKT system of its active set exactly.
 
     proxsuite stops at ~1e-6 accuracy on the degenerate distance QPs; the active set it finds is

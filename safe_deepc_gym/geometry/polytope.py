@@ -7,7 +7,6 @@ general polytopes use small linear or quadratic programs.
 
 from __future__ import annotations
 
-import itertools
 from collections.abc import Sequence
 from typing import Any
 
@@ -17,37 +16,13 @@ from scipy.optimize import linprog
 
 from .._typing import FloatArray
 from .errors import GeometryError
+from .halfspaces import chebyshev_ball
+from .hull import box_corners, halfspace_vertices, hull_halfspaces
+from .normal_form import as_float_array, box_bounds, box_rows, check_bounded, readonly, unit_rows
+from .projection import box_gap_distance, box_point_distance, polytope_distance, project_onto
 
 #: Default tolerance of membership and feasibility tests (in the units of the polytope, e.g. m).
 DEFAULT_TOL = 1e-9
-
-
-def _readonly(x: FloatArray) -> FloatArray:
-    x.setflags(write=False)
-    return x
-
-
-def _as_float_array(name: str, value: ArrayLike, ndim: int) -> FloatArray:
-    try:
-        arr = np.array(value, dtype=np.float64)
-    except (TypeError, ValueError) as e:
-        raise GeometryError(f"{name} must be numeric, got {value!r}") from e
-    if arr.ndim != ndim:
-        raise GeometryError(
-            f"{name} must be a {ndim}-D array, got shape {arr.shape}; "
-            f"pass {'a matrix (m, n)' if ndim == 2 else 'a vector (m,)'}"
-        )
-    if not np.all(np.isfinite(arr)):
-        bad = np.argwhere(~np.isfinite(arr)).tolist()
-        raise GeometryError(
-            f"{name} has non-finite entries at {bad[:5]}: replace inf/nan by numbers"
-        )
-    return arr
-
-
-def _box_rows(dim: int) -> FloatArray:
-    eye = np.eye(dim)
-    return np.vstack([eye, -eye])
 
 
 class Polytope:
@@ -75,52 +50,20 @@ class Polytope:
     __slots__ = ("_A", "_b", "_is_box", "_lo", "_hi", "_cheb")
 
     def __init__(self, A: ArrayLike, b: ArrayLike) -> None:
-        A_arr = _as_float_array("A", A, 2)
-        b_arr = _as_float_array("b", b, 1)
-        if A_arr.shape[0] != b_arr.shape[0]:
-            raise GeometryError(
-                f"A has {A_arr.shape[0]} rows but b has {b_arr.shape[0]} entries; they must match"
-            )
-        if A_arr.shape[0] == 0 or A_arr.shape[1] == 0:
-            raise GeometryError(
-                f"A must have at least one row and one column, got shape {A_arr.shape}"
-            )
-        norms = np.linalg.norm(A_arr, axis=1)
-        if np.any(norms < 1e-12):
-            rows = np.flatnonzero(norms < 1e-12).tolist()
-            raise GeometryError(
-                f"rows {rows} of A are zero: drop them (0 <= b is not a constraint)"
-            )
-        A_arr = A_arr / norms[:, None]
-        b_arr = b_arr / norms
+        A_arr, b_arr = unit_rows(A, b)
         self._set(A_arr, b_arr)
         self._validate()
 
     # ------------------------------------------------------------------ construction
     def _set(self, A: FloatArray, b: FloatArray) -> None:
-        self._A = _readonly(A)
-        self._b = _readonly(b)
+        self._A = readonly(A)
+        self._b = readonly(b)
         self._cheb: tuple[FloatArray, float] | None = None
-        n = A.shape[1]
-        self._is_box = False
+        box = box_bounds(A, b)
+        self._is_box = box is not None
         # For boxes: the bounds; otherwise unused empty arrays (test ``_is_box`` first).
-        self._lo: FloatArray = np.empty(0)
-        self._hi: FloatArray = np.empty(0)
-        if A.shape[0] == 2 * n:
-            rows = _box_rows(n)
-            # A box is exactly +/- e_i rows (after normalisation), in any order.
-            order = []
-            for r in rows:
-                hits = np.flatnonzero(np.all(np.abs(A - r) < 1e-12, axis=1))
-                if hits.size != 1:
-                    break
-                order.append(int(hits[0]))
-            else:
-                hi = b[order[:n]]
-                lo = -b[order[n:]]
-                self._is_box = True
-                self._lo = _readonly(lo.copy())
-                self._hi = _readonly(hi.copy())
+        self._lo: FloatArray = readonly(box[0]) if box is not None else np.empty(0)
+        self._hi: FloatArray = readonly(box[1]) if box is not None else np.empty(0)
 
     @classmethod
     def _trusted(cls, A: FloatArray, b: FloatArray) -> Polytope:
@@ -136,22 +79,7 @@ class Polytope:
                     f"empty box: lower {self._lo.tolist()} exceeds upper {self._hi.tolist()}"
                 )
             return
-        n = self.dim
-        if np.linalg.matrix_rank(self._A) < n:
-            raise GeometryError(
-                f"unbounded polytope: the {self._A.shape[0]} rows of A span fewer than {n} "
-                "directions; add constraints that close the set"
-            )
-        # Bounded iff some y > 0 has A^T y = 0 (Stiemke); scale-free so use y >= 1.
-        m = self._A.shape[0]
-        res = linprog(
-            np.ones(m), A_eq=self._A.T, b_eq=np.zeros(n), bounds=[(1.0, None)] * m, method="highs"
-        )
-        if res.status != 0:
-            raise GeometryError(
-                "unbounded polytope {y : A y <= b}: there is a direction d != 0 with A d <= 0; "
-                "add constraints that close the set"
-            )
+        check_bounded(self._A)
         _, radius = self.chebyshev_center()
         if radius < -DEFAULT_TOL:
             raise GeometryError(
@@ -168,8 +96,8 @@ class Polytope:
         GeometryError
             When the bounds differ in length, are not finite, or ``lower > upper`` somewhere.
         """
-        lo = _as_float_array("lower", lower, 1)
-        hi = _as_float_array("upper", upper, 1)
+        lo = as_float_array("lower", lower, 1)
+        hi = as_float_array("upper", upper, 1)
         if lo.shape != hi.shape:
             raise GeometryError(f"lower has shape {lo.shape} but upper has {hi.shape}")
         if np.any(lo > hi):
@@ -177,12 +105,12 @@ class Polytope:
             raise GeometryError(
                 f"empty box: lower {lo.tolist()} > upper {hi.tolist()} on axes {bad}; swap them"
             )
-        return cls._trusted(_box_rows(lo.size), np.concatenate([hi, -lo]))
+        return cls._trusted(box_rows(lo.size), np.concatenate([hi, -lo]))
 
     @classmethod
     def from_center_size(cls, center: ArrayLike, size: ArrayLike | float) -> Polytope:
         """Axis-aligned box of the given center and side lengths (a scalar size gives a cube)."""
-        c = _as_float_array("center", center, 1)
+        c = as_float_array("center", center, 1)
         s = np.broadcast_to(np.asarray(size, dtype=np.float64), c.shape).copy()
         if np.any(s < 0) or not np.all(np.isfinite(s)):
             raise GeometryError(f"size must be finite and >= 0, got {s.tolist()}")
@@ -191,24 +119,8 @@ class Polytope:
     @classmethod
     def from_vertices(cls, vertices: ArrayLike) -> Polytope:
         """Convex hull of points (at least ``n + 1`` affinely independent ones)."""
-        from scipy.spatial import ConvexHull, QhullError
-
-        V = _as_float_array("vertices", vertices, 2)
-        n = V.shape[1]
-        if V.shape[0] < n + 1:
-            raise GeometryError(f"need at least {n + 1} vertices in {n}-D, got {V.shape[0]}")
-        try:
-            hull = ConvexHull(V)
-        except QhullError as e:
-            raise GeometryError(f"degenerate vertex set (flat or repeated points): {e}") from e
-        eq = hull.equations  # rows [a, c] with a.y + c <= 0 inside, |a| = 1
-        A = eq[:, :n]
-        b = -eq[:, n]
-        # Deduplicate coplanar facets (triangulated in 3-D).
-        key = np.round(np.hstack([A, b[:, None]]), 10)
-        _, idx = np.unique(key, axis=0, return_index=True)
-        idx = np.sort(idx)
-        return cls._trusted(A[idx], b[idx])
+        A, b = hull_halfspaces(as_float_array("vertices", vertices, 2))
+        return cls._trusted(A, b)
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> Polytope:
@@ -274,22 +186,13 @@ class Polytope:
                 c = (self._lo + self._hi) / 2
                 r = float(np.min(self._hi - self._lo) / 2)
             else:
-                n = self.dim
-                cost = np.zeros(n + 1)
-                cost[-1] = -1.0
-                A_ub = np.hstack([self._A, np.ones((self.n_constraints, 1))])
-                res = linprog(
-                    cost,
-                    A_ub=A_ub,
-                    b_ub=self._b,
-                    bounds=[(None, None)] * n + [(None, None)],
-                    method="highs",
-                )
-                if res.status != 0:
-                    raise GeometryError(f"Chebyshev center LP failed: {res.message}")
-                c = res.x[:n]
-                r = float(res.x[-1])
-            self._cheb = (_readonly(np.asarray(c, dtype=np.float64)), r)
+                ball = chebyshev_ball(self._A, self._b)
+                if ball is None:
+                    raise GeometryError(
+                        "Chebyshev center LP failed: the polytope is empty or unbounded"
+                    )
+                c, r = ball
+            self._cheb = (readonly(np.asarray(c, dtype=np.float64)), r)
         return self._cheb
 
     # ------------------------------------------------------------------ predicates
@@ -344,21 +247,10 @@ class Polytope:
         return self._intersection_radius(other) >= margin - 1e-12
 
     def _intersection_radius(self, other: Polytope) -> float:
-        A = np.vstack([self._A, other.A])
-        b = np.concatenate([self._b, other.b])
-        n = self.dim
-        cost = np.zeros(n + 1)
-        cost[-1] = -1.0
-        res = linprog(
-            cost,
-            A_ub=np.hstack([A, np.ones((A.shape[0], 1))]),
-            b_ub=b,
-            bounds=[(None, None)] * (n + 1),
-            method="highs",
-        )
-        if res.status != 0:
-            raise GeometryError(f"intersection LP failed: {res.message}")
-        return float(res.x[-1])
+        ball = chebyshev_ball(np.vstack([self._A, other.A]), np.concatenate([self._b, other.b]))
+        if ball is None:
+            raise GeometryError("intersection LP failed: the Chebyshev LP has no solution")
+        return ball[1]
 
     def intersection(self, other: Polytope) -> Polytope:
         """The intersection as a polytope; raises :class:`GeometryError` when it is empty."""
@@ -412,9 +304,7 @@ class Polytope:
         if p.shape[-1] != self.dim:
             raise GeometryError(f"point has dimension {p.shape[-1]}, polytope has {self.dim}")
         if self._is_box:
-            gap = np.maximum(np.maximum(self._lo - p, p - self._hi), 0.0)
-            d = np.linalg.norm(gap, axis=-1)
-            return float(d) if p.ndim == 1 else d
+            return box_point_distance(self._lo, self._hi, p)
         if p.ndim == 1:
             return float(np.linalg.norm(p - self.project(p)))
         return np.array([np.linalg.norm(q - self.project(q)) for q in p])
@@ -424,12 +314,7 @@ class Polytope:
         p = np.asarray(point, dtype=np.float64)
         if self._is_box:
             return np.clip(p, self._lo, self._hi)
-        if np.all(self._A @ p <= self._b):
-            return p.copy()
-        from ._qp import solve_small_qp
-
-        n = self.dim
-        return solve_small_qp(np.eye(n), -p, self._A, self._b)
+        return project_onto(self._A, self._b, p)
 
     def distance_to(self, other: Polytope) -> float:
         """Exact Euclidean distance between two polytopes (0 when they intersect)."""
@@ -437,47 +322,18 @@ class Polytope:
         if self._is_box and other._is_box:
             lo1, hi1 = self.bounds
             lo2, hi2 = other.bounds
-            gap = np.maximum(np.maximum(lo2 - hi1, lo1 - hi2), 0.0)
-            return float(np.linalg.norm(gap))
-        from ._qp import solve_small_qp
-
-        n = self.dim
-        # variables (y1, y2): min |y1 - y2|^2  s.t. A1 y1 <= b1, A2 y2 <= b2
-        D = np.hstack([np.eye(n), -np.eye(n)])
-        P = D.T @ D + 1e-12 * np.eye(2 * n)
-        G = np.zeros((self.n_constraints + other.n_constraints, 2 * n))
-        G[: self.n_constraints, :n] = self._A
-        G[self.n_constraints :, n:] = other.A
-        h = np.concatenate([self._b, other.b])
-        z = solve_small_qp(P, np.zeros(2 * n), G, h)
-        dist = float(np.linalg.norm(z[:n] - z[n:]))
-        return 0.0 if dist < 1e-9 else dist
+            return box_gap_distance(lo1, hi1, lo2, hi2)
+        return polytope_distance(self._A, self._b, other.A, other.b)
 
     # ------------------------------------------------------------------ enumeration
     def vertices(self) -> FloatArray:
         """Vertices, counter-clockwise in 2-D; any order in higher dimensions."""
-        n = self.dim
         if self._is_box:
-            corners = np.array(list(itertools.product(*zip(self._lo, self._hi, strict=True))))
-            if n == 2:
-                corners = corners[[0, 2, 3, 1]]  # (lo,lo), (hi,lo), (hi,hi), (lo,hi)
-            return corners
-        from scipy.spatial import ConvexHull, HalfspaceIntersection
-
+            return box_corners(self._lo, self._hi)
         c, r = self.chebyshev_center()
         if r <= 1e-12:
             raise GeometryError("vertices of a flat polytope are not defined (no interior)")
-        hs = HalfspaceIntersection(np.hstack([self._A, -self._b[:, None]]), c)
-        pts = hs.intersections
-        key = np.round(pts, 10)
-        _, idx = np.unique(key, axis=0, return_index=True)
-        pts = pts[np.sort(idx)]
-        if n == 2:
-            ang = np.arctan2(pts[:, 1] - c[1], pts[:, 0] - c[0])
-            pts = pts[np.argsort(ang)]
-        elif pts.shape[0] > n + 1:
-            pts = pts[ConvexHull(pts).vertices]
-        return pts
+        return halfspace_vertices(self._A, self._b, c)
 
     def volume(self) -> float:
         """Lebesgue measure (area in 2-D, volume in 3-D)."""

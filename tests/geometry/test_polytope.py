@@ -148,8 +148,8 @@ def test_box_distance_matches_general_qp(b1, b2):
     p = Polytope.from_center_size(b1[0], b1[1])
     q = Polytope.from_center_size(b2[0], b2[1])
     # the same sets through the general (non-box) code path
-    pg = Polytope._trusted(np.vstack([p.A, [[1, 1]] / np.sqrt(2)]),
-                           np.concatenate([p.b, [np.sqrt(2) * 100]]))
+    pg = Polytope(np.vstack([p.A, [[1, 1]] / np.sqrt(2)]),
+                  np.concatenate([p.b, [np.sqrt(2) * 100]]))
     assert not pg.is_box
     assert p.distance_to(q) == pytest.approx(pg.distance_to(q), abs=1e-6)
     assert p.intersects(q) == pg.intersects(q)

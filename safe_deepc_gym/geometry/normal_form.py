@@ -1,0 +1,112 @@
+"""The normal form every :class:`~.polytope.Polytope` is stored in, and its checks.
+
+Half-space data ``(A, b)`` are checked (finite numbers, matching shapes, no zero row) and
+scaled to unit-norm rows, ``a_i <- a_i / ||a_i||`` and ``b_i <- b_i / ||a_i||``, so that
+``a_i^T y - b_i`` is the signed distance of ``y`` to facet ``i`` (in the set's units). A set
+whose rows are exactly ``+-e_i`` is an axis-aligned box ``[lo, hi]``. The set is bounded iff
+``A`` has rank ``n`` and some ``z >= 1`` has ``A^T z = 0`` (Stiemke's lemma, one LP).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike
+from scipy.optimize import linprog
+
+from .._typing import FloatArray
+from .errors import GeometryError
+
+__all__ = ["as_float_array", "box_bounds", "box_rows", "check_bounded", "readonly", "unit_rows"]
+
+
+def readonly(x: FloatArray) -> FloatArray:
+    """``x`` itself, made read-only."""
+    x.setflags(write=False)
+    return x
+
+
+def as_float_array(name: str, value: ArrayLike, ndim: int) -> FloatArray:
+    """``value`` as a new finite float64 array with ``ndim`` axes (else :class:`GeometryError`)."""
+    try:
+        arr = np.array(value, dtype=np.float64)
+    except (TypeError, ValueError) as e:
+        raise GeometryError(f"{name} must be numeric, got {value!r}") from e
+    if arr.ndim != ndim:
+        raise GeometryError(
+            f"{name} must be a {ndim}-D array, got shape {arr.shape}; "
+            f"pass {'a matrix (m, n)' if ndim == 2 else 'a vector (m,)'}"
+        )
+    if not np.all(np.isfinite(arr)):
+        bad = np.argwhere(~np.isfinite(arr)).tolist()
+        raise GeometryError(
+            f"{name} has non-finite entries at {bad[:5]}: replace inf/nan by numbers"
+        )
+    return arr
+
+
+def unit_rows(A: ArrayLike, b: ArrayLike) -> tuple[FloatArray, FloatArray]:  # noqa: N803
+    """Checked ``(A, b)`` scaled to unit-norm rows.
+
+    Raises
+    ------
+    GeometryError
+        When an entry is not a finite number, the shapes disagree, ``A`` is empty or a row of
+        ``A`` is zero.
+    """
+    A_arr = as_float_array("A", A, 2)
+    b_arr = as_float_array("b", b, 1)
+    if A_arr.shape[0] != b_arr.shape[0]:
+        raise GeometryError(
+            f"A has {A_arr.shape[0]} rows but b has {b_arr.shape[0]} entries; they must match"
+        )
+    if A_arr.shape[0] == 0 or A_arr.shape[1] == 0:
+        raise GeometryError(
+            f"A must have at least one row and one column, got shape {A_arr.shape}"
+        )
+    norms = np.linalg.norm(A_arr, axis=1)
+    if np.any(norms < 1e-12):
+        rows = np.flatnonzero(norms < 1e-12).tolist()
+        raise GeometryError(
+            f"rows {rows} of A are zero: drop them (0 <= b is not a constraint)"
+        )
+    return A_arr / norms[:, None], b_arr / norms
+
+
+def box_rows(dim: int) -> FloatArray:
+    """The ``2 dim`` rows ``+e_1, ..., +e_n, -e_1, ..., -e_n`` of a box."""
+    eye = np.eye(dim)
+    return np.vstack([eye, -eye])
+
+
+def box_bounds(A: FloatArray, b: FloatArray) -> tuple[FloatArray, FloatArray] | None:  # noqa: N803
+    """``(lo, hi)`` (new arrays) when the unit rows of ``A`` are exactly ``+-e_i``, else None."""
+    n = A.shape[1]
+    if A.shape[0] != 2 * n:
+        return None
+    # A box is exactly +/- e_i rows (after normalisation), in any order.
+    order = []
+    for r in box_rows(n):
+        hits = np.flatnonzero(np.all(np.abs(A - r) < 1e-12, axis=1))
+        if hits.size != 1:
+            return None
+        order.append(int(hits[0]))
+    return -b[order[n:]].copy(), b[order[:n]].copy()
+
+
+def check_bounded(A: FloatArray) -> None:  # noqa: N803
+    """Raise :class:`GeometryError` unless ``{y : A y <= b}`` is bounded (for every ``b``)."""
+    m, n = A.shape
+    if np.linalg.matrix_rank(A) < n:
+        raise GeometryError(
+            f"unbounded polytope: the {m} rows of A span fewer than {n} "
+            "directions; add constraints that close the set"
+        )
+    # Bounded iff some y > 0 has A^T y = 0 (Stiemke); scale-free so use y >= 1.
+    res = linprog(
+        np.ones(m), A_eq=A.T, b_eq=np.zeros(n), bounds=[(1.0, None)] * m, method="highs"
+    )
+    if res.status != 0:
+        raise GeometryError(
+            "unbounded polytope {y : A y <= b}: there is a direction d != 0 with A d <= 0; "
+            "add constraints that close the set"
+        )
