@@ -37,7 +37,6 @@ from safe_deepc_gym.data.hankel import (
     page_matrix,
 )
 from safe_deepc_gym.data.hold import QuadAttitudeLoop, hold_position, quad_hold_position
-from safe_deepc_gym.data.io import FORMAT_VERSION, load_data, save_data
 from safe_deepc_gym.data.iodata import (
     DataError,
     DataFormatError,
@@ -46,6 +45,7 @@ from safe_deepc_gym.data.iodata import (
     IOData,
     LagError,
 )
+from safe_deepc_gym.data.storage import FORMAT_VERSION, load_data, save_data
 
 __all__ = [
     "FORMAT_VERSION",

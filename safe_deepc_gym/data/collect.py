@@ -32,29 +32,16 @@ from collections.abc import Callable
 from typing import Any, Literal
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 from scipy.optimize import linprog
 
+from safe_deepc_gym._typing import FloatArray
 from safe_deepc_gym.data.iodata import DataError, IOData
-
-FloatArray = NDArray[np.float64]
+from safe_deepc_gym.geometry import as_halfspaces, chebyshev_ball
 
 __all__ = ["InputSampler", "collect_data", "excitation_signal"]
 
 Signal = Literal["uniform", "prbs", "multisine"]
-
-
-def _ab(poly: Any) -> tuple[FloatArray, FloatArray]:
-    try:
-        A = np.asarray(poly.A, dtype=np.float64)
-        b = np.asarray(poly.b, dtype=np.float64).ravel()
-    except AttributeError as e:
-        raise DataError(
-            f"input set must have .A and .b (an H-polytope), got {type(poly).__name__}"
-        ) from e
-    if A.ndim != 2 or A.shape[0] != b.shape[0]:
-        raise DataError(f"input set has A {A.shape} and b {b.shape}: shapes disagree")
-    return A, b
 
 
 class InputSampler:
@@ -80,21 +67,15 @@ class InputSampler:
     def __init__(self, A: ArrayLike, b: ArrayLike) -> None:
         self.A = np.asarray(A, dtype=np.float64)
         self.b = np.asarray(b, dtype=np.float64).ravel()
-        m, n = self.A.shape
-        norms = np.linalg.norm(self.A, axis=1)
-        res = linprog(
-            np.r_[np.zeros(n), -1.0],
-            A_ub=np.hstack([self.A, norms[:, None]]),
-            b_ub=self.b,
-            bounds=[(None, None)] * n + [(0.0, None)],
-            method="highs",
-        )
-        if res.status != 0 or res.x[-1] <= 1e-12:
+        n = self.A.shape[1]
+        ball = chebyshev_ball(self.A, self.b, row_norms=np.linalg.norm(self.A, axis=1),
+                              nonnegative=True)
+        if ball is None or ball[1] <= 1e-12:
             raise DataError(
                 "the input set U is empty, unbounded or has no interior (Chebyshev radius "
-                f"{None if res.x is None else res.x[-1]}): excitation needs a full-dimensional U"
+                f"{None if ball is None else ball[1]}): excitation needs a full-dimensional U"
             )
-        self.center = res.x[:n]
+        self.center = ball[0]
         lo, hi = np.empty(n), np.empty(n)
         for i in range(n):
             for sign, out in ((1.0, lo), (-1.0, hi)):
@@ -192,7 +173,7 @@ def excitation_signal(
     -------
     ndarray, shape (n_steps, n_u)
     """
-    A, b = _ab(input_set)
+    A, b = as_halfspaces(input_set, "input set", error=DataError, allow_tuple=False)
     sampler = InputSampler(A, b)
     rng = np.random.default_rng(seed)
     return _signal(sampler, n_steps, signal, rng, prbs_hold)
@@ -217,7 +198,7 @@ def _env_input_polytope(env: Any, input_set: Any = None) -> tuple[FloatArray, Fl
     if input_set is None:
         input_set = getattr(base, "input_set", None)
     if input_set is not None:
-        A, b = _ab(input_set)
+        A, b = as_halfspaces(input_set, "input set", error=DataError, allow_tuple=False)
         rows_A.append(A)
         rows_b.append(b)
     if space is not None and hasattr(space, "low") and hasattr(space, "high"):

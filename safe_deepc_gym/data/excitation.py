@@ -17,12 +17,11 @@ naming the ranks and sizes and what to change.
 from __future__ import annotations
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
+from safe_deepc_gym._typing import FloatArray
 from safe_deepc_gym.data.hankel import HankelBlocks, mosaic_hankel
 from safe_deepc_gym.data.iodata import DataLengthError, ExcitationError, IOData, LagError
-
-FloatArray = NDArray[np.float64]
 
 __all__ = [
     "select_rank",

@@ -30,11 +30,10 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
+from safe_deepc_gym._typing import FloatArray
 from safe_deepc_gym.data.iodata import DataError, DataLengthError, IOData
-
-FloatArray = NDArray[np.float64]
 
 __all__ = [
     "HankelBlocks",
