@@ -1,7 +1,7 @@
 """Robot physics used by the environments, kept apart from the thin env classes.
 
-Every model is a small class with a frozen, validated parameter dataclass (units in the field
-names) and two step functions:
+Every model is a :class:`RobotModel` with a frozen, validated parameter dataclass (units in the
+field names) and two step functions:
 
 - ``step(state, u) -> next_state`` on numpy arrays (pure, for users and tests);
 - ``step_list(state, u) -> next_state`` on python floats (allocation-light, used by the envs).
@@ -19,6 +19,7 @@ Models
 """
 
 from safe_deepc_gym.dynamics.mecanum import MecanumParams, MecanumRobot
+from safe_deepc_gym.dynamics.model import RobotModel
 from safe_deepc_gym.dynamics.point import PointRobot, PointRobotParams
 from safe_deepc_gym.dynamics.quadcopter import (
     QUADCOPTER_MODELS,
@@ -36,4 +37,5 @@ __all__ = [
     "PointRobotParams",
     "Quadcopter",
     "QuadcopterParams",
+    "RobotModel",
 ]

@@ -1,8 +1,9 @@
-"""Small validation helpers shared by the parameter dataclasses."""
+"""Validation shared by the parameter dataclasses: every field a finite number > 0."""
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass, fields
 
 
 def require_positive(owner: str, **values: float) -> None:
@@ -30,3 +31,19 @@ def require_positive(owner: str, **values: float) -> None:
                 f"{owner}.{name} must be a finite number > 0, got {value!r}; "
                 f"pass a positive value (in the unit given by the field name)."
             )
+
+
+@dataclass(frozen=True)
+class PositiveParams:
+    """Base of the frozen parameter dataclasses whose fields are all positive physical values.
+
+    Raises
+    ------
+    ValueError
+        On construction, naming the first field (in declaration order) that is not a finite
+        number > 0.
+    """
+
+    def __post_init__(self) -> None:
+        require_positive(type(self).__name__,
+                         **{f.name: getattr(self, f.name) for f in fields(self)})

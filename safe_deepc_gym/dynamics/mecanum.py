@@ -30,11 +30,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from safe_deepc_gym.dynamics._validation import require_positive
+from safe_deepc_gym._typing import FloatArray
+from safe_deepc_gym.dynamics._validation import PositiveParams
+from safe_deepc_gym.dynamics.model import RobotModel
 
 
 @dataclass(frozen=True)
-class MecanumParams:
+class MecanumParams(PositiveParams):
     """Parameters of the mecanum robot (defaults: the 0.5 m x 0.4 m robot of Sec. 7).
 
     Attributes
@@ -69,22 +71,8 @@ class MecanumParams:
     body_length_m: float = 0.5
     body_width_m: float = 0.4
 
-    def __post_init__(self) -> None:
-        require_positive(
-            "MecanumParams",
-            dt_s=self.dt_s,
-            wheel_radius_m=self.wheel_radius_m,
-            half_length_m=self.half_length_m,
-            half_width_m=self.half_width_m,
-            motor_time_constant_s=self.motor_time_constant_s,
-            max_wheel_speed_rad_s=self.max_wheel_speed_rad_s,
-            max_speed_l1_m_s=self.max_speed_l1_m_s,
-            body_length_m=self.body_length_m,
-            body_width_m=self.body_width_m,
-        )
 
-
-class MecanumRobot:
+class MecanumRobot(RobotModel):
     """Mecanum base with motor lag and wheel-speed limits (see the module docstring).
 
     State (6): ``[x_m, y_m, w_FL, w_FR, w_RL, w_RR]`` (position in m, wheel speeds in rad/s).
@@ -131,17 +119,11 @@ class MecanumRobot:
         v_x, v_y, _ = self.forward_kinematics(state[2:6])
         return v_x, v_y
 
-    def initial_state(self, position: Sequence[float]) -> np.ndarray:
+    def initial_state(self, position: Sequence[float]) -> FloatArray:
         """State at rest at ``position`` (m)."""
         return np.array([float(position[0]), float(position[1]), 0.0, 0.0, 0.0, 0.0])
 
     # -- stepping ---------------------------------------------------------------------------
-    def step(self, state: np.ndarray, u: np.ndarray) -> np.ndarray:
-        """Return the next state (new float64 array) for the command ``u = (v_x, v_y)``."""
-        s = np.asarray(state, dtype=np.float64).tolist()
-        uu = np.asarray(u, dtype=np.float64).tolist()
-        return np.array(self.step_list(s, uu))
-
     def step_list(self, state: Sequence[float], u: Sequence[float]) -> list[float]:
         """Float-list variant of :meth:`step`."""
         r, wmax, a, c = self._r, self._wmax, self._a, self._int_transient_s

@@ -7,11 +7,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from safe_deepc_gym.dynamics._validation import require_positive
+from safe_deepc_gym._typing import FloatArray
+from safe_deepc_gym.dynamics._validation import PositiveParams
+from safe_deepc_gym.dynamics.model import RobotModel
 
 
 @dataclass(frozen=True)
-class PointRobotParams:
+class PointRobotParams(PositiveParams):
     """Parameters of the point robot.
 
     Attributes
@@ -26,13 +28,8 @@ class PointRobotParams:
     dt_s: float = 0.1
     max_speed_l1_m_s: float = 1.0
 
-    def __post_init__(self) -> None:
-        require_positive(
-            "PointRobotParams", dt_s=self.dt_s, max_speed_l1_m_s=self.max_speed_l1_m_s
-        )
 
-
-class PointRobot:
+class PointRobot(RobotModel):
     """Planar single integrator (Example 2.3).
 
     State and output are the position ``(x, y)`` in m; the input is the velocity
@@ -52,11 +49,11 @@ class PointRobot:
         self.params = params if params is not None else PointRobotParams()
         self.dt = float(self.params.dt_s)
 
-    def step(self, state: np.ndarray, u: np.ndarray) -> np.ndarray:
-        """Return the next position ``state + dt * u`` (new float64 array)."""
+    def step(self, state: FloatArray, u: FloatArray) -> FloatArray:
+        """Return the next position ``state + dt * u`` (new float64 array; batches ``(k, 2)``)."""
         return np.asarray(state, dtype=np.float64) + self.dt * np.asarray(u, dtype=np.float64)
 
-    def step_list(self, state: list[float], u: Sequence[float]) -> list[float]:
+    def step_list(self, state: Sequence[float], u: Sequence[float]) -> list[float]:
         """Float-list variant of :meth:`step` (no numpy allocation)."""
         dt = self.dt
         return [state[0] + dt * u[0], state[1] + dt * u[1]]

@@ -43,7 +43,9 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-from safe_deepc_gym.dynamics._validation import require_positive
+from safe_deepc_gym._typing import FloatArray
+from safe_deepc_gym.dynamics._validation import PositiveParams
+from safe_deepc_gym.dynamics.model import RobotModel
 
 QUADCOPTER_MODELS: tuple[str, ...] = ("linear", "nonlinear")
 STATE_NAMES: tuple[str, ...] = (
@@ -52,7 +54,7 @@ STATE_NAMES: tuple[str, ...] = (
 
 
 @dataclass(frozen=True)
-class QuadcopterParams:
+class QuadcopterParams(PositiveParams):
     """Physical parameters of a small (0.5 kg, 0.34 m rotor-to-rotor) quadcopter.
 
     Attributes
@@ -85,18 +87,7 @@ class QuadcopterParams:
     max_thrust_n: float = 0.5 * 0.5 * 9.81
 
     def __post_init__(self) -> None:
-        require_positive(
-            "QuadcopterParams",
-            dt_s=self.dt_s,
-            mass_kg=self.mass_kg,
-            gravity_m_s2=self.gravity_m_s2,
-            arm_length_m=self.arm_length_m,
-            inertia_xx_kg_m2=self.inertia_xx_kg_m2,
-            inertia_yy_kg_m2=self.inertia_yy_kg_m2,
-            inertia_zz_kg_m2=self.inertia_zz_kg_m2,
-            yaw_torque_coefficient_m=self.yaw_torque_coefficient_m,
-            max_thrust_n=self.max_thrust_n,
-        )
+        super().__post_init__()
         if 4.0 * self.max_thrust_n <= self.mass_kg * self.gravity_m_s2:
             raise ValueError(
                 f"QuadcopterParams.max_thrust_n={self.max_thrust_n!r} N cannot hover a "
@@ -110,7 +101,7 @@ class QuadcopterParams:
         return 0.25 * self.mass_kg * self.gravity_m_s2
 
 
-def hover_linearization(params: QuadcopterParams) -> tuple[np.ndarray, np.ndarray]:
+def hover_linearization(params: QuadcopterParams) -> tuple[FloatArray, FloatArray]:
     """Continuous-time hover linearization ``dx/dt = A x + B (u - u_hover)``.
 
     Parameters
@@ -139,7 +130,7 @@ def hover_linearization(params: QuadcopterParams) -> tuple[np.ndarray, np.ndarra
     return a, b
 
 
-def zoh_discretize(a: np.ndarray, b: np.ndarray, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
+def zoh_discretize(a: FloatArray, b: FloatArray, dt_s: float) -> tuple[FloatArray, FloatArray]:
     """Exact zero-order-hold discretization: ``expm([[A, B], [0, 0]] dt)``."""
     n, m = b.shape
     big = np.zeros((n + m, n + m))
@@ -173,7 +164,7 @@ def quaternion_to_euler(w: float, x: float, y: float, z: float) -> tuple[float, 
     )
 
 
-class Quadcopter:
+class Quadcopter(RobotModel):
     """Quadcopter model, linear or nonlinear (see the module docstring).
 
     Parameters
@@ -215,17 +206,11 @@ class Quadcopter:
         self._ixx, self._iyy, self._izz = p.inertia_xx_kg_m2, p.inertia_yy_kg_m2, p.inertia_zz_kg_m2
         self._linear = model == "linear"
 
-    def hover_state(self, position: Sequence[float]) -> np.ndarray:
+    def hover_state(self, position: Sequence[float]) -> FloatArray:
         """Hover equilibrium at ``position`` (m): zero velocity, attitude and rates."""
         s = np.zeros(12)
         s[:3] = np.asarray(position, dtype=np.float64)
         return s
-
-    def step(self, state: np.ndarray, u: np.ndarray) -> np.ndarray:
-        """Return the next 12-state (new float64 array) for the absolute thrusts ``u`` (N)."""
-        s = np.asarray(state, dtype=np.float64).tolist()
-        uu = np.asarray(u, dtype=np.float64).tolist()
-        return np.array(self.step_list(s, uu))
 
     def step_list(self, state: Sequence[float], u: Sequence[float]) -> list[float]:
         """Float-list variant of :meth:`step` (used by the envs)."""
