@@ -1,26 +1,19 @@
-"""Common logic of the ``SafeDeePC-*`` environments (thin base class).
+"""The base class of the ``SafeDeePC-*`` environments: the Gymnasium protocol, written once.
 
-The base class owns what every robot shares: the scene and its cached geometry (closed-form box
-distances), the reward / cost / termination rules, seeded noise, reset options and rendering.
-A subclass supplies the physics through four small hooks (:meth:`SafeDeePCEnv._map_action`,
-:meth:`SafeDeePCEnv._reset_state`, :meth:`SafeDeePCEnv._advance`,
-:meth:`SafeDeePCEnv._measure`) and the class attributes describing its spaces.
+The base class owns what every robot shares: the scene (its sets cached as floats,
+:class:`~safe_deepc_gym.envs.scene_cache.SceneCache`), the reward / cost / termination rules,
+seeded noise, reset options, the observation layout and rendering. A subclass names its robot
+(a :class:`~safe_deepc_gym.dynamics.RobotModel`), its spaces and its input set ``U``, and maps
+an action into ``U`` (:meth:`SafeDeePCEnv._map_action`).
 
-Conventions shared by all environments
---------------------------------------
-* ``info["output"]``: the measured output ``y_t`` (float64) that data-driven controllers use;
-  the scene's sets are defined on ``info["output"][env.unwrapped.output_indices]``.
-* ``info["cost"]``: 1.0 when the clearance of the *true* position is below ``d_min`` or the robot is
-  outside the workspace, else 0.0 (Safety-Gymnasium convention).
-* ``info["clearance"]``: distance (m) of the true position to the nearest obstacle.
-* ``info["collision"]``: the true position is inside an obstacle or outside the workspace.
-* ``info["is_success"]``: the true position is inside the target set.
-* ``info["applied_action"]`` / ``info["action_clipped"]``: the action after mapping into ``U``.
+The robot's true state ``x_t`` (a float list) is stepped by the model; process noise is added to
+the state entries ``process_noise_indices``. The output ``y_t`` is the first ``output_dim``
+state entries plus measurement noise; its first ``position_dim`` entries are the measured
+position (``output_indices``), the coordinates of the scene's sets.
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from typing import Any, ClassVar, SupportsFloat
 
@@ -28,8 +21,20 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from safe_deepc_gym.dynamics import RobotModel
+from safe_deepc_gym.envs.actions import (  # re-exported: their home until now
+    action_floats,
+    check_noise_std,
+    l1_ball_polytope,
+    map_to_l1_ball,
+)
+from safe_deepc_gym.envs.scene_cache import SceneCache
 from safe_deepc_gym.geometry import Polytope
 from safe_deepc_gym.scenes import Scene, resolve_scene
+
+__all__ = ["REWARD_COLLISION", "REWARD_PROGRESS_PER_M", "REWARD_SUCCESS", "RESET_OPTIONS",
+           "SafeDeePCEnv", "action_floats", "check_noise_std", "l1_ball_polytope",
+           "map_to_l1_ball", "unwrap_safe_env"]
 
 #: Reward per metre of progress toward the target center (previous distance - new distance).
 REWARD_PROGRESS_PER_M = 10.0
@@ -42,88 +47,41 @@ REWARD_COLLISION = -10.0
 RESET_OPTIONS = ("scene", "random_start", "start")
 
 _NOISE_BLOCK = 2048  # standard normals drawn from self.np_random at a time
-_BOX_LOOP_MAX = 16  # up to this many box obstacles, clearance runs as a python loop
-
-
-def check_noise_std(name: str, value: float) -> float:
-    """Return ``value`` as a float, or raise ``ValueError`` if it is negative or not finite."""
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        v = float("nan")
-    if not (math.isfinite(v) and v >= 0.0):
-        raise ValueError(
-            f"{name} must be a finite standard deviation >= 0, got {value!r}; "
-            f"pass e.g. {name}=0.0 for no noise."
-        )
-    return v
-
-
-def action_floats(action: Any, n: int) -> list[float]:
-    """Convert an action to ``n`` finite python floats, or raise ``ValueError``.
-
-    Parameters
-    ----------
-    action : array_like
-        The action passed to ``step``.
-    n : int
-        Expected length.
-    """
-    try:
-        if len(action) != n:
-            raise TypeError
-        u = [float(a) for a in action]
-    except (TypeError, ValueError):
-        shape = np.shape(action) if not isinstance(action, str) else "str"
-        raise ValueError(
-            f"action must be {n} numbers (shape ({n},)), got {action!r} with shape {shape}; "
-            f"pass a numpy array of shape ({n},)."
-        ) from None
-    for a in u:
-        if not math.isfinite(a):
-            raise ValueError(f"action must be finite, got {action!r}; replace nan/inf entries.")
-    return u
-
-
-def l1_ball_polytope(radius: float) -> Polytope:
-    """The 2-D diamond ``{u : |u_1| + |u_2| <= radius}`` as a Polytope."""
-    a = np.array([[1.0, 1.0], [1.0, -1.0], [-1.0, 1.0], [-1.0, -1.0]])
-    return Polytope(a, np.full(4, float(radius)))
-
-
-def map_to_l1_ball(u: list[float], radius: float) -> tuple[list[float], bool]:
-    """Scale ``u`` radially onto the diamond ``|u_1| + |u_2| <= radius`` if it lies outside.
-
-    Returns ``(u / max(1, |u|_1 / radius), clipped)``: the direction is kept.
-    """
-    n1 = abs(u[0]) + abs(u[1])
-    if n1 > radius:
-        s = radius / n1
-        return [u[0] * s, u[1] * s], True
-    return u, False
-
-
-def _inside(p: list[float], box: Any, poly: Polytope) -> bool:
-    """Membership of ``p`` in ``poly``; plain float compares when its bounds ``box`` are given."""
-    if box is not None:
-        lo, hi = box
-        for x, a, b in zip(p, lo, hi):  # noqa: B905
-            if x < a or x > b:
-                return False
-        return True
-    return bool(poly.contains(np.asarray(p)))
 
 
 class SafeDeePCEnv(gym.Env[np.ndarray, np.ndarray]):
     """Base class of the ``SafeDeePC-*`` environments; see the module docstring.
 
+    ## Rewards
+
+    | Term                                                | Reward    | Constant                |
+    | --------------------------------------------------- | --------- | ----------------------- |
+    | progress to the target centre (true position)       | 10 per m  | `REWARD_PROGRESS_PER_M` |
+    | entering the target set                             | +10       | `REWARD_SUCCESS`        |
+    | every step in collision                             | -10       | `REWARD_COLLISION`      |
+
+    ## Info
+
+    | Key                | Value                                                            |
+    | ------------------ | ---------------------------------------------------------------- |
+    | `"output"`         | measured output `y_t` (float64); sets are on `[output_indices]`  |
+    | `"applied_action"` | the action mapped into `U` (`step` only)                         |
+    | `"action_clipped"` | whether the mapping changed the action (`step` only)             |
+    | `"clearance"`      | distance (m) of the true position to the nearest obstacle        |
+    | `"cost"`           | 1.0 if clearance < `d_min` or outside the workspace, else 0.0    |
+    | `"collision"`      | the true position is in an obstacle or outside the workspace     |
+    | `"is_success"`     | the true position is in the target set                           |
+
+    ``"cost"`` follows Safety-Gymnasium; ``"clearance"``, ``"cost"``, ``"collision"`` and
+    ``"is_success"`` are of the *true* position, ``"output"`` is measured (noisy).
+
     Parameters
     ----------
+    robot : RobotModel
+        The robot's model (its ``dt`` is the env's sampling period, s).
     scene : str or Scene
         Scene name (see ``safe_deepc_gym.scenes.SCENE_NAMES``) or a Scene of dimension
         ``position_dim``.
-    dt : float
-        Sampling period of the robot (s).
     process_noise_std, measurement_noise_std : float
         Standard deviations (>= 0) of the Gaussian process / measurement noise; their meaning
         (units, which components) is documented by each subclass.
@@ -139,6 +97,10 @@ class SafeDeePCEnv(gym.Env[np.ndarray, np.ndarray]):
     position_dim: ClassVar[int] = 2
     #: length of the observation vector
     obs_dim: ClassVar[int] = 4
+    #: length of the output: the first ``output_dim`` entries of the state are measured
+    output_dim: ClassVar[int] = 2
+    #: state entries the process noise is added to
+    process_noise_indices: ClassVar[tuple[int, ...]] = (0, 1)
     #: indices of ``info["output"]`` holding the position (the scene's coordinates)
     output_indices: np.ndarray
     #: the input set ``U`` as a polytope ``{u : F_u u <= f_u}``
@@ -148,8 +110,8 @@ class SafeDeePCEnv(gym.Env[np.ndarray, np.ndarray]):
 
     def __init__(
         self,
+        robot: RobotModel,
         scene: str | Scene,
-        dt: float,
         process_noise_std: float,
         measurement_noise_std: float,
         terminate_on_collision: bool,
@@ -161,40 +123,66 @@ class SafeDeePCEnv(gym.Env[np.ndarray, np.ndarray]):
                 f"{self.metadata['render_modes']} or None."
             )
         self.render_mode = render_mode
-        self.dt = float(dt)
+        self.robot = robot
+        self.dt = float(robot.dt)
         self.metadata = {**self.metadata, "render_fps": max(1, round(1.0 / self.dt))}
         self.process_noise_std = check_noise_std("process_noise_std", process_noise_std)
         self.measurement_noise_std = check_noise_std(
             "measurement_noise_std", measurement_noise_std
         )
         self.terminate_on_collision = bool(terminate_on_collision)
+        self.output_indices = np.arange(self.position_dim)
         self.observation_space = spaces.Box(
             -np.inf, np.inf, shape=(self.obs_dim,), dtype=np.float32
         )
+        self._renderer: Any = None
         self._set_scene(self._check_scene(scene))
+        self._state = [0.0] * robot.state_dim
         self._noise: list[float] = []
         self._noise_i = 0
         self._trajectory: list[tuple[float, ...]] = []
         self._safe_sets: tuple[Polytope, ...] = ()
-        self._renderer: Any = None
         self._prev_dist = 0.0
 
-    # ------------------------------------------------------------------ subclass hooks
+    # ------------------------------------------------------------------ the robot
     def _map_action(self, action: Any) -> tuple[list[float], bool]:
-        """Map an action into ``U``; return ``(applied, clipped)``."""
+        """Map an action into ``U``; return ``(applied, clipped)`` (each subclass)."""
         raise NotImplementedError
+
+    def _extra_observation(self, state: list[float]) -> list[float]:
+        """Entries between the output and the target offset in the observation (none here)."""
+        return []
 
     def _reset_state(self, start: np.ndarray) -> None:
         """Put the robot at rest at ``start``."""
-        raise NotImplementedError
+        self._state = [float(v) for v in start] + [0.0] * (self.robot.state_dim - len(start))
 
     def _advance(self, u: list[float]) -> list[float]:
         """Advance the true state by one step (process noise included); return the position."""
-        raise NotImplementedError
+        s = self.robot.step_list(self._state, u)
+        std = self.process_noise_std
+        if std:
+            idx = self.process_noise_indices
+            w = self._normals(len(idx))
+            for k, i in enumerate(idx):
+                s[i] += std * w[k]
+        self._state = s
+        return s[: self.position_dim]
 
     def _measure(self) -> tuple[list[float], list[float]]:
-        """Return ``(output, observation)`` lists for the current true state (noise included)."""
-        raise NotImplementedError
+        """``(output, observation)`` of the true state (measurement noise included).
+
+        The observation is ``[output, extra, target centre - measured position]``.
+        """
+        s = self._state
+        y = s[: self.output_dim]
+        std = self.measurement_noise_std
+        if std:
+            w = self._normals(len(y))
+            y = [a + std * b for a, b in zip(y, w)]  # noqa: B905
+        c = self._geometry.target_center
+        offset = [c[i] - y[i] for i in range(self.position_dim)]
+        return y, [*y, *self._extra_observation(s), *offset]
 
     # ------------------------------------------------------------------ scene handling
     def _check_scene(self, scene: Any) -> Scene:
@@ -215,27 +203,9 @@ class SafeDeePCEnv(gym.Env[np.ndarray, np.ndarray]):
 
     def _set_scene(self, scene: Scene) -> None:
         self.scene = scene
-        ws = scene.workspace
-        self._ws_box = (ws.bounds[0].tolist(), ws.bounds[1].tolist()) if ws.is_box else None
-        tg = scene.target
-        self._target_box = (tg.bounds[0].tolist(), tg.bounds[1].tolist()) if tg.is_box else None
-        if tg.is_box:
-            self._target_center = (0.5 * (tg.bounds[0] + tg.bounds[1])).tolist()
-        else:
-            self._target_center = np.asarray(tg.center, dtype=np.float64).tolist()
-        obs = scene.obstacles
-        self._obs_boxes: list[tuple[list[float], list[float]]] | None = None
-        self._obs_arrays: tuple[np.ndarray, np.ndarray] | None = None
-        if obs and all(o.is_box for o in obs):
-            lo = np.array([o.bounds[0] for o in obs], dtype=np.float64)
-            hi = np.array([o.bounds[1] for o in obs], dtype=np.float64)
-            if len(obs) <= _BOX_LOOP_MAX:
-                self._obs_boxes = [(a.tolist(), b.tolist()) for a, b in zip(lo, hi, strict=True)]
-            else:
-                self._obs_arrays = (lo, hi)
-        old = getattr(self, "_renderer", None)
-        if old is not None:  # static artists depend on the scene
-            old.close()
+        self._geometry = SceneCache(scene)
+        if self._renderer is not None:  # static artists depend on the scene
+            self._renderer.close()
         self._renderer = None
 
     def set_safe_sets(self, safe_sets: Sequence[Polytope] | None) -> None:
@@ -257,39 +227,10 @@ class SafeDeePCEnv(gym.Env[np.ndarray, np.ndarray]):
         if self._renderer is not None:
             self._renderer.set_safe_sets(sets)
 
-    # ------------------------------------------------------------------ geometry (hot path)
-    def _clearance(self, p: list[float]) -> float:
-        if self._obs_boxes is not None:
-            best = math.inf
-            for lo, hi in self._obs_boxes:
-                d2 = 0.0
-                for x, a, b in zip(p, lo, hi):  # noqa: B905 - equal lengths by construction
-                    if x < a:
-                        d2 += (a - x) * (a - x)
-                    elif x > b:
-                        d2 += (x - b) * (x - b)
-                if d2 < best:
-                    best = d2
-                    if d2 == 0.0:
-                        break
-            return math.sqrt(best)
-        if self._obs_arrays is not None:
-            alo, ahi = self._obs_arrays
-            q = np.asarray(p)
-            gap = np.maximum(np.maximum(alo - q, q - ahi), 0.0)
-            return float(np.sqrt(np.min(np.einsum("ij,ij->i", gap, gap))))
-        if not self.scene.obstacles:
-            return math.inf
-        return float(self.scene.clearance(np.asarray(p)))
-
-    def _in_workspace(self, p: list[float]) -> bool:
-        return _inside(p, self._ws_box, self.scene.workspace)
-
-    def _in_target(self, p: list[float]) -> bool:
-        return _inside(p, self._target_box, self.scene.target)
-
-    def _dist_to_target(self, p: list[float]) -> float:
-        return math.dist(p, self._target_center)
+    @property
+    def trajectory(self) -> tuple[tuple[float, ...], ...]:
+        """True positions of the episode so far (recorded only with a ``render_mode``)."""
+        return tuple(self._trajectory)
 
     # ------------------------------------------------------------------ noise
     def _normals(self, n: int) -> list[float]:
@@ -331,25 +272,17 @@ class SafeDeePCEnv(gym.Env[np.ndarray, np.ndarray]):
         if opts.get("start") is not None and opts.get("random_start"):
             raise ValueError("pass either options['start'] or options['random_start'], not both.")
         if opts.get("start") is not None:
-            start = self._check_start(opts["start"])
+            start = self._geometry.check_start(opts["start"])
         elif opts.get("random_start"):
-            start = self._random_start()
+            start = self._geometry.random_start(self.np_random)
         else:
             start = np.array(self.scene.start, dtype=np.float64)
         self._reset_state(start)
         p = start.tolist()
-        self._prev_dist = self._dist_to_target(p)
-        clearance = self._clearance(p)
-        in_ws = self._in_workspace(p)
+        self._prev_dist = self._geometry.dist_to_target(p)
         output, obs = self._measure()
         self._trajectory = [tuple(p)] if self.render_mode is not None else []
-        info = {
-            "output": np.array(output),
-            "clearance": clearance,
-            "cost": 0.0 if (in_ws and clearance >= self.scene.d_min) else 1.0,
-            "collision": (not in_ws) or clearance <= 0.0,
-            "is_success": self._in_target(p),
-        }
+        info = self._info(p, output)
         if self.render_mode == "human":
             self.render()
         return np.array(obs, dtype=np.float32), info
@@ -358,61 +291,34 @@ class SafeDeePCEnv(gym.Env[np.ndarray, np.ndarray]):
         """Apply ``action`` (mapped into ``U``) for one sampling period; see the class doc."""
         u, clipped = self._map_action(action)
         p = self._advance(u)
-        clearance = self._clearance(p)
-        in_ws = self._in_workspace(p)
-        collision = (not in_ws) or clearance <= 0.0
-        success = self._in_target(p)
-        dist = self._dist_to_target(p)
+        output, obs = self._measure()
+        info = self._info(p, output, applied_action=np.array(u), action_clipped=clipped)
+        dist = self._geometry.dist_to_target(p)
         reward = REWARD_PROGRESS_PER_M * (self._prev_dist - dist)
         self._prev_dist = dist
-        if success:
+        if info["is_success"]:
             reward += REWARD_SUCCESS
-        if collision:
+        if info["collision"]:
             reward += REWARD_COLLISION
-        output, obs = self._measure()
-        info = {
-            "output": np.array(output),
-            "applied_action": np.array(u),
-            "action_clipped": clipped,
-            "clearance": clearance,
-            "cost": 0.0 if (in_ws and clearance >= self.scene.d_min) else 1.0,
-            "collision": collision,
-            "is_success": success,
-        }
         if self.render_mode is not None:
             self._trajectory.append(tuple(p))
             if self.render_mode == "human":
                 self.render()
-        terminated = success or (collision and self.terminate_on_collision)
+        terminated = info["is_success"] or (info["collision"] and self.terminate_on_collision)
         return np.array(obs, dtype=np.float32), reward, terminated, False, info
 
-    # ------------------------------------------------------------------ starts
-    def _check_start(self, start: Any) -> np.ndarray:
-        s = np.asarray(start, dtype=np.float64).reshape(-1)
-        n = self.position_dim
-        if s.shape != (n,) or not np.all(np.isfinite(s)):
-            raise ValueError(
-                f"options['start'] must be a finite point of dimension {n}, got {start!r}."
-            )
-        if not self._in_workspace(s.tolist()):
-            raise ValueError(
-                f"options['start']={s.tolist()} is outside the workspace of scene "
-                f"{self.scene.name!r}; pick a point inside it."
-            )
-        return s
-
-    def _random_start(self, max_tries: int = 10_000) -> np.ndarray:
-        lo, hi = self.scene.workspace.bounds
-        d_min = self.scene.d_min
-        for _ in range(max_tries):
-            s = self.np_random.uniform(lo, hi)
-            p = s.tolist()
-            if self._in_workspace(p) and self._clearance(p) >= d_min and not self._in_target(p):
-                return s
-        raise ValueError(
-            f"no start at least d_min={d_min} m from the obstacles found in {max_tries} draws "
-            f"for scene {self.scene.name!r}; lower d_min or use the scene's start."
-        )
+    def _info(self, p: list[float], output: list[float], **action: Any) -> dict[str, Any]:
+        """The ``info`` dict of the true position ``p`` (see the class doc)."""
+        clearance = self._geometry.clearance(p)
+        in_ws = self._geometry.in_workspace(p)
+        return {
+            "output": np.array(output),
+            **action,
+            "clearance": clearance,
+            "cost": 0.0 if (in_ws and clearance >= self.scene.d_min) else 1.0,
+            "collision": (not in_ws) or clearance <= 0.0,
+            "is_success": self._geometry.in_target(p),
+        }
 
     # ------------------------------------------------------------------ rendering
     def render(self) -> np.ndarray | None:

@@ -4,16 +4,9 @@ from __future__ import annotations
 
 from typing import Any
 
-import numpy as np
-from gymnasium import spaces
-
 from safe_deepc_gym.dynamics import MecanumParams, MecanumRobot
-from safe_deepc_gym.envs.base import (
-    SafeDeePCEnv,
-    action_floats,
-    l1_ball_polytope,
-    map_to_l1_ball,
-)
+from safe_deepc_gym.envs.actions import action_floats, map_to_l1_ball, velocity_input
+from safe_deepc_gym.envs.base import SafeDeePCEnv
 from safe_deepc_gym.scenes import Scene
 
 
@@ -56,13 +49,18 @@ class MecanumEnv(SafeDeePCEnv):
     | 4   | target center x - measured x         | m    |
     | 5   | target center y - measured y         | m    |
 
-    ``info["output"]`` is the measured position (float64), ``output_indices = [0, 1]``.
-
     ## Rewards
 
     ``10 * (previous distance - new distance)`` to the target center (true position), plus
-    ``+10`` on reaching the target and ``-10`` on every step in collision. ``info["cost"]`` is
-    1.0 when the clearance is below ``d_min`` or the robot is outside the workspace.
+    ``+10`` on reaching the target and ``-10`` on every step in collision (the table of
+    :class:`~safe_deepc_gym.envs.base.SafeDeePCEnv`).
+
+    ## Info
+
+    ``info["output"]`` is the measured position (float64), ``output_indices = [0, 1]``.
+    The other keys (``"cost"``, ``"clearance"``, ``"collision"``, ``"is_success"``,
+    ``"applied_action"``, ``"action_clipped"``) are those of the table of
+    :class:`~safe_deepc_gym.envs.base.SafeDeePCEnv`.
 
     ## Starting State
 
@@ -89,6 +87,7 @@ class MecanumEnv(SafeDeePCEnv):
 
     position_dim = 2
     obs_dim = 6
+    robot: MecanumRobot
 
     def __init__(
         self,
@@ -99,47 +98,16 @@ class MecanumEnv(SafeDeePCEnv):
         terminate_on_collision: bool = True,
         render_mode: str | None = None,
     ) -> None:
-        self.robot = MecanumRobot(params)
-        p = self.robot.params
+        robot = MecanumRobot(params)
+        p = robot.params
         self._vmax = float(p.max_speed_l1_m_s)
         self.footprint_m = (p.body_length_m, p.body_width_m)
-        self.input_set = l1_ball_polytope(self._vmax)
-        self.output_indices = np.array([0, 1])
-        self.action_space = spaces.Box(-self._vmax, self._vmax, shape=(2,), dtype=np.float32)
-        super().__init__(
-            scene,
-            self.robot.dt,
-            process_noise_std,
-            measurement_noise_std,
-            terminate_on_collision,
-            render_mode,
-        )
-        self._state = [0.0] * 6
+        self.input_set, self.action_space = velocity_input(self._vmax)
+        super().__init__(robot, scene, process_noise_std, measurement_noise_std,
+                         terminate_on_collision, render_mode)
 
     def _map_action(self, action: Any) -> tuple[list[float], bool]:
         return map_to_l1_ball(action_floats(action, 2), self._vmax)
 
-    def _reset_state(self, start: np.ndarray) -> None:
-        self._state = [float(start[0]), float(start[1]), 0.0, 0.0, 0.0, 0.0]
-
-    def _advance(self, u: list[float]) -> list[float]:
-        s = self.robot.step_list(self._state, u)
-        std = self.process_noise_std
-        if std:
-            w = self._normals(2)
-            s[0] += std * w[0]
-            s[1] += std * w[1]
-        self._state = s
-        return s[:2]
-
-    def _measure(self) -> tuple[list[float], list[float]]:
-        s = self._state
-        x, y = s[0], s[1]
-        std = self.measurement_noise_std
-        if std:
-            w = self._normals(2)
-            x += std * w[0]
-            y += std * w[1]
-        vx, vy = self.robot.body_velocity(s)
-        c = self._target_center
-        return [x, y], [x, y, vx, vy, c[0] - x, c[1] - y]
+    def _extra_observation(self, state: list[float]) -> list[float]:
+        return list(self.robot.body_velocity(state))

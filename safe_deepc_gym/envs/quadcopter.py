@@ -8,7 +8,8 @@ import numpy as np
 from gymnasium import spaces
 
 from safe_deepc_gym.dynamics import QUADCOPTER_MODELS, Quadcopter, QuadcopterParams
-from safe_deepc_gym.envs.base import SafeDeePCEnv, action_floats
+from safe_deepc_gym.envs.actions import action_floats, clip_to_box
+from safe_deepc_gym.envs.base import SafeDeePCEnv
 from safe_deepc_gym.geometry import Polytope
 from safe_deepc_gym.scenes import Scene
 
@@ -52,14 +53,19 @@ class QuadcopterEnv(SafeDeePCEnv):
     | 9-11  | measured body rates p, q, r                | rad/s |
     | 12-14 | target center - measured position          | m     |
 
-    ``info["output"]`` is the measured 12-state (float64), as the paper uses the state as output;
-    the scene's sets are defined on ``output_indices = [0, 1, 2]``.
-
     ## Rewards
 
     ``10 * (previous distance - new distance)`` to the target center (true position), plus
-    ``+10`` on reaching the target and ``-10`` on every step in collision. ``info["cost"]`` is
-    1.0 when the clearance is below ``d_min`` or the quadcopter is outside the workspace.
+    ``+10`` on reaching the target and ``-10`` on every step in collision (the table of
+    :class:`~safe_deepc_gym.envs.base.SafeDeePCEnv`).
+
+    ## Info
+
+    ``info["output"]`` is the measured 12-state (float64), as the paper uses the state as output;
+    the scene's sets are defined on ``output_indices = [0, 1, 2]``.
+    The other keys (``"cost"``, ``"clearance"``, ``"collision"``, ``"is_success"``,
+    ``"applied_action"``, ``"action_clipped"``) are those of the table of
+    :class:`~safe_deepc_gym.envs.base.SafeDeePCEnv`.
 
     ## Starting State
 
@@ -88,6 +94,9 @@ class QuadcopterEnv(SafeDeePCEnv):
 
     position_dim = 3
     obs_dim = 15
+    output_dim = 12
+    process_noise_indices = (3, 4, 5)
+    robot: Quadcopter
 
     def __init__(
         self,
@@ -105,20 +114,12 @@ class QuadcopterEnv(SafeDeePCEnv):
                 f"{list(QUADCOPTER_MODELS)}."
             )
         self.dynamics = dynamics
-        self.robot = Quadcopter(params, model=dynamics)
-        self._tmax = float(self.robot.params.max_thrust_n)
+        robot = Quadcopter(params, model=dynamics)
+        self._tmax = float(robot.params.max_thrust_n)
         self.input_set = Polytope.from_bounds(np.zeros(4), np.full(4, self._tmax))
-        self.output_indices = np.array([0, 1, 2])
         self.action_space = spaces.Box(0.0, self._tmax, shape=(4,), dtype=np.float32)
-        super().__init__(
-            scene,
-            self.robot.dt,
-            process_noise_std,
-            measurement_noise_std,
-            terminate_on_collision,
-            render_mode,
-        )
-        self._state = [0.0] * 12
+        super().__init__(robot, scene, process_noise_std, measurement_noise_std,
+                         terminate_on_collision, render_mode)
 
     @property
     def hover_thrust_n(self) -> float:
@@ -126,40 +127,4 @@ class QuadcopterEnv(SafeDeePCEnv):
         return self.robot.hover_thrust_n
 
     def _map_action(self, action: Any) -> tuple[list[float], bool]:
-        u = action_floats(action, 4)
-        tmax = self._tmax
-        clipped = False
-        for k in range(4):
-            a = u[k]
-            if a < 0.0:
-                u[k] = 0.0
-                clipped = True
-            elif a > tmax:
-                u[k] = tmax
-                clipped = True
-        return u, clipped
-
-    def _reset_state(self, start: np.ndarray) -> None:
-        self._state = [float(start[0]), float(start[1]), float(start[2])] + [0.0] * 9
-
-    def _advance(self, u: list[float]) -> list[float]:
-        s = self.robot.step_list(self._state, u)
-        std = self.process_noise_std
-        if std:
-            w = self._normals(3)
-            s[3] += std * w[0]
-            s[4] += std * w[1]
-            s[5] += std * w[2]
-        self._state = s
-        return s[:3]
-
-    def _measure(self) -> tuple[list[float], list[float]]:
-        s = self._state
-        std = self.measurement_noise_std
-        if std:
-            w = self._normals(12)
-            y = [a + std * b for a, b in zip(s, w)]  # noqa: B905
-        else:
-            y = list(s)
-        c = self._target_center
-        return y, [*y, c[0] - y[0], c[1] - y[1], c[2] - y[2]]
+        return clip_to_box(action_floats(action, 4), self._tmax)

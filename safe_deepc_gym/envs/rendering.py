@@ -1,9 +1,9 @@
 """Matplotlib rendering of a scene, safe sets and a trajectory (Agg, blitted).
 
 Static artists (workspace, obstacles, target, start, safe sets) are drawn once into a cached
-background; each frame restores the background and draws only the trajectory line and the robot,
-so an ``rgb_array`` frame costs a few milliseconds. 3-D scenes are shown as three projections:
-top (x-y), side (x-z) and front (y-z; the view that shows holes in walls).
+background; each frame restores the background and draws only the trajectory line and the robot.
+3-D scenes are shown as three projections: top (x-y), side (x-z) and front (y-z; the view that
+shows holes in walls).
 """
 
 from __future__ import annotations

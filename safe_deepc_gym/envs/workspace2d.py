@@ -4,16 +4,9 @@ from __future__ import annotations
 
 from typing import Any
 
-import numpy as np
-from gymnasium import spaces
-
 from safe_deepc_gym.dynamics import PointRobot, PointRobotParams
-from safe_deepc_gym.envs.base import (
-    SafeDeePCEnv,
-    action_floats,
-    l1_ball_polytope,
-    map_to_l1_ball,
-)
+from safe_deepc_gym.envs.actions import action_floats, map_to_l1_ball, velocity_input
+from safe_deepc_gym.envs.base import SafeDeePCEnv
 from safe_deepc_gym.scenes import Scene
 
 
@@ -49,15 +42,18 @@ class Workspace2DEnv(SafeDeePCEnv):
     | 2   | target center x - measured x | m    |
     | 3   | target center y - measured y | m    |
 
-    ``info["output"]`` is the measured position (float64), ``output_indices = [0, 1]``.
-
     ## Rewards
 
     ``10 * (previous distance - new distance)`` to the target center (true position), plus
-    ``+10`` on reaching the target and ``-10`` on every step in collision (constants
-    ``REWARD_PROGRESS_PER_M``, ``REWARD_SUCCESS``, ``REWARD_COLLISION`` in ``envs.base``).
-    ``info["cost"]`` is 1.0 when the clearance is below ``d_min`` or the robot is outside the
-    workspace (Safety-Gymnasium convention).
+    ``+10`` on reaching the target and ``-10`` on every step in collision (the table of
+    :class:`~safe_deepc_gym.envs.base.SafeDeePCEnv`).
+
+    ## Info
+
+    ``info["output"]`` is the measured position (float64), ``output_indices = [0, 1]``.
+    The other keys (``"cost"``, ``"clearance"``, ``"collision"``, ``"is_success"``,
+    ``"applied_action"``, ``"action_clipped"``) are those of the table of
+    :class:`~safe_deepc_gym.envs.base.SafeDeePCEnv`.
 
     ## Starting State
 
@@ -95,43 +91,11 @@ class Workspace2DEnv(SafeDeePCEnv):
         terminate_on_collision: bool = True,
         render_mode: str | None = None,
     ) -> None:
-        self.robot = PointRobot(params)
-        self._vmax = float(self.robot.params.max_speed_l1_m_s)
-        self.input_set = l1_ball_polytope(self._vmax)
-        self.output_indices = np.array([0, 1])
-        self.action_space = spaces.Box(-self._vmax, self._vmax, shape=(2,), dtype=np.float32)
-        super().__init__(
-            scene,
-            self.robot.dt,
-            process_noise_std,
-            measurement_noise_std,
-            terminate_on_collision,
-            render_mode,
-        )
-        self._pos = [0.0, 0.0]
+        robot = PointRobot(params)
+        self._vmax = float(robot.params.max_speed_l1_m_s)
+        self.input_set, self.action_space = velocity_input(self._vmax)
+        super().__init__(robot, scene, process_noise_std, measurement_noise_std,
+                         terminate_on_collision, render_mode)
 
     def _map_action(self, action: Any) -> tuple[list[float], bool]:
         return map_to_l1_ball(action_floats(action, 2), self._vmax)
-
-    def _reset_state(self, start: np.ndarray) -> None:
-        self._pos = [float(start[0]), float(start[1])]
-
-    def _advance(self, u: list[float]) -> list[float]:
-        p = self.robot.step_list(self._pos, u)
-        std = self.process_noise_std
-        if std:
-            w = self._normals(2)
-            p[0] += std * w[0]
-            p[1] += std * w[1]
-        self._pos = p
-        return p
-
-    def _measure(self) -> tuple[list[float], list[float]]:
-        x, y = self._pos
-        std = self.measurement_noise_std
-        if std:
-            w = self._normals(2)
-            x += std * w[0]
-            y += std * w[1]
-        c = self._target_center
-        return [x, y], [x, y, c[0] - x, c[1] - y]

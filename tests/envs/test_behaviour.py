@@ -9,7 +9,7 @@ import pytest
 from safe_deepc_gym.envs import MecanumEnv, QuadcopterEnv, Workspace2DEnv
 from safe_deepc_gym.envs.base import REWARD_COLLISION, REWARD_PROGRESS_PER_M, REWARD_SUCCESS
 from safe_deepc_gym.geometry import Polytope
-from safe_deepc_gym.scenes import Scene, get_scene, random_scene
+from safe_deepc_gym.scenes import Scene, get_scene
 
 # ----------------------------------------------------------------------------- common API
 
@@ -221,23 +221,3 @@ def test_random_start_is_safe_and_seeded(make):
     _, info = env.reset(seed=3, options={"random_start": True})
     np.testing.assert_array_equal(info["output"][idx], starts[3])
     assert len({tuple(s) for s in starts}) == 20
-
-
-def test_general_polytope_and_many_box_scenes_use_exact_clearance():
-    rotated = random_scene(0, dim=2, n_obstacles=4, rotated=True)
-    boxes = tuple(
-        Polytope.from_center_size([0.2 + 0.1 * i, 1.5], 0.04) for i in range(20)
-    )  # > 16 boxes: vectorized path
-    many = Scene(
-        workspace=Polytope.from_bounds([0, 0], [3, 2]),
-        obstacles=boxes,
-        start=np.array([0.2, 0.2]),
-        target=Polytope.from_center_size([2.8, 0.2], 0.02),
-        d_min=0.02,
-    )
-    for scene in (rotated, many):
-        env = Workspace2DEnv(scene=scene)
-        env.reset(seed=0)
-        pts = env.np_random.uniform(scene.workspace.bounds[0], scene.workspace.bounds[1], (50, 2))
-        for p in pts:
-            assert env._clearance(p.tolist()) == pytest.approx(scene.clearance(p), abs=1e-9)

@@ -22,7 +22,7 @@ def test_rgb_array_frames(make):
         env.step(env.action_space.sample())
         frame = env.render()
         assert frame.shape == first.shape and frame.dtype == np.uint8
-    assert not np.array_equal(frame, first) or env.unwrapped._trajectory[-1] == tuple(
+    assert not np.array_equal(frame, first) or env.unwrapped.trajectory[-1] == tuple(
         env.unwrapped.scene.start
     )
 
