@@ -49,18 +49,15 @@ class MecanumEnv(SafeDeePCEnv):
     | 4   | target center x - measured x         | m    |
     | 5   | target center y - measured y         | m    |
 
-    ## Rewards
-
-    ``10 * (previous distance - new distance)`` to the target center (true position), plus
-    ``+10`` on reaching the target and ``-10`` on every step in collision (the table of
-    :class:`~safe_deepc_gym.envs.base.SafeDeePCEnv`).
-
     ## Info
 
-    ``info["output"]`` is the measured position (float64), ``output_indices = [0, 1]``.
-    The other keys (``"cost"``, ``"clearance"``, ``"collision"``, ``"is_success"``,
-    ``"applied_action"``, ``"action_clipped"``) are those of the table of
-    :class:`~safe_deepc_gym.envs.base.SafeDeePCEnv`.
+    ``info["output"]`` is the VIO position estimate (float64, ``output_indices = [0, 1]``);
+    ``"cost"``, ``"clearance"``, ... follow :class:`~safe_deepc_gym.envs.base.SafeDeePCEnv`.
+
+    ## Rewards
+
+    Those of :class:`~safe_deepc_gym.envs.base.SafeDeePCEnv`, computed on the robot's true (not
+    the estimated) position: progress 10 per m, +10 at the target, -10 per collision step.
 
     ## Starting State
 

@@ -53,19 +53,16 @@ class QuadcopterEnv(SafeDeePCEnv):
     | 9-11  | measured body rates p, q, r                | rad/s |
     | 12-14 | target center - measured position          | m     |
 
-    ## Rewards
-
-    ``10 * (previous distance - new distance)`` to the target center (true position), plus
-    ``+10`` on reaching the target and ``-10`` on every step in collision (the table of
-    :class:`~safe_deepc_gym.envs.base.SafeDeePCEnv`).
-
     ## Info
 
     ``info["output"]`` is the measured 12-state (float64), as the paper uses the state as output;
-    the scene's sets are defined on ``output_indices = [0, 1, 2]``.
-    The other keys (``"cost"``, ``"clearance"``, ``"collision"``, ``"is_success"``,
-    ``"applied_action"``, ``"action_clipped"``) are those of the table of
-    :class:`~safe_deepc_gym.envs.base.SafeDeePCEnv`.
+    the scene's sets are defined on ``output_indices = [0, 1, 2]``. The other entries are
+    described in :class:`~safe_deepc_gym.envs.base.SafeDeePCEnv`.
+
+    ## Rewards
+
+    As in :class:`~safe_deepc_gym.envs.base.SafeDeePCEnv` for the true centre of mass: +10 per m
+    towards the target centre, +10 on entering the target cube, -10 per step in collision.
 
     ## Starting State
 

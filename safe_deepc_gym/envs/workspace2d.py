@@ -42,18 +42,15 @@ class Workspace2DEnv(SafeDeePCEnv):
     | 2   | target center x - measured x | m    |
     | 3   | target center y - measured y | m    |
 
-    ## Rewards
-
-    ``10 * (previous distance - new distance)`` to the target center (true position), plus
-    ``+10`` on reaching the target and ``-10`` on every step in collision (the table of
-    :class:`~safe_deepc_gym.envs.base.SafeDeePCEnv`).
-
     ## Info
 
-    ``info["output"]`` is the measured position (float64), ``output_indices = [0, 1]``.
-    The other keys (``"cost"``, ``"clearance"``, ``"collision"``, ``"is_success"``,
-    ``"applied_action"``, ``"action_clipped"``) are those of the table of
-    :class:`~safe_deepc_gym.envs.base.SafeDeePCEnv`.
+    ``info["output"]`` is the measured position (float64), ``output_indices = [0, 1]``; the
+    other keys are those of :class:`~safe_deepc_gym.envs.base.SafeDeePCEnv`.
+
+    ## Rewards
+
+    The table of :class:`~safe_deepc_gym.envs.base.SafeDeePCEnv` on the point's true position:
+    10 per m of progress to the target centre, +10 in the target, -10 per step in collision.
 
     ## Starting State
 
