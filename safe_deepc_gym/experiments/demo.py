@@ -1,13 +1,20 @@
 """The main job: Algorithm 4 end to end on one environment.
 
-1. collect one persistently exciting input-output trajectory through the env (no model);
-2. plan the chain of safe sets offline (Algorithms 1-3);
-3. track it online with (robust) DeePC and set contraction, measuring clearance and inputs;
-4. write the equivalents of Figs. 14-15 (trajectory over the sets; inputs and ``|v_x| + |v_y|``).
+1. collect one persistently exciting input-output trajectory through the env (no model,
+   :func:`demo_data`);
+2. plan the chain of safe sets offline (Algorithms 1-3, :func:`demo_plan`);
+3. track it online with (robust) DeePC and set contraction (:func:`demo_tracker` in the closed
+   loop of :func:`~safe_deepc_gym.experiments.rollout.run_closed_loop`), measuring clearance and
+   inputs;
+4. write the equivalents of Figs. 14-15 (:func:`~safe_deepc_gym.experiments.figures.write_figures`:
+   trajectory over the sets; inputs and ``|v_x| + |v_y|``).
+
+The per-env settings are :data:`~safe_deepc_gym.envs.profiles.DEMO_SETTINGS`.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -31,6 +38,8 @@ from ..envs.profiles import (
 from ..planning import SET_SHAPES, SafeSetPlan, is_set_shape, plan_safe_sets
 from ..scenes import roomiest_point
 from ..wrappers.quad_velocity_loop import QuadVelocityLoop
+from .figures import input_box_bounds, write_figures
+from .rollout import run_closed_loop
 
 __all__ = [
     "DEMO_SETTINGS",
@@ -51,6 +60,7 @@ __all__ = [
     "seed_table",
     "write_figures",
 ]
+
 
 @dataclass
 class DemoResult:
@@ -203,60 +213,34 @@ def run_demo(
     if render_mode is not None:
         base.set_safe_sets(plan.sets)
 
-    obs, info = env.reset(seed=seed)
-    tracker.reset()
-    ys = [np.asarray(info["output"], dtype=np.float64)]
-    us: list[FloatArray] = []
-    applied_u: list[FloatArray] = []
-    clear = [float(info["clearance"])]
-    frames = [env.render()] if render_mode else []
-    solve_ms: list[float] = []
-    reached = bool(info.get("is_success", False))
-    while not reached:
-        action, _ = tracker.predict(obs, output=info["output"])
-        obs, _, terminated, truncated, info = env.step(action)
-        applied = np.asarray(info.get("applied_action", action), dtype=np.float64)
-        tracker.observe(applied, info["output"])
-        diag = tracker.last_diagnostics
-        if diag is not None:
-            solve_ms.append(1e3 * float(diag.solve_time + diag.setup_time))
-        us.append(applied)
-        applied_u.append(np.asarray(info.get("thrust", applied), dtype=np.float64))
-        ys.append(np.asarray(info["output"], dtype=np.float64))
-        clear.append(float(info["clearance"]))
-        if render_mode:
-            frames.append(env.render())
-        reached = bool(info.get("is_success", False))
-        if terminated or truncated:
-            break
+    roll = run_closed_loop(env, tracker, seed, render=render_mode is not None)
     env.close()
 
-    inputs = np.array(us) if us else np.zeros((0, data.n_u))
-    outputs = np.array(ys)
-    plant_u = np.array(applied_u) if applied_u else np.zeros((0, base.input_set.A.shape[1]))
-    in_u = bool(np.all(plant_u @ base.input_set.A.T <= base.input_set.b + 1e-9)) if len(us) \
+    inputs = roll.inputs
+    plant_u = roll.plant_inputs
+    in_u = bool(np.all(plant_u @ base.input_set.A.T <= base.input_set.b + 1e-9)) if roll.steps \
         else True
-    l1 = float(np.max(np.abs(inputs[:, :2]).sum(axis=1))) if len(us) else 0.0
+    l1 = float(np.max(np.abs(inputs[:, :2]).sum(axis=1))) if roll.steps else 0.0
     result = DemoResult(
         env_id=env_id,
-        reached=reached,
-        steps=len(us),
-        min_clearance=float(np.min(clear)),
+        reached=roll.reached,
+        steps=roll.steps,
+        min_clearance=float(np.min(roll.clearance)),
         d_min=scene.d_min,
         max_input_l1=l1,
         plant_inputs=plant_u,
         input_bound_ok=in_u,
-        solve_ms=np.array(solve_ms) if solve_ms else np.zeros(1),
+        solve_ms=np.array(roll.solve_ms) if roll.solve_ms else np.zeros(1),
         fallbacks=int(tracker.stats["fallback_shifted"] + tracker.stats["fallback_stop"]),
         offline_s={"data": t_data, "plan": t_plan, "deepc_build": t_build},
         plan=plan,
-        outputs=outputs,
+        outputs=roll.outputs,
         inputs=inputs,
         references=np.asarray(tracker.qp_references[:-1], dtype=np.float64),
-        plant_input_bounds=_box_bounds(base.input_set),
+        plant_input_bounds=input_box_bounds(base.input_set),
     )
     if out_dir is not None:
-        result.figures = write_figures(result, Path(out_dir), base.output_indices, frames)
+        result.figures = write_figures(result, Path(out_dir), base.output_indices, roll.frames)
     return result
 
 
@@ -354,8 +338,6 @@ def demo_plan(scene: Any, settings: dict[str, Any], *, seed: int = 0,
     -------
     SafeSetPlan
     """
-    import dataclasses
-
     shape = set_shape or settings.get("set_shape", "homothety")
     if not is_set_shape(shape):
         raise ValueError(f"set_shape must be one of {SET_SHAPES}, got {shape!r}")
@@ -395,122 +377,9 @@ def seed_table(env_id: str = "SafeDeePC-Mecanum-v0", seeds: Any = range(10),
     rows = []
     for s in seeds:
         r = run_demo(env_id, seed=int(s), out_dir=None, **kwargs)
+        summ = r.summary()
         rows.append({"seed": int(s), "reached": r.reached, "steps": r.steps,
-                     "min_clearance_m": round(r.min_clearance, 4), "safe": r.safe,
-                     "fallbacks": r.fallbacks,
-                     "solve_ms_median": round(float(np.median(r.solve_ms)), 4),
-                     "solve_ms_p95": round(float(np.percentile(r.solve_ms, 95)), 4)})
+                     "min_clearance_m": summ["min_clearance_m"], "safe": r.safe,
+                     "fallbacks": r.fallbacks, "solve_ms_median": summ["solve_ms_median"],
+                     "solve_ms_p95": summ["solve_ms_p95"]})
     return rows
-
-
-def write_figures(
-    result: DemoResult, out: Path, output_indices: Any, frames: list[Any] | None = None
-) -> list[str]:
-    """Write the equivalents of Figs. 14-15 (and a GIF when frames are given)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    from matplotlib.patches import Polygon
-
-    out.mkdir(parents=True, exist_ok=True)
-    written: list[str] = []
-    pos = result.outputs[:, list(output_indices)]
-    scene = result.plan.scene
-    dims = (0, 1)
-
-    fig, ax = plt.subplots(figsize=(8, 4) if scene.dim == 2 else (10, 3.5))
-    lo, hi = scene.workspace.bounds
-    for o in scene.obstacles:
-        ax.add_patch(Polygon(_proj(o, dims), closed=True, color="0.6"))
-    for k, s in enumerate(result.plan.sets[:-1]):
-        ax.add_patch(Polygon(_proj(s, dims), closed=True, fill=False, ec="tab:blue", lw=0.8,
-                             alpha=0.8, label="safe sets" if k == 0 else None))
-    ax.add_patch(Polygon(_proj(scene.target, dims), closed=True, color="tab:red", label="target"))
-    refs = np.asarray(result.plan.references if result.references is None
-                      else result.references)
-    if refs.size:
-        ax.plot(refs[:, dims[0]], refs[:, dims[1]], "*", color="tab:orange", ms=8,
-                label="reference points")
-    ax.plot(pos[:, dims[0]], pos[:, dims[1]], "-*", color="tab:blue", ms=3, lw=1,
-            label="trajectory")
-    ax.plot(*scene.start[list(dims)], "o", color="tab:green", label="start")
-    ax.set_xlim(lo[dims[0]], hi[dims[0]])
-    ax.set_ylim(lo[dims[1]], hi[dims[1]])
-    ax.set_aspect("equal")
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
-    ax.set_title(f"{result.env_id}: trajectory over the safe sets (cf. Fig. 14)")
-    ax.legend(loc="upper left", fontsize=7)
-    fig.tight_layout()
-    p = out / "trajectory.png"
-    fig.savefig(p, dpi=120)
-    plt.close(fig)
-    written.append(str(p))
-
-    if result.inputs.shape[0] and result.inputs.shape[1] == 2:
-        fig, axs = plt.subplots(3, 1, figsize=(7, 6), sharex=True)
-        t = np.arange(result.inputs.shape[0])
-        axs[0].step(t, result.inputs[:, 0], where="post")
-        axs[0].set_ylabel("$v_x$ (m/s)")
-        axs[1].step(t, result.inputs[:, 1], where="post")
-        axs[1].set_ylabel("$v_y$ (m/s)")
-        axs[2].step(t, np.abs(result.inputs).sum(axis=1), where="post", label="$|v_x|+|v_y|$")
-        axs[2].axhline(1.0, color="tab:green", label="bound")
-        axs[2].set_ylabel("$|v_x|+|v_y|$")
-        axs[2].set_xlabel("step")
-        axs[2].legend(fontsize=7)
-        axs[0].set_title("Inputs and the constraint (cf. Fig. 15)")
-        fig.tight_layout()
-        p = out / "inputs.png"
-        fig.savefig(p, dpi=120)
-        plt.close(fig)
-        written.append(str(p))
-
-    if result.inputs.shape[0] and result.inputs.shape[1] == 4:
-        # DeePC on the rotor thrusts (quadcopter, quad_mode="thrust"): thrusts and U
-        fig, ax = plt.subplots(figsize=(7, 3.5))
-        t = np.arange(result.inputs.shape[0])
-        for i in range(4):
-            ax.step(t, result.inputs[:, i], where="post", lw=0.8, label=f"$T_{i + 1}$")
-        if result.plant_input_bounds is not None:
-            lo_u, hi_u = result.plant_input_bounds
-            ax.axhline(float(np.min(lo_u)), color="tab:green", lw=1, label="bounds of U")
-            ax.axhline(float(np.max(hi_u)), color="tab:green", lw=1)
-        ax.set_xlabel("step")
-        ax.set_ylabel("rotor thrust (N)")
-        ax.set_title("DeePC inputs: rotor thrusts and U (cf. Fig. 15)")
-        ax.legend(fontsize=7, ncol=5)
-        fig.tight_layout()
-        p = out / "inputs.png"
-        fig.savefig(p, dpi=120)
-        plt.close(fig)
-        written.append(str(p))
-
-    if frames:
-        from PIL import Image
-
-        imgs = [Image.fromarray(f) for f in frames[::2] if f is not None]
-        if imgs:
-            p = out / "trajectory.gif"
-            imgs[0].save(p, save_all=True, append_images=imgs[1:], duration=50, loop=0)
-            written.append(str(p))
-    return written
-
-
-def _box_bounds(poly: Any) -> tuple[FloatArray, FloatArray] | None:
-    """Bounding box of a polytope (``None`` if it has no vertices to compute)."""
-    try:
-        V = np.asarray(poly.vertices(), dtype=np.float64)
-    except Exception:  # noqa: BLE001 - figures only: no bounds drawn
-        return None
-    return V.min(axis=0), V.max(axis=0)
-
-
-def _proj(poly: Any, dims: tuple[int, int]) -> FloatArray:
-    V = poly.vertices()[:, list(dims)]
-    if V.shape[0] > 2:
-        from scipy.spatial import ConvexHull
-
-        V = V[ConvexHull(V).vertices]
-    return V
