@@ -19,7 +19,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from safe_deepc_gym.experiments.shapes import (  # noqa: E402
+from safe_deepc_gym.experiments.shape_comparison import (  # noqa: E402
     CASES,
     SHAPES,
     compare_shapes,

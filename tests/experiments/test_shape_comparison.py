@@ -1,4 +1,4 @@
-"""Quick checks of the closed-loop shape comparison (issue 3)."""
+"""Quick checks of the closed-loop shape comparison."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from safe_deepc_gym.experiments.shapes import (
+from safe_deepc_gym.experiments.shape_comparison import (
     CASES,
     compare_shapes,
     covered_measure,
