@@ -1,0 +1,6 @@
+"""The paper's experiments, each behind a script of ``scripts/``.
+
+``demo`` runs Algorithm 4 end to end, ``reproduction`` Table 1 and the paper's other scenes,
+``shape_comparison`` the safe-set shapes in closed loop and ``ppo`` PPO with and without the
+safety filter; ``rollout`` is the closed loop they share.
+"""
