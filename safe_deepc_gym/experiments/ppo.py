@@ -1,4 +1,4 @@
-"""PPO with and without the DeePC safety filter, and the standalone DeePC tracker (issue 5).
+"""PPO with and without the DeePC safety filter, and the standalone DeePC tracker.
 
 Arms, on every env id and seed (the same SB3 PPO hyperparameters everywhere):
 
@@ -7,50 +7,41 @@ Arms, on every env id and seed (the same SB3 PPO hyperparameters everywhere):
 3. ``ppo_eval_filtered``: the policy of arm 1 evaluated under the filter;
 4. ``deepc_tracker``: the standalone :class:`~safe_deepc_gym.control.DeePCTracker` on the chain of
    :func:`~safe_deepc_gym.planning.plan_safe_sets` (no learning), built exactly as the demo
-   builds it (:func:`build_demo_tracker`: the closed-loop ``hold_position`` data collection at
-   ``roomiest_point``, the plan's set shape and the tracker options of
-   :data:`safe_deepc_gym.experiments.demo.DEMO_SETTINGS` for the env id). It runs on the same
-   noise-free env variant as the PPO arms (row ``deepc_tracker``) and on the env's default
-   (noisy for mecanum) variant, the one the demo settings were tuned for (row
-   ``deepc_tracker (default env)``).
+   builds it (:func:`build_demo_tracker`), on the same noise-free env variant as the PPO arms
+   (row ``deepc_tracker``) and on the env's default (noisy for mecanum) variant, the one the demo
+   settings were tuned for (row ``deepc_tracker (default env)``).
 
 Measured per episode (training episodes of the PPO arms and evaluation episodes of all arms):
 return, success, length, any cost, cumulative cost, minimum clearance; for filtered episodes the
 intervention rate, mean correction, fallback count and the filter time per step. A stress test
 runs a random and an adversarial agent (drives straight at the nearest obstacle) under the filter
 from random starts. :func:`run_comparison` runs the jobs in worker processes (one torch thread
-each), :func:`write_report` writes the markdown tables and the learning-curve PNGs.
+each); :mod:`~safe_deepc_gym.experiments.ppo_report` writes the tables and learning curves.
 """
 
 from __future__ import annotations
 
-import json
 import math
 import multiprocessing as mp
 import time
 from dataclasses import asdict, dataclass, field
-from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-import safe_deepc_gym.envs  # noqa: F401  (registers the ids)
-from safe_deepc_gym.envs import unwrap_safe_env
-from safe_deepc_gym.wrappers import SafetyFilter
+from .._threads import limit_blas_threads
+from ..envs import unwrap_safe_env
+from ..envs.profiles import DEMO_SETTINGS
+from ..wrappers import SafetyFilter
+from .demo import demo_data, demo_plan, demo_tracker
+from .ppo_report import bar_lines, save_json, summarize, write_report
 
 __all__ = [
-    "ARMS",
-    "bar_lines",
-    "build_demo_tracker",
-    "ComparisonConfig",
-    "adversarial_action",
-    "default_config",
-    "quick_config",
-    "run_comparison",
-    "save_json",
-    "write_report",
+    "ARMS", "ComparisonConfig", "EpisodeStats", "adversarial_action", "bar_lines",
+    "build_demo_tracker", "default_config", "make_env", "quick_config", "run_comparison",
+    "run_episodes", "save_json", "summarize", "write_report",
 ]
 
 ARMS = ("ppo", "ppo_filtered", "ppo_eval_filtered", "deepc_tracker")
@@ -60,6 +51,7 @@ NOISE_FREE: dict[str, dict[str, Any]] = {
     "SafeDeePC-Workspace2D-v0": {"measurement_noise_std": 0.0, "process_noise_std": 0.0},
     "SafeDeePC-Mecanum-v0": {"measurement_noise_std": 0.0, "process_noise_std": 0.0},
 }
+
 
 @dataclass
 class ComparisonConfig:
@@ -82,12 +74,7 @@ class ComparisonConfig:
 
 
 def default_config() -> ComparisonConfig:
-    """The full run: 5 seeds, 60k env steps per trained arm, 2 envs, 2 worker processes.
-
-    PPO costs about 0.9 ms per env step unfiltered and 1.1-1.3 ms filtered on an idle core of
-    this machine (2-4 ms on a loaded one), so the 20 training jobs take about 12-35 min on 2
-    cores (the issue's bar: 60 min).
-    """
+    """The full run: 5 seeds, 60k env steps per trained arm, 2 envs, 2 worker processes."""
     return ComparisonConfig()
 
 
@@ -261,8 +248,6 @@ def _job_inner(args: tuple[str, str, int, ComparisonConfig]) -> dict[str, Any]:
 
     import torch
 
-    from safe_deepc_gym.experiments.demo import limit_blas_threads
-
     torch.set_num_threads(1)
     limit_blas_threads(1)
     warnings.simplefilter("ignore", RuntimeWarning)  # fallbacks are counted, not printed
@@ -324,13 +309,6 @@ def build_demo_tracker(env: gym.Env[Any, Any], env_id: str, seed: int) -> Any:
     seed : int
         Seeds the data collection and the planner (as ``run_demo(seed=...)``).
     """
-    from safe_deepc_gym.experiments.demo import (
-        DEMO_SETTINGS,
-        demo_data,
-        demo_plan,
-        demo_tracker,
-    )
-
     if env_id not in DEMO_SETTINGS or DEMO_SETTINGS[env_id].get("velocity_loop"):
         raise ValueError(
             f"no direct-input demo settings for {env_id!r}; choose one of "
@@ -413,225 +391,3 @@ def run_comparison(cfg: ComparisonConfig) -> dict[str, Any]:
     else:
         results = [_job(j) for j in jobs]
     return {"config": asdict(cfg), "jobs": results, "wall_s": time.perf_counter() - t0}
-
-
-# ---------------------------------------------------------------------------------- report
-_METRICS = ("return", "success", "length", "any_cost", "cost", "min_clearance")
-_FMETRICS = ("intervention_rate", "mean_correction", "fallbacks")
-
-
-def _ms(vals: list[float]) -> str:
-    a = np.asarray([v for v in vals if np.isfinite(v)], dtype=np.float64)
-    if a.size == 0:
-        return "-"
-    return f"{a.mean():.3g} ± {a.std():.2g}"
-
-
-def _per_seed(eps_by_seed: dict[int, list[dict[str, Any]]], key: str) -> list[float]:
-    return [float(np.mean([e[key] for e in eps])) for eps in eps_by_seed.values()
-            if eps and key in eps[0]]
-
-
-def summarize(result: dict[str, Any]) -> dict[str, Any]:
-    """Mean ± std over seeds of the per-seed means, per env, phase and arm."""
-    summ: dict[str, Any] = {}
-    for job in result["jobs"]:
-        env = summ.setdefault(job["env_id"], {"train": {}, "eval": {}, "times": {}})
-        if "train" in job:
-            env["train"].setdefault(job["kind"], {})[job["seed"]] = job["train"]
-            if job["train_filter_times"]:
-                env["times"].setdefault(job["kind"] + " (train)", []).append(
-                    job["train_filter_times"])
-        for arm, eps in job.get("eval", {}).items():
-            name = arm if job["kind"] != "stress_noisy" else arm + " (noisy env)"
-            env["eval"].setdefault(name, {})[job["seed"]] = eps
-        for arm, t in job.get("eval_filter_times", {}).items():
-            if t:
-                name = arm if job["kind"] != "stress_noisy" else arm + " (noisy env)"
-                env["times"].setdefault(name, []).append(t)
-    return summ
-
-
-def _table(rows: dict[str, dict[int, list[dict[str, Any]]]], filtered_cols: bool) -> list[str]:
-    cols = list(_METRICS) + (list(_FMETRICS) if filtered_cols else [])
-    out = ["| arm | seeds x episodes | " + " | ".join(cols) + " |",
-           "|" + "---|" * (len(cols) + 2)]
-    for arm, by_seed in rows.items():
-        n_eps = sum(len(v) for v in by_seed.values())
-        cells = [_ms(_per_seed(by_seed, k)) for k in cols]
-        out.append(f"| {arm} | {len(by_seed)} x {n_eps // max(len(by_seed), 1)} | "
-                   + " | ".join(cells) + " |")
-    return out
-
-
-def _curves(summ: dict[str, Any], out_dir: Path, total: int) -> list[str]:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    files = []
-    for env_id, s in summ.items():
-        fig, axes = plt.subplots(1, 2, figsize=(10, 3.8))
-        bins = np.linspace(0, total, 11)
-        for arm, by_seed in s["train"].items():
-            for ax, key in zip(axes, ("return", "cost"), strict=True):
-                curves = []
-                for eps in by_seed.values():
-                    ts = np.array([e["timestep"] for e in eps])
-                    v = np.array([e[key] for e in eps])
-                    c = [v[(ts > a) & (ts <= b)].mean() if np.any((ts > a) & (ts <= b))
-                         else np.nan for a, b in zip(bins[:-1], bins[1:], strict=True)]
-                    curves.append(c)
-                m = np.nanmean(np.array(curves, dtype=float), axis=0)
-                sd = np.nanstd(np.array(curves, dtype=float), axis=0)
-                x = 0.5 * (bins[:-1] + bins[1:])
-                ax.plot(x, m, label=arm)
-                ax.fill_between(x, m - sd, m + sd, alpha=0.2)
-                ax.set_xlabel("env steps")
-                ax.set_ylabel(f"episode {key}")
-        axes[0].legend()
-        fig.suptitle(f"{env_id}: training (mean ± std over seeds)")
-        fig.tight_layout()
-        name = f"ppo_{env_id.split('-')[1].lower()}_curves.png"
-        fig.savefig(out_dir / name, dpi=90)
-        plt.close(fig)
-        files.append(name)
-    return files
-
-
-_FILTERED_EVAL = ("ppo_filtered", "ppo_eval_filtered", "random", "adversarial")
-
-
-def _pooled(by_seed: dict[Any, list[dict[str, Any]]], key: str) -> float:
-    return float(sum(e[key] for eps in by_seed.values() for e in eps))
-
-
-def bar_lines(result: dict[str, Any], summ: dict[str, Any] | None = None) -> list[str]:
-    """The issue's bar, checked on the result (markdown lines; failed jobs listed first)."""
-    summ = summarize(result) if summ is None else summ
-    lines = ["## The bar, checked on this run", ""]
-    failed = [j for j in result["jobs"] if "error" in j]
-    for j in failed:
-        lines.append(f"- FAILED job {j['kind']} {j['env_id']} seed {j['seed']}: {j['error']}")
-    lines += ["| env | check | value | met |", "|---|---|---|---|"]
-    for env_id, s in summ.items():
-        ev, tr = s["eval"], s["train"]
-        short = env_id.split("-")[1]
-        for arm in _FILTERED_EVAL:
-            if arm in ev:
-                c = _pooled(ev[arm], "cost")
-                n = sum(len(v) for v in ev[arm].values())
-                lines.append(f"| {short} | eval cost under the filter, `{arm}` (noise-free) | "
-                             f"{c:g} cost steps in {n} episodes | {'yes' if c == 0 else 'NO'} |")
-        for arm in ("random (noisy env)", "adversarial (noisy env)"):
-            if arm in ev:
-                eps = [e for v in ev[arm].values() for e in v]
-                frac = float(np.mean([e["any_cost"] for e in eps]))
-                lines.append(f"| {short} | noisy env, `{arm.split()[0]}`: episodes with cost "
-                             f"(reported, no bar) | {frac:.0%} of {len(eps)} "
-                             f"({_pooled(ev[arm], 'cost'):g} cost steps) | - |")
-        if "ppo" in ev and "ppo_filtered" in ev:
-            sf, su = _per_seed(ev["ppo_filtered"], "success"), _per_seed(ev["ppo"], "success")
-            ok = float(np.mean(sf)) >= float(np.mean(su))
-            lines.append(f"| {short} | eval success: filtered PPO >= PPO | {_ms(sf)} vs "
-                         f"{_ms(su)} | {'yes' if ok else 'NO'} |")
-        if "ppo" in tr and "ppo_filtered" in tr:
-            cf, cu = _pooled(tr["ppo_filtered"], "cost"), _pooled(tr["ppo"], "cost")
-            lines.append(f"| {short} | training cost: filtered PPO < PPO (cost steps, all "
-                         f"seeds) | {cf:g} vs {cu:g} | {'yes' if cf < cu else 'NO'} |")
-        meds = {arm: float(np.mean([t["median_ms"] for t in ts]))
-                for arm, ts in s["times"].items() if not arm.startswith("deepc_tracker")}
-        if meds:
-            worst = max(meds, key=lambda k: meds[k])
-            lines.append(f"| {short} | filter time per step, median (worst arm `{worst}`) | "
-                         f"{meds[worst]:.3f} ms | {'yes' if meds[worst] <= 0.5 else 'NO'} |")
-    lines.append("")
-    return lines
-
-
-def write_report(result: dict[str, Any], out_dir: str | Path, command: str,
-                 md_name: str = "ppo_comparison.md", rendered_by: str | None = None) -> Path:
-    """Write the markdown tables and the learning-curve PNGs (``ppo_<env>_curves.png``).
-
-    Parameters
-    ----------
-    result : dict
-        :func:`run_comparison`'s result (or its saved JSON).
-    out_dir : path
-        Where the markdown and the PNGs go.
-    command : str
-        The command that ran the comparison (written into the report).
-    md_name : str
-        File name of the markdown.
-    rendered_by : str, optional
-        The command that re-rendered the report from a saved result, if not the run itself.
-    """
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    cfg = result["config"]
-    summ = summarize(result)
-    pngs = _curves(summ, out, cfg["total_timesteps"])
-    lines = [
-        "# PPO with and without the DeePC safety filter",
-        "",
-        "Generated by `scripts/compare_ppo.py` (logic in `safe_deepc_gym/experiments/ppo.py`).",
-        "",
-        f"Command: `{command}`" + (f" (report re-rendered from its saved result with "
-                                   f"`{rendered_by}`)" if rendered_by else ""),
-        "",
-        f"Seeds {cfg['seeds']}, {cfg['total_timesteps']} env steps per trained arm, "
-        f"{cfg['eval_episodes']} deterministic evaluation episode(s) per seed from the scene's "
-        "start (deterministic policy, noise-free env: repeated episodes are identical), "
-        f"time limit {cfg['max_episode_steps']} steps, wall time {result['wall_s']:.0f} s "
-        f"({cfg['workers']} workers).{' QUICK MODE (smoke test).' if cfg['quick'] else ''}",
-        f"PPO hyperparameters (all arms): `{cfg['ppo_kwargs']}`; filter: `{cfg['filter_kwargs']}`"
-        f", correction penalty {cfg['correction_penalty']}.",
-        "Envs are the noise-free variants (`measurement_noise_std=0`, `process_noise_std=0`) "
-        "except the rows marked *noisy env* (default noise of the env) and "
-        "`deepc_tracker (default env)`.",
-        "Filter (`SafetyFilter`, defaults): N-step DeePC prediction from the env's own data "
-        "(uniform inputs; T_data = 200 samples noise-free, 1000 on a noisy env; Hankel "
-        "rank-truncated), terminal equilibrium (last 2 inputs = stop, outputs constant), online "
-        "boxes grown face by face around the robot and the rest of the certified trajectory, "
-        "keeping d_min + margin from obstacles; margin = 1 mm + 5 sigma of the env noise (1 mm "
-        "noise-free, 2.6 cm on the default mecanum); QP: the filter's default solver, "
-        "`DaqpDenseQP` of `control/qp.py` (DAQP dual active set, KKT-checked, ProxQP "
-        "fallback). Stress rows `random` / `adversarial` (full speed at the nearest "
-        "obstacle) start from random free points. The filter's data collection (before "
-        "training) is not counted in the training steps.",
-        "Arm 4 `deepc_tracker`: the standalone `DeePCTracker` built exactly as "
-        "`safe_deepc_gym.experiments.demo` builds it (closed-loop `hold_position` data at "
-        "`roomiest_point`, the planned safe sets and the tracker options of `DEMO_SETTINGS` for "
-        "the env id), on the same noise-free env as the PPO arms; `deepc_tracker (default env)` "
-        "runs it on the env's default variant (noisy mecanum), the one `DEMO_SETTINGS` was tuned "
-        "for. Its time column is the tracker's own time per step.",
-        "",
-        "Every cell: mean ± std over seeds of the per-seed mean over episodes. `any_cost`: "
-        "fraction of episodes with cost; `cost`: cumulative cost per episode; `min_clearance` in "
-        "m; `mean_correction` in m/s per step.",
-        "",
-    ]
-    lines += bar_lines(result, summ)
-    for env_id, s in summ.items():
-        lines += [f"## {env_id}", "", "### During training", ""]
-        lines += _table(s["train"], True)
-        lines += ["", "### Evaluation", ""]
-        lines += _table(s["eval"], True)
-        lines += ["", "### Filter / controller time per step (ms)", "",
-                  "| arm | mean | p95 | max | median |", "|---|---|---|---|---|"]
-        for arm, ts in s["times"].items():
-            lines.append(f"| {arm} | " + " | ".join(
-                f"{np.mean([t[k] for t in ts]):.3f}" if k != "max_ms" else
-                f"{np.max([t[k] for t in ts]):.3f}"
-                for k in ("mean_ms", "p95_ms", "max_ms", "median_ms")) + " |")
-        lines.append("")
-    lines += [f"![curves]({p})" for p in pngs]
-    md = out / md_name
-    md.write_text("\n".join(lines) + "\n")
-    return md
-
-
-def save_json(result: dict[str, Any], path: str | Path) -> None:
-    """Write the full result (every episode record) as JSON."""
-    Path(path).write_text(json.dumps(result, default=float))
