@@ -1,4 +1,4 @@
-"""Benchmark the offline phase (issue 3) and print JSON.
+"""Benchmark the offline phase and print JSON.
 
 For the named scenes and 20 seeded random scenes (2-D/3-D, axis-aligned/rotated) it reports the
 median end-to-end time and its split, the set counts before/after Algorithm 3, the minimum
