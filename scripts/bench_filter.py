@@ -120,8 +120,8 @@ def bench(steps: int, noisy: bool, seed: int = 0, **filter_kwargs: Any) -> dict[
     st = filt.stats
     out["filter_stats"] = dict(st)
     out["certified_fraction"] = round(st["certified"] / max(st["steps"], 1), 4)
-    out["qp_solves"] = int(getattr(filt._qp, "n_solves", 0))
-    out["qp_proxsuite_fallbacks"] = int(getattr(filt._qp, "n_fallbacks", 0))
+    out["qp_solves"] = int(getattr(filt.filter_qp.backend, "n_solves", 0))
+    out["qp_proxsuite_fallbacks"] = int(getattr(filt.filter_qp.backend, "n_fallbacks", 0))
     return out
 
 

@@ -23,7 +23,8 @@ the number of data columns (mosaic data).
 Cross-checks. Each one solves the SAME optimisation problem written two ways, on the SAME states:
 a closed loop is logged (history, current output, active set), and every solver is *replayed* on
 the logged states (``replay``), so no solver's trajectory depends on its own earlier answers. Each
-replayed step starts without the tracker's fallback state (``_prev_useq``), and a step on which the
+replayed step starts without the tracker's fallback state (``tracker.fallback``), and a step on
+which the
 tracker did not accept the backend's solution (not solved, primal residual > ``primal_tol``, input
 outside ``U``: the tracker would apply a fallback input) is counted in ``n_not_solved`` and left
 out of ``max_first_input_diff``. ``max_first_input_diff`` is the largest ``|u_0 - u_0^ours|``
@@ -248,7 +249,7 @@ def closed_loop(cfg, tr, steps, seed=1):
         y = cfg["C"] @ x + cfg["noise"] * rng.standard_normal(cfg["C"].shape[0])
         u, _ = tr.predict(None, output=y)
         # the history used by this solve (unchanged until the next predict)
-        u_hist, y_hist = tr._u_hist.copy(), tr._y_hist.copy()
+        u_hist, y_hist = tr.history.u.copy(), tr.history.y.copy()
         log.append((u_hist, y_hist, y, tr.active_set))
         x = cfg["A"] @ x + cfg["B"] @ u
     D = tr.diagnostics[1:]  # skip the cold first solve
@@ -273,8 +274,8 @@ def replay(tr, log):
     us, ts, ok = [], [], []
     for u_hist, y_hist, y, active in log:
         tr.set_history(u_hist, y_hist)
-        tr._active = active
-        tr._prev_useq, tr._shift = None, 0
+        tr.switcher.active = active
+        tr.fallback.reset()
         u, _ = tr.predict(None, output=y)
         d = tr.last_diagnostics
         us.append(u)
@@ -294,7 +295,7 @@ def compare(u, ok, ours_u, ours_ok, tol=AGREE_TOL):
 
 def reduced_hessian(tr):
     """Eigenvalues of the reduced QP's Hessian as the solver sees it (objective scaled)."""
-    ev = np.linalg.eigvalsh(tr._H)
+    ev = np.linalg.eigvalsh(tr.hessian)
     return {"eig_min": float(ev[0]), "eig_max": float(ev[-1]),
             "condition": float(ev[-1] / ev[0]) if ev[0] > 0 else None}
 
@@ -323,7 +324,7 @@ def _step_values(tr, u_hist, y_hist, y, active):
         dist = float(np.linalg.norm(yr - p))
         if dist > look:
             yq = p + (look / dist) * (yr - p)
-    F, _h = tr._qp_sets[active]
+    F, _h = tr.tightened.qp_sets[active]
     return u_hist.ravel(), yh.ravel(), yr - off_sel, yq - off_sel, F @ (yr - off_sel)
 
 
@@ -344,7 +345,7 @@ def _tracking_problem(cp, tr, j, u, y, yo, b, yq, rhs):
     beta regularisation as the tracker; the chain ``1 >= b_0 >= ... >= b_N >= 0`` with
     ``F y_k - b_k (h - F y_r) <= F y_r`` (the tracker keeps only ``b_N``, an exact elimination).
     """
-    F, h = tr._qp_sets[j]
+    F, h = tr.tightened.qp_sets[j]
     d = h - F @ tr.qp_references[j]
     N, nu = tr.N, tr.n_u
     npos = len(tr.output_indices)
@@ -354,13 +355,13 @@ def _tracking_problem(cp, tr, j, u, y, yo, b, yq, rhs):
     for k in range(N):
         uk = u[k * nu:(k + 1) * nu]
         yk = y[k * npos:(k + 1) * npos]
-        if tr._Fu.shape[0]:
-            cons.append(tr._Fu @ uk <= tr._fu)
+        if tr.setup.Fu.shape[0]:
+            cons.append(tr.setup.Fu @ uk <= tr.setup.fu)
         cons.append(F @ yk - b[k + 1] * d <= rhs)
-        if np.any(tr._Q):
-            obj = obj + cp.quad_form(yk - yq, tr._Q)
-        if np.any(tr._R):
-            obj = obj + cp.quad_form(uk - tr.u_ref, tr._R)
+        if np.any(tr.setup.Q):
+            obj = obj + cp.quad_form(yk - yq, tr.setup.Q)
+        if np.any(tr.setup.R):
+            obj = obj + cp.quad_form(uk - tr.u_ref, tr.setup.R)
         if yo is not None and np.any(Qo):
             obj = obj + cp.quad_form(yo[k * len(oo):(k + 1) * len(oo)] - yo_ref, Qo)
     return obj, cons
@@ -405,7 +406,7 @@ def cvxpy_direct(cfg, tr, log, solver):
     probs = {}
 
     def build(j):
-        F = tr._qp_sets[j][0]
+        F = tr.tightened.qp_sets[j][0]
         g = cp.Variable(K)
         s = cp.Variable(ny * Ti)
         b = cp.Variable(N + 1)
@@ -439,7 +440,8 @@ def cvxpy_direct(cfg, tr, log, solver):
 def least_squares_direct_data(tr):
     """Data of the least-squares predictor's direct form, recomputed from the Hankel blocks.
 
-    The library's reduced form (``BehavioralModel._least_squares_parametrization``) works with
+    The library's reduced form
+    (``safe_deepc_gym.control.deepc.least_squares.least_squares_parametrization``) works with
     ``L = U_r S_r`` of ``H_s = H / s`` (``H`` the Hankel blocks with the position components
     re-centred on the last ``y_ini`` sample of each column, ``s`` the per-channel RMS of the data,
     re-centred channels over their Hankel rows; numerical rank ``r``: singular values above
@@ -496,7 +498,7 @@ def cvxpy_direct_least_squares(tr, log, solver):
     probs = {}
 
     def build(j):
-        F = tr._qp_sets[j][0]
+        F = tr.tightened.qp_sets[j][0]
         g = cp.Variable(D["K"])
         u = cp.Variable(nu * N)
         b = cp.Variable(N + 1)
@@ -573,7 +575,7 @@ def env_closed_loop(env, tr, steps, seed=0):
     reached = False
     for _ in range(steps):
         a, _ = tr.predict(obs, output=info["output"])
-        log.append((tr._u_hist.copy(), tr._y_hist.copy(), info["output"], tr.active_set))
+        log.append((tr.history.u.copy(), tr.history.y.copy(), info["output"], tr.active_set))
         obs, _, term, trunc, info = env.step(a)
         tr.observe(info["applied_action"], info["output"])
         reached = bool(info.get("is_success", False))
@@ -603,7 +605,7 @@ def run_env_cases(args, out):
         for solver in ("proxsuite", "active_set", "daqp"):
             trs = make(solver)
             r, logs[solver] = env_closed_loop(env, trs, cfg["max_steps"])
-            r["qp_proxsuite_fallbacks"] = int(getattr(trs._qp, "n_fallbacks", 0))
+            r["qp_proxsuite_fallbacks"] = int(getattr(trs.qp, "n_fallbacks", 0))
             res[solver] = r
         for other in ("active_set", "daqp"):
             res[f"median_ratio_proxsuite_over_{other}"] = (
@@ -717,8 +719,8 @@ def qpsolvers_tracker(cfg, data, backend, options):
     from safe_deepc_gym.control.qp import QpsolversQP
 
     tr = tracker(cfg, data, True, solver="clarabel")
-    assert isinstance(tr._qp, QpsolversQP)
-    tr._qp.solver_name, tr._qp.options = backend, dict(options)
+    assert isinstance(tr.qp, QpsolversQP)
+    tr.qp.solver_name, tr.qp.options = backend, dict(options)
     return tr
 
 
@@ -764,7 +766,7 @@ def _run(args, out, qpsolvers):
                 r["update_plus_solve"]["median_ms"] / ra["update_plus_solve"]["median_ms"])
             trd = tracker(cfg, data, robust, solver="daqp")
             rd, _ = closed_loop(cfg, trd, args.steps)
-            rd["qp_proxsuite_fallbacks"] = int(trd._qp.n_fallbacks)
+            rd["qp_proxsuite_fallbacks"] = int(trd.qp.n_fallbacks)
             res[f"{name}_daqp"] = rd
             res[f"{name}_median_ratio_proxsuite_over_daqp"] = (
                 r["update_plus_solve"]["median_ms"] / rd["update_plus_solve"]["median_ms"])

@@ -30,6 +30,8 @@ from safe_deepc_gym.control.deepc import (
 )
 from safe_deepc_gym.control.diagnostics import StepDiagnostics
 from safe_deepc_gym.control.fallback import FallbackChain
+from safe_deepc_gym.control.filter_certificate import BrakingCertificate
+from safe_deepc_gym.control.filter_qp import FilterQP
 from safe_deepc_gym.control.history import IOHistory
 from safe_deepc_gym.control.qp import (
     INF,
@@ -51,11 +53,13 @@ __all__ = [
     "AffineDeePC",
     "AffinePredictor",
     "BehavioralModel",
+    "BrakingCertificate",
     "ContractionQP",
     "ContractionRows",
     "DaqpDenseQP",
     "DeePCTracker",
     "FallbackChain",
+    "FilterQP",
     "IOHistory",
     "PersistentDenseQP",
     "QPError",

@@ -57,19 +57,6 @@ _MIRRORED = ("T_ini", "N", "robust", "lambda_sigma", "lambda_g_scaling", "solver
 _STATS = ("steps", "solved", "fallback_shifted", "fallback_stop", "switches", "outside")
 
 
-class _Forward:
-    """A component's attribute under its earlier tracker name (read and write)."""
-
-    def __init__(self, component: str, name: str) -> None:
-        self.component, self.name = component, name
-
-    def __get__(self, obj: Any, owner: Any = None) -> Any:
-        return self if obj is None else getattr(getattr(obj, self.component), self.name)
-
-    def __set__(self, obj: Any, value: Any) -> None:
-        setattr(getattr(obj, self.component), self.name, value)
-
-
 class DeePCTracker:
     """Safe-set tracking DeePC policy (Algorithm 4) with an SB3-like ``predict``.
 
@@ -121,8 +108,6 @@ class DeePCTracker:
         self.margins, self.facet_weights = ts.margins, ts.facet_weights
         self.references, self.qp_references = ts.references, ts.qp_references
         self.final_approach_active = ts.final_approach_active
-        # also under their earlier names (scripts read them)
-        self._qp_sets, self._Fu, self._fu, self._Q, self._R = ts.qp_sets, s.Fu, s.fu, s.Q, s.R
 
         self.switcher = SetSwitcher(ts.switch_sets, c.set_tol)
         self.history = IOHistory(c.T_ini, self.n_u, self.n_y, output_shift=c.output_shift,
@@ -160,13 +145,13 @@ class DeePCTracker:
         other = OtherOutputs(Ay_theta=aff_all.Ay_theta[oth_rows],
                              Ay_omega=aff_all.Ay_omega[oth_rows], Q=s.Q_other,
                              y_ref=s.y_other_ref)
-        nF = max(A.shape[0] for A, _ in self._qp_sets)
+        nF = max(A.shape[0] for A, _ in self.tightened.qp_sets)
         core = self.contraction = ContractionRows(
             self.aff, s.Fu, s.fu, nF, rho=c.rho, beta_reg=c.beta_reg, Q=s.Q, R=s.R,
             u_ref=s.u_ref, other=other,
         )
         self._per_set: list[SetRows] = [core.set_rows(F, h, self.qp_references[j])
-                                        for j, (F, h) in enumerate(self._qp_sets)]
+                                        for j, (F, h) in enumerate(self.tightened.qp_sets)]
         self.n_var, self.n_con, self._H = core.n_var, core.n_con, core.H
         self._qp_set = 0
         self._qp = make_dense_qp(core.H, self._per_set[0].C, core.l, core.u, core.g,
@@ -312,7 +297,8 @@ class DeePCTracker:
         if ok and sol.x is not None:
             useq, yseq = self.aff.predict(theta, sol.x[:no])
             betas = beta_chain(self._per_set[j], yseq, float(sol.x[no]), p)
-            if self._Fu.shape[0] and np.any(self._Fu @ useq[0] > self._fu + self.config.primal_tol):
+            Fu, fu = self.setup.Fu, self.setup.fu
+            if Fu.shape[0] and np.any(Fu @ useq[0] > fu + self.config.primal_tol):
                 ok = False
         if ok and useq is not None:
             action = useq[0].copy()
@@ -380,11 +366,10 @@ class DeePCTracker:
         """The persistent solver of the reduced QP."""
         return self._qp
 
-    # names of the earlier layout (scripts read and set them)
-    _u_hist = _Forward("history", "u")
-    _y_hist = _Forward("history", "y")
-    _active = _Forward("switcher", "active")
-    _prev_useq = _Forward("fallback", "plan")
+    @property
+    def hessian(self) -> FloatArray:
+        """Hessian of the reduced QP (constant between data refreshes)."""
+        return self._H
 
     # -------------------------------------------------------- data refresh
     def update_data(self, data: IOData) -> None:

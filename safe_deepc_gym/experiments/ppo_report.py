@@ -194,7 +194,7 @@ def write_report(result: dict[str, Any], out_dir: str | Path, command: str,
         "boxes grown face by face around the robot and the rest of the certified trajectory, "
         "keeping d_min + margin from obstacles; margin = 1 mm + 5 sigma of the env noise (1 mm "
         "noise-free, 2.6 cm on the default mecanum); QP: the filter's default solver, "
-        "`DaqpDenseQP` of `control/qp.py` (DAQP dual active set, KKT-checked, ProxQP "
+        "`DaqpDenseQP` of `control/qp/daqp.py` (DAQP dual active set, KKT-checked, ProxQP "
         "fallback). Stress rows `random` / `adversarial` (full speed at the nearest "
         "obstacle) start from random free points. The filter's data collection (before "
         "training) is not counted in the training steps.",

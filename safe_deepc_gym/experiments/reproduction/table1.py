@@ -34,13 +34,13 @@ import numpy as np
 import safe_deepc_gym.envs  # noqa: F401  (registers the environments)
 
 from ..._typing import FloatArray
-from ...control import DeePCTracker
-from ...control.baselines import (
+from ...baselines import (
     MIPDeePC,
     ModelMPC,
     SubspaceSafeSetController,
     timed_reference,
 )
+from ...control import DeePCTracker
 from ...data import collect_data
 from ...envs import unwrap_safe_env
 from ...envs.profiles import DEMO_SETTINGS
@@ -245,7 +245,7 @@ def run_table1(
         baseline (same objective for both); ``None``: the pure objective ``beta_N`` of (11).
         Algorithm 4's other tracker options are the demo's (``DEMO_SETTINGS[WS2D]["tracker"]``).
     mip_options : dict, optional
-        Passed to :func:`~safe_deepc_gym.control.baselines.plan_mip_path`.
+        Passed to :func:`~safe_deepc_gym.baselines.plan_mip_path`.
     methods : tuple of str
         Subset of the four method names.
     set_shape : {"homothety", "box", "iris"}

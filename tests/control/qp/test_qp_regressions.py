@@ -62,7 +62,7 @@ def test_active_set_qp_matches_clarabel_and_warm_starts():
         np.testing.assert_allclose(s.x, ref.x, atol=1e-6)
         assert s.primal_residual <= 1e-6
         if k:
-            assert s.warm_started or not qp._active
+            assert s.warm_started or not qp.active_set
     assert qp.n_fallbacks == 0
     qp.shift_warm_start(np.arange(m)[::-1])
     assert qp.solve().found
