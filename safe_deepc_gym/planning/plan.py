@@ -13,11 +13,12 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..geometry import Polytope
+from ..geometry.sets import SetLike, as_polytope
 from ..scenes import Scene, resolve_scene
 from ._errors import PlanningError
+from .chain import algorithm2, algorithm3
 from .safe_set import SceneGeometry
 from .samplers import SampledPath, astar_path, rrt_star_path
-from .sequence import SetLike, algorithm2, algorithm3, as_polytope
 from .shapes import SetShape, make_builder
 
 FloatArray = NDArray[np.float64]

@@ -37,16 +37,16 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..geometry import Polytope
-from ..scenes import Scene
-from ._errors import PlanningError
-from ._kernel import (
-    PolyArrays,
+from ..geometry.distance import (
     box_dist,
+    pad_stack,
     poly_arrays,
     poly_dist,
     segment_box_dist,
     segment_dist,
 )
+from ..scenes import Scene
+from ._errors import PlanningError
 
 FloatArray = NDArray[np.float64]
 
@@ -85,7 +85,7 @@ class SceneGeometry:
         self.ws = ws
         self.ws_box = ws.is_box
         self.ws_lo, self.ws_hi = (np.asarray(x, dtype=float) for x in ws.bounds)
-        self.ws_arr = poly_arrays([ws], self.dim)
+        self.ws_arr = poly_arrays([ws], self.dim, error=PlanningError)
         self.extent = float(np.max(self.ws_hi - self.ws_lo))
         obs = scene.obstacles
         self.n_obs = len(obs)
@@ -97,7 +97,7 @@ class SceneGeometry:
         else:
             self.olo = np.zeros((0, self.dim))
             self.ohi = np.zeros((0, self.dim))
-        self.obs = poly_arrays(obs, self.dim)
+        self.obs = poly_arrays(obs, self.dim, error=PlanningError)
         self._sep_dirs: FloatArray | None = None
         if not self.obs_box:
             self.olo, self.ohi = self.obs.lo, self.obs.hi
@@ -127,9 +127,7 @@ class SceneGeometry:
                     X = X[nx > 1e-9] / nx[nx > 1e-9, None]
                     D += [X, -X]
                 out.append(np.concatenate(D, axis=0))
-            k = max((x.shape[0] for x in out), default=1)
-            pad = [np.concatenate([x, np.repeat(x[:1], k - x.shape[0], axis=0)]) for x in out]
-            self._sep_dirs = np.stack(pad) if pad else np.zeros((0, 1, self.dim))
+            self._sep_dirs = pad_stack(out) if out else np.zeros((0, 1, self.dim))
         return self._sep_dirs
 
     # ------------------------------------------------------------------ clearance
@@ -280,12 +278,6 @@ def _alpha_boxes(geom: SceneGeometry, Y: FloatArray) -> tuple[FloatArray, NDArra
     return alpha_pairs[np.arange(k), idx], idx
 
 
-def _sub(ob: PolyArrays, idx: NDArray[np.int64]) -> PolyArrays:
-    return PolyArrays(
-        ob.V[idx], ob.A[idx], ob.b[idx], ob.E0[idx], ob.E1[idx], ob.lo[idx], ob.hi[idx]
-    )
-
-
 def _roots(s_o: FloatArray, h_w: FloatArray, uy: FloatArray, d: float) -> FloatArray:
     """Largest ``a`` with ``s_o - uy - a (h_w - uy) >= d`` (``-inf`` if not even at ``a = 0``)."""
     num = s_o - uy - d
@@ -389,7 +381,7 @@ def _alpha_general(
             break
         ai = a[idx]
         yi = pair_y[idx]
-        Oi = _sub(ob, pair_o[idx])
+        Oi = ob.take(pair_o[idx])
         s3 = ai[:, None, None]
         y3 = yi[:, None, :]
         PVi = y3 + s3 * (VW - y3)

@@ -21,10 +21,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..geometry import Polytope
+from ..geometry.distance import PolyArrays, poly_dist
+from ..geometry.sets import BoxSet, HSet
 from ._errors import PlanningError
-from ._kernel import PolyArrays, poly_dist
 from .safe_set import SceneGeometry, alpha_bisection, alpha_exact_batch
-from .sequence import BoxSet, HSet
 
 FloatArray = NDArray[np.float64]
 
@@ -166,11 +166,6 @@ class BoxBuilder:
         return BoxSet(lo, hi), float("nan")
 
 
-def _sub1(ob: PolyArrays, j: int) -> PolyArrays:
-    sl = slice(j, j + 1)
-    return PolyArrays(ob.V[sl], ob.A[sl], ob.b[sl], ob.E0[sl], ob.E1[sl], ob.lo[sl], ob.hi[sl])
-
-
 class IrisBuilder:
     """IRIS-style convex regions keeping ``d_min`` from every obstacle."""
 
@@ -219,7 +214,7 @@ class IrisBuilder:
             gap = 1e-9 * max(1.0, g.extent)
             if not (a @ y_s < bv - gap and a @ c < bv - gap):
                 # Euclidean fallback through the closest point of the obstacle to y_s
-                Oj = _sub1(ob, j)
+                Oj = ob.take(slice(j, j + 1))
                 zz = y_s[None, None, :]
                 _, _, qe = poly_dist(zz, zz, zz, np.zeros((1, 0, n)), np.zeros((1, 0)), Oj)
                 a = qe[0] - y_s
@@ -294,7 +289,7 @@ class IrisBuilder:
                 )
         if not np.all(An @ y_s <= bn):
             raise PlanningError(f"IRIS region lost its seed {y_s.tolist()}")
-        return HSet(An, bn), float("nan")
+        return HSet(An, bn, error=PlanningError), float("nan")
 
 
 def make_builder(

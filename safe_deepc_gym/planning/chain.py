@@ -1,0 +1,212 @@
+"""Algorithm 2 (the safe-set sequence built backwards from the target) and Algorithm 3.
+
+Algorithm 2 keeps the paper's structure: the samples ``P = {y_0, ..., y_{N-1}}`` (the last sample,
+inside the target, is dropped), the sequence starts as ``{target}``; while ``P`` is not empty, the
+*earliest* remaining sample inside the first set becomes the next center ``y^s`` and ``P`` is cut
+before it; when no remaining sample is inside the first set, a new sample is interpolated on the
+segment from ``P[End]`` to the first set's center (for the target: its anchor point), a little
+past the point where the segment enters the set, so that it is interior (hence at clearance
+``> d_min``). Neighbours intersect because each center lies in the next set.
+
+Algorithm 3 keeps, from the current set, the furthest later set that intersects it; the reference
+point of each kept pair is the Chebyshev center of their intersection (the point deepest inside
+both sets - the most robust switching point for the tracker).
+
+Together they give the chain of Problem 3.2: the start in the first set (i), every set in the
+workspace (ii) and at least ``d_min`` from every obstacle (iii), neighbours intersecting (iv).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+from .._typing import FloatArray
+from ..geometry import Polytope, chebyshev_ball
+from ..geometry.sets import HSet, SetLike, as_hset, sets_intersect
+from ._errors import PlanningError
+
+__all__ = ["algorithm2", "algorithm3"]
+
+#: Containment in Algorithm 2 is tested strictly (points on a facet count as outside).
+_STRICT = -1e-12
+#: Fractions of the way from the entry point to the anchor tried for an interpolated sample.
+_DEPTHS = np.array([0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 0.95, 1.0])
+
+
+def _enter_t(S: SetLike, p: FloatArray, q: FloatArray) -> float:
+    """Smallest ``t`` in [0, 1] with ``p + t (q - p)`` in ``S`` (``q`` must be in ``S``)."""
+    d = q - p
+    num = S.b - S.A @ p
+    den = S.A @ d
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r = num / den
+    t = np.max(np.where(den < 0, r, -np.inf), initial=0.0)
+    return float(np.clip(t, 0.0, 1.0))
+
+
+def algorithm2(
+    samples: FloatArray,
+    target: Polytope,
+    build: Callable[[FloatArray], tuple[SetLike, float]],
+    clearance: Callable[[FloatArray], FloatArray],
+    d_safe: float,
+    depth: float = 0.1,
+    max_sets: int | None = None,
+) -> tuple[list[SetLike], FloatArray, FloatArray, int]:
+    """Build the safe-set sequence from samples (Algorithm 2).
+
+    Parameters
+    ----------
+    samples : (N+1, n) array
+        ``y_0 = y_start, ..., y_N in target``.
+    target : Polytope
+    build : callable
+        ``y_s -> (set, alpha)``; the set must contain ``y_s``.
+    clearance : callable
+        Exact clearance of points ``(k, n) -> (k,)``.
+    d_safe : float
+        ``d_min`` plus the safety margin.
+    depth : float
+        Interpolated samples sit this fraction past the entry point towards the set's center.
+    max_sets : int, optional
+        Guard against non-termination (default ``50 N + 1000``).
+
+    Returns
+    -------
+    sets : list of Polytope, BoxSet or HSet (the last is the target)
+    centers : (N_set, n) the ``y_i^s`` of all sets but the target
+    alphas : (N_set,) their alphas (NaN for non-homothetic shapes)
+    n_interpolated : int
+    """
+    N = samples.shape[0] - 1
+    if N < 1:
+        raise PlanningError("Algorithm 2 needs at least two samples (start and a target point)")
+    if not target.contains(samples[-1]):
+        raise PlanningError(f"the last sample {samples[-1].tolist()} is not in the target set")
+    cap = max_sets if max_sets is not None else 50 * N + 1000
+    buf = np.empty((N + cap + 1, samples.shape[1]))
+    buf[:N] = samples[:N]
+    L = N
+    sets: list[SetLike] = [target]
+    centers: list[FloatArray] = []
+    alphas: list[float] = []
+    anchor = samples[-1]
+    n_interp = 0
+    while L > 0:
+        if len(centers) >= cap:
+            raise PlanningError(
+                f"Algorithm 2 built {cap} sets without reaching the start; the samples' segments "
+                "probably pass too close to an obstacle or the workspace boundary"
+            )
+        first = sets[0]
+        inside = first.contains(buf[:L], tol=_STRICT)
+        if not np.any(inside):
+            p_end = buf[L - 1]
+            t = _enter_t(first, p_end, anchor)
+            # candidates between the entry point and the anchor: the nearest to P[End] whose
+            # clearance margin is at least half the best one (interior, hence safe, and not
+            # hugging an obstacle so that the next set is not degenerate)
+            ts = t + (1.0 - t) * _DEPTHS * (depth / 0.1)
+            ts = np.clip(ts, t, 1.0)
+            cand = p_end + ts[:, None] * (anchor - p_end)
+            ok = first.contains(cand, tol=_STRICT)
+            cl = clearance(cand) - d_safe
+            ok &= cl > 0
+            y_new = None
+            if np.any(ok):
+                best = float(np.max(cl[ok]))
+                pick = np.flatnonzero(ok & (cl >= 0.5 * best))[0]
+                y_new = cand[pick]
+            if y_new is None:
+                raise PlanningError(
+                    f"Algorithm 2 could not interpolate a safe sample between {p_end.tolist()} "
+                    "and the next set"
+                )
+            buf[L] = y_new
+            L += 1
+            n_interp += 1
+            i = L - 1
+        else:
+            i = int(np.argmax(inside))
+        y_s = buf[i].copy()
+        L = i
+        S, a = build(y_s)
+        sets.insert(0, S)
+        centers.insert(0, y_s)
+        alphas.insert(0, a)
+        anchor = y_s
+    return sets, np.array(centers), np.array(alphas), n_interp
+
+
+def _boxes(sets: Sequence[SetLike]) -> tuple[FloatArray, FloatArray] | None:
+    """Bounds ``(lo, hi)`` of all sets when every set is a box, else ``None``."""
+    if all(S.is_box for S in sets):
+        return np.array([S.bounds[0] for S in sets]), np.array([S.bounds[1] for S in sets])
+    return None
+
+
+def _chebyshev_center(Sj: HSet, Si: HSet) -> FloatArray:
+    """Chebyshev center of ``Sj ∩ Si`` (rows normalised, one HiGHS LP)."""
+    A = np.vstack([Sj.A, Si.A])
+    nrm = np.linalg.norm(A, axis=1)
+    ball = chebyshev_ball(A / nrm[:, None], np.concatenate([Sj.b, Si.b]) / nrm)
+    if ball is None:
+        raise PlanningError("the Chebyshev center LP of an intersection of neighbouring sets "
+                            "failed; the sets do not intersect")
+    return ball[0]
+
+
+def algorithm3(
+    sets: Sequence[SetLike], bboxes: tuple[FloatArray, FloatArray] | None = None
+) -> tuple[list[int], FloatArray]:
+    """Simplify the sequence (Algorithm 3) and pick the reference points.
+
+    Parameters
+    ----------
+    sets : sequence of Polytope, BoxSet or HSet
+        Output of Algorithm 2 (neighbours intersect; the last is the target).
+    bboxes : (lo, hi), optional
+        Bounding boxes of the sets (used to skip LPs for non-box sets).
+
+    Returns
+    -------
+    kept : list of int
+        Indices of the kept sets (first 0, last ``len(sets) - 1``).
+    references : (len(kept) - 1, n) array
+        ``y_i^r``: the Chebyshev center of ``kept[i] ∩ kept[i + 1]``.
+    """
+    K = len(sets)
+    boxes = _boxes(sets)
+    light: list[HSet] | None = None
+    kept = [0]
+    refs: list[FloatArray] = []
+    j = 0
+    while j < K - 1:
+        if boxes is not None:
+            lo, hi = boxes
+            ilo = np.maximum(lo[j], lo[j + 1 :])
+            ihi = np.minimum(hi[j], hi[j + 1 :])
+            ok = np.all(ihi >= ilo, axis=1)
+            i = j + 1 + int(np.flatnonzero(ok)[-1])
+            refs.append(0.5 * (np.maximum(lo[j], lo[i]) + np.minimum(hi[j], hi[i])))
+        else:
+            if light is None:
+                light = [as_hset(S) for S in sets]
+            if bboxes is None:
+                bboxes = (np.array([S.lo for S in light]), np.array([S.hi for S in light]))
+            blo, bhi = bboxes
+            cand = np.flatnonzero(
+                np.all(np.minimum(bhi[j], bhi[j + 1 :]) >= np.maximum(blo[j], blo[j + 1 :]), axis=1)
+            )
+            i = j + 1
+            Sj = light[j]
+            for c in cand[::-1]:
+                if c == 0 or sets_intersect(Sj, light[j + 1 + int(c)]):
+                    i = j + 1 + int(c)
+                    break
+            refs.append(_chebyshev_center(Sj, light[i]))
+        kept.append(i)
+        j = i
+    return kept, np.array(refs).reshape(len(kept) - 1, sets[0].dim)
