@@ -1,0 +1,274 @@
+"""The largest safe homothety without bisection: problem (6) solved exactly.
+
+Problem (6) asks for ``alpha* = max {alpha in [0, 1] : dist(Ybar(y_s, alpha), O_i) >= d_min for
+all i}`` with ``Ybar(y_s, alpha) = alpha Y + (1 - alpha) y_s`` (eq. (5)). ``dist(alpha) =
+dist(Ybar(y_s, alpha), O_i)`` is convex and non-increasing in ``alpha`` (partial minimisation of
+a jointly convex problem), so ``alpha_i`` is the unique crossing ``dist(alpha) = d_min`` and
+``alpha* = min(1, min_i alpha_i)``:
+
+* boxes (box workspace and box obstacles): the per-axis gaps are linear in ``alpha``,
+  ``dist^2`` is piecewise quadratic, and the crossing is solved in closed form for all
+  sample-obstacle pairs at once;
+* general polytopes: lower bounds from the separating axes (support values precomputed per
+  scene) and upper bounds from points within ``d_min`` of each obstacle cull the obstacles that
+  cannot bind; the rest run Newton from the left on the convex function, with the derivative
+  given by the separating direction (Danskin). Every iterate is certified feasible by a
+  separating hyperplane, so the result is safe even if stopped early, and the upper bounds
+  certify it exact (to 1e-12 in alpha).
+
+Algorithm 1 of the paper (bisection) is :func:`~.bisection.alpha_bisection`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .._typing import FloatArray
+from ..geometry.distance import poly_dist
+from ._errors import PlanningError
+from .scene_geometry import SceneGeometry, check_samples
+
+__all__ = ["alpha_exact", "alpha_exact_batch"]
+
+
+def _alpha_boxes(geom: SceneGeometry, Y: FloatArray) -> tuple[FloatArray, NDArray[np.int64]]:
+    """Closed-form crossing of the piecewise-quadratic ``dist^2(alpha) = d^2`` (all boxes).
+
+    Per axis the gap of ``Ybar(y, a)`` to an obstacle box is ``max(0, c_k - a e_k)`` with
+    ``c_k`` the gap of ``y`` and ``e_k >= 0`` the distance of ``y`` to the workspace face in that
+    direction. ``dist^2(a)`` is convex, decreasing and quadratic between the breakpoints
+    ``c_k / e_k``; walking the pieces left to right (at most ``n + 1``, vectorised over all
+    sample-obstacle pairs) and taking the smaller root of the active quadratic gives the crossing
+    exactly. Pairs for which the whole workspace keeps ``d_min`` are culled first.
+    """
+    k, n = Y.shape
+    m = geom.n_obs
+    d2 = geom.d_safe**2
+    yy = Y[:, None, :]
+    c1 = geom.olo[None] - yy  # gap beyond the upper face of the set: c1 - a (U - y)
+    c2 = yy - geom.ohi[None]  # gap beyond the lower face: c2 - a (y - L)
+    up = c1 >= c2
+    c = np.maximum(np.where(up, c1, c2), 0.0).reshape(-1, n)
+    e = np.where(up, geom.ws_hi - yy, yy - geom.ws_lo).reshape(-1, n)
+    e = np.where(c > 0, e, 0.0)
+    g1 = np.maximum(c - e, 0.0)
+    alpha_pairs = np.ones(k * m)
+    bind = np.einsum("ij,ij->i", g1, g1) < d2
+    if np.any(bind):
+        c, e = c[bind], e[bind]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            bp = np.where(c > 0, np.where(e > 0, c / e, np.inf), -1.0)
+        a = np.zeros(c.shape[0])
+        r = np.full(c.shape[0], np.nan)
+        todo = np.ones(c.shape[0], dtype=bool)
+        for _ in range(n + 1):
+            act = bp > a[:, None]
+            ea = np.where(act, e, 0.0)
+            ca = np.where(act, c, 0.0)
+            S = np.einsum("ij,ij->i", ea, ea)
+            B = np.einsum("ij,ij->i", ca, ea)
+            C = np.einsum("ij,ij->i", ca, ca)
+            disc = np.maximum(B * B - S * (C - d2), 0.0)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                # smaller root in the cancellation-free form (C - d^2) / (B + sqrt(disc))
+                root = np.where(S > 0, (C - d2) / (B + np.sqrt(disc)), np.inf)
+            nxt = np.min(np.where(act, bp, np.inf), axis=1)
+            hit = todo & (root <= nxt)
+            r = np.where(hit, root, r)
+            todo &= ~hit
+            if not np.any(todo):
+                break
+            a = np.where(todo, nxt, a)
+        r = np.clip(np.where(np.isnan(r), 0.0, r), 0.0, 1.0)
+        g = np.maximum(c - r[:, None] * e, 0.0)
+        if np.any(np.einsum("ij,ij->i", g, g) < d2 * (1 - 1e-9)):  # pragma: no cover
+            raise PlanningError("closed-form alpha failed its own distance check; please report")
+        alpha_pairs[bind] = r
+    alpha_pairs = alpha_pairs.reshape(k, m)
+    idx = np.argmin(alpha_pairs, axis=1)
+    return alpha_pairs[np.arange(k), idx], idx
+
+
+def _roots(s_o: FloatArray, h_w: FloatArray, uy: FloatArray, d: float) -> FloatArray:
+    """Largest ``a`` with ``s_o - uy - a (h_w - uy) >= d`` (``-inf`` if not even at ``a = 0``)."""
+    num = s_o - uy - d
+    den = h_w - uy
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r = np.where(den > 1e-15, num / den, np.inf)
+    return np.where(num >= 0, r, -np.inf)
+
+
+def _sep_roots(
+    OV: FloatArray, VW: FloatArray, y: FloatArray, d: float, U: FloatArray
+) -> FloatArray:
+    """Largest ``a`` certified by each direction ``U (p, q, n)``: ``sep_u(a) >= d``.
+
+    ``sep_u(a) = min_{x in O} u.x - max_{z in Ybar(y, a)} u.z`` is affine in ``a``; returns
+    ``-inf`` where the direction does not even separate ``y`` by ``d``.
+    """
+    s_o = np.min(np.matmul(U, OV.transpose(0, 2, 1)), axis=-1)
+    h_w = np.max(U @ VW.T, axis=-1)
+    uy = np.matmul(U, y[:, :, None])[..., 0]
+    return _roots(s_o, h_w, uy, d)
+
+
+def _gauge(F: FloatArray, h: FloatArray, X: FloatArray, y: FloatArray) -> FloatArray:
+    """Smallest ``a`` with ``X in Ybar(y, a)``: ``max_j F_j (X - y) / h_j`` (``h = f - F y > 0``).
+
+    ``X`` is ``(p, v, n)``, ``y`` ``(p, n)``, ``h`` ``(p, mF)``; returns ``(p, v)``.
+    """
+    return np.max(((X - y[:, None, :]) @ F.T) / h[:, None, :], axis=-1)
+
+
+def _alpha_general(
+    geom: SceneGeometry, Y: FloatArray, max_iter: int = 60
+) -> tuple[FloatArray, NDArray[np.int64]]:
+    """Newton from the left on the convex ``dist(alpha)``, certified by separating directions.
+
+    For a unit ``u`` the separation ``sep_u(a)`` is an affine lower bound of ``dist(a)``; with
+    ``u`` the direction between the closest points at the current ``a`` it is the tangent of the
+    convex function (Danskin), so its root is the Newton step, and it never overshoots the
+    crossing. All sample-obstacle pairs iterate together, started from the best of the
+    separating axes :attr:`SceneGeometry.sep_dirs` (whose support values are computed once per
+    scene, so the start costs one matrix product per pair).
+
+    Only the binding obstacle of each center is needed exactly. Every pair carries an upper
+    bound ``UB_i >= alpha_i``: the gauge of a point within ``d`` of the obstacle (its vertices
+    moved by ``d`` towards the center or against the best axis, the closest point of the
+    current iterate moved by ``d``), or the root of the best axis itself when a vertex ``z`` of
+    ``Ybar`` at that root has ``z + d u`` in the obstacle (then the axis is the contact
+    direction and the root is exact). A pair whose certified lower bound reaches its upper
+    bound is done; a pair whose lower bound exceeds the smallest upper bound of its center
+    cannot be binding (``alpha_i >= a_i > min_j UB_j >= alpha*``) and stops. Its certified
+    value stays above the returned minimum, so the result is unchanged and exact.
+    """
+    ob = geom.obs
+    W = geom.ws_arr
+    VW = W.V[0]
+    F, f = geom.ws.A, geom.ws.b
+    d = geom.d_safe
+    k, n = Y.shape
+    m = ob.m
+    p = k * m
+    D = geom.sep_dirs  # (m, nd, n)
+    s_o = np.min(np.matmul(D, ob.V.transpose(0, 2, 1)), axis=-1)  # (m, nd)
+    h_w = np.max(D @ VW.T, axis=-1)  # (m, nd)
+    uy = np.einsum("mqn,kn->kmq", D, Y).reshape(p, -1)
+    roots = _roots(np.tile(s_o, (k, 1)), np.tile(h_w, (k, 1)), uy, d)
+    best = np.argmax(roots, axis=1)
+    pair_y = np.repeat(Y, m, axis=0)
+    pair_o = np.tile(np.arange(m), k)
+    a = np.clip(roots[np.arange(p), best], 0.0, 1.0)
+    hp = f[None, :] - pair_y @ F.T  # (p, mF) > 0
+    # upper bounds: obstacle vertices moved by d towards the center
+    X = ob.V[pair_o]
+    toy = pair_y[:, None, :] - X
+    X = X + d * toy / np.linalg.norm(toy, axis=-1, keepdims=True)
+    ub = np.minimum(_gauge(F, hp, X, pair_y).min(axis=1), 1.0)
+
+    def center_ub() -> FloatArray:
+        return np.repeat(ub.reshape(k, m).min(axis=1), m)
+
+    scale = max(1.0, geom.extent)
+    tol = 1e-11 * scale
+    active = (a < 1.0) & (a <= center_ub())
+    idx = np.flatnonzero(active)
+    if idx.size:
+        oi = pair_o[idx]
+        ui = D[oi, best[idx]]
+        ai = a[idx]
+        yi = pair_y[idx]
+        Xv = ob.V[oi] - d * ui[:, None, :]
+        ub_i = np.minimum(ub[idx], _gauge(F, hp[idx], Xv, yi).min(axis=1))
+        Z = yi[:, None, :] + ai[:, None, None] * (VW[None] - yi[:, None, :]) + d * ui[:, None, :]
+        viol = np.matmul(Z, ob.A[oi].transpose(0, 2, 1)) - ob.b[oi][:, None, :]
+        hit = np.any(np.all(viol <= 1e-12 * scale, axis=-1), axis=1)
+        ub_i = np.where(hit, np.minimum(ub_i, ai), ub_i)
+        ub[idx] = ub_i
+        active[idx] = (ub_i - ai > 1e-12) & (ai <= center_ub()[idx])
+    for _ in range(max_iter):
+        idx = np.flatnonzero(active)
+        if idx.size == 0:
+            break
+        ai = a[idx]
+        yi = pair_y[idx]
+        Oi = ob.take(pair_o[idx])
+        s3 = ai[:, None, None]
+        y3 = yi[:, None, :]
+        PVi = y3 + s3 * (VW - y3)
+        PE0 = y3 + s3 * (W.E0[0] - y3)
+        PE1 = y3 + s3 * (W.E1[0] - y3)
+        PA = np.broadcast_to(W.A[0], (idx.size,) + W.A[0].shape)
+        Pb = ai[:, None] * W.b[0] + (1 - ai[:, None]) * (yi @ W.A[0].T)
+        dist, pp, qq = poly_dist(PVi, PE0, PE1, PA, Pb, Oi)
+        conv = dist - d <= tol
+        u = (qq - pp) / dist[:, None]
+        r = _sep_roots(Oi.V, VW, yi, d, u[:, None, :])[:, 0]
+        new = np.maximum(ai, np.minimum(r, 1.0))
+        a[idx] = new
+        # upper bound: follow the closest point p along the homothety, p(s) = y + s (p - y)
+        # lies in Ybar(y, s a); the smallest s with |p(s) - q| = d gives a point within d of O.
+        # p is the support point of Ybar in direction u, so this bound has the Newton slope and
+        # closes the gap to second order (stable root of the quadratic in s).
+        w = pp - yi
+        rv = yi - qq
+        ww = np.sum(w * w, axis=1)
+        rw = np.sum(rv * w, axis=1)
+        c0 = np.sum(rv * rv, axis=1) - d * d
+        disc = rw * rw - ww * c0
+        with np.errstate(divide="ignore", invalid="ignore"):
+            sr = c0 / (-rw + np.sqrt(np.maximum(disc, 0.0)))
+        ok = (ww > 0) & (disc >= 0) & (rw < 0) & (sr >= 1.0)
+        ub[idx[ok]] = np.minimum(ub[idx[ok]], sr[ok] * ai[ok])
+        cub = center_ub()[idx]
+        active[idx] = (
+            ~conv & (new - ai > 1e-14) & (new < 1.0) & (new <= cub) & (ub[idx] - new > 1e-12)
+        )
+    a = a.reshape(k, m)
+    idx = np.argmin(a, axis=1)
+    return a[np.arange(k), idx], idx
+
+
+def alpha_exact_batch(geom: SceneGeometry, Y: ArrayLike) -> tuple[FloatArray, NDArray[np.int64]]:
+    """:func:`alpha_exact` for many centers at once (one vectorised pass over all pairs).
+
+    Returns
+    -------
+    alphas : (k,) array
+    binding : (k,) int array, the limiting obstacle (``-1`` where ``alpha = 1``).
+    """
+    Yv = np.atleast_2d(np.asarray(Y, dtype=float))
+    check_samples(geom, Yv)
+    if geom.n_obs == 0:
+        return np.ones(Yv.shape[0]), np.full(Yv.shape[0], -1)
+    if geom.box_mode:
+        a, k = _alpha_boxes(geom, Yv)
+    else:
+        a, k = _alpha_general(geom, Yv)
+    a = np.minimum(a, 1.0)
+    return a, np.where(a < 1.0, k, -1)
+
+
+def alpha_exact(geom: SceneGeometry, y_s: ArrayLike) -> tuple[float, int]:
+    """Maximal ``alpha`` of problem (6) without bisection.
+
+    Parameters
+    ----------
+    geom : SceneGeometry
+    y_s : array_like, shape (n,)
+        Center of the homothety; must have clearance ``> d_min``.
+
+    Returns
+    -------
+    alpha : float
+        ``min(1, min_i alpha_i)``: exact up to rounding for boxes, to ~1e-11 m in distance for
+        general polytopes (always on the safe side: certified by a separating hyperplane).
+    binding : int
+        Index of the obstacle that limits ``alpha`` (``-1`` when ``alpha = 1`` or no obstacle).
+    """
+    y = np.asarray(y_s, dtype=float)
+    if y.shape != (geom.dim,):
+        raise PlanningError(f"y_s must have shape ({geom.dim},), got {y.shape}")
+    a, k = alpha_exact_batch(geom, y[None])
+    return float(a[0]), int(k[0])
