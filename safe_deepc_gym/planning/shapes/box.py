@@ -1,0 +1,232 @@
+"""Axis-aligned safe boxes grown face by face in closed form (box workspace, box obstacles).
+
+The Euclidean distance of two boxes is ``sqrt(sum_j gap_j^2)`` with ``gap_j`` the per-axis gap.
+Pushing one face of axis ``k`` keeps ``d`` (``d_min`` plus margins, m) from an obstacle iff the
+gap on axis ``k`` stays at least ``sqrt(d^2 - sum_{j != k} gap_j^2)``; this gives the face's limit
+per obstacle directly (no bisection, no solver). A box is ``{y : [I; -I] y <= [hi; -lo]}``.
+
+The same growth serves both phases:
+
+* offline, :class:`BoxBuilder` builds the sets of Algorithm 2: from the cube inscribed in the
+  clearance ball of the center, faces are pushed round robin with a bounded step per round and
+  then without bound (vectorised over the obstacles);
+* online, :class:`BoxSetGrower` gives the safety filter the box around the points that must stay
+  inside (the seed is their bounding box), each face pushed once as far as it can go, the faces
+  facing the agent's proposal first, so that the set grows where the agent wants to go. Pure
+  Python floats: per call it handles a handful of obstacles, where numpy's overhead dominates.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ..._typing import FloatArray
+from ...geometry.sets import BoxSet, box_rows
+from ...scenes import Scene
+from .._errors import PlanningError
+from ..scene_geometry import SceneGeometry
+
+__all__ = ["BoxBuilder", "BoxSetGrower", "is_box_scene"]
+
+
+def is_box_scene(scene: Scene) -> bool:
+    """True if the workspace and every obstacle are axis-aligned boxes."""
+    return scene.workspace.is_box and all(o.is_box for o in scene.obstacles)
+
+
+def _face_limit(olo: FloatArray, ohi: FloatArray, lo: FloatArray, hi: FloatArray, k: int,
+                side: int, d2: float) -> float:
+    """How far the face ``(k, side)`` of ``[lo, hi]`` may move before an obstacle is within ``d``.
+
+    ``olo, ohi`` are the obstacle boxes ``(m, n)``; returns ``+-inf`` when no obstacle ahead
+    limits the face.
+    """
+    gap = np.maximum(np.maximum(olo - hi, lo - ohi), 0.0)
+    gap2 = gap * gap
+    G = gap2.sum(axis=1) - gap2[:, k]
+    need = np.sqrt(np.maximum(d2 - G, 0.0))
+    if side > 0:
+        ahead = (olo[:, k] >= hi[k]) & (G < d2)
+        return float(np.min(np.where(ahead, olo[:, k] - need, np.inf)))
+    ahead = (ohi[:, k] <= lo[k]) & (G < d2)
+    return float(np.max(np.where(ahead, ohi[:, k] + need, -np.inf)))
+
+
+class BoxBuilder:
+    """Axis-aligned boxes inflated face by face (round robin, bounded growth per round).
+
+    Parameters
+    ----------
+    geom : SceneGeometry
+        A scene with a box workspace and box obstacles.
+    rounds : int
+        Rounds of bounded growth (each face moves at most ``extent / rounds`` more per round)
+        before the final unbounded round.
+    """
+
+    shape = "box"
+
+    def __init__(self, geom: SceneGeometry, rounds: int = 12) -> None:
+        if not geom.box_mode:
+            raise PlanningError(
+                "set_shape='box' needs a box workspace and axis-aligned box obstacles; "
+                "use set_shape='homothety' or 'iris' for rotated obstacles"
+            )
+        self.geom = geom
+        self.rounds = rounds
+
+    def prepare(self, samples: FloatArray) -> None:
+        """Nothing to precompute (the builder protocol of :func:`~.factory.make_builder`)."""
+        return None
+
+    def __call__(self, y_s: FloatArray) -> tuple[BoxSet, float]:
+        """The box grown from ``y_s`` and ``alpha = NaN`` (not a homothety)."""
+        g = self.geom
+        d2 = g.d_safe**2
+        c_box = float(g.clearance(y_s)[0])
+        if not c_box > g.d_safe:
+            raise PlanningError(
+                f"center {y_s.tolist()} is within d_min of an obstacle's bounding box; "
+                "set_shape='box' treats general obstacles by their bounding boxes"
+            )
+        # start from the cube inscribed in the ball of radius clearance - d (y_s stays interior)
+        h0 = min(0.999 * (c_box - g.d_safe) / np.sqrt(g.dim), 0.05 * g.extent)
+        lo = np.maximum(y_s - h0, g.ws_lo)
+        hi = np.minimum(y_s + h0, g.ws_hi)
+        ext = g.ws_hi - g.ws_lo
+        n = g.dim
+        for rnd in range(self.rounds + 1):
+            delta = ext / self.rounds * (rnd + 1) if rnd < self.rounds else np.full(n, np.inf)
+            grew = False
+            for k in range(n):
+                for side in (1, -1):
+                    lim_o = (_face_limit(g.olo, g.ohi, lo, hi, k, side, d2) if g.n_obs
+                             else np.inf * side)
+                    if side > 0:
+                        new = min(g.ws_hi[k], hi[k] + delta[k], lim_o)
+                        if new > hi[k] + 1e-12:
+                            hi[k] = new
+                            grew = True
+                    else:
+                        new = max(g.ws_lo[k], lo[k] - delta[k], lim_o)
+                        if new < lo[k] - 1e-12:
+                            lo[k] = new
+                            grew = True
+            if not grew and rnd >= self.rounds:
+                break
+        if np.any(hi - lo <= 1e-12):
+            raise PlanningError(f"the box grown at {y_s.tolist()} is flat (sides {hi - lo})")
+        return BoxSet(lo, hi), float("nan")
+
+
+def _gap2(ol: Sequence[float], oh: Sequence[float], lo: Sequence[float], hi: Sequence[float],
+          skip: int = -1) -> float:
+    """Squared distance of the boxes ``[lo, hi]`` and ``[ol, oh]`` over the axes but ``skip``."""
+    g2 = 0.0
+    for j in range(len(lo)):
+        if j == skip:
+            continue
+        gj = ol[j] - hi[j]
+        gj2 = lo[j] - oh[j]
+        if gj2 > gj:
+            gj = gj2
+        if gj > 0.0:
+            g2 += gj * gj
+    return g2
+
+
+class BoxSetGrower:
+    """Grow obstacle-free boxes face by face (closed form) in a box scene.
+
+    Parameters
+    ----------
+    scene : Scene
+        Box workspace and box obstacles (``Polytope.is_box``).
+    margin : float
+        Robustness margin (m): the boxes keep ``d_min + margin`` from every obstacle and
+        ``margin`` from the workspace boundary.
+    """
+
+    def __init__(self, scene: Scene, margin: float = 0.0) -> None:
+        if not is_box_scene(scene):
+            raise PlanningError(
+                f"BoxSetGrower needs a box workspace and box obstacles; scene {scene.name!r} has "
+                "general polytopes: use safe_set='homothety'"
+            )
+        if not np.isfinite(margin) or margin < 0:
+            raise PlanningError(f"margin must be finite and >= 0, got {margin}")
+        self.dim = scene.dim
+        lo, hi = scene.workspace.bounds
+        self.ws_lo = np.asarray(lo, dtype=np.float64) + margin
+        self.ws_hi = np.asarray(hi, dtype=np.float64) - margin
+        if np.any(self.ws_lo >= self.ws_hi):
+            raise PlanningError(f"margin {margin} m is larger than half the workspace size")
+        obs = scene.obstacles
+        self.olo = np.array([o.bounds[0] for o in obs], dtype=np.float64).reshape(-1, self.dim)
+        self.ohi = np.array([o.bounds[1] for o in obs], dtype=np.float64).reshape(-1, self.dim)
+        self.d = float(scene.d_min) + float(margin)
+        self.F = box_rows(self.dim)
+        self._wl, self._wh = self.ws_lo.tolist(), self.ws_hi.tolist()
+        self._obs = [(a.tolist(), b.tolist()) for a, b in zip(self.olo, self.ohi, strict=True)]
+
+    def is_safe(self, lo: Sequence[float], hi: Sequence[float]) -> bool:
+        """Whether the box ``[lo, hi]`` is in the (shrunk) workspace and ``d`` from obstacles."""
+        wl, wh = self._wl, self._wh
+        for k in range(self.dim):
+            if lo[k] < wl[k] - 1e-12 or hi[k] > wh[k] + 1e-12:
+                return False
+        d2 = self.d * self.d - 1e-12
+        return not any(_gap2(ol, oh, lo, hi) < d2 for ol, oh in self._obs)
+
+    def face_order(self, direction: Sequence[float] | None) -> list[tuple[int, int]]:
+        """Faces ``(axis, side)``: those facing ``direction`` first (largest component first)."""
+        n = self.dim
+        v = [0.0] * n if direction is None else [float(x) for x in direction]
+        axes = sorted(range(n), key=lambda k: -abs(v[k]))
+        fwd = [(k, 1 if v[k] >= 0 else -1) for k in axes]
+        return fwd + [(k, -s) for k, s in fwd]
+
+    def grow(self, points: ArrayLike, direction: ArrayLike | None = None) -> FloatArray | None:
+        """Maximal box (greedy per face) containing ``points``.
+
+        Parameters
+        ----------
+        points : array_like, shape (k, dim) or (dim,)
+            Points the box must contain (the seed is their bounding box).
+        direction : array_like, optional
+            Preferred growth direction (e.g. the proposed velocity).
+
+        Returns
+        -------
+        ndarray or None
+            ``h = [hi; -lo]`` of the box ``{y : [I; -I] y <= h}``, or ``None`` if the seed itself
+            is not safe (then keep the current set).
+        """
+        P = np.asarray(points, dtype=np.float64).reshape(-1, self.dim)
+        lo = P.min(axis=0).tolist()
+        hi = P.max(axis=0).tolist()
+        if not self.is_safe(lo, hi):
+            return None
+        d2 = self.d * self.d
+        dirs = None if direction is None else np.asarray(direction, dtype=np.float64).tolist()
+        for k, side in self.face_order(dirs):
+            lim = self._wh[k] if side > 0 else self._wl[k]
+            for ol, oh in self._obs:
+                r2 = _gap2(ol, oh, lo, hi, skip=k)
+                if r2 >= d2:
+                    continue
+                s = math.sqrt(d2 - r2)
+                if side > 0:
+                    if ol[k] >= hi[k] - 1e-12 and ol[k] - s < lim:
+                        lim = ol[k] - s
+                elif oh[k] <= lo[k] + 1e-12 and oh[k] + s > lim:
+                    lim = oh[k] + s
+            if side > 0:
+                hi[k] = max(hi[k], lim)
+            else:
+                lo[k] = min(lo[k], lim)
+        return np.array(hi + [-x for x in lo])

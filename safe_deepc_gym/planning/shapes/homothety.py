@@ -1,0 +1,133 @@
+"""The paper's safe sets: the largest homothety of the workspace around a center (eq. (5)).
+
+``Ybar(y_s, alpha) = alpha Y + (1 - alpha) y_s = {y : F y <= alpha f + (1 - alpha) F y_s}`` for
+the workspace ``Y = {F y <= f}``, with ``alpha*`` of problem (6): the largest ``alpha`` in
+``[0, 1]`` keeping ``d_min`` from every obstacle (exact, :func:`~..alpha.alpha_exact`, or by
+Algorithm 1, :func:`~..bisection.alpha_bisection`).
+
+The same set serves both phases:
+
+* offline, :class:`HomothetyBuilder` builds the sets of Algorithm 2 around the samples;
+* online, :class:`HomothetySetGrower` gives the safety filter the homothety around the current
+  output (any polytopic scene), every facet moved in by a robustness margin (m). It is returned
+  as the offsets ``h`` of the fixed matrix ``F``, so a set switch only changes vectors of the QP.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ..._typing import FloatArray
+from ...geometry import Polytope
+from ...geometry.sets import BoxSet, homothety_offsets
+from ...scenes import Scene
+from .._errors import PlanningError
+from ..alpha import alpha_exact, alpha_exact_batch
+from ..bisection import alpha_bisection
+from ..scene_geometry import SceneGeometry
+
+__all__ = ["HomothetyBuilder", "HomothetySetGrower"]
+
+
+class HomothetyBuilder:
+    """The sets ``Ybar(y_s, alpha*)`` of Algorithm 2; alphas of known samples come in one batch.
+
+    Parameters
+    ----------
+    geom : SceneGeometry
+        The scene's arrays.
+    method : {"exact", "bisection"}
+        ``alpha*`` without bisection or by Algorithm 1.
+    eps : float
+        Tolerance of Algorithm 1.
+    """
+
+    shape = "homothety"
+
+    def __init__(
+        self,
+        geom: SceneGeometry,
+        method: Literal["exact", "bisection"] = "exact",
+        eps: float = 1e-3,
+    ) -> None:
+        if method not in ("exact", "bisection"):
+            raise PlanningError(f"method must be 'exact' or 'bisection', got {method!r}")
+        self.geom = geom
+        self.method = method
+        self.eps = eps
+        self._cache: dict[bytes, float] = {}
+
+    def prepare(self, samples: FloatArray) -> None:
+        """Compute the alphas of all samples at once (exact method only)."""
+        if self.method == "exact" and samples.shape[0]:
+            a, _ = alpha_exact_batch(self.geom, samples)
+            for y, ai in zip(samples, a, strict=True):
+                self._cache[y.tobytes()] = float(ai)
+
+    def alpha(self, y_s: FloatArray) -> float:
+        """``alpha*`` at ``y_s`` (cached)."""
+        key = y_s.tobytes()
+        if key not in self._cache:
+            if self.method == "exact":
+                self._cache[key] = float(alpha_exact_batch(self.geom, y_s[None])[0][0])
+            else:
+                self._cache[key] = alpha_bisection(self.geom, y_s, self.eps)
+        return self._cache[key]
+
+    def __call__(self, y_s: FloatArray) -> tuple[Polytope | BoxSet, float]:
+        """``(Ybar(y_s, alpha*), alpha*)``; a light :class:`BoxSet` for a box workspace."""
+        a = self.alpha(y_s)
+        if not a > 0:
+            raise PlanningError(f"alpha = {a} at y_s = {y_s.tolist()}: the set is a point")
+        g = self.geom
+        if g.ws_box:
+            return BoxSet(*g.homothety_box(y_s, a)), a
+        return g.homothety(y_s, a), a
+
+
+class HomothetySetGrower:
+    """Maximal homothety of the workspace around a point (exact alpha), shrunk by ``margin``.
+
+    Parameters
+    ----------
+    scene : Scene
+        Any polytopic scene.
+    margin : float
+        Robustness margin (m) added to ``d_min`` and removed from every facet.
+    """
+
+    def __init__(self, scene: Scene, margin: float = 0.0) -> None:
+        self._geom = SceneGeometry(scene, margin=float(margin))
+        ws = scene.workspace
+        self.F = np.asarray(ws.A, dtype=np.float64)
+        self._b = np.asarray(ws.b, dtype=np.float64)
+        self._shrink = float(margin) * np.linalg.norm(self.F, axis=1)
+        self.dim = scene.dim
+
+    def grow(self, points: ArrayLike, direction: ArrayLike | None = None) -> FloatArray | None:
+        """Homothety around the first point; ``None`` if it misses one of ``points``.
+
+        Parameters
+        ----------
+        points : array_like, shape (k, dim) or (dim,)
+            The current output first, then the points the set must also contain.
+        direction : array_like, optional
+            Unused (the homothety has no preferred direction); accepted for the grower protocol.
+
+        Returns
+        -------
+        ndarray or None
+            ``h`` of the set ``{y : F y <= h}``, or ``None`` (keep the current set).
+        """
+        P = np.asarray(points, dtype=np.float64).reshape(-1, self.dim)
+        y = P[0]
+        alpha, _ = alpha_exact(self._geom, y)
+        if not alpha > 0:
+            return None
+        h = homothety_offsets(self.F, self._b, y, alpha) - self._shrink
+        if np.any(P @ self.F.T > h + 1e-12):
+            return None
+        return h
