@@ -1,0 +1,132 @@
+"""What a sampler hands to Algorithm 2, and the path utilities both samplers share.
+
+A :class:`SampledPath`'s ``samples`` meet Algorithm 2's input conditions: the start first, the
+last sample inside the target, every other sample at clearance ``> d_min`` and every straight
+segment between consecutive samples at clearance ``> d_min`` (checked exactly, in metres).
+
+The raw path (grid cells or tree nodes) is *distilled* (Fig. 5b): pruned to line-of-sight
+waypoints (:func:`distill`), then resampled at a fixed spacing (:func:`resample`).
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..._typing import BoolArray, FloatArray
+from .._errors import PlanningError
+from ..scene_geometry import SceneGeometry
+
+__all__ = ["SampledPath", "check_start", "clear_mask", "distill", "resample", "target_anchor"]
+
+
+@dataclass(frozen=True)
+class SampledPath:
+    """A sampler's output.
+
+    Attributes
+    ----------
+    samples : (N, n) array
+        Algorithm 2's input ``y_0^s = y_start, ..., y_N^s in target``.
+    waypoints : (w, n) array
+        The distilled line-of-sight polyline (start ... target anchor).
+    raw : (r, n) array
+        The grid cell centers / tree nodes of the raw path.
+    explored : (e, 2, n) array
+        Explored edges (A*: predecessor -> cell of the settled cells; RRT*: tree edges), for plots.
+    resolution : float or None
+        Grid resolution used (A* only).
+    info : dict
+        Backend, connectivity, counts and timings.
+    """
+
+    samples: FloatArray
+    waypoints: FloatArray
+    raw: FloatArray
+    explored: FloatArray
+    resolution: float | None = None
+    info: dict[str, Any] = field(default_factory=dict)
+
+
+def target_anchor(geom: SceneGeometry) -> FloatArray:
+    """Chebyshev center of the target: where the paths end (condition (iii) checked)."""
+    scene = geom.scene
+    c, r = scene.target.chebyshev_center()
+    if r <= 1e-12:
+        raise PlanningError(
+            f"the target set {scene.target} is degenerate (inner radius {r:.3g}); give it a volume"
+        )
+    c = np.asarray(c, dtype=float)
+    if not geom.clearance(c)[0] > geom.d_safe:
+        raise PlanningError(
+            f"the target center {c.tolist()} is within d_min = {geom.d_min} m of an obstacle; "
+            "the target set itself must keep d_min (condition (iii))"
+        )
+    return c
+
+
+def check_start(geom: SceneGeometry) -> FloatArray:
+    """The scene's start, checked to have clearance ``> d_min`` (else no safe set holds it)."""
+    s = np.asarray(geom.scene.start, dtype=float)
+    c = float(geom.clearance(s)[0])
+    if not c > geom.d_safe:
+        raise PlanningError(
+            f"start {s.tolist()} is {c:.6g} m from the nearest obstacle, within d_min = "
+            f"{geom.d_min} m: no safe set contains it; move the start or lower d_min"
+        )
+    return s
+
+
+def clear_mask(geom: SceneGeometry, P0: FloatArray, P1: FloatArray, margin: float) -> BoolArray:
+    """Whether each segment ``[P0_k, P1_k]`` keeps more than ``d_safe + margin`` (exact)."""
+    if P0.shape[0] == 0:
+        return np.zeros(0, dtype=bool)
+    return geom.segment_clearance(P0, P1) > geom.d_safe + margin
+
+
+def distill(
+    geom: SceneGeometry,
+    raw: FloatArray,
+    margin: float,
+    start_margin: float,
+    chunk: int = 48,
+) -> FloatArray:
+    """Prune a polyline to line-of-sight waypoints (greedy: the furthest visible point).
+
+    Visibility means an exact segment clearance ``> d_min + margin`` (``start_margin`` for the
+    segments leaving the first point). Candidates are scanned in chunks until a chunk holds no
+    visible point; consecutive raw points must be visible to each other.
+    """
+    out = [raw[0]]
+    i = 0
+    last = raw.shape[0] - 1
+    while i < last:
+        mg = start_margin if i == 0 else margin
+        best = i + 1
+        j0 = i + 1
+        while j0 <= last:
+            js = np.arange(j0, min(last, j0 + chunk - 1) + 1)
+            ok = clear_mask(geom, np.repeat(raw[i][None], js.size, axis=0), raw[js], mg)
+            if not np.any(ok):
+                break
+            best = int(js[np.flatnonzero(ok)[-1]])
+            j0 = js[-1] + 1
+        out.append(raw[best])
+        i = best
+    return np.array(out)
+
+
+def resample(waypoints: FloatArray, spacing: float) -> FloatArray:
+    """Points along a polyline at most ``spacing`` apart (all waypoints kept)."""
+    if not spacing > 0:
+        raise PlanningError(f"sample spacing must be > 0, got {spacing}")
+    pts = [waypoints[:1]]
+    for a, b in itertools.pairwise(waypoints):
+        k = max(1, math.ceil(float(np.linalg.norm(b - a)) / spacing))
+        t = np.arange(1, k + 1)[:, None] / k
+        pts.append(a + t * (b - a))
+    return np.concatenate(pts, axis=0)
