@@ -1,4 +1,11 @@
-"""The public entry point :func:`plan_safe_sets` and its result :class:`SafeSetPlan`."""
+"""The offline phase (Sec. 4): :func:`plan_safe_sets` and its result :class:`SafeSetPlan`.
+
+A sampler gives a path (Algorithm 2's input), Algorithm 2 builds the safe sets around its
+samples (the paper's homothety (5) with the exact or bisection ``alpha*`` of problem (6), or
+boxes / IRIS regions), Algorithm 3 simplifies the chain and picks the reference points
+``y_i^r``; the plan can verify itself (conditions (i)-(iv) of Problem 3.2) and round-trips
+through JSON.
+"""
 
 from __future__ import annotations
 
@@ -10,59 +17,20 @@ from pathlib import Path
 from typing import Any, Literal, overload
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
+from .._typing import FloatArray
 from ..geometry import Polytope
 from ..geometry.sets import SetLike, as_polytope
 from ..scenes import Scene, resolve_scene
 from ._errors import PlanningError
 from .chain import algorithm2, algorithm3
-from .safe_set import SceneGeometry
 from .samplers import SampledPath, astar_path, rrt_star_path
+from .scene_geometry import SceneGeometry
 from .shapes import SetShape, make_builder
+from .verify import VERIFY_TOL, VerifyReport, verify_chain
 
-FloatArray = NDArray[np.float64]
-
-#: Tolerance (m) of :meth:`SafeSetPlan.verify` for solver round-off (sets are built with a 1e-8 m
-#: margin above ``d_min``, so a correct plan passes with room to spare).
-VERIFY_TOL = 1e-9
-
-
-@dataclass(frozen=True)
-class VerifyReport:
-    """Result of :meth:`SafeSetPlan.verify` (conditions (i)-(iv) of Problem 3.2).
-
-    Attributes
-    ----------
-    ok : bool
-        All conditions hold.
-    start_contained : bool
-        (i) ``y_start`` in the first set.
-    in_workspace : list of bool
-        (ii) every vertex of each set is in the workspace.
-    clearances : list of float
-        (iii) ``min_j dist(set_i, O_j)`` per set (exact QP / closed form of the geometry module).
-    min_clearance : float
-        Minimum of ``clearances``.
-    intersection_radii : list of float
-        (iv) inner radius of ``set_i ∩ set_{i+1}`` (LP; ``>= 0`` iff non-empty).
-    references_ok : list of bool
-        ``y_i^r`` lies in ``set_i`` and ``set_{i+1}``.
-    target_last : bool
-        The last set is the scene's target.
-    failures : list of str
-        Human-readable failures (empty when ``ok``).
-    """
-
-    ok: bool
-    start_contained: bool
-    in_workspace: list[bool]
-    clearances: list[float]
-    min_clearance: float
-    intersection_radii: list[float]
-    references_ok: list[bool]
-    target_last: bool
-    failures: list[str] = field(default_factory=list)
+__all__ = ["LazySets", "SafeSetPlan", "VerifyReport", "plan_safe_sets"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -126,68 +94,10 @@ class SafeSetPlan:
     def verify(self, tol: float = VERIFY_TOL) -> VerifyReport:
         """Check conditions (i)-(iv) of Problem 3.2 independently of the construction.
 
-        Uses only the geometry module: vertex enumeration (containment in the workspace),
-        :meth:`Polytope.distance_to` (closed form for boxes, proxsuite QP otherwise) for the
-        clearances, and the intersection LP / box formula for neighbours. Nothing of the planner
-        (no alpha, no separating direction) is reused.
+        See :func:`~.verify.verify_chain` (the geometry room only: nothing of the planner, no
+        alpha and no separating direction, is reused).
         """
-        sc = self.scene
-        failures: list[str] = []
-        sets = self.sets
-        start_ok = bool(sets[0].contains(sc.start, tol=tol))
-        if not start_ok:
-            failures.append(f"(i) start {sc.start.tolist()} is not in set 0")
-        in_ws = []
-        for i, S in enumerate(sets):
-            ok = bool(np.all(sc.workspace.contains(S.vertices(), tol=1e-9)))
-            in_ws.append(ok)
-            if not ok:
-                failures.append(f"(ii) set {i} leaves the workspace")
-        clear = []
-        for i, S in enumerate(sets):
-            c = min((_set_distance(S, o) for o in sc.obstacles), default=float("inf"))
-            clear.append(float(c))
-            if c < sc.d_min - tol:
-                failures.append(f"(iii) set {i} is {c:.9g} m from an obstacle (< d_min {sc.d_min})")
-        radii = []
-        for i in range(len(sets) - 1):
-            A, B = sets[i], sets[i + 1]
-            if A.is_box and B.is_box:
-                r = float(
-                    np.min(
-                        np.minimum(A.bounds[1], B.bounds[1]) - np.maximum(A.bounds[0], B.bounds[0])
-                    )
-                    / 2
-                )
-            else:
-                r = A._intersection_radius(B)
-            radii.append(r)
-            if r < -tol:
-                failures.append(f"(iv) sets {i} and {i + 1} do not intersect (radius {r:.3g})")
-        refs_ok = []
-        for i, y in enumerate(self.references):
-            ok = bool(sets[i].contains(y, tol=tol) and sets[i + 1].contains(y, tol=tol))
-            refs_ok.append(ok)
-            if not ok:
-                failures.append(f"reference {i} {y.tolist()} is not in sets {i} and {i + 1}")
-        if self.references.shape[0] != len(sets) - 1:
-            failures.append(
-                f"{self.references.shape[0]} references for {len(sets)} sets (need one fewer)"
-            )
-        target_last = sets[-1] == sc.target
-        if not target_last:
-            failures.append("the last set is not the scene's target")
-        return VerifyReport(
-            ok=not failures,
-            start_contained=start_ok,
-            in_workspace=in_ws,
-            clearances=clear,
-            min_clearance=float(min(clear)) if clear else float("inf"),
-            intersection_radii=radii,
-            references_ok=refs_ok,
-            target_last=target_last,
-            failures=failures,
-        )
+        return verify_chain(self.scene, self.sets, self.references, tol)
 
     # ------------------------------------------------------------------ (de)serialisation
     def to_dict(self) -> dict[str, Any]:
@@ -248,31 +158,6 @@ class SafeSetPlan:
         return cls.from_dict(d)
 
 
-def _set_distance(S: Polytope, ob: Polytope) -> float:
-    """:meth:`Polytope.distance_to`, with a Clarabel QP (via qpsolvers) if proxsuite fails."""
-    try:
-        return float(S.distance_to(ob))
-    except ValueError:
-        import qpsolvers
-
-        n = S.dim
-        D = np.hstack([np.eye(n), -np.eye(n)])
-        G = np.zeros((S.n_constraints + ob.n_constraints, 2 * n))
-        G[: S.n_constraints, :n] = S.A
-        G[S.n_constraints :, n:] = ob.A
-        h = np.concatenate([S.b, ob.b])
-        z = qpsolvers.solve_qp(
-            D.T @ D + 1e-12 * np.eye(2 * n), np.zeros(2 * n), G, h, solver="clarabel"
-        )
-        if z is None:
-            raise PlanningError(
-                "verify: the distance QP failed with proxsuite and clarabel"
-            ) from None
-        # clarabel's points may violate the constraints by ~1e-9: project them back
-        y, x = S.project(z[:n]), ob.project(z[n:])
-        return float(np.linalg.norm(y - x))
-
-
 class LazySets(Sequence[Polytope]):
     """A list of sets that become :class:`Polytope` objects only when accessed."""
 
@@ -295,6 +180,7 @@ class LazySets(Sequence[Polytope]):
 
 
 def _jsonable(x: Any) -> Any:
+    """``x`` with numpy arrays and scalars turned into lists and Python numbers."""
     if isinstance(x, dict):
         return {str(k): _jsonable(v) for k, v in x.items()}
     if isinstance(x, list | tuple):
@@ -304,6 +190,43 @@ def _jsonable(x: Any) -> Any:
     if isinstance(x, np.generic):
         return x.item()
     return x
+
+
+def _check_scene(sc: Scene) -> None:
+    """Raise :class:`PlanningError` for degenerate sets or a target within ``d_min``."""
+    for i, o in enumerate(sc.obstacles):
+        if o.chebyshev_center()[1] <= 1e-12:
+            raise PlanningError(f"obstacle {i} is degenerate (no interior); give it a volume")
+    if sc.workspace.chebyshev_center()[1] <= 1e-12:
+        raise PlanningError("the workspace is degenerate (no interior)")
+    for i, o in enumerate(sc.obstacles):
+        dt = sc.target.distance_to(o)
+        if dt < sc.d_min:
+            raise PlanningError(
+                f"the target set is {dt:.4g} m from obstacle {i}, below d_min = {sc.d_min} m: "
+                "condition (iii) cannot hold for it; move the target or lower d_min"
+            )
+
+
+def _given_samples(geom: SceneGeometry, samples: ArrayLike) -> FloatArray:
+    """User samples checked against Algorithm 2's input conditions."""
+    sc = geom.scene
+    S = np.atleast_2d(np.asarray(samples, dtype=float))
+    if S.shape[1] != sc.dim or S.shape[0] < 2:
+        raise PlanningError(f"samples must be (N+1, {sc.dim}) with N >= 1, got {S.shape}")
+    if not np.allclose(S[0], sc.start):
+        raise PlanningError(
+            f"the first sample {S[0].tolist()} must be the start {sc.start.tolist()}"
+        )
+    if not sc.target.contains(S[-1]):
+        raise PlanningError(f"the last sample {S[-1].tolist()} must lie in the target")
+    c = geom.clearance(S)
+    if not np.all(c > geom.d_safe):
+        i = int(np.argmin(c))
+        raise PlanningError(
+            f"sample {i} {S[i].tolist()} has clearance {c[i]:.4g} m <= d_min = {sc.d_min} m"
+        )
+    return S
 
 
 def plan_safe_sets(
@@ -336,7 +259,7 @@ def plan_safe_sets(
         The paper's homothetic copies of the workspace, face-by-face inflated boxes, or IRIS-style
         polytopes.
     resolution, connectivity, backend
-        A* grid options (see :func:`~safe_deepc_gym.planning.samplers.astar_path`).
+        A* grid options (see :func:`~safe_deepc_gym.planning.samplers.astar.astar_path`).
     spacing : float, optional
         Sample spacing after distillation.
     seed : int or None
@@ -365,35 +288,10 @@ def plan_safe_sets(
     if sc.dim not in (2, 3):
         raise PlanningError(f"planning supports 2-D and 3-D scenes, got {sc.dim}-D")
     geom = SceneGeometry(sc)
-    for i, o in enumerate(sc.obstacles):
-        if o.chebyshev_center()[1] <= 1e-12:
-            raise PlanningError(f"obstacle {i} is degenerate (no interior); give it a volume")
-    if sc.workspace.chebyshev_center()[1] <= 1e-12:
-        raise PlanningError("the workspace is degenerate (no interior)")
-    for i, o in enumerate(sc.obstacles):
-        dt = sc.target.distance_to(o)
-        if dt < sc.d_min:
-            raise PlanningError(
-                f"the target set is {dt:.4g} m from obstacle {i}, below d_min = {sc.d_min} m: "
-                "condition (iii) cannot hold for it; move the target or lower d_min"
-            )
+    _check_scene(sc)
     path: SampledPath | None = None
     if samples is not None:
-        S = np.atleast_2d(np.asarray(samples, dtype=float))
-        if S.shape[1] != sc.dim or S.shape[0] < 2:
-            raise PlanningError(f"samples must be (N+1, {sc.dim}) with N >= 1, got {S.shape}")
-        if not np.allclose(S[0], sc.start):
-            raise PlanningError(
-                f"the first sample {S[0].tolist()} must be the start {sc.start.tolist()}"
-            )
-        if not sc.target.contains(S[-1]):
-            raise PlanningError(f"the last sample {S[-1].tolist()} must lie in the target")
-        c = geom.clearance(S)
-        if not np.all(c > geom.d_safe):
-            i = int(np.argmin(c))
-            raise PlanningError(
-                f"sample {i} {S[i].tolist()} has clearance {c[i]:.4g} m <= d_min = {sc.d_min} m"
-            )
+        S = _given_samples(geom, samples)
         waypoints, explored, res = S, np.zeros((0, 2, sc.dim)), None
         path_info: dict[str, Any] = {"sampler": "given"}
     elif sampler == "astar":
@@ -410,9 +308,8 @@ def plan_safe_sets(
     t1 = time.perf_counter()
     builder = make_builder(geom, set_shape, method, eps)
     builder.prepare(S[:-1])
-    clearance = getattr(builder, "clearance", geom.clearance)
     sets_all, centers_all, alphas_all, n_interp = algorithm2(
-        S, sc.target, builder, clearance, geom.d_safe
+        S, sc.target, builder, geom.clearance, geom.d_safe
     )
     t2 = time.perf_counter()
     if simplify:
