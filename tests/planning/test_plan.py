@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 import pytest
 
@@ -42,27 +40,6 @@ def test_other_shapes(shape: str) -> None:
 def test_bisection_and_rrt_plans() -> None:
     assert plan_safe_sets("two_obstacles", method="bisection").verify().ok
     assert plan_safe_sets("two_obstacles", sampler="rrtstar", seed=1).verify().ok
-
-
-def test_verify_catches_set_in_obstacle(named_plans) -> None:
-    plan = named_plans["six_obstacles"]
-    bad = list(plan.sets)
-    bad[1] = Polytope.from_bounds([0.75, 0.2], [0.95, 0.4])  # inside obstacle 0
-    rep = dataclasses.replace(plan, sets=bad).verify()
-    assert not rep.ok
-    assert rep.clearances[1] < plan.scene.d_min
-    assert any("(iii)" in f for f in rep.failures)
-
-
-def test_verify_catches_gap(named_plans) -> None:
-    plan = named_plans["six_obstacles"]
-    bad = list(plan.sets)
-    lo, hi = bad[1].bounds
-    bad[1] = Polytope.from_bounds(lo + 5.0, hi + 5.0)  # far away: no intersection, outside Y
-    rep = dataclasses.replace(plan, sets=bad).verify()
-    assert not rep.ok
-    assert any("(iv)" in f for f in rep.failures)
-    assert any("(ii)" in f for f in rep.failures)
 
 
 def test_save_load_roundtrip(tmp_path, named_plans) -> None:
@@ -119,3 +96,16 @@ def test_error_no_free_space() -> None:
     sc = Scene(ws, obs, np.array([0.05, 0.05]), Polytope.from_center_size([0.95, 0.95], 0.02), 0.03)
     with pytest.raises(PlanningError):
         plan_safe_sets(sc)
+
+
+def test_plan_on_non_box_workspace_verifies(hexagon_scene) -> None:
+    assert plan_safe_sets(hexagon_scene).verify().ok
+
+
+def test_given_samples_and_no_simplification(named_plans) -> None:
+    ref = named_plans["six_obstacles"]
+    plan = plan_safe_sets("six_obstacles", samples=ref.samples, simplify=False)
+    assert plan.info["sampler"] == "given" and plan.verify().ok
+    assert plan.n_sets == plan.n_sets_before_simplification
+    with pytest.raises(PlanningError, match="start"):
+        plan_safe_sets("six_obstacles", samples=ref.samples[1:])

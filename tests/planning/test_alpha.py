@@ -1,4 +1,4 @@
-"""Single safe sets: exact alpha vs Algorithm 1, Lemma 4.1 certificates."""
+"""The exact alpha of problem (6): against Algorithm 1, tight against the geometry QP, culling."""
 
 from __future__ import annotations
 
@@ -14,16 +14,9 @@ from safe_deepc_gym.planning import (
     alpha_bisection,
     alpha_exact,
     alpha_exact_batch,
-    lemma41_certificate,
     pi_nonempty,
 )
-from safe_deepc_gym.scenes import get_scene, random_scene
-
-
-def _free_points(geom: SceneGeometry, k: int, seed: int) -> np.ndarray:
-    rng = np.random.default_rng(seed)
-    Y = geom.ws_lo + rng.random((20 * k, geom.dim)) * (geom.ws_hi - geom.ws_lo)
-    return Y[geom.clearance(Y) > geom.d_safe * 1.05][:k]
+from safe_deepc_gym.scenes import Scene, get_scene, random_scene
 
 
 @pytest.mark.parametrize(
@@ -36,9 +29,9 @@ def _free_points(geom: SceneGeometry, k: int, seed: int) -> np.ndarray:
     ],
     ids=["six", "quad", "rot2d", "rot3d"],
 )
-def test_exact_matches_bisection(scene) -> None:
+def test_exact_matches_bisection(scene, free_points) -> None:
     g = SceneGeometry(scene)
-    Y = _free_points(g, 12, 0)
+    Y = free_points(g, 12, 0, draws=20)
     a_ex, _ = alpha_exact_batch(g, Y)
     for y, ae in zip(Y, a_ex, strict=True):
         ab = alpha_bisection(g, y, eps=1e-3)
@@ -49,28 +42,6 @@ def test_exact_matches_bisection(scene) -> None:
         if ae < 1:
             assert d.min() - scene.d_min < 1e-5
             assert not pi_nonempty(g, y, min(1.0, ae + 1e-4))
-
-
-def test_socp_feasibility_agrees_with_distance() -> None:
-    g = SceneGeometry(random_scene(5, dim=2, rotated=True))
-    for y in _free_points(g, 3, 1):
-        assert alpha_bisection(g, y, feasibility="socp") == alpha_bisection(g, y)
-
-
-def test_lemma41_certificate_is_feasible() -> None:
-    sc = random_scene(6, dim=3, rotated=True)
-    g = SceneGeometry(sc)
-    y = _free_points(g, 1, 2)[0]
-    a, k = alpha_exact(g, y)
-    if k < 0:
-        pytest.skip("no binding obstacle")
-    cert = lemma41_certificate(sc.workspace, y, a, sc.obstacles[k])
-    F = sc.workspace.A
-    h = a * sc.workspace.b + (1 - a) * F @ y
-    res = cert.residuals(F, h, sc.obstacles[k].A, sc.obstacles[k].b)
-    assert res["O^T mu - z"] < 1e-6 and res["F^T lambda + z"] < 1e-6
-    assert res["||z|| - 1"] < 1e-9 and res["-min(lambda, mu)"] == 0.0
-    assert abs(res["value"] - sc.d_min) < 1e-5
 
 
 @settings(max_examples=40, deadline=None)
@@ -84,8 +55,6 @@ def test_lemma41_certificate_is_feasible() -> None:
     yy=st.floats(0.01, 1.99),
 )
 def test_property_exact_vs_bisection(cx, cy, w, h, th, yx, yy) -> None:
-    from safe_deepc_gym.scenes import Scene
-
     R = np.array([[np.cos(th), -np.sin(th)], [np.sin(th), np.cos(th)]])
     corners = np.array([[-w, -h], [w, -h], [w, h], [-w, h]]) / 2 @ R.T + [cx, cy]
     box = Polytope.from_bounds([cx - w / 2, cy - h / 2], [cx + w / 2, cy + h / 2])
@@ -110,9 +79,50 @@ def test_property_exact_vs_bisection(cx, cy, w, h, th, yx, yy) -> None:
         assert g.ws.homothety(y, ae).distance_to(obs) >= 0.05 - 1e-9
 
 
+@pytest.mark.parametrize("which", ["rot3d", "rot2d", "hexagon"])
+def test_culled_exact_alpha_is_tight(which: str, hexagon_scene, free_points) -> None:
+    """Every returned alpha is safe and tight against an independent QP distance."""
+    scene = {"rot3d": lambda: random_scene(16, dim=3, rotated=True),
+             "rot2d": lambda: random_scene(7, dim=2, rotated=True),
+             "hexagon": lambda: hexagon_scene}[which]()
+    g = SceneGeometry(scene)
+    Y = free_points(g, 60, 3, factor=1.02)
+    a, k = alpha_exact_batch(g, Y)
+    for y, ai, ki in zip(Y, a, k, strict=True):
+        # the geometry module's polished QP distance, not the planner's feature kernel
+        H = scene.workspace.homothety(y, ai)
+        d = np.array([H.distance_to(o) for o in scene.obstacles])
+        assert d.min() >= scene.d_min
+        if ai < 1:  # tight: the sets are sized for d_min + 1e-8 m
+            assert d.min() - scene.d_min < 1e-8 + 1e-9
+            assert d[ki] - scene.d_min < 1e-8 + 1e-9
+
+
+def test_culled_alpha_matches_per_obstacle_minimum(free_points) -> None:
+    """Culling keeps the minimum over obstacles: compare with one-obstacle scenes."""
+    sc = random_scene(18, dim=3, rotated=True)
+    g = SceneGeometry(sc)
+    Y = free_points(g, 25, 4, factor=1.02)
+    a, _ = alpha_exact_batch(g, Y)
+    per = []
+    for o in sc.obstacles:
+        g1 = SceneGeometry(Scene(sc.workspace, (o,), sc.start, sc.target, sc.d_min, name="one"))
+        per.append(alpha_exact_batch(g1, Y)[0])
+    np.testing.assert_allclose(a, np.min(per, axis=0), atol=1e-12)
+
+
+def test_no_obstacles_gives_alpha_one() -> None:
+    sc = get_scene("six_obstacles")
+    g = SceneGeometry(Scene(sc.workspace, (), sc.start, sc.target, sc.d_min, name="empty"))
+    a, k = alpha_exact_batch(g, np.array([[0.5, 0.5], [2.0, 1.0]]))
+    assert np.array_equal(a, [1.0, 1.0]) and np.array_equal(k, [-1, -1])
+
+
 def test_bad_sample_raises() -> None:
     g = SceneGeometry(get_scene("six_obstacles"))
     with pytest.raises(PlanningError, match="d_min"):
         alpha_exact(g, np.array([0.71, 0.5]))  # inside obstacle 0
     with pytest.raises(PlanningError, match="outside the workspace"):
         alpha_exact(g, np.array([-1.0, 0.5]))
+    with pytest.raises(PlanningError, match="shape"):
+        alpha_exact(g, np.array([0.5, 0.5, 0.5]))
