@@ -217,30 +217,12 @@ class DeePCTracker:
         output: ArrayLike | None = None,
         info: dict[str, Any] | None = None,
     ) -> tuple[FloatArray, Any]:
-        """Compute the input for the current output (SB3 ``predict`` signature).
+        """Input for the current output (SB3 ``predict``); returns ``(action, state)``.
 
-        Parameters
-        ----------
-        observation : Any
-            The environment observation. The output ``y_t`` is taken, in this order, from
-            ``output``, ``info["output"]``, ``obs_to_output(observation)``,
-            ``observation["output"]`` (dict observations) or the observation itself (must have
-            ``n_y`` entries).
-        state : Any
-            Passed through unchanged (SB3 compatibility).
-        episode_start : bool or array, optional
-            If true, :meth:`reset` first.
-        deterministic : bool
-            Ignored (the policy is deterministic).
-        output : array_like (n_y,), optional
-            The measured output ``y_t``.
-        info : dict, optional
-            The last ``info`` of the environment.
-
-        Returns
-        -------
-        action : ndarray (n_u,)
-        state : Any
+        ``y_t`` is read from, in this order: ``output``, ``info["output"]``,
+        ``obs_to_output(observation)``, ``observation["output"]`` or ``observation`` itself.
+        ``state`` is passed through; ``episode_start`` (true) resets first; ``deterministic``
+        is ignored (the policy is deterministic).
         """
         if episode_start is not None and bool(np.any(episode_start)):
             self.reset()

@@ -247,23 +247,12 @@ class SafetyFilter(gym.Wrapper[Any, Any, Any, Any]):
     # ------------------------------------------------------------------ filter
     def filter(self, proposed: ArrayLike, output: ArrayLike | None = None
                ) -> tuple[FloatArray, dict[str, Any]]:
-        """Certify a proposed action for the current history (bookkeeping around :meth:`_project`).
+        """Certify ``proposed`` for the current history; returns ``(applied, record)``.
 
-        Parameters
-        ----------
-        proposed : array_like, shape (n_u,)
-            The agent's action.
-        output : array_like, shape (n_y,), optional
-            The current output ``y_t`` (default: the last one seen by the wrapper). It replaces
-            the last sample of the filter's history (``reset``/``step`` keep it so).
-
-        Returns
-        -------
-        applied : ndarray (n_u,)
-            The certified input to apply.
-        record : dict
-            ``proposed``, ``applied``, ``intervened``, ``correction``, ``status``,
-            ``solve_time``, ``filter_time``, ``fallback``, ``active_set``, ``safe_set_h``.
+        ``output`` (default: the last one seen) replaces the current output ``y_t``. The
+        record is ``info["safety_filter"]``: ``proposed``, ``applied``, ``intervened``,
+        ``correction``, ``status``, ``solve_time``, ``filter_time``, ``fallback``,
+        ``active_set``, ``safe_set_h``. Bookkeeping here, the math in :meth:`_project`.
         """
         u_p = np.asarray(proposed, dtype=np.float64).ravel()
         if u_p.shape != (self.n_u,) or not np.all(np.isfinite(u_p)):
@@ -306,15 +295,10 @@ class SafetyFilter(gym.Wrapper[Any, Any, Any, Any]):
                 "safe_set_h": self.sets.h if enabled else None}
 
     def _project(self, u_p: FloatArray) -> tuple[FloatArray, str, float, str | None]:
-        """The math: certify the proposal or solve the filter QP; set choice; fallback chain.
+        """Certify the proposal or solve the filter QP; returns applied, status, time, fallback.
 
-        In the order of the module docstring. The grown set contains the remaining certified
-        trajectory, so its QP is feasible whenever the active set's is (one QP per step in the
-        common case); the active set is only tried when the grown one fails.
-
-        Returns
-        -------
-        applied, status, solve_time, fallback
+        The grown set contains the remaining certified trajectory, so one QP per step in the
+        common case; the active set is only tried when the grown one fails.
         """
         qp, cert, sets, ep = self.filter_qp, self.certificate, self.sets, self._episode
         th, p = ep.theta, ep.y[self._pos_idx]  # type: ignore[index]

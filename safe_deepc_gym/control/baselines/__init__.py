@@ -5,23 +5,13 @@ one floor below ``baselines/``, so it must not import it eagerly.
 """
 
 from safe_deepc_gym._moved import moved_names
-from safe_deepc_gym.control.baselines.predictive import (
-    AffinePredictor,
-    ContractionQP,
-    TrackingQP,
-    predictor_from_deepc,
-    predictor_from_state_space,
-)
-
-__all__ = [
-    "AffinePredictor",
-    "ContractionQP",
-    "TrackingQP",
-    "predictor_from_deepc",
-    "predictor_from_state_space",
-]
 
 __getattr__ = moved_names(__name__, {
+    "AffinePredictor": "safe_deepc_gym.control.deepc.predictor",
+    "ContractionQP": "safe_deepc_gym.control.contraction",
+    "TrackingQP": "safe_deepc_gym.control.tracking_qp",
+    "predictor_from_deepc": "safe_deepc_gym.control.deepc.predictor",
+    "predictor_from_state_space": "safe_deepc_gym.control.deepc.predictor",
     "IdentificationError": "safe_deepc_gym.baselines.n4sid",
     "MIPDeePC": "safe_deepc_gym.baselines.mip_deepc",
     "MIPPath": "safe_deepc_gym.baselines.mip_path",

@@ -1,17 +1,11 @@
-"""Moved: see safe_deepc_gym.control.deepc, control.contraction and control.tracking_qp."""
+"""Moved: see safe_deepc_gym.control.deepc.predictor, .contraction and .tracking_qp."""
 
-from safe_deepc_gym.control.contraction import ContractionQP
-from safe_deepc_gym.control.deepc.predictor import (
-    AffinePredictor,
-    predictor_from_deepc,
-    predictor_from_state_space,
-)
-from safe_deepc_gym.control.tracking_qp import TrackingQP
+from safe_deepc_gym._moved import moved_names
 
-__all__ = [
-    "AffinePredictor",
-    "ContractionQP",
-    "TrackingQP",
-    "predictor_from_deepc",
-    "predictor_from_state_space",
-]
+__getattr__ = moved_names(__name__, {
+    "AffinePredictor": "safe_deepc_gym.control.deepc.predictor",
+    "ContractionQP": "safe_deepc_gym.control.contraction",
+    "TrackingQP": "safe_deepc_gym.control.tracking_qp",
+    "predictor_from_deepc": "safe_deepc_gym.control.deepc.predictor",
+    "predictor_from_state_space": "safe_deepc_gym.control.deepc.predictor",
+})

@@ -10,20 +10,16 @@ variables); the fit residual on ``y_ini`` plays the role of ``sigma``.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import numpy as np
 
 from safe_deepc_gym._typing import FloatArray
+from safe_deepc_gym.control.deepc.basis import DataBasis
 from safe_deepc_gym.control.deepc.predictor import AffineDeePC
-
-if TYPE_CHECKING:
-    from safe_deepc_gym.control.deepc.model import BehavioralModel
 
 __all__ = ["least_squares_parametrization"]
 
 
-def least_squares_parametrization(model: BehavioralModel, comps: tuple[int, ...], lam_g: float,
+def least_squares_parametrization(model: DataBasis, comps: tuple[int, ...], lam_g: float,
                                   d_theta: FloatArray) -> AffineDeePC:
     """``predictor="least_squares"``: ``omega = u_f``, ``gamma = W^+ [theta; u]``."""
     Ti, N_, nu, ny = model.T_ini, model.N, model.n_u, model.n_y

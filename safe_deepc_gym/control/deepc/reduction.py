@@ -16,27 +16,23 @@ numerical rank threshold.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import numpy as np
 
 from safe_deepc_gym._linalg import pinv_and_null
 from safe_deepc_gym._typing import FloatArray
+from safe_deepc_gym.control.deepc.basis import DataBasis
 from safe_deepc_gym.control.deepc.predictor import AffineDeePC
-
-if TYPE_CHECKING:
-    from safe_deepc_gym.control.deepc.model import BehavioralModel
 
 __all__ = ["reduced_parametrization"]
 
 
-def reduced_parametrization(model: BehavioralModel, comps: tuple[int, ...], robust: bool,
+def reduced_parametrization(model: DataBasis, comps: tuple[int, ...], robust: bool,
                             lam_g: float, lam_s: float, d_theta: FloatArray) -> AffineDeePC:
     """The exact reduced parametrisation of ``model`` (module docstring).
 
     Parameters
     ----------
-    model : BehavioralModel
+    model : DataBasis
         The factorised data.
     comps : tuple of int
         Output components exposed in ``y_sel``.

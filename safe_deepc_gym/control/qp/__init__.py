@@ -88,16 +88,9 @@ def _factory(solver: str) -> Callable[..., DenseQP]:
     )
 
 
-def make_dense_qp(
-    H: ArrayLike,  # noqa: N803
-    C: ArrayLike,  # noqa: N803
-    l: ArrayLike,  # noqa: E741
-    u: ArrayLike,
-    g: ArrayLike | None = None,
-    *,
-    solver: str = "proxsuite",
-    **options: Any,
-) -> DenseQP:
+def make_dense_qp(H: ArrayLike, C: ArrayLike, l: ArrayLike, u: ArrayLike,  # noqa: N803, E741
+                  g: ArrayLike | None = None, *, solver: str = "proxsuite",
+                  **options: Any) -> DenseQP:
     """Create the solver object for ``solver``.
 
     Parameters

@@ -79,18 +79,9 @@ class ActiveSetDenseQP(CertifiedDenseQP):
 
     solver_name = "active_set"
 
-    def __init__(
-        self,
-        H: ArrayLike,  # noqa: N803
-        C: ArrayLike,  # noqa: N803
-        l: ArrayLike,  # noqa: E741
-        u: ArrayLike,
-        g: ArrayLike | None = None,
-        *,
-        tol: float = 1e-7,
-        max_iter: int | None = None,
-        **proxsuite_options: Any,
-    ) -> None:
+    def __init__(self, H: ArrayLike, C: ArrayLike, l: ArrayLike, u: ArrayLike,  # noqa: N803, E741
+                 g: ArrayLike | None = None, *, tol: float = 1e-7,
+                 max_iter: int | None = None, **proxsuite_options: Any) -> None:
         t0 = time.perf_counter()
         super().__init__(H, C, l, u, g, **proxsuite_options)
         if not tol > 0:

@@ -122,15 +122,8 @@ class CertifiedDenseQP(_DenseQP):
     (after an exception) and ``_after_fallback(sol)``.
     """
 
-    def __init__(
-        self,
-        H: ArrayLike,  # noqa: N803
-        C: ArrayLike,  # noqa: N803
-        l: ArrayLike,  # noqa: E741
-        u: ArrayLike,
-        g: ArrayLike | None = None,
-        **proxsuite_options: Any,
-    ) -> None:
+    def __init__(self, H: ArrayLike, C: ArrayLike, l: ArrayLike, u: ArrayLike,  # noqa: N803, E741
+                 g: ArrayLike | None = None, **proxsuite_options: Any) -> None:
         super().__init__(H, C, l, u, g)
         self.fallback = ProxQPFallback(self.H, self.C, self.l, self.u, self.g,
                                        **proxsuite_options)

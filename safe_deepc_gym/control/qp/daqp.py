@@ -62,20 +62,11 @@ class DaqpDenseQP(CertifiedDenseQP):
 
     solver_name = "daqp"
 
-    def __init__(
-        self,
-        H: ArrayLike,  # noqa: N803
-        C: ArrayLike,  # noqa: N803
-        l: ArrayLike,  # noqa: E741
-        u: ArrayLike,
-        g: ArrayLike | None = None,
-        *,
-        primal_tol: float = 1e-7,
-        stat_tol: float = 1e-7,
-        iter_limit: int = 1000,
-        daqp_settings: dict[str, float] | None = None,
-        **proxsuite_options: Any,
-    ) -> None:
+    def __init__(self, H: ArrayLike, C: ArrayLike, l: ArrayLike, u: ArrayLike,  # noqa: N803, E741
+                 g: ArrayLike | None = None, *, primal_tol: float = 1e-7,
+                 stat_tol: float = 1e-7, iter_limit: int = 1000,
+                 daqp_settings: dict[str, float] | None = None,
+                 **proxsuite_options: Any) -> None:
         try:
             import daqp
         except ImportError as e:  # pragma: no cover - daqp is a dependency

@@ -64,20 +64,10 @@ class PersistentDenseQP(_DenseQP):
 
     solver_name = "proxsuite"
 
-    def __init__(
-        self,
-        H: ArrayLike,  # noqa: N803
-        C: ArrayLike,  # noqa: N803
-        l: ArrayLike,  # noqa: E741
-        u: ArrayLike,
-        g: ArrayLike | None = None,
-        *,
-        eps_abs: float = 1e-7,
-        eps_rel: float = 0.0,
-        max_iter: int = 2000,
-        warm_start: bool = True,
-        verbose: bool = False,
-    ) -> None:
+    def __init__(self, H: ArrayLike, C: ArrayLike, l: ArrayLike, u: ArrayLike,  # noqa: N803, E741
+                 g: ArrayLike | None = None, *, eps_abs: float = 1e-7,
+                 eps_rel: float = 0.0, max_iter: int = 2000, warm_start: bool = True,
+                 verbose: bool = False) -> None:
         try:
             import proxsuite
         except ImportError as e:  # pragma: no cover - proxsuite is a dependency

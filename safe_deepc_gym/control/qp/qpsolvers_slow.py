@@ -41,17 +41,9 @@ class QpsolversQP(_DenseQP):
         Passed to :func:`qpsolvers.solve_problem`.
     """
 
-    def __init__(
-        self,
-        H: ArrayLike,  # noqa: N803
-        C: ArrayLike,  # noqa: N803
-        l: ArrayLike,  # noqa: E741
-        u: ArrayLike,
-        g: ArrayLike | None = None,
-        *,
-        solver: str = "clarabel",
-        **solver_options: Any,
-    ) -> None:
+    def __init__(self, H: ArrayLike, C: ArrayLike, l: ArrayLike, u: ArrayLike,  # noqa: N803, E741
+                 g: ArrayLike | None = None, *, solver: str = "clarabel",
+                 **solver_options: Any) -> None:
         import qpsolvers
 
         if solver not in qpsolvers.available_solvers:
