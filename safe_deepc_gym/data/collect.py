@@ -28,6 +28,7 @@ terminal step has no input paired with it and is dropped.
 
 from __future__ import annotations
 
+import numbers
 from collections.abc import Callable
 from typing import Any, Literal
 
@@ -36,12 +37,14 @@ from numpy.typing import ArrayLike
 from scipy.optimize import linprog
 
 from safe_deepc_gym._typing import FloatArray
-from safe_deepc_gym.data.iodata import DataError, IOData
+from safe_deepc_gym.data.excitation import check_int, min_data_length
+from safe_deepc_gym.data.iodata import DataError, DataLengthError, IOData
 from safe_deepc_gym.geometry import as_halfspaces, chebyshev_ball
 
 __all__ = ["InputSampler", "collect_data", "excitation_signal"]
 
 Signal = Literal["uniform", "prbs", "multisine"]
+SIGNALS = ("uniform", "prbs", "multisine")
 
 
 class InputSampler:
@@ -173,6 +176,7 @@ def excitation_signal(
     -------
     ndarray, shape (n_steps, n_u)
     """
+    n_steps = check_int("n_steps", n_steps, 1)
     A, b = as_halfspaces(input_set, "input set", error=DataError, allow_tuple=False)
     sampler = InputSampler(A, b)
     rng = np.random.default_rng(seed)
@@ -252,7 +256,8 @@ def collect_data(
         info)`` with ``info["output"]``; ``env.unwrapped.input_set`` (``.A``, ``.b``) and/or a
         bounded Box ``action_space`` give ``U``.
     T : int
-        Samples per episode.
+        Samples per episode: an integer >= ``min_data_length(n_u) = 3 (n_u + 1) - 1``, the
+        length condition of Sec. 5.1 with ``T_ini = N = n_x = 1`` (8 for two inputs).
     signal : {"uniform", "prbs", "multisine"}
         Excitation (see the module docstring).
     seed : int, optional
@@ -286,14 +291,25 @@ def collect_data(
     Raises
     ------
     DataError
-        For invalid arguments, a missing output, or too many terminations.
+        For invalid arguments (non-integer lengths included), a missing output, or too many
+        terminations; :class:`DataLengthError` for ``T < min_data_length(n_u)``.
     """
-    if int(T) < 1 or int(episodes) < 1:
-        raise DataError(f"T and episodes must be >= 1, got T={T}, episodes={episodes}")
-    if not np.isfinite(dither) or dither < 0:
-        raise DataError(f"dither must be a finite non-negative float, got {dither}")
-    T, episodes = int(T), int(episodes)
+    T = check_int("T", T, 1, "pass the number of samples per episode as an int, e.g. T=200")
+    episodes = check_int("episodes", episodes, 1)
+    max_restarts = check_int("max_restarts", max_restarts, 0)
+    seed = None if seed is None else check_int("seed", seed, 0, "pass an int >= 0 or None")
+    if signal not in SIGNALS:
+        raise DataError(f"signal must be one of {list(SIGNALS)}, got {signal!r}")
+    if not isinstance(dither, numbers.Real) or not np.isfinite(dither) or dither < 0:
+        raise DataError(f"dither must be a finite non-negative float, got {dither!r}")
     A, b = _env_input_polytope(env, input_set)
+    if T < min_data_length(A.shape[1]):
+        raise DataLengthError(
+            f"T={T} samples per episode are too few for any DeePC predictor: with n_u="
+            f"{A.shape[1]} inputs the length condition (n_u+1)(T_ini+N+n_x)-1 needs at least "
+            f"{min_data_length(A.shape[1])} (T_ini = N = n_x = 1); collect T >= "
+            f"required_length(n_u, T_ini, N, n_x) samples, e.g. T=200"
+        )
     f32 = _wants_f32(env)
     sampler = InputSampler(A, b)
     rng = np.random.default_rng(seed)

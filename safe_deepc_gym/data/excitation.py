@@ -16,14 +16,25 @@ naming the ranks and sizes and what to change.
 
 from __future__ import annotations
 
+import numbers
+from typing import Any
+
 import numpy as np
 from numpy.typing import ArrayLike
 
 from safe_deepc_gym._typing import FloatArray
 from safe_deepc_gym.data.hankel import HankelBlocks, mosaic_hankel
-from safe_deepc_gym.data.iodata import DataLengthError, ExcitationError, IOData, LagError
+from safe_deepc_gym.data.iodata import (
+    DataError,
+    DataLengthError,
+    ExcitationError,
+    IOData,
+    LagError,
+)
 
 __all__ = [
+    "check_int",
+    "min_data_length",
     "select_rank",
     "ZERO_CHANNEL_RTOL",
     "channel_scale",
@@ -103,19 +114,65 @@ def _channel_scale(w: FloatArray) -> FloatArray:
     return channel_scale(np.sqrt(np.mean(w**2, axis=0)))
 
 
+def check_int(name: str, value: Any, minimum: int, fix: str = "") -> int:
+    """``value`` as an ``int``, or :class:`DataError` unless it is an integer >= ``minimum``.
+
+    Python and numpy integers are accepted; bools, floats (also ``5.0``) and strings are not.
+
+    Parameters
+    ----------
+    name : str
+        The argument's name (in the message).
+    value : object
+        The argument.
+    minimum : int
+        Smallest admissible value.
+    fix : str
+        How to fix it (appended to the message).
+    """
+    ok = isinstance(value, numbers.Integral | np.integer) and not isinstance(value, bool | np.bool_)
+    if not ok or int(value) < minimum:
+        kind = "" if ok else f" (a {type(value).__name__})"
+        raise DataError(f"{name} must be an integer >= {minimum}, got {value!r}{kind}; "
+                        f"{fix or f'pass e.g. {name}={max(minimum, 1)}'}")
+    return int(value)
+
+
+def _lengths(n_u: Any, T_ini: Any, N: Any, n_x: Any) -> tuple[int, int, int, int]:  # noqa: N803
+    return (check_int("n_u", n_u, 1), check_int("T_ini", T_ini, 1),
+            check_int("N", N, 1), check_int("n_x", n_x, 0))
+
+
 def required_length(n_u: int, T_ini: int, N: int, n_x: int) -> int:  # noqa: N803
     """Minimal number of samples of one experiment, ``(n_u + 1)(T_ini + N + n_x) - 1``.
 
     Parameters
     ----------
     n_u, T_ini, N, n_x : int
-        Number of inputs, initial length, horizon and (an upper bound of) the state dimension.
+        Number of inputs, initial length, horizon (integers >= 1) and (an upper bound of) the
+        state dimension (an integer >= 0).
 
     Returns
     -------
     int
+
+    Raises
+    ------
+    DataError
+        If an argument is not an integer in its range.
     """
-    return (int(n_u) + 1) * (int(T_ini) + int(N) + int(n_x)) - 1
+    n_u, T_ini, N, n_x = _lengths(n_u, T_ini, N, n_x)  # noqa: N806
+    return (n_u + 1) * (T_ini + N + n_x) - 1
+
+
+def min_data_length(n_u: int) -> int:
+    """The shortest data :func:`~safe_deepc_gym.data.collect_data` accepts per episode.
+
+    ``required_length(n_u, 1, 1, 1) = 3 (n_u + 1) - 1``: the length condition of Sec. 5.1 with
+    its smallest terms (a past, a future and a state, ``T_ini = N = n_x = 1``); shorter data
+    cannot give any DeePC predictor.
+    """
+    return required_length(n_u, 1, 1, 1)
 
 
 def check_length(data: IOData, T_ini: int, N: int, n_x: int) -> None:  # noqa: N803
@@ -133,7 +190,8 @@ def check_length(data: IOData, T_ini: int, N: int, n_x: int) -> None:  # noqa: N
     ------
     DataLengthError
     """
-    L = int(T_ini) + int(N) + int(n_x)
+    _, T_ini, N, n_x = _lengths(data.n_u, T_ini, N, n_x)  # noqa: N806
+    L = T_ini + N + n_x
     cols = sum(max(T_i - L + 1, 0) for T_i in data.lengths)
     need_cols = data.n_u * L
     if cols < need_cols:
@@ -185,7 +243,7 @@ def check_persistency_of_excitation(
     scale = _channel_scale(np.concatenate(segs))
     segs = [s / scale for s in segs]
     n_u = segs[0].shape[1]
-    L = int(order)
+    L = check_int("order", order, 1)
     cols = sum(max(s.shape[0] - L + 1, 0) for s in segs)
     rows = n_u * L
     if cols < rows:
@@ -223,6 +281,7 @@ def estimate_order(data: IOData, L: int, *, rtol: float = DEFAULT_RANK_RTOL) -> 
         The estimate, or ``None`` when the Hankel matrix has full rank (noisy or nonlinear data,
         no estimate possible).
     """
+    L = check_int("L", L, 1)
     su = _channel_scale(data.u)
     sy = _channel_scale(data.y)
     segs = [np.hstack([u / su, y / sy]) for u, y in data.segments()]
@@ -303,7 +362,7 @@ def check_data(
     DataLengthError, ExcitationError
     """
     check_length(data, T_ini, N, n_x)
-    check_persistency_of_excitation(data, int(T_ini) + int(N) + int(n_x), rtol=rtol)
+    check_persistency_of_excitation(data, T_ini + N + n_x, rtol=rtol)
 
 
 def select_rank(singular_values: ArrayLike, min_rank: int, min_gap: float = 10.0) -> int:
@@ -322,6 +381,7 @@ def select_rank(singular_values: ArrayLike, min_rank: int, min_gap: float = 10.0
     -------
     int
     """
+    min_rank = check_int("min_rank", min_rank, 1)
     s = np.asarray(singular_values, dtype=np.float64)
     n = s.size
     if n <= min_rank + 1:

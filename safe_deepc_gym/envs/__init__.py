@@ -5,12 +5,16 @@
 | `SafeDeePC-Workspace2D-v0` | `Workspace2DEnv` | point robot (Example 2.3) | `six_obstacles`    |
 | `SafeDeePC-Mecanum-v0`     | `MecanumEnv`     | mecanum robot (Sec. 7)    | `mecanum_lab`      |
 | `SafeDeePC-Quadcopter-v0`  | `QuadcopterEnv`  | quadcopter (Sec. 6.1)     | `quadcopter_walls` |
+
+:func:`env_interface` checks what any env exposes for the policy and the shield (the protocol of
+``docs/env_protocol.md``) and returns an :class:`EnvInterface`.
 """
 
 from gymnasium.envs.registration import register, registry
 
 from safe_deepc_gym.envs.base import SafeDeePCEnv, unwrap_safe_env
 from safe_deepc_gym.envs.mecanum import MecanumEnv
+from safe_deepc_gym.envs.protocol import EnvInterface, EnvProtocolError, env_interface
 from safe_deepc_gym.envs.quadcopter import QuadcopterEnv
 from safe_deepc_gym.envs.workspace2d import Workspace2DEnv
 
@@ -30,9 +34,12 @@ for _id, (_entry_point, _steps) in ENV_SPECS.items():
 __all__ = [
     "ENV_IDS",
     "ENV_SPECS",
+    "EnvInterface",
+    "EnvProtocolError",
     "MecanumEnv",
     "QuadcopterEnv",
     "SafeDeePCEnv",
     "Workspace2DEnv",
+    "env_interface",
     "unwrap_safe_env",
 ]

@@ -184,6 +184,11 @@ class SafeDeePCEnv(gym.Env[np.ndarray, np.ndarray]):
         offset = [c[i] - y[i] for i in range(self.position_dim)]
         return y, [*y, *self._extra_observation(s), *offset]
 
+    @property
+    def equilibrium_input(self) -> np.ndarray:
+        """The "stop" input, in ``U``, that holds the robot at rest: zero velocity here."""
+        return np.zeros(self.input_set.dim)
+
     # ------------------------------------------------------------------ scene handling
     def _check_scene(self, scene: Any) -> Scene:
         if scene is None:
@@ -256,7 +261,7 @@ class SafeDeePCEnv(gym.Env[np.ndarray, np.ndarray]):
             ``"scene"``: a scene name or Scene that replaces the current one (it stays for later
             resets); ``"random_start"``: if True, start at a uniformly drawn point of the
             workspace at least ``d_min`` from every obstacle and outside the target;
-            ``"start"``: an explicit start position.
+            ``"start"``: an explicit start position (in the workspace, not in an obstacle).
         """
         super().reset(seed=seed)
         self._noise = []

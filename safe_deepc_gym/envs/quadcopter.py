@@ -123,5 +123,10 @@ class QuadcopterEnv(SafeDeePCEnv):
         """Thrust per rotor (N) that holds the quadcopter in hover."""
         return self.robot.hover_thrust_n
 
+    @property
+    def equilibrium_input(self) -> np.ndarray:
+        """The "stop" input: the hover thrust ``m g / 4`` on each rotor (N), in ``U``."""
+        return np.full(4, self.hover_thrust_n)
+
     def _map_action(self, action: Any) -> tuple[list[float], bool]:
         return clip_to_box(action_floats(action, 4), self._tmax)

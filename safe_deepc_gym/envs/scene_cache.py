@@ -112,17 +112,37 @@ class SceneCache:
         return math.dist(p, self.target_center)
 
     def check_start(self, start: Any) -> np.ndarray:
-        """``options["start"]`` as a float64 point, or ``ValueError`` if not in the workspace."""
-        s = np.asarray(start, dtype=np.float64).reshape(-1)
-        n = self.scene.dim
+        """``options["start"]`` as a float64 point; ``ValueError`` unless it is a valid start.
+
+        A valid start is a finite point of the scene's dimension, in the workspace and not in
+        (nor on the boundary of) an obstacle: clearance > 0. A start closer than ``d_min`` is
+        accepted (``info["cost"]`` is 1 there); the controllers treat it as a recovery state.
+        """
+        n, name = self.scene.dim, self.scene.name
+        fix = (f"pass a point like the scene's start {self.scene.start.tolist()} or use "
+               "options={'random_start': True}")
+        try:
+            s = np.array(start, dtype=np.float64).reshape(-1)
+        except (TypeError, ValueError):
+            s = np.full(0, np.nan)
         if s.shape != (n,) or not np.all(np.isfinite(s)):
             raise ValueError(
-                f"options['start'] must be a finite point of dimension {n}, got {start!r}."
+                f"options['start'] must be a finite point of dimension {n}, got {start!r}; {fix}."
             )
-        if not self.in_workspace(s.tolist()):
+        p = s.tolist()
+        if not self.in_workspace(p):
+            lo, hi = self.scene.workspace.bounds
             raise ValueError(
-                f"options['start']={s.tolist()} is outside the workspace of scene "
-                f"{self.scene.name!r}; pick a point inside it."
+                f"options['start']={p} is outside the workspace of scene {name!r} (bounds "
+                f"{lo.tolist()} to {hi.tolist()}); {fix}."
+            )
+        if self.clearance(p) <= 0.0:
+            i = next((k for k, o in enumerate(self.scene.obstacles)
+                      if o.contains(s) or o.distance_to_point(s) <= 0.0), 0)
+            lo, hi = self.scene.obstacles[i].bounds
+            raise ValueError(
+                f"options['start']={p} is inside obstacle {i} of scene {name!r} (bounding box "
+                f"{lo.tolist()} to {hi.tolist()}); {fix}."
             )
         return s
 

@@ -54,6 +54,11 @@ def test_general_polytope_and_many_box_scenes_use_exact_clearance():
             assert cache.clearance(p.tolist()) == pytest.approx(scene.clearance(p), abs=1e-9)
             assert cache.in_workspace(p.tolist()) == scene.in_workspace(p)
         env = Workspace2DEnv(scene=scene)
+        free = [p for p in pts if scene.in_workspace(p) and scene.clearance(p) > 0.0]
         for seed in range(3):
-            _, info = env.reset(seed=seed, options={"start": pts[seed]})
-            assert info["clearance"] == pytest.approx(scene.clearance(pts[seed]), abs=1e-9)
+            _, info = env.reset(seed=seed, options={"start": free[seed]})
+            assert info["clearance"] == pytest.approx(scene.clearance(free[seed]), abs=1e-9)
+        inside = [p for p in pts if scene.clearance(p) <= 0.0]
+        for p in inside[:2]:  # a start in an obstacle is refused (rotated boxes included)
+            with pytest.raises(ValueError, match=r"inside obstacle \d+"):
+                env.reset(seed=0, options={"start": p})
