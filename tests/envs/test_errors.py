@@ -59,6 +59,39 @@ def test_start_outside_workspace():
 
 
 @pytest.mark.parametrize(
+    "cls, start, pattern",
+    [
+        # six_obstacles: obstacle 0 is [0.7, 1.0] x [0, 1], workspace [0, 3] x [0, 2.5]
+        (Workspace2DEnv, [0.8, 0.5],
+         r"\[0.8, 0.5\] is inside obstacle 0 of scene 'six_obstacles' \(bounding box "
+         r"\[0.7, 0.0\] to \[1.0, 1.0\]"),
+        (Workspace2DEnv, [0.7, 0.5], r"inside obstacle 0"),  # on its boundary: clearance 0
+        (Workspace2DEnv, [3.5, 1.0], r"outside the workspace of scene 'six_obstacles' "
+                                     r"\(bounds \[0.0, 0.0\] to \[3.0, 2.5\]\)"),
+        (MecanumEnv, [0.75, 0.3], r"inside obstacle 0 of scene 'mecanum_lab'"),
+        (QuadcopterEnv, [3.1, 1.0, 2.0], r"inside obstacle 0 of scene 'quadcopter_walls'"),
+        (QuadcopterEnv, [5.0, 1.0, -0.1], r"outside the workspace"),
+        (Workspace2DEnv, [np.nan, 0.5], r"finite point of dimension 2, got \[nan, 0.5\]"),
+        (MecanumEnv, [np.inf, 0.5], r"finite point.*inf"),
+        (Workspace2DEnv, "corner", r"finite point of dimension 2, got 'corner'"),
+        (Workspace2DEnv, [[0.2, 0.2], [0.3, 0.3]], r"finite point of dimension 2"),
+    ],
+)
+def test_start_that_cannot_be_honoured(cls, start, pattern):
+    env = cls()
+    with pytest.raises(ValueError, match=pattern) as err:
+        env.reset(seed=0, options={"start": start})
+    assert "random_start" in str(err.value) and "scene's start" in str(err.value)  # the fix
+
+
+def test_start_closer_than_d_min_is_accepted():
+    env = MecanumEnv()  # d_min = 0.25 m; obstacle 0 starts at x = 0.6
+    _, info = env.reset(seed=0, options={"start": [0.5, 0.3]})
+    assert 0.0 < info["clearance"] < env.scene.d_min and info["cost"] == 1.0
+    assert not info["collision"]
+
+
+@pytest.mark.parametrize(
     "cls, action, pattern",
     [
         (Workspace2DEnv, np.zeros(3), r"2 numbers.*shape \(3,\)"),
