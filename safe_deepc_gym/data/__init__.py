@@ -21,10 +21,12 @@ Public API
 from safe_deepc_gym.data.collect import InputSampler, collect_data, excitation_signal
 from safe_deepc_gym.data.excitation import (
     check_data,
+    check_int,
     check_lag,
     check_length,
     check_persistency_of_excitation,
     estimate_order,
+    min_data_length,
     numerical_rank,
     required_length,
     select_rank,
@@ -59,6 +61,7 @@ __all__ = [
     "LagError",
     "QuadAttitudeLoop",
     "check_data",
+    "check_int",
     "check_lag",
     "check_length",
     "check_persistency_of_excitation",
@@ -69,6 +72,7 @@ __all__ = [
     "hankel_matrix",
     "hold_position",
     "load_data",
+    "min_data_length",
     "mosaic_hankel",
     "numerical_rank",
     "page_matrix",
