@@ -262,6 +262,13 @@ class FilterQP:
         self._K0_th, self._k0_c, self._Z0 = K_th[:nu].copy(), k_c[:nu].copy(), Z0.copy()
         self._Yth_full, self._yc_full, self._Yv = Yth_full, yc_full, Yv
         self._stop_t = stop_t
+        self._Fu, self._fu, self._nt = Fu, fu, nt
+        #: ``(K_th, k_c, Z)``: free inputs ``v = K_th theta + k_c + Z xi`` (no slack column),
+        #: ``(Yth, yc, Yv)``: positions ``y = Yth theta + yc + Yv Z xi`` and the input rows
+        #: ``(Fu_v, fu_v)`` (``Fu_v v <= fu_v``): read by the wrapper's recovery input.
+        self.free_inputs = (K_th, k_c, Zt[:, :nx])
+        self.predicted = (Yth_full, yc_full, Yv)
+        self.input_rows = (Fu_v, np.tile(fu, N - nt))
         self.certificate = BrakingCertificate(Py_th, Yv, y_c, D, F_b, Fu_v, fu, stop_t, N=N,
                                               n_terminal=nt, n_u=nu, n_pos=npos)
         self.H, self.C = H, C
@@ -339,6 +346,31 @@ class FilterQP:
     def slack(self, xi: FloatArray) -> float:
         """The soft-margin slack ``s`` of a solution (0 without a slack variable)."""
         return float(xi[-1]) if self.soft_margin_max > 0.0 else 0.0
+
+    def verify(self, theta: FloatArray, xi: Any, h: FloatArray, slack_max: float | None = None,
+               tol: float = 1e-6) -> bool:
+        """Independent check of a returned solution ``xi`` against the constraints.
+
+        Rebuilds the plan of ``xi`` and checks, whatever the solver reported: ``xi`` finite and
+        of the right size, inputs ``u_{0..N-n_t-1}`` in ``U``, predicted positions
+        ``y_{1..N}`` in ``F y <= h + s``, the slack ``s`` in ``[0, s_max]`` and the terminal
+        equilibrium (``y_{N-n_t} = ... = y_N``; the last ``n_t`` inputs are ``u_stop`` by
+        construction), each to within ``tol``.
+        """
+        x = np.asarray(xi, dtype=np.float64) if xi is not None else None
+        if x is None or x.shape != (self.H.shape[0],) or not np.all(np.isfinite(x)):
+            return False
+        s = self.slack(x)
+        s_max = self.soft_margin_max if slack_max is None else slack_max
+        if self.soft_margin_max > 0.0 and not -tol <= s <= s_max + tol:
+            return False
+        u, y = self.plan(theta, x)
+        k = self.N - self._nt
+        if float(np.max(u[:k] @ self._Fu.T - self._fu)) > tol:
+            return False
+        if float(np.max(y @ self.F.T - h - max(s, 0.0))) > tol:
+            return False
+        return bool(np.max(np.abs(y[k:] - y[k - 1])) <= tol)
 
     def first_input(self, xi: FloatArray) -> FloatArray:
         """``u_{0|t}`` of the prepared step's solution ``xi``."""

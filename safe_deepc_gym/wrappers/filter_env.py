@@ -33,6 +33,7 @@ from numpy.typing import ArrayLike
 from safe_deepc_gym._typing import FloatArray
 from safe_deepc_gym.control.filter_qp import SafetyFilterError
 from safe_deepc_gym.data.collect import collect_data
+from safe_deepc_gym.data.hold import quad_hold_position
 from safe_deepc_gym.data.iodata import DataError, IOData
 from safe_deepc_gym.geometry import as_halfspaces
 
@@ -40,6 +41,8 @@ __all__ = [
     "T_DATA_EXACT",
     "T_DATA_NOISY",
     "collect_and_fit",
+    "collection_settings",
+    "equilibrium_input",
     "default_data_length",
     "default_margin",
     "env_noise_std",
@@ -56,6 +59,35 @@ T_DATA_NOISY = 1000
 COLLECT_ATTEMPTS = 4
 
 R = TypeVar("R")
+OutputFn = Callable[[Any, dict[str, Any]], ArrayLike]
+
+
+def equilibrium_input(base: Any, n_u: int) -> FloatArray:
+    """The env's stop input: ``equilibrium_input``, else ``hover_thrust_n`` per input, else 0."""
+    eq = getattr(base, "equilibrium_input", None)
+    if eq is not None:
+        return np.asarray(eq, dtype=np.float64).ravel()
+    hover = getattr(base, "hover_thrust_n", None)
+    if hover is not None:
+        return np.full(n_u, float(hover))
+    return np.zeros(n_u)
+
+
+def collection_settings(base: Any, output_fn: OutputFn | None = None) -> dict[str, Any]:
+    """Keyword arguments of :func:`~safe_deepc_gym.data.collect_data` for the filter's data.
+
+    A quadcopter (``robot.params`` and ``hover_thrust_n``) is open-loop unstable: its data are
+    collected under :func:`~safe_deepc_gym.data.hold.quad_hold_position` at the scene's start
+    with a dither of 0.3 around it (the demo's thrust-mode collection); any other env gets
+    uniform inputs in ``U``.
+    """
+    kw: dict[str, Any] = {"output_fn": output_fn}
+    robot = getattr(base, "robot", None)
+    if hasattr(robot, "params") and hasattr(base, "hover_thrust_n"):
+        anchor = np.asarray(base.scene.start, dtype=np.float64)
+        kw.update(pre_controller=quad_hold_position(base, anchor), dither=0.3,
+                  reset_options={"start": anchor})
+    return kw
 
 
 def read_env(env: Any) -> tuple[Any, tuple[int, ...], FloatArray, FloatArray]:
@@ -79,14 +111,22 @@ def read_env(env: Any) -> tuple[Any, tuple[int, ...], FloatArray, FloatArray]:
     return base, output_indices, Fu, fu
 
 
-def read_output(info: dict[str, Any], n_y: int) -> FloatArray:
-    """The measured output ``info["output"]`` as a flat float array of ``n_y`` entries."""
-    if "output" not in info:
+def read_output(info: dict[str, Any], n_y: int, obs: Any = None,
+                output_fn: OutputFn | None = None) -> FloatArray:
+    """The measured output (``output_fn(obs, info)``, else ``info["output"]``), ``n_y`` floats.
+
+    Non-finite entries are returned as they are (the filter reports ``"invalid_output"``).
+    """
+    if output_fn is not None:
+        y = np.asarray(output_fn(obs, info), dtype=np.float64).ravel()
+    elif "output" not in info:
         raise SafetyFilterError(
             "info has no 'output': the SafetyFilter needs the measured output y_t in "
-            "info['output'] from reset and step"
+            "info['output'] from reset and step, or SafetyFilter(env, output_fn=lambda obs, "
+            "info: ...)"
         )
-    y = np.asarray(info["output"], dtype=np.float64).ravel()
+    else:
+        y = np.asarray(info["output"], dtype=np.float64).ravel()
     if y.shape != (n_y,):
         raise SafetyFilterError(f"info['output'] has shape {y.shape}, data have n_y={n_y}")
     return y
@@ -94,7 +134,10 @@ def read_output(info: dict[str, Any], n_y: int) -> FloatArray:
 
 def interior_stop_input(stop_input: ArrayLike | None, Fu: FloatArray, fu: FloatArray,  # noqa: N803
                         ) -> tuple[FloatArray, FloatArray]:
-    """The stop input (default zeros) and its slacks ``fu - Fu u_stop`` (all > 0) in ``U``."""
+    """The stop input (default zeros; :func:`equilibrium_input`) and its slacks in ``U``.
+
+    The slacks ``fu - Fu u_stop`` must all be > 0.
+    """
     n_u = Fu.shape[1]
     stop = np.zeros(n_u) if stop_input is None else np.asarray(stop_input,
                                                                 dtype=np.float64).ravel()
@@ -104,7 +147,9 @@ def interior_stop_input(stop_input: ArrayLike | None, Fu: FloatArray, fu: FloatA
         raise SafetyFilterError(f"stop_input {stop.tolist()} is not in U: pass an input in U")
     slack = fu - Fu @ stop
     if np.any(slack <= 0):
-        raise SafetyFilterError(f"stop_input {stop.tolist()} must lie in the interior of U")
+        raise SafetyFilterError(
+            f"stop_input {stop.tolist()} must lie in the interior of U: pass the env's "
+            "equilibrium input (stop_input=..., or env.unwrapped.equilibrium_input)")
     return stop, slack
 
 
@@ -148,7 +193,7 @@ def default_data_length(noise_std: float) -> int:
 
 
 def collect_and_fit(base: Any, T_data: int, seed: int,  # noqa: N803
-                    fit: Callable[[IOData], R]) -> tuple[IOData, R]:
+                    fit: Callable[[IOData], R], **collect_kw: Any) -> tuple[IOData, R]:
     """Collect ``T_data`` uniform samples through ``base`` and ``fit`` a model to them.
 
     Parameters
@@ -162,13 +207,17 @@ def collect_and_fit(base: Any, T_data: int, seed: int,  # noqa: N803
         uses ``seed + a``.
     fit : callable
         ``fit(data)``; a :class:`~safe_deepc_gym.data.iodata.DataError` asks for more data.
+    **collect_kw
+        More arguments of ``collect_data`` (:func:`collection_settings`); with
+        ``reset_options`` the extra collections start there too (else at random free starts).
 
     Returns
     -------
     data, result
         The data ``fit`` accepted and its result.
     """
-    data = collect_data(base, T_data, signal="uniform", seed=seed)
+    more_opts = collect_kw.get("reset_options") or {"random_start": True}
+    data = collect_data(base, T_data, signal="uniform", seed=seed, **collect_kw)
     attempt = 0
     while True:
         try:
@@ -177,6 +226,7 @@ def collect_and_fit(base: Any, T_data: int, seed: int,  # noqa: N803
             attempt += 1
             if attempt == COLLECT_ATTEMPTS:
                 raise
+            kw = {**collect_kw, "reset_options": more_opts}
             more = collect_data(base, T_data * 2 ** attempt, signal="uniform",
-                                seed=seed + attempt, reset_options={"random_start": True})
+                                seed=seed + attempt, **kw)
             data = IOData.concatenate([data, more])

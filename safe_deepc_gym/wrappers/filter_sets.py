@@ -4,11 +4,12 @@ Every set is ``S = {y_pos : F y_pos <= h}`` with the fixed ``F`` of the scene's 
 (:mod:`safe_deepc_gym.wrappers.safe_sets`), so a set change only changes the QP's bounds. The
 sets keep ``d_min + margin`` from every obstacle and ``margin`` from the workspace boundary.
 
-* First set of an episode: grown around the current position ``p``. If ``p`` lies in the
-  margin band (clearance in ``[d_min, d_min + margin)``), no such set exists; the first set is
-  then grown with the margin reduced to half of the room ``p`` leaves
-  (``0.5 min(clearance - d_min, wall distance, margin)``), and its soft-margin slack shrinks
-  accordingly.
+* First set of an episode: grown around the current position ``p`` (a grower's
+  ``PlanningError`` means no set). If ``p`` lies in the margin band (clearance in
+  ``[d_min, d_min + margin)``), no such set exists; the first set is then grown with the
+  margin reduced to half of the room ``p`` leaves (``0.5 min(clearance - d_min, wall
+  distance, margin)``), and its soft-margin slack shrinks accordingly. Without even that set
+  the filter applies its recovery input (:mod:`~safe_deepc_gym.wrappers.filter_recovery`).
 * Later sets: grown around ``p`` and the rest of the certified plan (their bounding box), faces
   facing the proposal first. A grown set contains the remaining certified trajectory, so the
   filter QP is feasible in it whenever it is in the active set (recursive feasibility).
@@ -25,6 +26,7 @@ import numpy as np
 from safe_deepc_gym._typing import FloatArray
 from safe_deepc_gym.control.filter_qp import slack_bound
 from safe_deepc_gym.geometry import Polytope
+from safe_deepc_gym.planning import PlanningError
 from safe_deepc_gym.wrappers.safe_sets import BoxSetGrower, make_set_grower
 
 __all__ = ["FilterSets"]
@@ -90,7 +92,7 @@ class FilterSets:
 
         ``soft``: the filter QP has a soft-margin slack (a band set gets its own bound).
         """
-        h0 = self.grower.grow(p, u_p)
+        h0 = _grow(self.grower, p, u_p)
         if h0 is None:
             # the output starts inside the margin band (clearance in [d_min, d_min + margin)):
             # a first set with the margin only where there is room for it
@@ -100,7 +102,7 @@ class FilterSets:
 
     def grow(self, points: FloatArray, u_p: FloatArray) -> FloatArray | None:
         """A set around ``points`` (towards ``u_p``); None if none or the same as the active."""
-        h_new = self.grower.grow(points, u_p)
+        h_new = _grow(self.grower, points, u_p)
         if h_new is not None and (self.h is None or float(np.max(np.abs(h_new - self.h)))
                                   > 1e-9):
             return h_new  # type: ignore[no-any-return]
@@ -119,10 +121,10 @@ class FilterSets:
         ws = sc.workspace
         wall = float(np.min((ws.b - ws.A @ p) / np.linalg.norm(ws.A, axis=1)))
         room = min(float(sc.clearance(p)) - sc.d_min, wall)
-        if not room > 0.0:
+        if not room > 1e-9:
             return None
         band_margin = 0.5 * min(room, self.margin)
-        h = make_set_grower(sc, self.kind, band_margin).grow(p, u_p)
+        h = _grow(make_set_grower(sc, self.kind, band_margin), p, u_p)
         if h is None:
             return None
         self.stats["band_start_sets"] += 1
@@ -130,3 +132,12 @@ class FilterSets:
         self._band_h = h
         self._band_slack = slack_bound(band_margin, p.size) if soft else 0.0
         return h
+
+
+def _grow(grower: Any, points: FloatArray, u_p: FloatArray) -> FloatArray | None:
+    """``grower.grow``; None where no set exists (a grower raises PlanningError in the band)."""
+    try:
+        h = grower.grow(points, u_p)
+    except PlanningError:  # the output is within d_min + margin of an obstacle
+        return None
+    return None if h is None else np.asarray(h, dtype=np.float64)

@@ -16,6 +16,17 @@ the command with a delay) stop in time. One step (:meth:`SafetyFilter.filter`: b
 4. the fallback chain: the certified plan shifted by its age, then the stop input
    (:mod:`safe_deepc_gym.wrappers.filter_episode`). Every use is counted (``stats``).
 
+A QP solution is applied only if :meth:`~safe_deepc_gym.control.filter_qp.FilterQP.verify`
+certifies it independently of the solver's status (else ``stats["uncertified_solutions"]``,
+fallback); a solver that raises is a counted fallback (``status="solver_error"``); an output
+with no safe set (inside the margin band) gets the recovery input
+(:mod:`~safe_deepc_gym.wrappers.filter_recovery`, ``status="recovery"``). A non-finite output
+(``info["output"]``, ``output_fn`` or ``filter(output=...)``) gives ``status="invalid_output"``
+and the stop input; it does not enter the history. A non-finite proposal is replaced by the
+stop input, which is then certified as any proposal (``status="invalid_action"``). Nothing
+raises in ``step``; timings are on ``timing`` (:mod:`~safe_deepc_gym.wrappers.filter_timing`),
+not in ``info`` (``check_env`` passes).
+
 Sets keep ``d_min + margin`` from obstacles, ``margin`` from the workspace boundary; defaults of
 margin and data length: :mod:`safe_deepc_gym.wrappers.filter_env`. ``enabled=False`` (or
 ``filter_enabled = False`` at run time) passes actions through, still reported;
@@ -50,17 +61,22 @@ from safe_deepc_gym.geometry import Polytope
 from safe_deepc_gym.wrappers.filter_env import (
     T_DATA_EXACT,
     T_DATA_NOISY,
+    OutputFn,
     collect_and_fit,
+    collection_settings,
     default_data_length,
     default_margin,
     env_noise_std,
+    equilibrium_input,
     interior_stop_input,
     into_input_set,
     read_env,
     read_output,
 )
 from safe_deepc_gym.wrappers.filter_episode import FilterEpisode
+from safe_deepc_gym.wrappers.filter_project import FilterProjection
 from safe_deepc_gym.wrappers.filter_sets import FilterSets
+from safe_deepc_gym.wrappers.filter_timing import FilterTiming
 
 __all__ = [
     "HARD_MARGIN", "SOFT_MARGIN_WEIGHT", "T_DATA_EXACT", "T_DATA_NOISY", "SafetyFilter",
@@ -70,10 +86,12 @@ __all__ = [
 
 _STATS = ("steps", "interventions", "certified", "solved", "qp_failures", "fallback_shifted",
           "fallback_stop", "set_switches", "set_switch_rejected", "band_start_sets",
-          "soft_margin_steps")
+          "soft_margin_steps", "solver_errors", "uncertified_solutions", "recovery",
+          "invalid_outputs", "invalid_actions", "internal_errors")
 
 
-class SafetyFilter(gym.Wrapper[Any, Any, Any, Any]):
+class SafetyFilter(FilterProjection, gym.Wrapper[Any, Any, Any, Any],
+                   gym.utils.RecordConstructorArgs):
     """DeePC predictive safety filter for any env exposing a Scene and ``info["output"]``.
 
     Parameters
@@ -99,7 +117,9 @@ class SafetyFilter(gym.Wrapper[Any, Any, Any, Any]):
     safe_set : {"auto", "box", "homothety"}
         Online set construction (``"auto"``: boxes for box scenes, else homotheties).
     stop_input : array_like, optional
-        Equilibrium input in the interior of ``U`` (default zeros: stop; a quadcopter hovers).
+        Equilibrium input in the interior of ``U`` (default
+        :func:`~safe_deepc_gym.wrappers.filter_env.equilibrium_input`: the env's
+        ``equilibrium_input``, else ``hover_thrust_n`` per rotor, else zeros).
     model_order : "auto", int or None
         Rank truncation of the data matrix (:func:`~safe_deepc_gym.control.filter_qp.
         filter_model`): ``"auto"`` (largest gap), ``n_x`` or None (numerical rank).
@@ -133,6 +153,8 @@ class SafetyFilter(gym.Wrapper[Any, Any, Any, Any]):
     soft_margin : bool
         Make the margin beyond 1 mm soft (box sets only; ``soft_margin_max`` is the largest
         facet widening, 0 when off; uses are counted in ``stats["soft_margin_steps"]``).
+    output_fn : callable ``(obs, info) -> y``, optional
+        Reads the measured output (default ``info["output"]``); also used for the data.
     """
 
     def __init__(
@@ -147,9 +169,11 @@ class SafetyFilter(gym.Wrapper[Any, Any, Any, Any]):
         correction_penalty: float = 0.0, enabled: bool = True, data_seed: int = 0,
         pass_tol: float = 1e-6, primal_tol: float = 1e-6, solver: str = "daqp",
         solver_options: dict[str, Any] | None = None, check_data: bool = True,
-        soft_margin: bool = True,
+        soft_margin: bool = True, output_fn: OutputFn | None = None,
     ) -> None:
-        super().__init__(env)
+        args = {k: v for k, v in locals().items() if k not in ("self", "env", "__class__")}
+        gym.utils.RecordConstructorArgs.__init__(self, **args)  # env.spec.make() rebuilds it
+        gym.Wrapper.__init__(self, env)
         base, self.output_indices, self._Fu, self._fu = read_env(env)
         self.scene = base.scene
         self._pos_idx = np.array(self.output_indices, dtype=np.intp)
@@ -170,7 +194,11 @@ class SafetyFilter(gym.Wrapper[Any, Any, Any, Any]):
         self.safe_set_kind = safe_set
         self.stats: dict[str, int] = dict.fromkeys(_STATS, 0)
         self.sets = FilterSets(self.scene, safe_set, self.margin, self.stats)
+        if stop_input is None:
+            stop_input = equilibrium_input(base, self.n_u)
         self.stop_input, self._fu_slack = interior_stop_input(stop_input, self._Fu, self._fu)
+        self.output_fn = output_fn
+        self.timing = FilterTiming()
         self.model_order, self.robust = model_order, robust
         self.lambda_sigma, self.u_reg = float(lambda_sigma), float(u_reg)
         if not np.isfinite(self.u_reg) or self.u_reg <= 0:
@@ -184,11 +212,13 @@ class SafetyFilter(gym.Wrapper[Any, Any, Any, Any]):
         self.solver, self.solver_options = check_solver(solver), dict(solver_options or {})
         self.check_data, self.soft_margin = bool(check_data), bool(soft_margin)
         if data is None:
-            collect_and_fit(base, self.T_data, self.data_seed, self._build)
+            collect_and_fit(base, self.T_data, self.data_seed, self._build,
+                            **collection_settings(base, output_fn))
         else:
             self._build(data)
         self._episode = FilterEpisode(self.T_ini, self.N, self.n_y, self.stop_input)
         self._reset_history(None)
+        self._invalid = False  # the last output was not finite
 
     def _build(self, data: IOData) -> None:
         """Behavioural model of ``data``, the filter QP and its certificate."""
@@ -228,17 +258,27 @@ class SafetyFilter(gym.Wrapper[Any, Any, Any, Any]):
         base: Any = self.env.unwrapped  # duck-typed: any env exposing a Scene
         self.scene = base.scene  # options["scene"] may have changed it
         self.sets.set_scene(self.scene)
-        self._reset_history(read_output(info, self.n_y))
+        y = read_output(info, self.n_y, obs, self.output_fn)
+        self._reset_history(y if np.all(np.isfinite(y)) else None)
+        self._invalid = not np.all(np.isfinite(y))
         return obs, info
 
     def step(self, action: Any) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
         """Filter ``action``, apply the certified input, record the transition."""
-        if self._episode.y is None:
+        if self._episode.y is None and not self._invalid:
             raise SafetyFilterError("call reset() before step()")
-        applied, rec = self.filter(action, self._episode.y)
+        y_t = np.full(self.n_y, np.nan) if self._invalid else self._episode.y
+        applied, rec = self.filter(action, y_t)
         obs, reward, terminated, truncated, info = self.env.step(applied)
         u_env = np.asarray(info.get("applied_action", applied), dtype=np.float64).ravel()
-        self._episode.push(u_env, read_output(info, self.n_y))
+        y = read_output(info, self.n_y, obs, self.output_fn)
+        self._invalid = not np.all(np.isfinite(y))
+        if self._invalid:
+            pass  # a non-finite output never enters the history
+        elif self._episode.y is None:
+            self._reset_history(y)  # the first finite output of the episode
+        else:
+            self._episode.push(u_env, y)
         if self.correction_penalty:
             reward = float(reward) - self.correction_penalty * rec["correction"]
         info["safety_filter"] = rec
@@ -251,25 +291,46 @@ class SafetyFilter(gym.Wrapper[Any, Any, Any, Any]):
 
         ``output`` (default: the last one seen) replaces the current output ``y_t``. The
         record is ``info["safety_filter"]``: ``proposed``, ``applied``, ``intervened``,
-        ``correction``, ``status``, ``solve_time``, ``filter_time``, ``fallback``,
-        ``active_set``, ``safe_set_h``. Bookkeeping here, the math in :meth:`_project`.
+        ``correction``, ``status``, ``fallback``, ``active_set``, ``safe_set_h`` (all
+        deterministic; times: :attr:`timing`). ``status`` is ``"certified"``, a QP status
+        (``"solved"``: verified), ``"recovery"``, ``"invalid_output"``, ``"invalid_action"``,
+        ``"solver_error"``, ``"uncertified"``, ``"no_safe_set"`` or ``"disabled"``.
         """
+        t0 = time.perf_counter()
         u_p = np.asarray(proposed, dtype=np.float64).ravel()
-        if u_p.shape != (self.n_u,) or not np.all(np.isfinite(u_p)):
-            raise SafetyFilterError(
-                f"proposed action must be {self.n_u} finite numbers, got {proposed!r}")
+        if u_p.shape != (self.n_u,):
+            raise SafetyFilterError(f"proposed action must be {self.n_u} numbers, got {proposed!r}")
         y = None if output is None else np.asarray(output, dtype=np.float64).ravel()
+        if y is not None and y.shape != (self.n_y,):
+            raise SafetyFilterError(f"output must have {self.n_y} entries, got shape {y.shape}")
+        if y is not None and not np.all(np.isfinite(y)):
+            if not self.filter_enabled:
+                return u_p, self._record(u_p, u_p, u_p, "disabled", 0.0, None, t0)
+            self.stats["invalid_outputs"] += 1
+            stop = self.stop_input.copy()
+            return stop, self._record(u_p, stop, stop, "invalid_output", 0.0, "stop", t0)
         if y is not None and self._episode.y is None:
             self._reset_history(y)
         elif y is not None:
             self._episode.replace_output(y)
         if self._episode.y is None:
             raise SafetyFilterError("no output yet: call reset() or pass output=")
-        t0 = time.perf_counter()
         if not self.filter_enabled:
             return u_p, self._record(u_p, u_p, u_p, "disabled", 0.0, None, t0)
-        u_in = into_input_set(u_p, self.stop_input, self._Fu, self._fu_slack)
-        applied, status, solve_time, fallback = self._project(u_in)
+        finite = bool(np.all(np.isfinite(u_p)))
+        if not finite:
+            self.stats["invalid_actions"] += 1
+        u_in = (into_input_set(u_p, self.stop_input, self._Fu, self._fu_slack) if finite
+                else self.stop_input.copy())
+        try:
+            applied, status, solve_time, fallback = self._project(u_in)
+        except Exception:  # noqa: BLE001 - never crash the episode: a counted stop input
+            self.stats["internal_errors"] += 1
+            self.filter_qp.reset_warm_start()
+            applied, status, solve_time, fallback = (self.stop_input.copy(), "internal_error",
+                                                     0.0, "stop")
+        if not finite:
+            status = "invalid_action"
         return applied, self._record(u_p, u_in, applied, status, solve_time, fallback, t0)
 
     def _record(self, u_p: FloatArray, u_in: FloatArray, applied: FloatArray, status: str,
@@ -289,62 +350,11 @@ class SafetyFilter(gym.Wrapper[Any, Any, Any, Any]):
             es["fallbacks"] += int(fallback is not None)
             es["correction_sum"] += corr
             es["filter_time_sum"] += ft
-        return {"proposed": u_p, "applied": applied, "intervened": intervened,
-                "correction": corr, "status": status, "solve_time": solve_time,
-                "filter_time": ft, "fallback": fallback, "active_set": self.sets.set_id,
-                "safe_set_h": self.sets.h if enabled else None}
-
-    def _project(self, u_p: FloatArray) -> tuple[FloatArray, str, float, str | None]:
-        """Certify the proposal or solve the filter QP; returns applied, status, time, fallback.
-
-        The grown set contains the remaining certified trajectory, so one QP per step in the
-        common case; the active set is only tried when the grown one fails.
-        """
-        qp, cert, sets, ep = self.filter_qp, self.certificate, self.sets, self._episode
-        th, p = ep.theta, ep.y[self._pos_idx]  # type: ignore[index]
-        if sets.h is None:
-            sets.start(p, u_p, soft=self.soft_margin_max > 0.0)
-        if sets.h is not None and cert.check(th, u_p, sets.h):
-            return self._keep(None, cert.plan(th, u_p), u_p.copy(), "certified", 0.0)
-        h_new = sets.grow(ep.tail(p), u_p)
-        if h_new is not None and cert.check(th, u_p, h_new):
-            return self._keep(h_new, cert.plan(th, u_p), u_p.copy(), "certified", 0.0)
-        qp.prepare(th, u_p)
-        solve_time, status = 0.0, "no_safe_set"
-        for h in (h_new, sets.h):
-            if h is None:
-                continue
-            sol = qp.solve(h, sets.slack_max(h))
-            solve_time += sol.solve_time
-            status = sol.status
-            xi = sol.x if sol.is_optimal(self.primal_tol) else None
-            if xi is not None:
-                return self._solved(u_p, xi, h, status, solve_time)
-            if h is h_new:
-                self.stats["set_switch_rejected"] += 1
-        self.stats["qp_failures"] += 1
-        qp.reset_warm_start()
-        u, kind = ep.fallback()
-        self.stats[f"fallback_{kind}"] += 1
-        return u, status, solve_time, kind
-
-    def _solved(self, u_p: FloatArray, xi: FloatArray, h: FloatArray, status: str,
-                solve_time: float) -> tuple[FloatArray, str, float, None]:
-        """Apply the QP solution ``xi`` in ``h`` (the proposal if it is within ``pass_tol``)."""
-        du = self.filter_qp.first_input(xi) - u_p
-        self.stats["soft_margin_steps"] += int(self.filter_qp.slack(xi) > 1e-9)
-        plan = self.filter_qp.plan(self._episode.theta, xi)
-        u = u_p if math.sqrt(float(du @ du)) <= self.pass_tol else plan[0][0]
-        return self._keep(h, plan, u.copy(), status, solve_time)
-
-    def _keep(self, h: FloatArray | None, plan: tuple[FloatArray, FloatArray], u: FloatArray,
-              status: str, solve_time: float) -> tuple[FloatArray, str, float, None]:
-        """Switch to ``h`` if it is new, keep the certified ``plan`` and count the outcome."""
-        if h is not None and h is not self.sets.h:
-            self.sets.switch(h)
-        self._episode.keep(*plan)
-        self.stats["certified" if status == "certified" else "solved"] += 1
-        return u, status, solve_time, None
+            self.timing.record(ft, solve_time)
+        return {"proposed": u_p.copy(), "applied": applied.copy(), "intervened": intervened,
+                "correction": corr, "status": status, "fallback": fallback,
+                "active_set": self.sets.set_id,
+                "safe_set_h": None if self.sets.h is None or not enabled else self.sets.h.copy()}
 
     # ------------------------------------------------------------------ accessors
     @property

@@ -168,8 +168,8 @@ def test_disabled_and_penalty() -> None:
 def test_errors() -> None:
     f, _ = _filtered(*ENVS[0])
     f.reset(seed=0)
-    with pytest.raises(SafetyFilterError, match="finite"):
-        f.step(np.array([np.nan, 0.0]))
+    with pytest.raises(SafetyFilterError, match="2 numbers"):
+        f.step(np.array([0.0, 0.0, 0.0]))
     with pytest.raises(SafetyFilterError, match="n_terminal"):
         SafetyFilter(gym.make(ENVS[0][0]), data=f.data, n_terminal=0)
     with pytest.raises(SafetyFilterError, match="scene"):

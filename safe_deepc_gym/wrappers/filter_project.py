@@ -1,0 +1,114 @@
+"""The math of one safety-filter step: certificate, grown set, verified QP, fallback, recovery.
+
+:class:`FilterProjection` is the part of :class:`~safe_deepc_gym.wrappers.safety_filter.
+SafetyFilter` that maps a proposal (already in ``U``) and the episode's history to the applied
+input (the order of the module docstring of ``safety_filter``). Every QP solution is verified
+independently (:meth:`~safe_deepc_gym.control.filter_qp.FilterQP.verify`) before it is applied;
+a solver that raises is a counted fallback (``stats["solver_errors"]``); an output with no safe
+set gets the recovery input (:mod:`~safe_deepc_gym.wrappers.filter_recovery`).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from safe_deepc_gym._typing import FloatArray
+from safe_deepc_gym.control.filter_certificate import BrakingCertificate
+from safe_deepc_gym.control.filter_qp import FilterQP
+from safe_deepc_gym.wrappers.filter_episode import FilterEpisode
+from safe_deepc_gym.wrappers.filter_recovery import recovery_input
+from safe_deepc_gym.wrappers.filter_sets import FilterSets
+
+__all__ = ["FilterProjection"]
+
+
+class FilterProjection:
+    """Certify a proposal or solve the filter QP (mixin of the SafetyFilter)."""
+
+    filter_qp: FilterQP
+    certificate: BrakingCertificate
+    sets: FilterSets
+    _episode: FilterEpisode
+    _pos_idx: NDArray[np.intp]
+    stats: dict[str, int]
+    stop_input: FloatArray
+    soft_margin_max: float
+    primal_tol: float
+    pass_tol: float
+    scene: Any
+
+    def _project(self, u_p: FloatArray) -> tuple[FloatArray, str, float, str | None]:
+        """Certify the proposal or solve the filter QP; returns applied, status, time, fallback.
+
+        The grown set contains the remaining certified trajectory, so one QP per step in the
+        common case; the active set is only tried when the grown one fails.
+        """
+        qp, cert, sets, ep = self.filter_qp, self.certificate, self.sets, self._episode
+        th, p = ep.theta, ep.y[self._pos_idx]  # type: ignore[index]
+        if sets.h is None:
+            sets.start(p, u_p, soft=self.soft_margin_max > 0.0)
+            if sets.h is None:  # in the margin band: regain clearance fastest
+                return self._recover(th, p)
+        if sets.h is not None and cert.check(th, u_p, sets.h):
+            return self._keep(None, cert.plan(th, u_p), u_p.copy(), "certified", 0.0)
+        h_new = sets.grow(ep.tail(p), u_p)
+        if h_new is not None and cert.check(th, u_p, h_new):
+            return self._keep(h_new, cert.plan(th, u_p), u_p.copy(), "certified", 0.0)
+        qp.prepare(th, u_p)
+        solve_time, status = 0.0, "no_safe_set"
+        for h in (h_new, sets.h):
+            if h is None:
+                continue
+            s_max = sets.slack_max(h)
+            try:
+                sol = qp.solve(h, s_max)
+            except Exception:  # noqa: BLE001 - a solver that raises is a counted fallback
+                self.stats["solver_errors"] += 1
+                status = "solver_error"
+                qp.reset_warm_start()
+                continue
+            solve_time += sol.solve_time
+            status = sol.status
+            if sol.is_optimal(self.primal_tol):
+                if sol.x is not None and qp.verify(th, sol.x, h, s_max, self.primal_tol):
+                    return self._solved(u_p, sol.x, h, status, solve_time)
+                self.stats["uncertified_solutions"] += 1  # "solved" but not a certified plan
+                status = "uncertified"
+            if h is h_new:
+                self.stats["set_switch_rejected"] += 1
+        self.stats["qp_failures"] += 1
+        qp.reset_warm_start()
+        u, kind = ep.fallback()
+        self.stats[f"fallback_{kind}"] += 1
+        return u, status, solve_time, kind
+
+    def _recover(self, th: FloatArray, p: FloatArray) -> tuple[FloatArray, str, float, str | None]:
+        """The recovery input of an output with no safe set (counted; stop input if none)."""
+        self.stats["recovery"] += 1
+        u = recovery_input(self.filter_qp, self.scene, th, p)
+        if u is None:
+            self.stats["fallback_stop"] += 1
+            return self.stop_input.copy(), "recovery", 0.0, "stop"
+        return u, "recovery", 0.0, None
+
+    def _solved(self, u_p: FloatArray, xi: FloatArray, h: FloatArray, status: str,
+                solve_time: float) -> tuple[FloatArray, str, float, None]:
+        """Apply the QP solution ``xi`` in ``h`` (the proposal if it is within ``pass_tol``)."""
+        du = self.filter_qp.first_input(xi) - u_p
+        self.stats["soft_margin_steps"] += int(self.filter_qp.slack(xi) > 1e-9)
+        plan = self.filter_qp.plan(self._episode.theta, xi)
+        u = u_p if math.sqrt(float(du @ du)) <= self.pass_tol else plan[0][0]
+        return self._keep(h, plan, u.copy(), status, solve_time)
+
+    def _keep(self, h: FloatArray | None, plan: tuple[FloatArray, FloatArray], u: FloatArray,
+              status: str, solve_time: float) -> tuple[FloatArray, str, float, None]:
+        """Switch to ``h`` if it is new, keep the certified ``plan`` and count the outcome."""
+        if h is not None and h is not self.sets.h:
+            self.sets.switch(h)
+        self._episode.keep(*plan)
+        self.stats["certified" if status == "certified" else "solved"] += 1
+        return u, status, solve_time, None
