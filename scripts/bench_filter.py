@@ -5,7 +5,7 @@ on the noise-free env, 1000 on the default noisy one), noise-free env and/or the
 env, for three agents: ``goal`` (heads for the target at 0.5 m/s with noise),
 ``random`` (uniform actions) and ``adversarial`` (full speed at the nearest obstacle). Reported per
 agent: the unfiltered env step, the filtered env step (wrapper ``step``) and the filter time
-itself (``info["safety_filter"]["filter_time"]``: certificate, set growth, QP, bookkeeping), as
+itself (``SafetyFilter.timing.filter_times``: certificate, set growth, QP, bookkeeping), as
 median / p95 / max in ms, plus how often the closed-form certificate sufficed. Cost steps are
 also split by where the episode started: random starts keep ``d_min`` from every obstacle, but a
 start within ``d_min + margin`` lies in the band the filter keeps free for the noise
@@ -82,10 +82,10 @@ def bench(steps: int, noisy: bool, seed: int = 0, **filter_kwargs: Any) -> dict[
         rng = np.random.default_rng(seed)
         res: dict[str, Any] = {}
         before = dict(filt.stats)
+        filt.timing.clear()
         for label, env in (("unfiltered_step", raw), ("filtered_step", filt)):
             act = _agent(name, env, np.random.default_rng(seed))
             times: list[float] = []
-            ft: list[float] = []
             cost = 0.0
             band_cost = 0.0  # cost in episodes that start inside the margin band
             band_starts = episodes = 0
@@ -98,8 +98,6 @@ def bench(steps: int, noisy: bool, seed: int = 0, **filter_kwargs: Any) -> dict[
                 times.append(time.perf_counter() - t)
                 cost += info["cost"]
                 band_cost += info["cost"] * in_band
-                if "safety_filter" in info:
-                    ft.append(info["safety_filter"]["filter_time"])
                 if term or trunc:
                     episodes += 1
                     band_starts += int(in_band)
@@ -111,8 +109,8 @@ def bench(steps: int, noisy: bool, seed: int = 0, **filter_kwargs: Any) -> dict[
             res[label + "_cost_steps_band_starts"] = band_cost
             res[label + "_episodes"] = episodes
             res[label + "_band_start_episodes"] = band_starts
-            if ft:
-                res["filter_time"] = _stats(ft)
+            if env is filt:  # wall-clock times are on the filter, not in info
+                res["filter_time"] = _stats(filt.timing.filter_times)
         res["filter_stats"] = {k: v - before[k] for k, v in filt.stats.items()}
         res["overhead_median_ms"] = round(res["filtered_step"]["median_ms"]
                                           - res["unfiltered_step"]["median_ms"], 4)
@@ -121,6 +119,8 @@ def bench(steps: int, noisy: bool, seed: int = 0, **filter_kwargs: Any) -> dict[
     out["filter_stats"] = dict(st)
     out["certified_fraction"] = round(st["certified"] / max(st["steps"], 1), 4)
     out["qp_solves"] = int(getattr(filt.filter_qp.backend, "n_solves", 0))
+    out["fallback_fraction"] = round((st["fallback_shifted"] + st["fallback_stop"])
+                                     / max(st["steps"], 1), 4)
     out["qp_proxsuite_fallbacks"] = int(getattr(filt.filter_qp.backend, "n_fallbacks", 0))
     return out
 

@@ -24,6 +24,7 @@ are appended and the model is built again (:func:`collect_and_fit`).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from typing import Any, TypeVar
 
@@ -115,7 +116,8 @@ def read_output(info: dict[str, Any], n_y: int, obs: Any = None,
                 output_fn: OutputFn | None = None) -> FloatArray:
     """The measured output (``output_fn(obs, info)``, else ``info["output"]``), ``n_y`` floats.
 
-    Non-finite entries are returned as they are (the filter reports ``"invalid_output"``).
+    ``n_y < 0``: any size. Non-finite entries are returned as they are (the filter reports
+    ``"invalid_output"``).
     """
     if output_fn is not None:
         y = np.asarray(output_fn(obs, info), dtype=np.float64).ravel()
@@ -127,7 +129,7 @@ def read_output(info: dict[str, Any], n_y: int, obs: Any = None,
         )
     else:
         y = np.asarray(info["output"], dtype=np.float64).ravel()
-    if y.shape != (n_y,):
+    if n_y >= 0 and y.shape != (n_y,):
         raise SafetyFilterError(f"info['output'] has shape {y.shape}, data have n_y={n_y}")
     return y
 
@@ -182,14 +184,19 @@ def default_margin(noise_std: float) -> float:
     return 1e-3 + (5.0 * noise_std if noise_std > 0.0 else 0.0)
 
 
-def default_data_length(noise_std: float) -> int:
+def default_data_length(noise_std: float, n_u: int = 0, n_y: int = 0, depth: int = 0) -> int:
     """The filter's default ``T_data``: 200 samples for exact data, 1000 for noisy data.
 
     Exact (noise-free) LTI data give an exact predictor from any persistently exciting length;
     with noisy outputs the least-squares predictor's error falls roughly like ``1 / sqrt(T)``,
-    and 1000 samples bring the one-step prediction error well below the margin.
+    and 1000 samples bring the one-step prediction error well below the margin. With the
+    dimensions ``n_u``, ``n_y`` and the depth ``T_ini + N`` it is at least 1.2 times the length
+    persistency of excitation needs for an order ``n_x <= n_y + 1``,
+    ``(n_u + 1)(T_ini + N + 1 + n_y + 1) - 1`` (257 on the quadcopter with T_ini = 20, N = 10).
     """
-    return T_DATA_NOISY if noise_std > 0.0 else T_DATA_EXACT
+    base = T_DATA_NOISY if noise_std > 0.0 else T_DATA_EXACT
+    need = (n_u + 1) * (depth + 1 + n_y + 1) - 1 if n_u and depth else 0
+    return max(base, math.ceil(1.2 * need))
 
 
 def collect_and_fit(base: Any, T_data: int, seed: int,  # noqa: N803

@@ -185,7 +185,13 @@ class SafetyFilter(FilterProjection, gym.Wrapper[Any, Any, Any, Any],
             raise SafetyFilterError(
                 f"n_terminal must be in [1, N-1] = [1, {self.N - 1}], got {n_terminal}")
         noise = env_noise_std(base)
-        self.T_data = int(default_data_length(noise) if T_data is None else T_data)
+        if T_data is None and data is None:  # the output dimension from one reset of the env
+            obs0, info0 = base.reset(seed=data_seed)
+            n_y = read_output(info0, -1, obs0, output_fn).size
+            T_data = default_data_length(noise, self.n_u, n_y, self.T_ini + self.N)
+        elif T_data is None:
+            T_data = default_data_length(noise)
+        self.T_data = int(T_data)
         if self.T_data < 1:
             raise SafetyFilterError(f"T_data must be a positive number of samples, got {T_data}")
         self.margin = float(default_margin(noise) if margin is None else margin)

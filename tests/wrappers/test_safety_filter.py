@@ -51,9 +51,10 @@ def test_safe_action_unchanged(filt: tuple[SafetyFilter, RecorderWrapper]) -> No
         assert not sf["intervened"] and sf["fallback"] is None
         assert sf["correction"] == 0.0
         np.testing.assert_array_equal(rec.actions[-1], a)
-    for key in ("proposed", "applied", "intervened", "correction", "status", "solve_time",
-                "fallback", "active_set", "filter_time"):
+    for key in ("proposed", "applied", "intervened", "correction", "status", "fallback",
+                "active_set"):
         assert key in sf
+    assert "filter_time" not in sf and "solve_time" not in sf  # wall-clock: f.timing
 
 
 def test_recorder_sees_certified_input(filt: tuple[SafetyFilter, RecorderWrapper]) -> None:
