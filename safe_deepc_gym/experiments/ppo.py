@@ -36,6 +36,7 @@ from ..envs import unwrap_safe_env
 from ..envs.profiles import DEMO_SETTINGS
 from ..wrappers import SafetyFilter
 from .demo import demo_data, demo_plan, demo_tracker
+from .episode_stats import EpisodeStats, filter_timings, run_episodes
 from .ppo_report import bar_lines, save_json, summarize, write_report
 
 __all__ = [
@@ -100,59 +101,6 @@ def make_env(env_id: str, cfg: ComparisonConfig, *, filtered: bool, seed: int,
     return env
 
 
-class EpisodeStats:
-    """Accumulates the per-episode metrics from ``info`` dicts."""
-
-    def __init__(self) -> None:
-        self.episodes: list[dict[str, Any]] = []
-        self.filter_times: list[float] = []
-        self._new()
-
-    def _new(self) -> None:
-        self.ret = 0.0
-        self.length = 0
-        self.cost = 0.0
-        self.min_clear = math.inf
-        self.interventions = 0
-        self.corr = 0.0
-        self.fallbacks = 0
-        self.filtered = False
-        self.success = False
-
-    def start(self, info: dict[str, Any]) -> None:
-        """Begin an episode with the reset ``info``."""
-        self._new()
-        self.min_clear = float(info.get("clearance", math.inf))
-
-    def step(self, reward: float, info: dict[str, Any]) -> None:
-        """Record one transition."""
-        self.ret += float(reward)
-        self.length += 1
-        self.cost += float(info.get("cost", 0.0))
-        self.min_clear = min(self.min_clear, float(info.get("clearance", math.inf)))
-        self.success = self.success or bool(info.get("is_success", False))
-        sf = info.get("safety_filter")
-        if sf is not None and sf.get("status") != "disabled":
-            self.filtered = True
-            self.interventions += int(sf["intervened"])
-            self.corr += float(sf["correction"])
-            self.fallbacks += int(sf["fallback"] is not None)
-            self.filter_times.append(float(sf["filter_time"]))
-
-    def end(self, timestep: int = 0) -> dict[str, Any]:
-        """Close the episode and return its record."""
-        n = max(self.length, 1)
-        rec = {"timestep": int(timestep), "return": self.ret, "length": self.length,
-               "success": float(self.success), "any_cost": float(self.cost > 0),
-               "cost": self.cost, "min_clearance": self.min_clear}
-        if self.filtered:
-            rec.update({"intervention_rate": self.interventions / n,
-                        "mean_correction": self.corr / n, "fallbacks": self.fallbacks})
-        self.episodes.append(rec)
-        self._new()
-        return rec
-
-
 def _callbacks(tag: str, cfg: ComparisonConfig) -> Any:
     from stable_baselines3.common.callbacks import BaseCallback
 
@@ -172,9 +120,11 @@ def _callbacks(tag: str, cfg: ComparisonConfig) -> Any:
             infos = self.locals["infos"]
             rewards = self.locals["rewards"]
             dones = self.locals["dones"]
+            timings = filter_timings(self.training_env)
             for i, info in enumerate(infos):
                 st = self.stats[i]
-                st.step(float(rewards[i]), info)
+                st.step(float(rewards[i]), info,
+                        None if timings is None else timings[i].last["filter_time"])
                 if dones[i]:
                     st.end(self.num_timesteps)
             if self.num_timesteps >= self.next_print:
@@ -214,22 +164,6 @@ def adversarial_action(env: gym.Env[Any, Any], output: np.ndarray) -> np.ndarray
         return np.zeros(_action_box(env).shape, dtype=np.float32)
     v = target - p
     return (v / max(float(np.abs(v).sum()), 1e-9)).astype(np.float32)
-
-
-def run_episodes(env: gym.Env[Any, Any], act: Any, n: int, seed: int,
-                 options: dict[str, Any] | None = None) -> EpisodeStats:
-    """Run ``n`` episodes with ``act(obs, info) -> action``."""
-    st = EpisodeStats()
-    for ep in range(n):
-        obs, info = env.reset(seed=seed * 1000 + ep, options=options)
-        st.start(info)
-        done = False
-        while not done:
-            obs, r, term, trunc, info = env.step(act(obs, info))
-            st.step(float(r), info)
-            done = term or trunc
-        st.end()
-    return st
 
 
 # ---------------------------------------------------------------------------------- jobs
