@@ -1,0 +1,190 @@
+"""A seeded Monte Carlo of the DeePC policy and the DeePC safety filter (issue 11, item 7).
+
+Grid: every env of :data:`~safe_deepc_gym.experiments.monte_carlo_runs.ENVS` (mecanum,
+Workspace2D, the quadcopter with linear and nonlinear dynamics) at each of its measurement
+noise levels, on the env's named scene and ``n_random_scenes`` random scenes (even ones with
+rotated obstacles), for each seed.
+
+- **policy** arm: :func:`~safe_deepc_gym.experiments.monte_carlo_runs.make_policy` (the
+  tracker's ``from_env`` when it exists) in the closed loop from the scene's start until success,
+  termination or the time limit: one run per ``(env, noise, scene, seed)``;
+- **shield** arm: one :class:`~safe_deepc_gym.wrappers.SafetyFilter` per ``(env, noise, scene,
+  seed)``, over the random, goal-seeking and adversarial agents, from the scene's start and from
+  random starts, ``shield_episodes`` episodes each (every episode is a run).
+
+Safety is judged on the true position (``info["clearance"]`` against ``d_min``), with
+``info["cost"]`` counted too. Tasks run in ``workers`` processes (one BLAS thread each); the
+records are sorted by run id, so equal arguments give an equal JSON apart from its ``timing``
+fields. :mod:`~safe_deepc_gym.experiments.monte_carlo_report` writes the cell table and the bar.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import json
+import time
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .monte_carlo_report import summarize, write_markdown
+from .monte_carlo_runs import AGENTS, ENVS, run_task
+
+__all__ = ["ARMS", "MonteCarloConfig", "default_config", "make_tasks", "quick_config",
+           "run_monte_carlo", "write_outputs"]
+
+ARMS = ("policy", "shield")
+
+
+@dataclass(frozen=True)
+class MonteCarloConfig:
+    """What the Monte Carlo runs (see :func:`default_config`, :func:`quick_config`)."""
+
+    arms: tuple[str, ...] = ARMS
+    envs: tuple[str, ...] = tuple(ENVS)
+    #: noise levels per env; an env missing here takes all of its ``ENVS`` levels
+    noises: dict[str, tuple[float, ...]] = field(default_factory=dict)
+    n_random_scenes: int = 30
+    #: seeds of the policy arm (one run per scene and seed)
+    policy_seeds: tuple[int, ...] = (0,)
+    #: seeds of the shield arm (one shield per scene and seed)
+    shield_seeds: tuple[int, ...] = (0,)
+    #: episodes per (agent, start) on one shield
+    shield_episodes: int = 1
+    #: episode caps (steps) per env key; default: policy 600 / 800 / 3000, shield 150 / 1500
+    policy_steps: dict[str, int] = field(default_factory=dict)
+    shield_steps: dict[str, int] = field(default_factory=dict)
+    workers: int = 2
+    #: fnmatch pattern of run ids that raise deliberately (tests the exception accounting)
+    inject_failure: str | None = None
+    quick: bool = False
+
+    def __post_init__(self) -> None:
+        bad = [a for a in self.arms if a not in ARMS]
+        if bad:
+            raise ValueError(f"unknown arms {bad}; choose from {list(ARMS)}")
+        bad = [e for e in self.envs if e not in ENVS]
+        if bad:
+            raise ValueError(f"unknown envs {bad}; choose from {list(ENVS)}")
+        for name in ("n_random_scenes", "shield_episodes", "workers"):
+            v = getattr(self, name)
+            if not isinstance(v, int) or isinstance(v, bool) or v < (0 if name[0] == "n" else 1):
+                raise ValueError(f"{name} must be an integer >= "
+                                 f"{0 if name[0] == 'n' else 1}, got {v!r}")
+
+
+_POLICY_STEPS = {"mecanum": 600, "workspace2d": 800, "quadcopter-linear": 3000,
+                 "quadcopter-nonlinear": 3000}
+_SHIELD_STEPS = {"mecanum": 150, "workspace2d": 150, "quadcopter-linear": 400,
+                 "quadcopter-nonlinear": 400}
+
+
+def default_config(runs_per_cell: int | None = None) -> MonteCarloConfig:
+    """The full grid, sized to finish in about 30 min on 2 cores (see the module's md output).
+
+    ``runs_per_cell`` sets the shield episodes per (agent, start) (default 1: 6 episodes per
+    shield, 31 shields per (env, noise) cell).
+    """
+    return MonteCarloConfig(shield_episodes=int(runs_per_cell or 1))
+
+
+def quick_config() -> MonteCarloConfig:
+    """A seconds-long smoke grid: Workspace2D noise-free, 2 scenes, 1 seed, few steps, 1 worker."""
+    return MonteCarloConfig(envs=("workspace2d",), noises={"workspace2d": (0.0,)},
+                            n_random_scenes=1, policy_steps={"workspace2d": 15},
+                            shield_steps={"workspace2d": 10}, workers=1, quick=True)
+
+
+def make_tasks(cfg: MonteCarloConfig) -> list[dict[str, Any]]:
+    """The grid's tasks in a fixed order, each with the ids of its runs."""
+    tasks: list[dict[str, Any]] = []
+    scenes = ["named"] + [f"random_{i}" for i in range(1, cfg.n_random_scenes + 1)]
+    for arm in cfg.arms:
+        seeds = cfg.policy_seeds if arm == "policy" else cfg.shield_seeds
+        caps = {**(_POLICY_STEPS if arm == "policy" else _SHIELD_STEPS),
+                **(cfg.policy_steps if arm == "policy" else cfg.shield_steps)}
+        for env in cfg.envs:
+            for noise in cfg.noises.get(env, ENVS[env]["noises"]):
+                for scene in scenes:
+                    for seed in seeds:
+                        key = f"{arm}/{env}/{noise:g}/{scene}/{seed}"
+                        if arm == "policy":
+                            ids = [f"{key}/policy/start/0"]
+                        else:
+                            ids = [f"{key}/{a}/{s}/{k}" for a in AGENTS
+                                   for s in ("start", "random") for k in range(cfg.shield_episodes)]
+                        tasks.append({"arm": arm, "env": env, "noise": float(noise),
+                                      "scene": scene, "seed": int(seed), "run_ids": ids,
+                                      "max_steps": int(caps[env]),
+                                      "inject_failure": cfg.inject_failure})
+    return tasks
+
+
+def run_monte_carlo(cfg: MonteCarloConfig, *, progress: bool = False) -> dict[str, Any]:
+    """Run the grid and return ``{"config", "runs", "cells", "timing"}`` (JSON-safe).
+
+    ``cells`` are the per (arm, env, noise) summaries of
+    :func:`~safe_deepc_gym.experiments.monte_carlo_report.summarize`.
+    """
+    tasks = make_tasks(cfg)
+    t0 = time.perf_counter()
+    results: list[dict[str, Any]] = []
+    if cfg.workers <= 1:
+        for i, t in enumerate(tasks):
+            results.append(run_task(t))
+            if progress:
+                print(f"[{i + 1}/{len(tasks)}] {t['run_ids'][0]}", flush=True)
+    else:
+        with cf.ProcessPoolExecutor(max_workers=cfg.workers) as pool:
+            futs = {pool.submit(run_task, t): t for t in tasks}
+            for i, fut in enumerate(cf.as_completed(futs)):
+                t = futs[fut]
+                try:
+                    results.append(fut.result())
+                except Exception as e:  # noqa: BLE001 - a crashed worker: count its runs
+                    results.append({"runs": [{"run_id": r, "exception": f"{type(e).__name__}: "
+                                              f"{e}", **{k: t[k] for k in
+                                                         ("arm", "env", "noise", "scene",
+                                                          "seed")},
+                                              "agent": r.split("/")[-3],
+                                              "start": r.split("/")[-2]}
+                                             for r in t["run_ids"]],
+                                    "step_ms": [], "task_s": 0.0})
+                if progress:
+                    print(f"[{i + 1}/{len(tasks)}] {t['run_ids'][0]} "
+                          f"{results[-1]['task_s']:.1f} s", flush=True)
+    runs = sorted((r for res in results for r in res["runs"]), key=lambda r: r["run_id"])
+    step_ms: dict[str, list[float]] = {}
+    task_s: dict[str, list[float]] = {}
+    per_task: dict[str, float] = {}
+    for res in results:
+        if res["runs"]:
+            r0 = res["runs"][0]
+            ck = f"{r0['arm']}/{r0['env']}/{r0['noise']:g}"
+            step_ms.setdefault(ck, []).extend(res["step_ms"])
+            task_s.setdefault(ck, []).append(float(res["task_s"]))
+            per_task[r0["run_id"].rsplit("/", 3)[0]] = round(float(res["task_s"]), 3)
+    wall = time.perf_counter() - t0
+    return {"config": _config_json(cfg), "n_runs": len(runs),
+            "cells": summarize(runs, step_ms), "runs": runs,
+            "timing": {"wall_s": round(wall, 2), "workers": cfg.workers,
+                       "task_s_mean_per_cell": {k: round(float(np.mean(v)), 3)
+                                                for k, v in sorted(task_s.items())},
+                       "task_s": dict(sorted(per_task.items()))}}
+
+
+def _config_json(cfg: MonteCarloConfig) -> dict[str, Any]:
+    d = asdict(replace(cfg))
+    return json.loads(json.dumps(d))
+
+
+def write_outputs(result: dict[str, Any], out_dir: str | Path, command: str) -> list[Path]:
+    """Write ``monte_carlo.json`` and ``monte_carlo.md`` (with ``command``) to ``out_dir``."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    jp, mp = out / "monte_carlo.json", out / "monte_carlo.md"
+    jp.write_text(json.dumps({"command": command, **result}, indent=1, sort_keys=True) + "\n")
+    mp.write_text(write_markdown(result, command))
+    return [jp, mp]
