@@ -31,7 +31,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="seconds-long smoke grid")
     ap.add_argument("--runs-per-cell", type=int, default=None,
-                    help="shield episodes per (agent, start) on each shield (default 1)")
+                    help="shield episodes per (agent, start) on each shield (default 2)")
     ap.add_argument("--random-scenes", type=int, default=None,
                     help="random scenes per env (default 30)")
     ap.add_argument("--seeds", type=str, default=None, help="comma-separated seeds (default 0)")

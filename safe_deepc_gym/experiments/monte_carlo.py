@@ -51,8 +51,8 @@ class MonteCarloConfig:
     policy_seeds: tuple[int, ...] = (0,)
     #: seeds of the shield arm (one shield per scene and seed)
     shield_seeds: tuple[int, ...] = (0,)
-    #: episodes per (agent, start) on one shield
-    shield_episodes: int = 1
+    #: episodes per (agent, start) on one shield (2: 12 episodes per shield, 372 per cell)
+    shield_episodes: int = 2
     #: episode caps (steps) per env key; default: policy 600 / 800 / 3000, shield 150 / 1500
     policy_steps: dict[str, int] = field(default_factory=dict)
     shield_steps: dict[str, int] = field(default_factory=dict)
@@ -84,15 +84,24 @@ _SHIELD_STEPS = {"mecanum": 150, "workspace2d": 150, "quadcopter-linear": 400,
 def default_config(runs_per_cell: int | None = None) -> MonteCarloConfig:
     """The full grid, sized to finish in about 30 min on 2 cores (see the module's md output).
 
-    ``runs_per_cell`` sets the shield episodes per (agent, start) (default 1: 6 episodes per
-    shield, 31 shields per (env, noise) cell).
+    ``runs_per_cell`` sets the shield episodes per (agent, start) (default 2: 12 episodes per
+    shield, 31 shields per (env, noise) cell: 1,488 episodes noise-free, 744 at 5 mm, with the
+    310 policy runs 2,542 runs in all).
+
+    Run time, estimated from samples on a shared 2-core machine (load average ~9): on axis-aligned
+    scenes a task (one policy run, or one shield with its 12 episodes) takes 2-12 s, about
+    155 s of worker time per scene over the 10 (env, noise) cells of both arms, so 31 scenes
+    take ~4,800 s / 2 workers = ~40 min there (less on an idle machine); on the 15 rotated
+    scenes the demo's data collection (``roomiest_point``) took 80-260 s per 2-D task, which
+    adds hours unless the builder avoids it. ``--random-scenes`` sizes the grid down.
     """
-    return MonteCarloConfig(shield_episodes=int(runs_per_cell or 1))
+    return MonteCarloConfig(shield_episodes=int(runs_per_cell or 2))
 
 
 def quick_config() -> MonteCarloConfig:
     """A seconds-long smoke grid: Workspace2D noise-free, 2 scenes, 1 seed, few steps, 1 worker."""
     return MonteCarloConfig(envs=("workspace2d",), noises={"workspace2d": (0.0,)},
+                            shield_episodes=1,
                             n_random_scenes=1, policy_steps={"workspace2d": 15},
                             shield_steps={"workspace2d": 10}, workers=1, quick=True)
 
