@@ -24,6 +24,7 @@ from safe_deepc_gym.experiments.monte_carlo import (  # noqa: E402
     run_monte_carlo,
     write_outputs,
 )
+from safe_deepc_gym.experiments.monte_carlo_runs import ENVS  # noqa: E402
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -40,6 +41,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--envs", default=None,
                     help="comma-separated: mecanum,workspace2d,quadcopter-linear,"
                          "quadcopter-nonlinear")
+    ap.add_argument("--noises", default=None,
+                    help="comma-separated noise levels (m) to keep of each env's levels, e.g. 0")
     ap.add_argument("--workers", type=int, default=None, help="worker processes (default 2)")
     ap.add_argument("--inject-failure", default=None, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
@@ -56,6 +59,12 @@ def main(argv: list[str] | None = None) -> int:
         upd["arms"] = tuple(a.strip() for a in args.arms.split(","))
     if args.envs:
         upd["envs"] = tuple(e.strip() for e in args.envs.split(","))
+    if args.noises:
+        keep = [float(x) for x in args.noises.split(",")]
+        envs = upd.get("envs", cfg.envs)
+        upd["noises"] = {e: tuple(n for n in cfg.noises.get(e, ENVS[e]["noises"])
+                                  if any(abs(n - k) < 1e-12 for k in keep))
+                         for e in envs}  # type: ignore[union-attr]
     if args.workers is not None:
         upd["workers"] = args.workers
     if args.inject_failure:
