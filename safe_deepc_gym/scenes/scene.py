@@ -17,6 +17,7 @@ from numpy.typing import ArrayLike
 
 from .._typing import FloatArray
 from ..geometry import Polytope
+from ..geometry.distance import PolyArrays, point_dist, poly_arrays
 
 __all__ = ["Scene", "SceneError"]
 
@@ -57,6 +58,9 @@ class Scene:
     d_min: float
     name: str = ""
     _obstacle_boxes: tuple[FloatArray, FloatArray] | None = field(
+        default=None, init=False, repr=False, compare=False
+    )
+    _obstacle_arrays: PolyArrays | None = field(
         default=None, init=False, repr=False, compare=False
     )
 
@@ -100,6 +104,8 @@ class Scene:
             lo.setflags(write=False)
             hi.setflags(write=False)
             object.__setattr__(self, "_obstacle_boxes", (lo, hi))
+        elif obstacles:  # batched exact distances (vertex enumeration once)
+            object.__setattr__(self, "_obstacle_arrays", poly_arrays(list(obstacles), self.dim))
         c = self.clearance(start)
         if c < d_min:
             raise SceneError(
@@ -127,6 +133,9 @@ class Scene:
             gap = np.maximum(np.maximum(lo - q, q - hi), 0.0)
             d = np.sqrt(np.min(np.sum(gap * gap, axis=-1), axis=-1))
             return float(d) if p.ndim == 1 else d
+        if self._obstacle_arrays is not None:
+            d = point_dist(np.atleast_2d(p), self._obstacle_arrays).min(axis=1)
+            return float(d[0]) if p.ndim == 1 else d
         d = np.min([o.distance_to_point(p) for o in self.obstacles], axis=0)
         return float(d) if p.ndim == 1 else d
 
@@ -192,5 +201,6 @@ class Scene:
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         other = Scene.from_dict(state)
-        for f in ("workspace", "obstacles", "start", "target", "d_min", "name", "_obstacle_boxes"):
+        for f in ("workspace", "obstacles", "start", "target", "d_min", "name", "_obstacle_boxes",
+                  "_obstacle_arrays"):
             object.__setattr__(self, f, getattr(other, f))
