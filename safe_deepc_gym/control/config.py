@@ -17,11 +17,29 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike
 
-__all__ = ["TrackerConfig", "TrackerConfigError"]
+__all__ = ["TrackerConfig", "TrackerConfigError", "as_count"]
 
 
 class TrackerConfigError(ValueError):
     """Invalid tracker configuration (sets, references, weights, shapes)."""
+
+
+def as_count(name: str, value: Any, minimum: int = 1) -> int:
+    """``value`` as an ``int >= minimum``, or a :class:`TrackerConfigError` naming it.
+
+    Accepted: Python and numpy integers, and integral floats (``10.0`` becomes ``10``; a float
+    that is not a whole number is refused). Refused: booleans, strings, NaN, infinities,
+    fractions (``2.5``) and values below ``minimum``.
+    """
+    ok = isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_))
+    if not ok and isinstance(value, (float, np.floating)) and np.isfinite(value):
+        ok = float(value).is_integer()
+    if not ok or int(value) < minimum:
+        raise TrackerConfigError(
+            f"{name} must be an integer >= {minimum}, got {value!r} "
+            f"({type(value).__name__}); pass e.g. {name}={max(minimum, 1)}"
+        )
+    return int(value)
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -31,7 +49,9 @@ class TrackerConfig:
     Parameters
     ----------
     T_ini, N : int
-        Initial length and horizon.
+        Initial length and horizon (integers >= 1; an integral float such as ``10.0`` is
+        converted, ``2.5``, booleans and strings are refused, see :func:`as_count`; the same
+        holds for ``rank``, ``n_x`` and ``refresh_every``).
     robust : bool
         ROPT (12) if True, OPT (11) otherwise. With ``output_shift=1`` the measured ``y_t``
         belongs to ``y_ini`` and ROPT softens it by ``sigma`` like the older samples: a large
@@ -126,11 +146,18 @@ class TrackerConfig:
         Passed to the solver (``eps_abs``, ``max_iter``, ...).
     detailed_diagnostics : bool
         Also recover ``sigma`` (ROPT slack norm) every step (costs a few extra products).
+    stall_steps : int or None
+        Solved steps without progress toward the active set's reference that make a stall
+        (default 10; ``None``: no stall detection), see :mod:`~safe_deepc_gym.control.stall`.
+    stall_tol : float
+        Smallest decrease of the distance to the reference (output units, default 1e-3) that
+        counts as progress.
 
     Raises
     ------
     TrackerConfigError
-        For a negative or non-finite ``output_margin``, ``beta_reg``, ``rho`` or ``lookahead``.
+        For a negative or non-finite ``output_margin``, ``beta_reg``, ``rho`` or ``lookahead``;
+        a length, horizon or rank that is not an integer >= 1 (``output_shift`` not 0 or 1).
     """
 
     T_ini: int  # noqa: N815
@@ -167,25 +194,36 @@ class TrackerConfig:
     primal_tol: float = 1e-5
     solver_options: dict[str, Any] | None = field(default=None)
     detailed_diagnostics: bool = False
+    stall_steps: int | None = 10
+    stall_tol: float = 1e-3
 
     def __post_init__(self) -> None:
         raw = {"output_margin": self.output_margin, "beta_reg": self.beta_reg, "rho": self.rho}
         norm: dict[str, Any] = {
-            "T_ini": int(self.T_ini), "N": int(self.N), "robust": bool(self.robust),
+            "T_ini": as_count("T_ini", self.T_ini), "N": as_count("N", self.N),
+            "robust": bool(self.robust),
             "lambda_g": None if self.lambda_g is None else float(self.lambda_g),
             "lambda_sigma": float(self.lambda_sigma),
             "solver_options": dict(self.solver_options or {}), "rho": float(self.rho),
             "beta_reg": float(self.beta_reg), "output_margin": float(self.output_margin),
-            "rank": None if self.rank is None else int(self.rank),
+            "rank": None if self.rank is None else as_count("rank", self.rank),
+            "n_x": None if self.n_x is None else as_count("n_x", self.n_x),
             "relative_outputs": bool(self.relative_outputs),
             "final_approach": bool(self.final_approach), "set_tol": float(self.set_tol),
-            "primal_tol": float(self.primal_tol), "output_shift": int(self.output_shift),
+            "primal_tol": float(self.primal_tol),
+            "output_shift": as_count("output_shift", self.output_shift, 0),
             "check_data": bool(self.check_data),
-            "refresh_every": None if self.refresh_every is None else int(self.refresh_every),
+            "refresh_every": None if self.refresh_every is None
+            else as_count("refresh_every", self.refresh_every),
             "detailed_diagnostics": bool(self.detailed_diagnostics),
+            "stall_steps": None if self.stall_steps is None
+            else as_count("stall_steps", self.stall_steps),
+            "stall_tol": float(self.stall_tol),
         }
         for name, value in norm.items():
             object.__setattr__(self, name, value)
+        if self.output_shift not in (0, 1):
+            raise TrackerConfigError(f"output_shift must be 0 or 1, got {self.output_shift}")
         if not np.isfinite(self.output_margin) or self.output_margin < 0:
             raise TrackerConfigError(
                 "output_margin must be a finite distance >= 0 in output units, got "
@@ -193,6 +231,8 @@ class TrackerConfig:
             )
         if not np.isfinite(self.beta_reg) or self.beta_reg < 0:
             raise TrackerConfigError(f"beta_reg must be finite and >= 0, got {raw['beta_reg']}")
+        if not np.isfinite(self.stall_tol) or self.stall_tol < 0:
+            raise TrackerConfigError(f"stall_tol must be finite and >= 0, got {self.stall_tol}")
         if self.rho < 0:
             raise TrackerConfigError(f"rho must be >= 0, got {raw['rho']}")
         la = self.lookahead

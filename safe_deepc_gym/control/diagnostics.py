@@ -3,7 +3,27 @@
 :class:`StepDiagnostics` is what :class:`~safe_deepc_gym.control.DeePCTracker` keeps for every
 step (active set, switch, fallback, betas of the contraction (11)/(12), timings, residuals,
 predicted sequences). :func:`read_output` takes the output ``y_t`` from the arguments of an
-SB3-like ``predict`` call.
+SB3-like ``predict`` call (:func:`unbatch` first removes the batch axis of a one-env
+``VecEnv`` observation, as ``stable_baselines3.common.evaluation.evaluate_policy`` passes it).
+
+Statuses of :attr:`StepDiagnostics.status` besides the solver's own (``"solved"``, ...):
+
+``"invalid_output"``
+    The measured output has a NaN or an infinite entry: the stop input is returned, the output
+    is not pushed into the initial trajectory (the last valid one is repeated), counted in
+    ``stats["invalid_output"]``.
+``"solver_error"``
+    The solver raised (the exception text is in :attr:`StepDiagnostics.error`): a counted
+    fallback (``stats["solver_errors"]`` and ``fallback_shifted``/``fallback_stop``).
+``"rejected"``
+    The solver reported a solution that fails the independent check of
+    :func:`~safe_deepc_gym.control.certify.certify_solution` (the failed test in
+    :attr:`StepDiagnostics.certificate`): a counted fallback (``stats["rejected"]``).
+``"internal_error"``
+    Any other exception of the step (a bug): a counted fallback (``stats["internal_errors"]``).
+``"stalled"``
+    A certified step that completes a stall (:mod:`~safe_deepc_gym.control.stall`): its input
+    is applied, the stall is counted (``stats["stalls"]``) and resolved where possible.
 """
 
 from __future__ import annotations
@@ -18,7 +38,7 @@ from numpy.typing import ArrayLike
 from safe_deepc_gym._typing import FloatArray
 from safe_deepc_gym.control.config import TrackerConfigError
 
-__all__ = ["StepDiagnostics", "read_output"]
+__all__ = ["StepDiagnostics", "read_output", "unbatch"]
 
 
 @dataclass
@@ -50,6 +70,12 @@ class StepDiagnostics:
         OPT: largest residual of the initial-trajectory equations.
     predicted_inputs, predicted_outputs : ndarray or None
         The solution's sequences (position outputs).
+    certificate : str or None
+        The failed test of the independent check (status ``"rejected"``), else ``None``.
+    error : str or None
+        The exception of a ``"solver_error"`` / ``"internal_error"`` step.
+    stalled : bool
+        The step completed a stall (status ``"stalled"``).
     """
 
     t: int
@@ -70,6 +96,33 @@ class StepDiagnostics:
     ini_residual: float = 0.0
     predicted_inputs: FloatArray | None = None
     predicted_outputs: FloatArray | None = None
+    certificate: str | None = None
+    error: str | None = None
+    stalled: bool = False
+
+
+def unbatch(observation: Any) -> tuple[Any, bool]:
+    """``(observation, batched)``: drop the batch axis of a one-env ``VecEnv`` observation.
+
+    A 2-D array of one row (or a dict whose ``"output"`` is one) is a batch of one: its row is
+    returned and ``batched`` is True (the caller then returns a batched action).
+
+    Raises
+    ------
+    TrackerConfigError
+        For a batch of more than one env (the tracker keeps one episode's history).
+    """
+    arr = observation.get("output") if isinstance(observation, dict) else observation
+    if isinstance(arr, np.ndarray) and arr.ndim == 2:
+        if arr.shape[0] != 1:
+            raise TrackerConfigError(
+                f"the tracker drives one env, got a batch of {arr.shape[0]} observations: use "
+                "a VecEnv with one env (n_envs=1) or one tracker per env"
+            )
+        if isinstance(observation, dict):
+            return {k: np.asarray(v)[0] for k, v in observation.items()}, True
+        return arr[0], True
+    return observation, False
 
 
 def read_output(observation: Any, output: ArrayLike | None, info: dict[str, Any] | None,
@@ -77,7 +130,10 @@ def read_output(observation: Any, output: ArrayLike | None, info: dict[str, Any]
     """The measured output ``y_t`` (n_y,) of a ``predict`` call.
 
     Taken, in this order, from ``output``, ``info["output"]``, ``obs_to_output(observation)``,
-    ``observation["output"]`` (dict observations) or the observation itself.
+    ``observation["output"]`` (dict observations) or the observation itself; a flat observation
+    longer than ``n_y`` gives its first ``n_y`` entries (the layout of every ``SafeDeePC-*``
+    env: ``[output, extra, target centre - position]``; an env with another layout passes
+    ``obs_to_output``). NaN/inf entries are returned as they are (the caller flags them).
 
     Raises
     ------
@@ -94,6 +150,8 @@ def read_output(observation: Any, output: ArrayLike | None, info: dict[str, Any]
         y = np.asarray(observation["output"], dtype=np.float64).ravel()
     else:
         y = np.asarray(observation, dtype=np.float64).ravel()
+        if np.ndim(observation) == 1 and y.shape[0] > n_y:
+            y = y[:n_y]
     if y.shape != (n_y,):
         raise TrackerConfigError(
             f"the output must have {n_y} entries, got shape {y.shape}: pass "

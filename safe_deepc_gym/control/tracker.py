@@ -19,15 +19,21 @@ lies outside the active set (disturbance), the ``beta_0`` bound is dropped
 (``diagnostics.outside_set``) and the predictions are still forced into the set.
 
 Every set's constraint matrix is precomputed (a switch updates ``C`` once, other steps only
-``g, u``). A step whose QP is not solved, whose residual exceeds ``primal_tol`` or whose first
-input leaves ``U`` applies the fallback chain (counted in :attr:`DeePCTracker.stats`, flagged in
-the diagnostics, a ``RuntimeWarning`` once per episode).
+``g, u``). A solution is applied only if solved, within ``primal_tol`` and certified by
+:func:`~safe_deepc_gym.control.certify.certify_solution`; otherwise (a solver that raises
+included) the counted fallback chain runs, with a ``RuntimeWarning`` once per episode. NaN/inf
+outputs, stalls and the statuses: :mod:`~safe_deepc_gym.control.recovery`,
+:mod:`~safe_deepc_gym.control.stall`, :mod:`~safe_deepc_gym.control.diagnostics`.
+
+SB3: ``evaluate_policy(tracker, env)`` works as is: the output is read from the observation
+(:func:`~safe_deepc_gym.control.diagnostics.read_output`; a one-env ``VecEnv`` batch gives a
+batched action), the returned input completes the transition at the next ``predict``
+(``observe`` overrides it) and ``episode_start`` resets the episode.
 """
 
 from __future__ import annotations
 
 import time
-import warnings
 from dataclasses import replace
 from typing import Any
 
@@ -35,13 +41,16 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from safe_deepc_gym._typing import FloatArray
+from safe_deepc_gym.control.certify import certify_solution
 from safe_deepc_gym.control.config import TrackerConfig, TrackerConfigError
-from safe_deepc_gym.control.contraction import ContractionRows, OtherOutputs, SetRows, beta_chain
+from safe_deepc_gym.control.contraction import ContractionRows, OtherOutputs, SetRows
 from safe_deepc_gym.control.deepc import AffineDeePC, BehavioralModel
-from safe_deepc_gym.control.diagnostics import StepDiagnostics, read_output
+from safe_deepc_gym.control.diagnostics import StepDiagnostics, read_output, unbatch
 from safe_deepc_gym.control.fallback import FallbackChain
 from safe_deepc_gym.control.history import IOHistory
 from safe_deepc_gym.control.qp import QPSolution, make_dense_qp
+from safe_deepc_gym.control.recovery import TrackerRecovery
+from safe_deepc_gym.control.stall import StallMonitor
 from safe_deepc_gym.control.switching import SetSwitcher, carrot_reference
 from safe_deepc_gym.control.tightening import tighten_sets
 from safe_deepc_gym.control.tracking_setup import resolve_setup
@@ -53,11 +62,13 @@ _MIRRORED = ("T_ini", "N", "robust", "lambda_sigma", "lambda_g_scaling", "solver
              "solver_options", "rho", "beta_reg", "output_margin", "rank", "predictor",
              "relative_outputs", "final_approach", "set_tol", "primal_tol", "output_shift", "kind",
              "n_x", "check_data", "refresh_every", "obs_to_output", "detailed_diagnostics",
-             "lookahead")
-_STATS = ("steps", "solved", "fallback_shifted", "fallback_stop", "switches", "outside")
+             "lookahead", "stall_steps", "stall_tol")
+_STATS = ("steps", "solved", "fallback_shifted", "fallback_stop", "switches", "outside",
+          "invalid_output", "solver_errors", "rejected", "internal_errors", "stalls",
+          "stall_rank_cuts", "stalls_unresolved")
 
 
-class DeePCTracker:
+class DeePCTracker(TrackerRecovery):
     """Safe-set tracking DeePC policy (Algorithm 4) with an SB3-like ``predict``.
 
     Parameters
@@ -81,7 +92,10 @@ class DeePCTracker:
     model, aff : BehavioralModel, AffineDeePC
         The data model and its parametrisation of the position outputs.
     stats : dict
-        Counters ``steps, solved, fallback_shifted, fallback_stop, switches, outside``.
+        Counters ``steps, solved, fallback_shifted, fallback_stop, switches, outside``,
+        ``invalid_output, solver_errors, rejected, internal_errors`` (see the statuses of
+        :mod:`~safe_deepc_gym.control.diagnostics`) and ``stalls, stall_rank_cuts,
+        stalls_unresolved`` (:mod:`~safe_deepc_gym.control.stall`).
     diagnostics : list of StepDiagnostics
     """
 
@@ -113,6 +127,7 @@ class DeePCTracker:
         self.history = IOHistory(c.T_ini, self.n_u, self.n_y, output_shift=c.output_shift,
                                  record=bool(c.refresh_every))
         self.fallback = FallbackChain(self.stop_input, horizon=c.N)
+        self.stall = StallMonitor(c.stall_steps, c.stall_tol)
         self._build(data)
         self.stats: dict[str, int] = {}
         self.diagnostics: list[StepDiagnostics] = []
@@ -168,9 +183,10 @@ class DeePCTracker:
         self.history.reset()
         self.switcher.reset()
         self.fallback.reset()
-        self._warned = False
+        self.stall.reset()
+        self._warned = self._stall_warned = False
         self._t = 0
-        self._qp.reset_warm_start()
+        self._reset_solver()
         for k in _STATS:
             self.stats.setdefault(k, 0)
 
@@ -191,7 +207,7 @@ class DeePCTracker:
 
         Use it when the applied input differs from the returned action (a safety filter, a
         different controller during warm-up) or to fill the history; the next ``predict`` then
-        uses ``y`` as the current output.
+        uses ``y`` as the current output. A NaN/inf ``y`` is replaced by the last valid output.
 
         Parameters
         ----------
@@ -200,10 +216,13 @@ class DeePCTracker:
         """
         uu = np.asarray(u, dtype=np.float64).ravel()
         yy = np.asarray(y, dtype=np.float64).ravel()
-        if uu.shape != (self.n_u,) or yy.shape != (self.n_y,):
-            raise TrackerConfigError(
-                f"observe expects u ({self.n_u},) and y ({self.n_y},), got {uu.shape}, {yy.shape}"
-            )
+        if uu.shape != (self.n_u,) or yy.shape != (self.n_y,) or not np.all(np.isfinite(uu)):
+            raise TrackerConfigError(f"observe expects a finite u ({self.n_u},) and y "
+                                     f"({self.n_y},), got {uu.tolist()}, shape {yy.shape}")
+        if not np.all(np.isfinite(yy)):
+            if self.history.y is None:
+                return
+            yy = self.history.y[-1].copy()
         self.history.observe(uu, yy, self.stop_input)
 
     # -------------------------------------------------------------- predict
@@ -219,24 +238,28 @@ class DeePCTracker:
     ) -> tuple[FloatArray, Any]:
         """Input for the current output (SB3 ``predict``); returns ``(action, state)``.
 
-        ``y_t`` is read from, in this order: ``output``, ``info["output"]``,
-        ``obs_to_output(observation)``, ``observation["output"]`` or ``observation`` itself.
+        ``y_t``: ``output``, ``info["output"]``, else from the observation (:func:`read_output`).
         ``state`` is passed through; ``episode_start`` (true) resets first; ``deterministic``
-        is ignored (the policy is deterministic).
+        is ignored. Never raises for a solver failure or a NaN/inf output (statuses: module doc).
         """
         if episode_start is not None and bool(np.any(episode_start)):
             self.reset()
         t_start = time.perf_counter()
-        y = read_output(observation, output, info, self.config.obs_to_output, self.n_y)
-        self.history.measure(y, self.stop_input)
-        if (self.config.refresh_every and self._t > 0 and self._t % self.config.refresh_every == 0
-                and len(self.history.online_u) >= self.config.T_ini + self.config.N + 1):
-            self._refresh()
-        action, diag = self._step(y, t_start)
+        obs, batched = unbatch(observation)
+        y = read_output(obs, output, info, self.config.obs_to_output, self.n_y)
+        if not np.all(np.isfinite(y)):
+            action, diag = self._invalid_output(y)
+        else:
+            self.history.measure(y, self.stop_input)
+            self._maybe_refresh()
+            try:
+                action, diag = self._step(y, t_start)
+            except Exception as e:  # never propagates: a counted fallback
+                action, diag = self._fallback_step(y, "internal_error", repr(e))
         self.history.pending = action.copy()
         self._t += 1
         self.diagnostics.append(diag)
-        return action, state
+        return (action[None, :] if batched else action), state
 
     def __call__(self, y: ArrayLike) -> FloatArray:
         """Shorthand for ``predict(None, output=y)[0]``."""
@@ -263,9 +286,14 @@ class DeePCTracker:
         if j != self._qp_set:
             kw["C"] = rows.C
             self._qp_set = j
-        self._qp.update(**kw)
-        prep = time.perf_counter() - t0
-        sol = self._qp.solve()
+        try:
+            self._qp.update(**kw)
+            prep = time.perf_counter() - t0
+            sol = self._qp.solve()
+        except Exception as e:  # a solver that raises is a counted fallback (status below)
+            self._qp_set, prep = -1, 0.0  # re-send the set's rows next step
+            self.stats["solver_errors"] += 1
+            sol = QPSolution(x=None, status="solver_error", extras={"error": repr(e)})
         return self._finish(sol, theta, p, j, switched, outside, prep, t_start)
 
     def _finish(self, sol: QPSolution, theta: FloatArray, p: FloatArray, j: int,
@@ -275,28 +303,30 @@ class DeePCTracker:
         no = self.aff.n_omega
         fallback: str | None = None
         useq = yseq = betas = None
+        status, reason, stalled = sol.status, None, False
         ok = sol.x is not None and sol.found and sol.primal_residual <= self.config.primal_tol
-        if ok and sol.x is not None:
-            useq, yseq = self.aff.predict(theta, sol.x[:no])
-            betas = beta_chain(self._per_set[j], yseq, float(sol.x[no]), p)
-            Fu, fu = self.setup.Fu, self.setup.fu
-            if Fu.shape[0] and np.any(Fu @ useq[0] > fu + self.config.primal_tol):
-                ok = False
+        if ok and sol.x is not None:  # never the solver's status alone: check the solution
+            cert = certify_solution(sol.x, theta, self.aff, self._per_set[j], self.setup.Fu,
+                                    self.setup.fu, p, self.config.primal_tol)
+            useq, yseq, betas = cert.inputs, cert.outputs, cert.betas
+            if not cert.ok:
+                ok, status, reason = False, "rejected", cert.reason
+                self.stats["rejected"] += 1
         if ok and useq is not None:
             action = useq[0].copy()
             self.fallback.accept(useq)
             self.stats["solved"] += 1
         else:
-            self._qp.reset_warm_start()
+            self._reset_solver()
             action, fallback = self.fallback.next()
             self.stats[f"fallback_{fallback}"] += 1
-            if not self._warned:
-                warnings.warn(
-                    f"DeePCTracker: QP not solved at step {self._t} (status {sol.status}, "
-                    f"residual {sol.primal_residual:.2e}); applying the {fallback} fallback input",
-                    RuntimeWarning, stacklevel=3,
-                )
-                self._warned = True
+            self._warn(f"QP not solved at step {self._t} (status {status}"
+                       f"{'' if reason is None else ', failed check ' + reason}, residual "
+                       f"{sol.primal_residual:.2e}); applying the {fallback} fallback input")
+        dist = float(np.linalg.norm(p - self.qp_references[j]))
+        if self.stall.update(j, dist, ok):
+            status, stalled = "stalled", True
+            self._resolve_stall()
         sigma_norm = float("nan")
         if ok and self.config.robust and self.config.detailed_diagnostics and sol.x is not None:
             sigma = self.aff.recover(theta, sol.x[:no])["sigma"]
@@ -311,7 +341,8 @@ class DeePCTracker:
             objective=sol.objective / self.contraction.obj_scale,
             primal_residual=sol.primal_residual, iterations=sol.iterations,
             sigma_norm=sigma_norm, ini_residual=ini_res, predicted_inputs=useq,
-            predicted_outputs=yseq,
+            predicted_outputs=yseq, certificate=reason, error=sol.extras.get("error"),
+            stalled=stalled,
         )
 
     # ------------------------------------------------------------ accessors

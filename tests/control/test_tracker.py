@@ -209,7 +209,9 @@ def test_output_reading_paths():
     tr.predict({"output": np.zeros(2)})
     tr.predict(np.ones(7), info={"output": np.zeros(2)})
     with pytest.raises(TrackerConfigError, match="output must have 2"):
-        tr.predict(np.ones(7))
+        tr.predict(np.ones(1))
+    tr.predict(np.r_[0.0, 0.0, 5.0, 5.0])  # SafeDeePC layout: the output leads
+    assert np.array_equal(tr.history.y[-1], np.zeros(2))
     tr.predict(np.zeros(2), episode_start=np.array([True]))
     assert tr.t == 1
     tr.observe(np.zeros(2), np.array([0.01, 0.0]))

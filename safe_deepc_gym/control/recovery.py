@@ -1,0 +1,133 @@
+"""What the safe-set tracker does when a step cannot be the QP's input: never fail the user.
+
+:class:`TrackerRecovery` is the part of :class:`~safe_deepc_gym.control.DeePCTracker` that
+handles the steps without a certified solution and the stalls: a NaN/inf output (status
+``"invalid_output"``: the stop input, the output not pushed into the initial trajectory), an
+exception of the step outside the solver (``"internal_error"``: the counted fallback chain of
+:mod:`~safe_deepc_gym.control.fallback`), a ``RuntimeWarning`` once per episode, and the
+resolution of a stall (:mod:`~safe_deepc_gym.control.stall`: the model rebuilt at the data's
+rank gap, if there is one). The solver's own failures (bad status, exception, rejected
+solution) are handled in the tracker's step.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import replace
+from typing import Any
+
+from safe_deepc_gym._typing import FloatArray
+from safe_deepc_gym.control.config import TrackerConfig
+from safe_deepc_gym.control.diagnostics import StepDiagnostics
+from safe_deepc_gym.control.fallback import FallbackChain
+from safe_deepc_gym.control.history import IOHistory
+from safe_deepc_gym.control.stall import rank_gap
+from safe_deepc_gym.control.switching import SetSwitcher
+from safe_deepc_gym.data.iodata import IOData
+
+__all__ = ["TrackerRecovery"]
+
+
+class TrackerRecovery:
+    """Failure and stall handling of the tracker (module docstring); a base of the tracker."""
+
+    config: TrackerConfig
+    data: IOData
+    history: IOHistory
+    switcher: SetSwitcher
+    fallback: FallbackChain
+    stats: dict[str, int]
+    stop_input: FloatArray
+    model: Any
+    rank: int | None
+    _qp: Any
+    _qp_set: int
+    _t: int
+    _warned: bool
+    _stall_warned: bool
+
+    def _build(self, data: IOData) -> None:  # pragma: no cover - the tracker's
+        raise NotImplementedError
+
+    def _refresh(self) -> None:  # pragma: no cover - the tracker's
+        raise NotImplementedError
+
+    def _maybe_refresh(self) -> None:
+        """The online data refresh when due; a failed one keeps the model (and warns)."""
+        c, h = self.config, self.history
+        if (c.refresh_every and self._t > 0 and self._t % c.refresh_every == 0
+                and len(h.online_u) >= c.T_ini + c.N + 1):
+            try:
+                self._refresh()
+            except Exception as e:  # the next refresh retries
+                self._warn(f"the online data refresh failed ({e!r}); keeping the model")
+
+    def _warn(self, message: str) -> None:
+        """A ``RuntimeWarning`` once per episode."""
+        if not self._warned:
+            warnings.warn(f"DeePCTracker: {message}", RuntimeWarning, stacklevel=4)
+            self._warned = True
+
+    def _reset_solver(self) -> None:
+        try:
+            self._qp.reset_warm_start()
+        except Exception:  # a broken solver object fails again at solve: counted there
+            self._qp_set = -1
+
+    def _invalid_output(self, y: FloatArray) -> tuple[FloatArray, StepDiagnostics]:
+        """NaN/inf output: the stop input; the window repeats its last valid output."""
+        h = self.history
+        if h.y is not None:
+            h.push(self.stop_input if h.pending is None else h.pending, h.y[-1].copy())
+            h.pending = None
+        self.fallback.reset()  # the certified plan no longer matches what is applied
+        self.stats["steps"] += 1
+        self.stats["invalid_output"] += 1
+        self._warn(f"invalid output {y.tolist()} at step {self._t} (NaN or inf); applying "
+                   "the stop input")
+        return self._record(self.stop_input.copy(), "invalid_output", "stop")
+
+    def _fallback_step(self, y: FloatArray, status: str,
+                       error: str) -> tuple[FloatArray, StepDiagnostics]:
+        """A step that raised outside the solver: the counted fallback chain."""
+        self.stats["internal_errors"] += 1
+        self._reset_solver()
+        action, kind = self.fallback.next()
+        self.stats[f"fallback_{kind}"] += 1
+        self._warn(f"step {self._t} raised {error}; applying the {kind} fallback input")
+        return self._record(action, status, kind, error)
+
+    def _record(self, action: FloatArray, status: str, fallback: str,
+                error: str | None = None) -> tuple[FloatArray, StepDiagnostics]:
+        nan = float("nan")
+        return action, StepDiagnostics(
+            t=self._t, active_set=int(self.switcher.active or 0), switched=False,
+            outside_set=False, status=status, fallback=fallback, action=action.copy(),
+            betas=None, solve_time=0.0, setup_time=0.0, total_time=0.0, objective=nan,
+            primal_residual=nan, iterations=0, error=error,
+        )
+
+    def _resolve_stall(self) -> None:
+        """Count the stall, warn once per episode, cut the rank at a clear gap if there is one."""
+        self.stats["stalls"] += 1
+        m = self.model
+        r = rank_gap(m.singular_values, m.rank)
+        cut = False
+        if r is not None:
+            try:
+                self.config = replace(self.config, rank=r)
+                self.rank = r
+                self._build(self.data)
+                cut = True
+            except Exception:  # keep the model; the stall stays reported
+                cut = False
+        self.stats["stall_rank_cuts" if cut else "stalls_unresolved"] += 1
+        if not self._stall_warned:
+            warnings.warn(
+                f"DeePCTracker: no progress toward set {self.switcher.active}'s reference for "
+                f"{self.config.stall_steps} solved steps (step {self._t}); "
+                + (f"rebuilt the model at rank {r} (data rank gap)" if cut
+                   else "no resolution available (no rank gap in the data)"),
+                RuntimeWarning, stacklevel=4,
+            )
+            self._stall_warned = True
