@@ -148,7 +148,11 @@ class TrackerConfig:
         Also recover ``sigma`` (ROPT slack norm) every step (costs a few extra products).
     stall_steps : int or None
         Solved steps without progress toward the active set's reference that make a stall
-        (default 10; ``None``: no stall detection), see :mod:`~safe_deepc_gym.control.stall`.
+        (:mod:`~safe_deepc_gym.control.stall`). ``None`` (default): ``stall_time`` of the data's
+        sampling time, at least 10 steps (10 steps if the data have no ``dt``).
+    stall_time : float or None
+        The stall window in seconds when ``stall_steps`` is None (default 1.0: 10 steps of the
+        ground robots, 100 of the quadcopter). Both ``None``: no stall detection.
     stall_tol : float
         Smallest decrease of the distance to the reference (output units, default 1e-3) that
         counts as progress.
@@ -194,7 +198,8 @@ class TrackerConfig:
     primal_tol: float = 1e-5
     solver_options: dict[str, Any] | None = field(default=None)
     detailed_diagnostics: bool = False
-    stall_steps: int | None = 10
+    stall_steps: int | None = None
+    stall_time: float | None = 1.0
     stall_tol: float = 1e-3
 
     def __post_init__(self) -> None:
@@ -219,6 +224,7 @@ class TrackerConfig:
             "stall_steps": None if self.stall_steps is None
             else as_count("stall_steps", self.stall_steps),
             "stall_tol": float(self.stall_tol),
+            "stall_time": None if self.stall_time is None else float(self.stall_time),
         }
         for name, value in norm.items():
             object.__setattr__(self, name, value)
@@ -233,6 +239,9 @@ class TrackerConfig:
             raise TrackerConfigError(f"beta_reg must be finite and >= 0, got {raw['beta_reg']}")
         if not np.isfinite(self.stall_tol) or self.stall_tol < 0:
             raise TrackerConfigError(f"stall_tol must be finite and >= 0, got {self.stall_tol}")
+        if self.stall_time is not None and not (np.isfinite(self.stall_time)
+                                                and self.stall_time > 0):
+            raise TrackerConfigError(f"stall_time must be > 0 s (or None), got {self.stall_time}")
         if self.rho < 0:
             raise TrackerConfigError(f"rho must be >= 0, got {raw['rho']}")
         la = self.lookahead
@@ -241,6 +250,14 @@ class TrackerConfig:
                 f"lookahead must be a finite distance > 0 in output units (or None), got {la}"
             )
         object.__setattr__(self, "lookahead", None if la is None else float(la))
+
+    def stall_window(self, dt: float) -> int | None:
+        """Steps of the stall window for the sampling time ``dt`` (s; NaN: unknown)."""
+        if self.stall_steps is not None or self.stall_time is None:
+            return self.stall_steps
+        if not (np.isfinite(dt) and dt > 0):
+            return 10
+        return max(10, int(np.ceil(self.stall_time / dt - 1e-9)))
 
     @property
     def effective_lambda_g(self) -> float:

@@ -21,7 +21,7 @@ from safe_deepc_gym.control.config import TrackerConfig
 from safe_deepc_gym.control.diagnostics import StepDiagnostics
 from safe_deepc_gym.control.fallback import FallbackChain
 from safe_deepc_gym.control.history import IOHistory
-from safe_deepc_gym.control.stall import rank_gap
+from safe_deepc_gym.control.stall import StallMonitor, stall_rank
 from safe_deepc_gym.control.switching import SetSwitcher
 from safe_deepc_gym.data.iodata import IOData
 
@@ -39,6 +39,7 @@ class TrackerRecovery:
     stats: dict[str, int]
     stop_input: FloatArray
     model: Any
+    stall: StallMonitor
     rank: int | None
     _qp: Any
     _qp_set: int
@@ -108,26 +109,34 @@ class TrackerRecovery:
         )
 
     def _resolve_stall(self) -> None:
-        """Count the stall, warn once per episode, cut the rank at a clear gap if there is one."""
+        """Count the stall, warn once per episode, rebuild at a lower rank if allowed.
+
+        The rank goes to the data's clear gap (:func:`rank_gap`) if there is one below the
+        model's rank, else one below the model's rank (the least excited data direction), not
+        under ``n_u (T_ini + N)`` (:func:`~safe_deepc_gym.control.stall.stall_rank`); ROPT
+        only (OPT's hard ``y_ini`` would be infeasible for a truncated model: reported only).
+        """
         self.stats["stalls"] += 1
-        m = self.model
-        r = rank_gap(m.singular_values, m.rank)
+        m, c = self.model, self.config
+        # OPT keeps y_ini hard: a truncated model would make it infeasible, so ROPT only
+        r = stall_rank(m.singular_values, m.rank, m.n_u * (c.T_ini + c.N)) if c.robust else None
         cut = False
         if r is not None:
+            saved = dict(self.__dict__)
             try:
-                self.config = replace(self.config, rank=r)
+                self.config = replace(c, rank=r)
                 self.rank = r
                 self._build(self.data)
                 cut = True
-            except Exception:  # keep the model; the stall stays reported
-                cut = False
+            except Exception:  # keep the model as it was; the stall stays reported
+                self.__dict__.update(saved)
         self.stats["stall_rank_cuts" if cut else "stalls_unresolved"] += 1
         if not self._stall_warned:
             warnings.warn(
                 f"DeePCTracker: no progress toward set {self.switcher.active}'s reference for "
-                f"{self.config.stall_steps} solved steps (step {self._t}); "
-                + (f"rebuilt the model at rank {r} (data rank gap)" if cut
-                   else "no resolution available (no rank gap in the data)"),
+                f"{self.stall.steps} solved steps (step {self._t}); "
+                + (f"rebuilt the model at rank {r} (was {m.rank})" if cut
+                   else "no resolution available (OPT, or the rank at its floor)"),
                 RuntimeWarning, stacklevel=4,
             )
             self._stall_warned = True

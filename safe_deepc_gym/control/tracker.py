@@ -62,7 +62,7 @@ _MIRRORED = ("T_ini", "N", "robust", "lambda_sigma", "lambda_g_scaling", "solver
              "solver_options", "rho", "beta_reg", "output_margin", "rank", "predictor",
              "relative_outputs", "final_approach", "set_tol", "primal_tol", "output_shift", "kind",
              "n_x", "check_data", "refresh_every", "obs_to_output", "detailed_diagnostics",
-             "lookahead", "stall_steps", "stall_tol")
+             "lookahead", "stall_steps", "stall_tol", "stall_time")
 _STATS = ("steps", "solved", "fallback_shifted", "fallback_stop", "switches", "outside",
           "invalid_output", "solver_errors", "rejected", "internal_errors", "stalls",
           "stall_rank_cuts", "stalls_unresolved")
@@ -127,7 +127,7 @@ class DeePCTracker(TrackerRecovery):
         self.history = IOHistory(c.T_ini, self.n_u, self.n_y, output_shift=c.output_shift,
                                  record=bool(c.refresh_every))
         self.fallback = FallbackChain(self.stop_input, horizon=c.N)
-        self.stall = StallMonitor(c.stall_steps, c.stall_tol)
+        self.stall = StallMonitor(c.stall_window(data.dt), c.stall_tol)
         self._build(data)
         self.stats: dict[str, int] = {}
         self.diagnostics: list[StepDiagnostics] = []
@@ -324,7 +324,8 @@ class DeePCTracker(TrackerRecovery):
                        f"{'' if reason is None else ', failed check ' + reason}, residual "
                        f"{sol.primal_residual:.2e}); applying the {fallback} fallback input")
         dist = float(np.linalg.norm(p - self.qp_references[j]))
-        if self.stall.update(j, dist, ok):
+        at_target = j == self.n_sets - 1 and not outside  # arrived: nothing to progress to
+        if self.stall.update(j, dist, ok and not at_target):
             status, stalled = "stalled", True
             self._resolve_stall()
         sigma_norm = float("nan")
@@ -334,7 +335,7 @@ class DeePCTracker(TrackerRecovery):
         ini_res = 0.0 if self.config.robust else float(
             np.max(np.abs(self.aff.ini_residual_map @ theta), initial=0.0))
         return action, StepDiagnostics(
-            t=self._t, active_set=j, switched=switched, outside_set=outside, status=sol.status,
+            t=self._t, active_set=j, switched=switched, outside_set=outside, status=status,
             fallback=fallback, action=action.copy(), betas=betas,
             solve_time=sol.solve_time, setup_time=prep + sol.setup_time,
             total_time=time.perf_counter() - t_start,

@@ -318,7 +318,8 @@ def test_noise_free_pure_objective_solves_without_fallback(robust):
         x = A @ x + B @ u
     assert tr.stats["fallback_shifted"] == 0 and tr.stats["fallback_stop"] == 0
     assert tr.stats["solved"] == 60
-    assert all(d.status == "solved" for d in tr.diagnostics)
+    # the pure objective does not pull toward y_r: a stall may be reported (not a fallback)
+    assert all(d.status in ("solved", "stalled") for d in tr.diagnostics)
 
 
 def test_output_margin_tightens_sets_but_not_target():
