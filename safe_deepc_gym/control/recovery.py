@@ -6,8 +6,13 @@ handles the steps without a certified solution and the stalls: a NaN/inf output 
 exception of the step outside the solver (``"internal_error"``: the counted fallback chain of
 :mod:`~safe_deepc_gym.control.fallback`), a ``RuntimeWarning`` once per episode, and the
 resolution of a stall (:mod:`~safe_deepc_gym.control.stall`: the model rebuilt at the data's
-rank gap, if there is one). The solver's own failures (bad status, exception, rejected
-solution) are handled in the tracker's step.
+rank gap or one rank lower, ROPT only). The solver's own failures (bad status, exception,
+rejected solution) are handled in the tracker's step.
+
+``DeePCTracker.stats`` counters kept here (besides ``steps, solved, fallback_shifted,
+fallback_stop, switches, outside``): ``invalid_output``, ``solver_errors``, ``rejected``,
+``internal_errors`` (the statuses of :mod:`~safe_deepc_gym.control.diagnostics`) and
+``stalls``, ``stall_rank_cuts``, ``stalls_unresolved`` (:mod:`~safe_deepc_gym.control.stall`).
 """
 
 from __future__ import annotations
@@ -15,6 +20,8 @@ from __future__ import annotations
 import warnings
 from dataclasses import replace
 from typing import Any
+
+import numpy as np
 
 from safe_deepc_gym._typing import FloatArray
 from safe_deepc_gym.control.config import TrackerConfig
@@ -39,6 +46,7 @@ class TrackerRecovery:
     stats: dict[str, int]
     stop_input: FloatArray
     model: Any
+    aff: Any
     stall: StallMonitor
     rank: int | None
     _qp: Any
@@ -52,6 +60,17 @@ class TrackerRecovery:
 
     def _refresh(self) -> None:  # pragma: no cover - the tracker's
         raise NotImplementedError
+
+    def _residuals(self, theta: FloatArray, x: FloatArray | None) -> tuple[float, float]:
+        """``(||sigma||, OPT's y_ini residual)`` of a step (``detailed_diagnostics``)."""
+        c, aff = self.config, self.aff
+        sigma_norm = float("nan")
+        if x is not None and c.robust and c.detailed_diagnostics:
+            sigma = aff.recover(theta, x[: aff.n_omega])["sigma"]
+            sigma_norm = float(np.linalg.norm(sigma)) if sigma is not None else float("nan")
+        ini_res = 0.0 if c.robust else float(
+            np.max(np.abs(aff.ini_residual_map @ theta), initial=0.0))
+        return sigma_norm, ini_res
 
     def _maybe_refresh(self) -> None:
         """The online data refresh when due; a failed one keeps the model (and warns)."""

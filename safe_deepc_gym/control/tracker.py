@@ -92,10 +92,8 @@ class DeePCTracker(TrackerRecovery):
     model, aff : BehavioralModel, AffineDeePC
         The data model and its parametrisation of the position outputs.
     stats : dict
-        Counters ``steps, solved, fallback_shifted, fallback_stop, switches, outside``,
-        ``invalid_output, solver_errors, rejected, internal_errors`` (see the statuses of
-        :mod:`~safe_deepc_gym.control.diagnostics`) and ``stalls, stall_rank_cuts,
-        stalls_unresolved`` (:mod:`~safe_deepc_gym.control.stall`).
+        Counters ``steps, solved, fallback_shifted, fallback_stop, switches, outside`` and those
+        of :mod:`~safe_deepc_gym.control.recovery`.
     diagnostics : list of StepDiagnostics
     """
 
@@ -300,7 +298,6 @@ class DeePCTracker(TrackerRecovery):
                 switched: bool, outside: bool, prep: float,
                 t_start: float) -> tuple[FloatArray, StepDiagnostics]:
         """Check the solution, apply it or the fallback chain, record the step."""
-        no = self.aff.n_omega
         fallback: str | None = None
         useq = yseq = betas = None
         status, reason, stalled = sol.status, None, False
@@ -328,12 +325,7 @@ class DeePCTracker(TrackerRecovery):
         if self.stall.update(j, dist, ok and not at_target):
             status, stalled = "stalled", True
             self._resolve_stall()
-        sigma_norm = float("nan")
-        if ok and self.config.robust and self.config.detailed_diagnostics and sol.x is not None:
-            sigma = self.aff.recover(theta, sol.x[:no])["sigma"]
-            sigma_norm = float(np.linalg.norm(sigma)) if sigma is not None else float("nan")
-        ini_res = 0.0 if self.config.robust else float(
-            np.max(np.abs(self.aff.ini_residual_map @ theta), initial=0.0))
+        sigma_norm, ini_res = self._residuals(theta, sol.x if ok else None)
         return action, StepDiagnostics(
             t=self._t, active_set=j, switched=switched, outside_set=outside, status=status,
             fallback=fallback, action=action.copy(), betas=betas,
