@@ -209,7 +209,9 @@ def test_output_reading_paths():
     tr.predict({"output": np.zeros(2)})
     tr.predict(np.ones(7), info={"output": np.zeros(2)})
     with pytest.raises(TrackerConfigError, match="output must have 2"):
-        tr.predict(np.ones(7))
+        tr.predict(np.ones(1))
+    tr.predict(np.r_[0.0, 0.0, 5.0, 5.0])  # SafeDeePC layout: the output leads
+    assert np.array_equal(tr.history.y[-1], np.zeros(2))
     tr.predict(np.zeros(2), episode_start=np.array([True]))
     assert tr.t == 1
     tr.observe(np.zeros(2), np.array([0.01, 0.0]))
@@ -316,7 +318,8 @@ def test_noise_free_pure_objective_solves_without_fallback(robust):
         x = A @ x + B @ u
     assert tr.stats["fallback_shifted"] == 0 and tr.stats["fallback_stop"] == 0
     assert tr.stats["solved"] == 60
-    assert all(d.status == "solved" for d in tr.diagnostics)
+    # the pure objective does not pull toward y_r: a stall may be reported (not a fallback)
+    assert all(d.status in ("solved", "stalled") for d in tr.diagnostics)
 
 
 def test_output_margin_tightens_sets_but_not_target():
