@@ -22,8 +22,10 @@ __all__ = [
 #: (ROPT (12), else OPT (11)), the step budget, the safe-set shape and the tracker options.
 #: Mecanum: Sec. 7.3 (T_ini = 20, N = 10, T = 200, ROPT) with Remark 5.2's tracking terms
 #: Q = 30 I, R = 0.5 I, lambda_g = 0.1, lambda_sigma = 1e4, re-centred position outputs, box
-#: safe sets planned 1 cm further from the obstacles (``plan_margin``) and outputs tightened by
-#: 2 cm (``output_margin``).
+#: safe sets planned 1 cm further from the obstacles (``plan_margin``); the output tightening
+#: (formerly a hand-set 2 cm), ``lambda_g``, ``lambda_sigma``, the rank and the data length are
+#: chosen from the data by ``DeePCTracker.from_env`` (``docs/self_configuring.md``), starting at
+#: these values.
 #: Workspace2D: Example 2.3 (point robot, noise-free, OPT) on the paper's homothetic sets.
 #: Quadcopter: Sec. 6.1 (T_ini = 10, N = 10, T = 246, OPT) on the four rotor thrusts with the
 #: 12-state output; data around hover under a position hold (``hold_gain``, data collection
@@ -33,7 +35,7 @@ __all__ = [
 DEMO_SETTINGS: dict[str, dict[str, Any]] = {
     "SafeDeePC-Mecanum-v0": dict(
         T=200, T_ini=20, N=10, robust=True, max_steps=600, set_shape="box", plan_margin=0.01,
-        tracker=dict(Q=30.0, R=0.5, lambda_g=0.1, lambda_sigma=1e4, output_margin=0.02,
+        tracker=dict(Q=30.0, R=0.5, lambda_g=0.1, lambda_sigma=1e4,
                      relative_outputs=True, solver="daqp"),
     ),
     "SafeDeePC-Workspace2D-v0": dict(

@@ -14,7 +14,6 @@ The per-env settings are :data:`~safe_deepc_gym.envs.profiles.DEMO_SETTINGS`.
 
 from __future__ import annotations
 
-import dataclasses
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -26,7 +25,8 @@ import numpy as np
 from .._threads import limit_blas_threads
 from .._typing import FloatArray
 from ..control import DeePCTracker
-from ..data import IOData, collect_data
+from ..control.from_env import collect_env_data, plan_env_sets, tracker_from_data
+from ..data import IOData
 from ..data.hold import hold_position, quad_hold_position
 from ..envs.profiles import (
     DEMO_SETTINGS,
@@ -35,7 +35,7 @@ from ..envs.profiles import (
     QUAD_VELOCITY_SETTINGS,
     demo_settings,
 )
-from ..planning import SET_SHAPES, SafeSetPlan, is_set_shape, plan_safe_sets
+from ..planning import SafeSetPlan
 from ..scenes import roomiest_point
 from ..wrappers.quad_velocity_loop import QuadVelocityLoop
 from .figures import input_box_bounds, write_figures
@@ -85,6 +85,8 @@ class DemoResult:
     references: FloatArray | None = None
     #: bounding box ``(lower, upper)`` of the plant's input set U (for the figures)
     plant_input_bounds: tuple[FloatArray, FloatArray] | None = None
+    #: what :meth:`DeePCTracker.from_env` chose from the data (``T``, weights, rank, margin)
+    autoconf: dict[str, Any] = field(default_factory=dict)
 
     @property
     def safe(self) -> bool:
@@ -108,6 +110,7 @@ class DemoResult:
             "fallbacks": self.fallbacks,
             "n_safe_sets": len(self.plan.sets),
             "offline_s": {k: round(v, 4) for k, v in self.offline_s.items()},
+            "autoconf": self.autoconf,
             "figures": self.figures,
         }
 
@@ -133,6 +136,10 @@ class DemoResult:
             f"  DeePC solve time median {s['solve_ms_median']} ms, p95 {s['solve_ms_p95']} ms,"
             f" fallbacks {self.fallbacks}",
             f"  offline: {s['offline_s']}  ({s['n_safe_sets']} safe sets)",
+            f"  from the data: T = {self.autoconf.get('T')}, output_margin "
+            f"{self.autoconf.get('output_margin_m', 0.0):.4f} m, lambda_g "
+            f"{self.autoconf.get('lambda_g')}, lambda_sigma {self.autoconf.get('lambda_sigma')}, "
+            f"rank {self.autoconf.get('rank')}",
         ]
         lines += [f"  wrote {f}" for f in self.figures]
         return "\n".join(lines)
@@ -174,20 +181,17 @@ def run_demo(
     quad_mode : {"thrust", "velocity"}, optional
         Quadcopter only: "thrust" (default, :data:`DEMO_SETTINGS`) runs DeePC directly on the
         rotor thrusts; "velocity" (:data:`QUAD_VELOCITY_SETTINGS`) runs it on the velocity
-        commands of :class:`QuadVelocityLoop`. In thrust mode with measurement noise
-        (``env_kwargs["measurement_noise_std"] > 0``) the settings are
-        :data:`QUAD_NOISY_SETTINGS` (see :func:`demo_settings`).
+        commands of :class:`QuadVelocityLoop`.
     noise_settings : bool, optional
-        Quadcopter thrust mode: force (True) or refuse (False) :data:`QUAD_NOISY_SETTINGS`;
-        ``None`` (default) picks them when the measurement noise is > 0.
+        Quadcopter thrust mode: True runs the hand-set :data:`QUAD_NOISY_SETTINGS` as they are
+        (no data-driven choices). Default: the noise level is never read; the tracker is
+        :meth:`DeePCTracker.from_env` (tightening, weights, rank and data length from the data,
+        ``docs/self_configuring.md``).
     """
     if env_id not in DEMO_SETTINGS:
         raise ValueError(f"no demo settings for {env_id!r}; choose one of {sorted(DEMO_SETTINGS)}")
-    noise = (env_kwargs or {}).get("measurement_noise_std")
-    if noise is None:
-        noise = gym.spec(env_id).kwargs.get("measurement_noise_std", 0.0)
-    cfg = demo_settings(env_id, quad_mode, measurement_noise_std=float(noise),
-                        noise_settings=noise_settings)
+    # the noise level is not read: the tightening, weights and data length come from the data
+    cfg = demo_settings(env_id, quad_mode, noise_settings=noise_settings)
     limit_blas_threads(1)
     steps_cap = int(cfg["max_steps"] if max_steps is None else max_steps)
     render_mode = "rgb_array" if gif else None
@@ -199,17 +203,14 @@ def run_demo(
         env = QuadVelocityLoop(env)
 
     t0 = time.perf_counter()
-    data = demo_data(env, cfg, seed=seed)
-    t_data = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    plan = demo_plan(scene, cfg, seed=seed, set_shape=set_shape)
-    t_plan = time.perf_counter() - t0
+    # the README's one-line path; the hand-set noisy quadcopter profile keeps its own values
+    tracker = DeePCTracker.from_env(env, seed=seed, profile=cfg, set_shape=set_shape,
+                                    autoconf=not noise_settings, **(tracker_kwargs or {}))
+    t_from_env = time.perf_counter() - t0
+    plan: SafeSetPlan = tracker.plan  # type: ignore[attr-defined]
     report = plan.verify()
     if not report.ok:
         raise ValueError(f"the planned safe sets failed verification: {report.failures}")
-    t0 = time.perf_counter()
-    tracker = demo_tracker(env, data, plan, cfg, **(tracker_kwargs or {}))
-    t_build = time.perf_counter() - t0
     if render_mode is not None:
         base.set_safe_sets(plan.sets)
 
@@ -232,12 +233,13 @@ def run_demo(
         input_bound_ok=in_u,
         solve_ms=np.array(roll.solve_ms) if roll.solve_ms else np.zeros(1),
         fallbacks=int(tracker.stats["fallback_shifted"] + tracker.stats["fallback_stop"]),
-        offline_s={"data": t_data, "plan": t_plan, "deepc_build": t_build},
+        offline_s={"from_env": t_from_env, "deepc_build": tracker.build_time},
         plan=plan,
         outputs=roll.outputs,
         inputs=inputs,
         references=np.asarray(tracker.qp_references[:-1], dtype=np.float64),
         plant_input_bounds=input_box_bounds(base.input_set),
+        autoconf=dict(tracker.autoconf),  # type: ignore[attr-defined]
     )
     if out_dir is not None:
         result.figures = write_figures(result, Path(out_dir), base.output_indices, roll.frames)
@@ -262,20 +264,7 @@ def demo_data(env: Any, settings: dict[str, Any], *, seed: int = 0) -> IOData:
         excitation around hover on the thrusts under a position hold at the start. Otherwise:
         excitation under a position hold at :func:`roomiest_point` of the scene.
     """
-    base = env.unwrapped
-    if isinstance(env, QuadVelocityLoop):
-        # the PD loop stabilises the drone; the excitation is the velocity command
-        return collect_data(env, settings["T"], seed=seed, input_set=env.input_set)
-    if settings.get("quad_mode") == "thrust":
-        # excitation around hover (the centre of U) on the thrusts, a position hold keeps the
-        # drone near its start during the T samples
-        anchor = np.asarray(base.scene.start, dtype=np.float64)
-        hold = quad_hold_position(env, anchor, gain=settings.get("hold_gain", 1.0))
-    else:
-        anchor = roomiest_point(base.scene)
-        hold = hold_position(anchor, base.output_indices)
-    return collect_data(env, settings["T"], seed=seed, pre_controller=hold,
-                        dither=settings.get("dither", 1.0), reset_options={"start": anchor})
+    return collect_env_data(env, settings, seed=seed)
 
 
 def demo_tracker(env: Any, data: IOData, plan: SafeSetPlan, settings: dict[str, Any],
@@ -301,20 +290,9 @@ def demo_tracker(env: Any, data: IOData, plan: SafeSetPlan, settings: dict[str, 
         with ``n_x`` in the settings the exact-rank data checks are off (12 outputs of very
         different sizes make them numerically unreliable).
     """
-    base = env.unwrapped
-    tkw: dict[str, Any] = {**settings.get("tracker", {}), **overrides}
-    if settings.get("quad_mode") == "thrust":
-        # Remark 5.2's input reference and the fallback input: the hover thrust m g / 4
-        hover = np.full(data.n_u, float(base.hover_thrust_n))
-        tkw.setdefault("u_ref", hover)
-        tkw.setdefault("stop_input", hover)
-    if "n_x" in settings:
-        tkw.setdefault("n_x", settings["n_x"])
-        tkw.setdefault("check_data", False)
-    input_set = env.input_set if isinstance(env, QuadVelocityLoop) else base.input_set
-    return DeePCTracker(data, plan, T_ini=settings["T_ini"], N=settings["N"],
-                        robust=tkw.pop("robust", settings["robust"]), input_set=input_set,
-                        output_indices=[int(i) for i in base.output_indices], **tkw)
+    tracker: DeePCTracker = tracker_from_data(env, DeePCTracker, data, plan, settings,
+                                              **overrides)
+    return tracker
 
 
 def demo_plan(scene: Any, settings: dict[str, Any], *, seed: int = 0,
@@ -338,23 +316,7 @@ def demo_plan(scene: Any, settings: dict[str, Any], *, seed: int = 0,
     -------
     SafeSetPlan
     """
-    shape = set_shape or settings.get("set_shape", "homothety")
-    if not is_set_shape(shape):
-        raise ValueError(f"set_shape must be one of {SET_SHAPES}, got {shape!r}")
-    margin = float(settings.get("plan_margin", 0.0))
-    if not (np.isfinite(margin) and margin >= 0.0):
-        raise ValueError(f"plan_margin must be a finite number >= 0 (m), got {margin}")
-    planning_scene = scene
-    if margin > 0.0:
-        try:
-            planning_scene = dataclasses.replace(scene, d_min=scene.d_min + margin)
-        except ValueError as e:
-            raise ValueError(
-                f"plan_margin {margin} m is too large for scene {scene.name!r}: with d_min + "
-                f"plan_margin = {scene.d_min + margin} m the scene is invalid ({e}); use a "
-                "smaller plan_margin"
-            ) from e
-    return plan_safe_sets(planning_scene, seed=seed, set_shape=shape)
+    return plan_env_sets(scene, settings, seed=seed, set_shape=set_shape)
 
 
 def seed_table(env_id: str = "SafeDeePC-Mecanum-v0", seeds: Any = range(10),

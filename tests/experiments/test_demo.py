@@ -26,8 +26,11 @@ def test_demo_mecanum_summary_and_figures(tmp_path):
     r = run_demo("SafeDeePC-Mecanum-v0", seed=0, out_dir=tmp_path)
     s = r.summary()
     for key in ("reached", "steps", "min_clearance_m", "max_abs_vx_plus_abs_vy",
-                "solve_ms_median", "solve_ms_p95"):
+                "solve_ms_median", "solve_ms_p95", "autoconf"):
         assert key in s
+    # the demo is the from_env path: the tightening and weights are chosen from the data
+    assert s["autoconf"]["autoconf"] is True and s["autoconf"]["T"] >= 200
+    assert s["autoconf"]["output_margin_m"] >= 0.0
     assert s["max_abs_vx_plus_abs_vy"] <= 1.0 + 1e-9
     assert r.fallbacks == 0
     assert {p.split("/")[-1] for p in r.figures} == {"trajectory.png", "inputs.png"}
