@@ -150,6 +150,27 @@ def plan_env_sets(scene: Any, profile: dict[str, Any], *, seed: int = 0,
     return plan_safe_sets(planning_scene, seed=seed, set_shape=shape)
 
 
+def _replan(view: EnvView, prof: dict[str, Any], plan: SafeSetPlan, margin: float, seed: int,
+            set_shape: str | None, report: dict[str, Any]) -> SafeSetPlan:
+    """Plan again for ``d_min + plan_margin + margin``; the first plan if that fails.
+
+    The validated error then keeps the true position clear of ``d_min`` also where the
+    tracker's tightening is capped (0.45 of a set's radius); a failure is reported.
+    """
+    base = float(prof.get("plan_margin", 0.0))
+    report["plan_margin_m"] = base
+    if margin <= 1e-6:
+        return plan
+    try:
+        new = plan_env_sets(view.scene, {**prof, "plan_margin": base + margin}, seed=seed,
+                            set_shape=set_shape)
+    except Exception as e:  # noqa: BLE001 - any planning failure keeps the first plan
+        report["replan_failed"] = f"{type(e).__name__}: {e}"[:200]
+        return plan
+    report["plan_margin_m"] = round(base + margin, 5)
+    return new
+
+
 def _set_size(plan: SafeSetPlan) -> float:
     """Median Chebyshev radius of the planned sets (m)."""
     radii = []
@@ -228,6 +249,7 @@ def tracker_from_env(env: Any, tracker_cls: type, *, seed: int = 0,
             lambda n: collect_env_data(env, prof, seed=seed, T=n), T0, validate,
             size=_set_size(plan), T_max=T_max if T is None else T0)
         _apply(res, tkw, overrides, report)
+        plan = _replan(view, prof, plan, res.margin, seed, set_shape, report)
     else:
         data = collect_env_data(env, prof, seed=seed, T=T0)
         report["T"] = data.T
