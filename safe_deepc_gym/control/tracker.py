@@ -390,16 +390,9 @@ class DeePCTracker(TrackerRecovery):
             self._qp_set = 0
             self._qp.update(C=self._per_set[0].C)
 
-    # ----------------------------------------------------------- from an env
     @classmethod
     def from_env(cls, env: Any, *, seed: int = 0, **overrides: Any) -> DeePCTracker:
-        """Collect data safely, plan the safe sets and configure from the data (one line).
-
-        See :func:`safe_deepc_gym.control.from_env.tracker_from_env` (its keywords and the
-        :class:`TrackerConfig` fields are the ``overrides``); the chosen values are
-        ``tracker.autoconf``.
-        """
+        """Collect data safely, plan and configure from the data (see ``tracker_from_env``)."""
         from safe_deepc_gym.control.from_env import tracker_from_env
 
-        tracker: DeePCTracker = tracker_from_env(env, cls, seed=seed, **overrides)
-        return tracker
+        return tracker_from_env(env, cls, seed=seed, **overrides)  # type: ignore[no-any-return]

@@ -184,13 +184,21 @@ def run_demo(
         commands of :class:`QuadVelocityLoop`.
     noise_settings : bool, optional
         Quadcopter thrust mode: True runs the hand-set :data:`QUAD_NOISY_SETTINGS` as they are
-        (no data-driven choices). Default: the noise level is never read; the tracker is
+        (no data-driven choices); ``None`` (default): the tracker is
         :meth:`DeePCTracker.from_env` (tightening, weights, rank and data length from the data,
-        ``docs/self_configuring.md``).
+        ``docs/self_configuring.md``), except on a quadcopter with measurement noise, which
+        keeps :data:`QUAD_NOISY_SETTINGS` (the data-driven path does not fly it yet).
     """
     if env_id not in DEMO_SETTINGS:
         raise ValueError(f"no demo settings for {env_id!r}; choose one of {sorted(DEMO_SETTINGS)}")
-    # the noise level is not read: the tightening, weights and data length come from the data
+    # The tightening, weights and data length come from the data. One exception remains: the
+    # data-driven path does not yet fly the quadcopter on its thrusts under measurement noise
+    # (docs/self_configuring.md), so a noisy quadcopter keeps the hand-set noisy profile.
+    if noise_settings is None and "quad_mode" in DEMO_SETTINGS[env_id] and quad_mode != "velocity":
+        noise = (env_kwargs or {}).get("measurement_noise_std")
+        if noise is None:
+            noise = gym.spec(env_id).kwargs.get("measurement_noise_std", 0.0)
+        noise_settings = True if float(noise) > 0.0 else None
     cfg = demo_settings(env_id, quad_mode, noise_settings=noise_settings)
     limit_blas_threads(1)
     steps_cap = int(cfg["max_steps"] if max_steps is None else max_steps)
