@@ -1,11 +1,11 @@
-"""Seeded Monte Carlo of the DeePC policy and the safety filter (issue 11, item 7).
+"""Seeded Monte Carlo of the DeePC policy and the safety filter.
 
     python scripts/monte_carlo.py                 # the full grid (about 30 min on 2 cores)
     python scripts/monte_carlo.py --quick         # seconds-long smoke grid
     python scripts/monte_carlo.py --arms shield --envs mecanum,workspace2d --runs-per-cell 2
 
 Writes ``monte_carlo.json`` (every run's record and the cell summaries) and ``monte_carlo.md``
-(the table, the command that made it and the issue's bar check) to ``--out``.
+(the table, the command that made it and the bar check of the safe-by-default targets) to ``--out``.
 """
 
 from __future__ import annotations

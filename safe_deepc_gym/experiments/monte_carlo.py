@@ -1,4 +1,4 @@
-"""A seeded Monte Carlo of the DeePC policy and the DeePC safety filter (issue 11, item 7).
+"""A seeded Monte Carlo of the DeePC policy and the DeePC safety filter.
 
 Grid: every env of :data:`~safe_deepc_gym.experiments.monte_carlo_runs.ENVS` (mecanum,
 Workspace2D, the quadcopter with linear and nonlinear dynamics) at each of its measurement
@@ -86,7 +86,7 @@ def default_config(runs_per_cell: int | None = None) -> MonteCarloConfig:
 
     ``runs_per_cell`` sets the shield episodes per (agent, start) (default 2: 12 episodes per
     shield, 31 shields per (env, noise) cell: 1,488 episodes noise-free, 744 at 5 mm, with the
-    310 policy runs 2,542 runs in all).
+    310 policy runs 2,170 runs in all).
 
     Run time, estimated from samples on a shared 2-core machine (load average ~9): on axis-aligned
     scenes a task (one policy run, or one shield with its 12 episodes) takes 2-12 s, about

@@ -1,4 +1,4 @@
-"""The Monte Carlo's cell summaries, its Markdown table and the issue's bar check.
+"""The Monte Carlo's cell summaries, its Markdown table and the bar check of its targets.
 
 A cell is one ``(arm, env, noise)``. Per cell: runs, reach (policy) / success (shield) rate,
 true-state violations (steps with ``info["clearance"] < d_min`` and runs with any), cost steps,
@@ -55,7 +55,7 @@ def summarize(runs: list[dict[str, Any]], step_ms: dict[str, list[float]]
 
 
 def bar_check(result: dict[str, Any]) -> list[tuple[str, bool, str]]:
-    """The issue's bar, line by line: ``(line, met, measured)``."""
+    """The safe-by-default bar, line by line: ``(line, met, measured)``."""
     cells = result["cells"]
     pol = [c for c in cells if c["arm"] == "policy"]
     sh = [c for c in cells if c["arm"] == "shield"]
@@ -131,7 +131,7 @@ def write_markdown(result: dict[str, Any], command: str) -> str:
         parts += ["## Exceptions", "", "| cell | message | count |", "|---|---|---|"]
         parts += [f"| {k} | {m.replace('|', '/')[:200]} | {n} |" for k, m, n in exc]
         parts.append("")
-    parts += ["## Bar (issue 11)", ""]
+    parts += ["## Bar (safe by default: policy and shield targets)", ""]
     parts += [f"- {'met' if ok else 'NOT met'}: {line} ({measured})"
               for line, ok, measured in bar_check(result)]
     return "\n".join(parts) + "\n"
