@@ -18,7 +18,7 @@ def test_read_env_and_profile():
     np.testing.assert_allclose(v.equilibrium_input, np.full(4, v.equilibrium_input[0]))
     assert env_profile(v)["T"] == 246
     w = read_env(gym.make("SafeDeePC-Workspace2D-v0"))
-    assert not w.quadcopter and w.equilibrium_input is None
+    assert not w.quadcopter and np.array_equal(w.equilibrium_input, np.zeros(2))
     assert env_profile(w) is not GENERIC_PROFILE
 
 

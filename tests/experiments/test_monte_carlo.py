@@ -58,7 +58,7 @@ def test_quick_grid_structure(quick_result: tuple[dict, Path]) -> None:
     assert data["n_runs"] == res["n_runs"]
     md = (out / "monte_carlo.md").read_text()
     assert "python scripts/monte_carlo.py --quick" in md
-    assert "## Bar (issue 11)" in md and "| shield | workspace2d | 0 |" in md
+    assert "## Bar (safe by default" in md and "| shield | workspace2d | 0 |" in md
 
 
 def test_injected_failure_is_counted(quick_result: tuple[dict, Path]) -> None:

@@ -99,7 +99,7 @@ def test_start_near_a_rotated_obstacle_never_raises(w2d: SafetyFilter, gap: floa
     if gap > 0:
         _, info = f.reset(seed=0, options={"scene": scene, "start": start})
     else:  # a start the env may refuse: the measured output is there (filter(output=...))
-        _, info = f.reset(seed=0, options={"scene": scene, "start": start - 3 * d_min * n})
+        _, info = f.reset(seed=0, options={"scene": scene, "start": start + 3 * d_min * n})
         u, rec = f.filter(np.zeros(2), output=start)
         assert rec["status"] == "recovery" and f.stats["recovery"] == 1
         assert float(u @ n) > 0.0  # away from the obstacle
