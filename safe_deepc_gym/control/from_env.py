@@ -40,6 +40,7 @@ from safe_deepc_gym.data.hold import hold_position, quad_hold_position
 from safe_deepc_gym.envs.profiles import DEMO_SETTINGS
 from safe_deepc_gym.geometry import chebyshev_ball
 from safe_deepc_gym.planning import SET_SHAPES, SafeSetPlan, is_set_shape, plan_safe_sets
+from safe_deepc_gym.planning.shapes.box import is_box_scene
 from safe_deepc_gym.scenes import roomiest_point
 
 __all__ = [
@@ -130,8 +131,14 @@ def collect_env_data(env: Any, profile: dict[str, Any], *, seed: int = 0,
 
 def plan_env_sets(scene: Any, profile: dict[str, Any], *, seed: int = 0,
                   set_shape: str | None = None) -> SafeSetPlan:
-    """Algorithms 1-3 for ``d_min + plan_margin`` with the profile's (or the given) set shape."""
+    """Algorithms 1-3 for ``d_min + plan_margin`` with the profile's (or the given) set shape.
+
+    A profile's box shape falls back to the paper's homothetic sets on a scene with rotated
+    obstacles or a non-box workspace (an explicit ``set_shape`` is kept as given).
+    """
     shape = set_shape or profile.get("set_shape", "homothety")
+    if set_shape is None and shape == "box" and not is_box_scene(scene):
+        shape = "homothety"  # the profile's boxes need axis-aligned obstacles: the paper's sets
     if not is_set_shape(shape):
         raise ValueError(f"set_shape must be one of {SET_SHAPES}, got {shape!r}")
     margin = float(profile.get("plan_margin", 0.0))
