@@ -347,30 +347,31 @@ class FilterQP:
         """The soft-margin slack ``s`` of a solution (0 without a slack variable)."""
         return float(xi[-1]) if self.soft_margin_max > 0.0 else 0.0
 
-    def verify(self, theta: FloatArray, xi: Any, h: FloatArray, slack_max: float | None = None,
-               tol: float = 1e-6) -> bool:
-        """Independent check of a returned solution ``xi`` against the constraints.
+    def certified_plan(self, theta: FloatArray, xi: Any, h: FloatArray,
+                       slack_max: float | None = None, tol: float = 1e-6
+                       ) -> tuple[FloatArray, FloatArray] | None:
+        """The plan ``(u, y)`` of a returned solution ``xi`` if it passes an independent check.
 
         Rebuilds the plan of ``xi`` and checks, whatever the solver reported: ``xi`` finite and
         of the right size, inputs ``u_{0..N-n_t-1}`` in ``U``, predicted positions
         ``y_{1..N}`` in ``F y <= h + s``, the slack ``s`` in ``[0, s_max]`` and the terminal
         equilibrium (``y_{N-n_t} = ... = y_N``; the last ``n_t`` inputs are ``u_stop`` by
-        construction), each to within ``tol``.
+        construction), each to within ``tol``. ``None`` when a check fails.
         """
         x = np.asarray(xi, dtype=np.float64) if xi is not None else None
         if x is None or x.shape != (self.H.shape[0],) or not np.all(np.isfinite(x)):
-            return False
+            return None
         s = self.slack(x)
         s_max = self.soft_margin_max if slack_max is None else slack_max
         if self.soft_margin_max > 0.0 and not -tol <= s <= s_max + tol:
-            return False
+            return None
         u, y = self.plan(theta, x)
         k = self.N - self._nt
         if float(np.max(u[:k] @ self._Fu.T - self._fu)) > tol:
-            return False
+            return None
         if float(np.max(y @ self.F.T - h - max(s, 0.0))) > tol:
-            return False
-        return bool(np.max(np.abs(y[k:] - y[k - 1])) <= tol)
+            return None
+        return (u, y) if np.max(np.abs(y[k:] - y[k - 1])) <= tol else None
 
     def first_input(self, xi: FloatArray) -> FloatArray:
         """``u_{0|t}`` of the prepared step's solution ``xi``."""

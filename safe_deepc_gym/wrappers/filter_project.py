@@ -3,7 +3,7 @@
 :class:`FilterProjection` is the part of :class:`~safe_deepc_gym.wrappers.safety_filter.
 SafetyFilter` that maps a proposal (already in ``U``) and the episode's history to the applied
 input (the order of the module docstring of ``safety_filter``). Every QP solution is verified
-independently (:meth:`~safe_deepc_gym.control.filter_qp.FilterQP.verify`) before it is applied;
+independently (:meth:`~safe_deepc_gym.control.filter_qp.FilterQP.certified_plan`) before it is applied;
 a solver that raises is a counted fallback (``stats["solver_errors"]``); an output with no safe
 set gets the recovery input (:mod:`~safe_deepc_gym.wrappers.filter_recovery`).
 """
@@ -74,8 +74,9 @@ class FilterProjection:
             solve_time += sol.solve_time
             status = sol.status
             if sol.is_optimal(self.primal_tol):
-                if sol.x is not None and qp.verify(th, sol.x, h, s_max, self.primal_tol):
-                    return self._solved(u_p, sol.x, h, status, solve_time)
+                plan = qp.certified_plan(th, sol.x, h, s_max, self.primal_tol)
+                if plan is not None and sol.x is not None:
+                    return self._solved(u_p, sol.x, plan, h, status, solve_time)
                 self.stats["uncertified_solutions"] += 1  # "solved" but not a certified plan
                 status = "uncertified"
             if h is h_new:
@@ -95,12 +96,12 @@ class FilterProjection:
             return self.stop_input.copy(), "recovery", 0.0, "stop"
         return u, "recovery", 0.0, None
 
-    def _solved(self, u_p: FloatArray, xi: FloatArray, h: FloatArray, status: str,
-                solve_time: float) -> tuple[FloatArray, str, float, None]:
-        """Apply the QP solution ``xi`` in ``h`` (the proposal if it is within ``pass_tol``)."""
+    def _solved(self, u_p: FloatArray, xi: FloatArray, plan: tuple[FloatArray, FloatArray],
+                h: FloatArray, status: str, solve_time: float
+                ) -> tuple[FloatArray, str, float, None]:
+        """Apply the certified QP solution ``xi`` (its ``plan``) in ``h`` (or the proposal)."""
         du = self.filter_qp.first_input(xi) - u_p
         self.stats["soft_margin_steps"] += int(self.filter_qp.slack(xi) > 1e-9)
-        plan = self.filter_qp.plan(self._episode.theta, xi)
         u = u_p if math.sqrt(float(du @ du)) <= self.pass_tol else plan[0][0]
         return self._keep(h, plan, u.copy(), status, solve_time)
 

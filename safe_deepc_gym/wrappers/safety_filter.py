@@ -16,7 +16,7 @@ the command with a delay) stop in time. One step (:meth:`SafetyFilter.filter`: b
 4. the fallback chain: the certified plan shifted by its age, then the stop input
    (:mod:`safe_deepc_gym.wrappers.filter_episode`). Every use is counted (``stats``).
 
-A QP solution is applied only if :meth:`~safe_deepc_gym.control.filter_qp.FilterQP.verify`
+A QP solution is applied only if :meth:`~safe_deepc_gym.control.filter_qp.FilterQP.certified_plan`
 certifies it independently of the solver's status (else ``stats["uncertified_solutions"]``,
 fallback); a solver that raises is a counted fallback (``status="solver_error"``); an output
 with no safe set (inside the margin band) gets the recovery input
