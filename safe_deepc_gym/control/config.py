@@ -17,6 +17,8 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike
 
+from safe_deepc_gym.data.excitation import check_int
+
 __all__ = ["TrackerConfig", "TrackerConfigError", "as_count"]
 
 
@@ -25,21 +27,8 @@ class TrackerConfigError(ValueError):
 
 
 def as_count(name: str, value: Any, minimum: int = 1) -> int:
-    """``value`` as an ``int >= minimum``, or a :class:`TrackerConfigError` naming it.
-
-    Accepted: Python and numpy integers, and integral floats (``10.0`` becomes ``10``; a float
-    that is not a whole number is refused). Refused: booleans, strings, NaN, infinities,
-    fractions (``2.5``) and values below ``minimum``.
-    """
-    ok = isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_))
-    if not ok and isinstance(value, (float, np.floating)) and np.isfinite(value):
-        ok = float(value).is_integer()
-    if not ok or int(value) < minimum:
-        raise TrackerConfigError(
-            f"{name} must be an integer >= {minimum}, got {value!r} "
-            f"({type(value).__name__}); pass e.g. {name}={max(minimum, 1)}"
-        )
-    return int(value)
+    """``value`` as an ``int >= minimum`` (integral floats converted), else TrackerConfigError."""
+    return check_int(name, value, minimum, integral_floats=True, error=TrackerConfigError)
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)

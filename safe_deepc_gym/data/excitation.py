@@ -114,10 +114,12 @@ def _channel_scale(w: FloatArray) -> FloatArray:
     return channel_scale(np.sqrt(np.mean(w**2, axis=0)))
 
 
-def check_int(name: str, value: Any, minimum: int, fix: str = "") -> int:
-    """``value`` as an ``int``, or :class:`DataError` unless it is an integer >= ``minimum``.
+def check_int(name: str, value: Any, minimum: int, fix: str = "", *,
+              integral_floats: bool = False, error: type[ValueError] = DataError) -> int:
+    """``value`` as an ``int``, or ``error`` unless it is an integer >= ``minimum``.
 
-    Python and numpy integers are accepted; bools, floats (also ``5.0``) and strings are not.
+    Python and numpy integers are accepted; bools, strings and (unless ``integral_floats``,
+    which converts ``10.0`` to ``10``) floats are not; NaN, infinities and fractions never.
 
     Parameters
     ----------
@@ -129,12 +131,18 @@ def check_int(name: str, value: Any, minimum: int, fix: str = "") -> int:
         Smallest admissible value.
     fix : str
         How to fix it (appended to the message).
+    integral_floats : bool
+        Accept floats that are whole numbers.
+    error : ValueError subclass
+        The caller's error type (:class:`DataError` by default).
     """
     ok = isinstance(value, numbers.Integral | np.integer) and not isinstance(value, bool | np.bool_)
+    if not ok and integral_floats and isinstance(value, float | np.floating):
+        ok = bool(np.isfinite(value)) and float(value).is_integer()
     if not ok or int(value) < minimum:
         kind = "" if ok else f" (a {type(value).__name__})"
-        raise DataError(f"{name} must be an integer >= {minimum}, got {value!r}{kind}; "
-                        f"{fix or f'pass e.g. {name}={max(minimum, 1)}'}")
+        raise error(f"{name} must be an integer >= {minimum}, got {value!r}{kind}; "
+                    f"{fix or f'pass e.g. {name}={max(minimum, 1)}'}")
     return int(value)
 
 

@@ -3,9 +3,9 @@
 :class:`FilterProjection` is the part of :class:`~safe_deepc_gym.wrappers.safety_filter.
 SafetyFilter` that maps a proposal (already in ``U``) and the episode's history to the applied
 input (the order of the module docstring of ``safety_filter``). Every QP solution is verified
-independently (:meth:`~safe_deepc_gym.control.filter_qp.FilterQP.certified_plan`) before it is applied;
-a solver that raises is a counted fallback (``stats["solver_errors"]``); an output with no safe
-set gets the recovery input (:mod:`~safe_deepc_gym.wrappers.filter_recovery`).
+independently (:meth:`~safe_deepc_gym.control.filter_qp.FilterQP.certified_plan`) before it is
+applied; a solver that raises is a counted fallback (``stats["solver_errors"]``); an output with
+no safe set gets the recovery input (:mod:`~safe_deepc_gym.wrappers.filter_recovery`).
 """
 
 from __future__ import annotations
