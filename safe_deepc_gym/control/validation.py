@@ -46,6 +46,7 @@ __all__ = [
     "choose_data_length",
     "fold_windows",
     "prediction_errors",
+    "predictor_errors",
     "select_by_validation",
 ]
 
@@ -165,6 +166,27 @@ def _predict(aff: AffineDeePC, theta: FloatArray, u_f: FloatArray,
     return theta @ aff.Ay_theta.T + omega @ aff.Ay_omega.T
 
 
+def predictor_errors(aff: AffineDeePC, data: IOData, T_ini: int, N: int,  # noqa: N803
+                     output_indices: Sequence[int], *, least_squares: bool = False
+                     ) -> FloatArray:
+    """Position errors (n_windows, N) of a fitted predictor on every window of ``data``.
+
+    ``aff`` predicts the components ``output_indices``; ``data`` are held-out (not the data
+    ``aff`` was fitted on). Each window's ``N`` future positions are predicted from its past
+    ``T_ini`` samples and its recorded inputs (the prediction of (11)/(12) for those inputs).
+    """
+    pos = [int(i) for i in output_indices]
+    ts = _windows(data, T_ini, N)
+    if len(ts) == 0:
+        return np.zeros((0, int(N)))
+    theta = np.hstack([np.stack([data.u[t - T_ini:t].ravel() for t in ts]),
+                       np.stack([data.y[t - T_ini + 1:t + 1].ravel() for t in ts])])
+    u_f = np.stack([data.u[t:t + N].ravel() for t in ts])
+    y_true = np.stack([data.y[t + 1:t + N + 1][:, pos] for t in ts])
+    y_hat = _predict(aff, theta, u_f, least_squares).reshape(len(ts), N, len(pos))
+    return np.asarray(np.linalg.norm(y_hat - y_true, axis=2), dtype=np.float64)
+
+
 def prediction_errors(
     data: IOData, T_ini: int, N: int, output_indices: Sequence[int],  # noqa: N803
     candidates: Sequence[Candidate], *, robust: bool = True, predictor: str = "deepc",
@@ -204,7 +226,8 @@ def candidate_grid(lambda_g: float, lambda_sigma: float, *, robust: bool, predic
 
     Stage 1 the rank: the numerical rank (``None``) and ``n_u (T_ini + N) + k n_y`` for
     ``k = 1, 2, 4`` (an LTI system with ``n_x`` states has rank ``n_u (T_ini + N) + n_x``);
-    stage 2 ``lambda_g`` x {1, 0.1, 10} (``{0, 1e-3}`` when it is 0); stage 3 ``lambda_sigma``
+    stage 2 ``lambda_g`` x {1, 0.1, 10} and 0 (exact data predict exactly without it;
+    ``{0, 1e-3}`` when it is 0); stage 3 ``lambda_sigma``
     x {1, 0.1, 10} (ROPT only). The least-squares predictor has no regularisation stages
     (its prediction does not depend on them). A stage's entries use ``None`` for "the value
     chosen by the previous stages".
@@ -212,7 +235,7 @@ def candidate_grid(lambda_g: float, lambda_sigma: float, *, robust: bool, predic
     ranks: list[int | None] = [None] + [n_u * (T_ini + N) + k * n_y for k in (1, 2, 4)]
     stages = [[Candidate(float(lambda_g), float(lambda_sigma), r) for r in ranks]]
     if predictor != "least_squares":
-        lgs = [lambda_g * 0.1, lambda_g * 10.0] if lambda_g > 0 else [1e-3]
+        lgs = [lambda_g * 0.1, lambda_g * 10.0, 0.0] if lambda_g > 0 else [1e-3]
         stages.append([Candidate(float(g), float("nan"), -1) for g in lgs])
         if robust:
             stages.append([Candidate(float("nan"), float(lambda_sigma * f), -1)

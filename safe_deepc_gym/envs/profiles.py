@@ -39,8 +39,9 @@ DEMO_SETTINGS: dict[str, dict[str, Any]] = {
                      relative_outputs=True, solver="daqp"),
     ),
     "SafeDeePC-Workspace2D-v0": dict(
-        T=200, T_ini=4, N=10, robust=False, max_steps=800, set_shape="homothety",
-        tracker=dict(Q=30.0, R=0.5, solver="daqp"),
+        T=200, T_ini=20, N=10, robust=True, max_steps=800, set_shape="box",
+        tracker=dict(Q=30.0, R=0.5, lambda_g=0.1, lambda_sigma=1e4,
+                     relative_outputs=True, solver="daqp"),
     ),
     "SafeDeePC-Quadcopter-v0": dict(
         T=246, T_ini=10, N=10, robust=False, max_steps=3000, set_shape="box",

@@ -55,7 +55,8 @@ from safe_deepc_gym.control.filter_qp import (
     filter_model,
     slack_bound,
 )
-from safe_deepc_gym.data.excitation import select_rank
+from safe_deepc_gym.data.collect import collect_data
+from safe_deepc_gym.data.excitation import check_int, select_rank
 from safe_deepc_gym.data.iodata import IOData
 from safe_deepc_gym.geometry import Polytope
 from safe_deepc_gym.wrappers.filter_env import (
@@ -74,6 +75,13 @@ from safe_deepc_gym.wrappers.filter_env import (
     read_output,
 )
 from safe_deepc_gym.wrappers.filter_episode import FilterEpisode
+from safe_deepc_gym.wrappers.filter_margin import (
+    NOISE_FLOOR,
+    VAL_SEED,
+    data_margin,
+    noise_from_data,
+    noise_from_folds,
+)
 from safe_deepc_gym.wrappers.filter_project import FilterProjection
 from safe_deepc_gym.wrappers.filter_sets import FilterSets
 from safe_deepc_gym.wrappers.filter_timing import FilterTiming
@@ -108,12 +116,16 @@ class SafetyFilter(FilterProjection, gym.Wrapper[Any, Any, Any, Any],
     T_ini, N : int
         Initial-trajectory length and prediction horizon (mecanum settings: 20 and 10).
     T_data : int, optional
-        Samples to collect when ``data`` is None (default :func:`default_data_length`: 200 on
-        a noise-free env, 1000 when it reports measurement or process noise).
+        Samples to collect when ``data`` is None (default: the persistently exciting length
+        of :func:`default_data_length`, 200 on the ground robots; 1000 when those data show
+        noise, :mod:`~safe_deepc_gym.wrappers.filter_margin`). The env's declared noise
+        level is not read.
     n_terminal : int
         ``n_t``: number of final predicted inputs fixed to the stop input (outputs constant).
     margin : float, optional
-        Robustness margin (m) of the safe sets (default :func:`default_margin`).
+        Robustness margin (m) of the safe sets (default: ``1 mm + 5 sigma`` with the noise
+        level ``sigma`` estimated from the data by held-out prediction,
+        :func:`~safe_deepc_gym.wrappers.filter_margin.data_margin`; ``autoconf`` reports it).
     safe_set : {"auto", "box", "homothety"}
         Online set construction (``"auto"``: boxes for box scenes, else homotheties).
     stop_input : array_like, optional
@@ -184,22 +196,22 @@ class SafetyFilter(FilterProjection, gym.Wrapper[Any, Any, Any, Any],
         if not 1 <= self.n_terminal < self.N:
             raise SafetyFilterError(
                 f"n_terminal must be in [1, N-1] = [1, {self.N - 1}], got {n_terminal}")
-        noise = env_noise_std(base)
+        depth = self.T_ini + self.N
+        self._auto_T = T_data is None and data is None  # noisy data then ask for T_DATA_NOISY
         if T_data is None and data is None:  # the output dimension from one reset of the env
             obs0, info0 = base.reset(seed=data_seed)
             n_y = read_output(info0, -1, obs0, output_fn).size
-            T_data = default_data_length(noise, self.n_u, n_y, self.T_ini + self.N)
+            T_data = default_data_length(0.0, self.n_u, n_y, depth)
         elif T_data is None:
-            T_data = default_data_length(noise)
-        self.T_data = int(T_data)
-        if self.T_data < 1:
-            raise SafetyFilterError(f"T_data must be a positive number of samples, got {T_data}")
-        self.margin = float(default_margin(noise) if margin is None else margin)
-        if not np.isfinite(self.margin) or self.margin < 0:
-            raise SafetyFilterError(f"margin must be finite and >= 0, got {margin}")
+            T_data = data.T if isinstance(data, IOData) else default_data_length(0.0)
+        self.T_data = check_int("T_data", T_data, 1, "(samples)", integral_floats=True,
+                                error=SafetyFilterError)
+        if margin is not None:
+            margin = float(margin)
+            if not np.isfinite(margin) or margin < 0:
+                raise SafetyFilterError(f"margin must be finite and >= 0, got {margin}")
         self.safe_set_kind = safe_set
         self.stats: dict[str, int] = dict.fromkeys(_STATS, 0)
-        self.sets = FilterSets(self.scene, safe_set, self.margin, self.stats)
         if stop_input is None:
             stop_input = equilibrium_input(base, self.n_u)
         self.stop_input, self._fu_slack = interior_stop_input(stop_input, self._Fu, self._fu)
@@ -217,27 +229,89 @@ class SafetyFilter(FilterProjection, gym.Wrapper[Any, Any, Any, Any],
         self.pass_tol, self.primal_tol = float(pass_tol), float(primal_tol)
         self.solver, self.solver_options = check_solver(solver), dict(solver_options or {})
         self.check_data, self.soft_margin = bool(check_data), bool(soft_margin)
-        if data is None:
-            collect_and_fit(base, self.T_data, self.data_seed, self._build,
-                            **collection_settings(base, output_fn))
-        else:
-            self._build(data)
+        t0 = time.perf_counter()
+        self._fit_data(base, data, margin)
+        self.sets = FilterSets(self.scene, safe_set, self.margin, self.stats)
+        self._build_qp()
+        self.build_time = time.perf_counter() - t0
         self._episode = FilterEpisode(self.T_ini, self.N, self.n_y, self.stop_input)
         self._reset_history(None)
         self._invalid = False  # the last output was not finite
 
-    def _build(self, data: IOData) -> None:
-        """Behavioural model of ``data``, the filter QP and its certificate."""
+    def _fit_data(self, base: Any, data: IOData | None, margin: float | None) -> None:
+        """Collect (or take) the data, fit the model, estimate the noise, set the margin.
+
+        The noise level comes from the data (:func:`~safe_deepc_gym.wrappers.filter_margin.
+        noise_from_data`); noisy data collected at the exact default length are replaced by
+        ``T_DATA_NOISY`` samples when ``T_data`` was not given.
+        """
+        settings = collection_settings(base, self.output_fn)
+        if data is None:
+            data, _ = collect_and_fit(base, self.T_data, self.data_seed, self._fit, **settings)
+        else:
+            self._fit(data)
+        sigma, held_out = self._noise(base, data, settings, None)
+        if self._auto_T and sigma > NOISE_FLOOR:
+            T_noisy = default_data_length(1.0, self.n_u, data.n_y, self.T_ini + self.N)  # noqa: N806
+            if T_noisy > self.T_data:
+                self.T_data = T_noisy
+                data, _ = collect_and_fit(base, self.T_data, self.data_seed, self._fit,
+                                          **settings)
+                sigma, _ = self._noise(base, data, settings, held_out)
+        self.noise_estimate = sigma
+        if margin is None:
+            if not np.isfinite(sigma):
+                raise SafetyFilterError(
+                    f"the data (T = {data.T}, experiments {data.lengths}) are too short to "
+                    f"estimate the noise for T_ini = {self.T_ini}, N = {self.N}; give "
+                    "margin=... (m) or more data (T_data=...)")
+            margin = data_margin(sigma)
+        self.margin = float(margin)
+        #: what the data chose: length, noise level (per axis, m), margin (m)
+        self.autoconf: dict[str, Any] = {
+            "T_data": int(data.T), "noise_std_m": float(sigma), "margin_m": self.margin}
+
+    def _noise(self, base: Any, data: IOData, settings: dict[str, Any],
+               held_out: IOData | None) -> tuple[float, IOData | None]:
+        """Noise level of the fitted model: on a held-out recording, else cross-validated.
+
+        The recording is made through ``env.unwrapped`` like the data, else through the
+        wrapper stack (an ``output_fn`` that reads a wrapper's info); when neither gives a
+        window, the data are cross-validated on themselves (``inf``: too short).
+        """
+        T_val = default_data_length(0.0, self.n_u, data.n_y, self.T_ini + self.N)  # noqa: N806
+        sources = [] if held_out is not None else [base, self.env]
+        for src in sources:
+            try:
+                held_out = collect_data(src, T_val, signal="uniform",
+                                        seed=self.data_seed + VAL_SEED, **settings)
+            except Exception:  # noqa: BLE001, S112 - the next source, then cross-validation
+                continue
+            sigma = noise_from_data(self.aff, held_out, self.T_ini, self.N, self.output_indices)
+            if np.isfinite(sigma):
+                return sigma, held_out
+        if held_out is not None:
+            sigma = noise_from_data(self.aff, held_out, self.T_ini, self.N, self.output_indices)
+            if np.isfinite(sigma):
+                return sigma, held_out
+        return noise_from_folds(data, self.T_ini, self.N, self.output_indices,
+                                rank=int(self.model.rank), robust=bool(self.robust_model),
+                                lambda_sigma=self.lambda_sigma), None
+
+    def _fit(self, data: IOData) -> None:
+        """Behavioural model of ``data`` (a ``DataError`` asks :func:`collect_and_fit` for more)."""
         if not isinstance(data, IOData):
             raise SafetyFilterError(f"data must be an IOData, got {type(data).__name__}")
         if data.n_u != self.n_u:
             raise SafetyFilterError(f"data have n_u={data.n_u}, the env's U has {self.n_u}")
         self.data, self.n_y = data, data.n_y
-        t0 = time.perf_counter()
         self.model, self.aff, self.robust_model = filter_model(
             data, self.T_ini, self.N, model_order=self.model_order, robust=self.robust,
             lambda_sigma=self.lambda_sigma, output_indices=self.output_indices,
             check=self.check_data)
+
+    def _build_qp(self) -> None:
+        """The filter QP of the fitted model and its certificate."""
         soft = self.soft_margin and self.sets.is_box  # a polytope's vertices move further
         self.soft_margin_max = slack_bound(self.margin, len(self.output_indices)) if soft else 0.0
         self.filter_qp = FilterQP(
@@ -245,7 +319,6 @@ class SafetyFilter(FilterProjection, gym.Wrapper[Any, Any, Any, Any],
             n_terminal=self.n_terminal, u_reg=self.u_reg, soft_margin_max=self.soft_margin_max,
             solver=self.solver, solver_options=self.solver_options)
         self.certificate: BrakingCertificate = self.filter_qp.certificate
-        self.build_time = time.perf_counter() - t0
 
     def _reset_history(self, y: FloatArray | None) -> None:
         """A new episode at rest at ``y``: history, safe set, plan, warm start, episode stats."""

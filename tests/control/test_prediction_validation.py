@@ -48,7 +48,7 @@ def test_exact_data_predict_exactly(predictor):
 def test_margin_grows_with_the_noise_and_is_a_quantile():
     stages = candidate_grid(0.1, 1e4, robust=True, predictor="deepc", n_u=2, n_y=2, T_ini=4,
                             N=5)
-    assert [len(s) for s in stages] == [4, 2, 2]
+    assert [len(s) for s in stages] == [4, 3, 2]  # rank; lambda_g x 0.1, x 10, 0; lambda_sigma
     m = []
     for noise in (0.0, 0.005, 0.01):
         r = select_by_validation(_integrator(200, noise), 4, 5, [0, 1], stages,

@@ -20,15 +20,17 @@ from safe_deepc_gym.experiments.reproduction import (
 def test_six_obstacles_runs_the_demo_pipeline(tmp_path) -> None:
     s = run_scene_alg4("six_obstacles", seed=0)
     cfg = DEMO_SETTINGS[SCENE_ENVS["six_obstacles"]]
-    assert s.set_shape == cfg["set_shape"] == "homothety"
+    assert s.set_shape == cfg["set_shape"] == "box"  # the demo's boxes; the paper's sets too
     assert s.settings["T_ini"] == cfg["T_ini"] and s.settings["N"] == cfg["N"]
     assert s.reached and s.min_clearance >= s.d_min - 1e-9
-    assert s.homothety is not None and s.homothety.plan is s.plan
-    assert (s.sets_before, s.sets_after) == (s.homothety.sets_before, s.homothety.sets_after)
-    assert s.sets_before > s.sets_after >= 2
+    # the demo tracks boxes; the paper's homothetic sets are planned beside them for the counts
+    assert s.homothety is not None and s.homothety.plan is not s.plan
+    assert s.homothety.plan.info.get("set_shape", "homothety") == "homothety"
+    assert s.homothety.sets_before > s.homothety.sets_after >= 2
+    assert s.sets_before >= s.sets_after >= 2
     assert np.all(np.isfinite(s.qp_s)) and s.per_step > 0 and s.loop_per_step > 0
     md = scenes_markdown([s])
-    assert "six_obstacles | homothety" in md and "56 -> 16" in md
+    assert "six_obstacles | box" in md and "56 -> 16" in md
     assert plot_sets_before_after(s, tmp_path / "s.png", "6").stat().st_size > 0
     assert plot_tracking(s, tmp_path / "t.png", "7").stat().st_size > 0
 
