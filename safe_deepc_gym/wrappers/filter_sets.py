@@ -19,6 +19,8 @@ Switches are counted in ``stats["set_switches"]``, band starts in ``stats["band_
 
 from __future__ import annotations
 
+import dataclasses
+
 from typing import Any
 
 import numpy as np
@@ -53,10 +55,12 @@ class FilterSets:
         self.grower = make_set_grower(scene, kind, self.margin)
         #: Facet normals ``F`` of the sets the filter QP was built for.
         self.F: FloatArray = np.asarray(self.grower.F, dtype=np.float64)
-        #: Whether the sets are boxes. The soft margin applies only to boxes: widening every
-        #: facet by ``s`` moves a box's points by at most ``s sqrt(n_pos)`` (the corners), a
-        #: general polytope's vertices much further.
-        self.is_box = isinstance(self.grower, BoxSetGrower)
+        #: Whether the sets are axis-aligned boxes: the box grower's, or the homotheties of a
+        #: box workspace (around any obstacles, rotated ones included). The soft margin applies
+        #: only to boxes: widening every facet by ``s`` keeps a box inside its
+        #: ``s sqrt(n_pos)``-neighbourhood (the corners move furthest), whatever the obstacles;
+        #: a general polytope's vertices move much further.
+        self.is_box = isinstance(self.grower, BoxSetGrower) or axis_box_normals(self.F)
         self.reset()
 
     def reset(self) -> None:
@@ -119,12 +123,24 @@ class FilterSets:
         """
         sc = self.scene
         ws = sc.workspace
-        wall = float(np.min((ws.b - ws.A @ p) / np.linalg.norm(ws.A, axis=1)))
-        room = min(float(sc.clearance(p)) - sc.d_min, wall)
+        norms = np.linalg.norm(ws.A, axis=1)
+        wall = float(np.min((ws.b - ws.A @ p) / norms))
+        obstacle_room = float(sc.clearance(p)) - sc.d_min
+        room = min(obstacle_room, wall)
         if not room > 1e-9:
             return None
         band_margin = 0.5 * min(room, self.margin)
-        h = _grow(make_set_grower(sc, self.kind, band_margin), p, u_p)
+        grower_scene, grower_margin = sc, band_margin
+        if obstacle_room > self.margin:
+            # only the wall is in the band: the obstacles keep the full margin (a workspace
+            # moved out by ``margin - band_margin`` leaves the band margin to the wall)
+            try:
+                grower_scene = dataclasses.replace(sc, workspace=Polytope(
+                    ws.A, ws.b + (self.margin - band_margin) * norms))
+                grower_margin = self.margin
+            except ValueError:
+                grower_scene = sc
+        h = _grow(make_set_grower(grower_scene, self.kind, grower_margin), p, u_p)
         if h is None:
             return None
         self.stats["band_start_sets"] += 1
@@ -132,6 +148,22 @@ class FilterSets:
         self._band_h = h
         self._band_slack = slack_bound(band_margin, p.size) if soft else 0.0
         return h
+
+
+def axis_box_normals(F: FloatArray) -> bool:  # noqa: N803
+    """Whether the rows of ``F`` are exactly the ``2 n`` unit normals ``+-e_i`` of a box."""
+    F = np.asarray(F, dtype=np.float64)  # noqa: N806
+    n = F.shape[1]
+    if F.shape[0] != 2 * n:
+        return False
+    want = {(i, s) for i in range(n) for s in (1.0, -1.0)}
+    got = set()
+    for row in F:
+        nz = np.flatnonzero(np.abs(row) > 1e-12)
+        if len(nz) != 1 or abs(abs(row[nz[0]]) - 1.0) > 1e-12:
+            return False
+        got.add((int(nz[0]), float(np.sign(row[nz[0]]))))
+    return got == want
 
 
 def _grow(grower: Any, points: FloatArray, u_p: FloatArray) -> FloatArray | None:

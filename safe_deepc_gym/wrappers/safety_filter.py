@@ -120,8 +120,11 @@ class SafetyFilter(FilterProjection, gym.Wrapper[Any, Any, Any, Any],
         of :func:`default_data_length`, 200 on the ground robots; 1000 when those data show
         noise, :mod:`~safe_deepc_gym.wrappers.filter_margin`). The env's declared noise
         level is not read.
-    n_terminal : int
+    n_terminal : int, optional
         ``n_t``: number of final predicted inputs fixed to the stop input (outputs constant).
+        Default from the data: 2 on exact data (the equilibrium of the lagged robots), 1 when
+        the data show noise (the two-step equilibrium is then often infeasible for the
+        data-driven predictor: 8 % of a random agent's steps on the noisy Workspace2D).
     margin : float, optional
         Robustness margin (m) of the safe sets (default: ``1 mm + 5 sigma`` with the noise
         level ``sigma`` estimated from the data by held-out prediction,
@@ -175,7 +178,7 @@ class SafetyFilter(FilterProjection, gym.Wrapper[Any, Any, Any, Any],
         data: IOData | None = None,
         *,
         T_ini: int = 20, N: int = 10, T_data: int | None = None,  # noqa: N803
-        n_terminal: int = 2, margin: float | None = None, safe_set: str = "auto",
+        n_terminal: int | None = None, margin: float | None = None, safe_set: str = "auto",
         stop_input: ArrayLike | None = None, model_order: str | int | None = "auto",
         robust: bool | None = None, lambda_sigma: float = 1e4, u_reg: float = 1e-4,
         correction_penalty: float = 0.0, enabled: bool = True, data_seed: int = 0,
@@ -190,7 +193,8 @@ class SafetyFilter(FilterProjection, gym.Wrapper[Any, Any, Any, Any],
         self.scene = base.scene
         self._pos_idx = np.array(self.output_indices, dtype=np.intp)
         self.n_u = self._Fu.shape[1]
-        self.T_ini, self.N, self.n_terminal = int(T_ini), int(N), int(n_terminal)
+        self.T_ini, self.N = int(T_ini), int(N)
+        self.n_terminal = 2 if n_terminal is None else int(n_terminal)  # None: from the data
         if self.T_ini < 1 or self.N < 2:
             raise SafetyFilterError(f"need T_ini >= 1 and N >= 2, got T_ini={T_ini}, N={N}")
         if not 1 <= self.n_terminal < self.N:
@@ -230,7 +234,7 @@ class SafetyFilter(FilterProjection, gym.Wrapper[Any, Any, Any, Any],
         self.solver, self.solver_options = check_solver(solver), dict(solver_options or {})
         self.check_data, self.soft_margin = bool(check_data), bool(soft_margin)
         t0 = time.perf_counter()
-        self._fit_data(base, data, margin)
+        self._fit_data(base, data, margin, n_terminal is None)
         self.sets = FilterSets(self.scene, safe_set, self.margin, self.stats)
         self._build_qp()
         self.build_time = time.perf_counter() - t0
@@ -238,7 +242,8 @@ class SafetyFilter(FilterProjection, gym.Wrapper[Any, Any, Any, Any],
         self._reset_history(None)
         self._invalid = False  # the last output was not finite
 
-    def _fit_data(self, base: Any, data: IOData | None, margin: float | None) -> None:
+    def _fit_data(self, base: Any, data: IOData | None, margin: float | None,
+                  n_terminal_auto: bool) -> None:
         """Collect (or take) the data, fit the model, estimate the noise, set the margin.
 
         The noise level comes from the data (:func:`~safe_deepc_gym.wrappers.filter_margin.
@@ -267,9 +272,14 @@ class SafetyFilter(FilterProjection, gym.Wrapper[Any, Any, Any, Any],
                     "margin=... (m) or more data (T_data=...)")
             margin = data_margin(sigma)
         self.margin = float(margin)
+        if n_terminal_auto and sigma > NOISE_FLOOR:
+            # noisy data: the two-step equilibrium is often infeasible for the data-driven
+            # predictor (docs/filter.md); one terminal step
+            self.n_terminal = 1
         #: what the data chose: length, noise level (per axis, m), margin (m)
         self.autoconf: dict[str, Any] = {
-            "T_data": int(data.T), "noise_std_m": float(sigma), "margin_m": self.margin}
+            "T_data": int(data.T), "noise_std_m": float(sigma), "margin_m": self.margin,
+            "n_terminal": self.n_terminal}
 
     def _noise(self, base: Any, data: IOData, settings: dict[str, Any],
                held_out: IOData | None) -> tuple[float, IOData | None]:
