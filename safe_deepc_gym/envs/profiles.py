@@ -26,7 +26,10 @@ __all__ = [
 #: (formerly a hand-set 2 cm), ``lambda_g``, ``lambda_sigma``, the rank and the data length are
 #: chosen from the data by ``DeePCTracker.from_env`` (``docs/self_configuring.md``), starting at
 #: these values.
-#: Workspace2D: Example 2.3 (point robot, noise-free, OPT) on the paper's homothetic sets.
+#: Workspace2D: the mecanum's ROPT tracker (T_ini = 20, re-centred outputs, Remark 5.2 terms)
+#: on box sets (the paper's homothetic sets on scenes with rotated obstacles). The paper's
+#: Example 2.3 setting (OPT, T_ini = 4, homothetic sets) stalled under 5-10 mm noise (0/7 and
+#: 2/7 reached); ``docs/self_configuring.md``.
 #: Quadcopter: Sec. 6.1 (T_ini = 10, N = 10, T = 246, OPT) on the four rotor thrusts with the
 #: 12-state output; data around hover under a position hold (``hold_gain``, data collection
 #: only) with dither 0.3; Q = 1000 I on the position, R = I on ``u - u_hover``, damping
