@@ -328,6 +328,7 @@ def _validator(view: EnvView, tkw: dict[str, Any], overrides: dict[str, Any], T_
     def validate(d: IOData) -> ValidationResult:
         return select_by_validation(
             d, T_ini, N, view.output_indices, stages, robust=robust, predictor=predictor,
-            relative_outputs=bool(tkw.get("relative_outputs", False)), quantile=quantile)
+            relative_outputs=bool(tkw.get("relative_outputs", False)), quantile=quantile,
+            score_all=True)
 
     return validate

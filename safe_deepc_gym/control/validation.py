@@ -22,7 +22,11 @@ without knowing the noise level:
 * **Data length** (:func:`choose_data_length`): while the margin exceeds ``max_margin_fraction``
   (0.45, the largest share of a set's Chebyshev radius the tracker's tightening honours) of
   the safe sets' size, the data length is doubled (new data collected), until the
-  margin stops improving (by less than 10 %) or ``T_max`` is reached.
+  margin stops improving (by less than 10 %) or ``T_max`` is reached. With outputs besides the
+  positions (the quadcopter's attitudes and rates), the doubling also goes on while their
+  held-out error (``full_score``, each output scaled by its spread) is above
+  :data:`FULL_SCORE_FLOOR` and still falls by 10 % per doubling: the stabilisation
+  of the robot lives in those outputs, and a position-only margin misses it.
 
 The rule and measured numbers are in ``docs/self_configuring.md``.
 """
@@ -40,6 +44,7 @@ from safe_deepc_gym.control.deepc import AffineDeePC, BehavioralModel
 from safe_deepc_gym.data.iodata import DataError, IOData
 
 __all__ = [
+    "FULL_SCORE_FLOOR",
     "Candidate",
     "ValidationResult",
     "candidate_grid",
@@ -82,6 +87,10 @@ class ValidationResult:
         Data length used.
     T_history : list of dict
         ``T``, ``margin``, ``score`` of every data length tried.
+    full_score : float
+        RMS held-out error of all outputs of ``best``, each divided by its standard deviation
+        in the data (``select_by_validation(score_all=True)`` when there are outputs besides
+        the positions, else ``nan``).
     """
 
     best: Candidate
@@ -92,6 +101,7 @@ class ValidationResult:
     scores: list[tuple[Candidate, float]]
     T: int = 0
     T_history: list[dict[str, float]] = field(default_factory=list)
+    full_score: float = float("nan")
 
     def summary(self) -> dict[str, Any]:
         """JSON-safe summary (the tracker's ``autoconf`` report)."""
@@ -102,6 +112,8 @@ class ValidationResult:
             "step_margins_m": [round(float(m), 5) for m in self.step_margins],
             "validation_rmse_m": round(float(np.sqrt(np.mean(self.errors ** 2))), 5),
             "n_windows": int(self.errors.shape[0]), "n_candidates": len(self.scores),
+            "full_output_score": (round(self.full_score, 6) if np.isfinite(self.full_score)
+                                  else None),
             "T_history": self.T_history,
         }
 
@@ -191,9 +203,16 @@ def prediction_errors(
     data: IOData, T_ini: int, N: int, output_indices: Sequence[int],  # noqa: N803
     candidates: Sequence[Candidate], *, robust: bool = True, predictor: str = "deepc",
     relative_outputs: bool = False, folds: int = 5,
+    score_indices: Sequence[int] | None = None, score_scale: FloatArray | None = None,
 ) -> list[FloatArray]:
-    """Held-out position errors (n_windows, N) of every candidate (module docstring)."""
+    """Held-out position errors (n_windows, N) of every candidate (module docstring).
+
+    ``score_indices`` (default the positions ``output_indices``) are the output components
+    whose error norm is returned, each error multiplied by ``score_scale`` (per component).
+    """
     pos = [int(i) for i in output_indices]
+    comps = pos if score_indices is None else [int(i) for i in score_indices]
+    scale = np.ones(len(comps)) if score_scale is None else np.asarray(score_scale, float)
     n_u, n_y = data.n_u, data.n_y
     errs: list[list[FloatArray]] = [[] for _ in candidates]
     ls = predictor == "least_squares"
@@ -203,7 +222,7 @@ def prediction_errors(
             np.stack([data.y[t - T_ini + 1:t + 1].ravel() for t in held]),
         ])
         u_f = np.stack([data.u[t:t + N].ravel() for t in held])
-        y_true = np.stack([data.y[t + 1:t + N + 1][:, pos] for t in held])
+        y_true = np.stack([data.y[t + 1:t + N + 1][:, comps] for t in held])
         models: dict[int | None, BehavioralModel] = {}
         for j, c in enumerate(candidates):
             if c.rank not in models:
@@ -212,9 +231,9 @@ def prediction_errors(
                     relative_outputs=pos if relative_outputs else None)
             aff = models[c.rank].parametrize(
                 robust=robust, lambda_g=c.lambda_g, lambda_sigma=c.lambda_sigma,
-                output_components=pos, predictor=predictor)  # type: ignore[arg-type]
-            y_hat = _predict(aff, theta, u_f, ls).reshape(len(held), N, len(pos))
-            errs[j].append(np.linalg.norm(y_hat - y_true, axis=2))
+                output_components=comps, predictor=predictor)  # type: ignore[arg-type]
+            y_hat = _predict(aff, theta, u_f, ls).reshape(len(held), N, len(comps))
+            errs[j].append(np.linalg.norm((y_hat - y_true) * scale, axis=2))
     del n_u, n_y
     return [np.vstack(e) for e in errs]
 
@@ -254,6 +273,7 @@ def select_by_validation(
     data: IOData, T_ini: int, N: int, output_indices: Sequence[int],  # noqa: N803
     stages: Sequence[Sequence[Candidate]], *, robust: bool = True, predictor: str = "deepc",
     relative_outputs: bool = False, folds: int = 5, quantile: float = 0.95,
+    score_all: bool = False,
 ) -> ValidationResult:
     """Coordinate search over ``stages`` (:func:`candidate_grid`), the margin of the winner.
 
@@ -281,9 +301,26 @@ def select_by_validation(
     if best is None:  # unreachable: stages[0] is not empty
         raise ValueError("no candidate was validated")
     step = np.quantile(best_err, quantile, axis=0)
+    full = float("nan")
+    if score_all and data.n_y > len(output_indices):  # the non-position outputs too
+        std = np.std(data.y, axis=0)
+        e = prediction_errors(data, T_ini, N, output_indices, [best], robust=robust,
+                              predictor=predictor, relative_outputs=relative_outputs,
+                              folds=folds, score_indices=range(data.n_y),
+                              score_scale=1.0 / np.where(std > 1e-12, std, 1.0))[0]
+        full = float(np.sqrt(np.mean(e ** 2) / data.n_y)) if np.all(np.isfinite(e)) else np.inf
     return ValidationResult(best=best, errors=best_err, quantile=float(quantile),
                             step_margins=step, margin=float(np.max(step)), scores=scores,
-                            T=data.T)
+                            T=data.T, full_score=full)
+
+
+#: A full-output score (:attr:`ValidationResult.full_score`) below this is exact data.
+FULL_SCORE_FLOOR = 1e-4
+
+
+def _length_key(res: ValidationResult) -> float:
+    """What a longer record must improve: the full-output score where there is one."""
+    return res.full_score if np.isfinite(res.full_score) else res.margin
 
 
 def choose_data_length(
@@ -318,11 +355,15 @@ def choose_data_length(
         data = collect(T)
         res = validate(data)
         history.append({"T": T, "margin_m": round(res.margin, 5),
-                        "score": float(np.mean(res.errors ** 2))})
-        improved = best is None or res.margin < 0.9 * best[1].margin
-        if best is None or res.margin < best[1].margin:
+                        "score": float(np.mean(res.errors ** 2))}
+                       | ({"full_output_score": round(res.full_score, 6)}
+                          if np.isfinite(res.full_score) else {}))
+        key = _length_key(res)
+        improved = best is None or key < 0.9 * _length_key(best[1])
+        if best is None or key < _length_key(best[1]):
             best = (data, res)
-        if (not improved or res.margin <= max_margin_fraction * size or 2 * T > T_max):
+        need_more = res.margin > max_margin_fraction * size or res.full_score > FULL_SCORE_FLOOR
+        if not improved or not need_more or 2 * T > T_max:
             break
         T *= 2
     data, res = best

@@ -1,5 +1,7 @@
 """Held-out prediction errors, the validated choices and the data-length rule (synthetic data)."""
 
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 
@@ -81,3 +83,31 @@ def test_data_length_doubles_until_the_margin_fits():
     assert [h["T"] for h in res.T_history] == calls
     data, res = choose_data_length(collect, 50, validate, size=10.0)  # fits at once
     assert data.T == 50 and len(res.T_history) == 1
+
+
+def test_data_length_follows_the_non_position_outputs():
+    """With outputs besides the positions, T doubles while their held-out error falls."""
+    from safe_deepc_gym.control.validation import FULL_SCORE_FLOOR, Candidate, ValidationResult
+
+    def result(full: float, T: int) -> ValidationResult:  # noqa: N803
+        return ValidationResult(best=Candidate(0.0, 1e4, None), errors=np.zeros((3, 2)),
+                                quantile=0.95, step_margins=np.zeros(2), margin=1e-3,
+                                scores=[], T=T, full_score=full)
+
+    falls = {50: 1.0, 100: 0.2, 200: 0.15, 400: 0.148, 800: 0.01}
+    calls = []
+
+    def collect(T):  # noqa: N803
+        calls.append(T)
+        return SimpleNamespace(T=T)
+
+    data, res = choose_data_length(collect, 50, lambda d: result(falls[d.T], d.T),
+                                   size=10.0, T_max=4000)
+    assert calls == [50, 100, 200, 400] and data.T == 400  # < 10 % better at 400: stop there
+    calls.clear()
+    data, res = choose_data_length(collect, 50, lambda d: result(FULL_SCORE_FLOOR / 2, d.T),
+                                   size=10.0)
+    assert calls == [50]  # exact data: no more
+    calls.clear()
+    data, res = choose_data_length(collect, 50, lambda d: result(float("nan"), d.T), size=10.0)
+    assert calls == [50]  # positions only: the margin rule alone
