@@ -20,7 +20,6 @@ Switches are counted in ``stats["set_switches"]``, band starts in ``stats["band_
 from __future__ import annotations
 
 import dataclasses
-
 from typing import Any
 
 import numpy as np
