@@ -331,7 +331,7 @@ def _step_values(tr, u_hist, y_hist, y, active):
 def _other_terms(tr):
     """``Q_other`` term of the tracker (weights on non-position outputs), if it has one."""
     oo = tuple(getattr(tr, "other_outputs", ()) or ())
-    Qo = np.asarray(getattr(tr, "_Q_other", np.zeros((0, 0))), dtype=np.float64)
+    Qo = np.asarray(tr.setup.Q_other if oo else np.zeros((0, 0)), dtype=np.float64)
     yo_ref = np.asarray(getattr(tr, "y_other_ref", np.zeros(len(oo))), dtype=np.float64)
     return oo, Qo, yo_ref
 
