@@ -388,21 +388,43 @@ def _optimal(status):
     return status == "optimal" or status.startswith("optimal (tol")
 
 
+def direct_blocks(tr):
+    """``U_p, Y_p, U_f, Y_f`` (physical units) of the Hankel matrix the tracker's model uses.
+
+    The data blocks themselves when the model keeps the numerical rank; with a rank truncation
+    (``rank`` of the tracker, e.g. chosen by ``from_env``'s validation or cut after a stall) the
+    rank-``r`` approximation of the RMS-scaled matrix (:func:`least_squares_direct_data`),
+    scaled back: the reduced form works with ``L = U_r S_r`` and ``g = V_r gamma``; a component
+    of ``g`` outside the span of ``V_r`` only adds to ``lambda_g ||g||^2`` (zero at the optimum
+    for ``lambda_g > 0``, no effect for ``lambda_g = 0``), so it is the same problem.
+    """
+    m = tr.model
+    B = m.blocks
+    s = m.singular_values
+    if m.rank >= int(np.sum(s > m.rank_rtol * s[0])):
+        return B.Up, B.Yp, B.Uf, B.Yf
+    D = least_squares_direct_data(tr)
+    H = D["Hr"] * D["rs"][:, None]
+    sl = m.block_slices
+    return H[sl["up"]], H[sl["yp"]], H[sl["uf"]], H[sl["yf"]]
+
+
 def cvxpy_direct(cfg, tr, log, solver):
     """The tracker's DeePC QP in the direct formulation (variable g), parametrised cvxpy problem.
 
     Same sets (tightened), references, weights, re-centring and beta regularisation as the
-    tracker; tolerances tight on the direct side (:data:`CVXPY_TIGHT`). Returns the first inputs
-    (NaN where the solve did not return an optimal solution), times and statuses.
+    tracker (on the model's rank-truncated Hankel matrix if it has one, :func:`direct_blocks`);
+    tolerances tight on the direct side (:data:`CVXPY_TIGHT`). Returns the first inputs (NaN
+    where the solve did not return an optimal solution), times and statuses.
     """
     import cvxpy as cp
 
-    B = tr.model.blocks
-    K, N, nu, ny, Ti = B.n_cols, tr.N, tr.n_u, tr.n_y, tr.T_ini
+    Up, Yp, Uf, Yf = direct_blocks(tr)
+    K, N, nu, ny, Ti = tr.model.blocks.n_cols, tr.N, tr.n_u, tr.n_y, tr.T_ini
     sel = np.array([k * ny + c for k in range(N) for c in tr.output_indices])
     oo, _Qo, _ = _other_terms(tr)
     sel_o = np.array([k * ny + c for k in range(N) for c in oo], dtype=int)
-    Uf, Ysel = B.Uf, B.Yf[sel]
+    Ysel = Yf[sel]
     probs = {}
 
     def build(j):
@@ -414,10 +436,10 @@ def cvxpy_direct(cfg, tr, log, solver):
         yi = cp.Parameter(ny * Ti)
         rhs = cp.Parameter(F.shape[0])  # F y_r in the (re-centred) coordinates
         yq = cp.Parameter(len(tr.output_indices))
-        yo = B.Yf[sel_o] @ g if len(oo) else None
+        yo = Yf[sel_o] @ g if len(oo) else None
         obj, cons = _tracking_problem(cp, tr, j, Uf @ g, Ysel @ g, yo, b, yq, rhs)
-        cons.append(B.Up @ g == ui)
-        cons.append(B.Yp @ g == yi + s if tr.robust else B.Yp @ g == yi)
+        cons.append(Up @ g == ui)
+        cons.append(Yp @ g == yi + s if tr.robust else Yp @ g == yi)
         obj = obj + tr.aff.lambda_g * cp.sum_squares(g)
         if tr.robust:
             obj = obj + tr.lambda_sigma * cp.sum_squares(s)
