@@ -68,10 +68,30 @@ out of ``max_first_input_diff``. ``max_first_input_diff`` is the largest ``|u_0 
 * ``replay_proxsuite_eps1e-10`` (env configs): the persistent ProxQP solver of the tracker at
   ``eps_abs = 1e-10`` versus the active set, same states.
 
+``predict`` (what a user calls, through the public API; ``--predict`` runs only this section,
+the full run ends with it): ``env = gym.make(env_id)`` with the env's defaults (mecanum: 5 mm
+measurement noise; quadcopter: noise-free), ``policy = DeePCTracker.from_env(env, seed=0)`` with
+its defaults (mecanum T_ini 20, N 10, ROPT; quadcopter T_ini 10, N 10; DAQP), closed-loop
+episodes ``env.reset(seed=k)`` / ``policy.reset()`` / ``policy.predict(obs,
+output=info["output"])`` / ``env.step`` / ``policy.observe(info["applied_action"],
+info["output"])`` until the episode terminates, truncates or succeeds. Per config: count,
+median, p95, p99 and max (ms) of the ``predict`` wall time (``time.perf_counter`` around the
+call only: every call, also the first of an episode and the calls that rebuilt the model after a
+stall, reported separately too), of the QP solve inside it (``solve_time``) and of the QP data
+update + solve (``setup_time + solve_time``) from ``policy.last_diagnostics``; then the same
+problem as a parametrised cvxpy direct form (the cross-checks' :func:`cvxpy_direct` /
+:func:`cvxpy_direct_least_squares`, on the tracker as it was for each call, rank-truncated blocks
+where the model is) on the first logged states: its times, agreement with the first input
+``predict`` returned and ``ratio_cvxpy_median_over_predict_median``. ``cvxpy_yardstick``
+(:func:`cvxpy_yardstick`): a fixed cvxpy DeePC step measured in the same run, to scale absolute
+times on a slower or loaded machine (``predict_median_over_yardstick``).
+
 BLAS threads are limited to 1 before numpy is imported (the QPs are tiny; with 2 cores the
 default thread pool adds milliseconds to the p95).
 
-Usage: ``python scripts/bench_online.py [--steps 200] [--quick]``
+Usage: ``python scripts/bench_online.py [--steps 200] [--quick] [--predict] [--out PATH]``.
+The JSON goes to stdout; a full run (neither ``--quick`` nor ``--predict``) also writes it to
+``docs/results/bench_online.json``, other runs only to ``--out PATH``.
 """
 
 from __future__ import annotations
@@ -82,14 +102,19 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
 import argparse  # noqa: E402
+import copy  # noqa: E402
 import json  # noqa: E402
 import time  # noqa: E402
 import warnings  # noqa: E402
 from collections import Counter  # noqa: E402
+from collections.abc import Sequence  # noqa: E402
+from pathlib import Path  # noqa: E402
 from types import SimpleNamespace  # noqa: E402
+from typing import Any  # noqa: E402
 
 import numpy as np  # noqa: E402
 
+from safe_deepc_gym._typing import FloatArray  # noqa: E402
 from safe_deepc_gym.control import DeePCTracker  # noqa: E402
 from safe_deepc_gym.data import IOData, excitation_signal  # noqa: E402
 from safe_deepc_gym.geometry import Polytope  # noqa: E402
@@ -695,6 +720,229 @@ def run_env_cases(args, out):
         out[f"env_{name}"] = res
 
 
+# -------------------------------------------------- predict() through the public API
+#: The ``predict`` section's configurations: env id, closed-loop episodes (full run, ``--quick``),
+#: a cap on the steps of an episode under ``--quick`` (None: the episode's own end), the number
+#: of logged states replayed in cvxpy (full, ``--quick``).
+PREDICT_CONFIGS: dict[str, dict[str, Any]] = {
+    "mecanum": dict(env_id="SafeDeePC-Mecanum-v0", episodes=(10, 2), quick_max_steps=None,
+                    cvxpy_states=(100, 10)),
+    "quadcopter": dict(env_id="SafeDeePC-Quadcopter-v0", episodes=(2, 1), quick_max_steps=150,
+                       cvxpy_states=(40, 6)),
+}
+
+#: States of the cvxpy yardstick (:func:`cvxpy_yardstick`; the first, with cvxpy's
+#: compilation, is left out).
+YARDSTICK_STATES = 30
+
+
+def tail_stats_ms(v: Sequence[float]) -> dict[str, float]:
+    """Count, median, p95, p99 and max of times given in seconds, in ms."""
+    a = np.asarray(v, dtype=np.float64) * 1e3
+    if a.size == 0:
+        return {"count": 0}
+    return {"count": int(a.size), "median_ms": float(np.median(a)),
+            "p95_ms": float(np.percentile(a, 95)), "p99_ms": float(np.percentile(a, 99)),
+            "max_ms": float(a.max())}
+
+
+def predict_episodes(env: Any, policy: DeePCTracker, episodes: int,
+                     max_steps: int | None) -> dict[str, Any]:
+    """Closed-loop episodes through the public API, timing ``policy.predict`` itself.
+
+    Episode ``k``: ``env.reset(seed=k)``, ``policy.reset()``, then ``predict`` (timed with
+    ``time.perf_counter`` around the call only) / ``env.step`` / ``policy.observe`` until the
+    episode terminates, truncates or succeeds (or ``max_steps``).
+
+    Returns
+    -------
+    dict
+        ``predict_s``, ``solve_s``, ``update_plus_solve_s`` (per call, s; the QP times from
+        ``policy.last_diagnostics``), ``first_call_s`` (the first call of each episode),
+        ``rebuild_s`` (calls during which the tracker rebuilt its model, e.g. a stall's rank
+        cut), ``episodes`` (steps and success per episode) and ``log``: per call the history,
+        output and active set the call solved for, the tracker as it was (a shallow copy taken
+        whenever its model changed: the problem the call solved), the action and whether it was
+        the QP's solution (no fallback).
+    """
+    out: dict[str, Any] = {"predict_s": [], "solve_s": [], "update_plus_solve_s": [],
+                           "first_call_s": [], "rebuild_s": [], "episodes": [], "log": []}
+    view: DeePCTracker | None = None
+    for k in range(episodes):
+        obs, info = env.reset(seed=k)
+        policy.reset()
+        n, success = 0, False
+        while True:
+            if view is None or view.model is not policy.model:
+                view = copy.copy(policy)  # the problem this call solves (model, aff, rank)
+            t0 = time.perf_counter()
+            u, _ = policy.predict(obs, output=info["output"])
+            dt = time.perf_counter() - t0
+            d = policy.last_diagnostics
+            if d is None:
+                raise RuntimeError("predict() recorded no diagnostics")
+            out["predict_s"].append(dt)
+            out["solve_s"].append(d.solve_time)
+            out["update_plus_solve_s"].append(d.setup_time + d.solve_time)
+            if n == 0:
+                out["first_call_s"].append(dt)
+            if policy.model is not view.model:
+                out["rebuild_s"].append(dt)
+            u_hist, y_hist = policy.history.u, policy.history.y
+            if u_hist is None or y_hist is None:
+                raise RuntimeError("predict() left no initial trajectory")
+            out["log"].append((u_hist.copy(), y_hist.copy(),
+                               np.array(info["output"], dtype=np.float64), policy.active_set,
+                               view, np.array(u, dtype=np.float64), d.fallback is None))
+            obs, _r, term, trunc, info = env.step(u)
+            policy.observe(info["applied_action"], info["output"])
+            n += 1
+            success = bool(info.get("is_success", False))
+            if term or trunc or success or (max_steps is not None and n >= max_steps):
+                break
+        out["episodes"].append({"seed": k, "steps": n, "reached": success})
+    return out
+
+
+def cvxpy_on_log(log: list[tuple[Any, ...]], solver: str
+                 ) -> tuple[FloatArray, list[float], list[str]]:
+    """The cvxpy direct form (:func:`cvxpy_direct` / :func:`cvxpy_direct_least_squares`) per state.
+
+    The states of :func:`predict_episodes`' log, in runs of the same tracker copy (the problem
+    each call solved): first inputs, solve times (s; the first solve of each parametrised problem
+    includes cvxpy's compilation) and statuses.
+    """
+    us: list[FloatArray] = []
+    ts: list[float] = []
+    sts: list[str] = []
+    i = 0
+    while i < len(log):
+        view = log[i][4]
+        j = i
+        while j < len(log) and log[j][4] is view:
+            j += 1
+        part = [e[:4] for e in log[i:j]]
+        if view.predictor == "least_squares":
+            cu, ct, st, _D, _fit = cvxpy_direct_least_squares(view, part, solver)
+        else:
+            cu, ct, st = cvxpy_direct(None, view, part, solver)
+        us.extend(cu)
+        ts.extend(ct)
+        sts.extend(st)
+        i = j
+    return np.array(us), ts, sts
+
+
+def cvxpy_yardstick(n_states: int = YARDSTICK_STATES) -> dict[str, Any]:
+    """A fixed cvxpy DeePC step to scale absolute times by (same run, any machine).
+
+    The synthetic mecanum-like ROPT problem (:func:`mecanum_system`, :func:`make_data` seed 0,
+    T = 200: deterministic data and states) in the direct form (:func:`cvxpy_direct`, OSQP at
+    :data:`CVXPY_TIGHT`) on the first ``n_states`` states of its DAQP closed loop: the same QPs
+    in every run, so its median changes only with the machine and its load. It is the problem of
+    the synthetic ``mecanum`` ``cvxpy_OSQP`` cross-check (on the ProxQP run's states there).
+    """
+    cfg = mecanum_system()
+    tr = tracker(cfg, make_data(cfg, cfg["T"]), True, solver="daqp")
+    _, log = closed_loop(cfg, tr, n_states)
+    _cu, ct, sts = cvxpy_direct(cfg, tr, log, "OSQP")
+    return {"median_ms": float(np.median(ct[1:])) * 1e3, "count": len(ct) - 1,
+            "statuses": dict(Counter(sts[1:])),
+            "what": ("cvxpy direct-form DeePC step (OSQP, tight settings) of the synthetic "
+                     "mecanum-like ROPT problem on the fixed states of its DAQP closed loop, "
+                     "first (compiling) solve left out, same run")}
+
+
+def predict_section(args: argparse.Namespace) -> dict[str, Any]:
+    """``DeePCTracker.predict()`` timed through the public API, cvxpy side by side (JSON dict).
+
+    Per configuration of :data:`PREDICT_CONFIGS`: ``env = gym.make(env_id)`` (its defaults),
+    ``policy = DeePCTracker.from_env(env, seed=0)`` (its defaults), closed-loop episodes
+    (:func:`predict_episodes`); the wall time of every ``predict`` call and the QP times inside
+    it; then the same problem as a parametrised cvxpy direct form on the first logged states
+    (:func:`cvxpy_on_log`, OSQP and Clarabel at the tight settings of the cross-checks), its
+    agreement with the first input ``predict`` returned and ``cvxpy_median / predict_median``.
+    ``cvxpy_yardstick`` (:func:`cvxpy_yardstick`), a fixed cvxpy DeePC step measured in the
+    same run: divide an absolute time by it to compare runs on machines of other speed or load
+    (``predict_median_over_yardstick``).
+    """
+    import gymnasium as gym
+
+    import safe_deepc_gym.envs  # noqa: F401 - registers the env ids
+
+    q = 1 if args.quick else 0
+    res: dict[str, Any] = {
+        "note": ("predict() wall time (time.perf_counter around the call only) of "
+                 "DeePCTracker.from_env(env, seed=0) in closed loop, every call including the "
+                 "first of each episode and calls that rebuilt the model; qp_* from the "
+                 "tracker's diagnostics (solve_time; setup_time + solve_time); cvxpy: the same "
+                 "problem in the direct form on the first logged states, same run")}
+    for name, pc in PREDICT_CONFIGS.items():
+        env = gym.make(pc["env_id"])
+        t0 = time.perf_counter()
+        policy = DeePCTracker.from_env(env, seed=0)
+        build = time.perf_counter() - t0
+        base = env.unwrapped
+        rank0 = policy.model.rank
+        run = predict_episodes(env, policy, pc["episodes"][q],
+                               pc["quick_max_steps"] if args.quick else None)
+        env.close()
+        pred = tail_stats_ms(run["predict_s"])
+        c = policy.config
+        r: dict[str, Any] = {
+            "env_id": pc["env_id"],
+            "measurement_noise_std": float(getattr(base, "measurement_noise_std", 0.0)),
+            "process_noise_std": float(getattr(base, "process_noise_std", 0.0)),
+            "tracker": {"T_ini": c.T_ini, "N": c.N,
+                        "formulation": "ROPT" if c.robust else "OPT",
+                        "solver": c.solver, "predictor": c.predictor,
+                        "T": policy.data.T, "rank": rank0,
+                        "rank_after_episodes": policy.model.rank,
+                        "n_var": policy.n_var, "n_con": policy.n_con},
+            "from_env_s": build,
+            "episodes": run["episodes"],
+            "stats": dict(policy.stats),
+            "predict": pred,
+            "qp_solve": tail_stats_ms(run["solve_s"]),
+            "qp_update_plus_solve": tail_stats_ms(run["update_plus_solve_s"]),
+            "predict_minus_qp_update_plus_solve": tail_stats_ms(
+                np.subtract(run["predict_s"], run["update_plus_solve_s"])),
+            "first_call_of_episode": tail_stats_ms(run["first_call_s"]),
+            "calls_that_rebuilt_the_model": tail_stats_ms(run["rebuild_s"]),
+        }
+        log = run["log"][: pc["cvxpy_states"][q]]
+        ours_u = np.array([e[5] for e in log])
+        ours_ok = np.array([e[6] for e in log], dtype=bool)
+        r["cvxpy_states"] = len(log)
+        r["cvxpy_compared_as"] = (
+            "the tracker's problem (predictor='least_squares') in the direct form g = M^+ w"
+            if c.predictor == "least_squares" else
+            "the tracker's DeePC problem in the direct form in g (rank-truncated blocks if the "
+            "model is)")
+        for solver in ("OSQP", "CLARABEL"):
+            try:
+                cu, ct, sts = cvxpy_on_log(log, solver)
+                ok = np.all(np.isfinite(cu), axis=1)
+                med = float(np.median(ct)) * 1e3
+                r[f"cvxpy_{solver}"] = {
+                    **tail_stats_ms(ct), **compare(cu, ok, ours_u, ours_ok),
+                    "statuses": dict(Counter(sts)),
+                    "ratio_cvxpy_median_over_predict_median": med / pred["median_ms"]}
+            except Exception as e:  # noqa: BLE001
+                r[f"cvxpy_{solver}"] = {"error": repr(e)}
+        res[name] = r
+    try:
+        yardstick = cvxpy_yardstick()
+    except Exception as e:  # noqa: BLE001
+        yardstick = {"error": repr(e)}
+    res["cvxpy_yardstick"] = yardstick
+    y_ms = yardstick.get("median_ms")
+    for name in PREDICT_CONFIGS:
+        res[name]["predict_median_over_yardstick"] = (
+            res[name]["predict"]["median_ms"] / y_ms if y_ms else None)
+    return res
+
+
 class _StdoutToStderr:
     """Redirect the C-level stdout (solver banners) to stderr so stdout stays pure JSON."""
 
@@ -716,10 +964,32 @@ class _StdoutToStderr:
         os.close(self._saved)
 
 
+#: Where a full run (no ``--quick``, no ``--predict``) also writes its JSON.
+RESULTS_JSON = Path(__file__).resolve().parents[1] / "docs" / "results" / "bench_online.json"
+
+
+def output_path(args: argparse.Namespace, default: Path) -> Path | None:
+    """The JSON file to write besides stdout: ``--out``, else ``default`` for a full run.
+
+    ``--out -`` writes none; a ``--quick`` or partial run writes only where ``--out`` says, so
+    that it never replaces the full run's results.
+    """
+    if args.out is not None:
+        return None if args.out == "-" else Path(args.out)
+    return None if (args.quick or args.predict) else default
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--steps", type=int, default=200)
-    ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--quick", action="store_true",
+                    help="small counts (cross-check states, predict episodes, cvxpy states)")
+    ap.add_argument("--predict", action="store_true",
+                    help="only the predict() section (DeePCTracker.from_env through the "
+                         "public API, cvxpy side by side); the full run includes it")
+    ap.add_argument("--out", default=None,
+                    help=f"also write the JSON here (default: {RESULTS_JSON} for a full run, "
+                         "nothing for --quick / --predict; '-': nowhere)")
     args = ap.parse_args()
     import qpsolvers
 
@@ -727,9 +997,15 @@ def main():
            "agree_tol": AGREE_TOL}
     t0 = time.perf_counter()
     with _StdoutToStderr():
-        _run(args, out, qpsolvers)
+        if not args.predict:
+            _run(args, out, qpsolvers)
+        out["predict"] = predict_section(args)
     out["wall_time_s"] = time.perf_counter() - t0
-    print(json.dumps(out, indent=1))
+    text = json.dumps(out, indent=1)
+    print(text)
+    path = output_path(args, RESULTS_JSON)
+    if path is not None:
+        path.write_text(text + "\n")
 
 
 def qpsolvers_tracker(cfg, data, backend, options):
