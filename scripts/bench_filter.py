@@ -33,7 +33,7 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
 import gymnasium as gym  # noqa: E402
 import numpy as np  # noqa: E402
 
-import safe_deepc_gym.envs  # noqa: F401, E402
+from safe_deepc_gym.envs import unwrap_safe_env  # noqa: E402
 from safe_deepc_gym.experiments.ppo import adversarial_action  # noqa: E402
 from safe_deepc_gym.wrappers import SafetyFilter  # noqa: E402
 
@@ -62,7 +62,8 @@ def _agent(name: str, env: Any, rng: np.random.Generator) -> Any:
 
 def bench(steps: int, noisy: bool, seed: int = 0, **filter_kwargs: Any) -> dict[str, Any]:
     """Run the benchmark; returns the JSON-safe dict."""
-    kw = {} if noisy else {"measurement_noise_std": 0.0, "process_noise_std": 0.0}
+    kw: dict[str, Any] = {} if noisy else {"measurement_noise_std": 0.0,
+                                            "process_noise_std": 0.0}
     out: dict[str, Any] = {"env_id": "SafeDeePC-Mecanum-v0", "env_kwargs": kw,
                            "T_ini": 20, "N": 10, "steps_per_agent": steps}
     raw = gym.make("SafeDeePC-Mecanum-v0", **kw)
@@ -77,7 +78,7 @@ def bench(steps: int, noisy: bool, seed: int = 0, **filter_kwargs: Any) -> dict[
     out["soft_margin_max_m"] = filt.soft_margin_max
     # random starts keep d_min from obstacles, but a start closer than d_min + margin is inside
     # the band the filter keeps free for the noise: its cost is reported separately
-    band = raw.unwrapped.scene.d_min + filt.margin
+    band = unwrap_safe_env(raw).scene.d_min + filt.margin
     for name in ("goal", "random", "adversarial"):
         rng = np.random.default_rng(seed)
         res: dict[str, Any] = {}
