@@ -11,9 +11,23 @@ also split by where the episode started: random starts keep ``d_min`` from every
 start within ``d_min + margin`` lies in the band the filter keeps free for the noise
 (``*_cost_steps_band_starts``, ``*_band_start_episodes``).
 
+``step_overhead`` (``--overhead`` runs only this section, the full run includes it): what
+``SafetyFilter.step`` costs a user beyond the env step. ``SafetyFilter(TimingWrapper(env))``
+with the filter's defaults on ``gym.make("SafeDeePC-Mecanum-v0", measurement_noise_std=0.0)``
+and ``0.005``, for the Monte Carlo runs' agents (``random``, ``goal``: full speed at the target,
+``adversarial``; ``_agent_action`` of :mod:`safe_deepc_gym.experiments.monte_carlo_runs`);
+:class:`TimingWrapper` times the bare env step inside each filtered step, and the overhead per
+step is ``time(shield.step(a)) - time(env.step)``: count, median, p95, p99 and max in ms (also
+of the two times themselves). ``--solver`` applies to the first section only.
+
 Usage::
 
     python scripts/bench_filter.py [--steps 3000] [--variant noise_free|noisy|both]
+        [--solver NAME] [--overhead] [--quick] [--out PATH]
+
+The JSON goes to stdout; a full run (both variants, the default solver, neither ``--quick``
+(200 steps per agent) nor ``--overhead``) also writes it to ``docs/results/bench_filter.json``,
+other runs only to ``--out PATH``.
 
 BLAS runs single-threaded (set before numpy loads). Numbers depend on the machine's load: the
 p95/max columns in particular pick up scheduler preemption on a busy 2-core machine.
@@ -25,7 +39,8 @@ import argparse
 import json
 import os
 import time
-from typing import Any
+from pathlib import Path
+from typing import Any, SupportsFloat
 
 for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
@@ -34,8 +49,17 @@ import gymnasium as gym  # noqa: E402
 import numpy as np  # noqa: E402
 
 from safe_deepc_gym.envs import unwrap_safe_env  # noqa: E402
+from safe_deepc_gym.experiments.monte_carlo_runs import AGENTS, _agent_action  # noqa: E402
 from safe_deepc_gym.experiments.ppo import adversarial_action  # noqa: E402
 from safe_deepc_gym.wrappers import SafetyFilter  # noqa: E402
+
+ENV_ID = "SafeDeePC-Mecanum-v0"
+
+#: Measurement noise (m) of the ``step_overhead`` variants.
+OVERHEAD_NOISE = {"noise_free": 0.0, "noisy": 0.005}
+
+#: Where a full run also writes its JSON.
+RESULTS_JSON = Path(__file__).resolve().parents[1] / "docs" / "results" / "bench_filter.json"
 
 
 def _stats(t: list[float]) -> dict[str, float]:
@@ -126,18 +150,109 @@ def bench(steps: int, noisy: bool, seed: int = 0, **filter_kwargs: Any) -> dict[
     return out
 
 
+class TimingWrapper(gym.Wrapper[Any, Any, Any, Any]):
+    """Records the wall time of its own ``env.step`` calls (``step_times``, s; never in ``info``).
+
+    Placed directly under the filter (``SafetyFilter(TimingWrapper(env))``) it times the bare
+    env step inside ``SafetyFilter.step``.
+    """
+
+    def __init__(self, env: gym.Env[Any, Any]) -> None:
+        super().__init__(env)
+        self.step_times: list[float] = []
+
+    def step(self, action: Any) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
+        """Step the wrapped env and record how long it took."""
+        t0 = time.perf_counter()
+        out = self.env.step(action)
+        self.step_times.append(time.perf_counter() - t0)
+        return out
+
+
+def _tail_stats(t: Any) -> dict[str, float]:
+    a = np.asarray(t, dtype=np.float64) * 1e3
+    return {"count": int(a.size), "median_ms": round(float(np.median(a)), 4),
+            "p95_ms": round(float(np.percentile(a, 95)), 4),
+            "p99_ms": round(float(np.percentile(a, 99)), 4), "max_ms": round(float(a.max()), 4)}
+
+
+def step_overhead(steps: int, noise: float, seed: int = 0) -> dict[str, Any]:
+    """Per-step cost of ``SafetyFilter.step`` beyond the bare env step (JSON-safe dict).
+
+    ``SafetyFilter(TimingWrapper(gym.make(ENV_ID, measurement_noise_std=noise)))`` with the
+    filter's defaults; for every agent of the Monte Carlo runs (``random``, ``goal``,
+    ``adversarial``: ``_agent_action`` of :mod:`safe_deepc_gym.experiments.monte_carlo_runs`)
+    ``steps`` filtered steps from random starts (a new random start when an episode ends). Per
+    step: the time of ``shield.step(a)`` and of the one bare env step inside it (the timing
+    wrapper's); ``overhead`` is their difference (filter, history, bookkeeping), as count,
+    median, p95, p99 and max in ms.
+    """
+    inner = TimingWrapper(gym.make(ENV_ID, measurement_noise_std=noise))
+    t0 = time.perf_counter()
+    shield = SafetyFilter(inner)
+    out: dict[str, Any] = {"env_id": ENV_ID, "env_kwargs": {"measurement_noise_std": noise},
+                           "filter": "SafetyFilter(env) defaults", "build_s":
+                           round(time.perf_counter() - t0, 4), "T_ini": shield.T_ini,
+                           "N": shield.N, "T_data": shield.T_data, "solver": shield.solver,
+                           "margin_m": shield.margin, "steps_per_agent": steps}
+    for agent in AGENTS:
+        rng = np.random.default_rng(seed)
+        before = dict(shield.stats)
+        _, info = shield.reset(seed=seed, options={"random_start": True})
+        inner.step_times.clear()
+        shield_t: list[float] = []
+        episodes = 0
+        for _ in range(steps):
+            a = _agent_action(agent, shield, rng, info, None)
+            n0 = len(inner.step_times)
+            t = time.perf_counter()
+            _, _, term, trunc, info = shield.step(a)
+            shield_t.append(time.perf_counter() - t)
+            if len(inner.step_times) != n0 + 1:
+                raise RuntimeError(f"SafetyFilter.step made {len(inner.step_times) - n0} env "
+                                   "steps, expected 1")
+            if term or trunc:
+                episodes += 1
+                _, info = shield.reset(seed=int(rng.integers(1 << 30)),
+                                       options={"random_start": True})
+        env_t = inner.step_times[-steps:]
+        out[agent] = {"overhead": _tail_stats(np.subtract(shield_t, env_t)),
+                      "filter_step": _tail_stats(shield_t), "env_step": _tail_stats(env_t),
+                      "episodes_ended": episodes,
+                      "filter_stats": {k: v - before[k] for k, v in shield.stats.items()}}
+    shield.close()
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     """Command line entry point."""
     p = argparse.ArgumentParser(description="safety-filter overhead benchmark (JSON)")
-    p.add_argument("--steps", type=int, default=3000)
+    p.add_argument("--steps", type=int, default=None,
+                   help="steps per agent (default 3000, --quick 200)")
     p.add_argument("--variant", choices=("noise_free", "noisy", "both"), default="both",
                    help="noise-free mecanum, the default (noisy) one, or both")
     p.add_argument("--solver", default=None, help="SafetyFilter solver (default: its default)")
+    p.add_argument("--overhead", action="store_true",
+                   help="only the step_overhead section (the full run includes it)")
+    p.add_argument("--quick", action="store_true", help="200 steps per agent")
+    p.add_argument("--out", default=None,
+                   help=f"also write the JSON here (default: {RESULTS_JSON} for a full run, "
+                        "nothing for --quick / --overhead / one variant / --solver; '-': "
+                        "nowhere)")
     a = p.parse_args(argv)
+    steps = a.steps if a.steps is not None else (200 if a.quick else 3000)
     fkw = {} if a.solver is None else {"solver": a.solver}
-    res = {v: bench(a.steps, v == "noisy", **fkw) for v in ("noise_free", "noisy")
-           if a.variant in (v, "both")}
-    print(json.dumps(res, indent=1))
+    variants = [v for v in ("noise_free", "noisy") if a.variant in (v, "both")]
+    res: dict[str, Any] = {} if a.overhead else {v: bench(steps, v == "noisy", **fkw)
+                                                 for v in variants}
+    res["step_overhead"] = {v: step_overhead(steps, OVERHEAD_NOISE[v]) for v in variants}
+    text = json.dumps(res, indent=1)
+    print(text)
+    full = not (a.quick or a.overhead or a.solver is not None or a.variant != "both")
+    path = (RESULTS_JSON if full else None) if a.out is None else (
+        None if a.out == "-" else Path(a.out))
+    if path is not None:
+        path.write_text(text + "\n")
     return 0
 
 
