@@ -55,10 +55,16 @@ def test_settings_selection_by_noise_level():
     assert (n["T_ini"], n["N"], n["quad_mode"]) == (10, 10, "thrust")
 
 
-def test_default_settings_crash_under_1mm_noise():
-    """Why the noisy settings exist: the T = 246 settings crash at 1 mm (seed 0)."""
+def test_data_driven_length_flies_under_1mm_noise():
+    """The T = 246 profile crashed at 1 mm; ``from_env`` now lengthens the data by itself.
+
+    The held-out error of all 12 outputs falls with T until 1968 samples (seed 0), and the
+    quadcopter reaches its target safely without the hand-set noisy profile.
+    """
     r = _run(1e-3, seed=0, noise_settings=False)
-    assert not r.reached and _crashed(r), r.summary()
+    assert r.reached and not _crashed(r), r.summary()
+    assert r.min_clearance >= r.d_min, r.summary()
+    assert r.summary()["autoconf"]["T"] > DEMO_SETTINGS[QUAD]["T"], r.summary()
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
