@@ -28,7 +28,7 @@ def test_six_obstacles_runs_the_demo_pipeline(tmp_path) -> None:
     assert s.homothety.plan.info.get("set_shape", "homothety") == "homothety"
     assert s.homothety.sets_before > s.homothety.sets_after >= 2
     assert s.sets_before >= s.sets_after >= 2
-    assert np.all(np.isfinite(s.qp_s)) and s.per_step > 0 and s.loop_per_step > 0
+    assert np.all(np.isfinite(s.qp_s)) and s.per_step > 0 and s.loop_per_step >= 0  # wall-clock
     md = scenes_markdown([s])
     assert "six_obstacles | box" in md and "56 -> 16" in md
     assert plot_sets_before_after(s, tmp_path / "s.png", "6").stat().st_size > 0
