@@ -24,7 +24,10 @@ ENV_ALIASES = {
 
 
 def _parser() -> argparse.ArgumentParser:
+    from . import __version__
+
     p = argparse.ArgumentParser(prog="safe-deepc", description=__doc__.split("\n\n")[0])
+    p.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = p.add_subparsers(dest="command", required=True)
     d = sub.add_parser("demo", help="collect data, plan safe sets and track them with DeePC")
     d.add_argument(

@@ -16,6 +16,7 @@ def test_rgb_array_frames(make):
     # frame time is a benchmark (scripts/bench_envs.py), not an assertion here
     env = make(render_mode="rgb_array")
     env.reset(seed=0)
+    env.action_space.seed(0)  # a seeded draw: unseeded actions made this test flaky
     first = env.render()
     assert first.dtype == np.uint8 and first.ndim == 3 and first.shape[2] == 3
     for _ in range(30):
