@@ -178,6 +178,16 @@ def _predict(aff: AffineDeePC, theta: FloatArray, u_f: FloatArray,
     return theta @ aff.Ay_theta.T + omega @ aff.Ay_omega.T
 
 
+def _window_arrays(data: IOData, ts: FloatArray, T_ini: int, N: int,  # noqa: N803
+                   comps: Sequence[int]) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """``theta``, future inputs and measured future ``comps`` of the windows at times ``ts``."""
+    theta = np.hstack([np.stack([data.u[t - T_ini:t].ravel() for t in ts]),
+                       np.stack([data.y[t - T_ini + 1:t + 1].ravel() for t in ts])])
+    u_f = np.stack([data.u[t:t + N].ravel() for t in ts])
+    y_true = np.stack([data.y[t + 1:t + N + 1][:, list(comps)] for t in ts])
+    return theta, u_f, y_true
+
+
 def predictor_errors(aff: AffineDeePC, data: IOData, T_ini: int, N: int,  # noqa: N803
                      output_indices: Sequence[int], *, least_squares: bool = False
                      ) -> FloatArray:
@@ -191,10 +201,7 @@ def predictor_errors(aff: AffineDeePC, data: IOData, T_ini: int, N: int,  # noqa
     ts = _windows(data, T_ini, N)
     if len(ts) == 0:
         return np.zeros((0, int(N)))
-    theta = np.hstack([np.stack([data.u[t - T_ini:t].ravel() for t in ts]),
-                       np.stack([data.y[t - T_ini + 1:t + 1].ravel() for t in ts])])
-    u_f = np.stack([data.u[t:t + N].ravel() for t in ts])
-    y_true = np.stack([data.y[t + 1:t + N + 1][:, pos] for t in ts])
+    theta, u_f, y_true = _window_arrays(data, ts, T_ini, N, pos)
     y_hat = _predict(aff, theta, u_f, least_squares).reshape(len(ts), N, len(pos))
     return np.asarray(np.linalg.norm(y_hat - y_true, axis=2), dtype=np.float64)
 
@@ -217,12 +224,7 @@ def prediction_errors(
     errs: list[list[FloatArray]] = [[] for _ in candidates]
     ls = predictor == "least_squares"
     for train, held in fold_windows(data, T_ini, N, folds):
-        theta = np.hstack([
-            np.stack([data.u[t - T_ini:t].ravel() for t in held]),
-            np.stack([data.y[t - T_ini + 1:t + 1].ravel() for t in held]),
-        ])
-        u_f = np.stack([data.u[t:t + N].ravel() for t in held])
-        y_true = np.stack([data.y[t + 1:t + N + 1][:, comps] for t in held])
+        theta, u_f, y_true = _window_arrays(data, held, T_ini, N, comps)
         models: dict[int | None, BehavioralModel] = {}
         for j, c in enumerate(candidates):
             if c.rank not in models:

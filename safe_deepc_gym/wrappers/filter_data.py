@@ -117,21 +117,13 @@ class FilterData:
         wrapper stack (an ``output_fn`` that reads a wrapper's info); when neither gives a
         window, the data are cross-validated on themselves (``inf``: too short).
         """
-        T_val = default_data_length(0.0, self.n_u, data.n_y, self.T_ini + self.N)  # noqa: N806
-        sources = [] if held_out is not None else [base, self.env]
-        for src in sources:
-            try:
-                held_out = collect_data(src, T_val, signal="uniform",
-                                        seed=self.data_seed + VAL_SEED, **settings)
-            except Exception:  # noqa: BLE001, S112 - the next source, then cross-validation
-                continue
+        if held_out is None:
+            T_val = default_data_length(0.0, self.n_u, data.n_y, self.T_ini + self.N)  # noqa: N806
+            sigma, held_out = self._held_out_noise(base, T_val, settings)
+        else:
             sigma = noise_from_data(self.aff, held_out, self.T_ini, self.N, self.output_indices)
-            if np.isfinite(sigma):
-                return sigma, held_out
-        if held_out is not None:
-            sigma = noise_from_data(self.aff, held_out, self.T_ini, self.N, self.output_indices)
-            if np.isfinite(sigma):
-                return sigma, held_out
+        if held_out is not None and np.isfinite(sigma):
+            return sigma, held_out
         return noise_from_folds(data, self.T_ini, self.N, self.output_indices,
                                 rank=int(self.model.rank), robust=bool(self.robust_model),
                                 lambda_sigma=self.lambda_sigma), None
@@ -147,3 +139,20 @@ class FilterData:
             data, self.T_ini, self.N, model_order=self.model_order, robust=self.robust,
             lambda_sigma=self.lambda_sigma, output_indices=self.output_indices,
             check=self.check_data)
+
+    def _held_out_noise(self, base: Any, T_val: int, settings: dict[str, Any]  # noqa: N803
+                ) -> tuple[float, IOData | None]:
+        """Noise level on a held-out recording through ``base``, else the wrapper stack.
+
+        ``(inf, None)`` when neither source gives a recording with a window.
+        """
+        for src in (base, self.env):
+            try:
+                rec = collect_data(src, T_val, signal="uniform",
+                                   seed=self.data_seed + VAL_SEED, **settings)
+            except Exception:  # noqa: BLE001, S112 - the next source, then cross-validation
+                continue
+            sigma = noise_from_data(self.aff, rec, self.T_ini, self.N, self.output_indices)
+            if np.isfinite(sigma):
+                return sigma, rec
+        return float("inf"), None

@@ -27,6 +27,7 @@ import numpy as np
 from safe_deepc_gym._typing import FloatArray
 from safe_deepc_gym.control.filter_qp import slack_bound
 from safe_deepc_gym.geometry import Polytope
+from safe_deepc_gym.geometry.normal_form import box_bounds
 from safe_deepc_gym.planning import PlanningError
 from safe_deepc_gym.wrappers.safe_sets import BoxSetGrower, make_set_grower
 
@@ -59,7 +60,8 @@ class FilterSets:
         #: only to boxes: widening every facet by ``s`` keeps a box inside its
         #: ``s sqrt(n_pos)``-neighbourhood (the corners move furthest), whatever the obstacles;
         #: a general polytope's vertices move much further.
-        self.is_box = isinstance(self.grower, BoxSetGrower) or axis_box_normals(self.F)
+        self.is_box = isinstance(self.grower, BoxSetGrower) or box_bounds(
+            self.F, np.zeros(len(self.F))) is not None
         self.reset()
 
     def reset(self) -> None:
@@ -147,22 +149,6 @@ class FilterSets:
         self._band_h = h
         self._band_slack = slack_bound(band_margin, p.size) if soft else 0.0
         return h
-
-
-def axis_box_normals(F: FloatArray) -> bool:  # noqa: N803
-    """Whether the rows of ``F`` are exactly the ``2 n`` unit normals ``+-e_i`` of a box."""
-    F = np.asarray(F, dtype=np.float64)  # noqa: N806
-    n = F.shape[1]
-    if F.shape[0] != 2 * n:
-        return False
-    want = {(i, s) for i in range(n) for s in (1.0, -1.0)}
-    got = set()
-    for row in F:
-        nz = np.flatnonzero(np.abs(row) > 1e-12)
-        if len(nz) != 1 or abs(abs(row[nz[0]]) - 1.0) > 1e-12:
-            return False
-        got.add((int(nz[0]), float(np.sign(row[nz[0]]))))
-    return got == want
 
 
 def _grow(grower: Any, points: FloatArray, u_p: FloatArray) -> FloatArray | None:
