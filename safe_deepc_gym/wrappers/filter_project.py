@@ -20,7 +20,7 @@ from safe_deepc_gym._typing import FloatArray
 from safe_deepc_gym.control.filter_certificate import BrakingCertificate
 from safe_deepc_gym.control.filter_qp import FilterQP
 from safe_deepc_gym.wrappers.filter_episode import FilterEpisode
-from safe_deepc_gym.wrappers.filter_recovery import recovery_input
+from safe_deepc_gym.wrappers.filter_recovery import band_recovery, recovery_input, room
 from safe_deepc_gym.wrappers.filter_sets import FilterSets
 
 __all__ = ["FilterProjection"]
@@ -53,6 +53,11 @@ class FilterProjection:
             sets.start(p, u_p, soft=self.soft_margin_max > 0.0)
             if sets.h is None:  # in the margin band: regain clearance fastest
                 return self._recover(th, p)
+        if sets.in_band_set and room(self.scene, p) < sets.margin:
+            # still in the margin band: regain the full margin first, inside the band set
+            out = self._recover_in_band(th, sets.h, sets.band_inner)  # type: ignore[arg-type]
+            if out is not None:
+                return out
         if sets.h is not None and cert.check(th, u_p, sets.h):
             return self._keep(None, cert.plan(th, u_p), u_p.copy(), "certified", 0.0)
         h_new = sets.grow(ep.tail(p), u_p)
@@ -95,6 +100,22 @@ class FilterProjection:
             self.stats["fallback_stop"] += 1
             return self.stop_input.copy(), "recovery", 0.0, "stop"
         return u, "recovery", 0.0, None
+
+    def _recover_in_band(self, th: FloatArray, h: FloatArray, h_inner: FloatArray
+                         ) -> tuple[FloatArray, str, float, None] | None:
+        """The certified band recovery plan's first input (None: no certified plan)."""
+        xi = band_recovery(self.filter_qp, th, h, h_inner)
+        if xi is None:
+            return None
+        if self.soft_margin_max > 0.0:
+            xi = np.append(xi, 0.0)  # no soft margin: the plan stays in the band set itself
+        plan = self.filter_qp.certified_plan(th, xi, h, self.sets.slack_max(h), self.primal_tol)
+        if plan is None:
+            self.stats["uncertified_solutions"] += 1
+            return None
+        self.stats["recovery"] += 1
+        self._episode.keep(*plan)
+        return plan[0][0].copy(), "recovery", 0.0, None
 
     def _solved(self, u_p: FloatArray, xi: FloatArray, plan: tuple[FloatArray, FloatArray],
                 h: FloatArray, status: str, solve_time: float

@@ -70,6 +70,7 @@ class FilterSets:
         self.set_id = -1
         self._band_h: FloatArray | None = None
         self._band_slack = 0.0
+        self._band_margin = 0.0
 
     def set_scene(self, scene: Any) -> None:
         """Grow the next sets in ``scene`` (a reset with a new scene)."""
@@ -81,6 +82,19 @@ class FilterSets:
     def polytope(self) -> Polytope | None:
         """The active set as a :class:`Polytope` (``None`` before the first one)."""
         return None if self.h is None else Polytope(self.F, self.h)
+
+    @property
+    def in_band_set(self) -> bool:
+        """Whether the active set is the band set of an episode that started in the band."""
+        return self.h is not None and self.h is self._band_h
+
+    @property
+    def band_inner(self) -> FloatArray | None:
+        """The band set shrunk by the margin it lacks: its points have the full margin."""
+        if self._band_h is None:
+            return None
+        norms = np.linalg.norm(self.F, axis=1)
+        return self._band_h - (self.margin - self._band_margin) * norms  # type: ignore[no-any-return]
 
     def slack_max(self, h: FloatArray) -> float | None:
         """Soft-margin slack bound of ``h``: the band set's own, else None (the default)."""
@@ -146,7 +160,7 @@ class FilterSets:
             return None
         self.stats["band_start_sets"] += 1
         h = np.asarray(h, dtype=np.float64)
-        self._band_h = h
+        self._band_h, self._band_margin = h, band_margin
         self._band_slack = slack_bound(band_margin, p.size) if soft else 0.0
         return h
 

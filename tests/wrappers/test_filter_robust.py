@@ -212,3 +212,29 @@ def test_output_fn_reads_the_output(w2d: SafetyFilter) -> None:
     for _ in range(5):
         info = f.step(np.array([0.3, 0.2]))[4]
     assert info["safety_filter"]["status"] in ("certified", "solved")
+
+
+def test_band_start_regains_the_full_margin_before_the_agent_acts(w2d: SafetyFilter) -> None:
+    # a start 0.2 margin outside d_min of an obstacle: the band set is active, and the filter
+    # plans inside it towards its full-margin part instead of letting the adversarial agent
+    # hold the robot in the band (where noise takes it below d_min)
+    base = w2d.unwrapped
+    d_min, margin = base.scene.d_min, 0.04
+    f = SafetyFilter(gym.make(W2D, **NOISE_FREE), data=w2d.data, margin=margin)
+    ob = base.scene.obstacles[0]
+    V = ob.vertices()
+    lo, hi = V.min(axis=0), V.max(axis=0)
+    start = np.array([hi[0] + d_min + 0.2 * margin, 0.5 * (lo[1] + hi[1])])
+    _, info = f.reset(seed=0, options={"start": start})
+    released, statuses = None, []
+    for k in range(15):
+        _, _, term, trunc, info = f.step(adversarial_action(f, info["output"]))
+        statuses.append(info["safety_filter"]["status"])
+        assert info["clearance"] >= d_min
+        if released is None and not f.sets.in_band_set:
+            released = k
+        if term or trunc:
+            break
+    assert f.stats["band_start_sets"] == 1 and statuses[0] == "recovery"
+    assert released is not None and released <= 5, statuses
+    assert base.scene.clearance(info["output"]) >= d_min + 0.5 * margin

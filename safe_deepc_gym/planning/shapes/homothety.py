@@ -127,7 +127,10 @@ class HomothetySetGrower:
         alpha, _ = alpha_exact(self._geom, y)
         if not alpha > 0:
             return None
-        h = homothety_offsets(self.F, self._b, y, alpha) - self._shrink
+        # the margin from the workspace boundary: a facet of the homothety lies
+        # (1 - alpha) (b_i - F_i y) inside the wall already, so only what is missing of the
+        # margin is removed (shrinking every facet by the margin can exclude y itself)
+        h = np.minimum(homothety_offsets(self.F, self._b, y, alpha), self._b - self._shrink)
         if np.any(P @ self.F.T > h + 1e-12):
             return None
         return h

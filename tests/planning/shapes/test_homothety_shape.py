@@ -38,3 +38,39 @@ def test_grower_keeps_margin(margin: float) -> None:
     assert min(P.distance_to(o) for o in sc.obstacles) >= sc.d_min + margin - 1e-7
     far = y + 100.0
     assert grower.grow(np.stack([y, far])) is None  # misses a point that must stay inside
+
+
+def test_grower_keeps_a_point_with_room_whatever_alpha() -> None:
+    # a point with clearance d_min + 2 margin and far from the walls: the homothety is small
+    # (alpha ~ 2 margin / distance), but the set keeps the margin from the walls without
+    # removing y itself (shrinking every facet by the margin would)
+    sc = random_scene(2, dim=2, rotated=True)
+    margin = 0.03
+    ob = sc.obstacles[0]
+    c = ob.vertices().mean(axis=0)
+    rng = np.random.default_rng(0)
+    found = 0
+    for _ in range(200):
+        d = rng.normal(size=2)
+        d /= np.linalg.norm(d)
+        y = c + d * 2.0
+        for t in np.linspace(0.0, 2.0, 400):
+            q = c + d * t
+            if ob.distance_to_point(q) >= sc.d_min + 2 * margin:
+                y = q
+                break
+        ws = sc.workspace
+        wall = float(np.min((ws.b - ws.A @ y) / np.linalg.norm(ws.A, axis=1)))
+        if sc.clearance(y) < sc.d_min + 2 * margin - 1e-9 or wall < 3 * margin:
+            continue
+        h = HomothetySetGrower(sc, margin).grow(y)
+        assert h is not None, y
+        P = set_polytope(HomothetySetGrower(sc, margin).F, h)
+        assert P.contains(y)
+        assert min(P.distance_to(o) for o in sc.obstacles) >= sc.d_min + margin - 1e-7
+        assert float(np.min((ws.b[:, None] - ws.A @ P.vertices().T).min(axis=1)
+                            / np.linalg.norm(ws.A, axis=1))) >= margin - 1e-9
+        found += 1
+        if found >= 10:
+            break
+    assert found >= 10
