@@ -46,3 +46,22 @@ def test_overrides_are_kept_and_autoconf_can_be_off():
     assert p.output_margin == 0.03 and p.data.T == 120 and p.autoconf["autoconf"] is False
     with pytest.raises(ValueError, match="set_shape"):
         DeePCTracker.from_env(env, set_shape="blob")
+
+
+def test_planning_margin_also_keeps_the_sets_off_the_walls():
+    # mecanum random_21: with the obstacles' d_min enlarged only, the path ran along the wall
+    # y = 0 through a 1.1 cm corridor, and 1 cm noise took the robot out of the workspace
+    from safe_deepc_gym.control.from_env import plan_env_sets
+    from safe_deepc_gym.envs.profiles import DEMO_SETTINGS
+    from safe_deepc_gym.experiments.monte_carlo_runs import make_env
+
+    scene = make_env("mecanum", 0.0, "random_21", 10).unwrapped.scene
+    margin = 0.02  # (at 0.04 the target is cut off: the only passage runs along the wall)
+    plan = plan_env_sets(scene, {**DEMO_SETTINGS["SafeDeePC-Mecanum-v0"], "plan_margin": margin})
+    assert plan.verify().ok
+    ws = scene.workspace
+    norms = np.linalg.norm(ws.A, axis=1)
+    for s in plan.sets[:-1]:  # the target is the scene's own
+        V = s.vertices()
+        wall = np.min((ws.b[None, :] - V @ ws.A.T) / norms[None, :])
+        assert wall >= margin - 1e-9, (V.min(axis=0), V.max(axis=0))
