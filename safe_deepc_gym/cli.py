@@ -7,6 +7,8 @@ Sub-commands
     plan the safe sets, track them with DeePC; prints a summary and writes figures.
 ``scenes``
     Lists the named scenes of the paper.
+``sweep``
+    Runs a study's grid (``monte-carlo``, ``ppo``) as Ray tasks, or serially without Ray.
 """
 
 from __future__ import annotations
@@ -57,7 +59,47 @@ def _parser() -> argparse.ArgumentParser:
     )
     d.add_argument("--json", action="store_true", help="print the summary as JSON")
     sub.add_parser("scenes", help="list the paper's named scenes")
+    _add_sweep_parser(sub)
     return p
+
+
+def _add_sweep_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    from .experiments.sweep_commands import add_monte_carlo_arguments, add_ppo_arguments
+
+    s = sub.add_parser(
+        "sweep", help="run a study's grid of cells as Ray tasks (or serially without Ray)",
+        description="Run a grid of (env, scene, seed, noise, arm) cells as tasks: on a local Ray "
+        "(ray.init()) by default, on an existing cluster with --address, or, without Ray "
+        "installed, on a local process pool or serially (pip install 'safe_deepc_gym[ray]' for "
+        "Ray). Results are the same on every backend. See docs/sweeps.md.")
+    studies = s.add_subparsers(dest="study", required=True)
+    mc = studies.add_parser(
+        "monte-carlo", help="the Monte Carlo of the DeePC policy and the safety filter",
+        description="The Monte Carlo of scripts/monte_carlo.py: writes monte_carlo.json, .md "
+        "(and .parquet with pyarrow) to --out. Example: safe-deepc sweep monte-carlo --envs "
+        "mecanum --scenes two_obstacles --seeds 0,1 --noises 0 --arms shield --out DIR")
+    add_monte_carlo_arguments(mc)
+    ppo = studies.add_parser(
+        "ppo", help="PPO with and without the safety filter, and the DeePC tracker",
+        description="The PPO comparison of scripts/compare_ppo.py (needs the 'rl' extra): "
+        "writes ppo_comparison.md and the learning curves to --out. Example: safe-deepc sweep "
+        "ppo --quick --out DIR")
+    add_ppo_arguments(ppo)
+
+
+def _sweep(args: argparse.Namespace, argv: Sequence[str] | None) -> int:
+    import shlex
+
+    from .experiments.sweep_commands import monte_carlo_command, ppo_command
+
+    words = list(sys.argv[1:] if argv is None else argv)
+    command = "safe-deepc " + " ".join(shlex.quote(w) for w in words)
+    run = monte_carlo_command if args.study == "monte-carlo" else ppo_command
+    try:
+        return run(args, command)
+    except (ValueError, ImportError) as e:
+        print(f"safe-deepc sweep {args.study}: error: {e}", file=sys.stderr)
+        return 2
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -74,6 +116,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                 f"  d_min {s.d_min} m"
             )
         return 0
+    if args.command == "sweep":
+        return _sweep(args, argv)
     from .experiments.demo import run_demo
 
     env_id = ENV_ALIASES.get(args.env.lower(), args.env)

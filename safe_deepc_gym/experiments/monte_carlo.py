@@ -13,17 +13,20 @@ rotated obstacles), for each seed.
   random starts, ``shield_episodes`` episodes each (every episode is a run).
 
 Safety is judged on the true position (``info["clearance"]`` against ``d_min``), with
-``info["cost"]`` counted too. Tasks run in ``workers`` processes (one BLAS thread each); the
-records are sorted by run id, so equal arguments give an equal JSON apart from its ``timing``
-fields. :mod:`~safe_deepc_gym.experiments.monte_carlo_report` writes the cell table and the bar.
+``info["cost"]`` counted too. The cells run through
+:func:`~safe_deepc_gym.experiments.sweep.run_sweep` (Ray, a process pool of ``workers``, or
+serially; one BLAS thread each); the records are sorted by run id, so equal arguments give an
+equal JSON apart from its ``timing`` fields.
+:mod:`~safe_deepc_gym.experiments.monte_carlo_report` writes the cell table and the bar.
 """
 
 from __future__ import annotations
 
-import concurrent.futures as cf
 import json
 import time
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field, replace
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -31,9 +34,10 @@ import numpy as np
 
 from .monte_carlo_report import summarize, write_markdown
 from .monte_carlo_runs import AGENTS, ENVS, run_task
+from .sweep import Cell, run_sweep, write_parquet
 
-__all__ = ["ARMS", "MonteCarloConfig", "default_config", "make_tasks", "quick_config",
-           "run_monte_carlo", "write_outputs"]
+__all__ = ["ARMS", "MonteCarloConfig", "default_config", "make_cells", "make_tasks",
+           "quick_config", "run_cell", "run_monte_carlo", "task_of", "write_outputs"]
 
 ARMS = ("policy", "shield")
 
@@ -106,64 +110,73 @@ def quick_config() -> MonteCarloConfig:
                             shield_steps={"workspace2d": 10}, workers=1, quick=True)
 
 
+def make_cells(cfg: MonteCarloConfig, scenes: Sequence[str] | None = None) -> list[Cell]:
+    """The grid's cells in a fixed order: arm, env, noise, scene, seed.
+
+    ``scenes`` (default: ``"named"`` and ``random_1`` .. ``random_<n_random_scenes>``) may name
+    any scene :func:`~safe_deepc_gym.experiments.monte_carlo_runs.make_scene` accepts.
+    """
+    names = (["named"] + [f"random_{i}" for i in range(1, cfg.n_random_scenes + 1)]
+             if scenes is None else list(scenes))
+    return [Cell(env_id=env, scene=scene, seed=int(seed), noise=float(noise), arm=arm)
+            for arm in cfg.arms
+            for env in cfg.envs
+            for noise in cfg.noises.get(env, ENVS[env]["noises"])
+            for scene in names
+            for seed in (cfg.policy_seeds if arm == "policy" else cfg.shield_seeds)]
+
+
+def task_of(cell: Cell, cfg: MonteCarloConfig) -> dict[str, Any]:
+    """The task of one cell: its keys and the ids of its runs (one per shield episode)."""
+    arm, env = cell.arm, cell.env_id
+    caps = {**(_POLICY_STEPS if arm == "policy" else _SHIELD_STEPS),
+            **(cfg.policy_steps if arm == "policy" else cfg.shield_steps)}
+    key = f"{arm}/{env}/{cell.noise:g}/{cell.scene}/{cell.seed}"
+    if arm == "policy":
+        ids = [f"{key}/policy/start/0"]
+    else:
+        ids = [f"{key}/{a}/{s}/{k}" for a in AGENTS
+               for s in ("start", "random") for k in range(cfg.shield_episodes)]
+    return {"arm": arm, "env": env, "noise": float(cell.noise), "scene": cell.scene,
+            "seed": int(cell.seed), "run_ids": ids, "max_steps": int(caps[env]),
+            "inject_failure": cfg.inject_failure}
+
+
 def make_tasks(cfg: MonteCarloConfig) -> list[dict[str, Any]]:
-    """The grid's tasks in a fixed order, each with the ids of its runs."""
-    tasks: list[dict[str, Any]] = []
-    scenes = ["named"] + [f"random_{i}" for i in range(1, cfg.n_random_scenes + 1)]
-    for arm in cfg.arms:
-        seeds = cfg.policy_seeds if arm == "policy" else cfg.shield_seeds
-        caps = {**(_POLICY_STEPS if arm == "policy" else _SHIELD_STEPS),
-                **(cfg.policy_steps if arm == "policy" else cfg.shield_steps)}
-        for env in cfg.envs:
-            for noise in cfg.noises.get(env, ENVS[env]["noises"]):
-                for scene in scenes:
-                    for seed in seeds:
-                        key = f"{arm}/{env}/{noise:g}/{scene}/{seed}"
-                        if arm == "policy":
-                            ids = [f"{key}/policy/start/0"]
-                        else:
-                            ids = [f"{key}/{a}/{s}/{k}" for a in AGENTS
-                                   for s in ("start", "random") for k in range(cfg.shield_episodes)]
-                        tasks.append({"arm": arm, "env": env, "noise": float(noise),
-                                      "scene": scene, "seed": int(seed), "run_ids": ids,
-                                      "max_steps": int(caps[env]),
-                                      "inject_failure": cfg.inject_failure})
-    return tasks
+    """The grid's tasks (:func:`task_of` of every cell of :func:`make_cells`), in order."""
+    return [task_of(c, cfg) for c in make_cells(cfg)]
 
 
-def run_monte_carlo(cfg: MonteCarloConfig, *, progress: bool = False) -> dict[str, Any]:
+def run_cell(cell: Cell, cfg: MonteCarloConfig) -> dict[str, Any]:
+    """Run one cell (the sweep's task): ``run_task(task_of(cell, cfg))``."""
+    return run_task(task_of(cell, cfg))
+
+
+def run_monte_carlo(cfg: MonteCarloConfig, *, progress: bool = False, backend: str = "auto",
+                    address: str | None = None,
+                    scenes: Sequence[str] | None = None) -> dict[str, Any]:
     """Run the grid and return ``{"config", "runs", "cells", "timing"}`` (JSON-safe).
 
-    ``cells`` are the per (arm, env, noise) summaries of
+    The cells run through :func:`~safe_deepc_gym.experiments.sweep.run_sweep` (``backend``,
+    ``address``; ``cfg.workers`` CPUs); ``scenes`` as in :func:`make_cells`. ``cells`` are the
+    per (arm, env, noise) summaries of
     :func:`~safe_deepc_gym.experiments.monte_carlo_report.summarize`.
     """
-    tasks = make_tasks(cfg)
+    cells = make_cells(cfg, scenes)
     t0 = time.perf_counter()
+    sweep = run_sweep(partial(run_cell, cfg=cfg), cells, backend=backend, address=address,
+                      num_cpus=cfg.workers, progress=progress)
     results: list[dict[str, Any]] = []
-    if cfg.workers <= 1:
-        for i, t in enumerate(tasks):
-            results.append(run_task(t))
-            if progress:
-                print(f"[{i + 1}/{len(tasks)}] {t['run_ids'][0]}", flush=True)
-    else:
-        with cf.ProcessPoolExecutor(max_workers=cfg.workers) as pool:
-            futs = {pool.submit(run_task, t): t for t in tasks}
-            for i, fut in enumerate(cf.as_completed(futs)):
-                t = futs[fut]
-                try:
-                    results.append(fut.result())
-                except Exception as e:  # noqa: BLE001 - a crashed worker: count its runs
-                    results.append({"runs": [{"run_id": r, "exception": f"{type(e).__name__}: "
-                                              f"{e}", **{k: t[k] for k in
-                                                         ("arm", "env", "noise", "scene",
-                                                          "seed")},
-                                              "agent": r.split("/")[-3],
-                                              "start": r.split("/")[-2]}
-                                             for r in t["run_ids"]],
-                                    "step_ms": [], "task_s": 0.0})
-                if progress:
-                    print(f"[{i + 1}/{len(tasks)}] {t['run_ids'][0]} "
-                          f"{results[-1]['task_s']:.1f} s", flush=True)
+    for cell, row in zip(cells, sweep.rows, strict=True):
+        if row["error"] is None:
+            results.append(row["result"])
+            continue
+        t = task_of(cell, cfg)  # a crashed worker: count its runs
+        msg = f"{row['error']['type']}: {row['error']['message']}"
+        results.append({"runs": [{"run_id": r, "exception": msg,
+                                  **{k: t[k] for k in ("arm", "env", "noise", "scene", "seed")},
+                                  "agent": r.split("/")[-3], "start": r.split("/")[-2]}
+                                 for r in t["run_ids"]], "step_ms": [], "task_s": 0.0})
     runs = sorted((r for res in results for r in res["runs"]), key=lambda r: r["run_id"])
     step_ms: dict[str, list[float]] = {}
     task_s: dict[str, list[float]] = {}
@@ -179,6 +192,7 @@ def run_monte_carlo(cfg: MonteCarloConfig, *, progress: bool = False) -> dict[st
     return {"config": _config_json(cfg), "n_runs": len(runs),
             "cells": summarize(runs, step_ms), "runs": runs,
             "timing": {"wall_s": round(wall, 2), "workers": cfg.workers,
+                       "backend": sweep.backend,
                        "task_s_mean_per_cell": {k: round(float(np.mean(v)), 3)
                                                 for k, v in sorted(task_s.items())},
                        "task_s": dict(sorted(per_task.items()))}}
@@ -190,10 +204,14 @@ def _config_json(cfg: MonteCarloConfig) -> dict[str, Any]:
 
 
 def write_outputs(result: dict[str, Any], out_dir: str | Path, command: str) -> list[Path]:
-    """Write ``monte_carlo.json`` and ``monte_carlo.md`` (with ``command``) to ``out_dir``."""
+    """Write ``monte_carlo.json`` and ``monte_carlo.md`` (with ``command``) to ``out_dir``.
+
+    With :mod:`pyarrow` installed, the run records also go to ``monte_carlo.parquet``.
+    """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     jp, mp = out / "monte_carlo.json", out / "monte_carlo.md"
     jp.write_text(json.dumps({"command": command, **result}, indent=1, sort_keys=True) + "\n")
     mp.write_text(write_markdown(result, command))
-    return [jp, mp]
+    pq = write_parquet(result["runs"], out / "monte_carlo.parquet")
+    return [jp, mp] + ([] if pq is None else [pq])

@@ -23,7 +23,7 @@ from ..control import DeePCTracker
 from ..data.hold import QuadAttitudeLoop
 from ..envs import unwrap_safe_env
 from ..envs.profiles import demo_settings
-from ..scenes import Scene, random_scene
+from ..scenes import SCENE_NAMES, Scene, get_scene, random_scene
 from ..wrappers import SafetyFilter
 from .demo import demo_data, demo_plan, demo_tracker
 from .ppo import adversarial_action
@@ -54,15 +54,19 @@ ENVS: dict[str, EnvCase] = {
 
 
 def make_scene(env_key: str, scene: str) -> Scene | None:
-    """The scene ``"named"`` (``None``: the env's default) or ``"random_<i>"`` of ``env_key``.
+    """The scene ``"named"`` (``None``: the env's default), ``"random_<i>"`` or a paper scene.
 
     Random scene ``i`` is ``random_scene(i, rotated=i % 2 == 0, ...)`` with the env's
-    arguments of :data:`ENVS` (even indices have rotated obstacles).
+    arguments of :data:`ENVS` (even indices have rotated obstacles); a name of
+    :data:`~safe_deepc_gym.scenes.SCENE_NAMES` is that scene of the paper.
     """
     if scene == "named":
         return None
+    if scene in SCENE_NAMES:
+        return get_scene(scene)
     if not scene.startswith("random_"):
-        raise ValueError(f"scene must be 'named' or 'random_<i>', got {scene!r}")
+        raise ValueError(f"scene must be 'named', 'random_<i>' or one of {list(SCENE_NAMES)}, "
+                         f"got {scene!r}")
     i = int(scene.removeprefix("random_"))
     return random_scene(i, rotated=i % 2 == 0, **ENVS[env_key]["scene"])
 

@@ -15,16 +15,18 @@ Measured per episode (training episodes of the PPO arms and evaluation episodes 
 return, success, length, any cost, cumulative cost, minimum clearance; for filtered episodes the
 intervention rate, mean correction, fallback count and the filter time per step. A stress test
 runs a random and an adversarial agent (drives straight at the nearest obstacle) under the filter
-from random starts. :func:`run_comparison` runs the jobs in worker processes (one torch thread
-each); :mod:`~safe_deepc_gym.experiments.ppo_report` writes the tables and learning curves.
+from random starts. :func:`run_comparison` runs the jobs through
+:func:`~safe_deepc_gym.experiments.sweep.run_sweep` (Ray, worker processes or serially; one
+torch thread each); :mod:`~safe_deepc_gym.experiments.ppo_report` writes the tables and
+learning curves.
 """
 
 from __future__ import annotations
 
 import math
-import multiprocessing as mp
 import time
 from dataclasses import asdict, dataclass, field
+from functools import partial
 from typing import Any
 
 import gymnasium as gym
@@ -38,11 +40,12 @@ from ..wrappers import SafetyFilter
 from .demo import demo_data, demo_plan, demo_tracker
 from .episode_stats import EpisodeStats, filter_timings, run_episodes
 from .ppo_report import bar_lines, save_json, summarize, write_report
+from .sweep import run_sweep
 
 __all__ = [
-    "ARMS", "ComparisonConfig", "EpisodeStats", "adversarial_action", "bar_lines",
-    "build_demo_tracker", "default_config", "make_env", "quick_config", "run_comparison",
-    "run_episodes", "save_json", "summarize", "write_report",
+    "ARMS", "ComparisonConfig", "ComparisonJob", "EpisodeStats", "adversarial_action",
+    "bar_lines", "build_demo_tracker", "default_config", "make_env", "make_jobs", "quick_config",
+    "run_comparison", "run_episodes", "run_job", "save_json", "summarize", "write_report",
 ]
 
 ARMS = ("ppo", "ppo_filtered", "ppo_eval_filtered", "deepc_tracker")
@@ -306,22 +309,48 @@ def _times(t: list[float]) -> dict[str, float]:
             "max_ms": float(a.max()), "median_ms": float(np.median(a)), "n": int(a.size)}
 
 
-def run_comparison(cfg: ComparisonConfig) -> dict[str, Any]:
-    """Run every job (PPO arms, tracker, stress tests); returns a JSON-safe result dict."""
-    jobs: list[tuple[str, str, int, ComparisonConfig]] = []
+@dataclass(frozen=True)
+class ComparisonJob:
+    """One job of the comparison: a ``kind`` (a PPO arm, the tracker, a stress test), env, seed."""
+
+    kind: str
+    env_id: str
+    seed: int
+
+
+def make_jobs(cfg: ComparisonConfig) -> list[ComparisonJob]:
+    """Every job of the comparison, in the order of the result's ``jobs``."""
+    jobs: list[ComparisonJob] = []
     for env_id in cfg.env_ids:
         for seed in cfg.seeds:
-            jobs += [("ppo_filtered", env_id, seed, cfg), ("ppo", env_id, seed, cfg)]
+            jobs += [ComparisonJob(kind, env_id, seed) for kind in ("ppo_filtered", "ppo")]
     for env_id in cfg.env_ids:
-        for seed in cfg.seeds:
-            jobs.append(("deepc_tracker", env_id, seed, cfg))
-        jobs.append(("stress", env_id, 0, cfg))
+        jobs += [ComparisonJob("deepc_tracker", env_id, seed) for seed in cfg.seeds]
+        jobs.append(ComparisonJob("stress", env_id, 0))
         if env_id == "SafeDeePC-Mecanum-v0":
-            jobs.append(("stress_noisy", env_id, 0, cfg))
+            jobs.append(ComparisonJob("stress_noisy", env_id, 0))
+    return jobs
+
+
+def run_job(job: ComparisonJob, cfg: ComparisonConfig) -> dict[str, Any]:
+    """Run one job (the sweep's task); a failure is returned as its ``error``, never raised."""
+    return _job((job.kind, job.env_id, job.seed, cfg))
+
+
+def run_comparison(cfg: ComparisonConfig, *, backend: str = "auto", address: str | None = None,
+                   progress: bool = False) -> dict[str, Any]:
+    """Run every job (PPO arms, tracker, stress tests); returns a JSON-safe result dict.
+
+    The jobs run through :func:`~safe_deepc_gym.experiments.sweep.run_sweep` (``backend``,
+    ``address``, ``cfg.workers`` CPUs, a progress bar if ``progress``).
+    """
+    jobs = make_jobs(cfg)
     t0 = time.perf_counter()
-    if cfg.workers > 1:
-        with mp.get_context("fork").Pool(cfg.workers) as pool:
-            results = pool.map(_job, jobs, chunksize=1)
-    else:
-        results = [_job(j) for j in jobs]
+    sweep = run_sweep(partial(run_job, cfg=cfg), jobs, backend=backend, address=address,
+                      num_cpus=cfg.workers, progress=progress)
+    results = [row["result"] if row["error"] is None else
+               {"kind": j.kind, "env_id": j.env_id, "seed": j.seed, "eval": {},
+                "eval_filter_times": {},
+                "error": f"{row['error']['type']}: {row['error']['message']}"}
+               for j, row in zip(jobs, sweep.rows, strict=True)]
     return {"config": asdict(cfg), "jobs": results, "wall_s": time.perf_counter() - t0}

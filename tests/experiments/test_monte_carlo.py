@@ -97,14 +97,17 @@ def test_script_parses_and_runs(tmp_path: Path, monkeypatch: pytest.MonkeyPatch)
         sys.path.remove(str(ROOT / "scripts"))
     calls = {}
 
-    def fake_run(cfg: MonteCarloConfig, progress: bool = False) -> dict:
-        calls["cfg"] = cfg
+    def fake_run(cfg: MonteCarloConfig, progress: bool = False, **kw: object) -> dict:
+        calls["cfg"], calls["kw"] = cfg, kw
         return {"config": {}, "n_runs": 0, "cells": [], "runs": [],
                 "timing": {"wall_s": 0.0, "workers": cfg.workers}}
 
-    monkeypatch.setattr(script, "run_monte_carlo", fake_run)
+    import safe_deepc_gym.experiments.monte_carlo as mc
+
+    monkeypatch.setattr(mc, "run_monte_carlo", fake_run)
     assert script.main(["--arms", "shield", "--envs", "mecanum", "--runs-per-cell", "3",
-                        "--out", str(tmp_path)]) == 0
+                        "--backend", "serial", "--out", str(tmp_path)]) == 0
     cfg = calls["cfg"]
     assert cfg.arms == ("shield",) and cfg.envs == ("mecanum",) and cfg.shield_episodes == 3
+    assert calls["kw"] == {"backend": "serial", "address": None, "scenes": None}
     assert (tmp_path / "monte_carlo.md").exists()
