@@ -15,7 +15,8 @@ the sweep goes on.
 Backends (:data:`BACKENDS`): ``"ray"`` (a local ``ray.init()`` with ``num_cpus`` CPUs, or the
 cluster at ``address``), ``"process"`` (a local process pool of ``num_cpus`` workers),
 ``"serial"`` (in this process), ``"auto"`` (Ray when it is installed, else the process pool with
-one note on how to install the ``ray`` extra; serial for one worker). Results are equal on all of
+one note on how to install the ``ray`` extra; serial for one worker; the process pool, with a
+warning, if a local Ray fails to start). Results are equal on all of
 them (tested).
 """
 
@@ -218,8 +219,9 @@ def run_sweep(task: Callable[[Any], dict[str, Any]], cells: Sequence[Any], *,
                                  or num_cpus < 1):
         raise ValueError(f"num_cpus must be an int >= 1 or None, got {num_cpus!r}")
     chosen = resolve_backend(backend, address=address, num_cpus=num_cpus, n_cells=len(cells))
-    outs, wall = run_cells(chosen, task, cells, address=address, num_cpus=num_cpus,
-                           progress=progress)
+    outs, wall, chosen = run_cells(chosen, task, cells, address=address, num_cpus=num_cpus,
+                                   progress=progress,
+                                   fallback=backend == "auto" and address is None)
     rows = tuple({"index": i, "cell": cell_json(c), "result": res, "error": err}
                  for i, (c, (res, err, _)) in enumerate(zip(cells, outs, strict=True)))
     return SweepResult(cells=cells, rows=rows, backend=chosen,

@@ -9,7 +9,6 @@ put the outcomes back in the order of the cells.
 from __future__ import annotations
 
 import concurrent.futures as cf
-import contextlib
 import dataclasses
 import importlib.util
 import json
@@ -21,7 +20,7 @@ import random
 import sys
 import time
 import zlib
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -122,19 +121,35 @@ def resolve_backend(backend: str, *, address: str | None, num_cpus: int | None,
 
 
 def run_cells(backend: str, task: Callable[[Any], dict[str, Any]], cells: Sequence[Any], *,
-              address: str | None, num_cpus: int | None,
-              progress: bool) -> tuple[list[Outcome], float]:
-    """Run every cell on ``backend`` (resolved); returns the outcomes in order and the wall time."""
+              address: str | None, num_cpus: int | None, progress: bool,
+              fallback: bool = False) -> tuple[list[Outcome], float, str]:
+    """Run every cell on ``backend``; returns the outcomes in order, wall time, backend used.
+
+    With ``fallback`` (``"auto"`` chose Ray), a local Ray that fails to start (e.g. its 30 s
+    start-up limit on an overloaded machine) is replaced by the process pool, with a warning.
+    """
     t0 = time.perf_counter()
     if backend == "ray":
-        with _ray_session(address, num_cpus) as ray:
-            with _Bar(len(cells), backend, progress) as bar:
-                outs = _run_ray(ray, task, cells, bar)
-    else:
-        with _Bar(len(cells), backend, progress) as bar:
-            outs = (_run_serial(task, cells, bar) if backend == "serial" else
-                    _run_process(task, cells, _workers(num_cpus), bar))
-    return outs, time.perf_counter() - t0
+        try:
+            ray, started = _start_ray(address, num_cpus)
+        except Exception as e:  # noqa: BLE001 - any start-up failure: say it, then fall back
+            if not fallback:
+                raise
+            log.warning("a local Ray did not start (%s: %s): running the sweep on a local "
+                        "process pool instead (same results)", type(e).__name__, e)
+            backend = "process"
+        else:
+            try:
+                with _Bar(len(cells), backend, progress) as bar:
+                    outs = _run_ray(ray, task, cells, bar)
+            finally:
+                if started:
+                    ray.shutdown()
+            return outs, time.perf_counter() - t0, backend
+    with _Bar(len(cells), backend, progress) as bar:
+        outs = (_run_serial(task, cells, bar) if backend == "serial" else
+                _run_process(task, cells, _workers(num_cpus), bar))
+    return outs, time.perf_counter() - t0, backend
 
 
 def _run_serial(task: Callable[[Any], dict[str, Any]], cells: Sequence[Any],
@@ -173,22 +188,21 @@ def _run_process(task: Callable[[Any], dict[str, Any]], cells: Sequence[Any], wo
     return [o for o in outs if o is not None]
 
 
-@contextlib.contextmanager
-def _ray_session(address: str | None, num_cpus: int | None) -> Iterator[Any]:
-    """Ray, initialised here (and shut down after) unless this process already runs it."""
+def _start_ray(address: str | None, num_cpus: int | None) -> tuple[Any, bool]:
+    """Ray, and whether it was initialised here (else this process already ran it)."""
     import ray
 
-    started = not ray.is_initialized()
-    if started:
-        kw: dict[str, Any] = ({"address": address} if address is not None
-                              else {"num_cpus": num_cpus})
+    if ray.is_initialized():
+        return ray, False
+    kw: dict[str, Any] = {"address": address} if address is not None else {"num_cpus": num_cpus}
+    try:
         ray.init(**kw, include_dashboard=False, log_to_driver=False,
                  logging_level=logging.WARNING)
-    try:
-        yield ray
-    finally:
-        if started:
+    except Exception:
+        if ray.is_initialized():
             ray.shutdown()
+        raise
+    return ray, True
 
 
 def _run_ray(ray: Any, task: Callable[[Any], dict[str, Any]], cells: Sequence[Any],

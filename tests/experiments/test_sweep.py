@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import logging
 import random
@@ -78,6 +79,21 @@ def test_auto_without_ray_runs_on_a_process_pool_with_one_note(
         run_sweep(_noisy_task, CELLS, address="auto")
 
 
+def test_auto_falls_back_when_a_local_ray_does_not_start(
+        monkeypatch: pytest.MonkeyPatch, caplog: pytest.LogCaptureFixture) -> None:
+    def no_start(address: object, num_cpus: object) -> None:
+        raise RuntimeError("The current node timed out during startup.")
+
+    monkeypatch.setattr(sweep_backends, "_has_ray", lambda: True)
+    monkeypatch.setattr(sweep_backends, "_start_ray", no_start)
+    with caplog.at_level(logging.WARNING, logger=sweep_backends.__name__):
+        res = run_sweep(_noisy_task, CELLS, backend="auto", num_cpus=2, progress=False)
+    assert res.backend == "process" and "timed out" in caplog.records[0].getMessage()
+    _check_rows(res, CELLS)
+    with pytest.raises(RuntimeError, match="timed out"):  # asked for Ray: no silent fallback
+        run_sweep(_noisy_task, CELLS, backend="ray", num_cpus=2, progress=False)
+
+
 @dataclass
 class _Plain:
     x: int
@@ -121,10 +137,15 @@ def test_write_json_and_the_reporter(tmp_path: Path) -> None:
     data = json.loads((tmp_path / "out" / "grid.json").read_text())
     assert data["n_cells"] == len(CELLS) and data["n_failures"] == 4
     assert data["rows"] == json.loads(json.dumps(list(res.rows)))
-    if (tmp_path / "out" / "grid.parquet") in paths:  # only with pyarrow installed
-        pq = pytest.importorskip("pyarrow.parquet")
+    has_pyarrow = importlib.util.find_spec("pyarrow") is not None
+    assert ((tmp_path / "out" / "grid.parquet") in paths) == has_pyarrow
+    if has_pyarrow:
+        import pyarrow.parquet as pq
+
         table = pq.read_table(tmp_path / "out" / "grid.parquet")
-        assert table.num_rows == len(CELLS) and "error" in table.column_names
+        assert table.num_rows == len(CELLS)
+        assert table.column("error").to_pylist()[-1] == "ValueError: bad cell with seed 1"
+        assert json.loads(table.column("result").to_pylist()[0]) == res.results[0]
 
 
 # ------------------------------------------------------------------ on a local Ray
