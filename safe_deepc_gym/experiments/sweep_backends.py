@@ -189,19 +189,27 @@ def _run_process(task: Callable[[Any], dict[str, Any]], cells: Sequence[Any], wo
 
 
 def _start_ray(address: str | None, num_cpus: int | None) -> tuple[Any, bool]:
-    """Ray, and whether it was initialised here (else this process already ran it)."""
+    """Ray, and whether it was initialised here (else this process already ran it).
+
+    A local start that fails is tried once more (on a loaded machine Ray's raylet can miss its
+    30 s start-up limit); a failure to join ``address`` is raised at once.
+    """
     import ray
 
     if ray.is_initialized():
         return ray, False
     kw: dict[str, Any] = {"address": address} if address is not None else {"num_cpus": num_cpus}
+    opts: dict[str, Any] = dict(include_dashboard=False, log_to_driver=False,
+                                logging_level=logging.WARNING)
     try:
-        ray.init(**kw, include_dashboard=False, log_to_driver=False,
-                 logging_level=logging.WARNING)
-    except Exception:
+        ray.init(**kw, **opts)
+    except Exception as e:
         if ray.is_initialized():
             ray.shutdown()
-        raise
+        if address is not None:
+            raise
+        log.warning("a local Ray did not start (%s: %s): trying once more", type(e).__name__, e)
+        ray.init(**kw, **opts)  # a second failure is raised
     return ray, True
 
 

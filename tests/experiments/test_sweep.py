@@ -156,8 +156,7 @@ def local_ray():
 
     # the test's tasks travel by value: Ray's workers cannot import this test module
     cloudpickle.register_pickle_by_value(sys.modules[__name__])
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False,
-             logging_level=logging.WARNING)
+    sweep_backends._start_ray(None, 2)  # the sweep's own local start (one retry)
     yield ray
     ray.shutdown()
     cloudpickle.unregister_pickle_by_value(sys.modules[__name__])
