@@ -38,6 +38,7 @@ from safe_deepc_gym.control.validation import (
 from safe_deepc_gym.data import IOData, collect_data
 from safe_deepc_gym.data.hold import hold_position, quad_hold_position
 from safe_deepc_gym.envs.profiles import DEMO_SETTINGS
+from safe_deepc_gym.envs.protocol import planning_scene
 from safe_deepc_gym.geometry import chebyshev_ball
 from safe_deepc_gym.planning import SET_SHAPES, SafeSetPlan, is_set_shape, plan_safe_sets
 from safe_deepc_gym.planning.shapes.box import is_box_scene
@@ -89,7 +90,8 @@ def read_env(env: Any) -> EnvView:
     if eq is None and hover is not None:
         eq = np.full(np.asarray(input_set.A).shape[1], float(hover))
     return EnvView(
-        env_id=None if spec is None else str(spec.id), scene=base.scene, input_set=input_set,
+        env_id=None if spec is None else str(spec.id), scene=planning_scene(base),
+        input_set=input_set,
         output_indices=tuple(int(i) for i in base.output_indices),
         equilibrium_input=None if eq is None else np.asarray(eq, dtype=np.float64),
         quadcopter=hover is not None and hasattr(base, "robot"),

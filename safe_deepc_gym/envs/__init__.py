@@ -14,7 +14,12 @@ from gymnasium.envs.registration import register, registry
 
 from safe_deepc_gym.envs.base import SafeDeePCEnv, unwrap_safe_env
 from safe_deepc_gym.envs.mecanum import MecanumEnv
-from safe_deepc_gym.envs.protocol import EnvInterface, EnvProtocolError, env_interface
+from safe_deepc_gym.envs.protocol import (
+    EnvInterface,
+    EnvProtocolError,
+    env_interface,
+    planning_scene,
+)
 from safe_deepc_gym.envs.quadcopter import QuadcopterEnv
 from safe_deepc_gym.envs.workspace2d import Workspace2DEnv
 
@@ -41,5 +46,6 @@ __all__ = [
     "SafeDeePCEnv",
     "Workspace2DEnv",
     "env_interface",
+    "planning_scene",
     "unwrap_safe_env",
 ]

@@ -28,7 +28,7 @@ from safe_deepc_gym.envs.actions import (  # re-exported: their home until now
     l1_ball_polytope,
     map_to_l1_ball,
 )
-from safe_deepc_gym.envs.scene_cache import SceneCache
+from safe_deepc_gym.envs.footprint import Footprint, as_footprint, footprint_cache, footprint_scene
 from safe_deepc_gym.geometry import Polytope
 from safe_deepc_gym.scenes import Scene, resolve_scene
 
@@ -67,9 +67,9 @@ class SafeDeePCEnv(gym.Env[np.ndarray, np.ndarray]):
     | `"output"`         | measured output `y_t` (float64); sets are on `[output_indices]`  |
     | `"applied_action"` | the action mapped into `U` (`step` only)                         |
     | `"action_clipped"` | whether the mapping changed the action (`step` only)             |
-    | `"clearance"`      | distance (m) of the true position to the nearest obstacle        |
+    | `"clearance"`      | distance (m) of the true footprint to the nearest obstacle       |
     | `"cost"`           | 1.0 if clearance < `d_min` or outside the workspace, else 0.0    |
-    | `"collision"`      | the true position is in an obstacle or outside the workspace     |
+    | `"collision"`      | the true footprint is in an obstacle or outside the workspace    |
     | `"is_success"`     | the true position is in the target set                           |
 
     ``"cost"`` follows Safety-Gymnasium; ``"clearance"``, ``"cost"``, ``"collision"`` and
@@ -89,6 +89,8 @@ class SafeDeePCEnv(gym.Env[np.ndarray, np.ndarray]):
         End the episode when the true position leaves the workspace or enters an obstacle.
     render_mode : {None, "rgb_array", "human"}
         Rendering mode.
+    footprint : "point", "body", float, (k, n) array or Footprint
+        The body whose clearance ``info`` reports (:mod:`~.footprint`; the paper's point).
     """
 
     metadata: dict[str, Any] = {"render_modes": ["human", "rgb_array"], "render_fps": 10}
@@ -116,6 +118,7 @@ class SafeDeePCEnv(gym.Env[np.ndarray, np.ndarray]):
         measurement_noise_std: float,
         terminate_on_collision: bool,
         render_mode: str | None,
+        footprint: Any = "point",
     ) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
@@ -136,6 +139,8 @@ class SafeDeePCEnv(gym.Env[np.ndarray, np.ndarray]):
             -np.inf, np.inf, shape=(self.obs_dim,), dtype=np.float32
         )
         self._renderer: Any = None
+        body = None if self.footprint_m is None else Footprint.box(self.footprint_m)
+        self.footprint = as_footprint(footprint, dim=self.position_dim, body=body)
         self._set_scene(self._check_scene(scene))
         self._state = [0.0] * robot.state_dim
         self._noise: list[float] = []
@@ -208,7 +213,8 @@ class SafeDeePCEnv(gym.Env[np.ndarray, np.ndarray]):
 
     def _set_scene(self, scene: Scene) -> None:
         self.scene = scene
-        self._geometry = SceneCache(scene)
+        self.footprint_scene = footprint_scene(scene, self.footprint)  # planning's scene
+        self._geometry = footprint_cache(scene, self.footprint)
         if self._renderer is not None:  # static artists depend on the scene
             self._renderer.close()
         self._renderer = None

@@ -80,6 +80,14 @@ class MecanumEnv(SafeDeePCEnv):
     | `measurement_noise_std`  | `0.005`         | std of the VIO position noise (m)           |
     | `terminate_on_collision` | `True`          | end the episode on collision                |
     | `render_mode`            | `None`          | `"rgb_array"` or `"human"`                  |
+    | `footprint`              | `"point"`       | `"body"`: the 0.5 m x 0.4 m body (below)    |
+
+    ``footprint="body"`` makes ``info["clearance"]``/``"cost"``, the planner, the policy and the
+    shield use the real body (exact: the heading is fixed, the body and the lab's blocks are
+    boxes; ``safe_deepc_gym.envs.footprint``). The default stays the paper's point with
+    ``d_min`` = 0.25 m ("half the robot's length"): the paper's start (0.1, 0.1) puts the body
+    0.15 m through the lab wall, so the body needs a start and ``d_min`` of its own
+    (``docs/beyond_the_paper.md``).
     """
 
     position_dim = 2
@@ -94,6 +102,7 @@ class MecanumEnv(SafeDeePCEnv):
         measurement_noise_std: float = 0.005,
         terminate_on_collision: bool = True,
         render_mode: str | None = None,
+        footprint: Any = "point",
     ) -> None:
         robot = MecanumRobot(params)
         p = robot.params
@@ -101,7 +110,7 @@ class MecanumEnv(SafeDeePCEnv):
         self.footprint_m = (p.body_length_m, p.body_width_m)
         self.input_set, self.action_space = velocity_input(self._vmax)
         super().__init__(robot, scene, process_noise_std, measurement_noise_std,
-                         terminate_on_collision, render_mode)
+                         terminate_on_collision, render_mode, footprint)
 
     def _map_action(self, action: Any) -> tuple[list[float], bool]:
         return map_to_l1_ball(action_floats(action, 2), self._vmax)

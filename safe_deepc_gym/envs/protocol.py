@@ -11,10 +11,12 @@ and a tutorial env):
 | stop input        | ``equilibrium_input`` (in U)                 | ``equilibrium_input=``   |
 | measured output   | ``output_fn``, else ``info["output"]``/obs   | ``output_fn=``           |
 | output length     | ``output_dim``                               | ``n_y=``                 |
+| footprint (opt.)  | ``footprint`` (default: a point)             | ``footprint=``           |
 
 :func:`env_interface` reads them (a keyword overrides the attribute), checks all of them and
 raises one :class:`EnvProtocolError` naming every missing or invalid piece and how to provide
 it. When ``n_y`` is declared neither way, it is measured from the output of one ``env.reset()``.
+The policy and the shield plan in :func:`planning_scene`: the scene grown by the footprint.
 """
 
 from __future__ import annotations
@@ -28,10 +30,11 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from safe_deepc_gym._typing import FloatArray
+from safe_deepc_gym.envs.footprint import Footprint, as_footprint, footprint_scene
 from safe_deepc_gym.geometry import Polytope
 from safe_deepc_gym.scenes import Scene, resolve_scene
 
-__all__ = ["EnvInterface", "EnvProtocolError", "OutputFn", "env_interface"]
+__all__ = ["EnvInterface", "EnvProtocolError", "OutputFn", "env_interface", "planning_scene"]
 
 #: Reads the measured output from ``(obs, info)``.
 OutputFn = Callable[[Any, Mapping[str, Any]], ArrayLike]
@@ -154,6 +157,8 @@ class EnvInterface:
         Length of the measured output.
     output_fn : callable ``(obs, info) -> y`` or None
         How :meth:`output` reads ``y``; None: ``info["output"]``, else the flat observation.
+    footprint : Footprint
+        The robot's body (default the paper's point); :attr:`planning_scene` is grown by it.
 
     Raises
     ------
@@ -167,6 +172,8 @@ class EnvInterface:
     equilibrium_input: FloatArray
     n_y: int
     output_fn: OutputFn | None = field(default=None, repr=False)
+    footprint: Footprint = field(default_factory=Footprint.point)
+    _planning_scene: Scene = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         problems: list[str] = []
@@ -177,6 +184,14 @@ class EnvInterface:
             raise EnvProtocolError(problems, "EnvInterface(...)")
         for k, v in out.items():
             object.__setattr__(self, k, v)
+        fp = as_footprint(self.footprint, dim=self.scene.dim)  # raises with the fix
+        object.__setattr__(self, "footprint", fp)
+        object.__setattr__(self, "_planning_scene", footprint_scene(self.scene, fp))
+
+    @property
+    def planning_scene(self) -> Scene:
+        """The scene grown by the footprint (:func:`~.footprint.footprint_scene`)."""
+        return self._planning_scene
 
     @property
     def n_u(self) -> int:
@@ -248,6 +263,7 @@ def env_interface(
     equilibrium_input: ArrayLike | None = None,
     output_fn: OutputFn | None = None,
     n_y: int | None = None,
+    footprint: Any = None,
 ) -> EnvInterface:
     """Read and check the protocol pieces of ``env``; keywords override its attributes.
 
@@ -268,6 +284,8 @@ def env_interface(
         Overrides ``output_fn``; without either the output is ``info["output"]``, else ``obs``.
     n_y : int, optional
         Overrides ``output_dim``; without either one ``env.reset()`` measures it.
+    footprint : optional
+        Overrides ``footprint`` (:func:`~.footprint.as_footprint`); default a point.
 
     Returns
     -------
@@ -300,5 +318,26 @@ def env_interface(
                         f"shape {shape}; {_HOW['input_set']}")
     if problems:
         raise EnvProtocolError(problems, f"env {type(getattr(env, 'unwrapped', env)).__name__}")
+    fp = footprint if footprint is not None else _lookup(env, "footprint", problems)
+    try:
+        fp = as_footprint(None if fp is _MISSING else fp, dim=out["scene"].dim)
+    except ValueError as e:
+        raise EnvProtocolError([f"footprint: {e}"]) from None
     return EnvInterface(out["scene"], out["input_set"], out["output_indices"],
-                        out["equilibrium_input"], out["n_y"], out["output_fn"])
+                        out["equilibrium_input"], out["n_y"], out["output_fn"], fp)
+
+
+def planning_scene(env: Any) -> Scene:
+    """The scene the policy and the shield plan and constrain in: the footprint's.
+
+    ``env.unwrapped.footprint_scene`` when the env keeps one (the ``SafeDeePC-*`` envs), else
+    ``scene`` grown by ``env.unwrapped.footprint`` (:func:`~.footprint.footprint_scene`), else
+    ``scene`` (a point robot). The centre's clearance there is the footprint's in ``scene``.
+    """
+    base = getattr(env, "unwrapped", env)
+    sc = getattr(base, "footprint_scene", None)
+    if isinstance(sc, Scene):
+        return sc
+    scene = resolve_scene(base.scene)
+    fp = getattr(base, "footprint", None)
+    return scene if fp is None else footprint_scene(scene, as_footprint(fp, dim=scene.dim))

@@ -74,6 +74,7 @@ class Workspace2DEnv(SafeDeePCEnv):
     | `measurement_noise_std`  | `0.0`             | std of the position measurement noise (m)   |
     | `terminate_on_collision` | `True`            | end the episode on collision                |
     | `render_mode`            | `None`            | `"rgb_array"` or `"human"`                  |
+    | `footprint`              | `"point"`         | a disc radius (m) or convex polygon vertices|
     """
 
     position_dim = 2
@@ -87,12 +88,13 @@ class Workspace2DEnv(SafeDeePCEnv):
         measurement_noise_std: float = 0.0,
         terminate_on_collision: bool = True,
         render_mode: str | None = None,
+        footprint: Any = "point",
     ) -> None:
         robot = PointRobot(params)
         self._vmax = float(robot.params.max_speed_l1_m_s)
         self.input_set, self.action_space = velocity_input(self._vmax)
         super().__init__(robot, scene, process_noise_std, measurement_noise_std,
-                         terminate_on_collision, render_mode)
+                         terminate_on_collision, render_mode, footprint)
 
     def _map_action(self, action: Any) -> tuple[list[float], bool]:
         return map_to_l1_ball(action_floats(action, 2), self._vmax)

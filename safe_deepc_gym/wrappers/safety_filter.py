@@ -56,6 +56,7 @@ from safe_deepc_gym.control.filter_qp import (
 )
 from safe_deepc_gym.data.excitation import check_int, select_rank
 from safe_deepc_gym.data.iodata import IOData
+from safe_deepc_gym.envs.protocol import planning_scene
 from safe_deepc_gym.geometry import Polytope
 from safe_deepc_gym.wrappers.filter_data import FilterData
 from safe_deepc_gym.wrappers.filter_env import (
@@ -180,7 +181,7 @@ class SafetyFilter(FilterData, FilterProjection, gym.Wrapper[Any, Any, Any, Any]
         gym.utils.RecordConstructorArgs.__init__(self, **args)  # env.spec.make() rebuilds it
         gym.Wrapper.__init__(self, env)
         base, self.output_indices, self._Fu, self._fu = read_env(env)
-        self.scene = base.scene
+        self.scene = planning_scene(base)  # the footprint's scene (a point: base.scene)
         self._pos_idx = np.array(self.output_indices, dtype=np.intp)
         self.n_u = self._Fu.shape[1]
         self.T_ini, self.N = int(T_ini), int(N)
@@ -257,7 +258,7 @@ class SafetyFilter(FilterData, FilterProjection, gym.Wrapper[Any, Any, Any, Any]
         """Reset the env and the filter's history, safe set and fallback state."""
         obs, info = self.env.reset(seed=seed, options=options)
         base: Any = self.env.unwrapped  # duck-typed: any env exposing a Scene
-        self.scene = base.scene  # options["scene"] may have changed it
+        self.scene = planning_scene(base)  # options["scene"] may have changed it
         self.sets.set_scene(self.scene)
         y = read_output(info, self.n_y, obs, self.output_fn)
         self._reset_history(y if np.all(np.isfinite(y)) else None)
