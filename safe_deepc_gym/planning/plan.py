@@ -25,6 +25,7 @@ from ..geometry.sets import SetLike, as_polytope
 from ..scenes import Scene, resolve_scene
 from ._errors import PlanningError
 from .chain import algorithm2, algorithm3
+from .repair import repair_plan
 from .samplers import SampledPath, astar_path, rrt_star_path
 from .scene_geometry import SceneGeometry
 from .shapes import SetShape, make_builder
@@ -98,6 +99,15 @@ class SafeSetPlan:
         alpha and no separating direction, is reused).
         """
         return verify_chain(self.scene, self.sets, self.references, tol)
+
+    def update(self, scene: Scene, start: ArrayLike | None = None) -> SafeSetPlan:
+        """The chain repaired for obstacles added to or moved in ``scene`` (:mod:`.repair`).
+
+        Only the sets the changed obstacles bring within ``d_min`` are rebuilt (a local re-search
+        where a set cannot be); the result is verified again. ``start``: the robot's position
+        (the chain is kept from its set). ``info["repair"]`` of the new plan says what changed.
+        """
+        return repair_plan(self, scene, plan_safe_sets, start)[0]
 
     # ------------------------------------------------------------------ (de)serialisation
     def to_dict(self) -> dict[str, Any]:
