@@ -72,7 +72,7 @@ def main() -> None:
     text = json.dumps(out, indent=1)
     print(text)
     if args.out is not None:
-        args.out.write_text(text + "\\n")
+        args.out.write_text(text + "\n")
 
 
 if __name__ == "__main__":

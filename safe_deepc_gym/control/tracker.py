@@ -51,9 +51,8 @@ from safe_deepc_gym.control.history import IOHistory
 from safe_deepc_gym.control.qp import QPSolution, make_dense_qp
 from safe_deepc_gym.control.recovery import TrackerRecovery
 from safe_deepc_gym.control.stall import StallMonitor
-from safe_deepc_gym.control.switching import SetSwitcher, carrot_reference
-from safe_deepc_gym.control.tightening import tighten_sets
-from safe_deepc_gym.control.tracking_setup import resolve_setup
+from safe_deepc_gym.control.switching import carrot_reference
+from safe_deepc_gym.control.tracker_plan import TrackerPlan
 from safe_deepc_gym.data.iodata import IOData
 
 __all__ = ["DeePCTracker", "StepDiagnostics", "TrackerConfig", "TrackerConfigError"]
@@ -68,7 +67,7 @@ _STATS = ("steps", "solved", "fallback_shifted", "fallback_stop", "switches", "o
           "stall_rank_cuts", "stalls_unresolved")
 
 
-class DeePCTracker(TrackerRecovery):
+class DeePCTracker(TrackerRecovery, TrackerPlan):
     """Safe-set tracking DeePC policy (Algorithm 4) with an SB3-like ``predict``.
 
     Parameters
@@ -111,17 +110,7 @@ class DeePCTracker(TrackerRecovery):
         for name in _MIRRORED:  # read-only mirrors of the configuration
             setattr(self, name, getattr(c, name))
         self.lambda_g = c.effective_lambda_g
-        s = self.setup = resolve_setup(c, plan, self.n_u, self.n_y)
-        self.n_sets, self.n_pos, self.output_indices = len(s.sets), s.n_pos, s.output_indices
-        self.stop_input, self.u_ref = s.stop_input, s.u_ref
-        self.other_outputs, self.y_other_ref = s.other_outputs, s.y_other_ref
-        ts = self.tightened = tighten_sets(s.sets, s.references, c.output_margin,
-                                           c.final_approach)
-        self.margins, self.facet_weights = ts.margins, ts.facet_weights
-        self.references, self.qp_references = ts.references, ts.qp_references
-        self.final_approach_active = ts.final_approach_active
-
-        self.switcher = SetSwitcher(ts.switch_sets, c.set_tol)
+        self._install_plan(plan)  # sets, references, tightening, switcher (tracker_plan)
         self.history = IOHistory(c.T_ini, self.n_u, self.n_y, output_shift=c.output_shift,
                                  record=bool(c.refresh_every))
         self.fallback = FallbackChain(self.stop_input, horizon=c.N)

@@ -29,6 +29,7 @@ from safe_deepc_gym.envs.actions import (  # re-exported: their home until now
     map_to_l1_ball,
 )
 from safe_deepc_gym.envs.footprint import Footprint, as_footprint, footprint_cache, footprint_scene
+from safe_deepc_gym.envs.obstacle_events import ObstacleEvents
 from safe_deepc_gym.geometry import Polytope
 from safe_deepc_gym.scenes import Scene, resolve_scene
 
@@ -89,8 +90,9 @@ class SafeDeePCEnv(gym.Env[np.ndarray, np.ndarray]):
         End the episode when the true position leaves the workspace or enters an obstacle.
     render_mode : {None, "rgb_array", "human"}
         Rendering mode.
-    footprint : "point", "body", float, (k, n) array or Footprint
-        The body whose clearance ``info`` reports (:mod:`~.footprint`; the paper's point).
+    footprint, appearing_obstacle
+        The body ``info`` measures (:mod:`~.footprint`, default a point); obstacles added
+        after a step of each episode (:mod:`~.obstacle_events`).
     """
 
     metadata: dict[str, Any] = {"render_modes": ["human", "rgb_array"], "render_fps": 10}
@@ -119,12 +121,11 @@ class SafeDeePCEnv(gym.Env[np.ndarray, np.ndarray]):
         terminate_on_collision: bool,
         render_mode: str | None,
         footprint: Any = "point",
+        appearing_obstacle: Any = None,
     ) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(
-                f"render_mode={render_mode!r} is not supported; use one of "
-                f"{self.metadata['render_modes']} or None."
-            )
+            raise ValueError(f"render_mode={render_mode!r} is not supported; use one of "
+                             f"{self.metadata['render_modes']} or None.")
         self.render_mode = render_mode
         self.robot = robot
         self.dt = float(robot.dt)
@@ -142,6 +143,7 @@ class SafeDeePCEnv(gym.Env[np.ndarray, np.ndarray]):
         body = None if self.footprint_m is None else Footprint.box(self.footprint_m)
         self.footprint = as_footprint(footprint, dim=self.position_dim, body=body)
         self._set_scene(self._check_scene(scene))
+        self._events = ObstacleEvents(appearing_obstacle)
         self._state = [0.0] * robot.state_dim
         self._noise: list[float] = []
         self._noise_i = 0
@@ -197,15 +199,13 @@ class SafeDeePCEnv(gym.Env[np.ndarray, np.ndarray]):
     # ------------------------------------------------------------------ scene handling
     def _check_scene(self, scene: Any) -> Scene:
         if scene is None:
-            raise ValueError(
-                f"scene=None; pass a scene name (e.g. {self._default_scene_name()!r}) or a Scene."
-            )
+            raise ValueError(f"scene=None; pass a scene name (e.g. "
+                             f"{self._default_scene_name()!r}) or a Scene.")
         sc = resolve_scene(scene)
         if sc.dim != self.position_dim:
-            raise ValueError(
-                f"{type(self).__name__} needs a {self.position_dim}-D scene, got the "
-                f"{sc.dim}-D scene {sc.name or sc!r}; pick a {self.position_dim}-D scene."
-            )
+            raise ValueError(f"{type(self).__name__} needs a {self.position_dim}-D scene, got "
+                             f"the {sc.dim}-D scene {sc.name or sc!r}; pick a "
+                             f"{self.position_dim}-D scene.")
         return sc
 
     def _default_scene_name(self) -> str:
@@ -230,10 +230,8 @@ class SafeDeePCEnv(gym.Env[np.ndarray, np.ndarray]):
         sets = tuple(safe_sets or ())
         for i, s in enumerate(sets):
             if not isinstance(s, Polytope) or s.dim != self.scene.dim:
-                raise ValueError(
-                    f"safe set {i} must be a {self.scene.dim}-D Polytope, got {s!r}; "
-                    f"pass Polytope objects in the scene's coordinates."
-                )
+                raise ValueError(f"safe set {i} must be a {self.scene.dim}-D Polytope, got "
+                                 f"{s!r}; pass Polytope objects in the scene's coordinates.")
         self._safe_sets = sets
         if self._renderer is not None:
             self._renderer.set_safe_sets(sets)
@@ -280,6 +278,7 @@ class SafeDeePCEnv(gym.Env[np.ndarray, np.ndarray]):
             )
         if opts.get("scene") is not None:
             self._set_scene(self._check_scene(opts["scene"]))
+        self._events.reset(self)  # the scene without the obstacles that appeared
         if opts.get("start") is not None and opts.get("random_start"):
             raise ValueError("pass either options['start'] or options['random_start'], not both.")
         if opts.get("start") is not None:
@@ -302,6 +301,7 @@ class SafeDeePCEnv(gym.Env[np.ndarray, np.ndarray]):
         """Apply ``action`` (mapped into ``U``) for one sampling period; see the class doc."""
         u, clipped = self._map_action(action)
         p = self._advance(u)
+        self._events.step(self)
         output, obs = self._measure()
         info = self._info(p, output, applied_action=np.array(u), action_clipped=clipped)
         dist = self._geometry.dist_to_target(p)

@@ -81,6 +81,7 @@ class MecanumEnv(SafeDeePCEnv):
     | `terminate_on_collision` | `True`          | end the episode on collision                |
     | `render_mode`            | `None`          | `"rgb_array"` or `"human"`                  |
     | `footprint`              | `"point"`       | `"body"`: the 0.5 m x 0.4 m body (below)    |
+    | `appearing_obstacle`     | `None`          | `(Polytope, step)`: added after that step   |
 
     ``footprint="body"`` makes ``info["clearance"]``/``"cost"``, the planner, the policy and the
     shield use the real body (exact: the heading is fixed, the body and the lab's blocks are
@@ -103,6 +104,7 @@ class MecanumEnv(SafeDeePCEnv):
         terminate_on_collision: bool = True,
         render_mode: str | None = None,
         footprint: Any = "point",
+        appearing_obstacle: Any = None,
     ) -> None:
         robot = MecanumRobot(params)
         p = robot.params
@@ -110,7 +112,8 @@ class MecanumEnv(SafeDeePCEnv):
         self.footprint_m = (p.body_length_m, p.body_width_m)
         self.input_set, self.action_space = velocity_input(self._vmax)
         super().__init__(robot, scene, process_noise_std, measurement_noise_std,
-                         terminate_on_collision, render_mode, footprint)
+                         terminate_on_collision, render_mode, footprint,
+                         appearing_obstacle)
 
     def _map_action(self, action: Any) -> tuple[list[float], bool]:
         return map_to_l1_ball(action_floats(action, 2), self._vmax)

@@ -75,6 +75,7 @@ class Workspace2DEnv(SafeDeePCEnv):
     | `terminate_on_collision` | `True`            | end the episode on collision                |
     | `render_mode`            | `None`            | `"rgb_array"` or `"human"`                  |
     | `footprint`              | `"point"`         | a disc radius (m) or convex polygon vertices|
+    | `appearing_obstacle`     | `None`            | `(Polytope, step)`: added after that step   |
     """
 
     position_dim = 2
@@ -89,12 +90,14 @@ class Workspace2DEnv(SafeDeePCEnv):
         terminate_on_collision: bool = True,
         render_mode: str | None = None,
         footprint: Any = "point",
+        appearing_obstacle: Any = None,
     ) -> None:
         robot = PointRobot(params)
         self._vmax = float(robot.params.max_speed_l1_m_s)
         self.input_set, self.action_space = velocity_input(self._vmax)
         super().__init__(robot, scene, process_noise_std, measurement_noise_std,
-                         terminate_on_collision, render_mode, footprint)
+                         terminate_on_collision, render_mode, footprint,
+                         appearing_obstacle)
 
     def _map_action(self, action: Any) -> tuple[list[float], bool]:
         return map_to_l1_ball(action_floats(action, 2), self._vmax)
