@@ -28,7 +28,8 @@ from safe_deepc_gym.envs.actions import (  # re-exported: their home until now
     l1_ball_polytope,
     map_to_l1_ball,
 )
-from safe_deepc_gym.envs.scene_cache import SceneCache
+from safe_deepc_gym.envs.footprint import Footprint, as_footprint, footprint_cache, footprint_scene
+from safe_deepc_gym.envs.obstacle_events import ObstacleEvents
 from safe_deepc_gym.geometry import Polytope
 from safe_deepc_gym.scenes import Scene, resolve_scene
 
@@ -67,9 +68,9 @@ class SafeDeePCEnv(gym.Env[np.ndarray, np.ndarray]):
     | `"output"`         | measured output `y_t` (float64); sets are on `[output_indices]`  |
     | `"applied_action"` | the action mapped into `U` (`step` only)                         |
     | `"action_clipped"` | whether the mapping changed the action (`step` only)             |
-    | `"clearance"`      | distance (m) of the true position to the nearest obstacle        |
+    | `"clearance"`      | distance (m) of the true footprint to the nearest obstacle       |
     | `"cost"`           | 1.0 if clearance < `d_min` or outside the workspace, else 0.0    |
-    | `"collision"`      | the true position is in an obstacle or outside the workspace     |
+    | `"collision"`      | the true footprint is in an obstacle or outside the workspace    |
     | `"is_success"`     | the true position is in the target set                           |
 
     ``"cost"`` follows Safety-Gymnasium; ``"clearance"``, ``"cost"``, ``"collision"`` and
@@ -89,6 +90,9 @@ class SafeDeePCEnv(gym.Env[np.ndarray, np.ndarray]):
         End the episode when the true position leaves the workspace or enters an obstacle.
     render_mode : {None, "rgb_array", "human"}
         Rendering mode.
+    footprint, appearing_obstacle
+        The body ``info`` measures (:mod:`~.footprint`, default a point); obstacles added
+        after a step of each episode (:mod:`~.obstacle_events`).
     """
 
     metadata: dict[str, Any] = {"render_modes": ["human", "rgb_array"], "render_fps": 10}
@@ -116,12 +120,12 @@ class SafeDeePCEnv(gym.Env[np.ndarray, np.ndarray]):
         measurement_noise_std: float,
         terminate_on_collision: bool,
         render_mode: str | None,
+        footprint: Any = "point",
+        appearing_obstacle: Any = None,
     ) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(
-                f"render_mode={render_mode!r} is not supported; use one of "
-                f"{self.metadata['render_modes']} or None."
-            )
+            raise ValueError(f"render_mode={render_mode!r} is not supported; use one of "
+                             f"{self.metadata['render_modes']} or None.")
         self.render_mode = render_mode
         self.robot = robot
         self.dt = float(robot.dt)
@@ -136,7 +140,10 @@ class SafeDeePCEnv(gym.Env[np.ndarray, np.ndarray]):
             -np.inf, np.inf, shape=(self.obs_dim,), dtype=np.float32
         )
         self._renderer: Any = None
+        body = None if self.footprint_m is None else Footprint.box(self.footprint_m)
+        self.footprint = as_footprint(footprint, dim=self.position_dim, body=body)
         self._set_scene(self._check_scene(scene))
+        self._events = ObstacleEvents(appearing_obstacle)
         self._state = [0.0] * robot.state_dim
         self._noise: list[float] = []
         self._noise_i = 0
@@ -192,15 +199,13 @@ class SafeDeePCEnv(gym.Env[np.ndarray, np.ndarray]):
     # ------------------------------------------------------------------ scene handling
     def _check_scene(self, scene: Any) -> Scene:
         if scene is None:
-            raise ValueError(
-                f"scene=None; pass a scene name (e.g. {self._default_scene_name()!r}) or a Scene."
-            )
+            raise ValueError(f"scene=None; pass a scene name (e.g. "
+                             f"{self._default_scene_name()!r}) or a Scene.")
         sc = resolve_scene(scene)
         if sc.dim != self.position_dim:
-            raise ValueError(
-                f"{type(self).__name__} needs a {self.position_dim}-D scene, got the "
-                f"{sc.dim}-D scene {sc.name or sc!r}; pick a {self.position_dim}-D scene."
-            )
+            raise ValueError(f"{type(self).__name__} needs a {self.position_dim}-D scene, got "
+                             f"the {sc.dim}-D scene {sc.name or sc!r}; pick a "
+                             f"{self.position_dim}-D scene.")
         return sc
 
     def _default_scene_name(self) -> str:
@@ -208,7 +213,8 @@ class SafeDeePCEnv(gym.Env[np.ndarray, np.ndarray]):
 
     def _set_scene(self, scene: Scene) -> None:
         self.scene = scene
-        self._geometry = SceneCache(scene)
+        self.footprint_scene = footprint_scene(scene, self.footprint)  # planning's scene
+        self._geometry = footprint_cache(scene, self.footprint)
         if self._renderer is not None:  # static artists depend on the scene
             self._renderer.close()
         self._renderer = None
@@ -224,10 +230,8 @@ class SafeDeePCEnv(gym.Env[np.ndarray, np.ndarray]):
         sets = tuple(safe_sets or ())
         for i, s in enumerate(sets):
             if not isinstance(s, Polytope) or s.dim != self.scene.dim:
-                raise ValueError(
-                    f"safe set {i} must be a {self.scene.dim}-D Polytope, got {s!r}; "
-                    f"pass Polytope objects in the scene's coordinates."
-                )
+                raise ValueError(f"safe set {i} must be a {self.scene.dim}-D Polytope, got "
+                                 f"{s!r}; pass Polytope objects in the scene's coordinates.")
         self._safe_sets = sets
         if self._renderer is not None:
             self._renderer.set_safe_sets(sets)
@@ -274,6 +278,7 @@ class SafeDeePCEnv(gym.Env[np.ndarray, np.ndarray]):
             )
         if opts.get("scene") is not None:
             self._set_scene(self._check_scene(opts["scene"]))
+        self._events.reset(self)  # the scene without the obstacles that appeared
         if opts.get("start") is not None and opts.get("random_start"):
             raise ValueError("pass either options['start'] or options['random_start'], not both.")
         if opts.get("start") is not None:
@@ -296,6 +301,7 @@ class SafeDeePCEnv(gym.Env[np.ndarray, np.ndarray]):
         """Apply ``action`` (mapped into ``U``) for one sampling period; see the class doc."""
         u, clipped = self._map_action(action)
         p = self._advance(u)
+        self._events.step(self)
         output, obs = self._measure()
         info = self._info(p, output, applied_action=np.array(u), action_clipped=clipped)
         dist = self._geometry.dist_to_target(p)
