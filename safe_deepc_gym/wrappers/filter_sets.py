@@ -31,7 +31,7 @@ from safe_deepc_gym.geometry.normal_form import box_bounds
 from safe_deepc_gym.planning import PlanningError
 from safe_deepc_gym.wrappers.safe_sets import BoxSetGrower, make_set_grower
 
-__all__ = ["FilterSets"]
+__all__ = ["FilterSets", "scene_key"]
 
 
 class FilterSets:
@@ -172,3 +172,10 @@ def _grow(grower: Any, points: FloatArray, u_p: FloatArray) -> FloatArray | None
     except PlanningError:  # the output is within d_min + margin of an obstacle
         return None
     return None if h is None else np.asarray(h, dtype=np.float64)
+
+def scene_key(scene: Any) -> tuple[int, ...]:
+    """Identity of a scene's workspace and obstacles (a rebuilt but equal scene keeps it)."""
+    obs = getattr(scene, "obstacles", None)
+    if obs is None:
+        return (id(scene),)
+    return (id(getattr(scene, "workspace", None)), *(id(o) for o in obs))

@@ -74,7 +74,7 @@ from safe_deepc_gym.wrappers.filter_env import (
 )
 from safe_deepc_gym.wrappers.filter_episode import FilterEpisode
 from safe_deepc_gym.wrappers.filter_project import FilterProjection
-from safe_deepc_gym.wrappers.filter_sets import FilterSets
+from safe_deepc_gym.wrappers.filter_sets import FilterSets, scene_key
 from safe_deepc_gym.wrappers.filter_timing import FilterTiming
 
 __all__ = [
@@ -182,6 +182,7 @@ class SafetyFilter(FilterData, FilterProjection, gym.Wrapper[Any, Any, Any, Any]
         gym.Wrapper.__init__(self, env)
         base, self.output_indices, self._Fu, self._fu = read_env(env)
         self.scene = planning_scene(base)  # the footprint's scene (a point: base.scene)
+        self._scene_src = scene_key(getattr(base, "scene", None))
         self._pos_idx = np.array(self.output_indices, dtype=np.intp)
         self.n_u = self._Fu.shape[1]
         self.T_ini, self.N = int(T_ini), int(N)
@@ -257,9 +258,7 @@ class SafetyFilter(FilterData, FilterProjection, gym.Wrapper[Any, Any, Any, Any]
               ) -> tuple[Any, dict[str, Any]]:
         """Reset the env and the filter's history, safe set and fallback state."""
         obs, info = self.env.reset(seed=seed, options=options)
-        base: Any = self.env.unwrapped  # duck-typed: any env exposing a Scene
-        self.scene = planning_scene(base)  # options["scene"] may have changed it
-        self.sets.set_scene(self.scene)
+        self._new_scene()  # options["scene"] may have changed it
         y = read_output(info, self.n_y, obs, self.output_fn)
         self._reset_history(y if np.all(np.isfinite(y)) else None)
         self._invalid = not np.all(np.isfinite(y))
@@ -272,6 +271,8 @@ class SafetyFilter(FilterData, FilterProjection, gym.Wrapper[Any, Any, Any, Any]
         y_t = np.full(self.n_y, np.nan) if self._invalid else self._episode.y
         applied, rec = self.filter(action, y_t)
         obs, reward, terminated, truncated, info = self.env.step(applied)
+        if scene_key(getattr(self.env.unwrapped, "scene", None)) != self._scene_src:
+            self._new_scene()  # an obstacle appeared or moved: new sets from the next step
         u_env = np.asarray(info.get("applied_action", applied), dtype=np.float64).ravel()
         y = read_output(info, self.n_y, obs, self.output_fn)
         self._invalid = not np.all(np.isfinite(y))
@@ -285,6 +286,15 @@ class SafetyFilter(FilterData, FilterProjection, gym.Wrapper[Any, Any, Any, Any]
             reward = float(reward) - self.correction_penalty * rec["correction"]
         info["safety_filter"] = rec
         return obs, reward, terminated, truncated, info
+
+    def _new_scene(self) -> None:
+        """Read the env's (footprint) scene; a changed one drops the active set."""
+        base: Any = self.env.unwrapped  # duck-typed: any env exposing a Scene
+        self._scene_src = scene_key(getattr(base, "scene", None))
+        self.scene = scene = planning_scene(base)
+        if scene is not self.sets.scene:
+            self.sets.set_scene(scene)
+            self.sets.reset()
 
     # ------------------------------------------------------------------ filter
     def filter(self, proposed: ArrayLike, output: ArrayLike | None = None
@@ -387,3 +397,4 @@ class _FilterFactory:
 
     def __call__(self, env: gym.Env[Any, Any]) -> SafetyFilter:
         return SafetyFilter(env, **self.kwargs)
+

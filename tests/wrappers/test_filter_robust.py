@@ -238,3 +238,20 @@ def test_band_start_regains_the_full_margin_before_the_agent_acts(w2d: SafetyFil
     assert f.stats["band_start_sets"] == 1 and statuses[0] == "recovery"
     assert released is not None and released <= 5, statuses
     assert base.scene.clearance(info["output"]) >= d_min + 0.5 * margin
+
+
+def test_an_obstacle_that_appears_mid_episode_is_kept_clear(w2d: SafetyFilter) -> None:
+    # the box appears after step 3 next to the start; the filter drops its active set and grows
+    # the next one in the new scene, so the adversarial agent never gets within d_min of it
+    ob = Polytope.from_bounds([1.45, 0.1], [1.65, 0.35])
+    f = SafetyFilter(gym.make(W2D, appearing_obstacle=(ob, 3), **NOISE_FREE), data=w2d.data)
+    d_min = f.unwrapped.scene.d_min
+    _, info = f.reset(seed=0, options={"start": [1.2, 0.3]})
+    clear = []
+    for _ in range(25):
+        _, _, term, trunc, info = f.step(adversarial_action(f, info["output"]))
+        clear.append(info["clearance"])
+        if term or trunc:
+            break
+    assert f.scene.obstacles[-1] is ob
+    assert min(clear) >= d_min - 1e-9, clear
