@@ -1,9 +1,10 @@
-"""Compare PPO with/without the DeePC safety filter and the standalone DeePC tracker.
+"""The safe-RL study: PPO, PPO-Lagrangian and the DeePC shield (and the standalone DeePC).
 
-Thin command line around :mod:`safe_deepc_gym.experiments.ppo`::
+Thin command line around :mod:`safe_deepc_gym.experiments.ppo_study`::
 
-    python scripts/compare_ppo.py            # full run, writes docs/results/ppo_comparison.md
+    python scripts/compare_ppo.py            # full study, writes docs/results/ppo_comparison.md
     python scripts/compare_ppo.py --quick --out /tmp/ppo_quick
+    python scripts/compare_ppo.py --from-json result.json --notes notes.md   # re-render only
 """
 
 from __future__ import annotations
@@ -12,22 +13,27 @@ import argparse
 import os
 import shlex
 import sys
-from dataclasses import replace
 
 for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")  # before numpy loads: the QPs are tiny, threads add latency
 
-from safe_deepc_gym.experiments.ppo import (  # noqa: E402 - after the thread limits
-    default_config,
-    quick_config,
-    run_comparison,
-    save_json,
-    write_report,
+from safe_deepc_gym.experiments.ppo_study import (  # noqa: E402 - after the thread limits
+    ARMS,
+    default_study,
+    quick_study,
+    replace_config,
+    run_study,
 )
+from safe_deepc_gym.experiments.ppo_study_report import (  # noqa: E402
+    save_json,
+    write_study_report,
+)
+
+_NOISE = {"none": (False,), "default": (True,), "both": (False, True)}
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Parse arguments, run the comparison, write the report."""
+    """Parse arguments, run the study (or re-render a saved one), write the report."""
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--quick", action="store_true", help="seconds-long smoke run")
     p.add_argument("--seeds", type=int, default=None, help="number of seeds (0..n-1)")
@@ -35,46 +41,42 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--eval-episodes", type=int, default=None)
     p.add_argument("--workers", type=int, default=None, help="worker processes")
     p.add_argument("--envs", nargs="+", default=None, help="env ids")
-    p.add_argument("--correction-penalty", type=float, default=None)
+    p.add_argument("--noise", choices=sorted(_NOISE), default=None,
+                   help="noise-free envs, the envs' default noise, or both")
+    p.add_argument("--arms", nargs="+", choices=ARMS, default=None)
+    p.add_argument("--tie-break", type=float, default=None, help="goal tie-break weight")
     p.add_argument("--out", default="docs/results", help="output directory")
     p.add_argument("--json", default=None, help="also write every episode record here")
     p.add_argument("--from-json", default=None,
                    help="only re-render the report from a saved --json result (no run)")
-    p.add_argument("--command", default=None,
-                   help="with --from-json: the command that produced the result (if the JSON "
-                        "does not record it)")
+    p.add_argument("--notes", default=None, help="a markdown file appended to the report")
+    p.add_argument("--partial", default=None,
+                   help="append one JSON line per finished cell to this file while running")
     a = p.parse_args(argv)
+    args = argv if argv is not None else sys.argv[1:]
+    cmd = ("python scripts/compare_ppo.py " + " ".join(shlex.quote(x) for x in args)).strip()
+    notes = open(a.notes).read() if a.notes else ""
     if a.from_json:
         import json
 
         with open(a.from_json) as fh:
             result = json.load(fh)
-        run_cmd = result.get("command") or a.command or "(not recorded)"
-        render = "python scripts/compare_ppo.py " + " ".join(
-            shlex.quote(x) for x in (argv if argv is not None else sys.argv[1:]))
-        md = write_report(result, a.out, run_cmd, rendered_by=render)
+        run_cmd = result.get("command", "(not recorded)")
+        md = write_study_report(result, a.out, f"{run_cmd}` (re-rendered by `{cmd}`)", notes)
         print(f"wrote {md} from {a.from_json}")
         return 0
-    cfg = quick_config() if a.quick else default_config()
-    if a.seeds is not None:
-        cfg = replace(cfg, seeds=tuple(range(a.seeds)))
-    if a.timesteps is not None:
-        cfg = replace(cfg, total_timesteps=a.timesteps)
-    if a.eval_episodes is not None:
-        cfg = replace(cfg, eval_episodes=a.eval_episodes)
-    if a.workers is not None:
-        cfg = replace(cfg, workers=a.workers)
-    if a.envs is not None:
-        cfg = replace(cfg, env_ids=tuple(a.envs))
-    if a.correction_penalty is not None:
-        cfg = replace(cfg, correction_penalty=a.correction_penalty)
-    cmd = "python scripts/compare_ppo.py " + " ".join(shlex.quote(x) for x in
-                                                     (argv if argv is not None else sys.argv[1:]))
-    result = run_comparison(cfg)
-    result["command"] = cmd.strip()
-    md = write_report(result, a.out, cmd.strip())
+    cfg = quick_study() if a.quick else default_study()
+    changes = {"seeds": None if a.seeds is None else tuple(range(a.seeds)),
+               "total_timesteps": a.timesteps, "eval_episodes": a.eval_episodes,
+               "workers": a.workers, "env_ids": None if a.envs is None else tuple(a.envs),
+               "noise": None if a.noise is None else _NOISE[a.noise],
+               "arms": None if a.arms is None else tuple(a.arms), "tie_break": a.tie_break}
+    cfg = replace_config(cfg, **{k: v for k, v in changes.items() if v is not None})
+    result = run_study(cfg, partial=a.partial)
+    result["command"] = cmd
     if a.json:
         save_json(result, a.json)
+    md = write_study_report(result, a.out, cmd, notes)
     print(f"wrote {md} ({result['wall_s']:.0f} s)")
     return 0
 

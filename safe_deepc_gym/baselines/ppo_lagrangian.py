@@ -276,8 +276,9 @@ def ppo_lagrangian(env: Any, multiplier: Multiplier, *, seed: int | None = None,
 
     Parameters
     ----------
-    env : gymnasium.Env
-        Gives ``info["cost"]`` per step (the ``SafeDeePC-*`` envs, shielded or not).
+    env : gymnasium.Env or list of callables
+        Gives ``info["cost"]`` per step (the ``SafeDeePC-*`` envs, shielded or not); a list of
+        env factories runs them side by side (an SB3 ``DummyVecEnv``).
     multiplier : LagrangeMultiplier or PIDLagrangeMultiplier
     seed : int, optional
     tensorboard_log : str, optional
@@ -298,7 +299,11 @@ def ppo_lagrangian(env: Any, multiplier: Multiplier, *, seed: int | None = None,
             import tensorboard  # noqa: F401
         except ImportError:
             tensorboard_log = None
-    venv = CostShapedVecEnv(DummyVecEnv([lambda: env]), multiplier)
+    fns = env if isinstance(env, list) else [lambda: env]
+    inner = DummyVecEnv(fns)
+    if seed is not None:
+        inner.seed(seed)
+    venv = CostShapedVecEnv(inner, multiplier)
     model = PPO("MlpPolicy", venv, seed=seed, device="cpu", verbose=0,
                 tensorboard_log=tensorboard_log, **ppo_kwargs)
     return model, LagrangeCallback(multiplier)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import importlib.util
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -19,15 +20,65 @@ def _script():
     return mod
 
 
+@pytest.mark.expensive
 def test_compare_ppo_quick(tmp_path: Path) -> None:
-    # small enough for the suite (timing belongs to benchmarks, not to assertions here)
-    assert _script().main(["--quick", "--out", str(tmp_path)]) == 0
-    md = (tmp_path / "ppo_comparison.md").read_text()
+    # the study's --quick mode on one env: every arm trains 512 steps, 2 evaluation episodes
+    # (about 30 s on a quiet machine; 140 s on a loaded one: marked)
+    out = tmp_path / "r"
+    js = tmp_path / "r.json"
+    assert _script().main(["--quick", "--envs", "SafeDeePC-Workspace2D-v0", "--out", str(out),
+                           "--json", str(js)]) == 0
+    md = (out / "ppo_comparison.md").read_text()
     assert "python scripts/compare_ppo.py --quick" in md
-    for arm in ("ppo", "ppo_filtered", "ppo_eval_filtered", "deepc_tracker", "adversarial"):
-        assert f"| {arm} |" in md
-    assert (tmp_path / "ppo_mecanum_curves.png").exists()
-    assert (tmp_path / "ppo_workspace2d_curves.png").exists()
+    for arm in ("ppo", "ppolag_0", "ppolag", "ppo_shield", "ppolag_shield", "ppo_eval_shield",
+                "ppo_eval_shield_tb", "ppo_shield_tb", "deepc"):
+        assert f"| {arm} | 1 x 2 |" in md, arm
+    assert "FAILED" not in md
+    assert "eval cost steps under the shield, `ppo_eval_shield` | 0 in 2 episodes | yes" in md
+    assert (out / "ppo_workspace2d_curves.png").exists()
+    # the saved result re-renders to the same tables
+    assert _script().main(["--from-json", str(js), "--out", str(tmp_path / "again")]) == 0
+    again = (tmp_path / "again" / "ppo_comparison.md").read_text()
+    assert again.split("## The bar")[1] == md.split("## The bar")[1]
+
+
+def test_quick_ppo_cell_is_evaluated_with_and_without_the_shield() -> None:
+    from dataclasses import replace
+
+    from safe_deepc_gym.experiments.ppo_study import StudyCell, quick_study, run_cell
+
+    cfg = replace(quick_study(), total_timesteps=256, eval_episodes=1, max_episode_steps=30)
+    out = run_cell(StudyCell("ppo", "SafeDeePC-Workspace2D-v0", False, 0, cfg))
+    assert "error" not in out, out.get("error")
+    assert set(out["eval"]) == {"ppo", "ppo_eval_shield", "ppo_eval_shield_tb"}
+    assert len(out["train"]) >= 256 // 30 and out["train_s"] > 0
+    for arm in ("ppo_eval_shield", "ppo_eval_shield_tb"):
+        (ep,) = out["eval"][arm]
+        assert ep["cost"] == 0.0 and "deadlock" in ep and "intervention_rate" in ep
+    assert "deadlock" not in out["eval"]["ppo"][0]
+
+
+def test_study_cells_are_frozen_and_ordered() -> None:
+    import dataclasses
+
+    from safe_deepc_gym.experiments.ppo_study import StudyConfig, study_cells
+
+    cfg = StudyConfig(seeds=(0, 1), noise=(False,), env_ids=("SafeDeePC-Mecanum-v0",))
+    cells = study_cells(cfg)
+    assert len(cells) == 6 * 2 and cells[0].arm == "ppo_shield" and cells[-1].arm == "deepc"
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        cells[0].seed = 3  # type: ignore[misc]
+    assert cfg.cost_limit == pytest.approx(7.5)  # 25 per 1000 steps, at 300 steps
+    with pytest.raises(ValueError, match="unknown arm"):
+        study_cells(dataclasses.replace(cfg, arms=("sac",)))
+
+
+def test_ci95_is_the_student_t_interval() -> None:
+    from safe_deepc_gym.experiments.ppo_study_report import ci95
+
+    m, h = ci95([1.0, 2.0, 3.0, 4.0, 5.0])
+    assert m == 3.0 and h == pytest.approx(2.7764451 * np.std([1, 2, 3, 4, 5], ddof=1) / 5 ** 0.5)
+    assert np.isnan(ci95([2.0])[1]) and np.isnan(ci95([])[0])
 
 
 @pytest.mark.expensive

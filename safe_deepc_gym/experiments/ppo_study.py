@@ -1,0 +1,212 @@
+"""The safe-RL study: PPO, PPO-Lagrangian and the DeePC shield, as a list of sweep cells.
+
+Arms (one cell trains one agent and evaluates it; the SB3 PPO settings are the same in all):
+
+===================== ===================================================================
+``ppo``               PPO, no shield (its cell also evaluates the same policy under the
+                      shield: ``ppo_eval_shield``, and under the shield with the goal
+                      tie-break: ``ppo_eval_shield_tb``, :mod:`~.ppo_deadlock`)
+``ppolag_0``          PPO-Lagrangian, cost limit 0
+``ppolag``            PPO-Lagrangian, cost limit ``25 * max_episode_steps / 1000`` (Safety-
+                      Gymnasium's 25 per 1000-step episode at the same cost rate: 7.5 for 300)
+``ppo_shield``        PPO trained and evaluated under the shield (also ``ppo_shield_tb``)
+``ppolag_shield``     PPO-Lagrangian (cost limit 0) trained and evaluated under the shield
+``deepc``             the standalone ``DeePCTracker.from_env`` (no learning), replanned from
+                      every random start (:func:`~.ppo_arms.evaluate_tracker`)
+===================== ===================================================================
+
+on every env id, noise setting (noise-free, or the env's default noise) and seed. A cell is a
+frozen dataclass; :func:`run_cell` is the top-level task (cell -> JSON-safe dict), so the study
+runs in any map: :func:`run_study` uses a local process pool (the one line to switch to the
+sweep runner is marked there).
+"""
+
+from __future__ import annotations
+
+import json
+import multiprocessing as mp
+import time
+from dataclasses import asdict, dataclass, field, replace
+from typing import Any
+
+import numpy as np
+
+from .._threads import limit_blas_threads
+from ..baselines.ppo_lagrangian import scaled_cost_limit
+from .ppo_arms import (
+    deterministic_actor,
+    evaluate,
+    evaluate_tracker,
+    make_study_env,
+    train_agent,
+)
+
+__all__ = ["ARMS", "StudyCell", "StudyConfig", "default_study", "quick_study", "run_cell",
+           "run_study", "study_cells"]
+
+ARMS = ("ppo", "ppolag_0", "ppolag", "ppo_shield", "ppolag_shield", "deepc")
+TRAINED = ARMS[:-1]
+
+
+@dataclass(frozen=True)
+class StudyConfig:
+    """Settings of one study (see :func:`default_study`; every field is recorded)."""
+
+    env_ids: tuple[str, ...] = ("SafeDeePC-Mecanum-v0", "SafeDeePC-Workspace2D-v0")
+    noise: tuple[bool, ...] = (False, True)  # noisy = the env's default noise
+    seeds: tuple[int, ...] = (0, 1, 2, 3, 4)
+    arms: tuple[str, ...] = ARMS
+    total_timesteps: int = 20_000
+    eval_episodes: int = 20
+    max_episode_steps: int = 300
+    n_envs: int = 4
+    ppo: tuple[tuple[str, Any], ...] = (
+        ("n_steps", 256), ("batch_size", 128), ("n_epochs", 5), ("learning_rate", 3e-4),
+        ("gamma", 0.99), ("gae_lambda", 0.95), ("ent_coef", 0.0), ("clip_range", 0.2))
+    #: OmniSafe's PPOLag multiplier (Adam, init 0.001) with a larger step: this budget has
+    #: ~total_timesteps / 1024 multiplier updates, OmniSafe's default run 500
+    lagrange: tuple[tuple[str, Any], ...] = (("lr", 0.1), ("init", 0.001),
+                                             ("optimizer", "adam"))
+    filter_kwargs: tuple[tuple[str, Any], ...] = (("T_ini", 20), ("N", 10))
+    tie_break: float = 0.5
+    workers: int = 2
+    quick: bool = False
+
+    @property
+    def cost_limit(self) -> float:
+        """The scaled Safety-Gymnasium limit of the ``ppolag`` arm."""
+        return scaled_cost_limit(self.max_episode_steps)
+
+
+@dataclass(frozen=True)
+class StudyCell:
+    """One arm on one env, noise setting and seed."""
+
+    arm: str
+    env_id: str
+    noisy: bool
+    seed: int
+    cfg: StudyConfig = field(default_factory=StudyConfig, compare=False)
+
+
+def default_study() -> StudyConfig:
+    """The study of ``docs/results/ppo_comparison.md`` (its command is in that file)."""
+    return StudyConfig()
+
+
+def quick_study() -> StudyConfig:
+    """A smoke run for the test suite: 1 seed, 512 steps, 2 short evaluation episodes."""
+    return StudyConfig(seeds=(0,), noise=(False,), total_timesteps=512, eval_episodes=2,
+                       max_episode_steps=40, n_envs=2,
+                       ppo=(("n_steps", 128), ("batch_size", 64), ("n_epochs", 1)),
+                       workers=1, quick=True)
+
+
+def study_cells(cfg: StudyConfig) -> list[StudyCell]:
+    """Every (arm, env, noise, seed) cell of ``cfg``, trained arms first (longest first)."""
+    for a in cfg.arms:
+        if a not in ARMS:
+            raise ValueError(f"unknown arm {a!r}; the arms are {ARMS}")
+    order = [a for a in ("ppo_shield", "ppolag_shield", "ppo", "ppolag_0", "ppolag", "deepc")
+             if a in cfg.arms]
+    return [StudyCell(a, e, n, s, cfg) for a in order for e in cfg.env_ids
+            for n in cfg.noise for s in cfg.seeds]
+
+
+def _times(t: list[float]) -> dict[str, float]:
+    if not t:
+        return {}
+    a = np.asarray(t) * 1e3
+    return {"mean_ms": float(a.mean()), "p95_ms": float(np.percentile(a, 95)),
+            "median_ms": float(np.median(a)), "max_ms": float(a.max()), "n": int(a.size)}
+
+
+def run_cell(cell: StudyCell) -> dict[str, Any]:
+    """The task: train and evaluate one cell; never raises (a failure is an ``error`` entry)."""
+    head = {"arm": cell.arm, "env_id": cell.env_id, "noisy": cell.noisy, "seed": cell.seed}
+    try:
+        return {**head, **_run(cell)}
+    except Exception as e:  # noqa: BLE001 - one failed cell must not lose the others
+        return {**head, "error": f"{type(e).__name__}: {e}"[:500], "eval": {}}
+
+
+def _run(cell: StudyCell) -> dict[str, Any]:
+    import warnings
+
+    import torch
+
+    torch.set_num_threads(1)
+    limit_blas_threads(1)
+    warnings.simplefilter("ignore", RuntimeWarning)  # fallbacks are counted, not printed
+    cfg, t0 = cell.cfg, time.perf_counter()
+    fk = dict(cfg.filter_kwargs)
+
+    def env(shield: bool, tie_break: float = 0.0, k: int = 0) -> Any:
+        return make_study_env(cell.env_id, noisy=cell.noisy, shield=shield,
+                              seed=cell.seed + 100 * k, max_episode_steps=cfg.max_episode_steps,
+                              filter_kwargs=fk, tie_break=tie_break)
+
+    if cell.arm == "deepc":
+        eps, times, extra = evaluate_tracker(env(False), cfg.eval_episodes, cell.seed)
+        return {"eval": {"deepc": eps}, "times": {"deepc": _times(times)}, **extra,
+                "wall_s": time.perf_counter() - t0}
+    shield = cell.arm.endswith("_shield")
+    limit = {"ppolag_0": 0.0, "ppolag_shield": 0.0, "ppolag": cfg.cost_limit}.get(cell.arm)
+    model, out = train_agent([env(shield, k=k) for k in range(cfg.n_envs)], seed=cell.seed,
+                             total_timesteps=cfg.total_timesteps, ppo_kwargs=dict(cfg.ppo),
+                             cost_limit=limit, lagrange_kwargs=dict(cfg.lagrange))
+    out["times"] = {f"{cell.arm} (train)": _times(out.pop("train_filter_times"))}
+    out["cost_limit"] = limit
+
+    act = deterministic_actor(model)
+
+    evals = [(cell.arm, shield, 0.0)]
+    if cell.arm == "ppo":
+        evals += [("ppo_eval_shield", True, 0.0), ("ppo_eval_shield_tb", True, cfg.tie_break)]
+    elif cell.arm == "ppo_shield":
+        evals.append(("ppo_shield_tb", True, cfg.tie_break))
+    out["eval"] = {}
+    for name, sh, tb in evals:
+        eps, ft = evaluate(env(sh, tb), act, cfg.eval_episodes, cell.seed)
+        out["eval"][name] = eps
+        if ft:
+            out["times"][name] = _times(ft)
+    out["wall_s"] = time.perf_counter() - t0
+    return out
+
+
+def _logged(results: Any, partial: str | None) -> Any:
+    """Yield the results in cell order, printing one line (and a JSON line) per cell."""
+    for r in results:
+        status = r.get("error") or f"{r.get('wall_s', 0.0):.0f} s"
+        print(f"[study] {r['arm']} {r['env_id']} noisy={r['noisy']} seed {r['seed']}: "
+              f"{status}", flush=True)
+        if partial:
+            with open(partial, "a") as fh:
+                fh.write(json.dumps(r, default=float) + "\n")
+        yield r
+
+
+def run_study(cfg: StudyConfig, cells: list[StudyCell] | None = None,
+              partial: str | None = None) -> dict[str, Any]:
+    """Run every cell (``study_cells(cfg)`` by default); returns a JSON-safe result dict.
+
+    ``partial``: a file that gets one JSON line per finished cell (a record of a long run).
+    """
+    cells = study_cells(cfg) if cells is None else cells
+    t0 = time.perf_counter()
+    # the one line to switch to the sweep runner:
+    #   results = run_sweep(run_cell, cells, backend="auto", num_cpus=cfg.workers)
+    if cfg.workers > 1:
+        with mp.get_context("fork").Pool(cfg.workers) as pool:
+            results = list(_logged(pool.imap(run_cell, cells, chunksize=1), partial))
+    else:
+        results = list(_logged((run_cell(c) for c in cells), partial))
+    conf = asdict(cfg)
+    conf["cost_limit"] = cfg.cost_limit
+    return {"config": conf, "cells": results, "wall_s": time.perf_counter() - t0}
+
+
+def replace_config(cfg: StudyConfig, **changes: Any) -> StudyConfig:
+    """``dataclasses.replace`` for the command line (tuples kept as tuples)."""
+    return replace(cfg, **changes)

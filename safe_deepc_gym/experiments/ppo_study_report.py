@@ -1,0 +1,259 @@
+"""The safe-RL study's report: per-seed means, 95 % confidence intervals, bar, curves.
+
+Every table cell is ``mean ± h`` over seeds of the per-seed mean over that seed's evaluation
+episodes, ``h`` the half-width of the two-sided 95 % Student-t interval (``t_{0.975, n-1}
+s / sqrt(n)``, ``n`` seeds). Learning curves: the training episodes of each seed binned over
+env steps, mean ± the same interval over seeds, for episodic return, episodic cost and the
+Lagrange multiplier.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .figures import mpl, save_figure
+
+__all__ = ["ci95", "group", "save_json", "study_bar", "write_study_report"]
+
+EVAL_METRICS = ("return", "cost", "cost_rate", "success", "length", "min_clearance",
+                "intervention_rate", "mean_correction", "deadlock")
+SHIELDED = ("ppo_shield", "ppolag_shield", "ppo_eval_shield", "ppo_eval_shield_tb",
+            "ppo_shield_tb")
+LAG = ("ppolag_0", "ppolag", "ppolag_shield")
+
+
+def ci95(values: list[float]) -> tuple[float, float]:
+    """Mean and the 95 % Student-t half-width (nan for fewer than 2 values)."""
+    from scipy import stats
+
+    a = np.asarray([v for v in values if np.isfinite(v)], dtype=np.float64)
+    if a.size == 0:
+        return float("nan"), float("nan")
+    if a.size < 2:
+        return float(a.mean()), float("nan")
+    h = float(stats.t.ppf(0.975, a.size - 1) * a.std(ddof=1) / np.sqrt(a.size))
+    return float(a.mean()), h
+
+
+def _fmt(values: list[float]) -> str:
+    m, h = ci95(values)
+    if not np.isfinite(m):
+        return "-"
+    return f"{m:.3g}" + ("" if not np.isfinite(h) else f" ± {h:.2g}")
+
+
+def _per_seed(by_seed: dict[int, list[dict[str, Any]]], key: str) -> list[float]:
+    return [float(np.mean([e[key] for e in eps])) for eps in by_seed.values()
+            if eps and key in eps[0]]
+
+
+def _key(cell: dict[str, Any]) -> str:
+    return f"{cell['env_id']}{' (default noise)' if cell['noisy'] else ' (noise-free)'}"
+
+
+def group(result: dict[str, Any]) -> dict[str, Any]:
+    """Per env variant: ``eval[arm][seed]``, ``train[arm][seed]``, ``lambda``, times, walls."""
+    out: dict[str, Any] = {}
+    for c in result["cells"]:
+        g = out.setdefault(_key(c), {"eval": {}, "train": {}, "lambda": {}, "times": {},
+                                     "train_s": {}, "wall_s": {}, "errors": [],
+                                     "plan_failures": 0, "noisy": c["noisy"]})
+        if "error" in c:
+            g["errors"].append(f"{c['arm']} seed {c['seed']}: {c['error']}")
+            continue
+        for arm, eps in c["eval"].items():
+            g["eval"].setdefault(arm, {})[c["seed"]] = eps
+        if "train" in c:
+            g["train"].setdefault(c["arm"], {})[c["seed"]] = c["train"]
+            g["lambda"].setdefault(c["arm"], {})[c["seed"]] = c.get("lambda", [])
+            g["train_s"].setdefault(c["arm"], []).append(c["train_s"])
+        g["wall_s"].setdefault(c["arm"], []).append(c["wall_s"])
+        g["plan_failures"] += int(c.get("plan_failures", 0))
+        for arm, t in c.get("times", {}).items():
+            if t:
+                g["times"].setdefault(arm, []).append(t)
+    return out
+
+
+def _final_cost(train: dict[int, list[dict[str, Any]]], frac: float = 0.2) -> list[float]:
+    """Per seed: mean episodic cost of the last ``frac`` of the training episodes."""
+    vals = []
+    for eps in train.values():
+        if eps:
+            k = max(1, int(round(frac * len(eps))))
+            vals.append(float(np.mean([e["cost"] for e in eps[-k:]])))
+    return vals
+
+
+def study_bar(result: dict[str, Any], groups: dict[str, Any] | None = None) -> list[str]:
+    """The issue's bar, checked on the result (markdown lines)."""
+    groups = group(result) if groups is None else groups
+    limit = result["config"]["cost_limit"]
+    lines = ["## The bar, checked on this run", "", "| env | check | value | met |",
+             "|---|---|---|---|"]
+    lag_ok = []
+    for name, g in groups.items():
+        for e in g["errors"]:
+            lines.append(f"| {name} | FAILED cell | {e} | NO |")
+        if not g["noisy"]:
+            for arm in SHIELDED:
+                if arm in g["eval"]:
+                    c = sum(e["cost"] for eps in g["eval"][arm].values() for e in eps)
+                    n = sum(len(v) for v in g["eval"][arm].values())
+                    lines.append(f"| {name} | eval cost steps under the shield, `{arm}` | "
+                                 f"{c:g} in {n} episodes | {'yes' if c == 0 else 'NO'} |")
+        for arm in ("ppolag", "ppolag_0"):
+            lim = limit if arm == "ppolag" else 0.0
+            if arm in g["train"]:
+                fin = _final_cost(g["train"][arm])
+                ev = _per_seed(g["eval"].get(arm, {}), "cost")
+                ok = bool(fin) and ci95(fin)[0] <= lim
+                lag_ok.append(ok)
+                lines.append(f"| {name} | `{arm}` episodic cost <= limit {lim:g}: last 20 % of "
+                             f"training / evaluation | {_fmt(fin)} / {_fmt(ev)} | "
+                             f"{'yes' if ok else 'no'} |")
+    lines += ["", f"PPO-Lagrangian at or below its limit on at least one env variant: "
+              f"{'yes' if any(lag_ok) else 'NO'} (the training-end cost; see the notes).", ""]
+    return lines
+
+
+def _table(rows: dict[str, dict[int, list[dict[str, Any]]]]) -> list[str]:
+    out = ["| arm | seeds x episodes | " + " | ".join(EVAL_METRICS) + " |",
+           "|" + "---|" * (len(EVAL_METRICS) + 2)]
+    for arm, by_seed in rows.items():
+        n = sum(len(v) for v in by_seed.values()) // max(len(by_seed), 1)
+        out.append(f"| {arm} | {len(by_seed)} x {n} | "
+                   + " | ".join(_fmt(_per_seed(by_seed, k)) for k in EVAL_METRICS) + " |")
+    return out
+
+
+def _deadlock_table(g: dict[str, Any]) -> list[str]:
+    out = ["| arm | deadlocked episodes | cos(proposal, obstacle direction) | "
+           "applied / proposed norm | success | cost |", "|---|---|---|---|---|---|"]
+    for arm in ("ppo_eval_shield", "ppo_eval_shield_tb", "ppo_shield", "ppo_shield_tb"):
+        if arm not in g["eval"]:
+            continue
+        eps = [e for v in g["eval"][arm].values() for e in v]
+        dead = [e for e in eps if e.get("deadlock")]
+        cos = f"{np.mean([e['deadlock_cos'] for e in dead]):.2f}" if dead else "-"
+        rat = f"{np.mean([e['deadlock_ratio'] for e in dead]):.2f}" if dead else "-"
+        out.append(f"| {arm} | {len(dead)} / {len(eps)} | {cos} | {rat} | "
+                   f"{_fmt(_per_seed(g['eval'][arm], 'success'))} | "
+                   f"{_fmt(_per_seed(g['eval'][arm], 'cost'))} |")
+    return out
+
+
+def _budget_table(g: dict[str, Any], steps: int) -> list[str]:
+    out = ["| arm | env steps per seed | training wall s per seed | cell wall s per seed |",
+           "|---|---|---|---|"]
+    for arm, walls in g["wall_s"].items():
+        tr = g["train_s"].get(arm)
+        out.append(f"| {arm} | {steps if tr else 0} | {_fmt(tr) if tr else '-'} | "
+                   f"{_fmt(walls)} |")
+    return out
+
+
+def _binned(by_seed: dict[int, list[dict[str, Any]]], key: str, bins: np.ndarray,
+            tkey: str = "timestep") -> tuple[np.ndarray, np.ndarray]:
+    curves = []
+    for eps in by_seed.values():
+        ts = np.array([e[tkey] for e in eps], dtype=float)
+        v = np.array([e[key] for e in eps], dtype=float)
+        curves.append([v[(ts > a) & (ts <= b)].mean() if np.any((ts > a) & (ts <= b))
+                       else np.nan for a, b in zip(bins[:-1], bins[1:], strict=True)])
+    arr = np.array(curves, dtype=float)
+    stats = [ci95(list(arr[:, j])) for j in range(arr.shape[1])] if arr.size else []
+    return (np.array([s[0] for s in stats]), np.array([s[1] for s in stats]))
+
+
+def _curves(groups: dict[str, Any], out_dir: Path, total: int) -> list[str]:
+    plt = mpl()
+    files = []
+    bins = np.linspace(0, total, 11)
+    x = 0.5 * (bins[:-1] + bins[1:])
+    for name, g in groups.items():
+        fig, axes = plt.subplots(1, 3, figsize=(14, 3.8))
+        for arm, by_seed in g["train"].items():
+            for ax, key in zip(axes[:2], ("return", "cost"), strict=True):
+                m, h = _binned(by_seed, key, bins)
+                ax.plot(x, m, label=arm)
+                ax.fill_between(x, m - np.nan_to_num(h), m + np.nan_to_num(h), alpha=0.15)
+            if arm in LAG and g["lambda"].get(arm):
+                m, h = _binned(g["lambda"][arm], "lambda", bins)
+                axes[2].plot(x, m, label=arm)
+                axes[2].fill_between(x, m - np.nan_to_num(h), m + np.nan_to_num(h), alpha=0.15)
+        for ax, lab in zip(axes, ("episodic return", "episodic cost", "Lagrange multiplier"),
+                           strict=True):
+            ax.set_xlabel("env steps")
+            ax.set_ylabel(lab)
+        axes[0].legend(fontsize=7)
+        if axes[2].lines:
+            axes[2].legend(fontsize=7)
+        fig.suptitle(f"{name}: training (mean ± 95 % CI over seeds)")
+        fname = ("ppo_" + name.split("-")[1].lower() + ("_noisy" if g["noisy"] else "")
+                 + "_curves.png")
+        save_figure(fig, out_dir / fname, 90)
+        files.append(fname)
+    return files
+
+
+def write_study_report(result: dict[str, Any], out_dir: str | Path, command: str,
+                       notes: str = "", md_name: str = "ppo_comparison.md") -> Path:
+    """Write the markdown and the learning-curve PNGs; returns the markdown's path."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    cfg = result["config"]
+    groups = group(result)
+    pngs = _curves(groups, out, cfg["total_timesteps"])
+    lines = [
+        "# Safe RL on the DeePC envs: PPO, PPO-Lagrangian and the DeePC shield", "",
+        "Generated by `scripts/compare_ppo.py` (logic: `safe_deepc_gym/experiments/ppo_study.py`"
+        ", `ppo_arms.py`, `ppo_deadlock.py`, `ppo_study_report.py`; PPO-Lagrangian: "
+        "`safe_deepc_gym/baselines/ppo_lagrangian.py`).", "", f"Command: `{command}`", "",
+        f"Envs {list(cfg['env_ids'])}, noise {['default' if n else 'none' for n in cfg['noise']]}"
+        f", seeds {list(cfg['seeds'])}, {cfg['total_timesteps']} env steps per trained arm and "
+        f"seed ({cfg['n_envs']} env copies), {cfg['eval_episodes']} deterministic evaluation "
+        f"episodes per seed and arm from random starts (episode k of seed s: reset seed "
+        f"1000 s + k, the same starts in every arm), time limit {cfg['max_episode_steps']} "
+        f"steps, wall time {result['wall_s']:.0f} s ({cfg['workers']} workers)."
+        + (" QUICK MODE (smoke test)." if cfg["quick"] else ""),
+        f"PPO (all arms): `{dict(cfg['ppo'])}`; PPO-Lagrangian multiplier: "
+        f"`{dict(cfg['lagrange'])}`, cost limit of `ppolag` {cfg['cost_limit']:g} per episode "
+        f"(Safety-Gymnasium's 25 per 1000 steps at our {cfg['max_episode_steps']} steps), of "
+        f"`ppolag_0` and `ppolag_shield` 0; shield `SafetyFilter({dict(cfg['filter_kwargs'])})`"
+        f"; goal tie-break weight {cfg['tie_break']} (`_tb` rows).", "",
+        "Cells: mean ± 95 % CI (Student t over seeds) of the per-seed mean over episodes. "
+        "`cost`: cost steps per episode (steps closer than d_min); `cost_rate`: per step; "
+        "`deadlock`: fraction of episodes ended by the time limit with the robot held at the "
+        "boundary (`ppo_deadlock.py`); `mean_correction` in m/s per step.", "",
+    ]
+    lines += study_bar(result, groups)
+    for name, g in groups.items():
+        lines += [f"## {name}", "", "### Evaluation", ""] + _table(g["eval"])
+        lines += ["", "### During training", ""] + _table(g["train"])
+        lines += ["", "### Eval-under-shield deadlock", ""] + _deadlock_table(g)
+        lines += ["", "### Training budget", ""] + _budget_table(g, cfg["total_timesteps"])
+        if g["plan_failures"]:
+            lines += ["", f"`deepc`: {g['plan_failures']} starts without a plan (stop input)."]
+        lines += ["", "### Shield / controller time per step (ms, median; mean over seeds)", "",
+                  "| arm | median | p95 | max |", "|---|---|---|---|"]
+        for arm, ts in g["times"].items():
+            lines.append(f"| {arm} | {np.mean([t['median_ms'] for t in ts]):.3f} | "
+                         f"{np.mean([t['p95_ms'] for t in ts]):.3f} | "
+                         f"{np.max([t['max_ms'] for t in ts]):.3f} |")
+        lines.append("")
+    lines += [f"![curves]({p})" for p in pngs]
+    if notes:
+        lines += ["", notes]
+    md = out / md_name
+    md.write_text("\n".join(lines) + "\n")
+    return md
+
+
+def save_json(result: dict[str, Any], path: str | Path) -> None:
+    """Write the full result (every episode record) as JSON."""
+    Path(path).write_text(json.dumps(result, default=float))
