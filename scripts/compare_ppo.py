@@ -10,9 +10,11 @@ Thin command line around :mod:`safe_deepc_gym.experiments.ppo_study`::
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import shlex
 import sys
+from typing import Any
 
 for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")  # before numpy loads: the QPs are tiny, threads add latency
@@ -32,6 +34,32 @@ from safe_deepc_gym.experiments.ppo_study_report import (  # noqa: E402
 _NOISE = {"none": (False,), "default": (True,), "both": (False, True)}
 
 
+def merge_results(paths: list[str]) -> dict[str, Any]:
+    """One result from saved runs that differ only in their env ids (cells concatenated).
+
+    Raises ValueError when the runs' other settings differ (their tables would not compare).
+    """
+    runs = []
+    for path in paths:
+        with open(path) as fh:
+            runs.append(json.load(fh))
+    first = runs[0]
+    for path, r in zip(paths[1:], runs[1:], strict=True):
+        diff = sorted(k for k in first["config"] if k != "env_ids"
+                      and r["config"].get(k) != first["config"][k])
+        if diff:
+            raise ValueError(f"{path} differs from {paths[0]} in {diff}; merge only runs that "
+                             "differ in --envs")
+    if len(runs) == 1:
+        first.setdefault("command", "(not recorded)")
+        return first
+    env_ids = [e for r in runs for e in r["config"]["env_ids"]]
+    return {"config": {**first["config"], "env_ids": env_ids},
+            "cells": [c for r in runs for c in r["cells"]],
+            "wall_s": sum(r["wall_s"] for r in runs),
+            "command": "`; `".join(r.get("command", "(not recorded)") for r in runs)}
+
+
 def main(argv: list[str] | None = None) -> int:
     """Parse arguments, run the study (or re-render a saved one), write the report."""
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -47,8 +75,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--tie-break", type=float, default=None, help="goal tie-break weight")
     p.add_argument("--out", default="docs/results", help="output directory")
     p.add_argument("--json", default=None, help="also write every episode record here")
-    p.add_argument("--from-json", default=None,
-                   help="only re-render the report from a saved --json result (no run)")
+    p.add_argument("--from-json", nargs="+", default=None,
+                   help="only re-render the report from saved --json results (no run); "
+                        "several results (e.g. one per env) are merged")
     p.add_argument("--notes", default=None, help="a markdown file appended to the report")
     p.add_argument("--partial", default=None,
                    help="append one JSON line per finished cell to this file while running")
@@ -57,12 +86,9 @@ def main(argv: list[str] | None = None) -> int:
     cmd = ("python scripts/compare_ppo.py " + " ".join(shlex.quote(x) for x in args)).strip()
     notes = open(a.notes).read() if a.notes else ""
     if a.from_json:
-        import json
-
-        with open(a.from_json) as fh:
-            result = json.load(fh)
-        run_cmd = result.get("command", "(not recorded)")
-        md = write_study_report(result, a.out, f"{run_cmd}` (re-rendered by `{cmd}`)", notes)
+        result = merge_results(a.from_json)
+        md = write_study_report(result, a.out, f"{result['command']}` (report rendered by `{cmd}",
+                                notes)
         print(f"wrote {md} from {a.from_json}")
         return 0
     cfg = quick_study() if a.quick else default_study()
