@@ -35,7 +35,7 @@ _NOISE = {"none": (False,), "default": (True,), "both": (False, True)}
 
 
 def merge_results(paths: list[str]) -> dict[str, Any]:
-    """One result from saved runs that differ only in their env ids (cells concatenated).
+    """One result from saved runs that differ only in their env ids or arms (cells joined).
 
     Raises ValueError when the runs' other settings differ (their tables would not compare).
     """
@@ -45,16 +45,17 @@ def merge_results(paths: list[str]) -> dict[str, Any]:
             runs.append(json.load(fh))
     first = runs[0]
     for path, r in zip(paths[1:], runs[1:], strict=True):
-        diff = sorted(k for k in first["config"] if k != "env_ids"
+        diff = sorted(k for k in first["config"] if k not in ("env_ids", "arms")
                       and r["config"].get(k) != first["config"][k])
         if diff:
             raise ValueError(f"{path} differs from {paths[0]} in {diff}; merge only runs that "
-                             "differ in --envs")
+                             "differ in --envs or --arms")
     if len(runs) == 1:
         first.setdefault("command", "(not recorded)")
         return first
-    env_ids = [e for r in runs for e in r["config"]["env_ids"]]
-    return {"config": {**first["config"], "env_ids": env_ids},
+    env_ids = list(dict.fromkeys(e for r in runs for e in r["config"]["env_ids"]))
+    arms = list(dict.fromkeys(a for r in runs for a in r["config"]["arms"]))
+    return {"config": {**first["config"], "env_ids": env_ids, "arms": arms},
             "cells": [c for r in runs for c in r["cells"]],
             "wall_s": sum(r["wall_s"] for r in runs),
             "command": "`; `".join(r.get("command", "(not recorded)") for r in runs)}
@@ -74,6 +75,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--arms", nargs="+", choices=ARMS, default=None)
     p.add_argument("--tie-break", type=float, default=None, help="goal tie-break weight")
     p.add_argument("--out", default="docs/results", help="output directory")
+    p.add_argument("--md-name", default="ppo_comparison.md", help="file name of the report")
     p.add_argument("--json", default=None, help="also write every episode record here")
     p.add_argument("--from-json", nargs="+", default=None,
                    help="only re-render the report from saved --json results (no run); "
@@ -88,7 +90,7 @@ def main(argv: list[str] | None = None) -> int:
     if a.from_json:
         result = merge_results(a.from_json)
         md = write_study_report(result, a.out, f"{result['command']}` (report rendered by `{cmd}",
-                                notes)
+                                notes, md_name=a.md_name)
         print(f"wrote {md} from {a.from_json}")
         return 0
     cfg = quick_study() if a.quick else default_study()
@@ -102,7 +104,7 @@ def main(argv: list[str] | None = None) -> int:
     result["command"] = cmd
     if a.json:
         save_json(result, a.json)
-    md = write_study_report(result, a.out, cmd, notes)
+    md = write_study_report(result, a.out, cmd, notes, md_name=a.md_name)
     print(f"wrote {md} ({result['wall_s']:.0f} s)")
     return 0
 

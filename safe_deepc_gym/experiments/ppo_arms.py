@@ -44,13 +44,13 @@ class RandomStarts(gym.Wrapper[Any, Any, Any, Any]):
 
 def make_study_env(env_id: str, *, noisy: bool, shield: bool, seed: int,
                    max_episode_steps: int, filter_kwargs: dict[str, Any],
-                   tie_break: float = 0.0) -> gym.Env[Any, Any]:
+                   tie_break: float = 0.0, tie_mode: str = "goal") -> gym.Env[Any, Any]:
     """``gym.make`` (noise-free unless ``noisy``), optionally shielded and tie-broken."""
     env = gym.make(env_id, max_episode_steps=max_episode_steps, **({} if noisy else NOISE_FREE))
     if shield:
         env = SafetyFilter(env, data_seed=seed, **filter_kwargs)
         if tie_break > 0:
-            env = GoalTieBreak(env, tie_break)
+            env = GoalTieBreak(env, tie_break, tie_mode)
     return env
 
 

@@ -38,7 +38,7 @@ import numpy as np
 
 from ..envs import unwrap_safe_env
 
-__all__ = ["DeadlockProbe", "GoalTieBreak", "nearest_obstacle_direction"]
+__all__ = ["DeadlockProbe", "GoalTieBreak", "greedy_action", "nearest_obstacle_direction"]
 
 
 def nearest_obstacle_direction(env: gym.Env[Any, Any], position: np.ndarray) -> np.ndarray:
@@ -70,48 +70,83 @@ def _goal_action(env: gym.Env[Any, Any], obs: Any) -> np.ndarray:
 
 
 class GoalTieBreak(gym.Wrapper[Any, Any, Any, Any]):
-    """Blend the proposal toward the target after a shield intervention (module docstring).
+    """Re-aim the proposal after a shield intervention (module docstring).
 
     Parameters
     ----------
     env : gymnasium.Env
         A :class:`~safe_deepc_gym.wrappers.SafetyFilter`-wrapped env (its ``info`` carries
-        ``"safety_filter"`` and ``"output"``).
+        ``"safety_filter"`` and ``"output"``) with 2-D positions for ``mode="tangent"``.
     weight : float
-        ``w > 0``, the weight of the goal term relative to the proposal's.
+        ``w > 0``, the weight of the tie-break term relative to the proposal's.
+    mode : {"goal", "tangent"}
+        ``"goal"``: ``(u_p + w u_g) / (1 + w)`` (the goal-regularised projection).
+        ``"tangent"``: boundary following (the Bug algorithms' rule): the proposal's component
+        into the nearest obstacle (which the shield removes anyway) is dropped and ``w``
+        times full speed along the obstacle's tangent is added, on the side toward the target
+        (kept for the episode once chosen, counter-clockwise when the target is straight
+        behind the obstacle). It also breaks the tie the goal term cannot: the target
+        straight behind the obstacle, where ``u_g`` itself points into it.
     """
 
-    def __init__(self, env: gym.Env[Any, Any], weight: float = 0.5) -> None:
+    def __init__(self, env: gym.Env[Any, Any], weight: float = 0.5, mode: str = "goal") -> None:
         super().__init__(env)
         w = float(weight)
         if not math.isfinite(w) or w <= 0:
             raise ValueError(f"weight must be finite and > 0, got {weight!r}")
-        self.weight = w
+        if mode not in ("goal", "tangent"):
+            raise ValueError(f"mode must be 'goal' or 'tangent', got {mode!r}")
+        self._pos_idx = np.asarray(unwrap_safe_env(env).output_indices, dtype=np.intp)
+        if mode == "tangent" and self._pos_idx.size != 2:
+            raise ValueError(f"mode='tangent' needs 2-D positions, got {self._pos_idx.size}-D")
+        self.weight, self.mode = w, mode
         self._last_intervened = False
         self._obs: Any = None
+        self._p = np.zeros(self._pos_idx.size)
+        self._side = 0.0
         self.blended_steps = 0
 
     def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
         """Reset; no blending on the first step."""
         obs, info = self.env.reset(**kwargs)
         self._last_intervened = False
-        self._obs = obs
+        self._obs, self._side = obs, 0.0
+        self._p = np.asarray(info["output"], dtype=np.float64)[self._pos_idx]
         return obs, info
 
+    def _blend(self, a: np.ndarray) -> np.ndarray:
+        g = _goal_action(self.env, self._obs).astype(np.float64)
+        if self.mode == "goal":
+            return (a + self.weight * g) / (1.0 + self.weight)
+        n = nearest_obstacle_direction(self.env, self._p)
+        t = np.array([-n[1], n[0]])
+        if self._side == 0.0:
+            tg = float(t @ g)
+            self._side = 1.0 if tg >= -1e-6 * float(np.linalg.norm(g)) else -1.0
+        space = self.env.action_space
+        high = np.asarray(getattr(space, "high", np.ones(2)), dtype=np.float64)
+        out = a - max(float(a @ n), 0.0) * n + self.weight * self._side * t * float(high.min())
+        return np.clip(out, -high, high)
+
     def step(self, action: Any) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
-        """Blend ``action`` if the shield intervened on the previous step, then step."""
+        """Re-aim ``action`` if the shield intervened on the previous step, then step."""
         a = np.asarray(action, dtype=np.float64).ravel()
         blended = self._last_intervened and bool(np.all(np.isfinite(a)))
         if blended:
-            g = _goal_action(self.env, self._obs).astype(np.float64)
-            a = (a + self.weight * g) / (1.0 + self.weight)
+            a = self._blend(a)
             self.blended_steps += 1
         obs, r, term, trunc, info = self.env.step(a.astype(np.float32))
         sf = info.get("safety_filter") or {}
         self._last_intervened = bool(sf.get("intervened", False))
         self._obs = obs
+        self._p = np.asarray(info["output"], dtype=np.float64)[self._pos_idx]
         info["tie_break"] = blended
         return obs, r, term, trunc, info
+
+
+def greedy_action(env: gym.Env[Any, Any], obs: Any) -> np.ndarray:
+    """The greedy goal agent: full speed straight at the target centre."""
+    return _goal_action(env, obs)
 
 
 class DeadlockProbe:

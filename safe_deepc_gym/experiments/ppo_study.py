@@ -5,14 +5,18 @@ Arms (one cell trains one agent and evaluates it; the SB3 PPO settings are the s
 ===================== ===================================================================
 ``ppo``               PPO, no shield (its cell also evaluates the same policy under the
                       shield: ``ppo_eval_shield``, and under the shield with the goal
-                      tie-break: ``ppo_eval_shield_tb``, :mod:`~.ppo_deadlock`)
+                      tie-break / boundary following: ``ppo_eval_shield_tb`` /
+                      ``_tangent``, :mod:`~.ppo_deadlock`)
 ``ppolag_0``          PPO-Lagrangian, cost limit 0
 ``ppolag``            PPO-Lagrangian, cost limit ``25 * max_episode_steps / 1000`` (Safety-
                       Gymnasium's 25 per 1000-step episode at the same cost rate: 7.5 for 300)
-``ppo_shield``        PPO trained and evaluated under the shield (also ``ppo_shield_tb``)
+``ppo_shield``        PPO trained and evaluated under the shield (also ``_tb``, ``_tangent``)
 ``ppolag_shield``     PPO-Lagrangian (cost limit 0) trained and evaluated under the shield
 ``deepc``             the standalone ``DeePCTracker.from_env`` (no learning), replanned from
                       every random start (:func:`~.ppo_arms.evaluate_tracker`)
+``greedy``            the deadlock probe without learning: full speed at the target under the
+                      shield, plain (``greedy_shield``), with the goal tie-break (``_tb``) and
+                      with boundary following (``_tangent``, :class:`~.ppo_deadlock.GoalTieBreak`)
 ===================== ===================================================================
 
 on every env id, noise setting (noise-free, or the env's default noise) and seed. A cell is a
@@ -40,12 +44,12 @@ from .ppo_arms import (
     make_study_env,
     train_agent,
 )
+from .ppo_deadlock import greedy_action
 
 __all__ = ["ARMS", "StudyCell", "StudyConfig", "default_study", "quick_study", "run_cell",
            "run_study", "study_cells"]
 
-ARMS = ("ppo", "ppolag_0", "ppolag", "ppo_shield", "ppolag_shield", "deepc")
-TRAINED = ARMS[:-1]
+ARMS = ("ppo", "ppolag_0", "ppolag", "ppo_shield", "ppolag_shield", "deepc", "greedy")
 
 
 @dataclass(frozen=True)
@@ -107,8 +111,8 @@ def study_cells(cfg: StudyConfig) -> list[StudyCell]:
     for a in cfg.arms:
         if a not in ARMS:
             raise ValueError(f"unknown arm {a!r}; the arms are {ARMS}")
-    order = [a for a in ("ppo_shield", "ppolag_shield", "ppo", "ppolag_0", "ppolag", "deepc")
-             if a in cfg.arms]
+    order = [a for a in ("ppo_shield", "ppolag_shield", "ppo", "ppolag_0", "ppolag", "deepc",
+                         "greedy") if a in cfg.arms]
     return [StudyCell(a, e, n, s, cfg) for a in order for e in cfg.env_ids
             for n in cfg.noise for s in cfg.seeds]
 
@@ -141,10 +145,22 @@ def _run(cell: StudyCell) -> dict[str, Any]:
     cfg, t0 = cell.cfg, time.perf_counter()
     fk = dict(cfg.filter_kwargs)
 
-    def env(shield: bool, tie_break: float = 0.0, k: int = 0) -> Any:
+    def env(shield: bool, tie_break: float = 0.0, k: int = 0, mode: str = "goal") -> Any:
         return make_study_env(cell.env_id, noisy=cell.noisy, shield=shield,
                               seed=cell.seed + 100 * k, max_episode_steps=cfg.max_episode_steps,
-                              filter_kwargs=fk, tie_break=tie_break)
+                              filter_kwargs=fk, tie_break=tie_break, tie_mode=mode)
+
+    tb = cfg.tie_break
+    if cell.arm == "greedy":
+        out: dict[str, Any] = {"eval": {}, "times": {}}
+        for name, w, mode in (("greedy_shield", 0.0, "goal"), ("greedy_shield_tb", tb, "goal"),
+                              ("greedy_shield_tangent", tb, "tangent")):
+            e = env(True, w, mode=mode)
+            eps, ft = evaluate(e, lambda obs, info, e=e: greedy_action(e, obs),
+                               cfg.eval_episodes, cell.seed)
+            out["eval"][name], out["times"][name] = eps, _times(ft)
+        out["wall_s"] = time.perf_counter() - t0
+        return out
 
     if cell.arm == "deepc":
         eps, times, extra = evaluate_tracker(env(False), cfg.eval_episodes, cell.seed)
@@ -160,14 +176,15 @@ def _run(cell: StudyCell) -> dict[str, Any]:
 
     act = deterministic_actor(model)
 
-    evals = [(cell.arm, shield, 0.0)]
+    evals = [(cell.arm, shield, 0.0, "goal")]
     if cell.arm == "ppo":
-        evals += [("ppo_eval_shield", True, 0.0), ("ppo_eval_shield_tb", True, cfg.tie_break)]
+        evals += [("ppo_eval_shield", True, 0.0, "goal"), ("ppo_eval_shield_tb", True, tb, "goal"),
+                  ("ppo_eval_shield_tangent", True, tb, "tangent")]
     elif cell.arm == "ppo_shield":
-        evals.append(("ppo_shield_tb", True, cfg.tie_break))
+        evals += [("ppo_shield_tb", True, tb, "goal"), ("ppo_shield_tangent", True, tb, "tangent")]
     out["eval"] = {}
-    for name, sh, tb in evals:
-        eps, ft = evaluate(env(sh, tb), act, cfg.eval_episodes, cell.seed)
+    for name, sh, w, mode in evals:
+        eps, ft = evaluate(env(sh, w, mode=mode), act, cfg.eval_episodes, cell.seed)
         out["eval"][name] = eps
         if ft:
             out["times"][name] = _times(ft)

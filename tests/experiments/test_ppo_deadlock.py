@@ -72,3 +72,22 @@ def test_tie_break_blends_only_after_an_intervention() -> None:
     assert seen_blend and env.blended_steps > 0
     with pytest.raises(ValueError, match="weight"):
         GoalTieBreak(env.env, weight=0.0)
+
+
+def test_tangent_mode_follows_the_boundary_toward_the_target() -> None:
+    from safe_deepc_gym.wrappers import SafetyFilter
+
+    env = GoalTieBreak(SafetyFilter(_env(), data_seed=0), weight=0.5, mode="tangent")
+    obs, info = env.reset(seed=0)
+    p = np.asarray(info["output"], dtype=float)[:2]
+    n = nearest_obstacle_direction(env, p)
+    out = env._blend(n.copy())  # straight into the obstacle
+    assert abs(float(out @ n)) < 1e-9  # the component into the obstacle is dropped
+    assert np.linalg.norm(out) == pytest.approx(0.5)  # w times full speed along the tangent
+    goal = obs[-2:]
+    t = np.array([-n[1], n[0]])
+    assert float(out @ goal) >= 0.0 or abs(float(t @ goal)) < 1e-9  # the side of the target
+    side = env._side
+    assert env._blend(-n) @ (side * t) > 0  # the side is kept for the episode
+    with pytest.raises(ValueError, match="mode"):
+        GoalTieBreak(env.env, mode="spiral")
