@@ -31,7 +31,8 @@ def test_compare_ppo_quick(tmp_path: Path) -> None:
     md = (out / "ppo_comparison.md").read_text()
     assert "python scripts/compare_ppo.py --quick" in md
     for arm in ("ppo", "ppolag_0", "ppolag", "ppo_shield", "ppolag_shield", "ppo_eval_shield",
-                "ppo_eval_shield_tb", "ppo_shield_tb", "deepc"):
+                "ppo_eval_shield_tb", "ppo_eval_shield_tangent", "ppo_shield_tb",
+                "ppo_shield_tangent", "deepc", "greedy_shield", "greedy_shield_tangent"):
         assert f"| {arm} | 1 x 2 |" in md, arm
     assert "FAILED" not in md
     assert "eval cost steps under the shield, `ppo_eval_shield` | 0 in 2 episodes | yes" in md
@@ -50,9 +51,10 @@ def test_quick_ppo_cell_is_evaluated_with_and_without_the_shield() -> None:
     cfg = replace(quick_study(), total_timesteps=256, eval_episodes=1, max_episode_steps=30)
     out = run_cell(StudyCell("ppo", "SafeDeePC-Workspace2D-v0", False, 0, cfg))
     assert "error" not in out, out.get("error")
-    assert set(out["eval"]) == {"ppo", "ppo_eval_shield", "ppo_eval_shield_tb"}
+    assert set(out["eval"]) == {"ppo", "ppo_eval_shield", "ppo_eval_shield_tb",
+                                "ppo_eval_shield_tangent"}
     assert len(out["train"]) >= 256 // 30 and out["train_s"] > 0
-    for arm in ("ppo_eval_shield", "ppo_eval_shield_tb"):
+    for arm in ("ppo_eval_shield", "ppo_eval_shield_tb", "ppo_eval_shield_tangent"):
         (ep,) = out["eval"][arm]
         assert ep["cost"] == 0.0 and "deadlock" in ep and "intervention_rate" in ep
     assert "deadlock" not in out["eval"]["ppo"][0]
@@ -65,7 +67,7 @@ def test_study_cells_are_frozen_and_ordered() -> None:
 
     cfg = StudyConfig(seeds=(0, 1), noise=(False,), env_ids=("SafeDeePC-Mecanum-v0",))
     cells = study_cells(cfg)
-    assert len(cells) == 6 * 2 and cells[0].arm == "ppo_shield" and cells[-1].arm == "deepc"
+    assert len(cells) == 7 * 2 and cells[0].arm == "ppo_shield" and cells[-1].arm == "greedy"
     with pytest.raises(dataclasses.FrozenInstanceError):
         cells[0].seed = 3  # type: ignore[misc]
     assert cfg.cost_limit == pytest.approx(7.5)  # 25 per 1000 steps, at 300 steps
