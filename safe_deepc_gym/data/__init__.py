@@ -11,9 +11,9 @@ Public API
     optional stabilising pre-controller with dither, terminations split experiments).
 :func:`hankel_matrix`, :func:`page_matrix`, :func:`mosaic_hankel`, :func:`hankel_blocks`
     Block-Hankel matrices (Sec. 2.1) and the ``U_p, Y_p, U_f, Y_f`` split (Sec. 5.1).
-:func:`check_data`, :func:`check_length`, :func:`check_persistency_of_excitation`,
-:func:`check_lag`, :func:`required_length`, :func:`estimate_order`
-    Length condition, Definition 2.1 and lag detection; failures raise ``ValueError`` subclasses.
+:func:`check_data`, :func:`check_length`, :func:`check_persistency_of_excitation`
+    Length condition, Definition 2.1 and lag detection (also :func:`check_lag`,
+    :func:`required_length`, :func:`estimate_order`); failures raise ``ValueError`` subclasses.
 :func:`save_data`, :func:`load_data`
     ``.npz`` storage without pickle, versioned and shape-checked.
 """

@@ -1,0 +1,198 @@
+"""Sphinx extension: the benchmark JSON files rendered as tables at build time.
+
+Usage in a MyST page::
+
+    ```{results-table} results/bench_online.json
+    :kind: online
+    :command: python scripts/bench_online.py
+    ```
+
+The path is relative to the docs source directory. ``kind`` picks the layout:
+
+``monte-carlo``
+    the ``cells`` of ``scripts/monte_carlo.py`` (its ``command`` field is shown when no
+    ``:command:`` is given);
+``online``
+    ``scripts/bench_online.py``: per env and formulation, the QP update + solve and the whole
+    ``predict`` step (median / p95 ms), the solver's iterations and the QP size;
+``filter``
+    ``scripts/bench_filter.py``: per env variant and agent, cost steps without and with the
+    filter and the filter's time per step;
+``planning``
+    ``scripts/bench_planning.py``: per scene, planning time, sets before / after Algorithm 3,
+    clearance and ``verify()``.
+
+Each table is built from the JSON when the page is read (the file is a dependency of the page:
+a new result rebuilds it), so the numbers in the docs are the ones the scripts wrote.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+from docutils import nodes
+from docutils.parsers.rst import directives
+from sphinx.application import Sphinx
+from sphinx.util.docutils import SphinxDirective
+
+Row = Sequence[object]
+
+
+def _fmt(x: object) -> str:
+    if isinstance(x, bool):
+        return "yes" if x else "no"
+    if isinstance(x, float):
+        return f"{x:.4g}"
+    return str(x)
+
+
+def _ms(d: dict[str, Any]) -> str:
+    return f"{d['median_ms']:.3f} / {d['p95_ms']:.3f}"
+
+
+def monte_carlo(data: dict[str, Any]) -> tuple[list[str], list[Row]]:
+    """One row per Monte Carlo cell (arm, env, noise)."""
+    head = ["arm", "env", "noise (m)", "runs", "reach / success", "violation steps (runs)",
+            "min clearance - d_min (m)", "cost steps", "fallback steps (%)", "exceptions",
+            "ms/step median / p95"]
+    rows = []
+    for c in data["cells"]:
+        timing = c.get("timing") or {}
+        ms = (f"{timing['ms_median']:.3g} / {timing['ms_p95']:.3g}"
+              if "ms_median" in timing else "")
+        rows.append([c["arm"], c["env"], c["noise"], c["runs"],
+                     f"{c['successes']}/{c['runs']} ({100 * c['success_rate']:.1f} %)",
+                     f"{c['violation_steps']} ({c['violation_runs']})",
+                     c["min_clearance_minus_d_min"], c["cost_steps"],
+                     f"{c['fallback_steps']} ({100 * c['fallback_rate']:.2f})",
+                     c["exceptions"], ms])
+    return head, rows
+
+
+def online(data: dict[str, Any]) -> tuple[list[str], list[Row]]:
+    """One row per env and formulation / solver of ``bench_online.py``."""
+    head = ["env", "formulation", "solver", "QP update + solve, ms (median / p95)",
+            "predict, ms (median / p95)", "iterations (median)", "variables x constraints",
+            "solved / steps"]
+    rows = []
+    for env in ("mecanum", "quadcopter"):
+        block = data.get(env, {})
+        for form in ("OPT", "ROPT"):
+            for suffix, solver in (("", "proxsuite"), ("_active_set", "active_set"),
+                                   ("_daqp", "daqp")):
+                r = block.get(form + suffix)
+                if r is None:
+                    continue
+                rows.append([env, form, solver, _ms(r["update_plus_solve"]),
+                             _ms(r["total_predict"]), r["iterations_median"],
+                             f"{r['n_var']} x {r['n_con']}",
+                             f"{r['stats']['solved']} / {r['stats']['steps']}"])
+    return head, rows
+
+
+def filter_bench(data: dict[str, Any]) -> tuple[list[str], list[Row]]:
+    """One row per env variant and agent of ``bench_filter.py``."""
+    head = ["variant", "data length T", "margin (m)", "agent", "cost steps unfiltered",
+            "cost steps filtered", "filter time, ms (median / p95)", "overhead median (ms)"]
+    rows = []
+    for variant, v in data.items():
+        if not isinstance(v, dict) or "env_id" not in v:
+            continue
+        for agent in ("goal", "random", "adversarial"):
+            a = v.get(agent)
+            if a is None:
+                continue
+            rows.append([variant, v["T_data"], v["margin_m"], agent,
+                         a["unfiltered_step_cost_steps"], a["filtered_step_cost_steps"],
+                         _ms(a["filter_time"]), a["overhead_median_ms"]])
+    return head, rows
+
+
+def planning(data: dict[str, Any]) -> tuple[list[str], list[Row]]:
+    """One row per scene of ``bench_planning.py``."""
+    head = ["scene", "dim", "obstacles", "rotated", "total (s)", "sets before / after",
+            "min clearance (m)", "d_min (m)", "verify()", "cvxpy / ours per set"]
+    rows = [[s["scene"], s["dim"], s["n_obstacles"], s["rotated"], s["time_total_s"],
+             f"{s['sets_before']} / {s['sets_after']}", s["min_clearance"], s["d_min"],
+             s["verify_ok"], s.get("ratio_cvxpy_vs_plan_per_set", "")]
+            for s in data["scenes"]]
+    return head, rows
+
+
+KINDS: dict[str, Callable[[dict[str, Any]], tuple[list[str], list[Row]]]] = {
+    "monte-carlo": monte_carlo,
+    "online": online,
+    "filter": filter_bench,
+    "planning": planning,
+}
+
+
+def _table(head: list[str], rows: list[Row]) -> nodes.table:
+    table = nodes.table(classes=["results-table"])
+    group = nodes.tgroup(cols=len(head))
+    table += group
+    group.extend(nodes.colspec(colwidth=1) for _ in head)
+
+    def row(cells: Row) -> nodes.row:
+        r = nodes.row()
+        for cell in cells:
+            entry = nodes.entry()
+            entry += nodes.paragraph(text=_fmt(cell))
+            r += entry
+        return r
+
+    thead = nodes.thead()
+    thead += row(head)
+    tbody = nodes.tbody()
+    tbody.extend(row(r) for r in rows)
+    group += thead
+    group += tbody
+    return table
+
+
+class ResultsTable(SphinxDirective):
+    """``results-table``: a JSON result file of ``docs/`` as a table, with its command."""
+
+    required_arguments = 1
+    option_spec = {
+        "kind": lambda arg: directives.choice(arg, list(KINDS)),
+        "command": directives.unchanged,
+    }
+
+    def run(self) -> list[nodes.Node]:
+        """Read the JSON, build the table, say which command made it."""
+        rel = self.arguments[0]
+        path = Path(self.env.srcdir) / rel
+        kind = self.options.get("kind")
+        if kind is None:
+            raise self.error(f"results-table {rel}: give :kind: (one of {sorted(KINDS)})")
+        if not path.is_file():
+            raise self.error(f"results-table: no file {path} (paths are relative to docs/)")
+        self.env.note_dependency(str(path))
+        try:
+            data = json.loads(path.read_text())
+            head, rows = KINDS[kind](data)
+        except (json.JSONDecodeError, KeyError, TypeError) as err:
+            raise self.error(
+                f"results-table {rel}: not a {kind!r} result ({type(err).__name__}: {err}); "
+                "was it written by the script named in :command:?") from err
+        if not rows:
+            raise self.error(f"results-table {rel}: no {kind!r} rows in the file")
+        command = self.options.get("command") or data.get("command")
+        caption = nodes.paragraph()
+        caption += nodes.Text("From ")
+        caption += nodes.literal(text=f"docs/{rel}")
+        if command:
+            caption += nodes.Text(", made by ")
+            caption += nodes.literal(text=command)
+        caption += nodes.Text(".")
+        return [caption, _table(head, rows)]
+
+
+def setup(app: Sphinx) -> dict[str, Any]:
+    """Register the directive."""
+    app.add_directive("results-table", ResultsTable)
+    return {"version": "1.0", "parallel_read_safe": True, "parallel_write_safe": True}
