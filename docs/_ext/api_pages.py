@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import functools
 import importlib
-import inspect
 import pkgutil
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -33,6 +32,8 @@ from sphinx.config import Config
 from sphinx.errors import PycodeError
 from sphinx.pycode import ModuleAnalyzer
 from sphinx.transforms.post_transforms import SphinxPostTransform
+from sphinx.util.docstrings import prepare_docstring
+from sphinx.util.inspect import getdoc
 
 ROOT_PACKAGE = "safe_deepc_gym"
 PAGES_DIR = Path("api") / "generated"
@@ -174,9 +175,10 @@ def constant_docstring(app: Sphinx, what: str, name: str, obj: Any, options: Any
     """
     if what != "data":
         return
-    type_doc = inspect.getdoc(type(obj)) or ""
-    if lines and " ".join("\n".join(lines).split()) != " ".join(type_doc.split()):
-        return
+    type_doc = getattr(type(obj), "__doc__", None)
+    if lines and (getattr(obj, "__doc__", None) != type_doc
+                  or lines != prepare_docstring(getdoc(obj) or "")):
+        return  # the constant's own comment or docstring
     package, _, attr = name.rpartition(".")
     lines[:] = _comment_docs(package).get(attr, [])
 
