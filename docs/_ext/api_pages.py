@@ -29,11 +29,14 @@ from typing import Any
 from sphinx import addnodes
 from sphinx.application import Sphinx
 from sphinx.config import Config
+from sphinx.environment import BuildEnvironment
 from sphinx.errors import PycodeError
 from sphinx.pycode import ModuleAnalyzer
 from sphinx.transforms.post_transforms import SphinxPostTransform
-from sphinx.util.docstrings import prepare_docstring
+from sphinx.util import logging
 from sphinx.util.inspect import getdoc
+
+logger = logging.getLogger(__name__)
 
 ROOT_PACKAGE = "safe_deepc_gym"
 PAGES_DIR = Path("api") / "generated"
@@ -137,6 +140,7 @@ def write_pages(app: Sphinx, config: Config) -> None:
     out = Path(app.srcdir) / PAGES_DIR
     out.mkdir(parents=True, exist_ok=True)
     apis = collect()
+    app._public_api = apis  # type: ignore[attr-defined]  # for check_documented
     wanted = {f"{api.name}.rst" for api in apis}
     for stale in out.glob("*.rst"):
         if stale.name not in wanted:
@@ -165,6 +169,10 @@ def _comment_docs(package: str) -> dict[str, list[str]]:
     return docs
 
 
+def _words(text: str) -> str:
+    return " ".join(text.split())
+
+
 def constant_docstring(app: Sphinx, what: str, name: str, obj: Any, options: Any,
                        lines: list[str]) -> None:
     """Give a re-exported constant its ``#:`` comment instead of its type's docstring.
@@ -175,12 +183,20 @@ def constant_docstring(app: Sphinx, what: str, name: str, obj: Any, options: Any
     """
     if what != "data":
         return
-    type_doc = getattr(type(obj), "__doc__", None)
-    if lines and (getattr(obj, "__doc__", None) != type_doc
-                  or lines != prepare_docstring(getdoc(obj) or "")):
-        return  # the constant's own comment or docstring
+    if lines and _words("\n".join(lines)) != _words(getdoc(obj) or ""):
+        return  # the constant's own ``#:`` comment (a value's getdoc is its type's docstring)
     package, _, attr = name.rpartition(".")
     lines[:] = _comment_docs(package).get(attr, [])
+
+
+def check_documented(app: Sphinx, env: BuildEnvironment) -> None:
+    """Warn (an error under ``-W``) for a public name without its API entry."""
+    objects = env.get_domain("py").objects  # type: ignore[attr-defined]
+    for api in getattr(app, "_public_api", []):
+        for name in api.home:
+            if f"{api.name}.{name}" not in objects:
+                logger.warning("%s.%s is public (in __all__) but has no API entry",
+                               api.name, name, type="api_pages")
 
 
 class ExactTypeReferences(SphinxPostTransform):
@@ -207,4 +223,5 @@ def setup(app: Sphinx) -> dict[str, Any]:
     # before napoleon rewrites the docstring (its handler has the default priority, 500)
     app.connect("autodoc-process-docstring", constant_docstring, priority=100)
     app.add_post_transform(ExactTypeReferences)
+    app.connect("env-check-consistency", check_documented)
     return {"version": "1.0", "parallel_read_safe": True, "parallel_write_safe": True}
