@@ -62,6 +62,14 @@ napoleon_use_rtype = False
 napoleon_use_param = False     # types as text: "shape (n_u,)" is no cross-reference
 napoleon_use_keyword = False
 
+# Sphinx searches the targets of type references by suffix (its ``refspecific`` quirk, see
+# docs/_ext/api_pages.ExactTypeReferences): a shape in an attribute's type, ``ndarray (n_u,)``,
+# then matches IOData.n_u, EnvInterface.n_u, ... and warns "more than one target". The
+# transform fixes the pages; five such references in class docstrings still reach the
+# resolver late in the build, so this one warning subtype (Sphinx emits no other
+# ``ref.python`` warning) is off. Unresolved references are still silent, as without it.
+suppress_warnings = ["ref.python"]
+
 # --- HTML ----------------------------------------------------------------------------------------
 html_theme = "furo"
 html_title = f"safe_deepc_gym {release}"
