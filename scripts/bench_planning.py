@@ -1,29 +1,42 @@
-"""Benchmark the offline phase and print JSON.
+"""Benchmark the offline phase and print JSON (also written to docs/results/bench_planning.json).
 
-For the named scenes and 20 seeded random scenes (2-D/3-D, axis-aligned/rotated) it reports the
-median end-to-end time and its split, the set counts before/after Algorithm 3, the minimum
-clearance and the ``verify()`` result; side by side, Algorithm 1 on the same centers solved by a
-parametrised cvxpy model of the Lemma 4.1 SOCP (Clarabel), the ratio of time per safe set and the
-largest alpha difference. With ``--shapes`` it also compares the set shapes on set count and
-covered area/volume.
+One row per named scene and per 20 seeded random scenes (5 each of 2-D/3-D x axis-aligned/rotated
+boxes). Per scene and set shape (homothety, box, iris): the median over ``--repeats`` plans of the
+end-to-end wall time and its split (path / sets / simplification), the CPU time of this process
+(stable on a loaded machine), the time per set of Algorithm 2, the set counts before/after
+Algorithm 3, ``verify()`` and the minimum clearance. For the homothety, Algorithm 1 on the same
+centers solved by a parametrised cvxpy model of the Lemma 4.1 SOCP (Clarabel) side by side (per
+set) and the largest alpha difference.
+
+The *yardstick* is that cvxpy Algorithm-1 time per set on six_obstacles, measured in the same
+run (about 13 ms on a quiet machine): ``scaled_*`` figures are times x 13 ms / yardstick.
+``--baseline PATH`` times the same plans with the library of another source tree (e.g. the main
+branch) in a subprocess per scene, interleaved with this tree's, and reports the ratios.
 
 Usage::
 
-    python scripts/bench_planning.py [--repeats 5] [--cvxpy-centers 30] [--shapes] [--quick]
+    python scripts/bench_planning.py [--repeats 5] [--cvxpy-centers 30] [--quick]
+        [--baseline /path/to/other/tree] [--out docs/results/bench_planning.json]
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import statistics
+import subprocess
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+ROOT = Path(__file__).resolve().parents[1]
+if os.environ.get("BENCH_PLANNING_TREE"):  # --baseline child: the other tree's library
+    sys.path.insert(0, os.environ["BENCH_PLANNING_TREE"])
+else:
+    sys.path.insert(0, str(ROOT))
 
 from safe_deepc_gym.planning import (  # noqa: E402
     PlanningError,
@@ -161,58 +174,165 @@ def bench_scene(scene: Scene, repeats: int, n_cvx: int) -> dict:
     return out
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--repeats", type=int, default=5)
-    ap.add_argument("--cvxpy-centers", type=int, default=30)
-    ap.add_argument("--shapes", action="store_true", help="compare homothety / box / iris sets")
-    ap.add_argument("--quick", action="store_true", help="4 random scenes instead of 20")
-    args = ap.parse_args()
-    scenes = [get_scene(n) for n in SCENE_NAMES]
+SHAPES = ("homothety", "box", "iris")
+#: The cvxpy yardstick's time per set on a quiet machine (s): scaled = t x this / measured.
+YARDSTICK_QUIET_S = 0.013
+
+
+def scene_specs(quick: bool) -> list[tuple[int, int, bool]]:
+    """``(seed, dim, rotated)`` of the random scenes: 5 per 2-D/3-D x boxes/rotated."""
     specs = [(s, 2, False) for s in range(5)] + [(s, 2, True) for s in range(5, 10)]
     specs += [(s, 3, False) for s in range(10, 15)] + [(s, 3, True) for s in range(15, 20)]
-    if args.quick:
-        specs = specs[::5]
-    scenes += [random_scene(s, dim=d, rotated=r) for s, d, r in specs]
-    results = []
-    for sc in scenes:
+    return specs[::5] if quick else specs
+
+
+def make_scene(name: str) -> Scene:
+    """A named scene or ``random_<seed>`` of :func:`scene_specs`."""
+    if name in SCENE_NAMES:
+        return get_scene(name)
+    seed = int(name.split("_")[1])
+    spec = {s: (d, r) for s, d, r in scene_specs(False)}[seed]
+    return random_scene(seed, dim=spec[0], rotated=spec[1])
+
+
+def time_shapes(scene: Scene, repeats: int) -> dict:
+    """Median wall/CPU times of ``plan_safe_sets`` per shape (one warm-up plan each)."""
+    out: dict = {}
+    for shape in SHAPES:
         try:
-            results.append(bench_scene(sc, args.repeats, args.cvxpy_centers))
+            plan_safe_sets(scene, set_shape=shape)
+        except (PlanningError, ValueError) as e:
+            out[shape] = {"error": str(e)}
+            continue
+        runs, cpu = [], []
+        for _ in range(repeats):
+            c0 = time.process_time()
+            runs.append(plan_safe_sets(scene, set_shape=shape))
+            cpu.append(time.process_time() - c0)
+        med = {k: statistics.median(r.timings[k] for r in runs) for k in runs[0].timings}
+        p = runs[-1]
+        nb = p.n_sets_before_simplification
+        out[shape] = {
+            "time_total_s": med["total"], "time_path_s": med["path"], "time_sets_s": med["sets"],
+            "time_simplification_s": med["simplification"],
+            "cpu_total_s": statistics.median(cpu),
+            "per_set_s": med["sets"] / max(1, nb - 1),
+            "sets_before": nb, "sets_after": p.n_sets,
+        }
+    return out
+
+
+def check_shapes(scene: Scene, timed: dict) -> None:
+    """Add ``verify()``, the clearance margin and the covered area/volume of each shape's plan."""
+    for shape, row in timed.items():
+        if "error" in row:
+            continue
+        plan = plan_safe_sets(scene, set_shape=shape)
+        rep = plan.verify()
+        row["verify_ok"] = rep.ok
+        row["covered"] = coverage(plan)
+        row["min_clearance_minus_dmin"] = rep.min_clearance - scene.d_min
+
+
+def baseline_times(tree: str, name: str, repeats: int) -> dict:
+    """:func:`time_shapes` of scene ``name`` with the library of ``tree`` (a subprocess)."""
+    env = dict(os.environ, BENCH_PLANNING_TREE=tree, PYTHONPATH=tree)
+    cmd = [sys.executable, str(Path(__file__).resolve()), "--child", name,
+           "--repeats", str(repeats)]
+    res = subprocess.run(cmd, env=env, capture_output=True, text=True, check=False)
+    if res.returncode != 0:
+        return {"error": res.stderr.strip().splitlines()[-1] if res.stderr else "failed"}
+    return json.loads(res.stdout)
+
+
+def yardstick(n_centers: int = 10) -> dict:
+    """cvxpy Algorithm 1 per set on six_obstacles (the first, compiling, solve left out)."""
+    try:
+        sc = get_scene("six_obstacles")
+        cvx = CvxpyBisection(sc)
+        centers = np.asarray(plan_safe_sets(sc).info["centers_before"])
+        sel = centers[np.linspace(0, len(centers) - 1, n_centers + 1).astype(int)]
+        cvx.alpha(sel[0])
+        ts = []
+        for y in sel[1:]:
+            t = time.perf_counter()
+            cvx.alpha(y)
+            ts.append(time.perf_counter() - t)
+        return {"median_s": statistics.median(ts), "count": len(ts),
+                "what": "cvxpy (Clarabel) Algorithm 1 per set on six_obstacles, same run"}
+    except ImportError:
+        return {"error": "cvxpy not installed"}
+
+
+def _median(v: list[float]) -> float | None:
+    return statistics.median(v) if v else None
+
+
+def summarise(rows: list[dict], ys: dict) -> dict:
+    """Bar figures: named totals per shape, IRIS / box per set, ratios to the baseline."""
+    scale = YARDSTICK_QUIET_S / ys["median_s"] if "median_s" in ys else None
+    named = [r for r in rows if r["scene"] in SCENE_NAMES]
+    out: dict = {"yardstick_s": ys.get("median_s"), "scale_to_quiet_machine": scale}
+    for shape in SHAPES:
+        ok = [r for r in rows if "error" not in r["shapes"][shape]]
+        out[f"{shape}_named_total_s"] = {
+            r["scene"]: r["shapes"][shape].get("time_total_s") for r in named}
+        if scale:
+            out[f"{shape}_named_total_scaled_s"] = {
+                k: (v * scale if v is not None else None)
+                for k, v in out[f"{shape}_named_total_s"].items()}
+        per2 = [r["shapes"][shape]["per_set_s"] for r in ok if r["dim"] == 2]
+        out[f"{shape}_per_set_median_2d_s"] = _median(per2)
+        out[f"{shape}_per_set_median_all_s"] = _median([r["shapes"][shape]["per_set_s"]
+                                                         for r in ok])
+        n_ok = sum(r["shapes"][shape].get("verify_ok", False) for r in ok)
+        out[f"{shape}_verify_pass"] = f"{n_ok}/{len(rows)}"
+        rot = [r["shapes"][shape]["per_set_s"] for r in ok if r["rotated"]]
+        out[f"{shape}_per_set_median_rotated_s"] = _median(rot)
+        base = [(r["shapes"][shape]["cpu_total_s"], r["baseline"][shape]["cpu_total_s"])
+                for r in ok if "baseline" in r and "cpu_total_s" in r["baseline"].get(shape, {})]
+        if base:
+            out[f"{shape}_cpu_ratio_baseline_over_ours_median"] = _median([b / a for a, b in base])
+            out[f"{shape}_cpu_ratio_baseline_over_ours_min"] = min(b / a for a, b in base)
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--cvxpy-centers", type=int, default=30)
+    ap.add_argument("--quick", action="store_true", help="4 random scenes instead of 20")
+    ap.add_argument("--baseline", help="another source tree to time side by side (e.g. main)")
+    ap.add_argument("--out", default=str(ROOT / "docs" / "results" / "bench_planning.json"),
+                    help="JSON output ('-' for stdout only)")
+    ap.add_argument("--child", help=argparse.SUPPRESS)
+    args = ap.parse_args()
+    if args.child:
+        print(json.dumps(time_shapes(make_scene(args.child), args.repeats), default=float))
+        return
+    names = list(SCENE_NAMES) + [f"random_{s}" for s, _, _ in scene_specs(args.quick)]
+    ys = yardstick()
+    rows = []
+    for name in names:
+        sc = make_scene(name)
+        row: dict = {"scene": name, "dim": sc.dim, "n_obstacles": len(sc.obstacles),
+                     "rotated": not all(o.is_box for o in sc.obstacles)}
+        row["shapes"] = time_shapes(sc, args.repeats)
+        if args.baseline:
+            row["baseline"] = baseline_times(args.baseline, name, args.repeats)
+        check_shapes(sc, row["shapes"])
+        try:
+            row["homothety_vs_cvxpy"] = bench_scene(sc, args.repeats, args.cvxpy_centers)
         except PlanningError as e:
-            results.append({"scene": sc.name, "error": str(e), "verify_ok": False})
-        print(f"# {sc.name} done", file=sys.stderr)
-    ok = [r for r in results if "error" not in r]
-    named = [r for r in ok if r["scene"] in SCENE_NAMES]
-    ratios = [r["ratio_cvxpy_vs_plan_per_set"] for r in ok if "ratio_cvxpy_vs_plan_per_set" in r]
-    summary = {
-        "n_scenes": len(results),
-        "verify_pass_rate": sum(r.get("verify_ok", False) for r in results) / len(results),
-        "all_clearances_ge_dmin": all(r["clearance_ok"] for r in ok),
-        "named_total_s": {r["scene"]: round(r["time_total_s"], 4) for r in named},
-        "named_sets_before_after": {r["scene"]: [r["sets_before"], r["sets_after"]] for r in named},
-        "median_ratio_cvxpy_vs_plan_per_set": statistics.median(ratios) if ratios else None,
-        "min_ratio_cvxpy_vs_plan_per_set": min(ratios) if ratios else None,
-        "max_alpha_diff_exact_vs_cvxpy": max(
-            (r.get("max_alpha_diff_exact_vs_cvxpy", 0.0) for r in ok), default=None
-        ),
-    }
-    report: dict = {"summary": summary, "scenes": results}
-    if args.shapes:
-        comp = []
-        for name in SCENE_NAMES:
-            row = {"scene": name}
-            for shape in ("homothety", "box", "iris"):
-                p = plan_safe_sets(name, set_shape=shape)
-                row[shape] = {
-                    "sets_before": p.n_sets_before_simplification,
-                    "sets_after": p.n_sets,
-                    "covered": round(coverage(p), 4),
-                    "time_total_s": round(p.timings["total"], 4),
-                    "verify_ok": p.verify().ok,
-                }
-            comp.append(row)
-        report["shapes"] = comp
-    print(json.dumps(report, indent=1, default=float))
+            row["homothety_vs_cvxpy"] = {"error": str(e)}
+        rows.append(row)
+        print(f"# {name} done", file=sys.stderr)
+    report = {"command": "python scripts/bench_planning.py " + " ".join(sys.argv[1:]),
+              "yardstick": ys, "summary": summarise(rows, ys), "scenes": rows}
+    text = json.dumps(report, indent=1, default=float)
+    if args.out != "-":
+        Path(args.out).write_text(text + "\n")
+    print(text)
 
 
 if __name__ == "__main__":

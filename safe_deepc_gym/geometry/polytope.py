@@ -105,7 +105,17 @@ class Polytope:
             raise GeometryError(
                 f"empty box: lower {lo.tolist()} > upper {hi.tolist()} on axes {bad}; swap them"
             )
-        return cls._trusted(box_rows(lo.size), np.concatenate([hi, -lo]))
+        # the rows are +-e_i by construction: set the bounds directly (no normal-form search)
+        n = lo.size
+        b = np.concatenate([hi, -lo])
+        obj = cls.__new__(cls)
+        obj._A = readonly(box_rows(n))
+        obj._b = readonly(b)
+        obj._cheb = None
+        obj._is_box = True
+        obj._lo = readonly(-b[n:])
+        obj._hi = readonly(b[:n].copy())
+        return obj
 
     @classmethod
     def from_center_size(cls, center: ArrayLike, size: ArrayLike | float) -> Polytope:

@@ -55,38 +55,37 @@ def _alpha_boxes(geom: SceneGeometry, Y: FloatArray) -> tuple[FloatArray, NDArra
     g1 = np.maximum(c - e, 0.0)
     alpha_pairs = np.ones(k * m)
     bind = np.einsum("ij,ij->i", g1, g1) < d2
-    if np.any(bind):
+    if bind.any():
         c, e = c[bind], e[bind]
         with np.errstate(divide="ignore", invalid="ignore"):
             bp = np.where(c > 0, np.where(e > 0, c / e, np.inf), -1.0)
-        a = np.zeros(c.shape[0])
-        r = np.full(c.shape[0], np.nan)
-        todo = np.ones(c.shape[0], dtype=bool)
-        for _ in range(n + 1):
-            act = bp > a[:, None]
-            ea = np.where(act, e, 0.0)
-            ca = np.where(act, c, 0.0)
-            S = np.einsum("ij,ij->i", ea, ea)
-            B = np.einsum("ij,ij->i", ca, ea)
-            C = np.einsum("ij,ij->i", ca, ca)
-            disc = np.maximum(B * B - S * (C - d2), 0.0)
-            with np.errstate(divide="ignore", invalid="ignore"):
+            a = np.zeros(c.shape[0])
+            r = np.full(c.shape[0], np.nan)
+            todo = np.ones(c.shape[0], dtype=bool)
+            for _ in range(n + 1):
+                act = bp > a[:, None]
+                ea = np.where(act, e, 0.0)
+                ca = np.where(act, c, 0.0)
+                S = np.einsum("ij,ij->i", ea, ea)
+                B = np.einsum("ij,ij->i", ca, ea)
+                C = np.einsum("ij,ij->i", ca, ca)
+                disc = np.maximum(B * B - S * (C - d2), 0.0)
                 # smaller root in the cancellation-free form (C - d^2) / (B + sqrt(disc))
                 root = np.where(S > 0, (C - d2) / (B + np.sqrt(disc)), np.inf)
-            nxt = np.min(np.where(act, bp, np.inf), axis=1)
-            hit = todo & (root <= nxt)
-            r = np.where(hit, root, r)
-            todo &= ~hit
-            if not np.any(todo):
-                break
-            a = np.where(todo, nxt, a)
+                nxt = np.where(act, bp, np.inf).min(axis=1)
+                hit = todo & (root <= nxt)
+                r = np.where(hit, root, r)
+                todo &= ~hit
+                if not todo.any():
+                    break
+                a = np.where(todo, nxt, a)
         r = np.clip(np.where(np.isnan(r), 0.0, r), 0.0, 1.0)
         g = np.maximum(c - r[:, None] * e, 0.0)
-        if np.any(np.einsum("ij,ij->i", g, g) < d2 * (1 - 1e-9)):  # pragma: no cover
+        if (np.einsum("ij,ij->i", g, g) < d2 * (1 - 1e-9)).any():  # pragma: no cover
             raise PlanningError("closed-form alpha failed its own distance check; please report")
         alpha_pairs[bind] = r
     alpha_pairs = alpha_pairs.reshape(k, m)
-    idx = np.argmin(alpha_pairs, axis=1)
+    idx = alpha_pairs.argmin(axis=1)
     return alpha_pairs[np.arange(k), idx], idx
 
 

@@ -80,30 +80,37 @@ def _connect(
 def _dijkstra_csgraph(free: NDArray[np.bool_], shape: tuple[int, ...],
                       offsets: NDArray[np.int64], step: FloatArray, s: int
                       ) -> tuple[FloatArray, NDArray[np.int64]]:
-    """Dijkstra (scipy, compiled) from flat cell ``s`` on the sparse graph of the free cells."""
+    """Dijkstra (scipy, compiled) from flat cell ``s`` on the sparse graph of the free cells.
+
+    The graph is assembled directly in canonical CSR form (rows = free cells in flat order,
+    columns ascending within a row, as the moves are sorted by their flat offset), so no COO
+    conversion or index sort runs.
+    """
     from scipy.sparse import csr_matrix
     from scipy.sparse.csgraph import dijkstra
 
     N = free.size
+    strides = np.array([int(np.prod(shape[i + 1 :])) for i in range(len(shape))])
+    off_flat = offsets @ strides
+    order = np.argsort(off_flat, kind="stable")
     free_g = free.reshape(shape)
-    flat = np.arange(N).reshape(shape)
-    src, dst, wts = [], [], []
-    for off in offsets:
-        if tuple(off) < (0,) * len(off):
-            continue  # each undirected edge once
+    ok = np.zeros((N, order.size), dtype=bool)
+    okg = ok.reshape(shape + (order.size,))
+    for col, oi in enumerate(order):
+        off = offsets[oi]
+        # sources u with u + off inside the grid and both cells free
         sl_a = tuple(slice(max(0, -o), dim - max(0, o)) for o, dim in zip(off, shape, strict=True))
         sl_b = tuple(slice(max(0, o), dim - max(0, -o)) for o, dim in zip(off, shape, strict=True))
-        both = free_g[sl_a] & free_g[sl_b]
-        a = flat[sl_a][both]
-        b = flat[sl_b][both]
-        w = float(np.linalg.norm(off * step))
-        src += [a, b]
-        dst += [b, a]
-        wts.append(np.full(2 * a.size, w))
-    src_a = np.concatenate(src) if src else np.zeros(0, dtype=np.int64)
-    dst_a = np.concatenate(dst) if dst else np.zeros(0, dtype=np.int64)
-    w_a = np.concatenate(wts) if wts else np.zeros(0)
-    G = csr_matrix((w_a, (src_a, dst_a)), shape=(N, N))
+        okg[sl_a + (col,)] = free_g[sl_a] & free_g[sl_b]
+    w = np.array([float(np.linalg.norm(offsets[oi] * step)) for oi in order])
+    K = order.size
+    idx = np.flatnonzero(ok)
+    r = idx // K
+    c = idx - r * K
+    indptr = np.zeros(N + 1, dtype=np.int32)
+    np.cumsum(np.bincount(r, minlength=N), out=indptr[1:])
+    cols = (r + off_flat[order].take(c)).astype(np.int32)
+    G = csr_matrix((w.take(c), cols, indptr), shape=(N, N))
     dist, pred = dijkstra(G, directed=True, indices=s, return_predecessors=True)
     return dist, np.where(pred < 0, -1, pred)
 

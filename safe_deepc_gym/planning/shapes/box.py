@@ -29,6 +29,7 @@ from ...geometry.sets import BoxSet, box_rows
 from ...scenes import Scene
 from .._errors import PlanningError
 from ..scene_geometry import SceneGeometry
+from .box_general import grow_box_general, sat_axes
 
 __all__ = ["BoxBuilder", "BoxSetGrower", "is_box_scene"]
 
@@ -38,22 +39,76 @@ def is_box_scene(scene: Scene) -> bool:
     return scene.workspace.is_box and all(o.is_box for o in scene.obstacles)
 
 
-def _face_limit(olo: FloatArray, ohi: FloatArray, lo: FloatArray, hi: FloatArray, k: int,
-                side: int, d2: float) -> float:
+def _face_limit(obs: Sequence[tuple[list[float], list[float]]], lo: list[float],
+                hi: list[float], k: int, side: int, d2: float) -> float:
     """How far the face ``(k, side)`` of ``[lo, hi]`` may move before an obstacle is within ``d``.
 
-    ``olo, ohi`` are the obstacle boxes ``(m, n)``; returns ``+-inf`` when no obstacle ahead
-    limits the face.
+    ``obs`` holds the obstacle boxes ``(lo_i, hi_i)`` as lists; returns ``+-inf`` when no obstacle
+    ahead limits the face. Python floats: a handful of obstacles per call, where numpy's per-call
+    overhead dominated (the roundings are those of the vectorised form ``sum_j gap_j^2 - gap_k^2``).
     """
-    gap = np.maximum(np.maximum(olo - hi, lo - ohi), 0.0)
-    gap2 = gap * gap
-    G = gap2.sum(axis=1) - gap2[:, k]
-    need = np.sqrt(np.maximum(d2 - G, 0.0))
-    if side > 0:
-        ahead = (olo[:, k] >= hi[k]) & (G < d2)
-        return float(np.min(np.where(ahead, olo[:, k] - need, np.inf)))
-    ahead = (ohi[:, k] <= lo[k]) & (G < d2)
-    return float(np.max(np.where(ahead, ohi[:, k] + need, -np.inf)))
+    n = len(lo)
+    lim = math.inf if side > 0 else -math.inf
+    for ol, oh in obs:
+        tot = 0.0
+        gk2 = 0.0
+        for j in range(n):
+            a = ol[j] - hi[j]
+            b = lo[j] - oh[j]
+            gj = a if a >= b else b
+            if gj < 0.0:
+                gj = 0.0
+            g2 = gj * gj
+            tot = g2 if j == 0 else tot + g2
+            if j == k:
+                gk2 = g2
+        G = tot - gk2
+        if not G < d2:
+            continue
+        r = d2 - G
+        need = math.sqrt(r if r > 0.0 else 0.0)
+        if side > 0:
+            if ol[k] >= hi[k]:
+                v = ol[k] - need
+                if v < lim:
+                    lim = v
+        elif oh[k] <= lo[k]:
+            v = oh[k] + need
+            if v > lim:
+                lim = v
+    return lim
+
+
+def _grow_round_robin(obs: Sequence[tuple[list[float], list[float]]], lo: list[float],
+                      hi: list[float], ws_lo: list[float], ws_hi: list[float],
+                      deltas: list[list[float]], d2: float) -> tuple[list[float], list[float]]:
+    """Push the faces of ``[lo, hi]`` round robin: bounded by ``deltas[r]``, then unbounded."""
+    n = len(lo)
+    rounds = len(deltas)
+    # A face stopped by an obstacle (or at the workspace) never moves again: the other faces
+    # only grow, which only shrinks the gaps on the other axes, so its limit (monotone in every
+    # gap, also in floating point) cannot rise. Skipping it changes no result.
+    blocked = [[False, False] for _ in range(n)]
+    for rnd in range(rounds + 1):
+        delta = deltas[rnd] if rnd < rounds else [math.inf] * n
+        for k in range(n):
+            for si, side in enumerate((1, -1)):
+                if blocked[k][si]:
+                    continue
+                lim_o = _face_limit(obs, lo, hi, k, side, d2) if obs else math.inf * side
+                if side > 0:
+                    cap = min(ws_hi[k], hi[k] + delta[k])
+                    new = min(cap, lim_o)
+                    if new > hi[k] + 1e-12:
+                        hi[k] = new
+                    blocked[k][si] = lim_o <= cap or hi[k] >= ws_hi[k]
+                else:
+                    cap = max(ws_lo[k], lo[k] - delta[k])
+                    new = max(cap, lim_o)
+                    if new < lo[k] - 1e-12:
+                        lo[k] = new
+                    blocked[k][si] = lim_o >= cap or lo[k] <= ws_lo[k]
+    return lo, hi
 
 
 class BoxBuilder:
@@ -62,7 +117,9 @@ class BoxBuilder:
     Parameters
     ----------
     geom : SceneGeometry
-        A scene with a box workspace and box obstacles.
+        A scene with a box workspace. Box obstacles get the closed-form face limits; general
+        convex obstacles (rotated boxes, any polytopes) the certified Newton limits of
+        :mod:`.box_general` (the same schedule).
     rounds : int
         Rounds of bounded growth (each face moves at most ``extent / rounds`` more per round)
         before the final unbounded round.
@@ -71,13 +128,20 @@ class BoxBuilder:
     shape = "box"
 
     def __init__(self, geom: SceneGeometry, rounds: int = 12) -> None:
-        if not geom.box_mode:
+        if not geom.ws_box:
             raise PlanningError(
-                "set_shape='box' needs a box workspace and axis-aligned box obstacles; "
-                "use set_shape='homothety' or 'iris' for rotated obstacles"
+                "set_shape='box' needs an axis-aligned box workspace (the boxes are clipped to "
+                "it face by face); use set_shape='homothety' or 'iris' for a general workspace"
             )
         self.geom = geom
         self.rounds = rounds
+        self._obs = (list(zip(geom.olo.tolist(), geom.ohi.tolist(), strict=True))
+                     if geom.box_mode else [])
+        self._sat = sat_axes(geom.obs) if not geom.box_mode else None
+        ext = geom.ws_hi - geom.ws_lo
+        self._deltas = [ext / rounds * (rnd + 1) for rnd in range(rounds)]  # per round, once
+        self._deltas_l = [x.tolist() for x in self._deltas]
+        self._ws = (geom.ws_lo.tolist(), geom.ws_hi.tolist())
 
     def prepare(self, samples: FloatArray) -> None:
         """Nothing to precompute (the builder protocol of :func:`~.factory.make_builder`)."""
@@ -90,34 +154,25 @@ class BoxBuilder:
         c_box = float(g.clearance(y_s)[0])
         if not c_box > g.d_safe:
             raise PlanningError(
-                f"center {y_s.tolist()} is within d_min of an obstacle's bounding box; "
-                "set_shape='box' treats general obstacles by their bounding boxes"
+                f"center {y_s.tolist()} is {c_box:.6g} m from the nearest obstacle, within "
+                f"d_min = {g.d_min} m; a box around it cannot keep d_min"
             )
         # start from the cube inscribed in the ball of radius clearance - d (y_s stays interior)
         h0 = min(0.999 * (c_box - g.d_safe) / np.sqrt(g.dim), 0.05 * g.extent)
         lo = np.maximum(y_s - h0, g.ws_lo)
         hi = np.minimum(y_s + h0, g.ws_hi)
-        ext = g.ws_hi - g.ws_lo
-        n = g.dim
-        for rnd in range(self.rounds + 1):
-            delta = ext / self.rounds * (rnd + 1) if rnd < self.rounds else np.full(n, np.inf)
-            grew = False
-            for k in range(n):
-                for side in (1, -1):
-                    lim_o = (_face_limit(g.olo, g.ohi, lo, hi, k, side, d2) if g.n_obs
-                             else np.inf * side)
-                    if side > 0:
-                        new = min(g.ws_hi[k], hi[k] + delta[k], lim_o)
-                        if new > hi[k] + 1e-12:
-                            hi[k] = new
-                            grew = True
-                    else:
-                        new = max(g.ws_lo[k], lo[k] - delta[k], lim_o)
-                        if new < lo[k] - 1e-12:
-                            lo[k] = new
-                            grew = True
-            if not grew and rnd >= self.rounds:
-                break
+        if self._sat is not None:
+            lo, hi = grow_box_general(
+                g.obs, self._sat, lo, hi, g.ws_lo, g.ws_hi, self._deltas, g.d_safe,
+                1e-10 * max(1.0, g.extent),
+            )
+            if np.any(hi - lo <= 1e-12):
+                raise PlanningError(f"the box grown at {y_s.tolist()} is flat (sides {hi - lo})")
+            return BoxSet(lo, hi), float("nan")
+        lo_l, hi_l = _grow_round_robin(
+            self._obs, lo.tolist(), hi.tolist(), *self._ws, self._deltas_l, d2
+        )
+        lo, hi = np.array(lo_l), np.array(hi_l)
         if np.any(hi - lo <= 1e-12):
             raise PlanningError(f"the box grown at {y_s.tolist()} is flat (sides {hi - lo})")
         return BoxSet(lo, hi), float("nan")

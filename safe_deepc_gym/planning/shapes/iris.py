@@ -15,12 +15,76 @@ from __future__ import annotations
 import numpy as np
 
 from ..._typing import FloatArray
-from ...geometry.distance import PolyArrays, poly_dist
+from ...geometry.distance import poly_dist
 from ...geometry.sets import HSet
 from .._errors import PlanningError
 from ..scene_geometry import SceneGeometry
 
 __all__ = ["IrisBuilder"]
+
+
+def _chol_small(H: FloatArray) -> FloatArray:
+    """Lower Cholesky factor ``L`` (``H = L L^T``) of a small SPD matrix, in Python floats."""
+    n = H.shape[0]
+    h = H.tolist()
+    L = [[0.0] * n for _ in range(n)]
+    for j in range(n):
+        d = h[j][j] - sum(L[j][k] * L[j][k] for k in range(j))
+        if not d > 0.0:
+            raise PlanningError("IRIS: the analytic-center Hessian is not positive definite")
+        L[j][j] = ljj = d**0.5
+        for i in range(j + 1, n):
+            L[i][j] = (h[i][j] - sum(L[i][k] * L[j][k] for k in range(j))) / ljj
+    return np.array(L)
+
+
+def _chol_solve(L: FloatArray, g: FloatArray) -> FloatArray:
+    """Solve ``L L^T x = g`` by forward and back substitution (small ``n``)."""
+    n = L.shape[0]
+    lv = L.tolist()
+    z = g.tolist()
+    for i in range(n):
+        z[i] = (z[i] - sum(lv[i][k] * z[k] for k in range(i))) / lv[i][i]
+    for i in range(n - 1, -1, -1):
+        z[i] = (z[i] - sum(lv[k][i] * z[k] for k in range(i + 1, n))) / lv[i][i]
+    return np.array(z)
+
+
+def _tri_inv_upper(R: FloatArray) -> FloatArray:
+    """Inverse of an upper-triangular ``R`` (small ``n``, back substitution per column)."""
+    n = R.shape[0]
+    r = R.tolist()
+    X = [[0.0] * n for _ in range(n)]
+    for c in range(n):
+        for i in range(n - 1, -1, -1):
+            rhs = (1.0 if i == c else 0.0) - sum(r[i][k] * X[k][c] for k in range(i + 1, n))
+            X[i][c] = rhs / r[i][i]
+    return np.array(X)
+
+
+def _closest_to_origin(E0: FloatArray, E1: FloatArray, A: FloatArray, b: FloatArray
+                       ) -> tuple[FloatArray, FloatArray]:
+    """Distance and closest point of each polytope ``j`` to the origin (outside all of them).
+
+    The closest point lies on an edge (2-D: always) or is the projection onto a facet whose
+    foot lies in the polytope (3-D); edges ``(m, ke, n)``, unit facets ``A (m, kf, n)``, ``b``.
+    """
+    D = E1 - E0
+    dd = np.einsum("mkn,mkn->mk", D, D)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.clip(np.where(dd > 0, -np.einsum("mkn,mkn->mk", E0, D) / dd, 0.0), 0.0, 1.0)
+    P = E0 + t[..., None] * D
+    d2 = np.einsum("mkn,mkn->mk", P, P)
+    if A.shape[2] >= 3:
+        F = b[..., None] * A  # feet of the origin on the facet planes (m, kf, n)
+        tol = 1e-9 * max(1.0, float(np.abs(b).max()))
+        inside = np.all(np.einsum("mfn,mgn->mfg", F, A) <= b[:, None, :] + tol, axis=2)
+        P = np.concatenate([P, F], axis=1)
+        d2 = np.concatenate([d2, np.where(inside & (b < 0), b * b, np.inf)], axis=1)
+    i = np.argmin(d2, axis=1)
+    rows = np.arange(P.shape[0])
+    q = P[rows, i]
+    return np.sqrt(d2[rows, i]), q
 
 
 class IrisBuilder:
@@ -62,18 +126,15 @@ class IrisBuilder:
         b_rows = [g.ws.b]
         if ob.m == 0:
             return g.ws.A, g.ws.b
-        Ci = np.linalg.inv(C)
+        Ci = _tri_inv_upper(C)  # C is upper triangular (see _ellipsoid)
         # obstacles in ellipsoid coordinates u = C^{-1}(x - c)
-        V = np.einsum("ij,mvj->mvi", Ci, ob.V - c)
         E0 = np.einsum("ij,mvj->mvi", Ci, ob.E0 - c)
         E1 = np.einsum("ij,mvj->mvi", Ci, ob.E1 - c)
         A = np.einsum("mfj,ji->mfi", ob.A, C)
         nrm = np.linalg.norm(A, axis=2, keepdims=True)
         bb = (ob.b - np.einsum("mfj,j->mf", ob.A, c)) / nrm[..., 0]
-        Ot = PolyArrays(V, A / nrm, bb, E0, E1, V.min(1), V.max(1))
         n = g.dim
-        z = np.zeros((ob.m, 1, n))
-        dist, _, qt = poly_dist(z, z, z, np.zeros((ob.m, 0, n)), np.zeros((ob.m, 0)), Ot)
+        dist, qt = _closest_to_origin(E0, E1, A / nrm, bb)
         order = np.argsort(dist)
         planes_a: list[FloatArray] = []
         planes_b: list[float] = []
@@ -105,29 +166,37 @@ class IrisBuilder:
 
     @staticmethod
     def _ellipsoid(A: FloatArray, b: FloatArray, x0: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """Analytic center (damped Newton from ``x0``) and its Dikin ellipsoid scaled to touch."""
+        """Analytic center (damped Newton from ``x0``) and its Dikin ellipsoid scaled to touch.
+
+        The ``n x n`` Newton systems (2-D/3-D) are solved through an explicit Cholesky factor
+        (:func:`_chol_small`): numpy's batched LAPACK wrappers cost more than the arithmetic here.
+        """
         x = x0.copy()
-        if np.any(b - A @ x <= 0):
+        if (b - A @ x <= 0).any():
             raise PlanningError(f"IRIS: the seed {x0.tolist()} is not strictly inside its region")
+        AT = A.T
         for _ in range(30):
             s = b - A @ x
-            gvec = A.T @ (1 / s)
-            H = (A / s[:, None] ** 2).T @ A
-            dx = -np.linalg.solve(H, gvec)
+            si = 1.0 / s
+            gvec = AT @ si
+            H = (AT * (si * si)) @ A
+            dx = -_chol_solve(_chol_small(H), gvec)
             lam2 = float(-gvec @ dx)
             # damped Newton step (1 / (1 + lambda) keeps the iterate interior), capped at 0.99 of
             # the distance to the boundary along dx
             Ad = A @ dx
             pos = Ad > 0
-            t_max = float(np.min(s[pos] / Ad[pos])) if np.any(pos) else np.inf
+            t_max = float((s[pos] / Ad[pos]).min()) if pos.any() else np.inf
             t = min(1.0 / (1.0 + np.sqrt(max(lam2, 0.0))) if lam2 > 0.25 else 1.0, 0.99 * t_max)
             x = x + t * dx
             if lam2 < 1e-6:
                 break
         s = b - A @ x
-        H = (A / s[:, None] ** 2).T @ A
-        L = np.linalg.cholesky(np.linalg.inv(H))
-        r = float(np.min(s / np.linalg.norm(A @ L, axis=1)))
+        si = 1.0 / s
+        H = (AT * (si * si)) @ A
+        # Dikin ellipsoid {x + L u : |u| <= 1} with L L^T = H^{-1}: L = R^{-1}, H = R^T R
+        L = _tri_inv_upper(_chol_small(H).T)
+        r = float((s / np.sqrt(((A @ L) ** 2).sum(axis=1))).min())
         return x, r * L
 
     def __call__(self, y_s: FloatArray) -> tuple[HSet, float]:

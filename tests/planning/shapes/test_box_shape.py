@@ -8,7 +8,7 @@ import pytest
 from safe_deepc_gym.geometry import Polytope
 from safe_deepc_gym.planning import PlanningError, SceneGeometry, plan_safe_sets
 from safe_deepc_gym.planning.shapes import BoxBuilder, BoxSetGrower, set_polytope
-from safe_deepc_gym.scenes import get_scene, random_scene
+from safe_deepc_gym.scenes import Scene, get_scene, random_scene
 
 
 def test_box_plan_verifies() -> None:
@@ -16,9 +16,36 @@ def test_box_plan_verifies() -> None:
     assert rep.ok, rep.failures
 
 
-def test_box_builder_needs_box_scene() -> None:
+def test_box_builder_needs_box_workspace() -> None:
+    sc = get_scene("six_obstacles")
+    tri = Polytope.from_vertices([[0.0, 0.0], [3.0, 0.0], [0.0, 2.5]])
+    bad = Scene(name="tri", workspace=tri, obstacles=(), start=np.array([0.2, 0.2]),
+                target=Polytope.from_bounds([0.5, 0.5], [0.7, 0.7]), d_min=sc.d_min)
     with pytest.raises(PlanningError, match="box workspace"):
-        BoxBuilder(SceneGeometry(random_scene(5, dim=2, rotated=True)))
+        BoxBuilder(SceneGeometry(bad))
+
+
+@pytest.mark.parametrize(("seed", "dim"), [(5, 2), (8, 2), (16, 3)])
+def test_box_plan_with_rotated_obstacles_verifies(seed: int, dim: int) -> None:
+    """Boxes grown against general polytopes keep d_min (the independent verify: exact QPs)."""
+    sc = random_scene(seed, dim=dim, rotated=True)
+    plan = plan_safe_sets(sc, set_shape="box")
+    assert all(S.is_box for S in plan.sets[:-1])
+    rep = plan.verify()
+    assert rep.ok, rep.failures
+    assert rep.min_clearance >= sc.d_min
+
+
+def test_box_with_rotated_obstacle_is_tight() -> None:
+    """A face stops where the box touches the d_min offset of a rotated obstacle, not before."""
+    diamond = Polytope.from_vertices([[2.0, 0.5], [2.5, 1.0], [2.0, 1.5], [1.5, 1.0]])
+    sc = Scene(name="diamond", workspace=Polytope.from_bounds([0.0, 0.0], [4.0, 2.0]),
+               obstacles=(diamond,), start=np.array([0.5, 1.0]),
+               target=Polytope.from_bounds([3.5, 0.8], [3.9, 1.2]), d_min=0.1)
+    S, _ = BoxBuilder(SceneGeometry(sc))(np.array([0.5, 1.0]))
+    P = S.polytope()
+    d = P.distance_to(diamond)
+    assert sc.d_min <= d <= sc.d_min + 1e-6
 
 
 def test_box_builder_contains_center_and_keeps_d_min() -> None:
