@@ -85,29 +85,19 @@ def _grow_round_robin(obs: Sequence[tuple[list[float], list[float]]], lo: list[f
     """Push the faces of ``[lo, hi]`` round robin: bounded by ``deltas[r]``, then unbounded."""
     n = len(lo)
     rounds = len(deltas)
-    # A face stopped by an obstacle (or at the workspace) never moves again: the other faces
-    # only grow, which only shrinks the gaps on the other axes, so its limit (monotone in every
-    # gap, also in floating point) cannot rise. Skipping it changes no result.
-    blocked = [[False, False] for _ in range(n)]
     for rnd in range(rounds + 1):
         delta = deltas[rnd] if rnd < rounds else [math.inf] * n
         for k in range(n):
-            for si, side in enumerate((1, -1)):
-                if blocked[k][si]:
-                    continue
+            for side in (1, -1):
                 lim_o = _face_limit(obs, lo, hi, k, side, d2) if obs else math.inf * side
                 if side > 0:
-                    cap = min(ws_hi[k], hi[k] + delta[k])
-                    new = min(cap, lim_o)
+                    new = min(ws_hi[k], hi[k] + delta[k], lim_o)
                     if new > hi[k] + 1e-12:
                         hi[k] = new
-                    blocked[k][si] = lim_o <= cap or hi[k] >= ws_hi[k]
                 else:
-                    cap = max(ws_lo[k], lo[k] - delta[k])
-                    new = max(cap, lim_o)
+                    new = max(ws_lo[k], lo[k] - delta[k], lim_o)
                     if new < lo[k] - 1e-12:
                         lo[k] = new
-                    blocked[k][si] = lim_o >= cap or lo[k] <= ws_lo[k]
     return lo, hi
 
 

@@ -27,3 +27,22 @@ def test_iris_region_keeps_d_min() -> None:
     assert min(P.distance_to(o) for o in sc.obstacles) >= sc.d_min - 1e-9
     with pytest.raises(PlanningError, match="iterations"):
         IrisBuilder(g, iterations=0)(y)
+
+
+@pytest.mark.parametrize("n", [2, 3])
+def test_small_cholesky_helpers_match_numpy(n: int) -> None:
+    """The explicit Cholesky, solve and triangular inverse of the IRIS Newton steps."""
+    from safe_deepc_gym.planning.shapes.iris import _chol_small, _chol_solve, _tri_inv_upper
+
+    rng = np.random.default_rng(n)
+    M = rng.standard_normal((n, n))
+    H = M @ M.T + n * np.eye(n)
+    g = rng.standard_normal(n)
+    L = _chol_small(H)
+    np.testing.assert_allclose(L, np.linalg.cholesky(H), rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(_chol_solve(L, g), np.linalg.solve(H, g), rtol=1e-10)
+    R = L.T
+    Ri = _tri_inv_upper(R)
+    np.testing.assert_allclose(Ri @ Ri.T, np.linalg.inv(H), rtol=1e-10, atol=1e-12)
+    with pytest.raises(PlanningError, match="positive definite"):
+        _chol_small(-H)
