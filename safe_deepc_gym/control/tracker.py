@@ -48,6 +48,7 @@ from safe_deepc_gym.control.deepc import AffineDeePC, BehavioralModel
 from safe_deepc_gym.control.diagnostics import StepDiagnostics, read_output, unbatch
 from safe_deepc_gym.control.fallback import FallbackChain
 from safe_deepc_gym.control.history import IOHistory
+from safe_deepc_gym.control.persistence import TrackerPersistence
 from safe_deepc_gym.control.qp import QPSolution, make_dense_qp
 from safe_deepc_gym.control.recovery import TrackerRecovery
 from safe_deepc_gym.control.stall import StallMonitor
@@ -68,7 +69,7 @@ _STATS = ("steps", "solved", "fallback_shifted", "fallback_stop", "switches", "o
           "stall_rank_cuts", "stalls_unresolved")
 
 
-class DeePCTracker(TrackerRecovery):
+class DeePCTracker(TrackerRecovery, TrackerPersistence):
     """Safe-set tracking DeePC policy (Algorithm 4) with an SB3-like ``predict``.
 
     Parameters

@@ -72,6 +72,7 @@ from safe_deepc_gym.wrappers.filter_env import (
     read_output,
 )
 from safe_deepc_gym.wrappers.filter_episode import FilterEpisode
+from safe_deepc_gym.wrappers.filter_persistence import FilterPersistence
 from safe_deepc_gym.wrappers.filter_project import FilterProjection
 from safe_deepc_gym.wrappers.filter_sets import FilterSets
 from safe_deepc_gym.wrappers.filter_timing import FilterTiming
@@ -88,8 +89,8 @@ _STATS = ("steps", "interventions", "certified", "solved", "qp_failures", "fallb
           "invalid_outputs", "invalid_actions", "internal_errors")
 
 
-class SafetyFilter(FilterData, FilterProjection, gym.Wrapper[Any, Any, Any, Any],
-                   gym.utils.RecordConstructorArgs):
+class SafetyFilter(FilterData, FilterProjection, FilterPersistence,
+                   gym.Wrapper[Any, Any, Any, Any], gym.utils.RecordConstructorArgs):
     """DeePC predictive safety filter for any env exposing a Scene and ``info["output"]``.
 
     Parameters
