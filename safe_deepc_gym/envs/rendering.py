@@ -1,9 +1,11 @@
 """Matplotlib rendering of a scene, safe sets and a trajectory (Agg, blitted).
 
-Static artists (workspace, obstacles, target, start, safe sets) are drawn once into a cached
-background; each frame restores the background and draws only the trajectory line and the robot.
-3-D scenes are shown as three projections: top (x-y), side (x-z) and front (y-z; the view that
-shows holes in walls).
+Static artists (workspace, obstacles, the ``d_min`` band around them, target, start, safe sets
+and the legend) are drawn once into a cached background; each frame restores the background and
+draws only the trajectory line and the robot. 3-D scenes are shown as three projections: top
+(x-y), side (x-z) and front (y-z; the view that shows holes in walls), with the legend in the
+fourth cell; a 2-D scene has its legend below the map. Every mark has a legend entry (the robot's
+footprint with its size).
 """
 
 from __future__ import annotations
@@ -19,9 +21,19 @@ from matplotlib.patches import Polygon, Rectangle
 from safe_deepc_gym.geometry import Polytope
 from safe_deepc_gym.scenes import Scene
 
-_AXIS_NAMES = ("x [m]", "y [m]", "z [m]")
+_AXIS_NAMES = ("x (m)", "y (m)", "z (m)")
 _DPI = 80
 _WIDTH_IN = 8.0
+
+
+def band_polygon(poly: Polytope, r: float, dims: tuple[int, int]) -> np.ndarray:
+    """Outline of the points within ``r`` of the projection of ``poly`` (the ``d_min`` band)."""
+    from scipy.spatial import ConvexHull
+
+    v = projected_polygon(poly, dims)
+    ang = np.linspace(0.0, 2 * np.pi, 48, endpoint=False)
+    pts = (v[:, None, :] + r * np.stack([np.cos(ang), np.sin(ang)], axis=1)[None]).reshape(-1, 2)
+    return pts[ConvexHull(pts).vertices]
 
 
 def projected_polygon(poly: Polytope, dims: tuple[int, int]) -> np.ndarray:
@@ -74,7 +86,8 @@ class SceneRenderer:
             self.views = [(0, 1), (0, 2), (1, 2)]
             w_ratio, h_ratio = [span[0], span[1]], [span[1], span[2]]
             grid = [(0, 0), (1, 0), (1, 1)]
-        height_in = float(np.clip(_WIDTH_IN * sum(h_ratio) / sum(w_ratio), 2.5, 8.0)) + 0.6
+        height_in = float(np.clip(_WIDTH_IN * sum(h_ratio) / sum(w_ratio), 2.5, 8.0)) + (
+            1.1 if scene.dim == 2 else 0.6)
         if human:
             import matplotlib.pyplot as plt
 
@@ -87,6 +100,10 @@ class SceneRenderer:
             len(h_ratio), len(w_ratio), width_ratios=w_ratio, height_ratios=h_ratio
         )
         self.axes = [self.fig.add_subplot(gs[r, c]) for r, c in grid]
+        self._legend_ax = self.fig.add_subplot(gs[0, 1]) if scene.dim == 3 else None
+        if self._legend_ax is not None:
+            self._legend_ax.axis("off")
+        self._legend: Any = None
         self._safe_artists: list[Any] = []
         self._lines: list[Any] = []
         self._robots: list[Any] = []
@@ -105,8 +122,52 @@ class SceneRenderer:
             else:
                 (robot,) = ax.plot([], [], "o", color="tab:green", mec="k", ms=6, animated=animated)
             self._robots.append(robot)
-        self.fig.tight_layout()
+        self._make_legend(False)
+        bottom = 0.0 if scene.dim == 3 else 0.6 / height_in  # room for the legend below
+        self.fig.tight_layout(rect=(0.0, bottom, 1.0, 1.0))
         self._background: Any = None
+
+    def _title(self, safe_sets: bool) -> str:
+        sc = self.scene
+        what = "tracking its safe sets" if safe_sets else "among the obstacles"
+        return f"{sc.name or 'scene'} (d_min = {sc.d_min:g} m): the robot's path {what}"
+
+    def _make_legend(self, safe_sets: bool) -> None:
+        """The legend of every mark (static: part of the cached background)."""
+        from matplotlib.lines import Line2D
+
+        sc = self.scene
+        handles: list[Any] = [
+            Polygon(np.zeros((3, 2)), fill=False, ec="0.4", lw=3, label="workspace"),
+            Polygon(np.zeros((3, 2)), fc="0.8", ec="0.55", label="obstacles"),
+            Polygon(np.zeros((3, 2)), fill=False, ec="0.35", ls=":",
+                    label=f"d_min = {sc.d_min:g} m band"),
+            Polygon(np.zeros((3, 2)), fill=False, ec="red", lw=1.5, label="target set"),
+            Line2D([], [], marker="o", mfc="none", mec="red", ms=9, ls="none",
+                   label="ring around the target"),
+            Line2D([], [], marker="o", color="tab:blue", ms=7, ls="none", label="start"),
+            Line2D([], [], color="tab:green", lw=1.5, label="trajectory"),
+        ]
+        if self.footprint_m is not None:
+            length, width = self.footprint_m
+            handles.append(Rectangle((0, 0), 1, 1, fc="tab:green", ec="k", alpha=0.5,
+                                     label=f"robot footprint ({100 * length:.0f} x "
+                                     f"{100 * width:.0f} cm)"))
+        else:
+            handles.append(Line2D([], [], marker="o", color="tab:green", mec="k", ms=6,
+                                  ls="none", label="robot"))
+        if safe_sets:
+            handles.append(Polygon(np.zeros((3, 2)), fc="tab:blue", ec="tab:blue", alpha=0.12,
+                                   label="safe sets"))
+        self.fig.suptitle(self._title(safe_sets), fontsize=9)
+        if self._legend is not None:
+            self._legend.remove()
+        if self._legend_ax is not None:
+            self._legend = self._legend_ax.legend(handles=handles, loc="center", fontsize=8,
+                                                  frameon=False)
+        else:
+            self._legend = self.fig.legend(handles=handles, loc="lower center", ncol=5,
+                                           fontsize=7, frameon=False)
 
     def _draw_static(self, ax: Any, dims: tuple[int, int], lo: np.ndarray, hi: np.ndarray) -> None:
         sc = self.scene
@@ -119,9 +180,13 @@ class SceneRenderer:
             ax.add_patch(
                 Polygon(projected_polygon(o, dims), closed=True, fc="0.8", ec="0.55", alpha=alpha)
             )
-        ax.add_patch(Polygon(projected_polygon(sc.target, dims), closed=True, fc="red", ec="red"))
+            if sc.d_min > 0:
+                ax.add_patch(Polygon(band_polygon(o, sc.d_min, dims), closed=True, fill=False,
+                                     ec="0.35", ls=":", lw=0.9))
+        ax.add_patch(Polygon(projected_polygon(sc.target, dims), closed=True, fill=False,
+                             ec="red", lw=1.5))
         c = np.asarray(sc.target.center)
-        ax.plot([c[i]], [c[j]], "s", mfc="none", mec="red", ms=9)
+        ax.plot([c[i]], [c[j]], "o", mfc="none", mec="red", ms=9)
         ax.plot([sc.start[i]], [sc.start[j]], "o", color="tab:blue", ms=7)
         pad = 0.03 * max(hi[i] - lo[i], hi[j] - lo[j])
         ax.set_xlim(lo[i] - pad, hi[i] + pad)
@@ -130,9 +195,8 @@ class SceneRenderer:
         ax.set_xlabel(_AXIS_NAMES[i])
         ax.set_ylabel(_AXIS_NAMES[j])
         if sc.dim == 3:
-            ax.set_title({(0, 1): "top (x-y)", (0, 2): "side (x-z)", (1, 2): "front (y-z)"}[dims])
-        elif sc.name:
-            ax.set_title(sc.name)
+            ax.set_title({(0, 1): "top (x-y)", (0, 2): "side (x-z)", (1, 2): "front (y-z)"}[dims],
+                         fontsize=8)
 
     def set_safe_sets(self, safe_sets: Sequence[Polytope]) -> None:
         """Replace the drawn safe sets (static: invalidates the cached background)."""
@@ -147,6 +211,7 @@ class SceneRenderer:
                 )  # fmt: skip
                 ax.add_patch(patch)
                 self._safe_artists.append(patch)
+        self._make_legend(bool(safe_sets))
         self._background = None
 
     def _update_dynamic(self, trajectory: Sequence[Sequence[float]]) -> None:

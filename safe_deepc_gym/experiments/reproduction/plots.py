@@ -37,19 +37,27 @@ __all__ = [
 
 def draw_scene(ax: Any, scene: Any, dims: tuple[int, int] = (0, 1), *,
                obstacle_alpha: float = 1.0, inflated: bool = True) -> None:
-    """Obstacles (grey), their ``d_min`` outline (2-D boxes), the target (red), axis limits."""
-    from matplotlib.patches import FancyBboxPatch, Polygon
+    """Obstacles (grey), their ``d_min`` band, the target (red outline, ring), axis limits.
 
-    for o in scene.obstacles:
+    Every mark is labelled once for the legend.
+    """
+    from matplotlib.patches import Polygon
+
+    from ...planning.plotting import band_outline
+
+    for k, o in enumerate(scene.obstacles):
         ax.add_patch(Polygon(proj(o, dims), closed=True, color="0.65", alpha=obstacle_alpha,
-                             zorder=1))
-        if scene.dim == 2 and inflated and o.is_box:
-            lo, hi = o.bounds
-            r = scene.d_min
-            ax.add_patch(FancyBboxPatch(lo, hi[0] - lo[0], hi[1] - lo[1],
-                                        boxstyle=f"round,pad={r}", fill=False, ec="0.45",
-                                        ls=":", lw=0.8, zorder=1))
-    ax.add_patch(Polygon(proj(scene.target, dims), closed=True, color="tab:red", zorder=3))
+                             zorder=1, label="obstacles" if k == 0 else None))
+        if inflated and scene.d_min > 0:
+            ax.add_patch(Polygon(band_outline(o, scene.d_min, dims), closed=True, fill=False,
+                                 ec="0.45", ls=":", lw=0.8, zorder=1,
+                                 label=f"$d_{{min}}$ = {scene.d_min:g} m band"
+                                 if k == 0 else None))
+    ax.add_patch(Polygon(proj(scene.target, dims), closed=True, fill=False, ec="tab:red", lw=1.5,
+                         zorder=3, label="target set"))
+    c = np.asarray(scene.target.center)
+    ax.plot(c[dims[0]], c[dims[1]], "o", mfc="none", mec="tab:red", ms=12, ls="none", zorder=3,
+            label="ring around the target")
     lo, hi = scene.workspace.bounds
     ax.set_xlim(lo[dims[0]], hi[dims[0]])
     ax.set_ylim(lo[dims[1]], hi[dims[1]])
@@ -230,8 +238,9 @@ def plot_tracking(srun: SceneRun, path: Path, fig_no: str) -> Path:
     for w, (x0, x1, obs) in enumerate(walls):
         ax = fig.add_subplot(gs[2, w])
         lo, hi = scene.workspace.bounds
-        for o in obs:
-            ax.add_patch(Polygon(proj(o, (1, 2)), closed=True, color="0.65", zorder=1))
+        for k, o in enumerate(obs):
+            ax.add_patch(Polygon(proj(o, (1, 2)), closed=True, color="0.65", zorder=1,
+                                 label="the wall's blocks (obstacles)" if k == 0 else None))
         inside = (pos[:, 0] >= x0) & (pos[:, 0] <= x1)
         near = (pos[:, 0] >= x0 - 0.3) & (pos[:, 0] <= x1 + 0.3)
         ax.plot(pos[near, 1], pos[near, 2], ".", color=color, ms=2, alpha=0.5,
