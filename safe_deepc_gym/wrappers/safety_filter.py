@@ -73,6 +73,7 @@ from safe_deepc_gym.wrappers.filter_env import (
     read_output,
 )
 from safe_deepc_gym.wrappers.filter_episode import FilterEpisode
+from safe_deepc_gym.wrappers.filter_persistence import FilterPersistence
 from safe_deepc_gym.wrappers.filter_project import FilterProjection
 from safe_deepc_gym.wrappers.filter_sets import FilterSets, scene_key
 from safe_deepc_gym.wrappers.filter_timing import FilterTiming
@@ -89,8 +90,8 @@ _STATS = ("steps", "interventions", "certified", "solved", "qp_failures", "fallb
           "invalid_outputs", "invalid_actions", "internal_errors")
 
 
-class SafetyFilter(FilterData, FilterProjection, gym.Wrapper[Any, Any, Any, Any],
-                   gym.utils.RecordConstructorArgs):
+class SafetyFilter(FilterData, FilterProjection, FilterPersistence,
+                   gym.Wrapper[Any, Any, Any, Any], gym.utils.RecordConstructorArgs):
     """DeePC predictive safety filter for any env exposing a Scene and ``info["output"]``.
 
     Parameters
@@ -289,9 +290,8 @@ class SafetyFilter(FilterData, FilterProjection, gym.Wrapper[Any, Any, Any, Any]
 
     def _new_scene(self) -> None:
         """Read the env's (footprint) scene; a changed one drops the active set."""
-        base: Any = self.env.unwrapped  # duck-typed: any env exposing a Scene
-        self._scene_src = scene_key(getattr(base, "scene", None))
-        self.scene = scene = planning_scene(base)
+        self._scene_src = scene_key(getattr(self.env.unwrapped, "scene", None))
+        self.scene = scene = planning_scene(self.env.unwrapped)  # any env exposing a Scene
         if scene is not self.sets.scene:
             self.sets.set_scene(scene)
             self.sets.reset()
