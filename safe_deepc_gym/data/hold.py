@@ -115,11 +115,12 @@ def quad_hold_position(env: Any, anchor: ArrayLike, gain: float = 1.0,
     Returns
     -------
     callable
-        ``y (12,) -> thrusts (4,)``.
+        ``y (12,) -> thrusts (4,)``, in the env's action units (``action_from_thrust``).
     """
     if not (np.isfinite(gain) and gain > 0 and np.isfinite(v_max) and v_max > 0):
         raise ValueError(f"gain and v_max must be finite and > 0, got {gain}, {v_max}")
     loop = QuadAttitudeLoop(env.unwrapped.robot.params)
+    to_action = getattr(env.unwrapped, "action_from_thrust", np.asarray)  # normalize_actions
     a = np.asarray(anchor, dtype=np.float64).ravel()
     if a.shape != (3,):
         raise ValueError(f"anchor must be a 3-D position, got shape {a.shape}")
@@ -127,6 +128,6 @@ def quad_hold_position(env: Any, anchor: ArrayLike, gain: float = 1.0,
     def controller(y: FloatArray) -> FloatArray:
         yy = np.asarray(y, dtype=np.float64)
         v = np.clip(gain * (a - yy[:3]), -v_max, v_max)
-        return loop.thrust_at(yy, v)
+        return to_action(loop.thrust_at(yy, v))
 
     return controller

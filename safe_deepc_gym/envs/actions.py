@@ -5,7 +5,8 @@ An env accepts any action of the right length and applies its image in ``U``:
 * the planar velocity robots (point robot, mecanum base) have the diamond
   ``U = {u : |u_1| + |u_2| <= v_max}`` (m/s) and scale an action outside it radially onto its
   boundary, ``u / max(1, |u|_1 / v_max)``, which keeps the direction;
-* the quadcopter has the box ``U = [0, T_max]^4`` (N) and clips each rotor thrust.
+* the quadcopter has the box ``U = [0, T_max]^4`` (N) and clips each rotor thrust (with
+  ``normalize_actions=True`` the box ``[-1, 1]^4``, mapped affinely onto the thrusts).
 """
 
 from __future__ import annotations
@@ -91,12 +92,12 @@ def map_to_l1_ball(u: list[float], radius: float) -> tuple[list[float], bool]:
     return u, False
 
 
-def clip_to_box(u: list[float], upper: float) -> tuple[list[float], bool]:
-    """Clip every entry of ``u`` (in place) to ``[0, upper]``; return ``(u, clipped)``."""
+def clip_to_box(u: list[float], upper: float, lower: float = 0.0) -> tuple[list[float], bool]:
+    """Clip every entry of ``u`` (in place) to ``[lower, upper]``; return ``(u, clipped)``."""
     clipped = False
     for k, a in enumerate(u):
-        if a < 0.0:
-            u[k] = 0.0
+        if a < lower:
+            u[k] = lower
             clipped = True
         elif a > upper:
             u[k] = upper

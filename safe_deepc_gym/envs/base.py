@@ -19,7 +19,6 @@ from typing import Any, ClassVar, SupportsFloat
 
 import gymnasium as gym
 import numpy as np
-from gymnasium import spaces
 
 from safe_deepc_gym.dynamics import RobotModel
 from safe_deepc_gym.envs.actions import (  # re-exported: their home until now
@@ -28,6 +27,7 @@ from safe_deepc_gym.envs.actions import (  # re-exported: their home until now
     l1_ball_polytope,
     map_to_l1_ball,
 )
+from safe_deepc_gym.envs.observation import ObservationBox, position_box
 from safe_deepc_gym.envs.scene_cache import SceneCache
 from safe_deepc_gym.geometry import Polytope
 from safe_deepc_gym.scenes import Scene, resolve_scene
@@ -59,6 +59,8 @@ class SafeDeePCEnv(gym.Env[np.ndarray, np.ndarray]):
     | progress to the target centre (true position)       | 10 per m  | `REWARD_PROGRESS_PER_M` |
     | entering the target set                             | +10       | `REWARD_SUCCESS`        |
     | every step in collision                             | -10       | `REWARD_COLLISION`      |
+
+    Observations are clipped to finite bounds (``envs.observation``), ``info["output"]`` is not.
 
     ## Info
 
@@ -118,25 +120,22 @@ class SafeDeePCEnv(gym.Env[np.ndarray, np.ndarray]):
         render_mode: str | None,
     ) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(
-                f"render_mode={render_mode!r} is not supported; use one of "
-                f"{self.metadata['render_modes']} or None."
-            )
+            raise ValueError(f"render_mode={render_mode!r} is not supported; use one of "
+                             f"{self.metadata['render_modes']} or None.")
         self.render_mode = render_mode
         self.robot = robot
         self.dt = float(robot.dt)
         self.metadata = {**self.metadata, "render_fps": max(1, round(1.0 / self.dt))}
         self.process_noise_std = check_noise_std("process_noise_std", process_noise_std)
-        self.measurement_noise_std = check_noise_std(
-            "measurement_noise_std", measurement_noise_std
-        )
+        self.measurement_noise_std = check_noise_std("measurement_noise_std",
+                                                     measurement_noise_std)
         self.terminate_on_collision = bool(terminate_on_collision)
         self.output_indices = np.arange(self.position_dim)
-        self.observation_space = spaces.Box(
-            -np.inf, np.inf, shape=(self.obs_dim,), dtype=np.float32
-        )
         self._renderer: Any = None
-        self._set_scene(self._check_scene(scene))
+        sc = self._check_scene(scene)
+        self._obs_box = self._observation_box(*position_box(sc))
+        self.observation_space = self._obs_box.space
+        self._set_scene(sc)
         self._state = [0.0] * robot.state_dim
         self._noise: list[float] = []
         self._noise_i = 0
@@ -152,6 +151,11 @@ class SafeDeePCEnv(gym.Env[np.ndarray, np.ndarray]):
     def _extra_observation(self, state: list[float]) -> list[float]:
         """Entries between the output and the target offset in the observation (none here)."""
         return []
+
+    def _observation_box(self, lo: np.ndarray, hi: np.ndarray) -> ObservationBox:
+        """Bounds of ``[output, extra, offset]``, positions in ``[lo, hi]`` (envs.observation)."""
+        ext = (hi - lo).tolist()
+        return ObservationBox([*lo, *(-e for e in ext)], [*hi, *ext], lo, hi)
 
     def _reset_state(self, start: np.ndarray) -> None:
         """Put the robot at rest at ``start``."""
@@ -207,6 +211,7 @@ class SafeDeePCEnv(gym.Env[np.ndarray, np.ndarray]):
         return "six_obstacles" if self.position_dim == 2 else "quadcopter_walls"
 
     def _set_scene(self, scene: Scene) -> None:
+        self._obs_box.check_scene(scene, type(self).__name__)
         self.scene = scene
         self._geometry = SceneCache(scene)
         if self._renderer is not None:  # static artists depend on the scene
@@ -258,9 +263,10 @@ class SafeDeePCEnv(gym.Env[np.ndarray, np.ndarray]):
         seed : int, optional
             Seed of ``self.np_random`` (noise and random starts).
         options : dict, optional
-            ``"scene"``: a scene name or Scene that replaces the current one (it stays for later
-            resets); ``"random_start"``: if True, start at a uniformly drawn point of the
-            workspace at least ``d_min`` from every obstacle and outside the target;
+            ``"scene"``: a scene name or Scene that replaces the current one (it stays; its
+            workspace must fit the observation bounds fixed at construction, else ValueError);
+            ``"random_start"``: if True, start at a uniformly drawn point of the workspace at
+            least ``d_min`` from every obstacle and outside the target;
             ``"start"``: an explicit start position (in the workspace, not in an obstacle).
         """
         super().reset(seed=seed)
@@ -290,7 +296,7 @@ class SafeDeePCEnv(gym.Env[np.ndarray, np.ndarray]):
         info = self._info(p, output)
         if self.render_mode == "human":
             self.render()
-        return np.array(obs, dtype=np.float32), info
+        return self._obs_box.clip(obs), info
 
     def step(self, action: Any) -> tuple[np.ndarray, SupportsFloat, bool, bool, dict[str, Any]]:
         """Apply ``action`` (mapped into ``U``) for one sampling period; see the class doc."""
@@ -310,7 +316,7 @@ class SafeDeePCEnv(gym.Env[np.ndarray, np.ndarray]):
             if self.render_mode == "human":
                 self.render()
         terminated = info["is_success"] or (info["collision"] and self.terminate_on_collision)
-        return np.array(obs, dtype=np.float32), reward, terminated, False, info
+        return self._obs_box.clip(obs), reward, terminated, False, info
 
     def _info(self, p: list[float], output: list[float], **action: Any) -> dict[str, Any]:
         """The ``info`` dict of the true position ``p`` (see the class doc)."""

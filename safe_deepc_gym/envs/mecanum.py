@@ -4,9 +4,12 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
+
 from safe_deepc_gym.dynamics import MecanumParams, MecanumRobot
 from safe_deepc_gym.envs.actions import action_floats, map_to_l1_ball, velocity_input
 from safe_deepc_gym.envs.base import SafeDeePCEnv
+from safe_deepc_gym.envs.observation import ObservationBox
 from safe_deepc_gym.scenes import Scene
 
 
@@ -38,16 +41,20 @@ class MecanumEnv(SafeDeePCEnv):
 
     ## Observation Space
 
-    ``Box(-inf, inf, (6,), float32)``:
+    ``Box(low, high, (6,), float32)``, clipped to these bounds; ``[lo, hi]`` is the bounding box
+    of the workspace widened by ``OBS_MARGIN_M`` = 1 m (a position there is far outside the
+    workspace: the episode has ended, unless ``terminate_on_collision=False``), ``v_lim`` the
+    rim speed ``wheel_radius_m * max_wheel_speed_rad_s`` = 1 m/s, which the saturated wheels
+    never exceed; ``info["output"]`` is not clipped:
 
-    | Num | Observation                          | Unit |
-    | --- | ------------------------------------ | ---- |
-    | 0   | measured x (VIO)                     | m    |
-    | 1   | measured y (VIO)                     | m    |
-    | 2   | v_x from wheel odometry (noise-free) | m/s  |
-    | 3   | v_y from wheel odometry (noise-free) | m/s  |
-    | 4   | target center x - measured x         | m    |
-    | 5   | target center y - measured y         | m    |
+    | Num | Observation                          | Min          | Max       | Unit |
+    | --- | ------------------------------------ | ------------ | --------- | ---- |
+    | 0   | measured x (VIO)                     | lo_x         | hi_x      | m    |
+    | 1   | measured y (VIO)                     | lo_y         | hi_y      | m    |
+    | 2   | v_x from wheel odometry (noise-free) | -v_lim       | v_lim     | m/s  |
+    | 3   | v_y from wheel odometry (noise-free) | -v_lim       | v_lim     | m/s  |
+    | 4   | target center x - measured x         | -(hi_x-lo_x) | hi_x-lo_x | m    |
+    | 5   | target center y - measured y         | -(hi_y-lo_y) | hi_y-lo_y | m    |
 
     ## Info
 
@@ -108,3 +115,8 @@ class MecanumEnv(SafeDeePCEnv):
 
     def _extra_observation(self, state: list[float]) -> list[float]:
         return list(self.robot.body_velocity(state))
+
+    def _observation_box(self, lo: np.ndarray, hi: np.ndarray) -> ObservationBox:
+        p = self.robot.params
+        v, ext = p.wheel_radius_m * p.max_wheel_speed_rad_s, (hi - lo).tolist()
+        return ObservationBox([*lo, -v, -v, *(-e for e in ext)], [*hi, v, v, *ext], lo, hi)

@@ -2,14 +2,17 @@
 
 from __future__ import annotations
 
-from typing import Any
+import math
+from typing import Any, ClassVar
 
 import numpy as np
 from gymnasium import spaces
+from numpy.typing import ArrayLike
 
 from safe_deepc_gym.dynamics import QUADCOPTER_MODELS, Quadcopter, QuadcopterParams
 from safe_deepc_gym.envs.actions import action_floats, clip_to_box
 from safe_deepc_gym.envs.base import SafeDeePCEnv
+from safe_deepc_gym.envs.observation import ObservationBox
 from safe_deepc_gym.geometry import Polytope
 from safe_deepc_gym.scenes import Scene
 
@@ -29,10 +32,10 @@ class QuadcopterEnv(SafeDeePCEnv):
 
     ## Action Space
 
-    ``Box(0, T_max, (4,), float32)`` with ``T_max`` = 2.4525 N: the **absolute** thrust of each
-    rotor in N (hover is ``m g / 4`` = 1.226 N each). The input set is the box
-    ``U = [0, T_max]^4`` (``env.unwrapped.input_set``); an action outside it is clipped
-    componentwise to ``[0, T_max]`` and ``info["action_clipped"]`` is True.
+    ``Box(0, T_max, (4,), float32)`` with ``T_max`` = 2.4525 N (the default, the paper's
+    setting): the **absolute** thrust of each rotor in N (hover is ``m g / 4`` = 1.226 N each).
+    The input set is the box ``U = [0, T_max]^4`` (``env.unwrapped.input_set``); an action
+    outside it is clipped componentwise to ``[0, T_max]`` and ``info["action_clipped"]`` is True.
 
     | Num | Action              | Min | Max   | Unit |
     | --- | ------------------- | --- | ----- | ---- |
@@ -41,17 +44,29 @@ class QuadcopterEnv(SafeDeePCEnv):
     | 2   | thrust rotor 3 (-x) | 0   | T_max | N    |
     | 3   | thrust rotor 4 (-y) | 0   | T_max | N    |
 
+    ``normalize_actions=True`` (the setting for SB3 agents and the checkers, which recommend a
+    symmetric ``[-1, 1]`` box) makes it ``Box(-1, 1, (4,), float32)``: rotor thrust
+    ``T_i = T_max (a_i + 1) / 2``, so ``a = 0`` is hover with the default parameters. Then the
+    input set is ``U = [-1, 1]^4``, ``info["applied_action"]`` and ``equilibrium_input`` are in
+    these units too (the DeePC policy and the shield work in them);
+    :meth:`thrust_from_action` / :meth:`action_from_thrust` convert.
+
     ## Observation Space
 
-    ``Box(-inf, inf, (15,), float32)``:
+    ``Box(low, high, (15,), float32)``, clipped to these bounds (``[lo, hi]`` is the bounding
+    box of the workspace widened by ``OBS_MARGIN_M`` = 1 m; ``info["output"]`` is not clipped):
 
-    | Num   | Observation                                | Unit  |
-    | ----- | ------------------------------------------ | ----- |
-    | 0-2   | measured position x, y, z                  | m     |
-    | 3-5   | measured velocity vx, vy, vz (world frame) | m/s   |
-    | 6-8   | measured roll, pitch, yaw (ZYX Euler)      | rad   |
-    | 9-11  | measured body rates p, q, r                | rad/s |
-    | 12-14 | target center - measured position          | m     |
+    | Num   | Observation                                | Min         | Max        | Unit  |
+    | ----- | ------------------------------------------ | ----------- | ---------- | ----- |
+    | 0-2   | measured position x, y, z                  | lo          | hi         | m     |
+    | 3-5   | measured velocity vx, vy, vz (world frame) | -20         | 20         | m/s   |
+    | 6-8   | measured roll, pitch, yaw (ZYX Euler)      | -pi         | pi         | rad   |
+    | 9-11  | measured body rates p, q, r                | -50         | 50         | rad/s |
+    | 12-14 | target center - measured position          | -(hi - lo)  | hi - lo    | m     |
+
+    The velocity and rate bounds (``obs_speed_limit_m_s``, ``obs_rate_limit_rad_s``) are above
+    what a flight inside the hall reaches (random thrusts until the episode ends: < 13 m/s,
+    < 12 rad/s); the linear model's angles are not wrapped, so they are clipped at +-pi.
 
     ## Info
 
@@ -82,6 +97,7 @@ class QuadcopterEnv(SafeDeePCEnv):
     | --- | --- | --- |
     | `scene` | `"quadcopter_walls"` | scene name or `Scene` (3-D) |
     | `dynamics` | `"linear"` | `"linear"` or `"nonlinear"` |
+    | `normalize_actions` | `False` | actions in `[-1, 1]^4` instead of thrusts in N |
     | `params` | `None` | `QuadcopterParams` (mass, inertia, limits) |
     | `process_noise_std` | `0.0` | std of additive velocity noise per step (m/s) |
     | `measurement_noise_std` | `0.0` | std of the noise on each measured state (SI units) |
@@ -93,6 +109,9 @@ class QuadcopterEnv(SafeDeePCEnv):
     obs_dim = 15
     output_dim = 12
     process_noise_indices = (3, 4, 5)
+    #: observation bounds of the velocities (m/s) and the body rates (rad/s)
+    obs_speed_limit_m_s: ClassVar[float] = 20.0
+    obs_rate_limit_rad_s: ClassVar[float] = 50.0
     robot: Quadcopter
 
     def __init__(
@@ -104,17 +123,23 @@ class QuadcopterEnv(SafeDeePCEnv):
         measurement_noise_std: float = 0.0,
         terminate_on_collision: bool = True,
         render_mode: str | None = None,
+        normalize_actions: bool = False,
     ) -> None:
         if dynamics not in QUADCOPTER_MODELS:
             raise ValueError(
                 f"dynamics={dynamics!r} is not a quadcopter model; use one of "
                 f"{list(QUADCOPTER_MODELS)}."
             )
+        if not isinstance(normalize_actions, (bool, np.bool_)):
+            raise ValueError(f"normalize_actions must be True or False, got {normalize_actions!r}")
         self.dynamics = dynamics
+        self.normalize_actions = bool(normalize_actions)
         robot = Quadcopter(params, model=dynamics)
         self._tmax = float(robot.params.max_thrust_n)
-        self.input_set = Polytope.from_bounds(np.zeros(4), np.full(4, self._tmax))
-        self.action_space = spaces.Box(0.0, self._tmax, shape=(4,), dtype=np.float32)
+        lo, hi = (-1.0, 1.0) if self.normalize_actions else (0.0, self._tmax)
+        self._action_bounds = (lo, hi)
+        self.input_set = Polytope.from_bounds(np.full(4, lo), np.full(4, hi))
+        self.action_space = spaces.Box(lo, hi, shape=(4,), dtype=np.float32)
         super().__init__(robot, scene, process_noise_std, measurement_noise_std,
                          terminate_on_collision, render_mode)
 
@@ -125,8 +150,31 @@ class QuadcopterEnv(SafeDeePCEnv):
 
     @property
     def equilibrium_input(self) -> np.ndarray:
-        """The "stop" input: the hover thrust ``m g / 4`` on each rotor (N), in ``U``."""
-        return np.full(4, self.hover_thrust_n)
+        """The "stop" input: the hover thrust ``m g / 4`` on each rotor, in ``U`` (action units)."""
+        return self.action_from_thrust(np.full(4, self.hover_thrust_n))
+
+    def thrust_from_action(self, action: ArrayLike) -> np.ndarray:
+        """Rotor thrusts (N) of an action (the identity unless ``normalize_actions``)."""
+        a = np.asarray(action, dtype=np.float64)
+        return 0.5 * self._tmax * (a + 1.0) if self.normalize_actions else a.copy()
+
+    def action_from_thrust(self, thrust: ArrayLike) -> np.ndarray:
+        """The action of rotor thrusts (N): the inverse of :meth:`thrust_from_action`."""
+        t = np.asarray(thrust, dtype=np.float64)
+        return t * (2.0 / self._tmax) - 1.0 if self.normalize_actions else t.copy()
 
     def _map_action(self, action: Any) -> tuple[list[float], bool]:
-        return clip_to_box(action_floats(action, 4), self._tmax)
+        lo, hi = self._action_bounds
+        return clip_to_box(action_floats(action, 4), hi, lo)
+
+    def _advance(self, u: list[float]) -> list[float]:
+        if self.normalize_actions:  # the robot is stepped with the thrusts in N
+            h = 0.5 * self._tmax
+            u = [h * (a + 1.0) for a in u]
+        return super()._advance(u)
+
+    def _observation_box(self, lo: np.ndarray, hi: np.ndarray) -> ObservationBox:
+        v, w, ext = self.obs_speed_limit_m_s, self.obs_rate_limit_rad_s, (hi - lo).tolist()
+        low = [*lo, -v, -v, -v, -math.pi, -math.pi, -math.pi, -w, -w, -w, *(-e for e in ext)]
+        high = [*hi, v, v, v, math.pi, math.pi, math.pi, w, w, w, *ext]
+        return ObservationBox(low, high, lo, hi)

@@ -33,14 +33,20 @@ class Workspace2DEnv(SafeDeePCEnv):
 
     ## Observation Space
 
-    ``Box(-inf, inf, (4,), float32)``:
+    ``Box(low, high, (4,), float32)``, clipped to these bounds; ``[lo, hi]`` is the bounding box
+    of the workspace widened by ``OBS_MARGIN_M`` = 1 m (a position there is far outside the
+    workspace: the episode has ended, unless ``terminate_on_collision=False``);
+    ``info["output"]`` is not clipped:
 
-    | Num | Observation                  | Unit |
-    | --- | ---------------------------- | ---- |
-    | 0   | measured x                   | m    |
-    | 1   | measured y                   | m    |
-    | 2   | target center x - measured x | m    |
-    | 3   | target center y - measured y | m    |
+    | Num | Observation                  | Min          | Max       | Unit |
+    | --- | ---------------------------- | ------------ | --------- | ---- |
+    | 0   | measured x                   | lo_x         | hi_x      | m    |
+    | 1   | measured y                   | lo_y         | hi_y      | m    |
+    | 2   | target center x - measured x | -(hi_x-lo_x) | hi_x-lo_x | m    |
+    | 3   | target center y - measured y | -(hi_y-lo_y) | hi_y-lo_y | m    |
+
+    A scene given in ``reset(options={"scene": ...})`` must fit in ``[lo, hi]`` (else
+    ``ValueError``): the bounds are fixed when the env is made.
 
     ## Info
 

@@ -43,6 +43,9 @@ class QuadVelocityLoop(gym.Wrapper):  # type: ignore[type-arg]
         self.input_set = Polytope.from_bounds(-self.v_max * np.ones(3), self.v_max * np.ones(3))
         self.action_space = gym.spaces.Box(-self.v_max, self.v_max, (3,), np.float64)
         self._y = np.zeros(12)
+        base = env.unwrapped  # thrusts <-> actions (normalize_actions=True)
+        self._to_action = getattr(base, "action_from_thrust", np.asarray)
+        self._to_thrust = getattr(base, "thrust_from_action", np.asarray)
 
     def thrust(self, v_cmd: FloatArray) -> FloatArray:
         """Rotor thrusts (N) for the velocity command at the last measured state."""
@@ -61,9 +64,9 @@ class QuadVelocityLoop(gym.Wrapper):  # type: ignore[type-arg]
     def step(self, action: Any) -> tuple[Any, Any, bool, bool, dict[str, Any]]:
         """Apply the velocity command through the PD loop for one 0.01 s step."""
         a = np.clip(np.asarray(action, dtype=np.float64).ravel(), -self.v_max, self.v_max)
-        obs, r, term, trunc, info = self.env.step(self.thrust(a))
+        obs, r, term, trunc, info = self.env.step(self._to_action(self.thrust(a)))
         info = dict(info)
-        info["thrust"] = np.asarray(info["applied_action"], dtype=np.float64)
+        info["thrust"] = np.asarray(self._to_thrust(info["applied_action"]), dtype=np.float64)
         info["applied_action"] = a
         self._y = np.asarray(info["output"], dtype=np.float64)
         return obs, r, term, trunc, info

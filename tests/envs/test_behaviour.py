@@ -200,12 +200,22 @@ def test_reset_scene_option_and_kwarg():
     _, info = env.reset(seed=0)
     assert env.unwrapped.scene.name == "two_obstacles"
     np.testing.assert_allclose(info["output"], [0.05, 0.15])
-    sc = get_scene("six_obstacles")
-    _, info = env.reset(options={"scene": sc})
+    env = gym.make("SafeDeePC-Workspace2D-v0", scene="six_obstacles")
+    sc = get_scene("two_obstacles")  # fits in six_obstacles' observation bounds
+    obs, info = env.reset(options={"scene": sc})
     assert env.unwrapped.scene is sc
     np.testing.assert_allclose(info["output"], sc.start)
+    assert env.observation_space.contains(obs)
     env.reset()  # the scene stays
     assert env.unwrapped.scene is sc
+
+
+def test_reset_scene_must_fit_the_observation_bounds():
+    env = gym.make("SafeDeePC-Workspace2D-v0", scene="two_obstacles")
+    with pytest.raises(ValueError, match=r"six_obstacles does not fit the observation bounds.*"
+                                         r"gym.make\(id, scene=...\)"):
+        env.reset(options={"scene": "six_obstacles"})
+    assert env.unwrapped.scene.name == "two_obstacles"  # unchanged
 
 
 def test_random_start_is_safe_and_seeded(make):

@@ -8,12 +8,12 @@ import warnings
 import gymnasium as gym
 import numpy as np
 import pytest
-from gymnasium.utils.env_checker import check_env as gym_check_env
 
 from safe_deepc_gym.envs import ENV_IDS, ENV_SPECS
 
-# The checkers warn about the infinite observation bounds and the quadcopter's [0, T_max]
-# action box (absolute thrusts, by design); warnings are not failures.
+# The checkers (gymnasium's and SB3's check_env) run in test_checker_warnings.py, which asserts
+# that they print no warning. Here the quadcopter's default [0, T_max] action box (absolute
+# thrusts, by design) makes the vector env's checks warn; those warnings are not failures.
 pytestmark = pytest.mark.filterwarnings("ignore::UserWarning")
 
 
@@ -37,17 +37,6 @@ def test_reimport_does_not_reregister():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         importlib.reload(envs_mod)
-
-
-def test_gymnasium_check_env(make):
-    env = make()
-    gym_check_env(env.unwrapped, skip_render_check=True)
-    gym_check_env(make(render_mode="rgb_array").unwrapped)
-
-
-def test_sb3_check_env(make):
-    sb3_env_checker = pytest.importorskip("stable_baselines3.common.env_checker")
-    sb3_env_checker.check_env(make().unwrapped, warn=True)
 
 
 def _rollout(env, seed, n=60):
