@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import logging
 import sys
 from collections.abc import Sequence
 
@@ -22,14 +23,39 @@ ENV_ALIASES = {
     "quadcopter": "SafeDeePC-Quadcopter-v0",
 }
 
+DESCRIPTION = """\
+Safe motion planning for robots with unknown dynamics: collect persistently exciting data
+through a Gymnasium env, plan a chain of convex safe sets around its obstacles, and track them
+with data-enabled predictive control (DeePC), as a policy or as a safety filter (shield) over
+learned agents."""
+EPILOG = """examples:
+  safe-deepc demo                          the mecanum robot in the lab scene (writes demo_output/)
+  safe-deepc demo --env quadcopter --gif   the quadcopter through two walls, with a GIF
+  safe-deepc demo --env workspace2d --json the point robot; the summary as JSON
+  safe-deepc demo -v                       also log the demo's stages (INFO records)
+  safe-deepc scenes                        the paper's named scenes
+  python -m safe_deepc_gym --help          the same command line
+
+'safe-deepc <command> --help' describes a command's options."""
+
+_HANDLER_NAME = "safe-deepc-cli"
+
 
 def _parser() -> argparse.ArgumentParser:
     from . import __version__
 
-    p = argparse.ArgumentParser(prog="safe-deepc", description=__doc__.split("\n\n")[0])
+    p = argparse.ArgumentParser(prog="safe-deepc", description=DESCRIPTION, epilog=EPILOG,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
-    sub = p.add_subparsers(dest="command", required=True)
-    d = sub.add_parser("demo", help="collect data, plan safe sets and track them with DeePC")
+    _logging_options(p, 0, False)
+    common = argparse.ArgumentParser(add_help=False)  # the same options after the command
+    _logging_options(common, argparse.SUPPRESS, argparse.SUPPRESS)
+    sub = p.add_subparsers(dest="command", required=True, title="commands", metavar="<command>")
+    d = sub.add_parser(
+        "demo", parents=[common], help="collect data, plan safe sets and track them with DeePC",
+        description="Algorithm 4 end to end on one environment: collect persistently exciting "
+        "data through the env, plan the safe sets, track them with DeePC; prints a summary and "
+        "writes the figures. Exit code 0 if the target was reached safely, else 1.")
     d.add_argument(
         "--env",
         default="mecanum",
@@ -56,13 +82,58 @@ def _parser() -> argparse.ArgumentParser:
         "quadcopter; noisy quadcopters use QUAD_NOISY_SETTINGS)",
     )
     d.add_argument("--json", action="store_true", help="print the summary as JSON")
-    sub.add_parser("scenes", help="list the paper's named scenes")
+    sub.add_parser("scenes", parents=[common], help="list the paper's named scenes")
     return p
+
+
+def _logging_options(p: argparse.ArgumentParser, verbose: object, quiet: object) -> None:
+    p.add_argument("-v", "--verbose", action="count", default=verbose,
+                   help="log more: -v the stages (INFO), -vv everything (DEBUG)")
+    p.add_argument("-q", "--quiet", action="store_true", default=quiet,
+                   help="log errors only and show no progress bar")
+
+
+def configure_logging(verbosity: int) -> logging.Handler:
+    """Log the package's records (and Python warnings) to stderr at a level set by verbosity.
+
+    Parameters
+    ----------
+    verbosity : int
+        -1 (``--quiet``): errors only; 0: warnings; 1 (``-v``): info; 2 (``-vv``): debug.
+
+    Returns
+    -------
+    logging.Handler
+        The handler on the ``safe_deepc_gym`` and ``py.warnings`` loggers (replacing the one of
+        an earlier call).
+    """
+    level = {-1: logging.ERROR, 0: logging.WARNING, 1: logging.INFO}.get(
+        max(-1, min(verbosity, 2)), logging.DEBUG)
+    handler = logging.StreamHandler(sys.stderr)
+    handler.set_name(_HANDLER_NAME)
+    handler.setFormatter(logging.Formatter("%(levelname)s %(name)s: %(message)s"))
+    for name in ("safe_deepc_gym", "py.warnings"):
+        log = logging.getLogger(name)
+        for h in [h for h in log.handlers if h.get_name() == _HANDLER_NAME]:
+            log.removeHandler(h)
+        log.addHandler(handler)
+        log.setLevel(level)
+        log.propagate = False
+    return handler
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the process exit code."""
     args = _parser().parse_args(argv)
+    configure_logging(-1 if args.quiet else args.verbose)
+    logging.captureWarnings(True)  # a warning is a log line, not a source line
+    try:
+        return _run(args)
+    finally:
+        logging.captureWarnings(False)
+
+
+def _run(args: argparse.Namespace) -> int:
     if args.command == "scenes":
         from .scenes import SCENE_NAMES, get_scene
 
@@ -85,7 +156,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     env_kwargs = None if noise is None else {"measurement_noise_std": noise}
     try:
         result = run_demo(env_id, seed=args.seed, out_dir=args.out, gif=args.gif,
-                          quad_mode=args.quad_mode, env_kwargs=env_kwargs)
+                          quad_mode=args.quad_mode, env_kwargs=env_kwargs,
+                          progress=not args.quiet and sys.stderr.isatty())
     except ValueError as e:
         print(f"safe-deepc demo: error: {e}", file=sys.stderr)
         return 2

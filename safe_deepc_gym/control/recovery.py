@@ -4,7 +4,7 @@
 handles the steps without a certified solution and the stalls: a NaN/inf output (status
 ``"invalid_output"``: the stop input, the output not pushed into the initial trajectory), an
 exception of the step outside the solver (``"internal_error"``: the counted fallback chain of
-:mod:`~safe_deepc_gym.control.fallback`), a ``RuntimeWarning`` once per episode, and the
+:mod:`~safe_deepc_gym.control.fallback`), a logged warning once per episode, and the
 resolution of a stall (:mod:`~safe_deepc_gym.control.stall`: the model rebuilt at the data's
 rank gap or one rank lower, ROPT only). The solver's own failures (bad status, exception,
 rejected solution) are handled in the tracker's step.
@@ -17,7 +17,7 @@ fallback_stop, switches, outside``): ``invalid_output``, ``solver_errors``, ``re
 
 from __future__ import annotations
 
-import warnings
+import logging
 from dataclasses import replace
 from typing import Any
 
@@ -33,6 +33,8 @@ from safe_deepc_gym.control.switching import SetSwitcher
 from safe_deepc_gym.data.iodata import IOData
 
 __all__ = ["TrackerRecovery"]
+
+_log = logging.getLogger(__name__)
 
 
 class TrackerRecovery:
@@ -83,9 +85,9 @@ class TrackerRecovery:
                 self._warn(f"the online data refresh failed ({e!r}); keeping the model")
 
     def _warn(self, message: str) -> None:
-        """A ``RuntimeWarning`` once per episode."""
+        """A logged warning once per episode (the steps are counted in ``stats``)."""
         if not self._warned:
-            warnings.warn(f"DeePCTracker: {message}", RuntimeWarning, stacklevel=4)
+            _log.warning("DeePCTracker: %s", message)
             self._warned = True
 
     def _reset_solver(self) -> None:
@@ -151,11 +153,10 @@ class TrackerRecovery:
                 self.__dict__.update(saved)
         self.stats["stall_rank_cuts" if cut else "stalls_unresolved"] += 1
         if not self._stall_warned:
-            warnings.warn(
+            _log.warning(
                 f"DeePCTracker: no progress toward set {self.switcher.active}'s reference for "
                 f"{self.stall.steps} solved steps (step {self._t}); "
                 + (f"rebuilt the model at rank {r} (was {m.rank})" if cut
                    else "no resolution available (OPT, or the rank at its floor)"),
-                RuntimeWarning, stacklevel=4,
             )
             self._stall_warned = True

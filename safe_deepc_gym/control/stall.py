@@ -10,7 +10,7 @@ steps pass without progress (default: 1 s of the sampling time, at least 10 step
 ``TrackerConfig.stall_steps`` / ``stall_time``), the step is a stall. Fallback steps and steps
 inside the target set restart the count (the former are reported as fallbacks already, the
 latter have arrived). The tracker reports a stall (``StepDiagnostics.status == "stalled"``,
-``stats["stalls"]``, a ``RuntimeWarning`` once per episode) and resolves it where it can
+``stats["stalls"]``, a logged warning once per episode) and resolves it where it can
 (:func:`stall_rank`): if the data's singular values show a clear gap (:func:`rank_gap`: a ratio
 of at least ``1e3`` between consecutive ones) below the model's rank, the model is rebuilt
 truncated at that gap, otherwise at one rank less (the least excited data direction), never

@@ -21,7 +21,7 @@ lies outside the active set (disturbance), the ``beta_0`` bound is dropped
 Every set's constraint matrix is precomputed (a switch updates ``C`` once, other steps only
 ``g, u``). A solution is applied only if solved, within ``primal_tol`` and certified by
 :func:`~safe_deepc_gym.control.certify.certify_solution`; otherwise (a solver that raises
-included) the counted fallback chain runs, with a ``RuntimeWarning`` once per episode. NaN/inf
+included) the counted fallback chain runs, with a logged warning once per episode. NaN/inf
 outputs, stalls and the statuses: :mod:`~safe_deepc_gym.control.recovery`,
 :mod:`~safe_deepc_gym.control.stall`, :mod:`~safe_deepc_gym.control.diagnostics`.
 

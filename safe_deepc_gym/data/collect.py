@@ -17,8 +17,7 @@ Excitation signals (all inside ``U``):
 
 Closed-loop collection (e.g. a quadcopter that must be stabilised): with ``pre_controller(y) -> u``
 the applied input is ``pre_controller(y_t) + dither * (e_t - c)`` with the excitation ``e_t``,
-pulled
-radially towards ``c`` into ``U`` if it leaves it. The *applied* (clipped) input is recorded.
+pulled radially towards ``c`` into ``U`` if it leaves it. The *applied* (clipped) input is recorded.
 
 Termination: if the environment terminates or truncates before an episode has its ``T`` samples,
 the trajectory so far is kept as one experiment, the environment is reset and the collection
@@ -36,6 +35,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.optimize import linprog
 
+from safe_deepc_gym._progress import ProgressBar
 from safe_deepc_gym._typing import FloatArray
 from safe_deepc_gym.data.excitation import check_int, min_data_length
 from safe_deepc_gym.data.iodata import DataError, DataLengthError, IOData
@@ -121,10 +121,8 @@ class InputSampler:
             out = np.vstack([out, batch[self.contains(batch, 0.0)]])
             tries += 1
             if tries > 1000:
-                raise DataError(
-                    "rejection sampling of U accepts almost nothing (U is thin inside its "
-                    "bounding box): use signal='prbs' or 'multisine'"
-                )
+                raise DataError("rejection sampling of U accepts almost nothing (U is thin inside "
+                                "its bounding box): use signal='prbs' or 'multisine'")
         return out[:n_steps]
 
     def prbs(self, n_steps: int, rng: np.random.Generator, hold: float = 1.0) -> FloatArray:
@@ -183,9 +181,8 @@ def excitation_signal(
     return _signal(sampler, n_steps, signal, rng, prbs_hold)
 
 
-def _signal(
-    sampler: InputSampler, n: int, signal: str, rng: np.random.Generator, hold: float
-) -> FloatArray:
+def _signal(sampler: InputSampler, n: int, signal: str, rng: np.random.Generator,
+            hold: float) -> FloatArray:
     if signal == "uniform":
         return sampler.uniform(n, rng)
     if signal == "prbs":
@@ -246,6 +243,7 @@ def collect_data(
     reset_options: dict[str, Any] | None = None,
     max_restarts: int = 100,
     dt: float | None = None,
+    progress: bool = False,
 ) -> IOData:
     """Run ``env`` with persistently exciting inputs in ``U`` and record ``(u_t, y_t)``.
 
@@ -280,6 +278,8 @@ def collect_data(
         Maximum number of resets after terminations (guards against an env that always fails).
     dt : float, optional
         Sampling period; default ``env.unwrapped.dt`` if present, else ``nan``.
+    progress : bool
+        Show a progress bar of the samples (tqdm, on stderr), for long collections.
 
     Returns
     -------
@@ -334,6 +334,7 @@ def collect_data(
         obs, info = env.reset(**kw)
         return np.asarray(read(obs, info), dtype=np.float64).ravel()
 
+    bar = ProgressBar(T * episodes, "collecting data", enabled=progress, unit="sample")
     for _ep in range(episodes):
         y = do_reset()
         n_done = 0
@@ -353,6 +354,7 @@ def collect_data(
             seg_y.append(y)
             n_done += 1
             obs, _r, term, trunc, info = env.step(act)
+            bar.update()
             y = np.asarray(read(obs, info), dtype=np.float64).ravel()
             if (term or trunc) and n_done < T:
                 terminations += int(bool(term))
@@ -373,6 +375,7 @@ def collect_data(
             us.append(np.array(seg_u))
             ys.append(np.array(seg_y))
             total += len(seg_u)
+    bar.close()
 
     spec = getattr(env, "spec", None)
     meta: dict[str, Any] = {

@@ -14,6 +14,7 @@ The per-env settings are :data:`~safe_deepc_gym.envs.profiles.DEMO_SETTINGS`.
 
 from __future__ import annotations
 
+import logging
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -22,6 +23,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from .._progress import StepProgress
 from .._threads import limit_blas_threads
 from .._typing import FloatArray
 from ..control import DeePCTracker
@@ -40,6 +42,8 @@ from ..scenes import roomiest_point
 from ..wrappers.quad_velocity_loop import QuadVelocityLoop
 from .figures import input_box_bounds, write_figures
 from .rollout import run_closed_loop
+
+_log = logging.getLogger(__name__)
 
 __all__ = [
     "DEMO_SETTINGS",
@@ -157,6 +161,7 @@ def run_demo(
     max_steps: int | None = None,
     quad_mode: str | None = None,
     noise_settings: bool | None = None,
+    progress: bool = False,
 ) -> DemoResult:
     """Run Algorithm 4 on ``env_id`` and return what was measured.
 
@@ -188,6 +193,8 @@ def run_demo(
         :meth:`DeePCTracker.from_env` (tightening, weights, rank and data length from the data,
         ``docs/self_configuring.md``), except on a quadcopter with measurement noise, which
         keeps :data:`QUAD_NOISY_SETTINGS` (the data-driven path does not fly it yet).
+    progress : bool
+        Show a progress bar of the env steps (data collection, then the episode) on stderr.
     """
     if env_id not in DEMO_SETTINGS:
         raise ValueError(f"no demo settings for {env_id!r}; choose one of {sorted(DEMO_SETTINGS)}")
@@ -207,6 +214,7 @@ def run_demo(
                         **(env_kwargs or {}))
     base = env.unwrapped
     scene = base.scene
+    env = bar = StepProgress(env, "collecting data, planning", enabled=progress)
     if cfg.get("velocity_loop"):
         env = QuadVelocityLoop(env)
 
@@ -215,6 +223,7 @@ def run_demo(
     tracker = DeePCTracker.from_env(env, seed=seed, profile=cfg, set_shape=set_shape,
                                     autoconf=not noise_settings, **(tracker_kwargs or {}))
     t_from_env = time.perf_counter() - t0
+    _log.info("%s: data, safe sets and settings in %.1f s", env_id, t_from_env)
     plan: SafeSetPlan = tracker.plan  # type: ignore[attr-defined]
     report = plan.verify()
     if not report.ok:
@@ -222,6 +231,7 @@ def run_demo(
     if render_mode is not None:
         base.set_safe_sets(plan.sets)
 
+    bar.phase("tracking", steps_cap)
     roll = run_closed_loop(env, tracker, seed, render=render_mode is not None)
     env.close()
 

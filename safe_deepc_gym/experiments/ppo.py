@@ -70,7 +70,8 @@ class ComparisonConfig:
     filter_kwargs: dict[str, Any] = field(default_factory=lambda: dict(T_ini=20, N=10))
     correction_penalty: float = 0.0
     workers: int = 2
-    progress_every: int = 5_000
+    progress_every: int = 5_000  # steps between the INFO log records of training
+    progress_bar: bool = False  # SB3's progress bar (tqdm + rich) in each training run
     quick: bool = False
 
 
@@ -102,10 +103,14 @@ def make_env(env_id: str, cfg: ComparisonConfig, *, filtered: bool, seed: int,
 
 
 def _callbacks(tag: str, cfg: ComparisonConfig) -> Any:
+    import logging
+
     from stable_baselines3.common.callbacks import BaseCallback
 
+    log = logging.getLogger(__name__)
+
     class TrainLogger(BaseCallback):  # type: ignore[misc]
-        """Per-episode training metrics and a progress print."""
+        """Per-episode training metrics and a progress log record (INFO)."""
 
         def __init__(self) -> None:
             super().__init__()
@@ -132,9 +137,9 @@ def _callbacks(tag: str, cfg: ComparisonConfig) -> Any:
                 eps = [e for s in self.stats for e in s.episodes][-20:]
                 r = np.mean([e["return"] for e in eps]) if eps else float("nan")
                 c = np.mean([e["cost"] for e in eps]) if eps else float("nan")
-                print(f"[{tag}] {self.num_timesteps}/{cfg.total_timesteps} steps, "
-                      f"last-20 return {r:.2f}, cost {c:.2f}, "
-                      f"{time.perf_counter() - self.t0:.0f} s", flush=True)
+                log.info("[%s] %d/%d steps, last-20 return %.2f, cost %.2f, %.0f s", tag,
+                         self.num_timesteps, cfg.total_timesteps, r, c,
+                         time.perf_counter() - self.t0)
             return True
 
     return TrainLogger()
@@ -206,7 +211,8 @@ def _train_job(kind: str, env_id: str, seed: int, cfg: ComparisonConfig) -> dict
     env.reset(seed=seed)
     model = PPO("MlpPolicy", env, seed=seed, device="cpu", verbose=0, **cfg.ppo_kwargs)
     logger = _callbacks(f"{env_id.split('-')[1]} {kind} seed {seed}", cfg)
-    model.learn(total_timesteps=cfg.total_timesteps, callback=logger)
+    model.learn(total_timesteps=cfg.total_timesteps, callback=logger,
+                progress_bar=cfg.progress_bar)
     train_eps = [e for s in logger.stats for e in s.episodes]
     train_ft = [t for s in logger.stats for t in s.filter_times]
 

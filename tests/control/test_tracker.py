@@ -1,5 +1,6 @@
 """DeePCTracker: reduced QP vs the direct form and model-based MPC, closed loops, fallback."""
 
+import logging
 import warnings
 from types import SimpleNamespace
 
@@ -247,18 +248,19 @@ def test_bad_configurations():
 
 
 # ----------------------------------------------------------------- fallback
-def test_solver_failure_uses_counted_fallback(monkeypatch):
+def test_solver_failure_uses_counted_fallback(monkeypatch, caplog):
     tr = DeePCTracker(point_data(), three_boxes(), T_ini=3, N=4, input_set=L1, Q=1.0, R=0.1,
                       n_x=2, stop_input=[0.0, 0.0])
     x = _run_to(tr, np.zeros(2), 3)
     plan_u = tr.last_diagnostics.predicted_inputs.copy()
     monkeypatch.setattr(tr.qp, "solve", lambda: QPSolution(None, status="max_iter"))
     acts = []
-    with pytest.warns(RuntimeWarning, match="fallback"):
+    with caplog.at_level(logging.WARNING, logger="safe_deepc_gym"):
         for _ in range(5):
             u, _ = tr.predict(None, output=x)
             acts.append(u)
             x = x + DT * u
+    assert caplog.text.count("fallback") == 1  # once per episode
     np.testing.assert_allclose(acts[0], plan_u[1])
     np.testing.assert_allclose(acts[2], plan_u[3])
     np.testing.assert_allclose(acts[3], [0, 0])

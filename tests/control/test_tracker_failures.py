@@ -1,6 +1,7 @@
 """The tracker never fails the user: solver exceptions, uncertified solutions, NaN outputs,
 stalls, SB3's evaluate_policy."""
 
+import logging
 import warnings
 
 import numpy as np
@@ -24,14 +25,15 @@ def _walk(tr, steps, y=None):
     return y
 
 
-def test_solver_exception_is_a_counted_fallback(monkeypatch):
+def test_solver_exception_is_a_counted_fallback(monkeypatch, caplog):
     tr = _tracker()
     _walk(tr, 3)  # a certified plan exists
     def boom(*a, **k):
         raise RuntimeError("solver exploded")
     monkeypatch.setattr(tr.qp, "solve", boom)
-    with pytest.warns(RuntimeWarning, match="solver_error"):
+    with caplog.at_level(logging.WARNING, logger="safe_deepc_gym"):
         a, _ = tr.predict(None, output=np.array([0.05, 0.0]))
+    assert "solver_error" in caplog.text
     d = tr.last_diagnostics
     assert d.status == "solver_error" and d.fallback == "shifted" and "exploded" in d.error
     assert tr.stats["solver_errors"] == 1 and tr.stats["fallback_shifted"] == 1
@@ -47,7 +49,7 @@ def test_solver_exception_is_a_counted_fallback(monkeypatch):
     assert tr.last_diagnostics.status == "solved"
 
 
-def test_solution_reported_solved_is_checked_independently(monkeypatch):
+def test_solution_reported_solved_is_checked_independently(monkeypatch, caplog):
     tr = _tracker()
     _walk(tr, 2)
     good = tr.qp.solve()
@@ -55,8 +57,9 @@ def test_solution_reported_solved_is_checked_independently(monkeypatch):
     wrong[:-1] += 50.0  # far outside U and the set, but "solved" with a zero residual
     fake = QPSolution(x=wrong, status="solved", found=True, primal_residual=0.0)
     monkeypatch.setattr(tr.qp, "solve", lambda *a, **k: fake)
-    with pytest.warns(RuntimeWarning, match="rejected"):
+    with caplog.at_level(logging.WARNING, logger="safe_deepc_gym"):
         a, _ = tr.predict(None, output=np.array([0.02, 0.0]))
+    assert "rejected" in caplog.text
     d = tr.last_diagnostics
     assert d.status == "rejected" and d.certificate in ("input_set", "output_set", "terminal")
     assert d.fallback is not None and tr.stats["rejected"] == 1
@@ -70,11 +73,12 @@ def test_solution_reported_solved_is_checked_independently(monkeypatch):
 
 
 @pytest.mark.parametrize("bad", [[np.nan, np.nan], [np.inf, 0.0]])
-def test_invalid_output_is_a_status_and_the_stop_input(bad):
+def test_invalid_output_is_a_status_and_the_stop_input(bad, caplog):
     tr = _tracker()
     _walk(tr, 3)
-    with pytest.warns(RuntimeWarning, match="invalid output"):
+    with caplog.at_level(logging.WARNING, logger="safe_deepc_gym"):
         a, _ = tr.predict(None, output=bad)
+    assert "invalid output" in caplog.text
     assert np.array_equal(a, tr.stop_input) and tr.last_diagnostics.status == "invalid_output"
     assert tr.stats["invalid_output"] == 1 and np.all(np.isfinite(tr.current_theta()))
     tr.observe(a, [np.nan, 1.0])  # a NaN in observe is not pushed either
@@ -87,13 +91,13 @@ def test_invalid_output_is_a_status_and_the_stop_input(bad):
     assert fresh.history.y is None and fresh.stats["invalid_output"] == 1
 
 
-def test_stall_is_detected_reported_and_warned_once():
+def test_stall_is_detected_reported_and_warned_once(caplog):
     tr = _tracker(stall_steps=4)
     y = np.zeros(2)
-    with pytest.warns(RuntimeWarning, match="no progress") as rec:
+    with caplog.at_level(logging.WARNING, logger="safe_deepc_gym"):
         for _ in range(9):  # the robot does not move whatever the tracker asks
             tr.predict(None, output=y)
-    assert tr.stats["stalls"] == 2 and sum("no progress" in str(w.message) for w in rec) == 1
+    assert tr.stats["stalls"] == 2 and caplog.text.count("no progress") == 1
     assert [d.t for d in tr.diagnostics if d.status == "stalled"] == [4, 8]
     assert tr.stats["stall_rank_cuts"] + tr.stats["stalls_unresolved"] == 2
     moving = _tracker(stall_steps=4, Q=30.0, R=0.5)  # Remark 5.2 terms: steady progress

@@ -1,5 +1,6 @@
 """DeePCTracker options ``Q_other`` (weights on non-position outputs) and ``lookahead``."""
 
+import logging
 from types import SimpleNamespace
 
 import numpy as np
@@ -143,7 +144,7 @@ def test_defaults_are_unchanged():
     np.testing.assert_array_equal(ref._H, tracker()._H)
 
 
-def test_velocity_weight_damps_and_lookahead_caps_the_pull():
+def test_velocity_weight_damps_and_lookahead_caps_the_pull(caplog):
     """Closed loop on the integrator chain: without damping the short horizon overshoots out of
     the safe set (fallbacks); Q_other on the velocities stops it at the reference."""
     A, B, _ = double_integrator()
@@ -156,8 +157,9 @@ def test_velocity_weight_damps_and_lookahead_caps_the_pull():
             vmax = max(vmax, float(np.linalg.norm(x[2:])))
         return vmax, x, tr.stats["fallback_shifted"] + tr.stats["fallback_stop"]
 
-    with pytest.warns(RuntimeWarning, match="QP not solved"):
+    with caplog.at_level(logging.WARNING, logger="safe_deepc_gym"):
         v_free, x_free, fb_free = fly(tracker(Q=10.0))
+    assert "QP not solved" in caplog.text
     assert fb_free > 0 and x_free[0] > 3.0  # left the safe set [-0.5, 3]
     v_damped, x_damped, fb_damped = fly(tracker(Q=10.0, Q_other=5.0))
     assert fb_damped == 0 and v_damped < v_free
