@@ -48,7 +48,6 @@ def test_no_print_in_the_library() -> None:
 
 def test_tracker_failure_is_a_log_record_not_a_warning(caplog: pytest.LogCaptureFixture) -> None:
     import warnings
-
     from types import SimpleNamespace
 
     from safe_deepc_gym.control import DeePCTracker
