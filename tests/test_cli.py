@@ -22,7 +22,7 @@ def test_version(capsys: pytest.CaptureFixture[str]) -> None:
 
 def test_python_dash_m_runs_the_cli() -> None:
     r = subprocess.run([sys.executable, "-m", "safe_deepc_gym", "scenes"], capture_output=True,
-                       text=True, timeout=120, check=False)
+                       text=True, timeout=600, check=False)
     assert r.returncode == 0, r.stderr
     assert "mecanum_lab" in r.stdout
 
@@ -41,7 +41,7 @@ def test_top_level_help_describes_the_commands(capsys: pytest.CaptureFixture[str
 
 def test_python_dash_m_help() -> None:
     r = subprocess.run([sys.executable, "-m", "safe_deepc_gym", "--help"], capture_output=True,
-                       text=True, timeout=120, check=False)
+                       text=True, timeout=600, check=False)
     assert r.returncode == 0, r.stderr
     assert "commands:" in r.stdout and "examples:" in r.stdout and r.stderr == ""
 

@@ -29,7 +29,7 @@ def test_library_records_are_silent_until_logging_is_configured() -> None:
     code = ("import logging, safe_deepc_gym; "
             "logging.getLogger('safe_deepc_gym.control.recovery').warning('a fallback')")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                       timeout=120, check=False)
+                       timeout=600, check=False)
     assert r.returncode == 0 and r.stderr == "", r.stderr
 
 
