@@ -19,7 +19,6 @@ from typing import Any, ClassVar, SupportsFloat
 
 import gymnasium as gym
 import numpy as np
-from gymnasium import spaces
 
 from safe_deepc_gym.dynamics import RobotModel
 from safe_deepc_gym.envs.actions import (  # re-exported: their home until now
@@ -29,6 +28,7 @@ from safe_deepc_gym.envs.actions import (  # re-exported: their home until now
     map_to_l1_ball,
 )
 from safe_deepc_gym.envs.footprint import Footprint, as_footprint, footprint_cache, footprint_scene
+from safe_deepc_gym.envs.observation import ObservationBox, position_box
 from safe_deepc_gym.envs.obstacle_events import ObstacleEvents
 from safe_deepc_gym.geometry import Polytope
 from safe_deepc_gym.scenes import Scene, resolve_scene
@@ -60,6 +60,8 @@ class SafeDeePCEnv(gym.Env[np.ndarray, np.ndarray]):
     | progress to the target centre (true position)       | 10 per m  | `REWARD_PROGRESS_PER_M` |
     | entering the target set                             | +10       | `REWARD_SUCCESS`        |
     | every step in collision                             | -10       | `REWARD_COLLISION`      |
+
+    Observations are clipped to finite bounds (``envs.observation``), ``info["output"]`` is not.
 
     ## Info
 
@@ -131,18 +133,16 @@ class SafeDeePCEnv(gym.Env[np.ndarray, np.ndarray]):
         self.dt = float(robot.dt)
         self.metadata = {**self.metadata, "render_fps": max(1, round(1.0 / self.dt))}
         self.process_noise_std = check_noise_std("process_noise_std", process_noise_std)
-        self.measurement_noise_std = check_noise_std(
-            "measurement_noise_std", measurement_noise_std
-        )
+        self.measurement_noise_std = check_noise_std("measurement_noise_std", measurement_noise_std)
         self.terminate_on_collision = bool(terminate_on_collision)
         self.output_indices = np.arange(self.position_dim)
-        self.observation_space = spaces.Box(
-            -np.inf, np.inf, shape=(self.obs_dim,), dtype=np.float32
-        )
         self._renderer: Any = None
         body = None if self.footprint_m is None else Footprint.box(self.footprint_m)
         self.footprint = as_footprint(footprint, dim=self.position_dim, body=body)
-        self._set_scene(self._check_scene(scene))
+        sc = self._check_scene(scene)
+        self._obs_box = self._observation_box(*position_box(sc))
+        self.observation_space = self._obs_box.space
+        self._set_scene(sc)
         self._events = ObstacleEvents(appearing_obstacle)
         self._state = [0.0] * robot.state_dim
         self._noise: list[float] = []
@@ -159,6 +159,11 @@ class SafeDeePCEnv(gym.Env[np.ndarray, np.ndarray]):
     def _extra_observation(self, state: list[float]) -> list[float]:
         """Entries between the output and the target offset in the observation (none here)."""
         return []
+
+    def _observation_box(self, lo: np.ndarray, hi: np.ndarray) -> ObservationBox:
+        """Bounds of ``[output, extra, offset]``, positions in ``[lo, hi]`` (envs.observation)."""
+        ext = (hi - lo).tolist()
+        return ObservationBox([*lo, *(-e for e in ext)], [*hi, *ext], lo, hi)
 
     def _reset_state(self, start: np.ndarray) -> None:
         """Put the robot at rest at ``start``."""
@@ -212,6 +217,7 @@ class SafeDeePCEnv(gym.Env[np.ndarray, np.ndarray]):
         return "six_obstacles" if self.position_dim == 2 else "quadcopter_walls"
 
     def _set_scene(self, scene: Scene) -> None:
+        self._obs_box.check_scene(scene, type(self).__name__)
         self.scene = scene
         self.footprint_scene = footprint_scene(scene, self.footprint)  # planning's scene
         self._geometry = footprint_cache(scene, self.footprint)
@@ -262,9 +268,10 @@ class SafeDeePCEnv(gym.Env[np.ndarray, np.ndarray]):
         seed : int, optional
             Seed of ``self.np_random`` (noise and random starts).
         options : dict, optional
-            ``"scene"``: a scene name or Scene that replaces the current one (it stays for later
-            resets); ``"random_start"``: if True, start at a uniformly drawn point of the
-            workspace at least ``d_min`` from every obstacle and outside the target;
+            ``"scene"``: a scene name or Scene that replaces the current one (it stays; its
+            workspace must fit the observation bounds fixed at construction, else ValueError);
+            ``"random_start"``: if True, start at a uniformly drawn point of the workspace at
+            least ``d_min`` from every obstacle and outside the target;
             ``"start"``: an explicit start position (in the workspace, not in an obstacle).
         """
         super().reset(seed=seed)
@@ -295,7 +302,7 @@ class SafeDeePCEnv(gym.Env[np.ndarray, np.ndarray]):
         info = self._info(p, output)
         if self.render_mode == "human":
             self.render()
-        return np.array(obs, dtype=np.float32), info
+        return self._obs_box.clip(obs), info
 
     def step(self, action: Any) -> tuple[np.ndarray, SupportsFloat, bool, bool, dict[str, Any]]:
         """Apply ``action`` (mapped into ``U``) for one sampling period; see the class doc."""
@@ -316,7 +323,7 @@ class SafeDeePCEnv(gym.Env[np.ndarray, np.ndarray]):
             if self.render_mode == "human":
                 self.render()
         terminated = info["is_success"] or (info["collision"] and self.terminate_on_collision)
-        return np.array(obs, dtype=np.float32), reward, terminated, False, info
+        return self._obs_box.clip(obs), reward, terminated, False, info
 
     def _info(self, p: list[float], output: list[float], **action: Any) -> dict[str, Any]:
         """The ``info`` dict of the true position ``p`` (see the class doc)."""
@@ -341,20 +348,15 @@ class SafeDeePCEnv(gym.Env[np.ndarray, np.ndarray]):
             An ``(H, W, 3)`` uint8 frame for ``render_mode="rgb_array"``; None otherwise.
         """
         if self.render_mode is None:
-            gym.logger.warn(
-                "render() called without a render_mode; pass render_mode='rgb_array' or "
-                "'human' to gym.make."
-            )
+            gym.logger.warn("render() called without a render_mode; pass render_mode="
+                            "'rgb_array' or 'human' to gym.make.")
             return None
         if self._renderer is None:
             from safe_deepc_gym.envs.rendering import SceneRenderer
 
-            self._renderer = SceneRenderer(
-                self.scene,
-                human=self.render_mode == "human",
-                footprint_m=self.footprint_m,
-                fps=self.metadata["render_fps"],
-            )
+            self._renderer = SceneRenderer(self.scene, human=self.render_mode == "human",
+                                           footprint_m=self.footprint_m,
+                                           fps=self.metadata["render_fps"])
             self._renderer.set_safe_sets(self._safe_sets)
         return self._renderer.draw(self._trajectory)
 
@@ -393,8 +395,6 @@ def unwrap_safe_env(env: gym.Env[Any, Any]) -> SafeDeePCEnv:
     """
     base = env.unwrapped
     if not isinstance(base, SafeDeePCEnv):
-        raise TypeError(
-            f"expected a SafeDeePC-* environment, got {type(base).__name__}; "
-            "create it with gym.make('SafeDeePC-...')."
-        )
+        raise TypeError(f"expected a SafeDeePC-* environment, got {type(base).__name__}; "
+                        "create it with gym.make('SafeDeePC-...').")
     return base
