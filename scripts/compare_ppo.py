@@ -10,6 +10,7 @@ Thin command line around :mod:`safe_deepc_gym.experiments.ppo`::
 from __future__ import annotations
 
 import argparse
+import logging
 import os
 import shlex
 import sys
@@ -28,6 +29,7 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     add_ppo_arguments(p)
     a = p.parse_args(argv)
+    logging.basicConfig(level=logging.INFO, format="%(message)s")  # the stages, per cell
     cmd = "python scripts/compare_ppo.py " + " ".join(shlex.quote(x) for x in
                                                      (argv if argv is not None else sys.argv[1:]))
     return ppo_command(a, cmd.strip())

@@ -12,6 +12,7 @@ Writes ``monte_carlo.json`` (every run's record and the cell summaries) and ``mo
 from __future__ import annotations
 
 import argparse
+import logging
 import os
 import sys
 
@@ -29,6 +30,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     add_monte_carlo_arguments(ap)
     args = ap.parse_args(argv)
+    logging.basicConfig(level=logging.INFO, format="%(message)s")  # the stages, per cell
     cmd = "python scripts/monte_carlo.py " + " ".join(sys.argv[1:] if argv is None else argv)
     return monte_carlo_command(args, cmd.strip())
 

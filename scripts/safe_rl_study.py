@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import logging
 import os
 import shlex
 import sys
@@ -84,6 +85,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--partial", default=None,
                    help="append one JSON line per finished cell to this file while running")
     a = p.parse_args(argv)
+    logging.basicConfig(level=logging.INFO, format="%(message)s")  # the stages, per cell
     args = argv if argv is not None else sys.argv[1:]
     cmd = ("python scripts/safe_rl_study.py " + " ".join(shlex.quote(x) for x in args)).strip()
     notes = open(a.notes).read() if a.notes else ""

@@ -13,9 +13,9 @@ import pytest
 
 PKG = Path(__file__).resolve().parents[1] / "safe_deepc_gym"
 #: modules allowed to print: the command line's own output
-PRINTING = {"cli.py"}
+PRINTING = {"cli.py", "experiments/sweep_commands.py"}  # + the commands' "wrote ..." lines
 #: printing that the sweep runner's progress bar replaces (the Monte Carlo's per-task lines)
-PENDING = {"experiments/monte_carlo.py"}
+PENDING: set[str] = set()
 
 
 def test_package_logger_has_a_null_handler() -> None:

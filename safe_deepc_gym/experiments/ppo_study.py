@@ -28,6 +28,7 @@ sweep runner is marked there).
 from __future__ import annotations
 
 import json
+import logging
 import multiprocessing as mp
 import time
 from dataclasses import asdict, dataclass, field, replace
@@ -45,6 +46,8 @@ from .ppo_arms import (
     train_agent,
 )
 from .ppo_deadlock import greedy_action
+
+_log = logging.getLogger(__name__)
 
 __all__ = ["ARMS", "StudyCell", "StudyConfig", "default_study", "quick_study", "run_cell",
            "run_study", "study_cells"]
@@ -193,11 +196,11 @@ def _run(cell: StudyCell) -> dict[str, Any]:
 
 
 def _logged(results: Any, partial: str | None) -> Any:
-    """Yield the results in cell order, printing one line (and a JSON line) per cell."""
+    """Yield the results in cell order, logging one line (and a JSON line) per cell."""
     for r in results:
         status = r.get("error") or f"{r.get('wall_s', 0.0):.0f} s"
-        print(f"[study] {r['arm']} {r['env_id']} noisy={r['noisy']} seed {r['seed']}: "
-              f"{status}", flush=True)
+        _log.info("[study] %s %s noisy=%s seed %s: %s", r["arm"], r["env_id"], r["noisy"],
+                  r["seed"], status)
         if partial:
             with open(partial, "a") as fh:
                 fh.write(json.dumps(r, default=float) + "\n")
