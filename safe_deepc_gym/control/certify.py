@@ -13,12 +13,19 @@ solver's rows) and checks, in physical units, with the absolute tolerance ``tol`
   ``beta_0 = 1`` this is a monotone chain ``1 >= beta_1 >= ... >= beta_N >= 0`` (the tightest
   one, :func:`~safe_deepc_gym.control.contraction.beta_chain`, is returned for diagnostics).
 
+:class:`SolutionCertifier` holds these tests of every safe set as one matrix on
+``[theta; omega; beta_N]``, composed once from the predictor maps ``Au``/``Ay``, ``F``, ``h``
+and ``U`` (never from the solver's rows): a step costs one matrix-vector product and one maximum,
+and only a failed step looks at the tests one by one (for the first failed one).
+
 The tracker applies a solution only when the check passes; otherwise the step is a counted
 fallback with status ``"rejected"`` and the failed test in ``StepDiagnostics.certificate``.
 """
 
 from __future__ import annotations
 
+import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -27,7 +34,7 @@ from safe_deepc_gym._typing import FloatArray
 from safe_deepc_gym.control.contraction import SetRows, beta_chain
 from safe_deepc_gym.control.deepc.predictor import AffinePredictor
 
-__all__ = ["Certificate", "certify_solution"]
+__all__ = ["Certificate", "SolutionCertifier", "certify_solution"]
 
 
 @dataclass(frozen=True)
@@ -57,10 +64,106 @@ class Certificate:
     betas: FloatArray | None = None
 
 
+class SolutionCertifier:
+    """The tests of :func:`certify_solution` for every safe set, as one precomputed matrix each.
+
+    For set ``j`` the rows of ``M_j [theta; x] - b_j <= tol`` are, in this order, the range
+    ``-beta_N <= 0``, ``beta_N - 1 <= 0``, the input set ``(I_N kron F_u)(Au_theta theta +
+    Au_omega omega) <= 1_N kron f_u``, the outputs ``y_{1..N-1|t}`` in the set and the terminal
+    contraction, all composed from the predictor maps at construction (module docstring).
+
+    Parameters
+    ----------
+    pred : AffinePredictor
+        The predictor of the constrained (position) outputs.
+    sets : sequence of SetRows
+        The sets' rows (``F``, ``h``, ``d``, ``Fyr``; the solver's ``C`` is not used).
+    Fu, fu : ndarray
+        ``U = {u : Fu u <= fu}`` (zero rows: unconstrained).
+    tol : float
+        Absolute tolerance of every inequality.
+    """
+
+    def __init__(self, pred: AffinePredictor, sets: Sequence[SetRows], Fu: FloatArray,  # noqa: N803
+                 fu: FloatArray, tol: float) -> None:
+        self.pred, self.sets, self.tol = pred, list(sets), float(tol)
+        N, no = pred.N, pred.n_omega
+        nt = self.n_theta = int(pred.Au_theta.shape[1])
+        self.n_omega = no
+        npos = pred.Ay_theta.shape[0] // N
+        At, Aw = pred.Ay_theta, pred.Ay_omega
+        Fub = np.kron(np.eye(N), Fu)
+        rng = np.zeros((2, nt + no + 1))
+        rng[0, -1], rng[1, -1] = -1.0, 1.0
+        Mu = np.hstack([Fub @ pred.Au_theta, Fub @ pred.Au_omega, np.zeros((Fub.shape[0], 1))])
+        self._z = np.empty(nt + no + 1)
+        self._M: list[FloatArray] = []
+        self._b: list[FloatArray] = []
+        self._segments: list[tuple[tuple[str, slice], ...]] = []
+        k = (N - 1) * npos
+        for rows in self.sets:
+            F, nf = rows.F, rows.F.shape[0]
+            Fb = np.kron(np.eye(N - 1), F)
+            Mo = np.hstack([Fb @ At[:k], Fb @ Aw[:k], np.zeros((Fb.shape[0], 1))])
+            Mt = np.hstack([F @ At[k:], F @ Aw[k:], -rows.d[:, None]])
+            self._M.append(np.ascontiguousarray(np.vstack([rng, Mu, Mo, Mt])))
+            self._b.append(np.concatenate([[0.0, 1.0], np.tile(fu, N), np.tile(rows.h, N - 1),
+                                           rows.Fyr]))
+            a = 2 + Mu.shape[0]
+            b, c = a + Mo.shape[0], a + Mo.shape[0] + nf
+            self._segments.append(tuple(
+                (name, sl) for name, sl in (("beta_range", slice(0, 2)),
+                                            ("input_set", slice(2, a)),
+                                            ("output_set", slice(a, b)),
+                                            ("terminal", slice(b, c))) if sl.stop > sl.start))
+
+    def check(self, j: int, x: FloatArray | None, theta: FloatArray,
+              p: FloatArray) -> Certificate:
+        """Check ``x = [omega; beta_N]`` for set ``j`` (as :func:`certify_solution`).
+
+        Parameters
+        ----------
+        j : int
+            Index of the active set in ``sets``.
+        x : ndarray (n_omega + 1,) or None
+            The solver's vector.
+        theta : ndarray (n_theta,)
+            The initial trajectory of the step (finite).
+        p : ndarray
+            The measured position ``y_t`` (for the diagnostics' ``beta_0``).
+
+        Returns
+        -------
+        Certificate
+        """
+        no = self.n_omega
+        if x is None or x.shape != (no + 1,):
+            return Certificate(False, "shape", float("inf"))
+        if not (math.isfinite(x.sum()) or np.all(np.isfinite(x))):  # a sum of finite: finite
+            return Certificate(False, "not_finite", float("inf"))
+        useq, yseq = self.pred.predict(theta, x[:no])
+        z = self._z
+        z[: self.n_theta] = theta
+        z[self.n_theta:] = x
+        v = self._M[j] @ z
+        v -= self._b[j]
+        if not (v.max() <= self.tol and math.isfinite(useq.sum() + yseq.sum())):
+            if not (np.all(np.isfinite(useq)) and np.all(np.isfinite(yseq))):
+                return Certificate(False, "not_finite", float("inf"), useq, yseq)
+            for reason, sl in self._segments[j]:
+                val = float(v[sl].max())
+                if not val <= self.tol:  # NaN fails too
+                    return Certificate(False, reason, val, useq, yseq)
+        betas = beta_chain(self.sets[j], yseq, float(x[no]), p)
+        return Certificate(True, None, 0.0, useq, yseq, betas)
+
+
 def certify_solution(x: FloatArray | None, theta: FloatArray, pred: AffinePredictor,
                      rows: SetRows, Fu: FloatArray, fu: FloatArray, p: FloatArray,  # noqa: N803
                      tol: float) -> Certificate:
     """Check ``x = [omega; beta_N]`` against (11)/(12) for the active set ``rows`` (module doc).
+
+    A one-off :class:`SolutionCertifier` (a loop builds one and calls its ``check``).
 
     Parameters
     ----------
@@ -83,24 +186,4 @@ def certify_solution(x: FloatArray | None, theta: FloatArray, pred: AffinePredic
     -------
     Certificate
     """
-    no = pred.n_omega
-    if x is None or x.shape != (no + 1,):
-        return Certificate(False, "shape", float("inf"))
-    if not np.all(np.isfinite(x)):
-        return Certificate(False, "not_finite", float("inf"))
-    beta_n = float(x[no])
-    useq, yseq = pred.predict(theta, x[:no])
-    if not (np.all(np.isfinite(useq)) and np.all(np.isfinite(yseq))):
-        return Certificate(False, "not_finite", float("inf"), useq, yseq)
-    tests: list[tuple[str, float]] = [("beta_range", max(-beta_n, beta_n - 1.0))]
-    if Fu.shape[0]:
-        tests.append(("input_set", float(np.max(useq @ Fu.T - fu))))
-    F, h = rows.F, rows.h
-    if yseq.shape[0] > 1:
-        tests.append(("output_set", float(np.max(yseq[:-1] @ F.T - h))))
-    tests.append(("terminal", float(np.max(F @ yseq[-1] - rows.Fyr - beta_n * rows.d))))
-    for reason, v in tests:
-        if not v <= tol:  # NaN fails too
-            return Certificate(False, reason, v, useq, yseq)
-    betas = beta_chain(rows, yseq, beta_n, p)
-    return Certificate(True, None, 0.0, useq, yseq, betas)
+    return SolutionCertifier(pred, [rows], Fu, fu, tol).check(0, x, theta, p)

@@ -20,7 +20,7 @@ lies outside the active set (disturbance), the ``beta_0`` bound is dropped
 
 Every set's constraint matrix is precomputed (a switch updates ``C`` once, other steps only
 ``g, u``). A solution is applied only if solved, within ``primal_tol`` and certified by
-:func:`~safe_deepc_gym.control.certify.certify_solution`; otherwise (a solver that raises
+:class:`~safe_deepc_gym.control.certify.SolutionCertifier`; otherwise (a solver that raises
 included) the counted fallback chain runs, with a ``RuntimeWarning`` once per episode. NaN/inf
 outputs, stalls and the statuses: :mod:`~safe_deepc_gym.control.recovery`,
 :mod:`~safe_deepc_gym.control.stall`, :mod:`~safe_deepc_gym.control.diagnostics`.
@@ -41,7 +41,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from safe_deepc_gym._typing import FloatArray
-from safe_deepc_gym.control.certify import certify_solution
+from safe_deepc_gym.control.certify import SolutionCertifier
 from safe_deepc_gym.control.config import TrackerConfig, TrackerConfigError
 from safe_deepc_gym.control.contraction import ContractionRows, OtherOutputs, SetRows
 from safe_deepc_gym.control.deepc import AffineDeePC, BehavioralModel
@@ -165,6 +165,7 @@ class DeePCTracker(TrackerRecovery):
         )
         self._per_set: list[SetRows] = [core.set_rows(F, h, self.qp_references[j])
                                         for j, (F, h) in enumerate(self.tightened.qp_sets)]
+        self._certifier = SolutionCertifier(self.aff, self._per_set, s.Fu, s.fu, c.primal_tol)
         self.n_var, self.n_con, self._H = core.n_var, core.n_con, core.H
         self._qp_set = 0
         self._qp = make_dense_qp(core.H, self._per_set[0].C, core.l, core.u, core.g,
@@ -303,8 +304,7 @@ class DeePCTracker(TrackerRecovery):
         status, reason, stalled = sol.status, None, False
         ok = sol.x is not None and sol.found and sol.primal_residual <= self.config.primal_tol
         if ok and sol.x is not None:  # never the solver's status alone: check the solution
-            cert = certify_solution(sol.x, theta, self.aff, self._per_set[j], self.setup.Fu,
-                                    self.setup.fu, p, self.config.primal_tol)
+            cert = self._certifier.check(j, sol.x, theta, p)
             useq, yseq, betas = cert.inputs, cert.outputs, cert.betas
             if not cert.ok:
                 ok, status, reason = False, "rejected", cert.reason
