@@ -120,6 +120,12 @@ def _mat(name: str, M: ArrayLike, shape: tuple[int, int]) -> FloatArray:
     return a
 
 
+def _clip_inf(a: FloatArray) -> FloatArray:
+    """``np.clip(a, -INF, INF)`` (a new array; NaN stays NaN) in two ufunc calls."""
+    out = np.maximum(a, -INF)
+    return np.minimum(out, INF, out=out)
+
+
 def primal_residual(C: FloatArray, l: FloatArray, u: FloatArray, x: FloatArray) -> float:  # noqa: E741
     """Largest violation of ``l <= C x <= u`` (0 when feasible)."""
     if C.shape[0] == 0:
@@ -206,10 +212,10 @@ class _DenseQP:
             self.g = np.asarray(g, dtype=np.float64).reshape(self.n)
             changed["g"] = self.g
         if l is not None:
-            self.l = np.clip(np.asarray(l, dtype=np.float64).reshape(self.m), -INF, INF)
+            self.l = _clip_inf(np.asarray(l, dtype=np.float64).reshape(self.m))
             changed["l"] = self.l
         if u is not None:
-            self.u = np.clip(np.asarray(u, dtype=np.float64).reshape(self.m), -INF, INF)
+            self.u = _clip_inf(np.asarray(u, dtype=np.float64).reshape(self.m))
             changed["u"] = self.u
         if H is not None:
             Hm = _mat("H", H, (self.n, self.n))
@@ -234,7 +240,7 @@ class _DenseQP:
 
     def _kkt_residuals(
         self, x: FloatArray, z: FloatArray
-    ) -> tuple[float, float, FloatArray, FloatArray, FloatArray]:
+    ) -> tuple[float, float, FloatArray, FloatArray, FloatArray, float]:
         """KKT residuals of ``(x, z)`` on the current data, computed from the data alone.
 
         Returns
@@ -247,12 +253,16 @@ class _DenseQP:
             Slacks ``u - C x`` and ``C x - l``.
         hx : ndarray
             ``H x`` (for the objective).
+        g_scale : float
+            ``max(1, ||g||_inf)``.
         """
         cx = self.C @ x
         su = self.u - cx
         sl = cx - self.l
         primal = max(0.0, -float(min(su.min(), sl.min()))) if self.m else 0.0
         hx = self.H @ x
-        stat = float(np.abs(hx + self.g + self.C.T @ z).max()) / max(
-            1.0, float(np.abs(self.g).max()))
-        return primal, stat, su, sl, hx
+        r = hx + self.g
+        r += self.C.T @ z
+        g_scale = max(1.0, float(np.abs(self.g).max()))
+        stat = float(np.abs(r, out=r).max()) / g_scale
+        return primal, stat, su, sl, hx, g_scale

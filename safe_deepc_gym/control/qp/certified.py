@@ -177,16 +177,15 @@ class CertifiedDenseQP(_DenseQP):
         ``gap``, the duality gap ``<= stat_tol max(1, ||g||_inf) max(1, ||x||_inf)``. NaNs fail
         every comparison.
         """
-        res, stat, su, sl, hx = self._kkt_residuals(x, z)
+        res, stat, su, sl, hx, g_scale = self._kkt_residuals(x, z)
         if not (res <= primal_tol and stat <= stat_tol):
             return None
         if gap:
             zp = np.maximum(z, 0.0)
             dgap = float(zp @ su - (z - zp) @ sl)
-            if not dgap <= stat_tol * max(1.0, float(np.abs(self.g).max())) \
-                    * max(1.0, float(np.abs(x).max())):
+            if not dgap <= stat_tol * g_scale * max(1.0, float(np.abs(x).max())):
                 return None
-        return res, float(0.5 * x @ hx + self.g @ x)
+        return res, 0.5 * float(x @ hx) + float(self.g @ x)  # 0.5 x^T H x + g^T x
 
     # -------------------------------------------------------- backend hooks
     def _backend_solve(self) -> Certified | None:
