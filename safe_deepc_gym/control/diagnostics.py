@@ -28,6 +28,7 @@ Statuses of :attr:`StepDiagnostics.status` besides the solver's own (``"solved"`
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -38,7 +39,7 @@ from numpy.typing import ArrayLike
 from safe_deepc_gym._typing import FloatArray
 from safe_deepc_gym.control.config import TrackerConfigError
 
-__all__ = ["StepDiagnostics", "read_output", "unbatch"]
+__all__ = ["StepDiagnostics", "all_finite", "read_output", "unbatch"]
 
 
 @dataclass
@@ -99,6 +100,11 @@ class StepDiagnostics:
     certificate: str | None = None
     error: str | None = None
     stalled: bool = False
+
+
+def all_finite(a: FloatArray) -> bool:
+    """Whether every entry of ``a`` is finite (a finite sum first: one reduction if so)."""
+    return math.isfinite(a.sum()) or bool(np.all(np.isfinite(a)))
 
 
 def unbatch(observation: Any) -> tuple[Any, bool]:

@@ -43,12 +43,13 @@ def next_active_set(prev: int | None, inside: Sequence[bool] | BoolArray
         The new index, whether it changed (never at the first step), and whether the output
         lies in no set (first step) or neither in the active set nor in any other.
     """
-    idx = np.flatnonzero(np.asarray(inside, dtype=bool)).tolist()
+    ins = np.asarray(inside, dtype=bool).tolist()  # Python bools: no numpy scalars below
+    idx = [k for k, v in enumerate(ins) if v]
     if prev is None:
         return (max(idx) if idx else 0), False, not idx
     i = prev
-    if inside[i]:
-        while i + 1 < len(inside) and inside[i + 1]:
+    if ins[i]:
+        while i + 1 < len(ins) and ins[i + 1]:
             i += 1
         outside = False
     elif idx:
@@ -76,6 +77,7 @@ class SetSwitcher:
         self._F_all = np.vstack([A for A, _ in self.sets])
         self._h_all = np.concatenate([b for _, b in self.sets])
         self._offsets = np.cumsum([0] + [A.shape[0] for A, _ in self.sets[:-1]])
+        self._h_tol = [b + self.set_tol for _, b in self.sets]  # the bounds of contains
         self.active: int | None = None
 
     @property
@@ -89,8 +91,7 @@ class SetSwitcher:
 
     def contains(self, j: int, p: FloatArray) -> bool:
         """Whether set ``j`` contains ``p``."""
-        F, h = self.sets[j]
-        return bool(np.all(F @ p <= h + self.set_tol))
+        return bool((self.sets[j][0] @ p <= self._h_tol[j]).all())
 
     def inside_all(self, p: FloatArray) -> BoolArray:
         """Boolean array: which sets contain ``p`` (one matrix-vector product)."""

@@ -33,6 +33,7 @@ batched action), the returned input completes the transition at the next ``predi
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import replace
 from typing import Any
@@ -45,7 +46,7 @@ from safe_deepc_gym.control.certify import SolutionCertifier
 from safe_deepc_gym.control.config import TrackerConfig, TrackerConfigError
 from safe_deepc_gym.control.contraction import ContractionRows, OtherOutputs, SetRows
 from safe_deepc_gym.control.deepc import AffineDeePC, BehavioralModel
-from safe_deepc_gym.control.diagnostics import StepDiagnostics, read_output, unbatch
+from safe_deepc_gym.control.diagnostics import StepDiagnostics, all_finite, read_output, unbatch
 from safe_deepc_gym.control.fallback import FallbackChain
 from safe_deepc_gym.control.history import IOHistory
 from safe_deepc_gym.control.qp import QPSolution, make_dense_qp
@@ -113,6 +114,7 @@ class DeePCTracker(TrackerRecovery):
         self.lambda_g = c.effective_lambda_g
         s = self.setup = resolve_setup(c, plan, self.n_u, self.n_y)
         self.n_sets, self.n_pos, self.output_indices = len(s.sets), s.n_pos, s.output_indices
+        self._pos = np.array(s.output_indices, dtype=int)  # y -> the position components
         self.stop_input, self.u_ref = s.stop_input, s.u_ref
         self.other_outputs, self.y_other_ref = s.other_outputs, s.y_other_ref
         ts = self.tightened = tighten_sets(s.sets, s.references, c.output_margin,
@@ -215,10 +217,10 @@ class DeePCTracker(TrackerRecovery):
         """
         uu = np.asarray(u, dtype=np.float64).ravel()
         yy = np.asarray(y, dtype=np.float64).ravel()
-        if uu.shape != (self.n_u,) or yy.shape != (self.n_y,) or not np.all(np.isfinite(uu)):
+        if uu.shape != (self.n_u,) or yy.shape != (self.n_y,) or not all_finite(uu):
             raise TrackerConfigError(f"observe expects a finite u ({self.n_u},) and y "
                                      f"({self.n_y},), got {uu.tolist()}, shape {yy.shape}")
-        if not np.all(np.isfinite(yy)):
+        if not all_finite(yy):
             if self.history.y is None:
                 return
             yy = self.history.y[-1].copy()
@@ -246,7 +248,7 @@ class DeePCTracker(TrackerRecovery):
         t_start = time.perf_counter()
         obs, batched = unbatch(observation)
         y = read_output(obs, output, info, self.config.obs_to_output, self.n_y)
-        if not np.all(np.isfinite(y)):
+        if not all_finite(y):
             action, diag = self._invalid_output(y)
         else:
             self.history.measure(y, self.stop_input)
@@ -265,7 +267,7 @@ class DeePCTracker(TrackerRecovery):
         return self.predict(None, output=y)[0]
 
     def _step(self, y: FloatArray, t_start: float) -> tuple[FloatArray, StepDiagnostics]:
-        p = y[list(self.output_indices)]
+        p = y[self._pos]
         switched, outside = self.switcher.update(p)
         j = int(self.switcher.active or 0)
         self.stats["steps"] += 1
@@ -320,7 +322,7 @@ class DeePCTracker(TrackerRecovery):
             self._warn(f"QP not solved at step {self._t} (status {status}"
                        f"{'' if reason is None else ', failed check ' + reason}, residual "
                        f"{sol.primal_residual:.2e}); applying the {fallback} fallback input")
-        dist = float(np.linalg.norm(p - self.qp_references[j]))
+        dist = math.sqrt(float((d := p - self.qp_references[j]) @ d))  # = np.linalg.norm
         at_target = j == self.n_sets - 1 and not outside  # arrived: nothing to progress to
         if self.stall.update(j, dist, ok and not at_target):
             status, stalled = "stalled", True
