@@ -117,6 +117,50 @@ class SolutionCertifier:
                                             ("output_set", slice(a, b)),
                                             ("terminal", slice(b, c))) if sl.stop > sl.start))
 
+    def inputs_ok(self, j: int, x: FloatArray | None, theta: FloatArray
+                  ) -> tuple[str | None, float, FloatArray | None]:
+        """The tests of :meth:`check` without the diagnostics (the tracker's hot path).
+
+        Returns
+        -------
+        (reason, violation, inputs)
+            ``reason`` is ``None`` when every test passed; ``inputs`` are the predicted inputs
+            ``u_{0..N-1|t}`` (N, n_u) (``None`` for a vector of the wrong shape). The outputs
+            are not formed: their tests are rows of the set's matrix, and a finite ``theta``
+            and ``x`` give finite outputs (:meth:`outputs` forms them on demand).
+        """
+        no = self.n_omega
+        if x is None or x.shape != (no + 1,):
+            return "shape", float("inf"), None
+        if not (math.isfinite(x.sum()) or np.all(np.isfinite(x))):  # a sum of finite: finite
+            return "not_finite", float("inf"), None
+        pred = self.pred
+        useq = (pred.Au_theta @ theta + pred.Au_omega @ x[:no]).reshape(pred.N, pred.n_u)
+        z = self._z
+        z[: self.n_theta] = theta
+        z[self.n_theta:] = x
+        v = self._M[j] @ z
+        v -= self._b[j]
+        if not (v.max() <= self.tol and math.isfinite(useq.sum())):
+            if not np.all(np.isfinite(useq)):
+                return "not_finite", float("inf"), useq
+            for reason, sl in self._segments[j]:
+                val = float(v[sl].max())
+                if not val <= self.tol:  # NaN fails too
+                    return reason, val, useq
+        return None, 0.0, useq
+
+    def outputs(self, x: FloatArray, theta: FloatArray) -> FloatArray:
+        """The predicted positions ``y_{1..N|t}`` (N, n_pos) of ``x = [omega; beta_N]``."""
+        pred = self.pred
+        return (pred.Ay_theta @ theta + pred.Ay_omega @ x[: self.n_omega]).reshape(pred.N, -1)
+
+    def betas(self, j: int, x: FloatArray, theta: FloatArray, p: FloatArray,
+              yseq: FloatArray | None = None) -> FloatArray:
+        """The tightest monotone contraction factors (``N + 1``) of ``x`` in set ``j``."""
+        y = self.outputs(x, theta) if yseq is None else yseq
+        return beta_chain(self.sets[j], y, float(x[self.n_omega]), p)
+
     def check(self, j: int, x: FloatArray | None, theta: FloatArray,
               p: FloatArray) -> Certificate:
         """Check ``x = [omega; beta_N]`` for set ``j`` (as :func:`certify_solution`).
@@ -136,26 +180,15 @@ class SolutionCertifier:
         -------
         Certificate
         """
-        no = self.n_omega
-        if x is None or x.shape != (no + 1,):
-            return Certificate(False, "shape", float("inf"))
-        if not (math.isfinite(x.sum()) or np.all(np.isfinite(x))):  # a sum of finite: finite
-            return Certificate(False, "not_finite", float("inf"))
-        useq, yseq = self.pred.predict(theta, x[:no])
-        z = self._z
-        z[: self.n_theta] = theta
-        z[self.n_theta:] = x
-        v = self._M[j] @ z
-        v -= self._b[j]
-        if not (v.max() <= self.tol and math.isfinite(useq.sum() + yseq.sum())):
-            if not (np.all(np.isfinite(useq)) and np.all(np.isfinite(yseq))):
-                return Certificate(False, "not_finite", float("inf"), useq, yseq)
-            for reason, sl in self._segments[j]:
-                val = float(v[sl].max())
-                if not val <= self.tol:  # NaN fails too
-                    return Certificate(False, reason, val, useq, yseq)
-        betas = beta_chain(self.sets[j], yseq, float(x[no]), p)
-        return Certificate(True, None, 0.0, useq, yseq, betas)
+        reason, viol, useq = self.inputs_ok(j, x, theta)
+        if useq is None or x is None:
+            return Certificate(False, reason, viol)
+        yseq = self.outputs(x, theta)
+        if not np.all(np.isfinite(yseq)):  # the first test of certify_solution
+            reason, viol = "not_finite", float("inf")
+        if reason is not None:
+            return Certificate(False, reason, viol, useq, yseq)
+        return Certificate(True, None, 0.0, useq, yseq, self.betas(j, x, theta, p, yseq))
 
 
 def certify_solution(x: FloatArray | None, theta: FloatArray, pred: AffinePredictor,

@@ -57,11 +57,18 @@ class TrackerConfig:
     stop_input : array_like, optional
         Last-resort fallback input (default zeros); must lie in ``U``.
     solver : str
-        "proxsuite" (persistent ProxQP, default), "daqp" (:class:`~safe_deepc_gym.control.qp.
-        DaqpDenseQP`: persistent DAQP dual active-set model, warm-started, KKT-checked, ProxQP
-        fallback; the demo's choice, see docs/online.md), "active_set"
-        (:class:`~safe_deepc_gym.control.qp.ActiveSetDenseQP`: the same kind of method in numpy)
-        or a qpsolvers backend name (slow path).
+        "daqp" (default: :class:`~safe_deepc_gym.control.qp.DaqpDenseQP`, a persistent DAQP
+        dual active-set model, warm-started, every answer KKT-checked, ProxQP as the counted
+        fallback; the fastest, see docs/online.md), "proxsuite" (persistent ProxQP alone),
+        "active_set" (:class:`~safe_deepc_gym.control.qp.ActiveSetDenseQP`: the same kind of
+        method as DAQP in numpy) or a qpsolvers backend name (slow path).
+    time_budget_s : float, optional
+        Per-step time budget of the solve (s; DAQP only): DAQP's ``time_limit``. A solve
+        stopped by it (or by DAQP's iteration limit, ``solver_options={"iter_limit": k}``)
+        is not handed to the ProxQP fallback: the step applies the tracker's certified fallback
+        input (the shifted plan, then the stop input), counted in ``stats["over_budget"]``.
+        ``None`` (default): no budget (bitwise reproducible runs; a budget depends on the
+        machine's speed).
     rho : float
         Weight of ``beta_N``.
     Q, R : array_like, optional
@@ -161,7 +168,8 @@ class TrackerConfig:
     output_indices: Sequence[int] | None = None
     input_set: Any | None = None
     stop_input: ArrayLike | None = None
-    solver: str = "proxsuite"
+    solver: str = "daqp"
+    time_budget_s: float | None = None
     rho: float = 1.0
     Q: ArrayLike | float | None = None
     R: ArrayLike | float | None = None
@@ -217,6 +225,16 @@ class TrackerConfig:
         }
         for name, value in norm.items():
             object.__setattr__(self, name, value)
+        tb = self.time_budget_s
+        if tb is not None:
+            if not (isinstance(tb, int | float) and np.isfinite(tb) and tb > 0):
+                raise TrackerConfigError(
+                    f"time_budget_s must be a positive number of seconds (or None), got {tb!r}")
+            if self.solver != "daqp":
+                raise TrackerConfigError(
+                    f"time_budget_s needs solver='daqp' (its time limit), got solver="
+                    f"{self.solver!r}: use solver='daqp' or time_budget_s=None")
+            object.__setattr__(self, "time_budget_s", float(tb))
         if self.output_shift not in (0, 1):
             raise TrackerConfigError(f"output_shift must be 0 or 1, got {self.output_shift}")
         if not np.isfinite(self.output_margin) or self.output_margin < 0:

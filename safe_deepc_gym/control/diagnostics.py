@@ -30,8 +30,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -42,9 +41,29 @@ from safe_deepc_gym.control.config import TrackerConfigError
 __all__ = ["StepDiagnostics", "all_finite", "read_output", "unbatch"]
 
 
-@dataclass
+class LazyPrediction(Protocol):
+    """What a :class:`StepDiagnostics` needs to form its predictions on demand."""
+
+    def outputs(self, x: FloatArray, theta: FloatArray) -> FloatArray:
+        """Predicted positions ``y_{1..N|t}`` of the solver's vector ``x``."""
+
+    def betas(self, j: int, x: FloatArray, theta: FloatArray, p: FloatArray,
+              yseq: FloatArray | None = None) -> FloatArray:
+        """Tightest monotone contraction factors of ``x`` in set ``j``."""
+
+
+_FIELDS = ("t", "active_set", "switched", "outside_set", "status", "fallback", "action",
+           "betas", "solve_time", "setup_time", "total_time", "objective", "primal_residual",
+           "iterations", "sigma_norm", "ini_residual", "predicted_inputs", "predicted_outputs",
+           "certificate", "error", "stalled")
+
+
 class StepDiagnostics:
     """Per-step record of :class:`~safe_deepc_gym.control.DeePCTracker`.
+
+    The predicted outputs and the betas of a solved step are formed when first read (the
+    tracker's default, a cheap record) or at the step (``detailed_diagnostics=True``); the
+    values are the same.
 
     Attributes
     ----------
@@ -79,27 +98,63 @@ class StepDiagnostics:
         The step completed a stall (status ``"stalled"``).
     """
 
-    t: int
-    active_set: int
-    switched: bool
-    outside_set: bool
-    status: str
-    fallback: str | None
-    action: FloatArray
-    betas: FloatArray | None
-    solve_time: float
-    setup_time: float
-    total_time: float
-    objective: float
-    primal_residual: float
-    iterations: int
-    sigma_norm: float = float("nan")
-    ini_residual: float = 0.0
-    predicted_inputs: FloatArray | None = None
-    predicted_outputs: FloatArray | None = None
-    certificate: str | None = None
-    error: str | None = None
-    stalled: bool = False
+    __slots__ = (*(f for f in _FIELDS if f not in ("betas", "predicted_outputs")),
+                 "_betas", "_outputs", "_lazy")
+
+    def __init__(self, t: int, active_set: int, switched: bool, outside_set: bool,
+                 status: str, fallback: str | None, action: FloatArray,
+                 betas: FloatArray | None, solve_time: float, setup_time: float,
+                 total_time: float, objective: float, primal_residual: float, iterations: int,
+                 sigma_norm: float = float("nan"), ini_residual: float = 0.0,
+                 predicted_inputs: FloatArray | None = None,
+                 predicted_outputs: FloatArray | None = None, certificate: str | None = None,
+                 error: str | None = None, stalled: bool = False,
+                 lazy: tuple[LazyPrediction, int, FloatArray, FloatArray, FloatArray] | None
+                 = None) -> None:
+        self.t, self.active_set, self.switched, self.outside_set = t, active_set, switched, \
+            outside_set
+        self.status, self.fallback, self.action = status, fallback, action
+        self._betas, self._outputs = betas, predicted_outputs
+        self.solve_time, self.setup_time, self.total_time = solve_time, setup_time, total_time
+        self.objective, self.primal_residual, self.iterations = objective, primal_residual, \
+            iterations
+        self.sigma_norm, self.ini_residual = sigma_norm, ini_residual
+        self.predicted_inputs = predicted_inputs
+        self.certificate, self.error, self.stalled = certificate, error, stalled
+        #: ``(source, j, x, theta, p)``: forms the outputs and betas when first read
+        self._lazy = lazy
+
+    @property
+    def predicted_outputs(self) -> FloatArray | None:
+        """The solution's predicted positions ``y_{1..N|t}`` (N, n_pos), or None."""
+        if self._outputs is None and self._lazy is not None:
+            src, _j, x, theta, _p = self._lazy
+            self._outputs = src.outputs(x, theta)
+        return self._outputs
+
+    @predicted_outputs.setter
+    def predicted_outputs(self, value: FloatArray | None) -> None:
+        self._outputs = value
+
+    @property
+    def betas(self) -> FloatArray | None:
+        """The tightest monotone contraction factors (N + 1), or None."""
+        if self._betas is None and self._lazy is not None:
+            src, j, x, theta, p = self._lazy
+            self._betas = src.betas(j, x, theta, p, self.predicted_outputs)
+        return self._betas
+
+    @betas.setter
+    def betas(self, value: FloatArray | None) -> None:
+        self._betas = value
+
+    def as_dict(self) -> dict[str, Any]:
+        """Every attribute by name (the predictions formed)."""
+        return {f: getattr(self, f) for f in _FIELDS}
+
+    def __repr__(self) -> str:
+        body = ", ".join(f"{f}={getattr(self, f)!r}" for f in _FIELDS)
+        return f"StepDiagnostics({body})"
 
 
 def all_finite(a: FloatArray) -> bool:

@@ -117,7 +117,18 @@ class BrakingCertificate:
         h : ndarray, shape (m,)
             Offsets of the safe set ``{y_pos : F y_pos <= h}``.
         """
-        val = self._M @ self._load(theta, u_p) + self._c
+        return self.check_values(self.values(theta, u_p), h)
+
+    def values(self, theta: FloatArray, u_p: FloatArray) -> FloatArray:
+        """The candidate's constraint values without the set, ``M z + c`` (reused per set).
+
+        Pass them to :meth:`check_values` for every set to test (one product per step).
+        """
+        return self._M @ self._load(theta, u_p) + self._c
+
+    def check_values(self, base: FloatArray, h: FloatArray) -> bool:
+        """:meth:`check` from :meth:`values` (``base`` is not modified)."""
+        val = base.copy()
         vo = val[self._rows_out].reshape(self.N, -1)
         vo -= h
         return bool(val.max() <= self.tol)

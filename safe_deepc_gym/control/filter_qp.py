@@ -281,8 +281,9 @@ class FilterQP:
         solver = self.solver
         # the ProxQP fallback mostly meets infeasible QPs: a short iteration budget
         fb = {"eps_abs": 1e-8 if solver != "proxsuite" else 1e-9, "max_iter": 200}
-        if solver == "daqp":
-            return {"primal_tol": 1e-7, **fb, **self.solver_options}
+        if solver == "daqp":  # an infeasible QP confirmed by a cold DAQP solve, not ProxQP
+            return {"primal_tol": 1e-7, "confirm_infeasible": True, **fb,
+                    **self.solver_options}
         if solver == "active_set":
             # max_iter is the active-set solver's own limit here (rows added per solve)
             return {"eps_abs": 1e-8, "tol": 1e-7, "max_iter": 30, **self.solver_options}
@@ -359,7 +360,8 @@ class FilterQP:
         construction), each to within ``tol``. ``None`` when a check fails.
         """
         x = np.asarray(xi, dtype=np.float64) if xi is not None else None
-        if x is None or x.shape != (self.H.shape[0],) or not np.all(np.isfinite(x)):
+        if x is None or x.shape != (self.H.shape[0],) or not (
+                math.isfinite(x.sum()) or np.all(np.isfinite(x))):  # a finite sum: all finite
             return None
         s = self.slack(x)
         s_max = self.soft_margin_max if slack_max is None else slack_max

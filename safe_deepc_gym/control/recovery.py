@@ -55,11 +55,23 @@ class TrackerRecovery:
     _warned: bool
     _stall_warned: bool
 
+    _per_set: list[Any]
+
     def _build(self, data: IOData) -> None:  # pragma: no cover - the tracker's
         raise NotImplementedError
 
-    def _refresh(self) -> None:  # pragma: no cover - the tracker's
-        raise NotImplementedError
+    def update_data(self, data: IOData) -> None:
+        """Replace the offline data and rebuild the model and the QP (history is kept)."""
+        self.data = data
+        self._build(data)
+
+    def _refresh(self) -> None:
+        """The online data refresh: the episode so far appended to the data, model rebuilt."""
+        exp = self.history.online_experiment(self.config.T_ini + self.config.N + 1)
+        if exp is not None:
+            self._build(self.data.append_experiment(*exp))
+            self._qp_set = 0
+            self._qp.update(C=self._per_set[0].C)
 
     def _residuals(self, theta: FloatArray, x: FloatArray | None) -> tuple[float, float]:
         """``(||sigma||, OPT's y_ini residual)`` of a step (``detailed_diagnostics``)."""

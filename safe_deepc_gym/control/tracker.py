@@ -60,13 +60,13 @@ from safe_deepc_gym.data.iodata import IOData
 __all__ = ["DeePCTracker", "StepDiagnostics", "TrackerConfig", "TrackerConfigError"]
 
 _MIRRORED = ("T_ini", "N", "robust", "lambda_sigma", "lambda_g_scaling", "solver",
-             "solver_options", "rho", "beta_reg", "output_margin", "rank", "predictor",
-             "relative_outputs", "final_approach", "set_tol", "primal_tol", "output_shift", "kind",
-             "n_x", "check_data", "refresh_every", "obs_to_output", "detailed_diagnostics",
-             "lookahead", "stall_steps", "stall_tol", "stall_time")
+             "time_budget_s", "solver_options", "rho", "beta_reg", "output_margin", "rank",
+             "predictor", "relative_outputs", "final_approach", "set_tol", "primal_tol",
+             "output_shift", "kind", "n_x", "check_data", "refresh_every", "obs_to_output",
+             "detailed_diagnostics", "lookahead", "stall_steps", "stall_tol", "stall_time")
 _STATS = ("steps", "solved", "fallback_shifted", "fallback_stop", "switches", "outside",
           "invalid_output", "solver_errors", "rejected", "internal_errors", "stalls",
-          "stall_rank_cuts", "stalls_unresolved")
+          "stall_rank_cuts", "stalls_unresolved", "over_budget")
 
 
 class DeePCTracker(TrackerRecovery):
@@ -170,8 +170,11 @@ class DeePCTracker(TrackerRecovery):
         self._certifier = SolutionCertifier(self.aff, self._per_set, s.Fu, s.fu, c.primal_tol)
         self.n_var, self.n_con, self._H = core.n_var, core.n_con, core.H
         self._qp_set = 0
+        opts = dict(c.solver_options or {})
+        if c.time_budget_s is not None:
+            opts["time_limit"] = c.time_budget_s
         self._qp = make_dense_qp(core.H, self._per_set[0].C, core.l, core.u, core.g,
-                                 solver=c.solver, **(c.solver_options or {}))
+                                 solver=c.solver, **opts)
         if hasattr(self._qp, "shift_warm_start"):  # active-set solver: cache every set's rows
             for ps in self._per_set[::-1]:
                 self._qp.update(C=ps.C)
@@ -301,22 +304,24 @@ class DeePCTracker(TrackerRecovery):
                 switched: bool, outside: bool, prep: float,
                 t_start: float) -> tuple[FloatArray, StepDiagnostics]:
         """Check the solution, apply it or the fallback chain, record the step."""
-        fallback: str | None = None
-        useq = yseq = betas = None
+        fallback, useq, x = None, None, sol.x
         status, reason, stalled = sol.status, None, False
-        ok = sol.x is not None and sol.found and sol.primal_residual <= self.config.primal_tol
-        if ok and sol.x is not None:  # never the solver's status alone: check the solution
-            cert = self._certifier.check(j, sol.x, theta, p)
-            useq, yseq, betas = cert.inputs, cert.outputs, cert.betas
-            if not cert.ok:
-                ok, status, reason = False, "rejected", cert.reason
+        cert = self._certifier  # this step's (a stall below may rebuild the model)
+        ok = x is not None and sol.found and sol.primal_residual <= self.config.primal_tol
+        if ok and x is not None:  # never the solver's status alone: check the solution
+            reason, _viol, useq = cert.inputs_ok(j, x, theta)
+            if reason is not None:
+                ok, status = False, "rejected"
                 self.stats["rejected"] += 1
+        over = bool(sol.extras.get("over_budget"))
+        self.stats["over_budget"] += int(over)
         if ok and useq is not None:
             action = useq[0].copy()
             self.fallback.accept(useq)
             self.stats["solved"] += 1
         else:
-            self._reset_solver()
+            if not over:  # a stopped solve's working set is progress: the next one resumes it
+                self._reset_solver()
             action, fallback = self.fallback.next()
             self.stats[f"fallback_{fallback}"] += 1
             self._warn(f"QP not solved at step {self._t} (status {status}"
@@ -327,18 +332,24 @@ class DeePCTracker(TrackerRecovery):
         if self.stall.update(j, dist, ok and not at_target):
             status, stalled = "stalled", True
             self._resolve_stall()
-        sigma_norm, ini_res = self._residuals(theta, sol.x if ok else None)
-        return action, StepDiagnostics(
+        sigma_norm, ini_res = self._residuals(theta, x if ok else None)
+        # a certified step's predictions are formed when read; a rejected one's now
+        lazy = (cert, j, x, theta, p) if ok and useq is not None and x is not None else None
+        yseq = cert.outputs(x, theta) if not ok and useq is not None and x is not None else None
+        diag = StepDiagnostics(
             t=self._t, active_set=j, switched=switched, outside_set=outside, status=status,
-            fallback=fallback, action=action.copy(), betas=betas,
+            fallback=fallback, action=action.copy(), betas=None,
             solve_time=sol.solve_time, setup_time=prep + sol.setup_time,
             total_time=time.perf_counter() - t_start,
             objective=sol.objective / self.contraction.obj_scale,
             primal_residual=sol.primal_residual, iterations=sol.iterations,
             sigma_norm=sigma_norm, ini_residual=ini_res, predicted_inputs=useq,
             predicted_outputs=yseq, certificate=reason, error=sol.extras.get("error"),
-            stalled=stalled,
+            stalled=stalled, lazy=lazy,
         )
+        if self.config.detailed_diagnostics:  # the full record now
+            diag.betas  # noqa: B018 - forms the outputs and the betas
+        return action, diag
 
     # ------------------------------------------------------------ accessors
     def current_theta(self) -> FloatArray:
@@ -380,18 +391,6 @@ class DeePCTracker(TrackerRecovery):
         return self._H
 
     # -------------------------------------------------------- data refresh
-    def update_data(self, data: IOData) -> None:
-        """Replace the offline data and rebuild the model and the QP (history is kept)."""
-        self.data = data
-        self._build(data)
-
-    def _refresh(self) -> None:
-        exp = self.history.online_experiment(self.config.T_ini + self.config.N + 1)
-        if exp is not None:
-            self._build(self.data.append_experiment(*exp))
-            self._qp_set = 0
-            self._qp.update(C=self._per_set[0].C)
-
     @classmethod
     def from_env(cls, env: Any, *, seed: int = 0, **overrides: Any) -> DeePCTracker:
         """Collect data safely, plan and configure from the data (see ``tracker_from_env``)."""

@@ -62,7 +62,8 @@ class QPSolution:
         Multipliers of ``l <= C x <= u`` (positive: upper bound active).
     status : str
         ``"solved"``, ``"max_iter"``, ``"primal_infeasible"``, ``"dual_infeasible"``,
-        ``"closest_primal_feasible"``, ``"nan"``, ``"error"`` or ``"not_run"``.
+        ``"closest_primal_feasible"``, ``"time_limit"`` (a time budget ran out), ``"nan"``,
+        ``"error"`` or ``"not_run"``.
     found : bool
         ``status == "solved"`` and ``x`` finite.
     objective : float
@@ -118,6 +119,17 @@ def _mat(name: str, M: ArrayLike, shape: tuple[int, int]) -> FloatArray:
     if not np.all(np.isfinite(a)):
         raise QPError(f"{name} has non-finite entries; replace them by numbers")
     return a
+
+
+def _check_budget(budget: float | None) -> float | None:
+    """A validated per-solve time budget (s): ``None`` or a positive finite number."""
+    if budget is None:
+        return None
+    b = float(budget)
+    if not (np.isfinite(b) and b > 0):
+        raise QPError(f"the time budget must be a positive number of seconds or None, got "
+                      f"{budget!r}")
+    return b
 
 
 def _clip_inf(a: FloatArray) -> FloatArray:

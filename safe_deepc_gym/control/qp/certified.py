@@ -18,6 +18,15 @@ an absent bound makes it huge). Anything else -- a backend failure, a failed che
 exception -- solves the same data with :class:`ProxQPFallback`, one persistent ProxQP per solver
 object that receives every update lazily (only when it is needed) and counts its solves
 (``n_fallbacks``; results are marked ``extras["active_set_fallback"]``).
+
+Bounded time: a backend with a per-solve budget (``time_budget``, DAQP's ``time_limit``) that
+stops at its time or iteration limit raises :class:`BudgetExceeded`; the solve then returns
+unsolved (status ``"time_limit"`` or ``"max_iter"``, ``extras["over_budget"]``, counted in
+``n_over_budget``) instead of running ProxQP, and a failed answer goes to ProxQP only while the
+budget lasts. The caller applies its own certified fallback input. Likewise a backend may
+settle an unsolved answer itself (:class:`BackendVerdict`, counted in ``n_verdicts``): DAQP's
+``confirm_infeasible`` confirms a warm-started infeasible answer by one cold DAQP solve instead
+of ProxQP.
 """
 
 from __future__ import annotations
@@ -32,7 +41,15 @@ from safe_deepc_gym._typing import FloatArray
 from safe_deepc_gym.control.qp.base import QPSolution, _DenseQP
 from safe_deepc_gym.control.qp.proxqp import PersistentDenseQP
 
-__all__ = ["Certified", "CertifiedDenseQP", "ProxQPFallback"]
+__all__ = ["BackendVerdict", "BudgetExceeded", "Certified", "CertifiedDenseQP", "ProxQPFallback"]
+
+
+class BackendVerdict(Exception):  # noqa: N818 - a signal, not an error
+    """Raised by a backend whose unsolved answer is final (no ProxQP fallback; the status)."""
+
+
+class BudgetExceeded(BackendVerdict):
+    """Raised by a backend stopped by its time or iteration limit (the status as argument)."""
 
 
 class Certified(NamedTuple):
@@ -122,6 +139,9 @@ class CertifiedDenseQP(_DenseQP):
     (after an exception) and ``_after_fallback(sol)``.
     """
 
+    #: Per-solve time budget (s) or None (set by a backend that supports one).
+    time_budget: float | None = None
+
     def __init__(self, H: ArrayLike, C: ArrayLike, l: ArrayLike, u: ArrayLike,  # noqa: N803, E741
                  g: ArrayLike | None = None, **proxsuite_options: Any) -> None:
         super().__init__(H, C, l, u, g)
@@ -129,6 +149,8 @@ class CertifiedDenseQP(_DenseQP):
                                        **proxsuite_options)
         self.n_solves = 0
         self.n_cold_resolves = 0
+        self.n_over_budget = 0
+        self.n_verdicts = 0
 
     @property
     def n_fallbacks(self) -> int:
@@ -154,6 +176,13 @@ class CertifiedDenseQP(_DenseQP):
         res: Certified | None
         try:
             res = self._backend_solve()
+        except BudgetExceeded as e:  # stopped by its limits: the caller's fallback input
+            return self._over_budget(str(e.args[0]), setup, t1, warm)
+        except BackendVerdict as e:  # e.g. infeasibility confirmed by a cold solve
+            self.n_verdicts += 1
+            return QPSolution(x=None, status=str(e.args[0]), setup_time=setup,
+                              solve_time=time.perf_counter() - t1, solver=self.solver_name,
+                              warm_started=warm)
         except Exception:  # noqa: BLE001 - any numerical trouble goes to the fallback
             res = None
             self._backend_failed()
@@ -165,9 +194,18 @@ class CertifiedDenseQP(_DenseQP):
                 iterations=res.iterations, setup_time=setup,
                 solve_time=time.perf_counter() - t1, solver=self.solver_name, warm_started=warm,
             )
+        if self.time_budget is not None and time.perf_counter() - t1 >= self.time_budget:
+            return self._over_budget("time_limit", setup, t1, warm)  # no time for ProxQP
         sol = self.fallback.solve(setup, t1)
         self._after_fallback(sol)
         return sol
+
+    def _over_budget(self, status: str, setup: float, t1: float, warm: bool) -> QPSolution:
+        """The result of a solve stopped by the budget (counted in ``n_over_budget``)."""
+        self.n_over_budget += 1
+        return QPSolution(x=None, status=status, setup_time=setup,
+                          solve_time=time.perf_counter() - t1, solver=self.solver_name,
+                          warm_started=warm, extras={"over_budget": True})
 
     def _kkt_check(self, x: FloatArray, z: FloatArray, primal_tol: float, stat_tol: float,
                    *, gap: bool) -> tuple[float, float] | None:

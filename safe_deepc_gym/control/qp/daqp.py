@@ -26,10 +26,22 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from safe_deepc_gym._typing import FloatArray
-from safe_deepc_gym.control.qp.base import QPError, QPSolution
-from safe_deepc_gym.control.qp.certified import Certified, CertifiedDenseQP
+from safe_deepc_gym.control.qp.base import QPError, QPSolution, _check_budget
+from safe_deepc_gym.control.qp.certified import (
+    BackendVerdict,
+    BudgetExceeded,
+    Certified,
+    CertifiedDenseQP,
+)
 
 __all__ = ["DaqpDenseQP"]
+
+#: Our names of the QP data -> DAQP's keywords of ``Model.update``.
+_DAQP_NAMES = {"H": "H", "g": "f", "C": "A", "u": "bupper", "l": "blower"}
+#: DAQP exit flags of a solve stopped by its limits (iterations, time).
+_LIMIT_FLAGS = {-4: "max_iter", -7: "time_limit"}
+#: DAQP's exit flag of a primal infeasible QP.
+_INFEASIBLE = -1
 
 
 class DaqpDenseQP(CertifiedDenseQP):
@@ -52,6 +64,17 @@ class DaqpDenseQP(CertifiedDenseQP):
         Relative stationarity tolerance of the check (default 1e-7).
     iter_limit : int
         DAQP iteration limit (default 1000).
+    time_limit : float, optional
+        A per-solve time budget (s): DAQP's ``time_limit``. A solve stopped by it or by
+        ``iter_limit`` then returns status ``"time_limit"`` / ``"max_iter"`` without the
+        ProxQP fallback, and the fallback runs only while the budget lasts (counted in
+        ``n_over_budget``): the caller applies its own fallback input. ``None`` (default): no
+        budget, a stopped solve goes to the fallback.
+    confirm_infeasible : bool
+        Confirm an infeasible answer by DAQP itself instead of ProxQP: a warm-started one is
+        solved again cold (``n_cold_confirmations``), and an infeasible cold answer is returned
+        as status ``"primal_infeasible"`` (counted in ``n_verdicts``; tens of microseconds
+        instead of a ProxQP solve). Default False: ProxQP confirms.
     daqp_settings : dict, optional
         Further DAQP settings (keys of ``daqp.Model().settings``). Default ``eta_prox =
         1e-9``: DAQP regularises a singular ``H`` (OPT on exact data) with proximal outer
@@ -65,6 +88,7 @@ class DaqpDenseQP(CertifiedDenseQP):
     def __init__(self, H: ArrayLike, C: ArrayLike, l: ArrayLike, u: ArrayLike,  # noqa: N803, E741
                  g: ArrayLike | None = None, *, primal_tol: float = 1e-7,
                  stat_tol: float = 1e-7, iter_limit: int = 1000,
+                 time_limit: float | None = None, confirm_infeasible: bool = False,
                  daqp_settings: dict[str, float] | None = None,
                  **proxsuite_options: Any) -> None:
         try:
@@ -85,8 +109,13 @@ class DaqpDenseQP(CertifiedDenseQP):
         unknown = sorted(set(extra) - known)
         if unknown:
             raise QPError(f"unknown DAQP settings {unknown}; valid keys: {sorted(known)}")
+        self.time_budget = _check_budget(time_limit)
+        self.confirm_infeasible = bool(confirm_infeasible)
+        self.n_cold_confirmations = 0
         self._settings = {"primal_tol": self.primal_tol, "iter_limit": int(iter_limit),
                           "eta_prox": 1e-9, **extra}
+        if self.time_budget is not None:
+            self._settings["time_limit"] = self.time_budget
         self._setup_model()
         self._pending: dict[str, FloatArray] = {}
         self._setup_time = time.perf_counter() - t0
@@ -100,9 +129,8 @@ class DaqpDenseQP(CertifiedDenseQP):
 
     def _flush(self) -> None:
         p = self._pending
-        if p:
-            self._model.update(H=p.get("H"), f=p.get("g"), A=p.get("C"), bupper=p.get("u"),
-                               blower=p.get("l"))
+        if p:  # only the changed items (DAQP parses every keyword it is given)
+            self._model.update(**{_DAQP_NAMES[k]: v for k, v in p.items()})
             self._pending = {}
 
     # ---------------------------------------------------------- backend hooks
@@ -127,9 +155,19 @@ class DaqpDenseQP(CertifiedDenseQP):
     def _backend_solve(self) -> Certified | None:
         """DAQP's answer if it is optimal and passes the KKT check (with the duality gap)."""
         self._flush()
+        warm = not self._cold
         x_, _, flag, info = self._model.solve()
         self._cold = False
+        if flag == _INFEASIBLE and self.confirm_infeasible and warm:
+            self._setup_model()  # a cold solve: no stale working set behind the verdict
+            x_, _, flag, info = self._model.solve()
+            self._cold = False
+            self.n_cold_confirmations += 1
         if flag != 1:
+            if self.time_budget is not None and flag in _LIMIT_FLAGS:
+                raise BudgetExceeded(_LIMIT_FLAGS[flag])  # the next solve resumes from here
+            if flag == _INFEASIBLE and self.confirm_infeasible:
+                raise BackendVerdict("primal_infeasible")
             return None
         x = np.asarray(x_, dtype=np.float64)
         z = np.asarray(info["lam"], dtype=np.float64)

@@ -1,0 +1,107 @@
+"""The tracker's step: DAQP by default, a per-step time budget, the cheap record by default."""
+
+import warnings
+
+import numpy as np
+import pytest
+from tracker_cases import L1, point_data, three_boxes
+
+from safe_deepc_gym.control import DeePCTracker, TrackerConfigError
+from safe_deepc_gym.control.certify import certify_solution
+from safe_deepc_gym.control.qp import DaqpDenseQP, PersistentDenseQP
+
+
+def _tracker(**kw):
+    return DeePCTracker(point_data(), three_boxes(), T_ini=3, N=8, input_set=L1, n_x=2, **kw)
+
+
+def _episode(tr, steps):
+    """Closed loop of the point robot; every position must stay in a safe set."""
+    plan, y, us = three_boxes(), np.zeros(2), []
+    for _ in range(steps):
+        a, _ = tr.predict(None, output=y)
+        assert L1.contains(a, 1e-6), a
+        us.append(a)
+        y = y + 0.1 * a
+        assert any(s.contains(y, 1e-6) for s in plan.sets), y
+    return y, np.array(us)
+
+
+def test_daqp_is_the_default_and_proxsuite_selectable_by_name():
+    assert isinstance(_tracker().qp, DaqpDenseQP)
+    tr = _tracker(solver="proxsuite")
+    assert isinstance(tr.qp, PersistentDenseQP) and tr.solver == "proxsuite"
+    y = np.array([0.05, 0.02])  # the same problem, two solvers (Q, R: a unique minimiser)
+    u_d = _tracker(Q=1.0, R=0.1)(y)
+    u_p = _tracker(Q=1.0, R=0.1, solver="proxsuite")(y)
+    np.testing.assert_allclose(u_d, u_p, atol=1e-5)
+
+
+def test_tiny_time_budget_is_a_counted_fallback_and_the_episode_continues():
+    # DAQP checks its time limit between outer iterations: the iteration limit stops the
+    # solve in the inner loop; either stop is over budget
+    tr = _tracker(time_budget_s=1e-9, solver_options={"iter_limit": 3})
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        y, _ = _episode(tr, 150)
+    st = tr.stats
+    over = [d for d in tr.diagnostics if d.status in ("max_iter", "time_limit")]
+    assert st["over_budget"] == len(over) > 0
+    assert all(d.fallback in ("shifted", "stop") for d in over)
+    assert st["fallback_shifted"] + st["fallback_stop"] == st["over_budget"]
+    assert tr.qp.n_over_budget == st["over_budget"] and tr.qp.n_fallbacks == 0  # no ProxQP
+    assert st["solved"] > 0 and three_boxes().sets[-1].contains(y)  # still reaches the target
+
+
+def test_spent_budget_skips_the_proxqp_fallback(monkeypatch):
+    tr = _tracker(time_budget_s=1e-9)
+    _episode(tr, 3)
+    monkeypatch.setattr(tr.qp, "_backend_solve", lambda: None)  # an answer that fails
+    sol = tr.qp.solve()
+    assert sol.status == "time_limit" and sol.x is None and sol.extras["over_budget"]
+    assert tr.qp.n_fallbacks == 0 and tr.qp.n_over_budget == 1
+    free = _tracker()  # no budget: ProxQP answers
+    _episode(free, 3)
+    monkeypatch.setattr(free.qp, "_backend_solve", lambda: None)
+    assert free.qp.solve().found and free.qp.n_fallbacks == 1
+
+
+@pytest.mark.parametrize("kw,match", [
+    (dict(time_budget_s=0.0), "positive number of seconds"),
+    (dict(time_budget_s=float("nan")), "positive number of seconds"),
+    (dict(time_budget_s="1ms"), "positive number of seconds"),
+    (dict(time_budget_s=1e-3, solver="proxsuite"), "needs solver='daqp'"),
+])
+def test_time_budget_bad_values(kw, match):
+    with pytest.raises(TrackerConfigError, match=match):
+        _tracker(**kw)
+
+
+def test_cheap_record_equals_the_full_one():
+    cheap, full = _tracker(), _tracker(detailed_diagnostics=True)
+    _, u_c = _episode(cheap, 40)
+    _, u_f = _episode(full, 40)
+    np.testing.assert_array_equal(u_c, u_f)
+    for dc, df in zip(cheap.diagnostics, full.diagnostics, strict=True):
+        assert df._betas is not None and dc._betas is None  # formed at the step / on demand
+        np.testing.assert_array_equal(dc.predicted_outputs, df.predicted_outputs)
+        np.testing.assert_array_equal(dc.betas, df.betas)
+        np.testing.assert_array_equal(dc.predicted_inputs, df.predicted_inputs)
+        assert dc.as_dict().keys() == df.as_dict().keys() and "betas" in repr(dc)
+    d = cheap.last_diagnostics
+    assert d is not None and np.all(np.diff(d.betas) <= 1e-9) and d.betas[0] <= 1
+
+
+def test_lazy_predictions_match_certify_solution():
+    tr = _tracker()
+    _episode(tr, 10)
+    y = tr.history.y[-1] + 0.01
+    tr.predict(None, output=y)
+    th, d = tr.current_theta(), tr.last_diagnostics  # the step's initial trajectory
+    x = d._lazy[2]  # the solver's vector of the step
+    cert = certify_solution(x, th, tr.aff, tr._per_set[d.active_set], tr.setup.Fu,
+                            tr.setup.fu, y[tr._pos], tr.primal_tol)
+    assert cert.ok
+    np.testing.assert_allclose(d.predicted_inputs, cert.inputs, atol=1e-9)
+    np.testing.assert_allclose(d.predicted_outputs, cert.outputs, atol=1e-9)
+    np.testing.assert_allclose(d.betas, cert.betas, atol=1e-9)
