@@ -176,6 +176,11 @@ def _tail_stats(t: Any) -> dict[str, float]:
             "p99_ms": round(float(np.percentile(a, 99)), 4), "max_ms": round(float(a.max()), 4)}
 
 
+def _n_proxqp(shield: SafetyFilter) -> int:
+    """Solves the filter's certified solver handed to its ProxQP fallback so far."""
+    return int(getattr(shield.filter_qp.backend, "n_fallbacks", 0))
+
+
 def step_overhead(steps: int, noise: float, seed: int = 0) -> dict[str, Any]:
     """Per-step cost of ``SafetyFilter.step`` beyond the bare env step (JSON-safe dict).
 
@@ -198,6 +203,7 @@ def step_overhead(steps: int, noise: float, seed: int = 0) -> dict[str, Any]:
     for agent in AGENTS:
         rng = np.random.default_rng(seed)
         before = dict(shield.stats)
+        fb0 = _n_proxqp(shield)
         _, info = shield.reset(seed=seed, options={"random_start": True})
         inner.step_times.clear()
         shield_t: list[float] = []
@@ -219,6 +225,7 @@ def step_overhead(steps: int, noise: float, seed: int = 0) -> dict[str, Any]:
         out[agent] = {"overhead": _tail_stats(np.subtract(shield_t, env_t)),
                       "filter_step": _tail_stats(shield_t), "env_step": _tail_stats(env_t),
                       "episodes_ended": episodes,
+                      "qp_proxqp_fallbacks": _n_proxqp(shield) - fb0,
                       "filter_stats": {k: v - before[k] for k, v in shield.stats.items()}}
     shield.close()
     return out

@@ -13,10 +13,10 @@ Real env configurations (data collected through the env, plan and tracker option
 (SafeDeePC-Mecanum-v0, 5 mm noise, box sets, ROPT) and ``env_quadcopter``
 (SafeDeePC-Quadcopter-v0 linear, OPT with ``predictor="least_squares"``, and the demo's
 ``Q``/``R``/``u_ref``/``Q_other``/``lookahead`` terms); per-step times of the
-closed loop with the persistent ProxQP solver (the tracker's default), the warm-started
+closed loop with the persistent ProxQP solver (``solver="proxsuite"``), the warm-started
 active-set solver (:class:`~safe_deepc_gym.control.ActiveSetDenseQP`) and the persistent DAQP
-model (:class:`~safe_deepc_gym.control.DaqpDenseQP`, the demo's solver) measured side by side in
-the same run (``*_daqp`` rows; ``*_daqp_replay`` / ``replay_daqp``: DAQP on the active set's
+model (:class:`~safe_deepc_gym.control.DaqpDenseQP`, the tracker's default) measured side by side
+in the same run (``*_daqp`` rows; ``*_daqp_replay`` / ``replay_daqp``: DAQP on the active set's
 logged states, first-input difference), and the scaling of the reduced form's per-step time with
 the number of data columns (mosaic data).
 

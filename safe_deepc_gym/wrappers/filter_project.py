@@ -53,10 +53,11 @@ class FilterProjection:
             sets.start(p, u_p, soft=self.soft_margin_max > 0.0)
             if sets.h is None:  # in the margin band: regain clearance fastest
                 return self._recover(th, p)
-        if sets.h is not None and cert.check(th, u_p, sets.h):
+        base = cert.values(th, u_p)  # the candidate's values, tested in one or two sets
+        if sets.h is not None and cert.check_values(base, sets.h):
             return self._keep(None, cert.plan(th, u_p), u_p.copy(), "certified", 0.0)
         h_new = sets.grow(ep.tail(p), u_p)
-        if h_new is not None and cert.check(th, u_p, h_new):
+        if h_new is not None and cert.check_values(base, h_new):
             return self._keep(h_new, cert.plan(th, u_p), u_p.copy(), "certified", 0.0)
         qp.prepare(th, u_p)
         solve_time, status = 0.0, "no_safe_set"

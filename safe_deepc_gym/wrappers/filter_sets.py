@@ -70,6 +70,9 @@ class FilterSets:
         self.set_id = -1
         self._band_h: FloatArray | None = None
         self._band_slack = 0.0
+        self._memo_key: tuple[Any, bytes, bytes] | None = None  # the last growth (grow)
+        self._memo_grower: Any = None
+        self._memo_h: FloatArray | None = None
 
     def set_scene(self, scene: Any) -> None:
         """Grow the next sets in ``scene`` (a reset with a new scene)."""
@@ -106,8 +109,19 @@ class FilterSets:
             self.switch(h0)
 
     def grow(self, points: FloatArray, u_p: FloatArray) -> FloatArray | None:
-        """A set around ``points`` (towards ``u_p``); None if none or the same as the active."""
-        h_new = _grow(self.grower, points, u_p)
+        """A set around ``points`` (towards ``u_p``); None if none or the same as the active.
+
+        A robot that has not moved (same points, same proposal: pinned at a wall, stopped) gets
+        the set grown for them the step before without a new growth (a grower is a function
+        of its arguments).
+        """
+        key = (points.shape, points.tobytes(), u_p.tobytes())
+        if key == self._memo_key and self._memo_grower is self.grower:
+            h_new = None if self._memo_h is None else self._memo_h.copy()
+        else:
+            h_new = _grow(self.grower, points, u_p)
+            self._memo_key, self._memo_grower = key, self.grower
+            self._memo_h = None if h_new is None else h_new.copy()
         if h_new is not None and (self.h is None or float(np.max(np.abs(h_new - self.h)))
                                   > 1e-9):
             return h_new  # type: ignore[no-any-return]

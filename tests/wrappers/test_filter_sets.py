@@ -59,3 +59,30 @@ def test_set_scene_changes_the_grower_only_for_a_new_scene() -> None:
     other = get_scene("six_obstacles")
     sets.set_scene(other)
     assert sets.scene is other and sets.grower is not grower
+
+
+def test_a_robot_that_has_not_moved_gets_the_last_grown_set_without_regrowth() -> None:
+    scene = get_scene("mecanum_lab")
+    sets = FilterSets(scene, "auto", 0.01, dict(STATS))
+    p, u = np.array([0.3, 0.3]), np.array([0.1, 0.0])
+    sets.start(p, u, soft=True)
+    calls = []
+    grow = sets.grower.grow
+
+    def counting(points, direction=None):
+        calls.append(1)
+        return grow(points, direction)
+
+    sets.grower.grow = counting  # type: ignore[method-assign]
+    pts = np.array([[0.3, 0.95], [0.8, 0.95]])
+    h1 = sets.grow(pts, u)
+    h2 = sets.grow(pts.copy(), u.copy())  # the same points and proposal: no new growth
+    assert len(calls) == 1 and h1 is not None and h2 is not None and h2 is not h1
+    np.testing.assert_array_equal(h1, h2)
+    h3 = sets.grow(pts + 1e-3, u)  # moved: grown again
+    assert len(calls) == 2 and h3 is not None
+    sets.grow(pts + 1e-3, -u)  # another proposal: grown again
+    assert len(calls) == 3
+    sets.reset()
+    sets.grow(pts + 1e-3, -u)  # a new episode forgets it
+    assert len(calls) == 4

@@ -109,3 +109,38 @@ def test_active_set_property_reports_the_warm_start_rows():
     assert qp.active_set == (1,)
     qp.reset_warm_start()
     assert qp.active_set == ()
+
+
+def test_daqp_confirms_infeasibility_by_a_cold_solve_not_proxqp():
+    # feasible first (warm start), then x <= -1 and x >= 1: infeasible
+    C, lo = np.array([[1.0], [-1.0]]), np.full(2, -INF)
+    for confirm in (False, True):
+        qp = DaqpDenseQP(np.eye(1), C, lo, np.array([1.0, 1.0]), np.ones(1),
+                         confirm_infeasible=confirm)
+        assert qp.solve().found
+        qp.update(u=np.array([-1.0, -1.0]))
+        s = qp.solve()
+        assert not s.found
+        if confirm:  # one cold DAQP solve confirms: no ProxQP
+            assert s.status == "primal_infeasible" and s.solver == "daqp"
+            assert qp.n_fallbacks == 0 and qp.n_verdicts == 1 and qp.n_cold_confirmations == 1
+        else:
+            assert qp.n_fallbacks == 1 and s.solver == "proxsuite"
+        qp.update(u=np.array([1.0, 1.0]))  # feasible again: solved by DAQP
+        assert qp.solve().found
+
+
+def test_daqp_limits_without_budget_go_to_proxqp_with_budget_are_final():
+    rng = np.random.default_rng(3)
+    n, m = 8, 20
+    C = rng.standard_normal((m, n))
+    args = (np.eye(n), C, np.full(m, -INF), np.full(m, 0.1), 10.0 * rng.standard_normal(n))
+    free = DaqpDenseQP(*args, iter_limit=1)
+    s = free.solve()
+    assert s.found and free.n_fallbacks == 1  # ProxQP finished the solve
+    capped = DaqpDenseQP(*args, iter_limit=1, time_limit=1.0)
+    s = capped.solve()
+    assert s.status == "max_iter" and s.extras["over_budget"] and s.x is None
+    assert capped.n_fallbacks == 0 and capped.n_over_budget == 1
+    with pytest.raises(QPError, match="time budget"):
+        DaqpDenseQP(*args, time_limit=-1.0)
