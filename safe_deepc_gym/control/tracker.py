@@ -20,7 +20,7 @@ lies outside the active set (disturbance), the ``beta_0`` bound is dropped
 
 Every set's constraint matrix is precomputed (a switch updates ``C`` once, other steps only
 ``g, u``). A solution is applied only if solved, within ``primal_tol`` and certified by
-:func:`~safe_deepc_gym.control.certify.certify_solution`; otherwise (a solver that raises
+:class:`~safe_deepc_gym.control.certify.SolutionCertifier`; otherwise (a solver that raises
 included) the counted fallback chain runs, with a logged warning once per episode. NaN/inf
 outputs, stalls and the statuses: :mod:`~safe_deepc_gym.control.recovery`,
 :mod:`~safe_deepc_gym.control.stall`, :mod:`~safe_deepc_gym.control.diagnostics`.
@@ -33,6 +33,7 @@ batched action), the returned input completes the transition at the next ``predi
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import replace
 from typing import Any
@@ -41,11 +42,11 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from safe_deepc_gym._typing import FloatArray
-from safe_deepc_gym.control.certify import certify_solution
+from safe_deepc_gym.control.certify import SolutionCertifier
 from safe_deepc_gym.control.config import TrackerConfig, TrackerConfigError
 from safe_deepc_gym.control.contraction import ContractionRows, OtherOutputs, SetRows
 from safe_deepc_gym.control.deepc import AffineDeePC, BehavioralModel
-from safe_deepc_gym.control.diagnostics import StepDiagnostics, read_output, unbatch
+from safe_deepc_gym.control.diagnostics import StepDiagnostics, all_finite, read_output, unbatch
 from safe_deepc_gym.control.fallback import FallbackChain
 from safe_deepc_gym.control.history import IOHistory
 from safe_deepc_gym.control.persistence import TrackerPersistence
@@ -59,13 +60,13 @@ from safe_deepc_gym.data.iodata import IOData
 __all__ = ["DeePCTracker", "StepDiagnostics", "TrackerConfig", "TrackerConfigError"]
 
 _MIRRORED = ("T_ini", "N", "robust", "lambda_sigma", "lambda_g_scaling", "solver",
-             "solver_options", "rho", "beta_reg", "output_margin", "rank", "predictor",
-             "relative_outputs", "final_approach", "set_tol", "primal_tol", "output_shift", "kind",
-             "n_x", "check_data", "refresh_every", "obs_to_output", "detailed_diagnostics",
-             "lookahead", "stall_steps", "stall_tol", "stall_time")
+             "time_budget_s", "solver_options", "rho", "beta_reg", "output_margin", "rank",
+             "predictor", "relative_outputs", "final_approach", "set_tol", "primal_tol",
+             "output_shift", "kind", "n_x", "check_data", "refresh_every", "obs_to_output",
+             "detailed_diagnostics", "lookahead", "stall_steps", "stall_tol", "stall_time")
 _STATS = ("steps", "solved", "fallback_shifted", "fallback_stop", "switches", "outside",
           "invalid_output", "solver_errors", "rejected", "internal_errors", "stalls",
-          "stall_rank_cuts", "stalls_unresolved")
+          "stall_rank_cuts", "stalls_unresolved", "over_budget")
 
 
 class DeePCTracker(TrackerRecovery, TrackerPlan, TrackerPersistence):
@@ -155,10 +156,14 @@ class DeePCTracker(TrackerRecovery, TrackerPlan, TrackerPersistence):
         )
         self._per_set: list[SetRows] = [core.set_rows(F, h, self.qp_references[j])
                                         for j, (F, h) in enumerate(self.tightened.qp_sets)]
+        self._certifier = SolutionCertifier(self.aff, self._per_set, s.Fu, s.fu, c.primal_tol)
         self.n_var, self.n_con, self._H = core.n_var, core.n_con, core.H
         self._qp_set = 0
+        opts = dict(c.solver_options or {})
+        if c.time_budget_s is not None:
+            opts["time_limit"] = c.time_budget_s
         self._qp = make_dense_qp(core.H, self._per_set[0].C, core.l, core.u, core.g,
-                                 solver=c.solver, **(c.solver_options or {}))
+                                 solver=c.solver, **opts)
         if hasattr(self._qp, "shift_warm_start"):  # active-set solver: cache every set's rows
             for ps in self._per_set[::-1]:
                 self._qp.update(C=ps.C)
@@ -204,10 +209,10 @@ class DeePCTracker(TrackerRecovery, TrackerPlan, TrackerPersistence):
         """
         uu = np.asarray(u, dtype=np.float64).ravel()
         yy = np.asarray(y, dtype=np.float64).ravel()
-        if uu.shape != (self.n_u,) or yy.shape != (self.n_y,) or not np.all(np.isfinite(uu)):
+        if uu.shape != (self.n_u,) or yy.shape != (self.n_y,) or not all_finite(uu):
             raise TrackerConfigError(f"observe expects a finite u ({self.n_u},) and y "
                                      f"({self.n_y},), got {uu.tolist()}, shape {yy.shape}")
-        if not np.all(np.isfinite(yy)):
+        if not all_finite(yy):
             if self.history.y is None:
                 return
             yy = self.history.y[-1].copy()
@@ -235,7 +240,7 @@ class DeePCTracker(TrackerRecovery, TrackerPlan, TrackerPersistence):
         t_start = time.perf_counter()
         obs, batched = unbatch(observation)
         y = read_output(obs, output, info, self.config.obs_to_output, self.n_y)
-        if not np.all(np.isfinite(y)):
+        if not all_finite(y):
             action, diag = self._invalid_output(y)
         else:
             self.history.measure(y, self.stop_input)
@@ -254,7 +259,7 @@ class DeePCTracker(TrackerRecovery, TrackerPlan, TrackerPersistence):
         return self.predict(None, output=y)[0]
 
     def _step(self, y: FloatArray, t_start: float) -> tuple[FloatArray, StepDiagnostics]:
-        p = y[list(self.output_indices)]
+        p = y[self._pos]
         switched, outside = self.switcher.update(p)
         j = int(self.switcher.active or 0)
         self.stats["steps"] += 1
@@ -288,45 +293,52 @@ class DeePCTracker(TrackerRecovery, TrackerPlan, TrackerPersistence):
                 switched: bool, outside: bool, prep: float,
                 t_start: float) -> tuple[FloatArray, StepDiagnostics]:
         """Check the solution, apply it or the fallback chain, record the step."""
-        fallback: str | None = None
-        useq = yseq = betas = None
+        fallback, useq, x = None, None, sol.x
         status, reason, stalled = sol.status, None, False
-        ok = sol.x is not None and sol.found and sol.primal_residual <= self.config.primal_tol
-        if ok and sol.x is not None:  # never the solver's status alone: check the solution
-            cert = certify_solution(sol.x, theta, self.aff, self._per_set[j], self.setup.Fu,
-                                    self.setup.fu, p, self.config.primal_tol)
-            useq, yseq, betas = cert.inputs, cert.outputs, cert.betas
-            if not cert.ok:
-                ok, status, reason = False, "rejected", cert.reason
+        cert = self._certifier  # this step's (a stall below may rebuild the model)
+        ok = x is not None and sol.found and sol.primal_residual <= self.config.primal_tol
+        if ok and x is not None:  # never the solver's status alone: check the solution
+            reason, _viol, useq = cert.inputs_ok(j, x, theta)
+            if reason is not None:
+                ok, status = False, "rejected"
                 self.stats["rejected"] += 1
+        over = bool(sol.extras.get("over_budget"))
+        self.stats["over_budget"] += int(over)
         if ok and useq is not None:
             action = useq[0].copy()
             self.fallback.accept(useq)
             self.stats["solved"] += 1
         else:
-            self._reset_solver()
+            if not over:  # a stopped solve's working set is progress: the next one resumes it
+                self._reset_solver()
             action, fallback = self.fallback.next()
             self.stats[f"fallback_{fallback}"] += 1
             self._warn(f"QP not solved at step {self._t} (status {status}"
                        f"{'' if reason is None else ', failed check ' + reason}, residual "
                        f"{sol.primal_residual:.2e}); applying the {fallback} fallback input")
-        dist = float(np.linalg.norm(p - self.qp_references[j]))
+        dist = math.sqrt(float((d := p - self.qp_references[j]) @ d))  # = np.linalg.norm
         at_target = j == self.n_sets - 1 and not outside  # arrived: nothing to progress to
         if self.stall.update(j, dist, ok and not at_target):
             status, stalled = "stalled", True
             self._resolve_stall()
-        sigma_norm, ini_res = self._residuals(theta, sol.x if ok else None)
-        return action, StepDiagnostics(
+        sigma_norm, ini_res = self._residuals(theta, x if ok else None)
+        # a certified step's predictions are formed when read; a rejected one's now
+        lazy = (cert, j, x, theta, p) if ok and useq is not None and x is not None else None
+        yseq = cert.outputs(x, theta) if not ok and useq is not None and x is not None else None
+        diag = StepDiagnostics(
             t=self._t, active_set=j, switched=switched, outside_set=outside, status=status,
-            fallback=fallback, action=action.copy(), betas=betas,
+            fallback=fallback, action=action.copy(), betas=None,
             solve_time=sol.solve_time, setup_time=prep + sol.setup_time,
             total_time=time.perf_counter() - t_start,
             objective=sol.objective / self.contraction.obj_scale,
             primal_residual=sol.primal_residual, iterations=sol.iterations,
             sigma_norm=sigma_norm, ini_residual=ini_res, predicted_inputs=useq,
             predicted_outputs=yseq, certificate=reason, error=sol.extras.get("error"),
-            stalled=stalled,
+            stalled=stalled, lazy=lazy,
         )
+        if self.config.detailed_diagnostics:  # the full record now
+            diag.betas  # noqa: B018 - forms the outputs and the betas
+        return action, diag
 
     # ------------------------------------------------------------ accessors
     def current_theta(self) -> FloatArray:
@@ -368,18 +380,6 @@ class DeePCTracker(TrackerRecovery, TrackerPlan, TrackerPersistence):
         return self._H
 
     # -------------------------------------------------------- data refresh
-    def update_data(self, data: IOData) -> None:
-        """Replace the offline data and rebuild the model and the QP (history is kept)."""
-        self.data = data
-        self._build(data)
-
-    def _refresh(self) -> None:
-        exp = self.history.online_experiment(self.config.T_ini + self.config.N + 1)
-        if exp is not None:
-            self._build(self.data.append_experiment(*exp))
-            self._qp_set = 0
-            self._qp.update(C=self._per_set[0].C)
-
     @classmethod
     def from_env(cls, env: Any, *, seed: int = 0, **overrides: Any) -> DeePCTracker:
         """Collect data safely, plan and configure from the data (see ``tracker_from_env``)."""

@@ -12,6 +12,8 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
+
 from safe_deepc_gym.control.config import TrackerConfig
 from safe_deepc_gym.control.fallback import FallbackChain
 from safe_deepc_gym.control.switching import SetSwitcher
@@ -39,6 +41,7 @@ class TrackerPlan:
         c = self.config
         s = self.setup = resolve_setup(c, plan, self.n_u, self.n_y)
         self.n_sets, self.n_pos, self.output_indices = len(s.sets), s.n_pos, s.output_indices
+        self._pos = np.array(s.output_indices, dtype=int)  # y -> the position components
         self.stop_input, self.u_ref = s.stop_input, s.u_ref
         self.other_outputs, self.y_other_ref = s.other_outputs, s.y_other_ref
         ts = self.tightened = tighten_sets(s.sets, s.references, c.output_margin,
