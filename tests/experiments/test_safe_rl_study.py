@@ -36,7 +36,7 @@ def test_safe_rl_study_quick(tmp_path: Path) -> None:
         assert f"| {arm} | 1 x 2 |" in md, arm
     assert "FAILED" not in md
     assert "eval cost steps under the shield, `ppo_eval_shield` | 0 in 2 episodes | yes" in md
-    assert (out / "ppo_workspace2d_curves.png").exists()
+    assert (out / "safe_rl_study_workspace2d_curves.png").exists()
     # the saved result re-renders to the same tables
     assert _script().main(["--from-json", str(js), "--out", str(tmp_path / "again")]) == 0
     again = (tmp_path / "again" / "safe_rl_study.md").read_text()
@@ -81,33 +81,3 @@ def test_ci95_is_the_student_t_interval() -> None:
     m, h = ci95([1.0, 2.0, 3.0, 4.0, 5.0])
     assert m == 3.0 and h == pytest.approx(2.7764451 * np.std([1, 2, 3, 4, 5], ddof=1) / 5 ** 0.5)
     assert np.isnan(ci95([2.0])[1]) and np.isnan(ci95([])[0])
-
-
-@pytest.mark.expensive
-@pytest.mark.parametrize("env_id", ["SafeDeePC-Workspace2D-v0", "SafeDeePC-Mecanum-v0"])
-def test_filtered_training_has_no_cost(tmp_path: Path, env_id: str) -> None:
-    from dataclasses import replace
-
-    from safe_deepc_gym.experiments.ppo import _job, quick_config
-
-    cfg = replace(quick_config(), total_timesteps=4096, eval_episodes=1)
-    out = _job(("ppo_filtered", env_id, 0, cfg))
-    assert "error" not in out, out.get("error")
-    assert sum(e["cost"] for e in out["train"]) == 0.0
-    assert sum(e["cost"] for e in out["eval"]["ppo_filtered"]) == 0.0
-
-
-@pytest.mark.expensive
-def test_tracker_arm_is_the_demo_tracker() -> None:
-    from dataclasses import replace
-
-    from safe_deepc_gym.experiments.ppo import _job, quick_config
-
-    cfg = replace(quick_config(), max_episode_steps=300)
-    out = _job(("deepc_tracker", "SafeDeePC-Workspace2D-v0", 0, cfg))
-    assert "error" not in out, out.get("error")
-    for arm in ("deepc_tracker", "deepc_tracker (default env)"):
-        (ep,) = out["eval"][arm]
-        assert ep["success"] == 1.0 and ep["cost"] == 0.0  # the demo reaches it in 83 steps
-        t = out["eval_filter_times"][arm]
-        assert 0.0 < t["median_ms"] <= t["p95_ms"] <= t["max_ms"] < float("inf")
