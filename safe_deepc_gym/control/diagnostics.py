@@ -76,8 +76,6 @@ class StepDiagnostics:
     fallback : {"shifted", "stop"} or None
         The fallback used (``None``: the QP's first input was applied).
     action : ndarray (n_u,)
-    betas : ndarray (N + 1,) or None
-        The tightest monotone contraction factors of the solution.
     solve_time, setup_time, total_time : float
         Seconds (``setup_time`` includes the vector updates of the step).
     objective : float
@@ -88,8 +86,8 @@ class StepDiagnostics:
         ``||sigma||`` of ROPT (``detailed_diagnostics``), NaN otherwise.
     ini_residual : float
         OPT: largest residual of the initial-trajectory equations.
-    predicted_inputs, predicted_outputs : ndarray or None
-        The solution's sequences (position outputs).
+    predicted_inputs : ndarray or None
+        The solution's input sequence (``predicted_outputs`` and ``betas``: the properties).
     certificate : str or None
         The failed test of the independent check (status ``"rejected"``), else ``None``.
     error : str or None
