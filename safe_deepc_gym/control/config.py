@@ -135,7 +135,9 @@ class TrackerConfig:
     obs_to_output : callable, optional
         ``observation -> y_t`` used when ``predict`` gets neither ``output`` nor ``info``.
     set_tol : float
-        Tolerance of the set-membership tests of the switching logic.
+        Tolerance of the set-membership tests of the switching logic (default 1e-6: an output
+        the QP placed on a facet of the active set counts as inside; with 1e-9 the solver's
+        rounding moved it "outside" and the switching chattered between two sets).
     primal_tol : float
         Largest accepted primal residual (and input-set violation) of a solution.
     solver_options : dict, optional
@@ -191,7 +193,7 @@ class TrackerConfig:
     check_data: bool = True
     refresh_every: int | None = None
     obs_to_output: Callable[[Any], ArrayLike] | None = None
-    set_tol: float = 1e-9
+    set_tol: float = 1e-6
     primal_tol: float = 1e-5
     solver_options: dict[str, Any] | None = field(default=None)
     detailed_diagnostics: bool = False

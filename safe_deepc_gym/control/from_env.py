@@ -13,7 +13,8 @@
    robots, around the start for the quadcopter), so the data never leave the free space;
 5. **configure from the data** (:mod:`~safe_deepc_gym.control.validation`): ``lambda_g``,
    ``lambda_sigma`` and the rank by held-out prediction error, ``output_margin`` from a high
-   quantile of that error, the data length doubled while the margin is large for the sets.
+   quantile of that error (at least :data:`MIN_OUTPUT_MARGIN`), the data length doubled while
+   the margin is large for the sets.
 
 The chosen values are the tracker's ``autoconf`` attribute (a dict, see
 :meth:`~safe_deepc_gym.control.validation.ValidationResult.summary`).
@@ -46,6 +47,7 @@ from safe_deepc_gym.scenes import roomiest_point
 
 __all__ = [
     "GENERIC_PROFILE",
+    "MIN_OUTPUT_MARGIN",
     "EnvView",
     "collect_env_data",
     "env_profile",
@@ -54,6 +56,11 @@ __all__ = [
     "tracker_from_data",
     "tracker_from_env",
 ]
+
+#: Floor of the data-driven ``output_margin`` (m): exact data validate a margin of ~1e-9 m, and
+#: a QP solution on a facet of a set planned at exactly ``d_min`` would then come within the
+#: solver's tolerance of ``d_min`` (the shield's margin has the same 1 mm floor).
+MIN_OUTPUT_MARGIN = 1e-3
 
 #: Profile of an env without an entry in ``DEMO_SETTINGS`` (ROPT, box sets, Remark 5.2 terms).
 GENERIC_PROFILE: dict[str, Any] = dict(
@@ -329,7 +336,7 @@ def tracker_from_data(env: Any, tracker_cls: type, data: IOData, plan: Any,
 def _apply(res: ValidationResult, tkw: dict[str, Any], overrides: dict[str, Any],
            report: dict[str, Any]) -> None:
     chosen = {"lambda_g": res.best.lambda_g, "lambda_sigma": res.best.lambda_sigma,
-              "rank": res.best.rank, "output_margin": res.margin}
+              "rank": res.best.rank, "output_margin": max(res.margin, MIN_OUTPUT_MARGIN)}
     for k, v in chosen.items():
         if k not in overrides:
             tkw[k] = v

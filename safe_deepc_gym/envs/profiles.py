@@ -25,7 +25,11 @@ __all__ = [
 #: safe sets planned 1 cm further from the obstacles (``plan_margin``); the output tightening
 #: (formerly a hand-set 2 cm), ``lambda_g``, ``lambda_sigma``, the rank and the data length are
 #: chosen from the data by ``DeePCTracker.from_env`` (``docs/self_configuring.md``), starting at
-#: these values.
+#: these values. Both ground robots use the least-squares predictor (``predictor=
+#: "least_squares"``): its held-out error, which sets the tightening, is the error of the
+#: closed loop. With (12)'s free slack ``sigma`` the optimiser bends the predicted trajectory
+#: into the set instead (2.7 mm past ``d_min`` on noise-free Workspace2D scenes, and stalls of
+#: the mecanum at 10 mm noise; ``docs/self_configuring.md``).
 #: Workspace2D: the mecanum's ROPT tracker (T_ini = 20, re-centred outputs, Remark 5.2 terms)
 #: on box sets (the paper's homothetic sets on scenes with rotated obstacles). The paper's
 #: Example 2.3 setting (OPT, T_ini = 4, homothetic sets) stalled under 5-10 mm noise (0/7 and
@@ -38,12 +42,12 @@ __all__ = [
 DEMO_SETTINGS: dict[str, dict[str, Any]] = {
     "SafeDeePC-Mecanum-v0": dict(
         T=200, T_ini=20, N=10, robust=True, max_steps=600, set_shape="box", plan_margin=0.01,
-        tracker=dict(Q=30.0, R=0.5, lambda_g=0.1, lambda_sigma=1e4,
+        tracker=dict(Q=30.0, R=0.5, lambda_g=0.1, lambda_sigma=1e4, predictor="least_squares",
                      relative_outputs=True, solver="daqp"),
     ),
     "SafeDeePC-Workspace2D-v0": dict(
         T=200, T_ini=20, N=10, robust=True, max_steps=800, set_shape="box",
-        tracker=dict(Q=30.0, R=0.5, lambda_g=0.1, lambda_sigma=1e4,
+        tracker=dict(Q=30.0, R=0.5, lambda_g=0.1, lambda_sigma=1e4, predictor="least_squares",
                      relative_outputs=True, solver="daqp"),
     ),
     "SafeDeePC-Quadcopter-v0": dict(

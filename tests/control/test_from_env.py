@@ -8,7 +8,12 @@ import pytest
 
 import safe_deepc_gym  # noqa: F401
 from safe_deepc_gym.control import DeePCTracker
-from safe_deepc_gym.control.from_env import GENERIC_PROFILE, env_profile, read_env
+from safe_deepc_gym.control.from_env import (
+    GENERIC_PROFILE,
+    MIN_OUTPUT_MARGIN,
+    env_profile,
+    read_env,
+)
 from safe_deepc_gym.experiments.rollout import run_closed_loop
 
 
@@ -34,7 +39,9 @@ def test_from_env_reaches_safely_and_reports_its_choices():
         assert key in a, a
     assert len(a["step_margins_m"]) == policy.N
     assert policy.output_margin == pytest.approx(a["output_margin_m"])
-    assert a["output_margin_m"] < 1e-3  # noise-free data predict (almost) exactly
+    # noise-free data predict (almost) exactly; the margin is then the floor
+    assert max(a["step_margins_m"]) < 1e-6
+    assert a["output_margin_m"] == pytest.approx(MIN_OUTPUT_MARGIN)
     assert policy.plan.verify().ok
     assert roll.reached
     assert roll.clearance.min() >= env.unwrapped.scene.d_min

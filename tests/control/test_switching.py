@@ -47,3 +47,18 @@ def test_carrot_reference():
     np.testing.assert_array_equal(carrot_reference(yr, [0.0, 0.0], None), yr)
     np.testing.assert_allclose(carrot_reference(yr, [0.0, 0.0], 1.0), [1.0, 0.0])
     np.testing.assert_array_equal(carrot_reference(yr, [2.5, 0.0], 1.0), yr)
+
+
+def test_default_tolerance_keeps_an_output_on_a_facet_inside():
+    # Workspace2D random_10 (data seed 2): the QP put the output on a facet of the active set,
+    # 8e-10 outside after rounding; with a 1e-9 tolerance the switcher fell back to the set
+    # before and the robot went back and forth between two sets until the time limit
+    from safe_deepc_gym.control.config import TrackerConfig
+
+    sets = [(p.A, p.b) for p in boxes()]
+    sw = SetSwitcher(sets, TrackerConfig(T_ini=2, N=2).set_tol)
+    sw.update(np.array([1.8, 0.5]))  # in sets 0 and 1: set 1 is active
+    assert sw.active == 1
+    on_facet = np.array([1.5 - 5e-7, 0.5])  # just past set 1's facet x = 1.5, as solved
+    assert sw.update(on_facet) == (False, False) and sw.active == 1
+    assert not SetSwitcher(sets, 1e-9).contains(1, on_facet)
