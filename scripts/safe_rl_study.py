@@ -5,6 +5,7 @@ Thin command line around :mod:`safe_deepc_gym.experiments.ppo_study`::
     python scripts/safe_rl_study.py            # full study, writes docs/results/safe_rl_study.md
     python scripts/safe_rl_study.py --quick --out /tmp/ppo_quick
     python scripts/safe_rl_study.py --from-json result.json --notes notes.md   # re-render only
+    python scripts/safe_rl_study.py --partial cells.jsonl --resume   # go on after a stop
 """
 
 from __future__ import annotations
@@ -84,6 +85,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--notes", default=None, help="a markdown file appended to the report")
     p.add_argument("--partial", default=None,
                    help="append one JSON line per finished cell to this file while running")
+    p.add_argument("--resume", action="store_true",
+                   help="with --partial: keep the cells that file records, run only the rest")
     a = p.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(message)s")  # the stages, per cell
     args = argv if argv is not None else sys.argv[1:]
@@ -102,7 +105,7 @@ def main(argv: list[str] | None = None) -> int:
                "noise": None if a.noise is None else _NOISE[a.noise],
                "arms": None if a.arms is None else tuple(a.arms), "tie_break": a.tie_break}
     cfg = replace_config(cfg, **{k: v for k, v in changes.items() if v is not None})
-    result = run_study(cfg, partial=a.partial)
+    result = run_study(cfg, partial=a.partial, resume=a.resume)
     result["command"] = cmd
     if a.json:
         save_json(result, a.json)

@@ -49,8 +49,8 @@ from .ppo_deadlock import greedy_action
 
 _log = logging.getLogger(__name__)
 
-__all__ = ["ARMS", "StudyCell", "StudyConfig", "default_study", "quick_study", "run_cell",
-           "run_study", "study_cells"]
+__all__ = ["ARMS", "StudyCell", "StudyConfig", "default_study", "finished_cells", "quick_study",
+           "run_cell", "run_study", "study_cells"]
 
 ARMS = ("ppo", "ppolag_0", "ppolag", "ppo_shield", "ppolag_shield", "deepc", "greedy")
 
@@ -207,24 +207,67 @@ def _logged(results: Any, partial: str | None) -> Any:
         yield r
 
 
+def _cell_key(r: Any) -> tuple[str, str, bool, int]:
+    if isinstance(r, StudyCell):
+        return r.arm, r.env_id, bool(r.noisy), int(r.seed)
+    return str(r["arm"]), str(r["env_id"]), bool(r["noisy"]), int(r["seed"])
+
+
+def finished_cells(partial: str) -> list[dict[str, Any]]:
+    """The cells a ``partial`` file records as finished without an error (last record wins).
+
+    A missing file has none; a line that is not JSON (a run stopped while writing it) is skipped.
+    """
+    try:
+        with open(partial) as fh:
+            lines = fh.read().splitlines()
+    except FileNotFoundError:
+        return []
+    done: dict[tuple[str, str, bool, int], dict[str, Any]] = {}
+    for line in lines:
+        try:
+            r = json.loads(line)
+        except json.JSONDecodeError:
+            continue
+        if isinstance(r, dict) and "arm" in r and "error" not in r:
+            done[_cell_key(r)] = r
+    return list(done.values())
+
+
 def run_study(cfg: StudyConfig, cells: list[StudyCell] | None = None,
-              partial: str | None = None) -> dict[str, Any]:
+              partial: str | None = None, resume: bool = False) -> dict[str, Any]:
     """Run every cell (``study_cells(cfg)`` by default); returns a JSON-safe result dict.
 
     ``partial``: a file that gets one JSON line per finished cell (a record of a long run).
+    ``resume``: reuse the cells ``partial`` already records (:func:`finished_cells`) and run
+    only the others, so that a study stopped part-way goes on where it stopped. The caller
+    keeps the settings of the first run (the records do not repeat them).
     """
     cells = study_cells(cfg) if cells is None else cells
+    if resume and not partial:
+        raise ValueError("resume=True needs the partial file of the first run (partial=...)")
+    wanted = {_cell_key(c) for c in cells}
+    reused = ([r for r in finished_cells(partial) if _cell_key(r) in wanted]
+              if resume and partial else [])
+    have = {_cell_key(r) for r in reused}
+    todo = [c for c in cells if _cell_key(c) not in have]
+    if reused:
+        _log.info("[study] resuming: %d of %d cells recorded in %s", len(reused), len(cells),
+                  partial)
     t0 = time.perf_counter()
     # the one line to switch to the sweep runner:
-    #   results = run_sweep(run_cell, cells, backend="auto", num_cpus=cfg.workers)
-    if cfg.workers > 1:
+    #   results = run_sweep(run_cell, todo, backend="auto", num_cpus=cfg.workers)
+    if cfg.workers > 1 and todo:
         with mp.get_context("fork").Pool(cfg.workers) as pool:
-            results = list(_logged(pool.imap(run_cell, cells, chunksize=1), partial))
+            results = list(_logged(pool.imap(run_cell, todo, chunksize=1), partial))
     else:
-        results = list(_logged((run_cell(c) for c in cells), partial))
+        results = list(_logged((run_cell(c) for c in todo), partial))
+    order = {k: i for i, k in enumerate(_cell_key(c) for c in cells)}
+    results = sorted(reused + results, key=lambda r: order[_cell_key(r)])
     conf = asdict(cfg)
     conf["cost_limit"] = cfg.cost_limit
-    return {"config": conf, "cells": results, "wall_s": time.perf_counter() - t0}
+    wall = time.perf_counter() - t0 + sum(float(r.get("wall_s", 0.0)) for r in reused)
+    return {"config": conf, "cells": results, "wall_s": wall}
 
 
 def replace_config(cfg: StudyConfig, **changes: Any) -> StudyConfig:

@@ -81,3 +81,34 @@ def test_ci95_is_the_student_t_interval() -> None:
     m, h = ci95([1.0, 2.0, 3.0, 4.0, 5.0])
     assert m == 3.0 and h == pytest.approx(2.7764451 * np.std([1, 2, 3, 4, 5], ddof=1) / 5 ** 0.5)
     assert np.isnan(ci95([2.0])[1]) and np.isnan(ci95([])[0])
+
+
+def test_resume_runs_only_the_cells_the_partial_file_lacks(tmp_path: Path, monkeypatch) -> None:
+    import json
+
+    from safe_deepc_gym.experiments import ppo_study
+
+    ran: list[tuple[str, int]] = []
+
+    def fake(cell):  # the bookkeeping only: no training
+        ran.append((cell.arm, cell.seed))
+        return {"arm": cell.arm, "env_id": cell.env_id, "noisy": cell.noisy, "seed": cell.seed,
+                "eval": {}, "wall_s": 1.0}
+
+    monkeypatch.setattr(ppo_study, "run_cell", fake)
+    cfg = ppo_study.StudyConfig(seeds=(0, 1), noise=(False,), env_ids=("SafeDeePC-Mecanum-v0",),
+                                arms=("ppo", "deepc"), workers=1)
+    part = tmp_path / "cells.jsonl"
+    first = ppo_study.study_cells(cfg)[:2]
+    ppo_study.run_study(cfg, cells=first, partial=str(part))
+    with open(part, "a") as fh:  # a failed cell and a line cut off by a stop: run again
+        fh.write(json.dumps({"arm": "deepc", "env_id": "SafeDeePC-Mecanum-v0", "noisy": False,
+                             "seed": 0, "error": "boom"}) + "\n{\"arm\": \"dee")
+    ran.clear()
+    res = ppo_study.run_study(cfg, partial=str(part), resume=True)
+    assert ran == [("deepc", 0), ("deepc", 1)]
+    assert [(c["arm"], c["seed"]) for c in res["cells"]] == [("ppo", 0), ("ppo", 1),
+                                                            ("deepc", 0), ("deepc", 1)]
+    assert res["wall_s"] >= 2.0  # the reused cells keep their time
+    with pytest.raises(ValueError, match="partial"):
+        ppo_study.run_study(cfg, resume=True)
