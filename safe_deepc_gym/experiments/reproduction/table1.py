@@ -82,7 +82,14 @@ PAPER_CLEARANCE: dict[str, str] = {
 #: (the inputs are limited by ``U`` alone). The demo's Workspace2D weights ``(30, 0.5)`` (the
 #: paper's ``J_p`` weights) are run beside them (``reproduce_all``), see docs/reproduction.md.
 TABLE1_WEIGHTS: tuple[float, float] = (30.0, 0.0)
-#: The point robot; its DEMO_SETTINGS tracker options (solver, ...) are used with Q, R overridden.
+#: Algorithm 4's tracker options in the reproduction: the paper's OPT (11) as written (no
+#: ``lambda_g``, the "deepc" predictor, absolute outputs), solved by the default DAQP. Not the
+#: profile's options (``DEMO_SETTINGS``): those are tuned for ``from_env`` under noise (ROPT,
+#: regularised, least-squares predictor), and reading them here had changed Algorithm 4's run
+#: from 59 to 67 steps when the profile changed.
+PAPER_ALG4_TRACKER: dict[str, Any] = dict(solver="daqp")
+
+#: The point robot.
 WS2D = "SafeDeePC-Workspace2D-v0"
 Q_COST = np.diag([30.0, 30.0])
 R_COST = np.diag([0.5, 0.5])
@@ -243,7 +250,7 @@ def run_table1(
     alg4_weights : (q, r) or None
         Remark 5.2 weights ``Q = q I``, ``R = r I`` of Algorithm 4 *and* of the subspace
         baseline (same objective for both); ``None``: the pure objective ``beta_N`` of (11).
-        Algorithm 4's other tracker options are the demo's (``DEMO_SETTINGS[WS2D]["tracker"]``).
+        Algorithm 4's other tracker options are :data:`PAPER_ALG4_TRACKER`.
     mip_options : dict, optional
         Passed to :func:`~safe_deepc_gym.baselines.plan_mip_path`.
     methods : tuple of str
@@ -275,8 +282,9 @@ def run_table1(
     t_plan = time.perf_counter() - t0
     qw = None if alg4_weights is None else (alg4_weights[0] * np.eye(2),
                                             alg4_weights[1] * np.eye(2))
-    # Algorithm 4's tracker options: the demo's, with Q and R replaced by ``alg4_weights``
-    tkw = {k: v for k, v in DEMO_SETTINGS[WS2D].get("tracker", {}).items() if k not in ("Q", "R")}
+    # Algorithm 4's tracker options: the paper's OPT (11) (no regularisation, the "deepc"
+    # predictor), with Q and R from ``alg4_weights``
+    tkw = dict(PAPER_ALG4_TRACKER)
     path = plan_path(plan, scene)
     runs: dict[str, MethodRun] = {}
 
