@@ -82,14 +82,9 @@ PAPER_CLEARANCE: dict[str, str] = {
 #: (the inputs are limited by ``U`` alone). The demo's Workspace2D weights ``(30, 0.5)`` (the
 #: paper's ``J_p`` weights) are run beside them (``reproduce_all``), see docs/reproduction.md.
 TABLE1_WEIGHTS: tuple[float, float] = (30.0, 0.0)
-#: Algorithm 4's tracker options in the reproduction: the paper's OPT (11) as written (no
-#: ``lambda_g``, the "deepc" predictor, absolute outputs), solved by the default DAQP. Not the
-#: profile's options (``DEMO_SETTINGS``): those are tuned for ``from_env`` under noise (ROPT,
-#: regularised, least-squares predictor), and reading them here had changed Algorithm 4's run
-#: from 59 to 67 steps when the profile changed.
+#: Algorithm 4's tracker options: the paper's OPT (11) as written (DAQP), not the ``from_env``
+#: profile's (tuned for noise; reading those had moved Algorithm 4 from 59 to 67 steps).
 PAPER_ALG4_TRACKER: dict[str, Any] = dict(solver="daqp")
-
-#: The point robot.
 WS2D = "SafeDeePC-Workspace2D-v0"
 Q_COST = np.diag([30.0, 30.0])
 R_COST = np.diag([0.5, 0.5])
@@ -282,9 +277,7 @@ def run_table1(
     t_plan = time.perf_counter() - t0
     qw = None if alg4_weights is None else (alg4_weights[0] * np.eye(2),
                                             alg4_weights[1] * np.eye(2))
-    # Algorithm 4's tracker options: the paper's OPT (11) (no regularisation, the "deepc"
-    # predictor), with Q and R from ``alg4_weights``
-    tkw = dict(PAPER_ALG4_TRACKER)
+    tkw = dict(PAPER_ALG4_TRACKER)  # with Q and R from ``alg4_weights``
     path = plan_path(plan, scene)
     runs: dict[str, MethodRun] = {}
 
