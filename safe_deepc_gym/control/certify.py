@@ -33,6 +33,7 @@ import numpy as np
 from safe_deepc_gym._typing import FloatArray
 from safe_deepc_gym.control.contraction import SetRows, beta_chain
 from safe_deepc_gym.control.deepc.predictor import AffinePredictor
+from safe_deepc_gym.control.diagnostics import all_finite
 
 __all__ = ["Certificate", "SolutionCertifier", "certify_solution"]
 
@@ -132,16 +133,17 @@ class SolutionCertifier:
         no = self.n_omega
         if x is None or x.shape != (no + 1,):
             return "shape", float("inf"), None
-        if not (math.isfinite(x.sum()) or np.all(np.isfinite(x))):  # a sum of finite: finite
+        if not all_finite(x):
             return "not_finite", float("inf"), None
         pred = self.pred
-        useq = (pred.Au_theta @ theta + pred.Au_omega @ x[:no]).reshape(pred.N, pred.n_u)
+        uflat = pred.Au_theta.dot(theta) + pred.Au_omega.dot(x[:no])  # = @, cheaper
+        useq = uflat.reshape(pred.N, pred.n_u)
         z = self._z
         z[: self.n_theta] = theta
         z[self.n_theta:] = x
-        v = self._M[j] @ z
+        v = self._M[j].dot(z)
         v -= self._b[j]
-        if not (v.max() <= self.tol and math.isfinite(useq.sum())):
+        if not (v.item(v.argmax()) <= self.tol and math.isfinite(uflat.dot(uflat))):  # v.max()
             if not np.all(np.isfinite(useq)):
                 return "not_finite", float("inf"), useq
             for reason, sl in self._segments[j]:
@@ -153,7 +155,8 @@ class SolutionCertifier:
     def outputs(self, x: FloatArray, theta: FloatArray) -> FloatArray:
         """The predicted positions ``y_{1..N|t}`` (N, n_pos) of ``x = [omega; beta_N]``."""
         pred = self.pred
-        return (pred.Ay_theta @ theta + pred.Ay_omega @ x[: self.n_omega]).reshape(pred.N, -1)
+        y = pred.Ay_theta.dot(theta) + pred.Ay_omega.dot(x[: self.n_omega])
+        return y.reshape(pred.N, -1)
 
     def betas(self, j: int, x: FloatArray, theta: FloatArray, p: FloatArray,
               yseq: FloatArray | None = None) -> FloatArray:

@@ -189,10 +189,10 @@ class ContractionRows:
     def fill(self, rows: SetRows, theta: FloatArray, g: FloatArray, u: FloatArray) -> None:
         """Write the linear term ``g[:n_omega]`` and the upper bounds ``u`` for ``theta``."""
         no = self.n_omega
-        g[:no] = self.G_theta @ theta + rows.g0
+        g[:no] = self.G_theta.dot(theta) + rows.g0  # ndarray.dot: the BLAS call of @, cheaper
         if self.Cu_theta is not None and rows.Cy_theta is not None:
-            u[self.rows["u"]] = self.fu_tile - self.Cu_theta @ theta
-            u[self.rows["y"]] = rows.rhs - rows.Cy_theta @ theta
+            u[self.rows["u"]] = self.fu_tile - self.Cu_theta.dot(theta)
+            u[self.rows["y"]] = rows.rhs - rows.Cy_theta.dot(theta)
         else:
             u[self.rows["u"]] = self.fu_tile - self.Fu_b @ (self.pred.Au_theta @ theta)
             u[self.rows["y"]] = rows.rhs - rows.Fb @ (self.pred.Ay_theta @ theta)

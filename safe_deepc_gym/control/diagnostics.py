@@ -156,8 +156,12 @@ class StepDiagnostics:
 
 
 def all_finite(a: FloatArray) -> bool:
-    """Whether every entry of ``a`` is finite (a finite sum first: one reduction if so)."""
-    return math.isfinite(a.sum()) or bool(np.all(np.isfinite(a)))
+    """Whether every entry of the 1-D array ``a`` is finite.
+
+    A finite sum of squares first (one BLAS dot, cheaper than a ufunc reduction: NaN and inf
+    make it non-finite); only if it is not (a NaN, an inf or an overflow) the exact test.
+    """
+    return math.isfinite(a.dot(a)) or bool(np.all(np.isfinite(a)))
 
 
 def unbatch(observation: Any) -> tuple[Any, bool]:

@@ -78,6 +78,8 @@ class SetSwitcher:
         self._h_all = np.concatenate([b for _, b in self.sets])
         self._offsets = np.cumsum([0] + [A.shape[0] for A, _ in self.sets[:-1]])
         self._h_tol = [b + self.set_tol for _, b in self.sets]  # the bounds of contains
+        ends = np.cumsum([A.shape[0] for A, _ in self.sets]).tolist()
+        self._bounds = list(zip([0, *ends[:-1]], ends, strict=True))  # rows in _F_all
         self.active: int | None = None
 
     @property
@@ -91,7 +93,7 @@ class SetSwitcher:
 
     def contains(self, j: int, p: FloatArray) -> bool:
         """Whether set ``j`` contains ``p``."""
-        return bool((self.sets[j][0] @ p <= self._h_tol[j]).all())
+        return all((self.sets[j][0].dot(p) <= self._h_tol[j]).tolist())
 
     def inside_all(self, p: FloatArray) -> BoolArray:
         """Boolean array: which sets contain ``p`` (one matrix-vector product)."""
@@ -99,9 +101,34 @@ class SetSwitcher:
         return np.maximum.reduceat(viol, self._offsets) <= self.set_tol
 
     def update(self, p: FloatArray) -> tuple[bool, bool]:
-        """Switch for the measured position ``p``; returns ``(switched, outside)``."""
-        self.active, switched, outside = next_active_set(self.active, self.inside_all(p))
-        return switched, outside
+        """Switch for the measured position ``p``; returns ``(switched, outside)``.
+
+        The rule of :func:`next_active_set` on the tests of :meth:`inside_all` (the same
+        product and comparisons), evaluated only for the sets the rule looks at: the active
+        one and its successors while they contain ``p``, else the sets from the last down to
+        the first that contains it.
+        """
+        rows = ((self._F_all.dot(p) - self._h_all) <= self.set_tol).tolist()
+        bounds, prev = self._bounds, self.active
+        if prev is not None:
+            a, b = bounds[prev]
+            if all(rows[a:b]):
+                i, n = prev, len(bounds)
+                while i + 1 < n:
+                    a, b = bounds[i + 1]
+                    if not all(rows[a:b]):
+                        break
+                    i += 1
+                self.active = i
+                return i != prev, False
+        for k in range(len(bounds) - 1, -1, -1):  # the highest set that contains p
+            a, b = bounds[k]
+            if all(rows[a:b]):
+                self.active = k
+                return prev is not None and k != prev, False
+        if prev is None:  # in no set: the index is kept (0 at the first step)
+            self.active = 0
+        return False, True
 
 
 def carrot_reference(y_r: FloatArray, p: ArrayLike, lookahead: float | None) -> FloatArray:

@@ -316,7 +316,7 @@ class DeePCTracker(TrackerRecovery, TrackerPlan, TrackerPersistence):
             self._warn(f"QP not solved at step {self._t} (status {status}"
                        f"{'' if reason is None else ', failed check ' + reason}, residual "
                        f"{sol.primal_residual:.2e}); applying the {fallback} fallback input")
-        dist = math.sqrt(float((d := p - self.qp_references[j]) @ d))  # = np.linalg.norm
+        dist = math.sqrt(float((d := p - self.qp_references[j]).dot(d)))  # = np.linalg.norm
         at_target = j == self.n_sets - 1 and not outside  # arrived: nothing to progress to
         if self.stall.update(j, dist, ok and not at_target):
             status, stalled = "stalled", True

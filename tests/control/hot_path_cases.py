@@ -106,8 +106,10 @@ def tracker_runs() -> dict[str, np.ndarray]:
         "point_lookahead_detailed": {"lookahead": 0.2, "Q": 1.0, "R": 0.1,
                                      "detailed_diagnostics": True},
         "point_budget": {"time_budget_s": 1e-9, "solver_options": {"iter_limit": 3}},
-        "point_proxsuite": {"solver": "proxsuite"},
     }
+    # not solver="proxsuite": ProxQP's last bits depend on the memory alignment of the arrays
+    # it is given (a few extra allocations before a run change its answers), so no record can
+    # pin them; DAQP's and numpy's results depend on the values alone
     for name, kw in cases.items():
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")

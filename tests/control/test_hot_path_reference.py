@@ -3,7 +3,7 @@
 The record ``tests/control/data/hot_path_reference.npz`` was made by ``hot_path_cases.py`` on
 the code before the tracker's and the shield's per-step bookkeeping was optimised: seeded
 closed loops of the tracker (point robot: ROPT, OPT with the full record, a lookahead, a time
-budget that stops solves, ProxQP; the mecanum's ``from_env`` tracker with a stall's rank cut)
+budget that stops solves; the mecanum's ``from_env`` tracker with a stall's rank cut)
 and of the shield (noise-free and 5 mm, random, goal and adversarial agents). Every applied
 input and every diagnostic value except the wall times must be the same bits. On another
 platform (CPU, numpy/BLAS, solver versions) the rounding may differ: the test is skipped there.

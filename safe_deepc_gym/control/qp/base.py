@@ -132,6 +132,21 @@ def _check_budget(budget: float | None) -> float | None:
     return b
 
 
+def _amax(a: FloatArray) -> float:
+    """``float(a.max())`` of a non-empty 1-D array: the same value (NaN if ``a`` has one).
+
+    ``a.item(a.argmax())``: ``argmax`` is a plain loop where ``max`` is a ufunc reduction,
+    several times dearer on the short vectors of a step, and ``item`` gives a Python float
+    (comparisons of numpy scalars cost more again); ``argmax`` stops at the first NaN.
+    """
+    return a.item(a.argmax())  # type: ignore[no-any-return]
+
+
+def _amin(a: FloatArray) -> float:
+    """``float(a.min())`` of a non-empty 1-D array, the same value (as :func:`_amax`)."""
+    return a.item(a.argmin())  # type: ignore[no-any-return]
+
+
 def _clip_inf(a: FloatArray) -> FloatArray:
     """``np.clip(a, -INF, INF)`` (a new array; NaN stays NaN) in two ufunc calls."""
     out = np.maximum(a, -INF)
@@ -268,13 +283,13 @@ class _DenseQP:
         g_scale : float
             ``max(1, ||g||_inf)``.
         """
-        cx = self.C @ x
+        cx = self.C.dot(x)  # ndarray.dot: the same BLAS call as @, less overhead
         su = self.u - cx
         sl = cx - self.l
-        primal = max(0.0, -float(min(su.min(), sl.min()))) if self.m else 0.0
-        hx = self.H @ x
+        primal = max(0.0, -min(_amin(su), _amin(sl))) if self.m else 0.0
+        hx = self.H.dot(x)
         r = hx + self.g
-        r += self.C.T @ z
-        g_scale = max(1.0, float(np.abs(self.g).max()))
-        stat = float(np.abs(r, out=r).max()) / g_scale
+        r += z.dot(self.C)  # C^T z
+        g_scale = max(1.0, _amax(np.abs(self.g)))
+        stat = _amax(np.abs(r, out=r)) / g_scale
         return primal, stat, su, sl, hx, g_scale

@@ -38,7 +38,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from safe_deepc_gym._typing import FloatArray
-from safe_deepc_gym.control.qp.base import QPSolution, _DenseQP
+from safe_deepc_gym.control.qp.base import QPSolution, _amax, _DenseQP
 from safe_deepc_gym.control.qp.proxqp import PersistentDenseQP
 
 __all__ = ["BackendVerdict", "BudgetExceeded", "Certified", "CertifiedDenseQP", "ProxQPFallback"]
@@ -220,10 +220,10 @@ class CertifiedDenseQP(_DenseQP):
             return None
         if gap:
             zp = np.maximum(z, 0.0)
-            dgap = float(zp @ su - (z - zp) @ sl)
-            if not dgap <= stat_tol * g_scale * max(1.0, float(np.abs(x).max())):
+            dgap = float(zp.dot(su) - (z - zp).dot(sl))
+            if not dgap <= stat_tol * g_scale * max(1.0, _amax(np.abs(x))):
                 return None
-        return res, 0.5 * float(x @ hx) + float(self.g @ x)  # 0.5 x^T H x + g^T x
+        return res, 0.5 * float(x.dot(hx)) + float(self.g.dot(x))  # 0.5 x^T H x + g^T x
 
     # -------------------------------------------------------- backend hooks
     def _backend_solve(self) -> Certified | None:
