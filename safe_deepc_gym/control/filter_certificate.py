@@ -131,7 +131,7 @@ class BrakingCertificate:
         val = base.copy()
         vo = val[self._rows_out].reshape(self.N, -1)
         vo -= h
-        return bool(val.max() <= self.tol)
+        return bool(val.item(val.argmax()) <= self.tol)  # = val.max() (no ufunc reduction)
 
     def plan(self, theta: FloatArray, u_p: FloatArray) -> tuple[FloatArray, FloatArray]:
         """Inputs ``u_{0..N-1}`` (N, n_u) and positions ``y_{1..N}`` (N, n_pos) of the candidate."""

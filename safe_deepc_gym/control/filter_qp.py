@@ -369,11 +369,15 @@ class FilterQP:
             return None
         u, y = self.plan(theta, x)
         k = self.N - self._nt
-        if float(np.max(u[:k] @ self._Fu.T - self._fu)) > tol:
+        # a.item(a.argmax()): the value of float(np.max(a)) without a ufunc reduction
+        a = u[:k] @ self._Fu.T - self._fu
+        if a.item(a.argmax()) > tol:
             return None
-        if float(np.max(y @ self.F.T - h - max(s, 0.0))) > tol:
+        a = y @ self.F.T - h - max(s, 0.0)
+        if a.item(a.argmax()) > tol:
             return None
-        return (u, y) if np.max(np.abs(y[k:] - y[k - 1])) <= tol else None
+        a = np.abs(y[k:] - y[k - 1])
+        return (u, y) if a.item(a.argmax()) <= tol else None
 
     def first_input(self, xi: FloatArray) -> FloatArray:
         """``u_{0|t}`` of the prepared step's solution ``xi``."""

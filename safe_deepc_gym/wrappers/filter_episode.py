@@ -61,7 +61,7 @@ class FilterEpisode:
 
     def replace_output(self, y: FloatArray) -> None:
         """Make ``y`` the current output (the last sample of ``theta``)."""
-        if self.y is not None and np.array_equal(y, self.y):
+        if self.y is not None and y.tolist() == self.y.tolist():  # = np.array_equal, cheaper
             return
         self.theta[-self.n_y:] = y
         self.y = y
@@ -89,7 +89,7 @@ class FilterEpisode:
         """``p`` and the positions of the plan not yet reached, shape (k, n_pos)."""
         if self.plan_y is None:
             return p[None]
-        return np.vstack([p[None], self.plan_y[max(self.age - 1, 0):]])
+        return np.concatenate((p[None], self.plan_y[max(self.age - 1, 0):]))
 
     def fallback(self) -> tuple[FloatArray, str]:
         """The next input of the fallback chain and its kind (``"shifted"`` or ``"stop"``)."""

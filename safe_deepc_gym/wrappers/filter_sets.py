@@ -136,8 +136,7 @@ class FilterSets:
             h_new = _grow(self.grower, points, u_p)
             self._memo_key, self._memo_grower = key, self.grower
             self._memo_h = None if h_new is None else h_new.copy()
-        if h_new is not None and (self.h is None or float(np.max(np.abs(h_new - self.h)))
-                                  > 1e-9):
+        if h_new is not None and (self.h is None or _amax_abs_diff(h_new, self.h) > 1e-9):
             return h_new  # type: ignore[no-any-return]
         return None
 
@@ -177,6 +176,12 @@ class FilterSets:
         self._band_h, self._band_margin = h, band_margin
         self._band_slack = slack_bound(band_margin, p.size) if soft else 0.0
         return h
+
+
+def _amax_abs_diff(a: FloatArray, b: FloatArray) -> float:
+    """``float(np.max(np.abs(a - b)))`` (the same value; ``argmax``, no ufunc reduction)."""
+    d = np.abs(a - b)
+    return d.item(d.argmax())  # type: ignore[no-any-return]
 
 
 def _grow(grower: Any, points: FloatArray, u_p: FloatArray) -> FloatArray | None:
