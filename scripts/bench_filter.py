@@ -18,7 +18,10 @@ and ``0.005``, for the Monte Carlo runs' agents (``random``, ``goal``: full spee
 ``adversarial``; ``_agent_action`` of :mod:`safe_deepc_gym.experiments.monte_carlo_runs`);
 :class:`TimingWrapper` times the bare env step inside each filtered step, and the overhead per
 step is ``time(shield.step(a)) - time(env.step)``: count, median, p95, p99 and max in ms (also
-of the two times themselves). ``--solver`` applies to the first section only.
+of the two times themselves). ``step_overhead.cvxpy_yardstick``: the fixed cvxpy DeePC step of
+``bench_online.py`` (:func:`bench_online.cvxpy_yardstick`) measured in the same run, to scale
+absolute times on a slower or loaded machine; ``step_overhead.load_average``:
+``os.getloadavg()`` before and after. ``--solver`` applies to the first section only.
 
 Usage::
 
@@ -231,6 +234,19 @@ def step_overhead(steps: int, noise: float, seed: int = 0) -> dict[str, Any]:
     return out
 
 
+def _yardstick() -> dict[str, Any]:
+    """The fixed cvxpy DeePC step of ``bench_online.py`` (same run: scales absolute times)."""
+    import sys
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    try:
+        from bench_online import cvxpy_yardstick
+
+        return cvxpy_yardstick()  # type: ignore[no-any-return]
+    except Exception as e:  # noqa: BLE001 - cvxpy missing: the overhead stands without it
+        return {"error": repr(e)}
+
+
 def main(argv: list[str] | None = None) -> int:
     """Command line entry point."""
     p = argparse.ArgumentParser(description="safety-filter overhead benchmark (JSON)")
@@ -252,7 +268,13 @@ def main(argv: list[str] | None = None) -> int:
     variants = [v for v in ("noise_free", "noisy") if a.variant in (v, "both")]
     res: dict[str, Any] = {} if a.overhead else {v: bench(steps, v == "noisy", **fkw)
                                                  for v in variants}
+    load0 = os.getloadavg()
     res["step_overhead"] = {v: step_overhead(steps, OVERHEAD_NOISE[v]) for v in variants}
+    res["step_overhead"]["cvxpy_yardstick"] = _yardstick()
+    res["step_overhead"]["load_average"] = {
+        "start": [round(v, 2) for v in load0], "end": [round(v, 2) for v in os.getloadavg()],
+        "cpus": os.cpu_count(),
+        "what": "os.getloadavg() (1, 5, 15 min) before and after the section"}
     text = json.dumps(res, indent=1)
     print(text)
     full = not (a.quick or a.overhead or a.solver is not None or a.variant != "both")

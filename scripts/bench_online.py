@@ -77,14 +77,16 @@ output=info["output"])`` / ``env.step`` / ``policy.observe(info["applied_action"
 info["output"])`` until the episode terminates, truncates or succeeds. Per config: count,
 median, p95, p99 and max (ms) of the ``predict`` wall time (``time.perf_counter`` around the
 call only: every call, also the first of an episode and the calls that rebuilt the model after a
-stall, reported separately too), of the QP solve inside it (``solve_time``) and of the QP data
-update + solve (``setup_time + solve_time``) from ``policy.last_diagnostics``; then the same
+stall, reported separately too, and ``steady_calls``: the others), of the QP solve inside it
+(``solve_time``) and of the QP data update + solve (``setup_time + solve_time``) from
+``policy.last_diagnostics``, and ``ratio_predict_median_over_qp_solve_median``; then the same
 problem as a parametrised cvxpy direct form (the cross-checks' :func:`cvxpy_direct` /
 :func:`cvxpy_direct_least_squares`, on the tracker as it was for each call, rank-truncated blocks
 where the model is) on the first logged states: its times, agreement with the first input
 ``predict`` returned and ``ratio_cvxpy_median_over_predict_median``. ``cvxpy_yardstick``
 (:func:`cvxpy_yardstick`): a fixed cvxpy DeePC step measured in the same run, to scale absolute
-times on a slower or loaded machine (``predict_median_over_yardstick``).
+times on a slower or loaded machine (``predict_median_over_yardstick``). ``load_average``:
+``os.getloadavg()`` before and after the section (other processes share the 2 cores).
 
 BLAS threads are limited to 1 before numpy is imported (the QPs are tiny; with 2 cores the
 default thread pool adds milliseconds to the p95).
@@ -760,13 +762,15 @@ def predict_episodes(env: Any, policy: DeePCTracker, episodes: int,
         ``predict_s``, ``solve_s``, ``update_plus_solve_s`` (per call, s; the QP times from
         ``policy.last_diagnostics``), ``first_call_s`` (the first call of each episode),
         ``rebuild_s`` (calls during which the tracker rebuilt its model, e.g. a stall's rank
-        cut), ``episodes`` (steps and success per episode) and ``log``: per call the history,
+        cut), ``steady_s`` / ``steady_solve_s`` (the other calls and their solves),
+        ``episodes`` (steps and success per episode) and ``log``: per call the history,
         output and active set the call solved for, the tracker as it was (a shallow copy taken
         whenever its model changed: the problem the call solved), the action and whether it was
         the QP's solution (no fallback).
     """
     out: dict[str, Any] = {"predict_s": [], "solve_s": [], "update_plus_solve_s": [],
-                           "first_call_s": [], "rebuild_s": [], "episodes": [], "log": []}
+                           "first_call_s": [], "rebuild_s": [], "steady_s": [],
+                           "steady_solve_s": [], "episodes": [], "log": []}
     view: DeePCTracker | None = None
     for k in range(episodes):
         obs, info = env.reset(seed=k)
@@ -788,6 +792,9 @@ def predict_episodes(env: Any, policy: DeePCTracker, episodes: int,
                 out["first_call_s"].append(dt)
             if policy.model is not view.model:
                 out["rebuild_s"].append(dt)
+            elif n > 0:  # neither an episode's first call nor a model rebuild
+                out["steady_s"].append(dt)
+                out["steady_solve_s"].append(d.solve_time)
             u_hist, y_hist = policy.history.u, policy.history.y
             if u_hist is None or y_hist is None:
                 raise RuntimeError("predict() left no initial trajectory")
@@ -871,6 +878,7 @@ def predict_section(args: argparse.Namespace) -> dict[str, Any]:
     import safe_deepc_gym.envs  # noqa: F401 - registers the env ids
 
     q = 1 if args.quick else 0
+    load0 = os.getloadavg()
     res: dict[str, Any] = {
         "note": ("predict() wall time (time.perf_counter around the call only) of "
                  "DeePCTracker.from_env(env, seed=0) in closed loop, every call including the "
@@ -909,6 +917,10 @@ def predict_section(args: argparse.Namespace) -> dict[str, Any]:
                 np.subtract(run["predict_s"], run["update_plus_solve_s"])),
             "first_call_of_episode": tail_stats_ms(run["first_call_s"]),
             "calls_that_rebuilt_the_model": tail_stats_ms(run["rebuild_s"]),
+            "steady_calls": {"predict": tail_stats_ms(run["steady_s"]),
+                             "qp_solve": tail_stats_ms(run["steady_solve_s"])},
+            "ratio_predict_median_over_qp_solve_median": (
+                pred["median_ms"] / float(np.median(run["solve_s"]) * 1e3)),
         }
         log = run["log"][: pc["cvxpy_states"][q]]
         ours_u = np.array([e[5] for e in log])
@@ -940,6 +952,10 @@ def predict_section(args: argparse.Namespace) -> dict[str, Any]:
     for name in PREDICT_CONFIGS:
         res[name]["predict_median_over_yardstick"] = (
             res[name]["predict"]["median_ms"] / y_ms if y_ms else None)
+    res["load_average"] = {"start": [round(v, 2) for v in load0],
+                           "end": [round(v, 2) for v in os.getloadavg()],
+                           "cpus": os.cpu_count(),
+                           "what": "os.getloadavg() (1, 5, 15 min) before and after the section"}
     return res
 
 
