@@ -368,13 +368,9 @@ class FilterQP:
         if self.soft_margin_max > 0.0 and not -tol <= s <= s_max + tol:
             return None
         u, y = self.plan(theta, x)
-        k = self.N - self._nt
-        # a.item(a.argmax()): the value of float(np.max(a)) without a ufunc reduction
-        a = u[:k] @ self._Fu.T - self._fu
-        if a.item(a.argmax()) > tol:
-            return None
-        a = y @ self.F.T - h - max(s, 0.0)
-        if a.item(a.argmax()) > tol:
+        k = self.N - self._nt  # a.item(a.argmax()): float(np.max(a)), no ufunc reduction
+        a, b = u[:k] @ self._Fu.T - self._fu, y @ self.F.T - h - max(s, 0.0)
+        if a.item(a.argmax()) > tol or b.item(b.argmax()) > tol:
             return None
         a = np.abs(y[k:] - y[k - 1])
         return (u, y) if a.item(a.argmax()) <= tol else None

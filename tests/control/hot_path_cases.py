@@ -2,8 +2,9 @@
 
 ``tests/control/test_hot_path_reference.py`` compares these runs bit for bit with the record in
 ``tests/control/data/hot_path_reference.npz``, made by this module on the code before the hot
-path was optimised (``python tests/control/hot_path_cases.py`` rewrites it: only when a change
-of the arithmetic is intended). Every applied input, every value of the tracker's
+path was optimised (main at e8e0176: ``PYTHONPATH=/path/to/that/checkout python
+tests/control/hot_path_cases.py`` from outside the worktree rewrites it; on the current code only
+when a change of the arithmetic is intended). Every applied input, every value of the tracker's
 :class:`~safe_deepc_gym.control.diagnostics.StepDiagnostics` except the wall times, the tracker's
 counters, and the shield's ``info["safety_filter"]`` records are kept. The comparison is exact
 only on the platform of the record (``fingerprint``): another BLAS kernel may round otherwise.
