@@ -15,9 +15,16 @@ The path is relative to the docs source directory. ``kind`` picks the layout:
 ``online``
     ``scripts/bench_online.py``: per env and formulation, the QP update + solve and the whole
     ``predict`` step (median / p95 ms), the solver's iterations and the QP size;
+``predict``
+    ``scripts/bench_online.py --predict``: per env, ``DeePCTracker.predict()`` as a user calls
+    it and the QP solve inside it (median / p95 / p99 ms), their ratio and the cvxpy step of
+    the same run;
 ``filter``
     ``scripts/bench_filter.py``: per env variant and agent, cost steps without and with the
     filter and the filter's time per step;
+``filter-overhead``
+    ``scripts/bench_filter.py --overhead``: per noise level and agent, ``SafetyFilter.step()``
+    minus the bare env step (median / p95 / p99 ms);
 ``planning``
     ``scripts/bench_planning.py``: per scene, planning time, sets before / after Algorithm 3,
     clearance and ``verify()``.
@@ -93,6 +100,50 @@ def online(data: dict[str, Any]) -> tuple[list[str], list[Row]]:
     return head, rows
 
 
+def _ms3(d: dict[str, Any]) -> str:
+    return f"{d['median_ms']:.3f} / {d['p95_ms']:.3f} / {d['p99_ms']:.3f}"
+
+
+def predict(data: dict[str, Any]) -> tuple[list[str], list[Row]]:
+    """One row per env of the ``predict`` section of ``bench_online.py``."""
+    block = data.get("predict", data)
+    head = ["env", "T_ini, N", "predict(), ms (median / p95 / p99)",
+            "QP solve, ms (median / p95 / p99)", "predict / solve (medians)",
+            "cvxpy OSQP, ms (median)", "cvxpy / predict (medians)", "calls"]
+    rows = []
+    for env in ("mecanum", "quadcopter"):
+        r = block.get(env)
+        if r is None:
+            continue
+        cv = r.get("cvxpy_OSQP", {})
+        ratio = r.get("ratio_predict_median_over_qp_solve_median",
+                      r["predict"]["median_ms"] / r["qp_solve"]["median_ms"])
+        rows.append([r["env_id"], f"{r['tracker']['T_ini']}, {r['tracker']['N']}",
+                     _ms3(r["predict"]), _ms3(r["qp_solve"]), ratio,
+                     cv.get("median_ms", "-"),
+                     cv.get("ratio_cvxpy_median_over_predict_median", "-"),
+                     r["predict"]["count"]])
+    return head, rows
+
+
+def filter_overhead(data: dict[str, Any]) -> tuple[list[str], list[Row]]:
+    """One row per noise level and agent of ``bench_filter.py --overhead``."""
+    head = ["variant", "agent", "overhead, ms (median / p95 / p99)",
+            "filtered step, ms (median)", "env step, ms (median)", "certified / solved"]
+    rows = []
+    for variant, v in data.get("step_overhead", {}).items():
+        if not isinstance(v, dict) or "env_id" not in v:
+            continue
+        for agent in ("random", "goal", "adversarial"):
+            a = v.get(agent)
+            if a is None:
+                continue
+            st = a["filter_stats"]
+            rows.append([variant, agent, _ms3(a["overhead"]), a["filter_step"]["median_ms"],
+                         a["env_step"]["median_ms"], f"{st['certified']} / {st['solved']}"])
+    return head, rows
+
+
 def filter_bench(data: dict[str, Any]) -> tuple[list[str], list[Row]]:
     """One row per env variant and agent of ``bench_filter.py``."""
     head = ["variant", "data length T", "margin (m)", "agent", "cost steps unfiltered",
@@ -125,7 +176,9 @@ def planning(data: dict[str, Any]) -> tuple[list[str], list[Row]]:
 KINDS: dict[str, Callable[[dict[str, Any]], tuple[list[str], list[Row]]]] = {
     "monte-carlo": monte_carlo,
     "online": online,
+    "predict": predict,
     "filter": filter_bench,
+    "filter-overhead": filter_overhead,
     "planning": planning,
 }
 
