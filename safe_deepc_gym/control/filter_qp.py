@@ -368,12 +368,12 @@ class FilterQP:
         if self.soft_margin_max > 0.0 and not -tol <= s <= s_max + tol:
             return None
         u, y = self.plan(theta, x)
-        k = self.N - self._nt
-        if float(np.max(u[:k] @ self._Fu.T - self._fu)) > tol:
+        k = self.N - self._nt  # a.item(a.argmax()): float(np.max(a)), no ufunc reduction
+        a, b = u[:k] @ self._Fu.T - self._fu, y @ self.F.T - h - max(s, 0.0)
+        if a.item(a.argmax()) > tol or b.item(b.argmax()) > tol:
             return None
-        if float(np.max(y @ self.F.T - h - max(s, 0.0))) > tol:
-            return None
-        return (u, y) if np.max(np.abs(y[k:] - y[k - 1])) <= tol else None
+        a = np.abs(y[k:] - y[k - 1])
+        return (u, y) if a.item(a.argmax()) <= tol else None
 
     def first_input(self, xi: FloatArray) -> FloatArray:
         """``u_{0|t}`` of the prepared step's solution ``xi``."""
