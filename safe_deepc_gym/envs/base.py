@@ -28,6 +28,7 @@ from safe_deepc_gym.envs.actions import (  # re-exported: their home until now
     map_to_l1_ball,
 )
 from safe_deepc_gym.envs.footprint import Footprint, as_footprint, footprint_cache, footprint_scene
+from safe_deepc_gym.envs.moving_obstacles import MovingObstacles
 from safe_deepc_gym.envs.observation import ObservationBox, position_box
 from safe_deepc_gym.envs.obstacle_events import ObstacleEvents
 from safe_deepc_gym.geometry import Polytope
@@ -92,9 +93,10 @@ class SafeDeePCEnv(gym.Env[np.ndarray, np.ndarray]):
         End the episode when the true position leaves the workspace or enters an obstacle.
     render_mode : {None, "rgb_array", "human"}
         Rendering mode.
-    footprint, appearing_obstacle
+    footprint, appearing_obstacle, moving_obstacles
         The body ``info`` measures (:mod:`~.footprint`, default a point); obstacles added
-        after a step of each episode (:mod:`~.obstacle_events`).
+        after a step of each episode (:mod:`~.obstacle_events`); obstacles that move
+        (:mod:`~.moving_obstacles`: then ``info`` has ``"cost_cause"``, ``"moving_obstacles"``).
     """
 
     metadata: dict[str, Any] = {"render_modes": ["human", "rgb_array"], "render_fps": 10}
@@ -124,6 +126,7 @@ class SafeDeePCEnv(gym.Env[np.ndarray, np.ndarray]):
         render_mode: str | None,
         footprint: Any = "point",
         appearing_obstacle: Any = None,
+        moving_obstacles: Any = None,
     ) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode={render_mode!r} is not supported; use one of "
@@ -139,6 +142,8 @@ class SafeDeePCEnv(gym.Env[np.ndarray, np.ndarray]):
         self._renderer: Any = None
         body = None if self.footprint_m is None else Footprint.box(self.footprint_m)
         self.footprint = as_footprint(footprint, dim=self.position_dim, body=body)
+        self.moving_obstacles = MovingObstacles(moving_obstacles, self.position_dim, self.dt,
+                                                self.input_set, self.footprint)
         sc = self._check_scene(scene)
         self._obs_box = self._observation_box(*position_box(sc))
         self.observation_space = self._obs_box.space
@@ -150,6 +155,7 @@ class SafeDeePCEnv(gym.Env[np.ndarray, np.ndarray]):
         self._trajectory: list[tuple[float, ...]] = []
         self._safe_sets: tuple[Polytope, ...] = ()
         self._prev_dist = 0.0
+        self._p_before: list[float] = []  # the position before the step (cost causes)
 
     # ------------------------------------------------------------------ the robot
     def _map_action(self, action: Any) -> tuple[list[float], bool]:
@@ -295,7 +301,8 @@ class SafeDeePCEnv(gym.Env[np.ndarray, np.ndarray]):
         else:
             start = np.array(self.scene.start, dtype=np.float64)
         self._reset_state(start)
-        p = start.tolist()
+        self.moving_obstacles.reset(self.scene, start, self.np_random)
+        p = self._p_before = start.tolist()
         self._prev_dist = self._geometry.dist_to_target(p)
         output, obs = self._measure()
         self._trajectory = [tuple(p)] if self.render_mode is not None else []
@@ -307,8 +314,10 @@ class SafeDeePCEnv(gym.Env[np.ndarray, np.ndarray]):
     def step(self, action: Any) -> tuple[np.ndarray, SupportsFloat, bool, bool, dict[str, Any]]:
         """Apply ``action`` (mapped into ``U``) for one sampling period; see the class doc."""
         u, clipped = self._map_action(action)
+        self._p_before = self._state[: self.position_dim]
         p = self._advance(u)
         self._events.step(self)
+        self.moving_obstacles.step()
         output, obs = self._measure()
         info = self._info(p, output, applied_action=np.array(u), action_clipped=clipped)
         dist = self._geometry.dist_to_target(p)
@@ -329,24 +338,18 @@ class SafeDeePCEnv(gym.Env[np.ndarray, np.ndarray]):
         """The ``info`` dict of the true position ``p`` (see the class doc)."""
         clearance = self._geometry.clearance(p)
         in_ws = self._geometry.in_workspace(p)
-        return {
-            "output": np.array(output),
-            **action,
-            "clearance": clearance,
-            "cost": 0.0 if (in_ws and clearance >= self.scene.d_min) else 1.0,
-            "collision": (not in_ws) or clearance <= 0.0,
-            "is_success": self._geometry.in_target(p),
-        }
+        info = {"output": np.array(output), **action, "clearance": clearance,
+                "cost": 0.0 if (in_ws and clearance >= self.scene.d_min) else 1.0,
+                "collision": (not in_ws) or clearance <= 0.0,
+                "is_success": self._geometry.in_target(p)}
+        if self.moving_obstacles:  # their true positions now
+            self.moving_obstacles.amend(info, p, self._p_before, self._geometry.clearance,
+                                        self.scene.d_min, in_ws)
+        return info
 
     # ------------------------------------------------------------------ rendering
     def render(self) -> np.ndarray | None:
-        """Render the scene, the safe sets and the trajectory so far.
-
-        Returns
-        -------
-        numpy.ndarray or None
-            An ``(H, W, 3)`` uint8 frame for ``render_mode="rgb_array"``; None otherwise.
-        """
+        """The scene, safe sets and trajectory: an ``(H, W, 3)`` uint8 frame ("rgb_array")."""
         if self.render_mode is None:
             gym.logger.warn("render() called without a render_mode; pass render_mode="
                             "'rgb_array' or 'human' to gym.make.")
@@ -381,12 +384,7 @@ def unwrap_safe_env(env: gym.Env[Any, Any]) -> SafeDeePCEnv:
     Parameters
     ----------
     env : gymnasium.Env
-        A ``SafeDeePC-*`` environment, possibly wrapped.
-
-    Returns
-    -------
-    SafeDeePCEnv
-        ``env.unwrapped``.
+        A ``SafeDeePC-*`` environment, possibly wrapped (``env.unwrapped`` is returned).
 
     Raises
     ------

@@ -89,6 +89,7 @@ class MecanumEnv(SafeDeePCEnv):
     | `render_mode`            | `None`          | `"rgb_array"` or `"human"`                  |
     | `footprint`              | `"point"`       | `"body"`: the 0.5 m x 0.4 m body (below)    |
     | `appearing_obstacle`     | `None`          | `(Polytope, step)`: added after that step   |
+    | `moving_obstacles`       | `None`          | n, or a spec: `envs.moving_obstacles`       |
 
     ``footprint="body"`` makes ``info["clearance"]``/``"cost"``, the planner, the policy and the
     shield use the real body (exact: the heading is fixed, the body and the lab's blocks are
@@ -112,6 +113,7 @@ class MecanumEnv(SafeDeePCEnv):
         render_mode: str | None = None,
         footprint: Any = "point",
         appearing_obstacle: Any = None,
+        moving_obstacles: Any = None,
     ) -> None:
         robot = MecanumRobot(params)
         p = robot.params
@@ -120,7 +122,7 @@ class MecanumEnv(SafeDeePCEnv):
         self.input_set, self.action_space = velocity_input(self._vmax)
         super().__init__(robot, scene, process_noise_std, measurement_noise_std,
                          terminate_on_collision, render_mode, footprint,
-                         appearing_obstacle)
+                         appearing_obstacle, moving_obstacles)
 
     def _map_action(self, action: Any) -> tuple[list[float], bool]:
         return map_to_l1_ball(action_floats(action, 2), self._vmax)

@@ -82,6 +82,7 @@ class Workspace2DEnv(SafeDeePCEnv):
     | `render_mode`            | `None`            | `"rgb_array"` or `"human"`                  |
     | `footprint`              | `"point"`         | a disc radius (m) or convex polygon vertices|
     | `appearing_obstacle`     | `None`            | `(Polytope, step)`: added after that step   |
+    | `moving_obstacles`       | `None`            | n, or a spec: `envs.moving_obstacles`       |
     """
 
     position_dim = 2
@@ -97,13 +98,14 @@ class Workspace2DEnv(SafeDeePCEnv):
         render_mode: str | None = None,
         footprint: Any = "point",
         appearing_obstacle: Any = None,
+        moving_obstacles: Any = None,
     ) -> None:
         robot = PointRobot(params)
         self._vmax = float(robot.params.max_speed_l1_m_s)
         self.input_set, self.action_space = velocity_input(self._vmax)
         super().__init__(robot, scene, process_noise_std, measurement_noise_std,
                          terminate_on_collision, render_mode, footprint,
-                         appearing_obstacle)
+                         appearing_obstacle, moving_obstacles)
 
     def _map_action(self, action: Any) -> tuple[list[float], bool]:
         return map_to_l1_ball(action_floats(action, 2), self._vmax)

@@ -96,7 +96,9 @@ class FilterProjection:
     def _recover(self, th: FloatArray, p: FloatArray) -> tuple[FloatArray, str, float, str | None]:
         """The recovery input of an output with no safe set (counted; stop input if none)."""
         self.stats["recovery"] += 1
-        u = recovery_input(self.filter_qp, self.scene, th, p)
+        guard = getattr(self, "moving_guard", None)  # moving obstacles: evade their motion
+        u = (recovery_input(self.filter_qp, self.scene, th, p) if guard is None
+             else guard.recovery_input(self.filter_qp, th, p))
         if u is None:
             self.stats["fallback_stop"] += 1
             return self.stop_input.copy(), "recovery", 0.0, "stop"

@@ -30,8 +30,8 @@ not in ``info`` (``check_env`` passes).
 Sets keep ``d_min + margin`` from obstacles, ``margin`` from the workspace boundary; defaults of
 margin and data length: :mod:`safe_deepc_gym.wrappers.filter_env`. ``enabled=False`` (or
 ``filter_enabled = False`` at run time) passes actions through, still reported;
-``correction_penalty`` subtracts ``penalty ||u_applied - u_p||`` from the reward. Measurements
-and design history: docs/filter.md.
+``correction_penalty`` subtracts ``penalty ||u_applied - u_p||`` from the reward. Moving
+obstacles: :mod:`~safe_deepc_gym.wrappers.filter_moving`. Measurements: docs/filter.md.
 """
 
 from __future__ import annotations
@@ -73,16 +73,15 @@ from safe_deepc_gym.wrappers.filter_env import (
     read_output,
 )
 from safe_deepc_gym.wrappers.filter_episode import FilterEpisode
+from safe_deepc_gym.wrappers.filter_moving import MovingGuard, moving_guard
 from safe_deepc_gym.wrappers.filter_persistence import FilterPersistence
 from safe_deepc_gym.wrappers.filter_project import FilterProjection
 from safe_deepc_gym.wrappers.filter_sets import FilterSets, scene_key
 from safe_deepc_gym.wrappers.filter_timing import FilterTiming
 
-__all__ = [
-    "HARD_MARGIN", "SOFT_MARGIN_WEIGHT", "T_DATA_EXACT", "T_DATA_NOISY", "SafetyFilter",
-    "SafetyFilterError", "default_data_length", "default_margin", "env_noise_std", "select_rank",
-    "wrap_filter",
-]
+__all__ = ["HARD_MARGIN", "SOFT_MARGIN_WEIGHT", "T_DATA_EXACT", "T_DATA_NOISY", "SafetyFilter",
+           "SafetyFilterError", "default_data_length", "default_margin", "env_noise_std",
+           "select_rank", "wrap_filter"]
 
 _STATS = ("steps", "interventions", "certified", "solved", "qp_failures", "fallback_shifted",
           "fallback_stop", "set_switches", "set_switch_rejected", "band_start_sets",
@@ -133,25 +132,19 @@ class SafetyFilter(FilterData, FilterProjection, FilterPersistence,
     robust : bool, optional
         ROPT-style slack on ``y_ini`` (weight ``lambda_sigma``) instead of the exact OPT
         elimination (default: iff the data are noisy, i.e. have no exact low rank).
-    lambda_sigma : float
-        Weight of the slack for the robust model.
-    u_reg : float
-        Weight ``w_u`` of the future inputs' deviation from the stop input (uniqueness).
+    lambda_sigma, u_reg : float
+        Weights of the robust model's slack and of ``w_u``, the future inputs' deviation from the
+        stop input (uniqueness).
     correction_penalty : float
         Reward penalty per m/s of correction (0: off).
-    enabled : bool
-        Filter active (False: pass-through with diagnostics).
-    data_seed : int
-        Seed of the data collection.
-    pass_tol : float
-        If the certified first input is within this distance of the proposal, the proposal is
-        applied as is (it is certified to within the solver tolerance, far below ``margin``).
-    primal_tol : float
-        Largest accepted primal residual of a QP solution.
+    enabled, data_seed : bool, int
+        Filter active (False: pass-through with diagnostics); seed of the data collection.
+    pass_tol, primal_tol : float
+        A certified first input within ``pass_tol`` of the proposal applies the proposal as is
+        (certified to within the solver tolerance); the largest accepted primal residual.
     solver : {"daqp", "active_set", "proxsuite"}
-        QP solver of :mod:`safe_deepc_gym.control.qp`: ``"daqp"`` (default; persistent DAQP
-        dual active-set model, warm-started, every solution KKT-checked, ProxQP fallback),
-        ``"active_set"`` (the same method in numpy) or ``"proxsuite"``.
+        QP solver (:mod:`safe_deepc_gym.control.qp`): ``"daqp"`` (default; persistent DAQP,
+        warm-started, KKT-checked, ProxQP fallback), ``"active_set"`` (numpy) or ``"proxsuite"``.
     solver_options : dict, optional
         Settings over the filter's defaults (:meth:`~safe_deepc_gym.control.filter_qp.
         FilterQP.solver_settings`), e.g. DAQP's ``primal_tol``, ProxQP's ``eps_abs``.
@@ -229,6 +222,8 @@ class SafetyFilter(FilterData, FilterProjection, FilterPersistence,
         t0 = time.perf_counter()
         self._fit_data(base, data, margin, n_terminal is None)
         self.sets = FilterSets(self.scene, safe_set, self.margin, self.stats)
+        #: sets swept over the moving obstacles' predicted motion (None: the env has none)
+        self.moving_guard: MovingGuard | None = moving_guard(base, self.N)
         self._build_qp()
         self.build_time = time.perf_counter() - t0
         self._episode = FilterEpisode(self.T_ini, self.N, self.n_y, self.stop_input)
@@ -263,6 +258,8 @@ class SafetyFilter(FilterData, FilterProjection, FilterPersistence,
         y = read_output(info, self.n_y, obs, self.output_fn)
         self._reset_history(y if np.all(np.isfinite(y)) else None)
         self._invalid = not np.all(np.isfinite(y))
+        if self.moving_guard:
+            self.moving_guard.update(self)
         return obs, info
 
     def step(self, action: Any) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
@@ -270,6 +267,8 @@ class SafetyFilter(FilterData, FilterProjection, FilterPersistence,
         if self._episode.y is None and not self._invalid:
             raise SafetyFilterError("call reset() before step()")
         y_t = np.full(self.n_y, np.nan) if self._invalid else self._episode.y
+        if self.moving_guard:  # the obstacles' predicted motion from now on
+            self.moving_guard.update(self)
         applied, rec = self.filter(action, y_t)
         obs, reward, terminated, truncated, info = self.env.step(applied)
         if scene_key(getattr(self.env.unwrapped, "scene", None)) != self._scene_src:
