@@ -5,10 +5,16 @@ step ``t`` is ``O_j + c_j(t)``. The offsets move at constant velocity ``v_j`` an
 walls and at the static obstacles (the motion of a person or a cart that does not react to the
 robot), one sampling period ``dt`` at a time:
 
-* a wall: the axis-aligned bounding box of ``O_j + c_j`` must stay in the workspace's bounding
-  box; a step that would leave it is mirrored at the wall and the velocity component flips;
-* a static obstacle: a step whose bounding box would overlap a static obstacle's bounding box is
-  not taken (the obstacle stays) and the velocity components along which it would enter flip.
+* a wall: the axis-aligned bounding box of ``O_j + c_j`` keeps the *gap* ``g`` from the walls
+  of the workspace's bounding box; a step that would come closer is mirrored at ``g`` and the
+  velocity component flips;
+* a static obstacle or another moving one: a step whose bounding box would come within ``g`` of
+  its bounding box is not taken (the obstacle stays) and the velocity components along which
+  it would come closer flip (the obstacles move in turn, so the rule is deterministic).
+
+The gap ``g = d_min + 2 r + 0.02`` m (``r`` the footprint's circumscribed radius, 0 for a
+point) leaves a robot pinned against a wall or an obstacle room to stay clear of the moving one:
+an obstacle never drives into a pocket or a passage too narrow for the robot to let it pass.
 
 The motion is deterministic after the reset, so :meth:`MovingObstacles.predict` (the same rule
 applied ahead of time) is the true future of the obstacles: the prediction a robot may use.
@@ -51,6 +57,8 @@ _HELP = ("pass moving_obstacles=<int >= 0>, a dict {'count': int, 'max_speed': m
          "or a list of dicts {'obstacle': Polytope, 'velocity': [v_x, v_y]}")
 #: Distance (m) beyond d_min that drawn obstacles keep from the robot's start.
 START_GAP = 0.5
+#: Room (m) beyond ``d_min`` + the body's width that obstacles keep from walls and obstacles.
+GAP_EXTRA = 0.02
 _DRAWS = 10_000
 
 
@@ -162,15 +170,23 @@ class MovingObstacles:
         st = [o.bounds for o in scene.obstacles]
         self._slo = np.array([b[0] for b in st], dtype=float).reshape(-1, self.dim)
         self._shi = np.array([b[1] for b in st], dtype=float).reshape(-1, self.dim)
+        #: the room (m) the obstacles keep from walls, static obstacles and each other
+        self.gap = float(scene.d_min) + 2.0 * self.footprint.radius + GAP_EXTRA
         if self._fixed:
             shapes = [ob for ob, _ in self._fixed]
             offsets = np.zeros((self.count, self.dim))
             vel = np.array([v for _, v in self._fixed])
+            self._set_boxes(shapes)
+            for k in range(self.count):
+                if self._blocked(k, offsets[k], offsets, k) or not self._in_walls(k, offsets[k]):
+                    raise ValueError(
+                        f"moving_obstacles: obstacle {k} {shapes[k]} is closer than the gap "
+                        f"{self.gap:.3g} m (d_min + the body + {GAP_EXTRA} m) to a wall, a "
+                        f"static obstacle or another moving one of scene {scene.name!r}; "
+                        "move it away")
         else:
             shapes, offsets, vel = self._draw(scene, np.asarray(start, dtype=float), rng)
         self.shapes = shapes
-        self._lo = np.array([s.bounds[0] for s in shapes], dtype=float)
-        self._hi = np.array([s.bounds[1] for s in shapes], dtype=float)
         fp = self.footprint
         #: the obstacles in the robot's configuration space (grown by a polygon body)
         self.cspace_shapes = [fp.inflate(s) if fp.vertices is not None else s for s in shapes]
@@ -181,25 +197,31 @@ class MovingObstacles:
         self.offsets, self.velocities = offsets, vel
         self._prev = offsets.copy()
 
+    def _set_boxes(self, shapes: list[Polytope]) -> None:
+        self._lo = np.array([s.bounds[0] for s in shapes], dtype=float).reshape(-1, self.dim)
+        self._hi = np.array([s.bounds[1] for s in shapes], dtype=float).reshape(-1, self.dim)
+
     def _draw(self, scene: Any, start: FloatArray, rng: np.random.Generator
               ) -> tuple[list[Polytope], FloatArray, FloatArray]:
         ext = self._whi - self._wlo
         side = self.size if self.size is not None else 0.1 * float(np.min(ext))
         half = np.full(self.dim, 0.5 * side)
         shapes = [Polytope.from_bounds(-half, half) for _ in range(self.count)]
-        lo, hi = -half, half
+        self._set_boxes(shapes)
+        lo, hi, g = -half, half, self.gap
         offsets, vel = np.zeros((self.count, self.dim)), np.zeros((self.count, self.dim))
         keep = float(scene.d_min) + START_GAP + self.footprint.radius
         for j in range(self.count):
-            for _ in range(_DRAWS if side < float(np.min(ext)) else 0):
-                c = rng.uniform(self._wlo - lo, self._whi - hi)
+            for _ in range(_DRAWS if side + 2 * g < float(np.min(ext)) else 0):
+                c = rng.uniform(self._wlo + g - lo, self._whi - g - hi)
                 if (float(box_distance(start, (lo + c)[None], (hi + c)[None])[0]) >= keep
-                        and not self._hits_static(lo + c, hi + c)):
+                        and not self._blocked(j, c, offsets, j)):
                     break
             else:
                 raise ValueError(f"moving_obstacles: no free place for a {side:.3g} m obstacle "
-                                 f"{keep:.3g} m from the start in scene {scene.name!r}; pass "
-                                 "fewer or smaller ones (moving_obstacles={'count':..,'size':..})")
+                                 f"{keep:.3g} m from the start and {g:.3g} m from the walls and "
+                                 f"obstacles in scene {scene.name!r}; pass fewer or smaller "
+                                 "ones (moving_obstacles={'count': ..., 'size': ...})")
             ang = rng.uniform(0.0, 2.0 * math.pi)
             speed = self.max_speed * rng.uniform(0.5, 1.0)
             d = np.zeros(self.dim)
@@ -207,28 +229,44 @@ class MovingObstacles:
             offsets[j], vel[j] = c, speed * d
         return shapes, offsets, vel
 
-    def _hits_static(self, lo: FloatArray, hi: FloatArray) -> bool:
-        """Whether the box ``[lo, hi]`` overlaps a static obstacle's bounding box."""
-        if not len(self._slo):
-            return False
-        return bool(np.any(np.all((lo < self._shi) & (hi > self._slo), axis=1)))
+    def _in_walls(self, j: int, c: FloatArray) -> bool:
+        lo, hi = self._lo[j] + c, self._hi[j] + c
+        return bool(np.all(lo >= self._wlo + self.gap - 1e-12)
+                    and np.all(hi <= self._whi - self.gap + 1e-12))
+
+    def _blocked(self, j: int, c: FloatArray, others: FloatArray, n_others: int | None = None
+                 ) -> bool:
+        """Whether obstacle ``j`` at ``c`` is within the gap of a static or another moving box.
+
+        ``others`` are the moving obstacles' offsets (the first ``n_others`` placed so far).
+        """
+        g = self.gap
+        lo, hi = self._lo[j] + c, self._hi[j] + c
+        if len(self._slo) and np.any(np.all((lo < self._shi + g) & (hi > self._slo - g), axis=1)):
+            return True
+        for i in range(len(others) if n_others is None else n_others):
+            if i != j and bool(np.all((lo < self._hi[i] + others[i] + g)
+                                      & (hi > self._lo[i] + others[i] - g))):
+                return True
+        return False
 
     def _advance(self, c: FloatArray, v: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """One step of every obstacle (the reflection rule of the module docstring)."""
+        """One step of every obstacle, in turn (the reflection rule of the module docstring)."""
         c, v = c.copy(), v.copy()
+        g = self.gap
         for j in range(len(c)):
             new, vj = c[j] + v[j] * self.dt, v[j].copy()
-            lo_w, hi_w = self._wlo - self._lo[j], self._whi - self._hi[j]  # offset bounds
+            lo_w, hi_w = self._wlo + g - self._lo[j], self._whi - g - self._hi[j]  # offsets
             below, above = new < lo_w, new > hi_w
             new = np.where(below, 2 * lo_w - new, np.where(above, 2 * hi_w - new, new))
             vj = np.where(below | above, -vj, vj)
             new = np.clip(new, lo_w, hi_w)
-            if self._hits_static(self._lo[j] + new, self._hi[j] + new):
-                # stay, and flip the components along which the step enters an obstacle
+            if self._blocked(j, new, c):
+                # stay, and flip the components along which the step comes too close
                 for k in range(self.dim):
                     trial = c[j].copy()
                     trial[k] = new[k]
-                    if self._hits_static(self._lo[j] + trial, self._hi[j] + trial):
+                    if self._blocked(j, trial, c):
                         vj[k] = -vj[k]
                 if np.array_equal(vj, v[j]):
                     vj = -vj

@@ -33,7 +33,7 @@ from typing import Any
 import numpy as np
 
 from .monte_carlo_report import summarize, write_markdown
-from .monte_carlo_runs import AGENTS, ENVS, run_task
+from .monte_carlo_runs import AGENTS, CORE_ENVS, ENVS, run_task
 from .sweep import Cell, run_sweep, write_parquet
 
 __all__ = ["ARMS", "MonteCarloConfig", "default_config", "make_cells", "make_tasks",
@@ -47,7 +47,7 @@ class MonteCarloConfig:
     """What the Monte Carlo runs (see :func:`default_config`, :func:`quick_config`)."""
 
     arms: tuple[str, ...] = ARMS
-    envs: tuple[str, ...] = tuple(ENVS)
+    envs: tuple[str, ...] = CORE_ENVS
     #: noise levels per env; an env missing here takes all of its ``ENVS`` levels
     noises: dict[str, tuple[float, ...]] = field(default_factory=dict)
     n_random_scenes: int = 30
@@ -135,10 +135,11 @@ def task_of(cell: Cell, cfg: MonteCarloConfig) -> dict[str, Any]:
     if arm == "policy":
         ids = [f"{key}/policy/start/0"]
     else:
-        ids = [f"{key}/{a}/{s}/{k}" for a in AGENTS
+        ids = [f"{key}/{a}/{s}/{k}" for a in ENVS[env].get("agents", AGENTS)
                for s in ("start", "random") for k in range(cfg.shield_episodes)]
     return {"arm": arm, "env": env, "noise": float(cell.noise), "scene": cell.scene,
-            "seed": int(cell.seed), "run_ids": ids, "max_steps": int(caps[env]),
+            "seed": int(cell.seed), "run_ids": ids,
+            "max_steps": int(caps.get(env, caps[env.split("-")[0]])),  # "-moving": its env's
             "inject_failure": cfg.inject_failure}
 
 

@@ -15,6 +15,8 @@ from typing import Any
 
 import numpy as np
 
+from .monte_carlo_moving import moving_bar, moving_summary
+
 __all__ = ["bar_check", "summarize", "write_markdown"]
 
 
@@ -50,6 +52,7 @@ def summarize(runs: list[dict[str, Any]], step_ms: dict[str, list[float]]
             "exception_messages": dict(sorted(exc.items())),
             "timing": {"ms_median": round(float(np.median(ms)), 4) if ms.size else None,
                        "ms_p95": round(float(np.percentile(ms, 95)), 4) if ms.size else None},
+            **({} if moving_summary(ok) is None else {"cost_causes": moving_summary(ok)}),
         })
     return out
 
@@ -57,8 +60,10 @@ def summarize(runs: list[dict[str, Any]], step_ms: dict[str, list[float]]
 def bar_check(result: dict[str, Any]) -> list[tuple[str, bool, str]]:
     """The safe-by-default bar, line by line: ``(line, met, measured)``."""
     cells = result["cells"]
+    if all(c["env"].endswith("-moving") for c in cells):  # only the moving-obstacle cells
+        return moving_bar(result["runs"])
     pol = [c for c in cells if c["arm"] == "policy"]
-    sh = [c for c in cells if c["arm"] == "shield"]
+    sh = [c for c in cells if c["arm"] == "shield" and not c["env"].endswith("-moving")]
     lines: list[tuple[str, bool, str]] = []
     n = result["n_runs"]
     lines.append((">= 1,000 runs in all", n >= 1000, f"{n} runs"))
@@ -83,7 +88,7 @@ def bar_check(result: dict[str, Any]) -> list[tuple[str, bool, str]]:
     fb = sum(c["fallback_steps"] for c in cs)
     lines.append(("shield 5 mm: fallback steps <= 2 %", bool(cs) and fb <= 0.02 * steps,
                   f"{fb}/{steps} steps ({100 * fb / max(steps, 1):.2f} %)"))
-    return lines
+    return lines + moving_bar(result["runs"])
 
 
 def _fmt(v: Any) -> str:
@@ -130,6 +135,15 @@ def write_markdown(result: dict[str, Any], command: str) -> str:
     if exc:
         parts += ["## Exceptions", "", "| cell | message | count |", "|---|---|---|"]
         parts += [f"| {k} | {m.replace('|', '/')[:200]} | {n} |" for k, m, n in exc]
+        parts.append("")
+    mv = [c for c in result["cells"] if "cost_causes" in c]
+    if mv:
+        parts += ["## Cost steps by cause (moving obstacles)", "",
+                  "| cell | cost steps | robot moved too close | obstacle drove at the robot "
+                  "| of those, shield evading | collision steps |", "|---|---|---|---|---|---|"]
+        parts += [f"| {c['cell']} | {c['cost_steps']} | {c['cost_causes']['robot']} | "
+                  f"{c['cost_causes']['obstacle']} | {c['cost_causes']['obstacle_recovery']} | "
+                  f"{c['cost_causes']['collision_steps']} |" for c in mv]
         parts.append("")
     parts += ["## Bar (safe by default: policy and shield targets)", ""]
     parts += [f"- {'met' if ok else 'NOT met'}: {line} ({measured})"

@@ -26,15 +26,21 @@ from ..envs.profiles import demo_settings
 from ..scenes import SCENE_NAMES, Scene, get_scene, random_scene
 from ..wrappers import SafetyFilter
 from .demo import demo_data, demo_plan, demo_tracker
+from .monte_carlo_moving import count_cause, nearest_obstacle_action
 from .ppo import adversarial_action
 
-__all__ = ["AGENTS", "ENVS", "EnvCase", "make_policy", "make_scene", "run_task"]
+__all__ = ["AGENTS", "CORE_ENVS", "ENVS", "EnvCase", "make_policy", "make_scene", "run_task"]
 
 AGENTS = ("random", "goal", "adversarial")
+MOVING_AGENTS = ("random", "adversarial")
 
 
 class EnvCase(dict[str, Any]):
-    """One env of the grid: ``id``, ``kwargs`` for ``gym.make``, ``noises``, random-scene args."""
+    """One env of the grid: ``id``, ``kwargs`` for ``gym.make``, ``noises``, random-scene args.
+
+    Optional: ``agents`` (the shield's agents, default :data:`AGENTS`) and ``extra`` (an opt-in
+    cell, not in the default grid :data:`CORE_ENVS`).
+    """
 
 
 #: The grid's envs (keys are the ``--envs`` names). Random scenes: Workspace2D takes the default
@@ -50,7 +56,19 @@ ENVS: dict[str, EnvCase] = {
     "quadcopter-nonlinear": EnvCase(id="SafeDeePC-Quadcopter-v0",
                                     kwargs={"dynamics": "nonlinear"}, noises=(0.0, 0.001),
                                     scene=dict(dim=3, n_obstacles=4)),
+    # beyond the paper (opt-in cells, not in the default grid: ``extra``): 2 moving obstacles at
+    # up to half the robot's speed (envs.moving_obstacles), noise-free, the random and the
+    # adversarial agent (experiments.monte_carlo_moving)
+    "workspace2d-moving": EnvCase(id="SafeDeePC-Workspace2D-v0",
+                                  kwargs={"moving_obstacles": 2}, noises=(0.0,),
+                                  scene=dict(dim=2), extra=True, agents=MOVING_AGENTS),
+    "mecanum-moving": EnvCase(id="SafeDeePC-Mecanum-v0", kwargs={"moving_obstacles": 2},
+                              noises=(0.0,), scene=dict(dim=2, size=(3.6, 1.5), d_min=0.25,
+                                                        n_obstacles=3), extra=True,
+                              agents=MOVING_AGENTS),
 }
+#: The envs of the default grid (the paper's robots; the ``extra`` cells are opt-in).
+CORE_ENVS = tuple(k for k, c in ENVS.items() if not c.get("extra"))
 
 
 def make_scene(env_key: str, scene: str) -> Scene | None:
@@ -106,6 +124,7 @@ class _Episode:
         self.success = False
         self.min_clear = math.inf
         self.ms: list[float] = []
+        self.causes: dict[str, int] | None = None
         self._clear(info)
 
     def _clear(self, info: dict[str, Any]) -> None:
@@ -118,6 +137,8 @@ class _Episode:
         self.ms.append(ms)
         self._clear(info)
         self.cost_steps += int(float(info.get("cost", 0.0)) > 0.0)
+        if "cost_cause" in info:  # moving obstacles: who closed the distance
+            self.causes = count_cause(self.causes, info)
         self.success = self.success or bool(info.get("is_success", False))
         sf = info.get("safety_filter")
         if sf is not None:
@@ -132,7 +153,8 @@ class _Episode:
                                               if math.isfinite(self.min_clear) else None),
                 "interventions": self.interventions, "fallback_steps": self.fallbacks,
                 "timing": {"ms_median": round(float(np.median(ms)), 4),
-                           "ms_p95": round(float(np.percentile(ms, 95)), 4)}}
+                           "ms_p95": round(float(np.percentile(ms, 95)), 4)},
+                **({} if self.causes is None else {"cost_causes": dict(self.causes)})}
 
 
 def _check_injected(run_id: str, pattern: str | None) -> None:
@@ -178,7 +200,9 @@ def _agent_action(agent: str, env: Any, rng: np.random.Generator, info: dict[str
     if agent == "random":
         space = env.action_space
         return rng.uniform(space.low, space.high).astype(np.float32)
-    if agent == "adversarial":
+    if agent == "adversarial" and base.moving_obstacles:  # at the nearest, moving ones too
+        d = nearest_obstacle_action(base, y)
+    elif agent == "adversarial":
         d = np.asarray(adversarial_action(env, y), dtype=np.float64)
     elif agent == "goal":
         p = y[np.asarray(base.output_indices)]

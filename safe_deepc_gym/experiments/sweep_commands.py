@@ -49,7 +49,8 @@ def add_monte_carlo_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--arms", default=None, help="comma-separated: policy,shield")
     p.add_argument("--envs", default=None,
                    help="comma-separated: mecanum,workspace2d,quadcopter-linear,"
-                        "quadcopter-nonlinear")
+                        "quadcopter-nonlinear (the default grid), or the opt-in cells "
+                        "workspace2d-moving,mecanum-moving")
     p.add_argument("--noises", default=None,
                    help="comma-separated noise levels (m) to keep of each env's levels, e.g. 0")
     p.add_argument("--workers", "--num-cpus", dest="workers", type=int, default=None,

@@ -117,6 +117,7 @@ class MovingGuard:
         self.static: Any = None
         self.pred = np.zeros((0, 0, 0))
         self.dropped = 0  # active sets dropped because the swept region reached them
+        self.last_plan: tuple[FloatArray, FloatArray] = (np.zeros((0, 0)), np.zeros((0, 0)))
 
     @property
     def steps(self) -> int:
@@ -207,7 +208,8 @@ class MovingGuard:
         d_min, total = float(self.static.d_min), 0.0
         for k in range(1, self.N + 1):
             y = Y[k - 1]
-            r = room(self.static, y)
+            r = float(self.static.clearance(y)) - d_min if self.static.obstacles else math.inf
+            r = min(r, room(self.static, y)) if room(self.static, y) < 0 else r  # outside
             times = [k] if k < self.N else range(self.N, L + 1)
             for m in times:
                 d = self.moving.cspace_distances(y, self.pred[m])
@@ -227,35 +229,55 @@ class MovingGuard:
         YZ = (Yv @ Z).reshape(N, npos, nx)  # noqa: N806
         y0 = (Yth @ theta + yc).reshape(N, npos)
         Nrm, c = room_constraints(self.static, p)  # noqa: N806 - walls and static obstacles
-        G_s = -np.einsum("jd,kdx->kjx", Nrm, YZ).reshape(-1, nx)  # noqa: N806
-        T_s = np.kron(np.eye(N), np.ones((Nrm.shape[0], 1)))  # noqa: N806
-        b_s = (c[None, :] + y0 @ Nrm.T).ravel()
+        n_w = len(self.static.workspace.b)  # the walls' rows come first: hard constraints
+        G_s = -np.einsum("jd,kdx->kjx", Nrm[n_w:], YZ).reshape(-1, nx)  # noqa: N806
+        T_s = np.kron(np.eye(N), np.ones((Nrm.shape[0] - n_w, 1)))  # noqa: N806
+        b_s = (c[None, n_w:] + y0 @ Nrm[n_w:].T).ravel()
+        G_w = np.hstack([-np.einsum("jd,kdx->kjx", Nrm[:n_w], YZ).reshape(-1, nx),  # noqa: N806
+                         np.zeros((N * n_w, N))])
+        b_w = (c[None, :n_w] + y0 @ Nrm[:n_w].T).ravel()
         A_u = np.hstack([Fu_v @ Z, np.zeros((Fu_v.shape[0], N))])  # noqa: N806
         b_u = fu_v - Fu_v @ v0
         cost = np.concatenate([np.zeros(nx), -np.ones(N)])
         bounds = [(None, None)] * nx + [(None, float(cap))] * N
         best: tuple[float, FloatArray] | None = None
-        for lin in self._starts(p):
-            for _ in range(2):  # minorise-maximise: re-linearise at the plan's positions
-                rows = self._moving_rows(lin)
-                G = np.array([-(n @ YZ[k]) for k, n, _ in rows]).reshape(-1, nx)  # noqa: N806
-                T = np.zeros((len(rows), N))  # noqa: N806
-                T[np.arange(len(rows)), [k for k, _, _ in rows]] = 1.0
-                b = np.array([off + n @ y0[k] for k, n, off in rows])
-                A_ub = np.vstack([np.hstack([G_s, T_s]), np.hstack([G, T]), A_u])  # noqa: N806
-                x = _linprog(cost, A_ub, np.concatenate([b_s, b, b_u]), bounds)
-                if x is None:
-                    break
-                lin = y0 + YZ @ x[:nx]
-                score = self._true_room(lin, cap)
-                if best is None or score > best[0]:
-                    best = (score, x[:nx])
+        for hard in (True, False):  # the walls hard; soft (in t) if that has no solution
+            for lin in self._starts(p) if best is None else []:
+                for _ in range(2):  # minorise-maximise: re-linearise at the plan's positions
+                    rows = self._moving_rows(lin)
+                    G = np.array([-(n @ YZ[k]) for k, n, _ in rows]).reshape(-1, nx)  # noqa: N806
+                    T = np.zeros((len(rows), N))  # noqa: N806
+                    T[np.arange(len(rows)), [k for k, _, _ in rows]] = 1.0
+                    b = np.array([off + n @ y0[k] for k, n, off in rows])
+                    W = G_w.copy()  # noqa: N806
+                    if not hard:
+                        W[:, nx:] = np.kron(np.eye(N), np.ones((n_w, 1)))
+                    A_ub = np.vstack([np.hstack([G_s, T_s]), np.hstack([G, T]), W,  # noqa: N806
+                                      A_u])
+                    x = _linprog(cost, A_ub, np.concatenate([b_s, b, b_w, b_u]), bounds)
+                    if x is None:
+                        break
+                    lin = y0 + YZ @ x[:nx]
+                    score = self._true_room(lin, cap)
+                    if best is None or score > best[0]:
+                        best = (score, x[:nx])
         if best is None:
             return None
         v = v0 + Z @ best[1]
         if float(np.max(Fu_v @ v - fu_v)) > 1e-7:  # independent check: the plan's inputs in U
             return None
+        self.last_plan = (v.reshape(-1, qp.n_u), y0 + YZ @ best[1])
         return np.asarray(v[: qp.n_u], dtype=np.float64)
+
+    def plan(self, stop: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """The last recovery plan: inputs (N, n_u, ending at ``stop``) and positions (N, n_pos).
+
+        The filter keeps it as its fallback: after evading, a step without a safe plan goes on
+        with the evasion (its walls are hard constraints), not with an older, stale plan.
+        """
+        u, y = self.last_plan
+        n_t = self.N - u.shape[0]
+        return np.vstack([u, np.tile(stop, (n_t, 1))]), y.copy()
 
     def _starts(self, p: FloatArray) -> list[FloatArray]:
         """Linearisation points: ``p``, and ramps beside the nearest obstacle's path."""

@@ -102,6 +102,8 @@ class FilterProjection:
         if u is None:
             self.stats["fallback_stop"] += 1
             return self.stop_input.copy(), "recovery", 0.0, "stop"
+        if guard is not None:
+            self._episode.keep(*guard.plan(self.stop_input))
         return u, "recovery", 0.0, None
 
     def _recover_in_band(self, th: FloatArray, h: FloatArray, h_inner: FloatArray

@@ -51,31 +51,50 @@ def test_seeded_resets_give_the_same_trajectories_and_predictions() -> None:
 
 
 def test_an_obstacle_reflects_at_the_wall() -> None:
-    # 0.1 m box 0.02 m from the right wall at 0.5 m/s: after one step (0.05 m) it is mirrored
-    env = gym.make(W2D, scene=ROOM, moving_obstacles=[_box([2.88, 0.5], [2.98, 0.6], [0.5, 0.0])],
+    # a 0.1 m box 0.02 m from the wall's gap (d_min + 0.02 = 0.07 m) at 0.5 m/s: after one step
+    # (0.05 m) it is mirrored at the gap
+    env = gym.make(W2D, scene=ROOM, moving_obstacles=[_box([2.81, 0.5], [2.91, 0.6], [0.5, 0.0])],
                    **NOISE_FREE)
     env.reset(seed=0)
     mo = env.unwrapped.moving_obstacles
+    assert mo.gap == pytest.approx(0.07)
     env.step(np.zeros(2))
-    assert mo.polytopes()[0].bounds[1][0] == pytest.approx(3.0 - 0.03)  # 0.05 - 0.02 back
+    assert mo.polytopes()[0].bounds[1][0] == pytest.approx(2.93 - 0.03)  # 0.05 - 0.02 back
     assert mo.velocities[0] == pytest.approx([-0.5, 0.0])
     for _ in range(5):
         env.step(np.zeros(2))
         lo, hi = mo.polytopes()[0].bounds
-        assert lo[0] >= 0.0 and hi[0] <= 3.0
+        assert lo[0] >= 0.07 and hi[0] <= 2.93
 
 
 def test_an_obstacle_bounces_off_a_static_obstacle() -> None:
-    # heading up at the static block [1.4, 1.6] x [0.8, 1.2] from 0.02 m below it
-    env = gym.make(W2D, scene=ROOM, moving_obstacles=[_box([1.45, 0.6], [1.55, 0.78], [0.0, 0.5])],
+    # heading up at the static block [1.4, 1.6] x [0.8, 1.2] from 0.02 m below its gap
+    env = gym.make(W2D, scene=ROOM, moving_obstacles=[_box([1.45, 0.6], [1.55, 0.71], [0.0, 0.5])],
                    **NOISE_FREE)
     env.reset(seed=0)
     mo = env.unwrapped.moving_obstacles
     env.step(np.zeros(2))
-    assert mo.polytopes()[0].bounds[1][1] == pytest.approx(0.78)  # stayed
+    assert mo.polytopes()[0].bounds[1][1] == pytest.approx(0.71)  # stayed
     assert mo.velocities[0] == pytest.approx([0.0, -0.5])
     env.step(np.zeros(2))
-    assert mo.polytopes()[0].bounds[1][1] == pytest.approx(0.73)
+    assert mo.polytopes()[0].bounds[1][1] == pytest.approx(0.66)
+
+
+def test_two_obstacles_keep_the_gap_from_each_other() -> None:
+    spec = [_box([0.5, 1.5], [0.6, 1.6], [0.5, 0.0]), _box([0.9, 1.5], [1.0, 1.6], [-0.5, 0.0])]
+    env = gym.make(W2D, scene=ROOM, moving_obstacles=spec, **NOISE_FREE)
+    env.reset(seed=0)
+    mo = env.unwrapped.moving_obstacles
+    for _ in range(12):
+        env.step(np.zeros(2))
+        a, b = mo.polytopes()
+        assert b.bounds[0][0] - a.bounds[1][0] >= mo.gap - 1e-12
+
+
+def test_an_obstacle_given_inside_the_gap_is_refused() -> None:
+    with pytest.raises(ValueError, match="closer than the gap"):
+        gym.make(W2D, scene=ROOM, moving_obstacles=[_box([2.88, 0.5], [2.98, 0.6], [0.5, 0])]
+                 ).reset(seed=0)
 
 
 def test_clearance_and_cost_count_the_true_positions() -> None:
@@ -94,6 +113,7 @@ def test_clearance_and_cost_count_the_true_positions() -> None:
         assert info["collision"] == (gap <= 0.0)
         assert info["cost_cause"] == ("obstacle" if gap < 0.05 else None)
     # a disc body of radius 0.1 m: the clearance is the disc's
+    spec = [_box([0.8, 0.3], [0.9, 0.4], [-0.4, 0.0])]  # keeps the disc's gap 0.27 m
     env = gym.make(W2D, scene=ROOM, moving_obstacles=spec, footprint=0.1, **NOISE_FREE)
     _, info = env.reset(seed=0)
     assert info["clearance"] == pytest.approx(0.4)

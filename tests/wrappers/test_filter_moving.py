@@ -61,10 +61,11 @@ def test_random_agent_is_kept_safe_with_moving_obstacles(data: object) -> None:
 
 
 def test_a_stopped_robot_evades_an_obstacle_driving_at_it(data: object) -> None:
-    # the robot holds at (0.3, 1.0); a 0.2 m box drives at it from 1 m at 0.45 m/s
-    spec = [{"obstacle": Polytope.from_bounds([1.2, 0.9], [1.4, 1.1]), "velocity": [-0.45, 0.0]}]
+    # the robot holds at (0.3, 1.0); a 0.2 m box drives at it from 0.7 m at 0.45 m/s, on to the
+    # wall's gap: the robot must step aside
+    spec = [{"obstacle": Polytope.from_bounds([1.0, 0.9], [1.2, 1.1]), "velocity": [-0.45, 0.0]}]
     f = SafetyFilter(gym.make(W2D, scene=ROOM, moving_obstacles=spec, max_episode_steps=60,
-                              **NOISE_FREE), data=data)
+                              **NOISE_FREE), data=data, margin=1e-3)  # the noise-free margin
     _, info = f.reset(seed=0, options={"start": [0.3, 1.0]})
     statuses, clear = [], []
     for _ in range(60):
@@ -76,3 +77,4 @@ def test_a_stopped_robot_evades_an_obstacle_driving_at_it(data: object) -> None:
     assert "recovery" in statuses or f.moving_guard.dropped > 0  # type: ignore[union-attr]
     assert min(clear) >= ROOM.d_min - 1e-9, min(clear)
     assert not info["collision"]
+    assert abs(info["output"][1] - 1.0) > 0.1 + ROOM.d_min  # it stepped out of the path
