@@ -1,8 +1,9 @@
 """The moving-obstacle figures of docs/beyond_the_paper.md: a shielded episode, drawn.
 
 ``python scripts/plot_moving.py`` runs the safety filter on ``SafeDeePC-Workspace2D-v0``
-(``six_obstacles``, noise-free) with ``moving_obstacles=2`` (seed 0) under the adversarial
-agent (full speed at the nearest obstacle point, the moving ones included) for 120 steps and
+(``six_obstacles``, noise-free) with ``moving_obstacles=2`` (seed 0) under the goal-seeking
+agent (full speed at the target; ``--agent adversarial``: at the nearest obstacle point, the
+moving ones included) for 150 steps and
 writes ``docs/figures/moving_obstacles.png`` (four snapshots: the moving obstacles now, the
 windows of their swept path over the look-ahead that the safe set avoids, the active safe
 set and the robot's path) and ``docs/figures/moving_obstacles.gif`` (every second step).
@@ -41,7 +42,16 @@ def _poly(ax: plt.Axes, p: Polytope, **kw: object) -> None:
     ax.add_patch(Polygon(v, closed=True, **kw))
 
 
-def run_episode(steps: int, seed: int) -> tuple[list[dict[str, object]], dict[str, object]]:
+def _action(agent: str, base: object, output: np.ndarray) -> np.ndarray:
+    if agent == "adversarial":
+        return nearest_obstacle_action(base, output)
+    p = np.asarray(output, dtype=float)[:2]
+    v = np.asarray(base.scene.target.center, dtype=float) - p  # type: ignore[attr-defined]
+    return v / max(float(np.abs(v).sum()), 1e-9)  # type: ignore[no-any-return]
+
+
+def run_episode(steps: int, seed: int, agent: str
+                ) -> tuple[list[dict[str, object]], dict[str, object]]:
     """The frames (positions, obstacles, swept windows, set, status) and the episode's numbers."""
     env = gym.make("SafeDeePC-Workspace2D-v0", moving_obstacles=2, measurement_noise_std=0.0,
                    process_noise_std=0.0, max_episode_steps=steps)
@@ -54,7 +64,7 @@ def run_episode(steps: int, seed: int) -> tuple[list[dict[str, object]], dict[st
     for _ in range(steps):
         mo = base.moving_obstacles
         now = mo.polytopes()
-        a = nearest_obstacle_action(base, info["output"])
+        a = _action(agent, base, info["output"])
         _, _, term, trunc, info = f.step(a)
         guard = f.moving_guard
         assert guard is not None
@@ -69,7 +79,9 @@ def run_episode(steps: int, seed: int) -> tuple[list[dict[str, object]], dict[st
         if term or trunc:
             break
     d_min = base.scene.d_min
-    stats = {"steps": len(frames), "d_min": d_min, "min_clearance": round(min(clear), 4),
+    stats = {"agent": agent, "seed": seed, "steps": len(frames),
+             "success": bool(info["is_success"]), "d_min": d_min,
+             "min_clearance": round(min(clear), 4),
              "collision": bool(info["collision"]), "cost_steps": len(causes),
              "cost_causes": {c: causes.count(c) for c in ("robot", "obstacle")},
              "statuses": {s: statuses.count(s) for s in sorted(set(statuses))},
@@ -103,11 +115,12 @@ def draw(ax: plt.Axes, scene: object, fr: dict[str, object], k: int) -> None:
 def main(argv: list[str] | None = None) -> int:
     """Run the episode, write the PNG and the GIF, print the numbers."""
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--steps", type=int, default=120)
+    ap.add_argument("--steps", type=int, default=150)
+    ap.add_argument("--agent", choices=("goal", "adversarial"), default="goal")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", default=str(ROOT / "docs" / "figures"))
     args = ap.parse_args(argv)
-    frames, stats = run_episode(args.steps, args.seed)
+    frames, stats = run_episode(args.steps, args.seed, args.agent)
     scene = stats.pop("scene")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -115,7 +128,7 @@ def main(argv: list[str] | None = None) -> int:
     fig, axes = plt.subplots(1, 4, figsize=(12, 3.2))
     for ax, k in zip(axes, picks, strict=True):
         draw(ax, scene, frames[k], int(k))
-    fig.suptitle("Shield over the adversarial agent, 2 moving obstacles (red; pale: swept "
+    fig.suptitle(f"Shield over the {args.agent} agent, 2 moving obstacles (red; pale: swept "
                  "windows the safe set avoids; blue: active safe set, path)", fontsize=9)
     fig.tight_layout()
     fig.savefig(out / "moving_obstacles.png", dpi=110)

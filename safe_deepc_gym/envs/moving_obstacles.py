@@ -128,6 +128,7 @@ class MovingObstacles:
         self.shapes: list[Polytope] = []
         self.offsets = np.zeros((0, self.dim))
         self.velocities = np.zeros((0, self.dim))
+        self._cache: tuple[list[FloatArray], list[FloatArray]] = ([], [])
 
     def _read_dict(self, spec: Mapping[str, Any]) -> None:
         unknown = sorted(set(spec) - {"count", "max_speed", "size"})
@@ -196,6 +197,7 @@ class MovingObstacles:
         self._radius = fp.radius if fp.kind == "disc" else 0.0
         self.offsets, self.velocities = offsets, vel
         self._prev = offsets.copy()
+        self._cache = ([], [])
 
     def _set_boxes(self, shapes: list[Polytope]) -> None:
         self._lo = np.array([s.bounds[0] for s in shapes], dtype=float).reshape(-1, self.dim)
@@ -281,13 +283,25 @@ class MovingObstacles:
             self.offsets, self.velocities = self._advance(self.offsets, self.velocities)
 
     def predict(self, steps: int) -> FloatArray:
-        """Offsets at ``t, t+1, ..., t+steps``, shape ``(steps + 1, n, dim)`` (exact: see above)."""
-        c, v = self.offsets, self.velocities
-        out = [c]
-        for _ in range(int(steps)):
-            c, v = self._advance(c, v)
-            out.append(c)
-        return np.array(out)
+        """Offsets at ``t, t+1, ..., t+steps``, shape ``(steps + 1, n, dim)`` (exact: see above).
+
+        The motion is deterministic, so the prediction of the step before, shifted by one,
+        is reused when it starts where the obstacles are now (one new step per env step).
+        """
+        steps = int(steps)
+        cs, vs = self._cache
+        if not (len(cs) > 1 and np.array_equal(cs[1], self.offsets)
+                and np.array_equal(vs[1], self.velocities)):
+            cs, vs = [self.offsets], [self.velocities]
+        else:
+            cs, vs = cs[1:], vs[1:]
+        cs, vs = cs[: steps + 1], vs[: steps + 1]
+        while len(cs) < steps + 1:
+            c, v = self._advance(cs[-1], vs[-1])
+            cs.append(c)
+            vs.append(v)
+        self._cache = (cs, vs)
+        return np.array(cs)
 
     def polytopes(self, offsets: FloatArray | None = None) -> list[Polytope]:
         """The obstacles at ``offsets`` (default: now), as polytopes in the scene's frame."""

@@ -26,6 +26,7 @@ from ..envs.profiles import demo_settings
 from ..scenes import SCENE_NAMES, Scene, get_scene, random_scene
 from ..wrappers import SafetyFilter
 from .demo import demo_data, demo_plan, demo_tracker
+from .monte_carlo_body import body_lab, body_scene
 from .monte_carlo_moving import count_cause, nearest_obstacle_action
 from .ppo import adversarial_action
 
@@ -38,8 +39,9 @@ MOVING_AGENTS = ("random", "adversarial")
 class EnvCase(dict[str, Any]):
     """One env of the grid: ``id``, ``kwargs`` for ``gym.make``, ``noises``, random-scene args.
 
-    Optional: ``agents`` (the shield's agents, default :data:`AGENTS`) and ``extra`` (an opt-in
-    cell, not in the default grid :data:`CORE_ENVS`).
+    Optional: ``agents`` (the shield's agents, default :data:`AGENTS`), ``extra`` (an opt-in
+    cell, not in the default grid :data:`CORE_ENVS`), ``named`` and ``random`` (functions of
+    no argument and of ``i`` that make the named and the random scenes).
     """
 
 
@@ -66,6 +68,11 @@ ENVS: dict[str, EnvCase] = {
                               noises=(0.0,), scene=dict(dim=2, size=(3.6, 1.5), d_min=0.25,
                                                         n_obstacles=3), extra=True,
                               agents=MOVING_AGENTS),
+    # the mecanum with its real 0.5 m x 0.4 m body and d_min = 0.02 m of the body, in scenes it
+    # fits (experiments.monte_carlo_body)
+    "mecanum-body": EnvCase(id="SafeDeePC-Mecanum-v0", kwargs={"footprint": "body"},
+                            noises=(0.0, 0.005), scene={}, extra=True, named=body_lab,
+                            random=body_scene),
 }
 #: The envs of the default grid (the paper's robots; the ``extra`` cells are opt-in).
 CORE_ENVS = tuple(k for k, c in ENVS.items() if not c.get("extra"))
@@ -78,14 +85,17 @@ def make_scene(env_key: str, scene: str) -> Scene | None:
     arguments of :data:`ENVS` (even indices have rotated obstacles); a name of
     :data:`~safe_deepc_gym.scenes.SCENE_NAMES` is that scene of the paper.
     """
+    case = ENVS.get(env_key, EnvCase())
     if scene == "named":
-        return None
+        return case["named"]() if "named" in case else None
     if scene in SCENE_NAMES:
         return get_scene(scene)
     if not scene.startswith("random_"):
         raise ValueError(f"scene must be 'named', 'random_<i>' or one of {list(SCENE_NAMES)}, "
                          f"got {scene!r}")
     i = int(scene.removeprefix("random_"))
+    if "random" in case:
+        return case["random"](i)  # type: ignore[no-any-return]
     return random_scene(i, rotated=i % 2 == 0, **ENVS[env_key]["scene"])
 
 

@@ -87,8 +87,24 @@ def swept_obstacles(moving: Any, offsets: FloatArray, segment: int) -> list[Poly
         A, b = shape.A, shape.b  # noqa: N806
         for s in starts:
             c = offsets[s: min(s + segment + 1, n_t), j]
-            out.append(Polytope(A, b + np.max(c @ A.T, axis=0)))
+            if shape.is_box:  # the same set, without the general polytope's checks
+                lo, hi = shape.bounds
+                out.append(Polytope.from_bounds(lo + np.min(c, axis=0), hi + np.max(c, axis=0)))
+            else:
+                out.append(Polytope(A, b + np.max(c @ A.T, axis=0)))
     return out
+
+
+class _StaticObstacle(Polytope):
+    """A static obstacle whose vertices are computed once (the sets are rebuilt every step)."""
+
+    def __init__(self, ob: Polytope) -> None:
+        self._set(np.asarray(ob.A, dtype=np.float64), np.asarray(ob.b, dtype=np.float64))
+        self._vertices = ob.vertices()
+
+    def vertices(self) -> FloatArray:
+        """The obstacle's vertices (a copy)."""
+        return self._vertices.copy()
 
 
 class MovingGuard:
@@ -115,6 +131,7 @@ class MovingGuard:
             raise ValueError(f"lookahead must be >= 0 and segment >= 1, got {lookahead!r} and "
                              f"{segment!r}")
         self.static: Any = None
+        self._obstacles: tuple[Polytope, ...] = ()
         self.pred = np.zeros((0, 0, 0))
         self.dropped = 0  # active sets dropped because the swept region reached them
         self.last_plan: tuple[FloatArray, FloatArray] = (np.zeros((0, 0)), np.zeros((0, 0)))
@@ -129,13 +146,16 @@ class MovingGuard:
         if not self.moving:
             return
         static = planning_scene(filt.env.unwrapped)
+        if static is not self.static:
+            self._obstacles = tuple(o if o.is_box else _StaticObstacle(o)
+                                    for o in static.obstacles)
         self.static = static
         self.pred = self.moving.predict(self.steps)
         swept = swept_obstacles(self.moving, self.pred, self.segment)
         box = isinstance(filt.sets.grower, BoxSetGrower)
         if box:
             swept = [o if o.is_box else Polytope.from_bounds(*o.bounds) for o in swept]
-        view = ObstacleView(static.workspace, (*static.obstacles, *swept), float(static.d_min),
+        view = ObstacleView(static.workspace, (*self._obstacles, *swept), float(static.d_min),
                             static.name)
         sets = filt.sets
         h = sets.h
