@@ -157,3 +157,14 @@ def test_bad_specs_raise_naming_the_value(spec: object) -> None:
 def test_no_room_for_the_obstacles_is_a_clear_error() -> None:
     with pytest.raises(ValueError, match="no free place"):
         gym.make(W2D, scene=ROOM, moving_obstacles={"count": 1, "size": 2.5}).reset(seed=0)
+
+
+def test_the_reused_prediction_equals_a_fresh_one() -> None:
+    env = gym.make(W2D, moving_obstacles=2, **NOISE_FREE)
+    env.reset(seed=5)
+    mo = env.unwrapped.moving_obstacles
+    for _ in range(40):
+        cached = mo.predict(20)
+        mo._cache = ([], [])  # what a first call computes
+        assert np.array_equal(cached, mo.predict(20))
+        env.step(np.zeros(2))
