@@ -49,6 +49,10 @@ from safe_deepc_gym.wrappers.safe_sets import BoxSetGrower
 
 __all__ = ["MovingGuard", "ObstacleView", "moving_guard", "swept_obstacles"]
 
+#: Room (m) the evading plan keeps from each wall: ``min(WALL_KEEP, half the current room)``,
+#: at least ``WALL_KEEP_MIN`` (above the LP's feasibility tolerance, 1e-7).
+WALL_KEEP, WALL_KEEP_MIN = 1e-3, 1e-6
+
 
 @dataclass(frozen=True, eq=False)
 class ObstacleView:
@@ -255,7 +259,9 @@ class MovingGuard:
         b_s = (c[None, n_w:] + y0 @ Nrm[n_w:].T).ravel()
         G_w = np.hstack([-np.einsum("jd,kdx->kjx", Nrm[:n_w], YZ).reshape(-1, nx),  # noqa: N806
                          np.zeros((N * n_w, N))])
-        b_w = (c[None, :n_w] + y0 @ Nrm[:n_w].T).ravel()
+        # each wall keeps min(1 mm, half the room p has) beyond the LP's tolerance (>= 1 um)
+        keep = np.clip(0.5 * (c[:n_w] + Nrm[:n_w] @ p), WALL_KEEP_MIN, WALL_KEEP)
+        b_w = (c[None, :n_w] + y0 @ Nrm[:n_w].T - keep[None, :]).ravel()
         A_u = np.hstack([Fu_v @ Z, np.zeros((Fu_v.shape[0], N))])  # noqa: N806
         b_u = fu_v - Fu_v @ v0
         cost = np.concatenate([np.zeros(nx), -np.ones(N)])
