@@ -27,3 +27,15 @@ if "numpy" in sys.modules:  # imported by a plugin first: the variables came too
                       "(install threadpoolctl to limit it)", stacklevel=1)
     else:
         threadpool_limits(1)
+
+# Property tests draw their examples from a seed fixed per test (and keep no example database
+# between runs), so that every run of the suite checks the same cases:
+# HYPOTHESIS_PROFILE=explore draws new examples on each run.
+try:
+    from hypothesis import settings as _hypothesis_settings
+except ImportError:  # the test extra brings it; a partial install still collects the rest
+    pass
+else:
+    _hypothesis_settings.register_profile("suite", derandomize=True, database=None)
+    _hypothesis_settings.register_profile("explore", derandomize=False)
+    _hypothesis_settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "suite"))

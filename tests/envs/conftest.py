@@ -27,6 +27,7 @@ def make(variant):
 
     def _make(**extra):
         env = gym.make(env_id, **{**kwargs, **extra})
+        env.action_space.seed(0)  # every env.action_space.sample() of a test is a seeded draw
         envs.append(env)
         return env
 

@@ -92,6 +92,7 @@ def test_make_vec(variant):
     vec = gym.make_vec(env_id, num_envs=8, **kwargs)
     try:
         obs, info = vec.reset(seed=0)
+        vec.action_space.seed(0)
         assert obs.shape == (8, *vec.single_observation_space.shape)
         assert obs.dtype == np.float32
         for _ in range(20):

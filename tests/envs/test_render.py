@@ -61,6 +61,7 @@ def test_human_mode_runs_headless(monkeypatch):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         env.reset(seed=0)
+        env.action_space.seed(0)
         for _ in range(3):
             env.step(env.action_space.sample())
     n_figs = len(plt.get_fignums())

@@ -8,10 +8,9 @@ import pytest
 from safe_deepc_gym.experiments.demo import DEMO_SETTINGS, QuadVelocityLoop, run_demo
 
 
-@pytest.mark.parametrize(
-    "env_id",
-    ["SafeDeePC-Mecanum-v0", "SafeDeePC-Workspace2D-v0", "SafeDeePC-Quadcopter-v0"],
-)
+# the quadcopter's demo runs (seed 0, linear and nonlinear dynamics) are checked with the
+# thrust-level assertions in tests/experiments/test_quad_thrust.py
+@pytest.mark.parametrize("env_id", ["SafeDeePC-Mecanum-v0", "SafeDeePC-Workspace2D-v0"])
 def test_demo_reaches_target_safely(env_id):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
@@ -60,15 +59,6 @@ def test_demo_mecanum_other_seeds(seed):
     """Noisy data and measurements: every seed reaches the target with clearance >= 0.25 m."""
     r = run_demo("SafeDeePC-Mecanum-v0", seed=seed, out_dir=None)
     assert r.reached and r.safe and r.fallbacks == 0, r.summary()
-
-
-def test_demo_quadcopter_nonlinear_dynamics():
-    """The documented nonlinear result (seed 0): the same settings reach the target safely."""
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)
-        r = run_demo("SafeDeePC-Quadcopter-v0", seed=0, out_dir=None,
-                     env_kwargs={"dynamics": "nonlinear"})
-    assert r.reached and r.safe, r.summary()
 
 
 def test_demo_plan_margin_keeps_more_room_and_rejects_bad_values():

@@ -38,15 +38,23 @@ def _assert_safe_thrust_flight(r):
 
 @pytest.mark.parametrize("seed", [0, 1])
 def test_thrust_mode_linear_reaches_target_safely(seed):
+    """Seed 0 is the quadcopter's ``safe-deepc demo`` run (tests/experiments/test_demo.py)."""
     r = _run(seed=seed)
     _assert_safe_thrust_flight(r)
     assert r.steps < 1500, r.summary()
 
 
-@pytest.mark.parametrize("seed", [1, 2])
+@pytest.mark.parametrize(
+    "seed",
+    # seed 0 is the documented nonlinear result; each flight first searches the data length
+    # (246 -> 3936 samples, the suite's longest runs): seeds 1 and 2 run in CI's expensive step
+    [0, pytest.param(1, marks=pytest.mark.expensive), pytest.param(2, marks=pytest.mark.expensive)],
+)
 def test_thrust_mode_nonlinear_reaches_target_safely(seed):
+    """The same settings as on linear dynamics reach the target safely on the nonlinear model."""
     r = _run(seed=seed, env_kwargs={"dynamics": "nonlinear"})
     _assert_safe_thrust_flight(r)
+    assert r.steps < DEMO_SETTINGS[QUAD]["max_steps"], r.summary()
 
 
 def test_thrust_mode_plain_deepc_opt_on_linear():
