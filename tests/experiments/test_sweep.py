@@ -149,6 +149,11 @@ def test_write_json_and_the_reporter(tmp_path: Path) -> None:
 
 
 # ------------------------------------------------------------------ on a local Ray
+# Under ``pytest -n`` (README: ``--dist loadgroup``) every test of the "ray" group runs on the
+# same worker, so one local Ray starts, once: two workers never start Ray concurrently.
+ray_group = pytest.mark.xdist_group("ray")
+
+
 @pytest.fixture(scope="module")
 def local_ray():
     ray = pytest.importorskip("ray")
@@ -162,6 +167,7 @@ def local_ray():
     cloudpickle.unregister_pickle_by_value(sys.modules[__name__])
 
 
+@ray_group
 def test_ray_gives_the_serial_rows(local_ray) -> None:
     serial = run_sweep(_noisy_task, CELLS, backend="serial", progress=False)
     on_ray = run_sweep(_noisy_task, CELLS, backend="ray", num_cpus=2, progress=False)
@@ -171,6 +177,7 @@ def test_ray_gives_the_serial_rows(local_ray) -> None:
     assert local_ray.is_initialized()  # a running Ray is used and left running
 
 
+@ray_group
 def test_cli_sweep_on_ray_equals_serial(local_ray, tmp_path: Path) -> None:
     from safe_deepc_gym.cli import main
 
