@@ -8,6 +8,8 @@ partner made one SVD of a 480 x 220 Hankel matrix 37 times slower (1.9 s vs 72.6
 before numpy has loaded its BLAS (or with ``threadpoolctl``), i.e. not inside a test session.
 The variables are inherited by the suite's subprocesses (xdist workers, process pools, Ray).
 A value set in the environment is kept.
+
+Property tests (hypothesis) run derandomised: the same examples on every run.
 """
 
 from __future__ import annotations
