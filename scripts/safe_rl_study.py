@@ -11,7 +11,6 @@ Thin command line around :mod:`safe_deepc_gym.experiments.ppo_study`::
 from __future__ import annotations
 
 import argparse
-import json
 import logging
 import os
 import shlex
@@ -29,6 +28,7 @@ from safe_deepc_gym.experiments.ppo_study import (  # noqa: E402 - after the thr
     run_study,
 )
 from safe_deepc_gym.experiments.ppo_study_report import (  # noqa: E402
+    load_json,
     save_json,
     write_study_report,
 )
@@ -43,8 +43,7 @@ def merge_results(paths: list[str]) -> dict[str, Any]:
     """
     runs = []
     for path in paths:
-        with open(path) as fh:
-            runs.append(json.load(fh))
+        runs.append(load_json(path))
     first = runs[0]
     for path, r in zip(paths[1:], runs[1:], strict=True):
         diff = sorted(k for k in first["config"] if k not in ("env_ids", "arms")

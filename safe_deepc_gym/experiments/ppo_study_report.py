@@ -9,6 +9,7 @@ Lagrange multiplier.
 
 from __future__ import annotations
 
+import gzip
 import json
 from pathlib import Path
 from typing import Any
@@ -262,5 +263,15 @@ def write_study_report(result: dict[str, Any], out_dir: str | Path, command: str
 
 
 def save_json(result: dict[str, Any], path: str | Path) -> None:
-    """Write the full result (every episode record) as JSON."""
-    Path(path).write_text(json.dumps(result, default=float))
+    """Write the full result (every episode record) as JSON (gzip-compressed for ``*.gz``)."""
+    text = json.dumps(result, default=float)
+    if str(path).endswith(".gz"):
+        Path(path).write_bytes(gzip.compress(text.encode()))
+    else:
+        Path(path).write_text(text)
+
+
+def load_json(path: str | Path) -> Any:
+    """Read a result written by :func:`save_json` (plain or ``*.gz``)."""
+    raw = Path(path).read_bytes()
+    return json.loads(gzip.decompress(raw) if str(path).endswith(".gz") else raw)
