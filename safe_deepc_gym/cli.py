@@ -146,10 +146,12 @@ def _add_sweep_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser],
     add_monte_carlo_arguments(mc)
     ppo = studies.add_parser(
         "ppo", parents=[common],
-        help="PPO with and without the safety filter, and the DeePC tracker",
-        description="The PPO comparison of scripts/compare_ppo.py (needs the 'rl' extra): "
-        "writes ppo_comparison.md and the learning curves to --out. Example: safe-deepc sweep "
-        "ppo --quick --out DIR")
+        help="the safe-RL study: PPO, PPO-Lagrangian, the DeePC shield, the DeePC tracker",
+        description="The safe-RL study of scripts/compare_ppo.py (needs the 'rl' extra): PPO, "
+        "PPO-Lagrangian (cost limits 0 and 7.5), PPO trained or evaluated under the shield, "
+        "PPO-Lagrangian under the shield and the standalone DeePC tracker on every env, noise "
+        "setting and seed; writes ppo_comparison.md and the learning curves to --out. "
+        "Example: safe-deepc sweep ppo --quick --envs SafeDeePC-Workspace2D-v0 --out DIR")
     add_ppo_arguments(ppo)
 
 

@@ -20,18 +20,23 @@ Arms (one cell trains one agent and evaluates it; the SB3 PPO settings are the s
 ===================== ===================================================================
 
 on every env id, noise setting (noise-free, or the env's default noise) and seed. A cell is a
-frozen dataclass; :func:`run_cell` is the top-level task (cell -> JSON-safe dict), so the study
-runs in any map: :func:`run_study` uses a local process pool (the one line to switch to the
-sweep runner is marked there).
+frozen dataclass; :func:`run_cell` is the top-level task (cell -> JSON-safe dict), and
+:func:`run_study` runs the cells through :func:`~safe_deepc_gym.experiments.sweep.run_sweep`
+(Ray, a local process pool or serially: the same results) and records the git commit of the
+code that ran (:func:`code_commit`). ``python scripts/compare_ppo.py`` and ``safe-deepc sweep
+ppo`` are its command line (:func:`~.sweep_commands.ppo_command`).
 """
 
 from __future__ import annotations
 
+import fcntl
 import json
 import logging
-import multiprocessing as mp
+import subprocess
 import time
 from dataclasses import asdict, dataclass, field, replace
+from functools import partial as bind
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -46,11 +51,12 @@ from .ppo_arms import (
     train_agent,
 )
 from .ppo_deadlock import greedy_action
+from .sweep import run_sweep
 
 _log = logging.getLogger(__name__)
 
-__all__ = ["ARMS", "StudyCell", "StudyConfig", "default_study", "finished_cells", "quick_study",
-           "run_cell", "run_study", "study_cells"]
+__all__ = ["ARMS", "StudyCell", "StudyConfig", "code_commit", "default_study", "finished_cells",
+           "quick_study", "run_cell", "run_study", "study_cells"]
 
 ARMS = ("ppo", "ppolag_0", "ppolag", "ppo_shield", "ppolag_shield", "deepc", "greedy")
 
@@ -79,6 +85,19 @@ class StudyConfig:
     workers: int = 2
     quick: bool = False
 
+    def __post_init__(self) -> None:
+        for name in ("total_timesteps", "eval_episodes", "max_episode_steps", "n_envs",
+                     "workers"):
+            v = getattr(self, name)
+            if not isinstance(v, int) or isinstance(v, bool) or v < 1:
+                raise ValueError(f"StudyConfig.{name} must be an int >= 1, got {v!r}")
+        for name in ("env_ids", "noise", "seeds", "arms"):
+            if not getattr(self, name):
+                raise ValueError(f"StudyConfig.{name} is empty: the study would have no cells")
+        bad = [a for a in self.arms if a not in ARMS]
+        if bad:
+            raise ValueError(f"unknown arms {bad}; the arms are {list(ARMS)}")
+
     @property
     def cost_limit(self) -> float:
         """The scaled Safety-Gymnasium limit of the ``ppolag`` arm."""
@@ -97,7 +116,7 @@ class StudyCell:
 
 
 def default_study() -> StudyConfig:
-    """The study of ``docs/results/ppo_comparison.md`` (its command is in that file)."""
+    """The study of ``docs/results/ppo_comparison.md`` (its commands are in that file)."""
     return StudyConfig()
 
 
@@ -195,16 +214,27 @@ def _run(cell: StudyCell) -> dict[str, Any]:
     return out
 
 
-def _logged(results: Any, partial: str | None) -> Any:
-    """Yield the results in cell order, logging one line (and a JSON line) per cell."""
-    for r in results:
-        status = r.get("error") or f"{r.get('wall_s', 0.0):.0f} s"
-        _log.info("[study] %s %s noisy=%s seed %s: %s", r["arm"], r["env_id"], r["noisy"],
-                  r["seed"], status)
-        if partial:
-            with open(partial, "a") as fh:
-                fh.write(json.dumps(r, default=float) + "\n")
-        yield r
+def _record_cell(cell: StudyCell, partial: str | None = None) -> dict[str, Any]:
+    """The sweep's task: :func:`run_cell`, one log line and, with ``partial``, one JSON line.
+
+    The line is appended by the worker that ran the cell, under an exclusive lock (workers
+    finish at the same time), so the file records every finished cell even if the study stops
+    before the end (on a Ray cluster ``partial`` must be on a file system the workers share).
+    """
+    r = run_cell(cell)
+    status = r.get("error") or f"{r.get('wall_s', 0.0):.0f} s"
+    _log.info("[study] %s %s noisy=%s seed %s: %s", r["arm"], r["env_id"], r["noisy"],
+              r["seed"], status)
+    if partial:
+        line = json.dumps(r, default=float) + "\n"
+        with open(partial, "a") as fh:
+            fcntl.flock(fh, fcntl.LOCK_EX)
+            try:
+                fh.write(line)
+                fh.flush()
+            finally:
+                fcntl.flock(fh, fcntl.LOCK_UN)
+    return r
 
 
 def _cell_key(r: Any) -> tuple[str, str, bool, int]:
@@ -234,14 +264,40 @@ def finished_cells(partial: str) -> list[dict[str, Any]]:
     return list(done.values())
 
 
+def code_commit() -> dict[str, Any]:
+    """``{"commit": sha, "dirty": bool}`` of the git checkout the package runs from.
+
+    ``dirty``: the checkout has uncommitted changes to tracked files. Both ``None`` when the
+    package does not run from a git checkout (e.g. an installed wheel) or git is missing.
+    """
+    root = Path(__file__).resolve().parents[2]
+
+    def git(*a: str) -> str:
+        return subprocess.run(["git", "-C", str(root), *a], capture_output=True, text=True,
+                              timeout=30, check=True).stdout.strip()
+
+    try:
+        if Path(git("rev-parse", "--show-toplevel")).resolve() != root:
+            return {"commit": None, "dirty": None}
+        return {"commit": git("rev-parse", "HEAD"),
+                "dirty": bool(git("status", "--porcelain", "--untracked-files=no"))}
+    except (OSError, subprocess.SubprocessError):
+        return {"commit": None, "dirty": None}
+
+
 def run_study(cfg: StudyConfig, cells: list[StudyCell] | None = None,
-              partial: str | None = None, resume: bool = False) -> dict[str, Any]:
+              partial: str | None = None, resume: bool = False, *, backend: str = "auto",
+              address: str | None = None, progress: bool = False) -> dict[str, Any]:
     """Run every cell (``study_cells(cfg)`` by default); returns a JSON-safe result dict.
 
+    The cells run through :func:`~safe_deepc_gym.experiments.sweep.run_sweep` on ``backend``
+    (``address``: a Ray cluster) with ``cfg.workers`` workers; ``progress`` shows its bar.
     ``partial``: a file that gets one JSON line per finished cell (a record of a long run).
     ``resume``: reuse the cells ``partial`` already records (:func:`finished_cells`) and run
     only the others, so that a study stopped part-way goes on where it stopped. The caller
     keeps the settings of the first run (the records do not repeat them).
+
+    Returns ``{"config", "cells", "wall_s", "commit", "dirty"}`` (:func:`code_commit`).
     """
     cells = study_cells(cfg) if cells is None else cells
     if resume and not partial:
@@ -255,19 +311,23 @@ def run_study(cfg: StudyConfig, cells: list[StudyCell] | None = None,
         _log.info("[study] resuming: %d of %d cells recorded in %s", len(reused), len(cells),
                   partial)
     t0 = time.perf_counter()
-    # the one line to switch to the sweep runner:
-    #   results = run_sweep(run_cell, todo, backend="auto", num_cpus=cfg.workers)
-    if cfg.workers > 1 and todo:
-        with mp.get_context("fork").Pool(cfg.workers) as pool:
-            results = list(_logged(pool.imap(run_cell, todo, chunksize=1), partial))
-    else:
-        results = list(_logged((run_cell(c) for c in todo), partial))
+    results: list[dict[str, Any]] = []
+    if todo:
+        sweep = run_sweep(bind(_record_cell, partial=partial), todo, backend=backend,
+                          address=address, num_cpus=cfg.workers, progress=progress)
+        for c, row in zip(todo, sweep.rows, strict=True):
+            if row["error"] is None:
+                results.append(row["result"])
+            else:  # a worker that died (run_cell itself never raises)
+                results.append({"arm": c.arm, "env_id": c.env_id, "noisy": c.noisy,
+                                "seed": c.seed, "eval": {},
+                                "error": f"{row['error']['type']}: {row['error']['message']}"})
     order = {k: i for i, k in enumerate(_cell_key(c) for c in cells)}
     results = sorted(reused + results, key=lambda r: order[_cell_key(r)])
     conf = asdict(cfg)
     conf["cost_limit"] = cfg.cost_limit
     wall = time.perf_counter() - t0 + sum(float(r.get("wall_s", 0.0)) for r in reused)
-    return {"config": conf, "cells": results, "wall_s": wall}
+    return {"config": conf, "cells": results, "wall_s": wall, **code_commit()}
 
 
 def replace_config(cfg: StudyConfig, **changes: Any) -> StudyConfig:

@@ -4,20 +4,22 @@
 same flags (:func:`add_monte_carlo_arguments`, :func:`add_ppo_arguments`) and run the same
 functions (:func:`monte_carlo_command`, :func:`ppo_command`); each writes its study's JSON,
 Markdown table and plots. ``--backend`` and ``--address`` choose where the cells run
-(:func:`~safe_deepc_gym.experiments.sweep.run_sweep`).
+(:func:`~safe_deepc_gym.experiments.sweep.run_sweep`). The ``ppo`` study is the safe-RL study
+of :mod:`~safe_deepc_gym.experiments.ppo_study` (PPO, PPO-Lagrangian, the shield, the DeePC
+tracker), reported in ``ppo_comparison.md``.
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
+from pathlib import Path
 from typing import Any
 
 from .sweep_backends import BACKENDS
 
-__all__ = ["add_backend_arguments", "add_monte_carlo_arguments", "add_ppo_arguments",
-           "monte_carlo_command", "ppo_command"]
+__all__ = ["PPO_NOISE", "add_backend_arguments", "add_monte_carlo_arguments",
+           "add_ppo_arguments", "monte_carlo_command", "ppo_command"]
 
 
 def add_backend_arguments(p: argparse.ArgumentParser) -> None:
@@ -103,52 +105,94 @@ def monte_carlo_command(args: argparse.Namespace, command: str) -> int:
     return 0
 
 
+#: ``--noise``: the noise settings of the study's envs.
+PPO_NOISE = {"none": (False,), "default": (True,), "both": (False, True)}
+
+
 def add_ppo_arguments(p: argparse.ArgumentParser) -> None:
-    """The PPO comparison's flags (``scripts/compare_ppo.py``, ``safe-deepc sweep ppo``)."""
-    p.add_argument("--quick", action="store_true", help="seconds-long smoke run")
-    p.add_argument("--seeds", type=int, default=None, help="number of seeds (0..n-1)")
-    p.add_argument("--timesteps", type=int, default=None, help="env steps per trained arm")
-    p.add_argument("--eval-episodes", type=int, default=None)
+    """The safe-RL study's flags (``scripts/compare_ppo.py``, ``safe-deepc sweep ppo``).
+
+    ``--arms`` is checked by :class:`~.ppo_study.StudyConfig` (the parser does not import the
+    study, so that building the ``safe-deepc`` parser stays fast).
+    """
+    p.add_argument("--quick", action="store_true",
+                   help="smoke run (1 seed, noise-free, 512 steps, 2 evaluation episodes)")
+    p.add_argument("--seeds", type=int, default=None, help="number of seeds (0..n-1; default 5)")
+    p.add_argument("--timesteps", type=int, default=None,
+                   help="env steps per trained arm and seed (default 20000)")
+    p.add_argument("--eval-episodes", type=int, default=None,
+                   help="evaluation episodes per seed and arm (default 20)")
     p.add_argument("--workers", "--num-cpus", dest="workers", type=int, default=None,
-                   help="worker processes / Ray CPUs")
-    p.add_argument("--envs", nargs="+", default=None, help="env ids")
-    p.add_argument("--correction-penalty", type=float, default=None)
+                   help="worker processes / Ray CPUs (default 2)")
+    p.add_argument("--envs", nargs="+", default=None,
+                   help="env ids (default SafeDeePC-Mecanum-v0 SafeDeePC-Workspace2D-v0)")
+    p.add_argument("--noise", choices=sorted(PPO_NOISE), default=None,
+                   help="noise-free envs, the envs' default noise, or both (default both)")
+    p.add_argument("--arms", nargs="+", default=None,
+                   help="arms of experiments.ppo_study.ARMS (default: all seven)")
+    p.add_argument("--tie-break", type=float, default=None,
+                   help="goal tie-break weight of the _tb / _tangent rows (default 0.5)")
     p.add_argument("--out", default="docs/results", help="output directory")
-    p.add_argument("--json", default=None, help="also write every episode record here")
-    p.add_argument("--from-json", default=None,
-                   help="only re-render the report from a saved --json result (no run)")
-    p.add_argument("--command", default=None,
-                   help="with --from-json: the command that produced the result (if the JSON "
-                        "does not record it)")
+    p.add_argument("--md-name", default="ppo_comparison.md", help="file name of the report")
+    p.add_argument("--json", default=None,
+                   help="also write the result (every episode record) here; gzip for *.gz")
+    p.add_argument("--from-json", nargs="+", default=None, metavar="RESULT",
+                   help="no run: render the report from saved --json results; several (e.g. "
+                        "one per env) are united into one report")
+    p.add_argument("--notes", default=None, help="a markdown file appended to the report")
+    p.add_argument("--partial", default=None,
+                   help="append one JSON line per finished cell to this file while running")
+    p.add_argument("--resume", action="store_true",
+                   help="with --partial: keep the cells that file records, run only the rest")
     add_backend_arguments(p)
 
 
 def ppo_command(args: argparse.Namespace, command: str) -> int:
-    """Run (or with ``--from-json`` re-render) the PPO comparison; returns the exit code."""
-    from .ppo import default_config as ppo_default
-    from .ppo import quick_config as ppo_quick
-    from .ppo import run_comparison, save_json, write_report
+    """Run (or with ``--from-json`` render) the safe-RL study; returns the exit code.
 
+    Writes ``args.md_name`` and its learning curves to ``args.out`` and, with ``--json``, the
+    result. ``command`` is recorded in the result and the report.
+
+    Raises
+    ------
+    ValueError
+        Bad flags, unreadable ``--from-json`` files, or results that cannot be united
+        (:func:`~.ppo_study_results.merge_results`).
+    """
+    from .ppo_study import default_study, quick_study, replace_config, run_study
+    from .ppo_study_report import write_study_report
+    from .ppo_study_results import load_results, merge_results, save_json
+
+    notes = Path(args.notes).read_text() if args.notes else ""
     if args.from_json:
-        with open(args.from_json) as fh:
-            result = json.load(fh)
-        run_cmd = result.get("command") or args.command or "(not recorded)"
-        md = write_report(result, args.out, run_cmd, rendered_by=command)
-        print(f"wrote {md} from {args.from_json}")
+        run_flags = [f for f in ("quick", "seeds", "timesteps", "eval_episodes", "workers",
+                                 "envs", "noise", "arms", "tie_break", "partial", "resume")
+                     if getattr(args, f) not in (None, False)]
+        if run_flags:
+            raise ValueError(f"--from-json renders saved results and runs nothing: drop "
+                             f"{['--' + f.replace('_', '-') for f in run_flags]}")
+        result = merge_results(load_results(args.from_json), list(args.from_json))
+        if args.json:
+            save_json(result, args.json)
+        md = write_study_report(result, args.out, notes, md_name=args.md_name,
+                                rendered_by=command)
+        print(f"wrote {md} from {len(args.from_json)} result(s)")
         return 0
-    cfg = ppo_quick() if args.quick else ppo_default()
-    for flag, name in (("timesteps", "total_timesteps"), ("eval_episodes", "eval_episodes"),
-                       ("workers", "workers"), ("correction_penalty", "correction_penalty")):
-        if getattr(args, flag) is not None:
-            cfg = dataclasses.replace(cfg, **{name: getattr(args, flag)})
-    if args.seeds is not None:
-        cfg = dataclasses.replace(cfg, seeds=tuple(range(args.seeds)))
-    if args.envs is not None:
-        cfg = dataclasses.replace(cfg, env_ids=tuple(args.envs))
-    result = run_comparison(cfg, backend=args.backend, address=args.address, progress=True)
+    if args.seeds is not None and args.seeds < 1:
+        raise ValueError(f"--seeds must be >= 1, got {args.seeds}")
+    cfg = quick_study() if args.quick else default_study()
+    changes = {"seeds": None if args.seeds is None else tuple(range(args.seeds)),
+               "total_timesteps": args.timesteps, "eval_episodes": args.eval_episodes,
+               "workers": args.workers, "env_ids": None if args.envs is None else
+               tuple(args.envs), "noise": None if args.noise is None else PPO_NOISE[args.noise],
+               "arms": None if args.arms is None else tuple(args.arms),
+               "tie_break": args.tie_break}
+    cfg = replace_config(cfg, **{k: v for k, v in changes.items() if v is not None})
+    result = run_study(cfg, partial=args.partial, resume=args.resume, backend=args.backend,
+                       address=args.address, progress=True)
     result["command"] = command
-    md = write_report(result, args.out, command)
     if args.json:
         save_json(result, args.json)
+    md = write_study_report(result, args.out, notes, md_name=args.md_name)
     print(f"wrote {md} ({result['wall_s']:.0f} s)")
     return 0
