@@ -78,18 +78,18 @@ def _rollout(env: Any, act: Any, n: int, seed: int, options: Any = None) -> dict
 def record_ppo_arm4_and_filter(arrays: dict[str, np.ndarray], summary: dict[str, Any]) -> None:
     import gymnasium as gym
 
-    from safe_deepc_gym.experiments.ppo import (
-        adversarial_action,
-        build_demo_tracker,
-        make_env,
-        quick_config,
-    )
+    from safe_deepc_gym.experiments.ppo import adversarial_action, build_demo_tracker
+    from safe_deepc_gym.experiments.ppo_arms import make_study_env
 
-    cfg = quick_config()
-    cfg.eval_episodes = 2
+    def make_env(env_id: str, *, filtered: bool, seed: int, noisy: bool) -> Any:
+        # the settings of the record: 60-step episodes, SafetyFilter(T_ini=20, N=10)
+        return make_study_env(env_id, noisy=noisy, shield=filtered, seed=seed,
+                              max_episode_steps=60, filter_kwargs={"T_ini": 20, "N": 10})
+
+    eval_episodes = 2
     for env_id in ("SafeDeePC-Mecanum-v0", "SafeDeePC-Workspace2D-v0"):
         for noisy in (False, True):
-            env = make_env(env_id, cfg, filtered=False, seed=0, noisy=noisy)
+            env = make_env(env_id, filtered=False, seed=0, noisy=noisy)
             tracker = build_demo_tracker(env, env_id, 0)
 
             def act(obs: Any, info: Any, tracker: Any = tracker) -> Any:
@@ -99,9 +99,9 @@ def record_ppo_arm4_and_filter(arrays: dict[str, np.ndarray], summary: dict[str,
                     tracker.reset()
                 return tracker.predict(obs, output=info["output"])[0]
 
-            out = _rollout(env, act, cfg.eval_episodes, 0)
+            out = _rollout(env, act, eval_episodes, 0)
             _store(arrays, summary, f"arm4/{env_id}/noisy={noisy}", out)
-            fenv = make_env(env_id, cfg, filtered=True, seed=0, noisy=noisy)
+            fenv = make_env(env_id, filtered=True, seed=0, noisy=noisy)
             rng = np.random.default_rng(0)
             box = fenv.action_space
             assert isinstance(box, gym.spaces.Box)

@@ -20,7 +20,8 @@ import numpy as np
 from .figures import mpl, save_figure
 from .ppo_study_results import load_json, save_json, sources_of
 
-__all__ = ["ci95", "group", "load_json", "save_json", "study_bar", "write_study_report"]
+__all__ = ["ci95", "group", "load_json", "missing_cells", "save_json", "study_bar",
+           "write_study_report"]
 
 EVAL_METRICS = ("return", "cost", "cost_rate", "success", "length", "min_clearance",
                 "intervention_rate", "mean_correction", "deadlock")
@@ -228,6 +229,33 @@ def _source_lines(result: dict[str, Any], rendered_by: str | None) -> list[str]:
     return out + [""]
 
 
+def missing_cells(result: dict[str, Any]) -> list[str]:
+    """The cells the result's settings imply that it lacks, per env variant and arm (lines).
+
+    Empty for a complete result; a study stopped part-way (or one env of a united report run
+    with fewer arms) says here what its tables lack.
+    """
+    cfg = result["config"]
+    have = {(c["arm"], c["env_id"], bool(c["noisy"]), int(c["seed"])) for c in result["cells"]}
+    gaps: dict[str, dict[str, int]] = {}
+    for e in cfg["env_ids"]:
+        for n in cfg["noise"]:
+            for a in cfg["arms"]:
+                for s in cfg["seeds"]:
+                    if (a, e, bool(n), int(s)) not in have:
+                        name = _key({"env_id": e, "noisy": n})
+                        gaps.setdefault(name, {}).setdefault(a, 0)
+                        gaps[name][a] += 1
+    if not gaps:
+        return []
+    n_all = len(cfg["env_ids"]) * len(cfg["noise"]) * len(cfg["arms"]) * len(cfg["seeds"])
+    n_gap = sum(sum(g.values()) for g in gaps.values())
+    return [f"**Missing cells**: {n_gap} of the {n_all} cells of these settings are not in the "
+            "result (arm: seeds missing): " + "; ".join(
+                f"{name}: " + ", ".join(f"`{a}` {k}" for a, k in g.items())
+                for name, g in gaps.items()) + ".", ""]
+
+
 def write_study_report(result: dict[str, Any], out_dir: str | Path, notes: str = "",
                        md_name: str = "ppo_comparison.md",
                        rendered_by: str | None = None) -> Path:
@@ -260,6 +288,7 @@ def write_study_report(result: dict[str, Any], out_dir: str | Path, notes: str =
         ", `ppo_arms.py`, `ppo_deadlock.py`, `ppo_study_report.py`; PPO-Lagrangian: "
         "`safe_deepc_gym/baselines/ppo_lagrangian.py`).", "",
         *_source_lines(result, rendered_by),
+        *missing_cells(result),
         f"Envs {list(cfg['env_ids'])}, noise {['default' if n else 'none' for n in cfg['noise']]}"
         f", seeds {list(cfg['seeds'])}, {cfg['total_timesteps']} env steps per trained arm and "
         f"seed ({cfg['n_envs']} env copies), {cfg['eval_episodes']} deterministic evaluation "

@@ -26,10 +26,8 @@ def test_demo_and_ppo_keep_their_names() -> None:
     demo = importlib.import_module("safe_deepc_gym.experiments.demo")
     for name in demo.__all__:
         assert hasattr(demo, name), name
-    from safe_deepc_gym.experiments import figures, ppo, ppo_report
+    from safe_deepc_gym.experiments import figures, ppo
 
     assert demo.write_figures is figures.write_figures
-    for name in ("bar_lines", "save_json", "write_report", "summarize"):
-        assert getattr(ppo, name) is getattr(ppo_report, name)
-    for name in ("adversarial_action", "build_demo_tracker", "make_env", "quick_config"):
+    for name in ("adversarial_action", "build_demo_tracker"):
         assert callable(getattr(ppo, name))

@@ -1,46 +1,16 @@
-"""The safe-RL study (PPO, PPO-Lagrangian, the shield): quick mode, cells, statistics."""
+"""The safe-RL study (PPO, PPO-Lagrangian, the shield): cells, statistics, resume, commit.
+
+Its command line, ``scripts/compare_ppo.py``, is tested in ``test_ppo.py``.
+"""
 
 from __future__ import annotations
 
-import importlib.util
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
-
-
-def _script():
-    spec = importlib.util.spec_from_file_location("safe_rl_study", ROOT / "scripts" /
-                                                  "safe_rl_study.py")
-    assert spec is not None and spec.loader is not None
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
-@pytest.mark.expensive
-def test_safe_rl_study_quick(tmp_path: Path) -> None:
-    # the study's --quick mode on one env: every arm trains 512 steps, 2 evaluation episodes
-    # (about 30 s on a quiet machine; 140 s on a loaded one: marked)
-    out = tmp_path / "r"
-    js = tmp_path / "r.json"
-    assert _script().main(["--quick", "--envs", "SafeDeePC-Workspace2D-v0", "--out", str(out),
-                           "--json", str(js)]) == 0
-    md = (out / "safe_rl_study.md").read_text()
-    assert "python scripts/safe_rl_study.py --quick" in md
-    for arm in ("ppo", "ppolag_0", "ppolag", "ppo_shield", "ppolag_shield", "ppo_eval_shield",
-                "ppo_eval_shield_tb", "ppo_eval_shield_tangent", "ppo_shield_tb",
-                "ppo_shield_tangent", "deepc", "greedy_shield", "greedy_shield_tangent"):
-        assert f"| {arm} | 1 x 2 |" in md, arm
-    assert "FAILED" not in md
-    assert "eval cost steps under the shield, `ppo_eval_shield` | 0 in 2 episodes | yes" in md
-    assert (out / "safe_rl_study_workspace2d_curves.png").exists()
-    # the saved result re-renders to the same tables
-    assert _script().main(["--from-json", str(js), "--out", str(tmp_path / "again")]) == 0
-    again = (tmp_path / "again" / "safe_rl_study.md").read_text()
-    assert again.split("## The bar")[1] == md.split("## The bar")[1]
 
 
 def test_quick_ppo_cell_is_evaluated_with_and_without_the_shield() -> None:
@@ -112,3 +82,23 @@ def test_resume_runs_only_the_cells_the_partial_file_lacks(tmp_path: Path, monke
     assert res["wall_s"] >= 2.0  # the reused cells keep their time
     with pytest.raises(ValueError, match="partial"):
         ppo_study.run_study(cfg, resume=True)
+
+
+def test_code_commit_is_the_checkout_the_package_runs_from() -> None:
+    import subprocess
+
+    from safe_deepc_gym.experiments.ppo_study import code_commit
+
+    head = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "HEAD"], capture_output=True,
+                          text=True, check=True).stdout.strip()
+    got = code_commit()
+    assert got["commit"] == head and isinstance(got["dirty"], bool)
+
+
+def test_study_config_refuses_bad_settings() -> None:
+    from safe_deepc_gym.experiments.ppo_study import StudyConfig
+
+    with pytest.raises(ValueError, match="total_timesteps must be an int >= 1, got 0"):
+        StudyConfig(total_timesteps=0)
+    with pytest.raises(ValueError, match="seeds is empty"):
+        StudyConfig(seeds=())
