@@ -68,7 +68,12 @@ def load_results(paths: list[str]) -> list[dict[str, Any]]:
     return out
 
 
+_MISSING = object()
+
+
 def _short(v: Any) -> str:
+    if v is _MISSING:
+        return "(missing)"
     t = json.dumps(v)
     return t if len(t) <= 80 else t[:77] + "..."
 
@@ -93,10 +98,10 @@ def merge_results(results: list[dict[str, Any]], names: list[str]) -> dict[str, 
     for name, r in zip(names[1:], results[1:], strict=True):
         cfg = r["config"]
         diff = [k for k in dict.fromkeys([*first, *cfg])
-                if k not in MERGE_FREE and first.get(k, "(missing)") != cfg.get(k, "(missing)")]
+                if k not in MERGE_FREE and first.get(k, _MISSING) != cfg.get(k, _MISSING)]
         if diff:
-            vals = "; ".join(f"{k}: {_short(first.get(k, '(missing)'))} vs "
-                             f"{_short(cfg.get(k, '(missing)'))}" for k in diff)
+            vals = "; ".join(f"{k}: {_short(first.get(k, _MISSING))} vs "
+                             f"{_short(cfg.get(k, _MISSING))}" for k in diff)
             raise ValueError(f"{name} and {names[0]} were run with different settings ({vals});"
                              f" one report unites only results that differ in "
                              f"{' / '.join(MERGE_FREE)} (run the missing envs with the same "
