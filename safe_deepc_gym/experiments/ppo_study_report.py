@@ -185,6 +185,8 @@ def _curves(groups: dict[str, Any], out_dir: Path, total: int, limit: float,
     bins = np.linspace(0, total, 11)
     x = 0.5 * (bins[:-1] + bins[1:])
     for name, g in groups.items():
+        if not g["train"]:
+            continue  # this env variant has no trained arm (e.g. one source ran deepc only)
         fig, axes = plt.subplots(1, 3, figsize=(14, 3.8))
         for arm, by_seed in g["train"].items():
             for ax, key in zip(axes[:2], ("return", "cost"), strict=True):

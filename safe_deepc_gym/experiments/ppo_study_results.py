@@ -22,8 +22,12 @@ MERGE_FREE = ("env_ids", "workers")
 
 
 def save_json(result: dict[str, Any], path: str | Path) -> None:
-    """Write the full result (every episode record) as JSON (gzip-compressed for ``*.gz``)."""
+    """Write the full result (every episode record) as JSON (gzip-compressed for ``*.gz``).
+
+    The file's folder is created if missing.
+    """
     text = json.dumps(result, default=float)
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
     if str(path).endswith(".gz"):
         Path(path).write_bytes(gzip.compress(text.encode()))
     else:

@@ -163,7 +163,10 @@ def ppo_command(args: argparse.Namespace, command: str) -> int:
     from .ppo_study_report import write_study_report
     from .ppo_study_results import load_results, merge_results, save_json
 
-    notes = Path(args.notes).read_text() if args.notes else ""
+    try:
+        notes = Path(args.notes).read_text() if args.notes else ""
+    except OSError as e:
+        raise ValueError(f"--notes {args.notes!r}: cannot read it ({e})") from None
     if args.from_json:
         run_flags = [f for f in ("quick", "seeds", "timesteps", "eval_episodes", "workers",
                                  "envs", "noise", "arms", "tie_break", "partial", "resume")
@@ -188,6 +191,9 @@ def ppo_command(args: argparse.Namespace, command: str) -> int:
                "arms": None if args.arms is None else tuple(args.arms),
                "tie_break": args.tie_break}
     cfg = replace_config(cfg, **{k: v for k, v in changes.items() if v is not None})
+    for path in (args.json, args.partial):  # before hours of training, not after
+        if path:
+            Path(path).parent.mkdir(parents=True, exist_ok=True)
     result = run_study(cfg, partial=args.partial, resume=args.resume, backend=args.backend,
                        address=args.address, progress=True)
     result["command"] = command
