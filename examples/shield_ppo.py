@@ -10,8 +10,11 @@ Run::
     python examples/shield_ppo.py [--steps 20000] [--seed 0]
     python examples/shield_ppo.py --quick     # 512 training steps: seconds, not a trained agent
 
-The full comparison (5 seeds x 60k steps, two envs, learning curves) is
-``python scripts/compare_ppo.py`` (docs/results/ppo_comparison.md). Prints a JSON summary.
+Prints a JSON summary. The measured comparison is the safe-RL study
+``python scripts/compare_ppo.py`` (docs/results/ppo_comparison.md): PPO, PPO-Lagrangian at
+cost limits 0 and 7.5, PPO and PPO-Lagrangian trained under the shield, PPO evaluated under the
+shield and the standalone DeePC tracker, on two envs with and without noise, 5 seeds x 20
+evaluation episodes, confidence intervals and learning curves.
 """
 
 from __future__ import annotations
