@@ -29,7 +29,6 @@ ppo`` are its command line (:func:`~.sweep_commands.ppo_command`).
 
 from __future__ import annotations
 
-import fcntl
 import json
 import logging
 import subprocess
@@ -52,6 +51,11 @@ from .ppo_arms import (
 )
 from .ppo_deadlock import greedy_action
 from .sweep import run_sweep
+
+try:
+    import fcntl  # POSIX: one lock around each partial-file line
+except ImportError:  # pragma: no cover - Windows: lines are appended without the lock
+    fcntl = None  # type: ignore[assignment]
 
 _log = logging.getLogger(__name__)
 
@@ -228,12 +232,9 @@ def _record_cell(cell: StudyCell, partial: str | None = None) -> dict[str, Any]:
     if partial:
         line = json.dumps(r, default=float) + "\n"
         with open(partial, "a") as fh:
-            fcntl.flock(fh, fcntl.LOCK_EX)
-            try:
-                fh.write(line)
-                fh.flush()
-            finally:
-                fcntl.flock(fh, fcntl.LOCK_UN)
+            if fcntl is not None:
+                fcntl.flock(fh, fcntl.LOCK_EX)  # released when the file closes
+            fh.write(line)
     return r
 
 
@@ -297,7 +298,8 @@ def run_study(cfg: StudyConfig, cells: list[StudyCell] | None = None,
     only the others, so that a study stopped part-way goes on where it stopped. The caller
     keeps the settings of the first run (the records do not repeat them).
 
-    Returns ``{"config", "cells", "wall_s", "commit", "dirty"}`` (:func:`code_commit`).
+    Returns ``{"config", "cells", "wall_s", "commit", "dirty"}`` (:func:`code_commit` as the
+    run starts; cells reused with ``resume`` ran at the first run's commit, not recorded).
     """
     cells = study_cells(cfg) if cells is None else cells
     if resume and not partial:
@@ -310,6 +312,7 @@ def run_study(cfg: StudyConfig, cells: list[StudyCell] | None = None,
     if reused:
         _log.info("[study] resuming: %d of %d cells recorded in %s", len(reused), len(cells),
                   partial)
+    commit = code_commit()  # the code as the run starts (an edit during a long run is not it)
     t0 = time.perf_counter()
     results: list[dict[str, Any]] = []
     if todo:
@@ -327,7 +330,7 @@ def run_study(cfg: StudyConfig, cells: list[StudyCell] | None = None,
     conf = asdict(cfg)
     conf["cost_limit"] = cfg.cost_limit
     wall = time.perf_counter() - t0 + sum(float(r.get("wall_s", 0.0)) for r in reused)
-    return {"config": conf, "cells": results, "wall_s": wall, **code_commit()}
+    return {"config": conf, "cells": results, "wall_s": wall, **commit}
 
 
 def replace_config(cfg: StudyConfig, **changes: Any) -> StudyConfig:

@@ -109,6 +109,7 @@ def test_from_json_unites_results_run_apart(tmp_path: Path) -> None:
             f"`0123456789ab`, file `{b}`.") in md
     assert f"## {MEC} (noise-free)" in md and f"## {W2D} (noise-free)" in md
     assert f"Envs ['{MEC}', '{W2D}']" in md and "total wall time 40 s" in md
+    assert "Missing cells" not in md
     # the united result keeps its sources: rendered again it lists the same runs
     assert _script().main(["--from-json", str(united), "--out", str(tmp_path / "o2")]) == 0
     md2 = (tmp_path / "o2" / "ppo_comparison.md").read_text()
@@ -191,3 +192,16 @@ def test_demo_tracker_reaches_the_target() -> None:
 
     (ep,) = run_episodes(env, act, 1, 0).episodes
     assert ep["success"] == 1.0 and ep["cost"] == 0.0  # the demo reaches it in 83 steps
+
+
+def test_report_lists_the_cells_a_result_lacks(tmp_path: Path) -> None:
+    from safe_deepc_gym.experiments.ppo_study_report import missing_cells, write_study_report
+
+    full = _result(MEC, (0, 1, 2))
+    assert missing_cells(full) == []
+    full["cells"] = [c for c in full["cells"] if c["seed"] != 1]  # a run stopped part-way
+    lines = missing_cells(full)
+    assert lines[0] == (f"**Missing cells**: 1 of the 3 cells of these settings are not in the "
+                        f"result (arm: seeds missing): {MEC} (noise-free): `deepc` 1.")
+    md = write_study_report(full, tmp_path, rendered_by="x").read_text()
+    assert lines[0] in md and "| deepc | 2 x 2 |" in md
