@@ -101,6 +101,12 @@ class StudyConfig:
         bad = [a for a in self.arms if a not in ARMS]
         if bad:
             raise ValueError(f"unknown arms {bad}; the arms are {list(ARMS)}")
+        import gymnasium as gym
+
+        unknown = [e for e in self.env_ids if e not in gym.registry]
+        if unknown:
+            raise ValueError(f"unknown env ids {unknown}; registered: "
+                             f"{sorted(k for k in gym.registry if k.startswith('SafeDeePC'))}")
 
     @property
     def cost_limit(self) -> float:

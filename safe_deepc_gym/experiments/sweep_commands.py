@@ -181,6 +181,8 @@ def ppo_command(args: argparse.Namespace, command: str) -> int:
                                 rendered_by=command)
         print(f"wrote {md} from {len(args.from_json)} result(s)")
         return 0
+    if args.resume and not args.partial:
+        raise ValueError("--resume needs --partial FILE: the record of the run to go on with")
     if args.seeds is not None and args.seeds < 1:
         raise ValueError(f"--seeds must be >= 1, got {args.seeds}")
     cfg = quick_study() if args.quick else default_study()

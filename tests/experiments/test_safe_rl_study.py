@@ -102,3 +102,6 @@ def test_study_config_refuses_bad_settings() -> None:
         StudyConfig(total_timesteps=0)
     with pytest.raises(ValueError, match="seeds is empty"):
         StudyConfig(seeds=())
+    with pytest.raises(ValueError, match=r"unknown env ids \['SafeDeePC-Mecanum-v9'\]; "
+                                         r"registered: \[.*'SafeDeePC-Mecanum-v0'"):
+        StudyConfig(env_ids=("SafeDeePC-Mecanum-v9",))
