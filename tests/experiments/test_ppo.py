@@ -40,10 +40,11 @@ def test_compare_ppo_quick_runs_the_study(tmp_path: Path) -> None:
     from safe_deepc_gym.experiments.ppo_study_results import load_json
 
     result = load_json(js)
-    head = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "HEAD"], capture_output=True,
-                          text=True, check=True).stdout.strip()
-    assert result["commit"] == head and isinstance(result["dirty"], bool)
-    assert f"code commit `{head[:12]}`" in md
+    if (ROOT / ".git").exists():  # a git checkout (not an unpacked sdist): its commit is recorded
+        head = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "HEAD"], capture_output=True,
+                              text=True, check=True).stdout.strip()
+        assert result["commit"] == head and isinstance(result["dirty"], bool)
+        assert f"code commit `{head[:12]}`" in md
     # the saved result re-renders to the same tables, and says which command rendered it
     assert _script().main(["--from-json", str(js), "--out", str(tmp_path / "again")]) == 0
     again = (tmp_path / "again" / "ppo_comparison.md").read_text()

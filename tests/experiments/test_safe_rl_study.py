@@ -89,6 +89,9 @@ def test_code_commit_is_the_checkout_the_package_runs_from() -> None:
 
     from safe_deepc_gym.experiments.ppo_study import code_commit
 
+    if not (ROOT / ".git").exists():
+        assert code_commit() == {"commit": None, "dirty": None}
+        return
     head = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "HEAD"], capture_output=True,
                           text=True, check=True).stdout.strip()
     got = code_commit()
