@@ -17,6 +17,7 @@ import hashlib
 import json
 import os
 import zipfile
+from collections.abc import Iterable
 from importlib import metadata as importlib_metadata
 from pathlib import Path
 from typing import Any
@@ -24,10 +25,12 @@ from typing import Any
 import numpy as np
 
 from safe_deepc_gym.data.iodata import DataError, IOData
+from safe_deepc_gym.planning.plan import jsonable
 
 __all__ = [
     "FORMAT_VERSION",
     "PersistenceError",
+    "check_env",
     "check_scene",
     "data_arrays",
     "data_from_arrays",
@@ -36,6 +39,7 @@ __all__ = [
     "library_version",
     "read_archive",
     "require",
+    "require_meta",
     "scene_record",
     "write_archive",
 ]
@@ -54,19 +58,6 @@ def library_version() -> str:
         return importlib_metadata.version("safe_deepc_gym")
     except importlib_metadata.PackageNotFoundError:
         return "unknown"
-
-
-def jsonable(x: Any) -> Any:
-    """``x`` with numpy arrays and scalars as lists and Python numbers, tuples as lists."""
-    if isinstance(x, dict):
-        return {str(k): jsonable(v) for k, v in x.items()}
-    if isinstance(x, list | tuple):
-        return [jsonable(v) for v in x]
-    if isinstance(x, np.ndarray):
-        return x.tolist()
-    if isinstance(x, np.generic):
-        return x.item()
-    return x
 
 
 def env_id_of(env: Any) -> str | None:
@@ -129,6 +120,53 @@ def check_scene(path: Path, stored: dict[str, Any] | None, scene: Any, fix: str)
         f"env has scene {new.get('name')!r} (sha256 {now['sha256'][:12]}): {detail} differs. "
         f"{fix}"
     )
+
+
+def check_env(path: Path, meta: dict[str, Any], env: Any, *, what: str, verb: str, how: str,
+              input_sets: tuple[tuple[np.ndarray, np.ndarray],
+                                tuple[np.ndarray, np.ndarray]] | None = None,
+              outputs: tuple[list[int], list[int]] | None = None) -> None:
+    """Raise :class:`PersistenceError` if ``env`` is not the one the archive was saved for.
+
+    Checked in this order: the registered env id, the scene (:func:`check_scene`), the input
+    set ``U`` and the position outputs; the first mismatch raises, naming both sides and the fix.
+
+    Parameters
+    ----------
+    path : Path
+        The archive (for the message).
+    meta : dict
+        Its metadata (``env_id``, ``scene``).
+    env : gymnasium.Env
+        The env to load into.
+    what : str
+        The saved object as the message calls it (``"policy"``, ``"shield"``).
+    verb, how : str
+        How to make a new one for ``env`` instead: ``f"{verb} a new {what} with {how}"``.
+    input_sets : ((A, b), (A, b)), optional
+        The env's ``U`` and the stored one as halfspaces (None: not checked).
+    outputs : (list, list), optional
+        The env's position outputs and the stored ones (None: not checked).
+    """
+    stored_id, env_id = meta.get("env_id"), env_id_of(env)
+    if stored_id is not None and env_id is not None and stored_id != env_id:
+        raise PersistenceError(
+            f"{path} was saved for env {stored_id!r}, got {env_id!r}: load it with "
+            f"gym.make({stored_id!r}) or {verb} a new {what} with {how}")
+    check_scene(path, meta.get("scene"), getattr(env.unwrapped, "scene", None),
+                f"Load the {what} into an env with the stored scene (gym.make(id, scene=...)) "
+                f"or {verb} a new one for this scene with {how}.")
+    if input_sets is not None:
+        (A, b), (sA, sb) = input_sets  # noqa: N806
+        if A.shape != sA.shape or not (np.allclose(A, sA) and np.allclose(b, sb)):
+            raise PersistenceError(
+                f"{path}: the env's input set U ({A.shape[0]} facets, b = {b.tolist()}) is not "
+                f"the stored one ({sA.shape[0]} facets, b = {sb.tolist()}); use the env the "
+                f"{what} was saved for")
+    if outputs is not None and list(outputs[0]) != list(outputs[1]):
+        raise PersistenceError(
+            f"{path}: the env's position outputs {list(outputs[0])} are not the stored "
+            f"{list(outputs[1])}; use the env the {what} was saved for")
 
 
 def _difference(key: str, old: Any, new: Any) -> str:
@@ -214,6 +252,24 @@ def read_archive(path: str | os.PathLike[str], kind: str
             f"({library_version()}) reads version {FORMAT_VERSION}: save it again with this "
             "version")
     return p, meta, arrays
+
+
+def require_meta(path: Path, meta: dict[str, Any], keys: Iterable[str]) -> None:
+    """Check that the metadata ``meta`` of the archive at ``path`` has every entry of ``keys``.
+
+    Raises
+    ------
+    PersistenceError
+        Naming the file, every missing entry and the entries it has: the file is incomplete
+        (cut short or written by another program); save the object again.
+    """
+    missing = [k for k in keys if k not in meta]
+    if missing:
+        what = meta.get("format", "object")
+        raise PersistenceError(
+            f"{path}: the metadata has no {', '.join(map(repr, missing))} "
+            f"entr{'y' if len(missing) == 1 else 'ies'} (it has {sorted(meta)}): the file is "
+            f"incomplete; save the {what} again with save()")
 
 
 def require(path: Path, arrays: dict[str, np.ndarray], key: str,

@@ -35,13 +35,14 @@ import numpy as np
 from safe_deepc_gym._typing import FloatArray
 from safe_deepc_gym.control.archive import (
     PersistenceError,
-    check_scene,
+    check_env,
     data_arrays,
     data_from_arrays,
     env_id_of,
     jsonable,
     read_archive,
     require,
+    require_meta,
     scene_record,
     write_archive,
 )
@@ -149,13 +150,13 @@ def load_tracker(path: str | os.PathLike[str], env: Any = None, *, tracker_cls: 
     FileNotFoundError
         No file at ``path``.
     PersistenceError
-        A corrupted or foreign file, an unsupported version, wrong shapes, or an env that does
-        not fit (the message names the mismatch and the fix).
+        A file that :func:`~safe_deepc_gym.control.archive.read_archive` or
+        :func:`~safe_deepc_gym.control.archive.require_meta` refuses, a stored setting or
+        array the tracker does not take, a missing ``obs_to_output``, or an env that does not
+        fit (the message names the mismatch and the fix).
     """
     p, meta, arrays = read_archive(path, KIND)
-    for key in ("config", "data", "n_sets", "config_arrays"):
-        if key not in meta:
-            raise PersistenceError(f"{p}: the metadata has no {key!r} entry (file incomplete)")
+    require_meta(p, meta, ("config", "data", "n_sets", "config_arrays"))
     data = data_from_arrays(p, arrays, meta["data"])
     kwargs = dict(meta["config"])
     for name in meta["config_arrays"]:
@@ -201,30 +202,16 @@ def _stored_plan(p: Path, arrays: dict[str, np.ndarray], n_sets: int) -> _Stored
 
 def _check_env(p: Path, meta: dict[str, Any], env: Any, kwargs: dict[str, Any]) -> None:
     """Env id, scene, ``U`` and position outputs of ``env`` against the stored ones."""
-    stored_id, env_id = meta.get("env_id"), env_id_of(env)
-    if stored_id is not None and env_id is not None and stored_id != env_id:
-        raise PersistenceError(
-            f"{p} was saved for env {stored_id!r}, got {env_id!r}: load it with "
-            f"gym.make({stored_id!r}) or configure a new policy with DeePCTracker.from_env(env)")
     base = env.unwrapped
-    check_scene(p, meta.get("scene"), getattr(base, "scene", None),
-                "Load the policy into an env with the stored scene (gym.make(id, scene=...)) or "
-                "configure a new one for this scene with DeePCTracker.from_env(env).")
     U = getattr(env, "input_set", None) or getattr(base, "input_set", None)  # noqa: N806
+    sets = None
     if U is not None and "input_set" in kwargs:
-        A, b = as_halfspaces(U, "env input_set", PersistenceError)  # noqa: N806
-        sA, sb = as_halfspaces(kwargs["input_set"], "stored input_set", PersistenceError)  # noqa: N806
-        if A.shape != sA.shape or not (np.allclose(A, sA) and np.allclose(b, sb)):
-            raise PersistenceError(
-                f"{p}: the env's input set U ({A.shape[0]} facets, b = {b.tolist()}) is not the "
-                f"stored one ({sA.shape[0]} facets, b = {sb.tolist()}); use the env the policy "
-                "was saved for")
-    oi = getattr(base, "output_indices", None)
-    stored = kwargs.get("output_indices")
-    if oi is not None and stored is not None and list(map(int, oi)) != list(stored):
-        raise PersistenceError(
-            f"{p}: the env's position outputs {list(map(int, oi))} are not the stored "
-            f"{list(stored)}; use the env the policy was saved for")
+        sets = (as_halfspaces(U, "env input_set", PersistenceError),
+                as_halfspaces(kwargs["input_set"], "stored input_set", PersistenceError))
+    oi, stored = getattr(base, "output_indices", None), kwargs.get("output_indices")
+    check_env(p, meta, env, what="policy", verb="configure", how="DeePCTracker.from_env(env)",
+              input_sets=sets,
+              outputs=None if oi is None or stored is None else ([int(i) for i in oi], stored))
 
 
 class TrackerPersistence:

@@ -31,7 +31,7 @@ from .scene_geometry import SceneGeometry
 from .shapes import SetShape, make_builder
 from .verify import VERIFY_TOL, VerifyReport, verify_chain
 
-__all__ = ["LazySets", "SafeSetPlan", "VerifyReport", "plan_safe_sets"]
+__all__ = ["LazySets", "SafeSetPlan", "VerifyReport", "jsonable", "plan_safe_sets"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -124,7 +124,7 @@ class SafeSetPlan:
             "timings": dict(self.timings),
             "sets_before": [S.to_dict() for S in self.sets_before],
             "waypoints": self.waypoints.tolist(),
-            "info": _jsonable(self.info),
+            "info": jsonable(self.info),
         }
 
     @classmethod
@@ -189,12 +189,16 @@ class LazySets(Sequence[Polytope]):
         return as_polytope(self._items[i])
 
 
-def _jsonable(x: Any) -> Any:
-    """``x`` with numpy arrays and scalars turned into lists and Python numbers."""
+def jsonable(x: Any) -> Any:
+    """``x`` with numpy arrays and scalars as lists and Python numbers, tuples as lists.
+
+    Dict keys become strings; anything else is returned as it is (``json.dumps`` then names
+    what it cannot write). Used for a plan's ``info`` and by the policy archives.
+    """
     if isinstance(x, dict):
-        return {str(k): _jsonable(v) for k, v in x.items()}
+        return {str(k): jsonable(v) for k, v in x.items()}
     if isinstance(x, list | tuple):
-        return [_jsonable(v) for v in x]
+        return [jsonable(v) for v in x]
     if isinstance(x, np.ndarray):
         return x.tolist()
     if isinstance(x, np.generic):

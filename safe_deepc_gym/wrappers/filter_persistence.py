@@ -32,12 +32,13 @@ import numpy as np
 
 from safe_deepc_gym.control.archive import (
     PersistenceError,
-    check_scene,
+    check_env,
     data_arrays,
     data_from_arrays,
     env_id_of,
     read_archive,
     require,
+    require_meta,
     scene_record,
     write_archive,
 )
@@ -99,13 +100,12 @@ def load_filter(path: str | os.PathLike[str], env: Any, *, filter_cls: Any,
     FileNotFoundError
         No file at ``path``.
     PersistenceError
-        A corrupted or foreign file, an unsupported version, wrong shapes, or an env that does
-        not fit (the message names the mismatch and the fix).
+        A file refused by the archive checks (``read_archive``, ``require_meta``, ``require``
+        of :mod:`~safe_deepc_gym.control.archive`), unknown stored settings, a missing
+        ``output_fn``, or an env whose id, scene, ``U`` or outputs differ (named, with the fix).
     """
     p, meta, arrays = read_archive(path, KIND)
-    for key in ("settings", "data", "autoconf", "noise_estimate", "output_indices"):
-        if key not in meta:
-            raise PersistenceError(f"{p}: the metadata has no {key!r} entry (file incomplete)")
+    require_meta(p, meta, ("settings", "data", "autoconf", "noise_estimate", "output_indices"))
     data = data_from_arrays(p, arrays, meta["data"])
     Fu = require(p, arrays, "input_set.A", (None, data.n_u))  # noqa: N806
     fu = require(p, arrays, "input_set.b", (Fu.shape[0],))
@@ -149,28 +149,13 @@ def _restore(data: IOData, meta: dict[str, Any]) -> Any:
 def _check_env(p: Path, meta: dict[str, Any], env: Any, Fu: np.ndarray,  # noqa: N803
                fu: np.ndarray) -> None:
     """Env id, scene, ``U`` and position outputs of ``env`` against the stored ones."""
-    stored_id, env_id = meta.get("env_id"), env_id_of(env)
-    if stored_id is not None and env_id is not None and stored_id != env_id:
-        raise PersistenceError(
-            f"{p} was saved for env {stored_id!r}, got {env_id!r}: load it with "
-            f"gym.make({stored_id!r}) or build a new shield with SafetyFilter(env)")
     base = env.unwrapped
-    check_scene(p, meta.get("scene"), getattr(base, "scene", None),
-                "Load the shield into an env with the stored scene (gym.make(id, scene=...)) or "
-                "build a new one for this scene with SafetyFilter(env).")
     U = getattr(base, "input_set", None)  # noqa: N806
-    if U is not None:
-        A, b = np.asarray(U.A, dtype=np.float64), np.asarray(U.b, dtype=np.float64)  # noqa: N806
-        if A.shape != Fu.shape or not (np.allclose(A, Fu) and np.allclose(b, fu)):
-            raise PersistenceError(
-                f"{p}: the env's input set U ({A.shape[0]} facets, b = {b.tolist()}) is not the "
-                f"stored one ({Fu.shape[0]} facets, b = {fu.tolist()}); use the env the shield "
-                "was saved for")
+    sets = None if U is None else ((np.asarray(U.A, dtype=np.float64),
+                                    np.asarray(U.b, dtype=np.float64)), (Fu, fu))
     oi = [int(i) for i in np.asarray(getattr(base, "output_indices", [])).ravel()]
-    if oi != list(meta["output_indices"]):
-        raise PersistenceError(
-            f"{p}: the env's position outputs {oi} are not the stored "
-            f"{meta['output_indices']}; use the env the shield was saved for")
+    check_env(p, meta, env, what="shield", verb="build", how="SafetyFilter(env)",
+              input_sets=sets, outputs=(oi, list(meta["output_indices"])))
 
 
 class FilterPersistence:

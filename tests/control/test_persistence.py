@@ -121,6 +121,12 @@ def test_corrupted_and_foreign_files_raise(saved: tuple[str, DeePCTracker, Path]
     future = _rewrite(path, tmp_path / "future.npz", metadata_json=np.array(meta))
     with pytest.raises(PersistenceError, match="format version 99 .*not supported"):
         DeePCTracker.load(future)
+    meta = meta.replace('"format_version": 99', f'"format_version": {FORMAT_VERSION}')
+    cut = _rewrite(path, tmp_path / "cut.npz", metadata_json=np.array(
+        meta.replace('"n_sets":', '"n_sets_":').replace('"config":', '"config_":')))
+    with pytest.raises(PersistenceError, match="cut.npz: the metadata has no 'config', 'n_sets' "
+                       "entries .*save the safe_deepc_gym.DeePCTracker again"):
+        DeePCTracker.load(cut)
 
 
 def test_functions_are_not_stored_but_asked_for(tmp_path: Path) -> None:

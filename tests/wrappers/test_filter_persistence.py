@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+import re
 from pathlib import Path
 from typing import Any
 
@@ -75,6 +77,13 @@ def test_bad_files_raise(saved: tuple[SafetyFilter, Path], tmp_path: Path) -> No
     from safe_deepc_gym.control import DeePCTracker
     with pytest.raises(PersistenceError, match="holds 'safe_deepc_gym.SafetyFilter'"):
         DeePCTracker.load(path)
+    meta = json.loads(str(arrays["metadata_json"]))
+    del meta["noise_estimate"], meta["autoconf"]
+    np.savez(tmp_path / "short.npz", **{**arrays, "metadata_json": np.array(json.dumps(meta))})
+    want = re.escape(f"{tmp_path / 'short.npz'}: the metadata has no 'autoconf', "
+                     "'noise_estimate' entries")
+    with pytest.raises(PersistenceError, match=want + ".*save the safe_deepc_gym.SafetyFilter"):
+        SafetyFilter.load(tmp_path / "short.npz", gym.make(ENV_ID))
 
 
 def test_output_fn_is_asked_for(tmp_path: Path) -> None:
