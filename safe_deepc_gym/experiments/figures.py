@@ -27,7 +27,8 @@ import numpy as np
 
 from .._typing import FloatArray
 
-__all__ = ["draw_sets", "input_box_bounds", "mpl", "proj", "save_figure", "write_figures"]
+__all__ = ["draw_sets", "input_box_bounds", "mpl", "proj", "save_figure", "wall_slabs",
+           "write_figures"]
 
 
 def mpl() -> Any:
@@ -162,7 +163,7 @@ def _trajectory_3d(result: Any, path: Path, pos: FloatArray, refs: FloatArray,
 
     plt = mpl()
     scene = result.plan.scene
-    walls = _walls(scene)
+    walls = wall_slabs(scene)
     fig = plt.figure(figsize=(12, 9.5))
     gs = fig.add_gridspec(2, max(len(walls), 1), height_ratios=[2.0, 1])
     ax = fig.add_subplot(gs[0, :], projection="3d")
@@ -224,8 +225,12 @@ def _trajectory_3d(result: Any, path: Path, pos: FloatArray, refs: FloatArray,
     return _save(fig, path)
 
 
-def _walls(scene: Any) -> list[tuple[float, float, list[Any]]]:
-    """The obstacles of a 3-D scene grouped by their x-slab: ``(x0, x1, obstacles)`` per wall."""
+def wall_slabs(scene: Any) -> list[tuple[float, float, list[Any]]]:
+    """The obstacles of a 3-D scene grouped by their x-slab: ``(x0, x1, obstacles)`` per wall.
+
+    The walls come in the order of ``x0``; the slab bounds are rounded to 1e-6 m, so blocks of
+    one wall whose x-extents differ by less fall into the same group.
+    """
     groups: dict[tuple[float, float], list[Any]] = {}
     for o in scene.obstacles:
         lo, hi = o.bounds

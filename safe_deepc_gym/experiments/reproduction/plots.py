@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from ..figures import mpl, proj, save_figure
+from ..figures import mpl, proj, save_figure, wall_slabs
 from .scenes import SceneRun
 from .table1 import METHODS, Table1Result, plan_path
 
@@ -186,15 +186,6 @@ def plot_sets_before_after(srun: SceneRun, path: Path, fig_no: str) -> Path:
     return save_figure(fig, path, 110)
 
 
-def _walls(scene: Any) -> list[tuple[float, float, list[Any]]]:
-    """Group the obstacles of a 3-D scene by their x-slab: ``(x0, x1, obstacles)`` per wall."""
-    groups: dict[tuple[float, float], list[Any]] = {}
-    for o in scene.obstacles:
-        lo, hi = o.bounds
-        groups.setdefault((round(float(lo[0]), 6), round(float(hi[0]), 6)), []).append(o)
-    return [(a, b, obs) for (a, b), obs in sorted(groups.items())]
-
-
 def plot_tracking(srun: SceneRun, path: Path, fig_no: str) -> Path:
     """Figs. 7 / 10: the closed-loop trajectory of Algorithm 4 over the tracked safe sets.
 
@@ -210,7 +201,7 @@ def plot_tracking(srun: SceneRun, path: Path, fig_no: str) -> Path:
     pos = srun.positions
     refs = srun.references if srun.references is not None else srun.plan.references
     refs = np.asarray(refs).reshape(-1, scene.dim)
-    walls = _walls(scene) if scene.dim == 3 else []
+    walls = wall_slabs(scene) if scene.dim == 3 else []
     if scene.dim == 2:
         fig, axs = plt.subplots(1, 1, squeeze=False, figsize=(9, 4.4))
         main = [axs[0][0]]
