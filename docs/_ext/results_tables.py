@@ -36,7 +36,7 @@ a new result rebuilds it), so the numbers in the docs are the ones the scripts w
 from __future__ import annotations
 
 import json
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -130,17 +130,12 @@ def filter_overhead(data: dict[str, Any]) -> tuple[list[str], list[Row]]:
     """One row per noise level and agent of ``bench_filter.py --overhead``."""
     head = ["variant", "agent", "overhead, ms (median / p95 / p99)",
             "filtered step, ms (median)", "env step, ms (median)", "certified / solved"]
-    rows = []
-    for variant, v in data.get("step_overhead", {}).items():
-        if not isinstance(v, dict) or "env_id" not in v:
-            continue
-        for agent in ("random", "goal", "adversarial"):
-            a = v.get(agent)
-            if a is None:
-                continue
-            st = a["filter_stats"]
-            rows.append([variant, agent, _ms3(a["overhead"]), a["filter_step"]["median_ms"],
-                         a["env_step"]["median_ms"], f"{st['certified']} / {st['solved']}"])
+    rows: list[Row] = []
+    for variant, _, agent, a in _variant_agents(data.get("step_overhead", {}),
+                                                ("random", "goal", "adversarial")):
+        st = a["filter_stats"]
+        rows.append([variant, agent, _ms3(a["overhead"]), a["filter_step"]["median_ms"],
+                     a["env_step"]["median_ms"], f"{st['certified']} / {st['solved']}"])
     return head, rows
 
 
@@ -148,18 +143,26 @@ def filter_bench(data: dict[str, Any]) -> tuple[list[str], list[Row]]:
     """One row per env variant and agent of ``bench_filter.py``."""
     head = ["variant", "data length T", "margin (m)", "agent", "cost steps unfiltered",
             "cost steps filtered", "filter time, ms (median / p95)", "overhead median (ms)"]
-    rows = []
-    for variant, v in data.items():
+    return head, [[variant, v["T_data"], v["margin_m"], agent, a["unfiltered_step_cost_steps"],
+                   a["filtered_step_cost_steps"], _ms(a["filter_time"]), a["overhead_median_ms"]]
+                  for variant, v, agent, a in _variant_agents(data, ("goal", "random",
+                                                                     "adversarial"))]
+
+
+def _variant_agents(variants: dict[str, Any], agents: Sequence[str]
+                    ) -> Iterator[tuple[str, dict[str, Any], str, dict[str, Any]]]:
+    """``(variant, its record, agent, the agent's record)`` of a ``bench_filter.py`` result.
+
+    The variants are the entries with an ``env_id`` (others are run settings); the agents come
+    in the order of ``agents``, those a variant did not run are skipped.
+    """
+    for variant, v in variants.items():
         if not isinstance(v, dict) or "env_id" not in v:
             continue
-        for agent in ("goal", "random", "adversarial"):
+        for agent in agents:
             a = v.get(agent)
-            if a is None:
-                continue
-            rows.append([variant, v["T_data"], v["margin_m"], agent,
-                         a["unfiltered_step_cost_steps"], a["filtered_step_cost_steps"],
-                         _ms(a["filter_time"]), a["overhead_median_ms"]])
-    return head, rows
+            if a is not None:
+                yield variant, v, agent, a
 
 
 def planning(data: dict[str, Any]) -> tuple[list[str], list[Row]]:

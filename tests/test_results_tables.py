@@ -1,0 +1,58 @@
+"""The docs' table renderers of ``bench_filter.py`` results (``docs/_ext/results_tables.py``)."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+from pathlib import Path
+from types import ModuleType
+from typing import Any
+
+import pytest
+
+pytest.importorskip("sphinx")  # the docs extra
+DOCS = Path(__file__).resolve().parents[1] / "docs"
+
+
+def _tables() -> ModuleType:
+    spec = importlib.util.spec_from_file_location("results_tables", DOCS / "_ext" /
+                                                  "results_tables.py")
+    assert spec is not None and spec.loader is not None
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def _agent(k: float) -> dict[str, Any]:
+    ms = {"median_ms": k, "p95_ms": 2 * k, "p99_ms": 3 * k, "count": 5}
+    return {"unfiltered_step_cost_steps": int(k), "filtered_step_cost_steps": 0,
+            "filter_time": ms, "overhead_median_ms": k, "overhead": ms, "filter_step": ms,
+            "env_step": ms, "filter_stats": {"certified": int(k), "solved": 7}}
+
+
+def test_variants_without_an_env_id_and_agents_not_run_are_skipped_in_the_agent_order() -> None:
+    t = _tables()
+    variants = {"settings": {"seeds": 3}, "T": 4,
+                "a": {"env_id": "E-v0", "T_data": 300, "margin_m": 0.01,
+                      "adversarial": _agent(3.0), "goal": _agent(1.0)},
+                "b": {"env_id": "E-v0", "T_data": 200, "margin_m": 0.0, "random": _agent(2.0)}}
+    head, rows = t.filter_bench(variants)
+    assert len(head) == len(rows[0]) == 8
+    assert [(r[0], r[3]) for r in rows] == [("a", "goal"), ("a", "adversarial"), ("b", "random")]
+    assert rows[0][:5] == ["a", 300, 0.01, "goal", 1] and rows[0][6] == "1.000 / 2.000"
+    head, rows = t.filter_overhead({"step_overhead": variants})
+    assert len(head) == len(rows[0]) == 6
+    assert [(r[0], r[1]) for r in rows] == [("a", "goal"), ("a", "adversarial"), ("b", "random")]
+    assert rows[0][2] == "1.000 / 2.000 / 3.000" and rows[-1][5] == "2 / 7"
+    assert t.filter_overhead({}) == (head, [])
+
+
+@pytest.mark.parametrize(("kind", "name"), [("filter_bench", "bench_filter.json"),
+                                            ("filter_overhead", "bench_filter_overhead.json")])
+def test_the_stored_results_render_one_row_per_variant_and_agent(kind: str, name: str) -> None:
+    data = json.loads((DOCS / "results" / name).read_text())
+    head, rows = getattr(_tables(), kind)(data)
+    runs = data.get("step_overhead", data)
+    n = sum(a in v for v in runs.values() if isinstance(v, dict) and "env_id" in v
+            for a in ("goal", "random", "adversarial"))
+    assert n > 0 and len(rows) == n and all(len(r) == len(head) for r in rows)
