@@ -4,8 +4,8 @@ One BLAS/OpenMP thread per process. The problems of the suite are small dense ma
 SVDs, QPs), for which a second BLAS thread only adds synchronisation; on a loaded machine, and
 under ``pytest -n`` (one worker per core), OpenBLAS threads spin-waiting for a descheduled
 partner made one SVD of a 480 x 220 Hankel matrix 37 times slower (1.9 s vs 72.6 s for five).
-:func:`safe_deepc_gym._threads.limit_blas_threads` sets the same variables, but only acts
-before numpy has loaded its BLAS (or with ``threadpoolctl``), i.e. not inside a test session.
+:func:`safe_deepc_gym._threads.limit_blas_threads` (called by the experiments around their
+runs) limits the loaded libraries with ``threadpoolctl`` and sets the same variables.
 The variables are inherited by the suite's subprocesses (xdist workers, process pools, Ray).
 A value set in the environment is kept.
 

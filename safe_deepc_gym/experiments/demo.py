@@ -207,7 +207,17 @@ def run_demo(
             noise = gym.spec(env_id).kwargs.get("measurement_noise_std", 0.0)
         noise_settings = True if float(noise) > 0.0 else None
     cfg = demo_settings(env_id, quad_mode, noise_settings=noise_settings)
-    limit_blas_threads(1)
+    with limit_blas_threads(1):  # for this run only: the caller's thread counts come back
+        return _run(env_id, cfg, seed=seed, out_dir=out_dir, gif=gif, set_shape=set_shape,
+                    env_kwargs=env_kwargs, tracker_kwargs=tracker_kwargs,
+                    max_steps=max_steps, noise_settings=noise_settings, progress=progress)
+
+
+def _run(env_id: str, cfg: dict[str, Any], *, seed: int, out_dir: str | Path | None, gif: bool,
+         set_shape: str | None, env_kwargs: dict[str, Any] | None,
+         tracker_kwargs: dict[str, Any] | None, max_steps: int | None,
+         noise_settings: bool | None, progress: bool) -> DemoResult:
+    """:func:`run_demo` with its settings ``cfg`` chosen (one BLAS thread)."""
     steps_cap = int(cfg["max_steps"] if max_steps is None else max_steps)
     render_mode = "rgb_array" if gif else None
     env: Any = gym.make(env_id, render_mode=render_mode, max_episode_steps=steps_cap,

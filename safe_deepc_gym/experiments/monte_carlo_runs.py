@@ -276,16 +276,17 @@ def run_task(task: dict[str, Any]) -> dict[str, Any]:
     """
     from .._threads import limit_blas_threads
 
-    limit_blas_threads(1)
     t0 = time.perf_counter()
-    try:
-        if task["arm"] == "policy":
-            runs, times = _policy_runs(task)
-        else:
-            runs, times = _shield_runs(task)
-    except Exception as e:  # noqa: BLE001 - e.g. the scene or the env could not be made
-        runs, times = [{"run_id": r, "exception": f"{type(e).__name__}: {e}"}
-                       for r in task["run_ids"]], []
+    # for this task only: a serial sweep runs it in the caller, whose thread counts come back
+    with limit_blas_threads(1):
+        try:
+            if task["arm"] == "policy":
+                runs, times = _policy_runs(task)
+            else:
+                runs, times = _shield_runs(task)
+        except Exception as e:  # noqa: BLE001 - e.g. the scene or the env could not be made
+            runs, times = [{"run_id": r, "exception": f"{type(e).__name__}: {e}"}
+                           for r in task["run_ids"]], []
     keys = ("arm", "env", "noise", "scene", "seed")
     for r in runs:
         r.update({k: task[k] for k in keys})

@@ -128,11 +128,18 @@ def run_scene(
     bad = [s for s in shapes if not is_set_shape(s)]
     if bad:
         raise ValueError(f"unknown shapes {bad}; choose from {list(SHAPES)}")
-    env_id, env_kwargs = CASES[scene]
-    cfg = DEMO_SETTINGS[env_id]
+    cfg = DEMO_SETTINGS[CASES[scene][0]]
     cap = int(cfg["max_steps"] if max_steps is None else max_steps)
     T = int(cfg["T"] if data_length is None else data_length)
-    limit_blas_threads(1)
+    with limit_blas_threads(1):  # for this call only: the caller's thread counts come back
+        return _track_shapes(scene, seed, shapes, cap, T)
+
+
+def _track_shapes(scene: str, seed: int, shapes: Sequence[str], cap: int,
+                  T: int) -> list[ShapeRun]:  # noqa: N803
+    """:func:`run_scene` with its arguments checked (one BLAS thread)."""
+    env_id, env_kwargs = CASES[scene]
+    cfg = DEMO_SETTINGS[env_id]
     env = gym.make(env_id, max_episode_steps=cap, **env_kwargs)
     base = unwrap_safe_env(env)
     sc = base.scene

@@ -74,9 +74,13 @@ def reproduce_all(
     dict
         The JSON record (also written to ``fig_dir/repro_results.json``).
     """
-    fig_dir = Path(fig_dir)
-    doc_path = Path(doc_path)
-    limit_blas_threads(1)
+    with limit_blas_threads(1):  # for this call only: the caller's thread counts come back
+        return _reproduce(Path(doc_path), Path(fig_dir), seed, scenes, command)
+
+
+def _reproduce(doc_path: Path, fig_dir: Path, seed: int, scenes: tuple[str, ...],
+               command: str) -> dict[str, Any]:
+    """:func:`reproduce_all` (one BLAS thread)."""
     t_start = time.perf_counter()
     table = run_table1(seed=seed)
     variants = table1_variants(seed=seed)
