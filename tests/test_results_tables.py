@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
+import runpy
 from pathlib import Path
-from types import ModuleType
+from types import SimpleNamespace
 from typing import Any
 
 import pytest
@@ -14,13 +14,8 @@ pytest.importorskip("sphinx")  # the docs extra
 DOCS = Path(__file__).resolve().parents[1] / "docs"
 
 
-def _tables() -> ModuleType:
-    spec = importlib.util.spec_from_file_location("results_tables", DOCS / "_ext" /
-                                                  "results_tables.py")
-    assert spec is not None and spec.loader is not None
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+def _tables() -> SimpleNamespace:
+    return SimpleNamespace(**runpy.run_path(str(DOCS / "_ext" / "results_tables.py")))
 
 
 def _agent(k: float) -> dict[str, Any]:
