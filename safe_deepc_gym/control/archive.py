@@ -5,8 +5,10 @@ one array ``metadata_json`` (a JSON string): the ``format`` tag of the saved obj
 ``format_version``, the ``library_version`` that wrote it, the ``env_id`` and the ``scene``
 (name, SHA-256 of its JSON form, the JSON form itself) plus the object's own settings. Nothing
 is pickled: archives are read with ``np.load(allow_pickle=False)``. Loading checks the tag, the
-version and every array's shape, and :func:`check_scene` names the first difference between
-the stored scene and an env's. Problems raise :class:`PersistenceError` (a ``ValueError``).
+version, the metadata entries the object needs (:func:`require_meta`) and every array's shape
+(:func:`require`); :func:`check_env` checks an env's id, scene (:func:`check_scene` names the
+first difference), input set and outputs against the stored ones. Problems raise
+:class:`PersistenceError` (a ``ValueError``).
 Used by :mod:`~safe_deepc_gym.control.persistence` and
 :mod:`~safe_deepc_gym.wrappers.filter_persistence`.
 """
