@@ -37,8 +37,12 @@ __all__ = [
 #: Quadcopter: Sec. 6.1 (T_ini = 10, N = 10, T = 246, OPT) on the four rotor thrusts with the
 #: 12-state output; data around hover under a position hold (``hold_gain``, data collection
 #: only) with dither 0.3; Q = 1000 I on the position, R = I on ``u - u_hover``, damping
-#: ``Q_other`` on velocities (20), attitudes (30) and rates (1), a 0.5 m ``lookahead``, box sets,
-#: least-squares predictor.
+#: ``Q_other`` on velocities (30), attitudes (30) and rates (1), a 0.5 m ``lookahead``, box sets,
+#: least-squares predictor. The velocity damping keeps the flight near the hover the data were
+#: taken at: with 20 (median top speed 1.0 m/s) the nonlinear model braked at a set's face with a
+#: tilt the linear predictor does not know, and under 1 mm noise crashed on 3 of 21 scenes; with
+#: 30 (median top speed 0.7 m/s) it reaches on all 21, and flights take ~1.4x the steps
+#: (``docs/self_configuring.md``).
 DEMO_SETTINGS: dict[str, dict[str, Any]] = {
     "SafeDeePC-Mecanum-v0": dict(
         T=200, T_ini=20, N=10, robust=True, max_steps=600, set_shape="box", plan_margin=0.01,
@@ -53,7 +57,7 @@ DEMO_SETTINGS: dict[str, dict[str, Any]] = {
     "SafeDeePC-Quadcopter-v0": dict(
         T=246, T_ini=10, N=10, robust=False, max_steps=3000, set_shape="box",
         quad_mode="thrust", n_x=12, dither=0.3, hold_gain=1.0,
-        tracker=dict(Q=1000.0, R=1.0, Q_other=[20.0] * 3 + [30.0] * 3 + [1.0] * 3,
+        tracker=dict(Q=1000.0, R=1.0, Q_other=[30.0] * 3 + [30.0] * 3 + [1.0] * 3,
                      lookahead=0.5, predictor="least_squares", relative_outputs=True,
                      solver="daqp"),
     ),

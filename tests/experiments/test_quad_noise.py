@@ -50,7 +50,7 @@ def test_settings_selection_by_noise_level():
     d = DEMO_SETTINGS[QUAD]
     assert (d["T"], d["dither"]) == (246, 0.3)
     assert "output_margin" not in d["tracker"]
-    assert d["tracker"]["Q_other"] == [20.0] * 3 + [30.0] * 3 + [1.0] * 3
+    assert d["tracker"]["Q_other"] == [30.0] * 3 + [30.0] * 3 + [1.0] * 3
     n = QUAD_NOISY_SETTINGS
     assert (n["T_ini"], n["N"], n["quad_mode"]) == (10, 10, "thrust")
 
