@@ -81,7 +81,7 @@ def _parser() -> argparse.ArgumentParser:
         default=None,
         metavar="STD",
         help="std (m, rad) of the env's output noise instead of its default (e.g. 0.001 for the "
-        "quadcopter; noisy quadcopters use QUAD_NOISY_SETTINGS)",
+        "quadcopter; the tracker chooses its data length and margin from the data)",
     )
     d.add_argument("--json", action="store_true", help="print the summary as JSON")
     sub.add_parser("scenes", parents=[common], help="list the paper's named scenes")

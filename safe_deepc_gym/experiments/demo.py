@@ -190,22 +190,14 @@ def run_demo(
     noise_settings : bool, optional
         Quadcopter thrust mode: True runs the hand-set :data:`QUAD_NOISY_SETTINGS` as they are
         (no data-driven choices); ``None`` (default): the tracker is
-        :meth:`DeePCTracker.from_env` (tightening, weights, rank and data length from the data,
-        ``docs/self_configuring.md``), except on a quadcopter with measurement noise, which
-        keeps :data:`QUAD_NOISY_SETTINGS` (the data-driven path does not fly it yet).
+        :meth:`DeePCTracker.from_env` at every noise level (tightening, weights, rank and data
+        length from the data, ``docs/self_configuring.md``).
     progress : bool
         Show a progress bar of the env steps (data collection, then the episode) on stderr.
     """
     if env_id not in DEMO_SETTINGS:
         raise ValueError(f"no demo settings for {env_id!r}; choose one of {sorted(DEMO_SETTINGS)}")
-    # The tightening, weights and data length come from the data. One exception remains: the
-    # data-driven path does not yet fly the quadcopter on its thrusts under measurement noise
-    # (docs/self_configuring.md), so a noisy quadcopter keeps the hand-set noisy profile.
-    if noise_settings is None and "quad_mode" in DEMO_SETTINGS[env_id] and quad_mode != "velocity":
-        noise = (env_kwargs or {}).get("measurement_noise_std")
-        if noise is None:
-            noise = gym.spec(env_id).kwargs.get("measurement_noise_std", 0.0)
-        noise_settings = True if float(noise) > 0.0 else None
+    # the tightening, weights and data length come from the data (the README's one-line path)
     cfg = demo_settings(env_id, quad_mode, noise_settings=noise_settings)
     with limit_blas_threads(1):  # for this run only: the caller's thread counts come back
         return _run(env_id, cfg, seed=seed, out_dir=out_dir, gif=gif, set_shape=set_shape,
@@ -229,7 +221,7 @@ def _run(env_id: str, cfg: dict[str, Any], *, seed: int, out_dir: str | Path | N
         env = QuadVelocityLoop(env)
 
     t0 = time.perf_counter()
-    # the README's one-line path; the hand-set noisy quadcopter profile keeps its own values
+    # the README's one-line path; the hand-set noisy quadcopter profile (asked for) keeps its values
     tracker = DeePCTracker.from_env(env, seed=seed, profile=cfg, set_shape=set_shape,
                                     autoconf=not noise_settings, **(tracker_kwargs or {}))
     t_from_env = time.perf_counter() - t0

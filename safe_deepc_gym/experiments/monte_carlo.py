@@ -139,7 +139,7 @@ def task_of(cell: Cell, cfg: MonteCarloConfig) -> dict[str, Any]:
                for s in ("start", "random") for k in range(cfg.shield_episodes)]
     return {"arm": arm, "env": env, "noise": float(cell.noise), "scene": cell.scene,
             "seed": int(cell.seed), "run_ids": ids,
-            "max_steps": int(caps.get(env, caps[env.split("-")[0]])),  # "-moving": its env's
+            "max_steps": int(caps[env] if env in caps else caps[env.split("-")[0]]),  # "-moving"
             "inject_failure": cfg.inject_failure}
 
 

@@ -111,3 +111,15 @@ def test_script_parses_and_runs(tmp_path: Path, monkeypatch: pytest.MonkeyPatch)
     assert cfg.arms == ("shield",) and cfg.envs == ("mecanum",) and cfg.shield_episodes == 3
     assert calls["kw"] == {"backend": "serial", "address": None, "scenes": None}
     assert (tmp_path / "monte_carlo.md").exists()
+
+
+def test_every_env_key_has_an_episode_cap() -> None:
+    """The quadcopter keys and the ``-moving`` / ``-body`` variants resolve their step caps."""
+    from safe_deepc_gym.experiments.monte_carlo_runs import ENVS
+
+    for arm in ("policy", "shield"):
+        cfg = MonteCarloConfig(arms=(arm,), envs=tuple(ENVS), n_random_scenes=0)
+        caps = {t["env"]: t["max_steps"] for t in make_tasks(cfg)}
+        assert set(caps) == set(ENVS)
+        assert caps["quadcopter-linear"] == (3000 if arm == "policy" else 400)
+        assert all(c > 0 for c in caps.values())

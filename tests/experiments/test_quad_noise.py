@@ -1,4 +1,8 @@
-"""Thrust-level quadcopter DeePC under measurement noise (``QUAD_NOISY_SETTINGS``)."""
+"""Thrust-level quadcopter DeePC under measurement noise: ``from_env`` and ``QUAD_NOISY_SETTINGS``.
+
+``run_demo`` builds ``DeePCTracker.from_env`` at every noise level; the hand-set
+``QUAD_NOISY_SETTINGS`` run when asked for (``noise_settings=True``).
+"""
 
 import warnings
 
@@ -69,7 +73,7 @@ def test_data_driven_length_flies_under_1mm_noise():
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_noisy_settings_reach_safely_at_1mm(seed):
-    r = _run(1e-3, seed=seed)
+    r = _run(1e-3, seed=seed, noise_settings=True)
     assert r.reached, r.summary()
     assert r.min_clearance >= r.d_min + 0.1, r.summary()
     assert r.input_bound_ok and r.fallbacks == 0, r.summary()
@@ -80,7 +84,7 @@ def test_noisy_settings_reach_safely_at_1mm(seed):
 
 def test_noisy_settings_reach_safely_at_0p1mm_seed0():
     """Seed 0 collided at 0.1 mm with the noise-free settings."""
-    r = _run(1e-4, seed=0)
+    r = _run(1e-4, seed=0, noise_settings=True)
     assert r.reached and r.safe and r.fallbacks == 0, r.summary()
 
 
@@ -91,7 +95,7 @@ def test_noisy_settings_also_fly_noise_free():
 
 def test_noisy_settings_5mm_no_crash():
     """5 mm: seeds 0-4 all safe (no collision, no workspace exit), at least 4 reach."""
-    rs = [_run(5e-3, seed=s) for s in range(5)]
+    rs = [_run(5e-3, seed=s, noise_settings=True) for s in range(5)]
     assert not any(_crashed(r) for r in rs), [r.summary() for r in rs]
     assert all(r.input_bound_ok for r in rs)
     assert sum(r.reached for r in rs) >= 4, [r.summary() for r in rs]
@@ -100,7 +104,7 @@ def test_noisy_settings_5mm_no_crash():
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_noisy_settings_nonlinear_1mm(seed):
     """Nonlinear dynamics at 1 mm (seeds 0-9 all reach, docs/online.md)."""
-    r = _run(1e-3, seed=seed, env_kwargs={"dynamics": "nonlinear"})
+    r = _run(1e-3, seed=seed, env_kwargs={"dynamics": "nonlinear"}, noise_settings=True)
     assert r.reached and r.safe and r.fallbacks == 0, r.summary()
 
 
@@ -109,7 +113,7 @@ def test_cli_measurement_noise_flag(tmp_path, capsys):
 
     assert main(["demo", "--measurement-noise", "-1", "--out", str(tmp_path)]) == 2
     assert "--measurement-noise" in capsys.readouterr().err
-    # the env gets the noise; run_demo then picks QUAD_NOISY_SETTINGS for it
+    # the env gets the noise; run_demo's from_env tracker chooses its data length for it
     assert main(["demo", "--env", "quadcopter", "--measurement-noise", "0.001", "--json",
                  "--out", str(tmp_path)]) == 0
     out = capsys.readouterr().out
