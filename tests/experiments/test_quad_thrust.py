@@ -41,7 +41,8 @@ def test_thrust_mode_linear_reaches_target_safely(seed):
     """Seed 0 is the quadcopter's ``safe-deepc demo`` run (tests/experiments/test_demo.py)."""
     r = _run(seed=seed)
     _assert_safe_thrust_flight(r)
-    assert r.steps < 1500, r.summary()
+    # 1877 steps with the profile's velocity damping 30 (1269 with 20, which crashed at 1 mm)
+    assert r.steps < 2200, r.summary()
 
 
 @pytest.mark.parametrize(
