@@ -40,6 +40,7 @@ from safe_deepc_gym.data.hankel import (
 )
 from safe_deepc_gym.data.hold import QuadAttitudeLoop, hold_position, quad_hold_position
 from safe_deepc_gym.data.iodata import (
+    CollectionError,
     DataError,
     DataFormatError,
     DataLengthError,
@@ -51,6 +52,7 @@ from safe_deepc_gym.data.storage import FORMAT_VERSION, load_data, save_data
 
 __all__ = [
     "FORMAT_VERSION",
+    "CollectionError",
     "DataError",
     "DataFormatError",
     "DataLengthError",

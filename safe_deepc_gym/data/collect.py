@@ -38,7 +38,7 @@ from scipy.optimize import linprog
 from safe_deepc_gym._progress import ProgressBar
 from safe_deepc_gym._typing import FloatArray
 from safe_deepc_gym.data.excitation import check_int, min_data_length
-from safe_deepc_gym.data.iodata import DataError, DataLengthError, IOData
+from safe_deepc_gym.data.iodata import CollectionError, DataError, DataLengthError, IOData
 from safe_deepc_gym.geometry import as_halfspaces, chebyshev_ball
 
 __all__ = ["InputSampler", "collect_data", "excitation_signal"]
@@ -364,7 +364,7 @@ def collect_data(
                 total += len(seg_u)
                 seg_u, seg_y = [], []
                 if len(starts) > max_restarts + episodes:
-                    raise DataError(
+                    raise CollectionError(
                         f"the environment ended {len(starts)} times during collection (more than "
                         f"max_restarts={max_restarts}): use a stabilising pre_controller, a smaller"
                         " excitation (dither) or a shorter T"

@@ -27,6 +27,7 @@ __all__ = [
     "DataError",
     "DataFormatError",
     "DataLengthError",
+    "CollectionError",
     "ExcitationError",
     "IOData",
     "LagError",
@@ -47,6 +48,10 @@ class ExcitationError(DataError):
 
 class LagError(DataError):
     """``T_ini`` is below the lag of the system detected from exact (noise-free) data."""
+
+
+class CollectionError(DataError):
+    """The env ended too often during data collection (the excitation left the free space)."""
 
 
 class DataFormatError(DataError):

@@ -29,12 +29,13 @@ import numpy as np
 from safe_deepc_gym.control.deepc import AffineDeePC, BehavioralModel
 from safe_deepc_gym.control.filter_qp import SafetyFilterError, filter_model
 from safe_deepc_gym.data.collect import collect_data
-from safe_deepc_gym.data.iodata import IOData
+from safe_deepc_gym.data.iodata import CollectionError, IOData
 from safe_deepc_gym.wrappers.filter_env import (
     OutputFn,
     collect_and_fit,
     collection_settings,
     default_data_length,
+    hold_settings,
 )
 from safe_deepc_gym.wrappers.filter_margin import (
     NOISE_FLOOR,
@@ -69,6 +70,7 @@ class FilterData:
     model: BehavioralModel
     aff: AffineDeePC
     robust_model: bool
+    collection: str  # "uniform" or "hold" (:meth:`_collect`)
 
     def _fit_data(self, base: Any, data: IOData | None, margin: float | None,
                   n_terminal_auto: bool) -> None:
@@ -79,8 +81,9 @@ class FilterData:
         ``T_DATA_NOISY`` samples when ``T_data`` was not given.
         """
         settings = collection_settings(base, self.output_fn)
+        self.collection = "uniform" if data is None else "given"
         if data is None:
-            data, _ = collect_and_fit(base, self.T_data, self.data_seed, self._fit, **settings)
+            data, settings = self._collect(base, settings)
         else:
             self._fit(data)
         sigma, held_out = self._noise(base, data, settings, None)
@@ -88,8 +91,7 @@ class FilterData:
             T_noisy = default_data_length(1.0, self.n_u, data.n_y, self.T_ini + self.N)  # noqa: N806
             if T_noisy > self.T_data:
                 self.T_data = T_noisy
-                data, _ = collect_and_fit(base, self.T_data, self.data_seed, self._fit,
-                                          **settings)
+                data, settings = self._collect(base, settings)
                 sigma, _ = self._noise(base, data, settings, held_out)
         self.noise_estimate = sigma
         if margin is None:
@@ -107,7 +109,27 @@ class FilterData:
         #: what the data chose: length, noise level (per axis, m), margin (m)
         self.autoconf: dict[str, Any] = {
             "T_data": int(data.T), "noise_std_m": float(sigma), "margin_m": self.margin,
-            "n_terminal": self.n_terminal}
+            "n_terminal": self.n_terminal, "collection": self.collection}
+
+    def _collect(self, base: Any, settings: dict[str, Any]
+                 ) -> tuple[IOData, dict[str, Any]]:
+        """``T_data`` samples fitted; under a hold when the uniform excitation ends too often.
+
+        A :class:`~safe_deepc_gym.data.CollectionError` of the uniform inputs (the robot leaves
+        the free space more than ``max_restarts`` times) is retried under
+        :func:`~safe_deepc_gym.wrappers.filter_env.hold_settings`; ``self.collection`` says
+        which one the data came from. Returns the data and the settings used.
+        """
+        try:
+            data, _ = collect_and_fit(base, self.T_data, self.data_seed, self._fit, **settings)
+            return data, settings
+        except CollectionError:
+            held = hold_settings(base, self.output_fn)
+            if held is None or "pre_controller" in settings:
+                raise
+        data, _ = collect_and_fit(base, self.T_data, self.data_seed, self._fit, **held)
+        self.collection = "hold"
+        return data, held
 
     def _noise(self, base: Any, data: IOData, settings: dict[str, Any],
                held_out: IOData | None) -> tuple[float, IOData | None]:

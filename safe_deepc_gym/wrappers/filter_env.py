@@ -34,9 +34,11 @@ from numpy.typing import ArrayLike
 from safe_deepc_gym._typing import FloatArray
 from safe_deepc_gym.control.filter_qp import SafetyFilterError
 from safe_deepc_gym.data.collect import collect_data
-from safe_deepc_gym.data.hold import quad_hold_position
+from safe_deepc_gym.data.hold import hold_position, quad_hold_position
 from safe_deepc_gym.data.iodata import DataError, IOData
+from safe_deepc_gym.envs.protocol import planning_scene
 from safe_deepc_gym.geometry import as_halfspaces
+from safe_deepc_gym.scenes import roomiest_point
 
 __all__ = [
     "T_DATA_EXACT",
@@ -88,6 +90,25 @@ def collection_settings(base: Any, output_fn: OutputFn | None = None) -> dict[st
         anchor = np.asarray(base.scene.start, dtype=np.float64)
         kw.update(pre_controller=quad_hold_position(base, anchor), dither=0.3,
                   reset_options={"start": anchor})
+    return kw
+
+
+def hold_settings(base: Any, output_fn: OutputFn | None = None) -> dict[str, Any] | None:
+    """:func:`collection_settings` under a position hold at the roomiest free point.
+
+    The filter's second choice for a velocity-input robot whose uniform excitation ends the
+    episode too often (a :class:`~safe_deepc_gym.data.CollectionError`: e.g. the mecanum's
+    real body in a tight scene). The hold is the policy's data collection
+    (:func:`~safe_deepc_gym.data.hold.hold_position` at
+    :func:`~safe_deepc_gym.scenes.roomiest_point` of the planning scene, which includes the
+    footprint). ``None`` for a quadcopter (it is held already).
+    """
+    kw = collection_settings(base, output_fn)
+    if "pre_controller" in kw:
+        return None
+    anchor = roomiest_point(planning_scene(base))
+    kw.update(pre_controller=hold_position(anchor, tuple(int(i) for i in base.output_indices)),
+              reset_options={"start": anchor})
     return kw
 
 

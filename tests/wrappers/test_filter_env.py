@@ -97,3 +97,24 @@ def test_collect_and_fit_collects_more_after_a_data_error() -> None:
 
     with pytest.raises(DataError, match="never enough"):
         collect_and_fit(base, 10, 0, never)
+
+
+def test_body_in_a_tight_scene_collects_under_the_hold() -> None:
+    """Uniform inputs end the body's episodes > 100 times at 5 mm: the data come from the hold."""
+    from safe_deepc_gym.data import CollectionError, collect_data
+    from safe_deepc_gym.experiments.monte_carlo_runs import make_env
+    from safe_deepc_gym.wrappers import SafetyFilter
+    from safe_deepc_gym.wrappers.filter_env import collection_settings, hold_settings
+
+    env = make_env("mecanum-body", 0.005, "named", 150)
+    base = env.unwrapped
+    with pytest.raises(CollectionError, match="ended"):
+        collect_data(base, 1000, signal="uniform", seed=0, **collection_settings(base))
+    held = hold_settings(base)
+    assert held is not None and "pre_controller" in held
+    shield = SafetyFilter(env, data_seed=0)
+    assert shield.autoconf["collection"] == "hold"
+    assert shield.autoconf["T_data"] == 1000
+    shield.reset(seed=0)
+    # the quadcopter is held already: no second choice
+    assert hold_settings(gym.make("SafeDeePC-Quadcopter-v0").unwrapped) is None
