@@ -15,7 +15,10 @@ import dataclasses
 
 import numpy as np
 
+from ..control.from_env import plan_env_sets
 from ..envs.footprint import Footprint, footprint_scene
+from ..envs.profiles import DEMO_SETTINGS
+from ..planning import PlanningError
 from ..scenes import Scene, SceneError, get_scene, random_scene
 
 __all__ = ["BODY", "BODY_D_MIN", "body_lab", "body_scene"]
@@ -37,7 +40,8 @@ def body_scene(i: int, rotated: bool | None = None) -> Scene:
     """Random lab scene ``i`` (3.6 m x 1.5 m, 3 obstacles) that fits the body (module doc).
 
     Seeds ``1000 i + k`` are drawn for ``k = 0, 1, ...`` until the body fits at the start and in
-    the target; even ``i`` have rotated obstacles unless ``rotated`` says otherwise.
+    the target and the policy's safe sets (``d_min`` + the profile's ``plan_margin``) connect
+    them; even ``i`` have rotated obstacles unless ``rotated`` says otherwise.
 
     Raises
     ------
@@ -57,8 +61,9 @@ def body_scene(i: int, rotated: bool | None = None) -> Scene:
         try:
             out = Scene(sc.workspace, sc.obstacles, start, target, BODY_D_MIN,
                         f"body_random_{i}")
-            footprint_scene(out, BODY)
-        except (SceneError, ValueError):
+            # the body must fit and get through: the policy's sets at d_min + plan_margin
+            plan_env_sets(footprint_scene(out, BODY), DEMO_SETTINGS["SafeDeePC-Mecanum-v0"])
+        except (SceneError, ValueError, PlanningError):
             continue
         return out
     raise ValueError(f"no random lab scene fits the mecanum body for i={i} in {_TRIES} draws")
