@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 
 from safe_deepc_gym._typing import FloatArray
+from safe_deepc_gym.control.moving import ObstacleForecast, forecast_from_moving
 from safe_deepc_gym.control.validation import (
     ValidationResult,
     candidate_grid,
@@ -79,6 +80,7 @@ class EnvView:
     output_indices: tuple[int, ...]
     equilibrium_input: FloatArray | None
     quadcopter: bool
+    forecast: ObstacleForecast | None = None  # moving obstacles (control.moving)
 
 
 def read_env(env: Any) -> EnvView:
@@ -96,12 +98,14 @@ def read_env(env: Any) -> EnvView:
     eq = None if own_u else getattr(base, "equilibrium_input", None)
     if eq is None and hover is not None:
         eq = np.full(np.asarray(input_set.A).shape[1], float(hover))
+    mo = getattr(base, "moving_obstacles", None)
     return EnvView(
         env_id=None if spec is None else str(spec.id), scene=planning_scene(base),
         input_set=input_set,
         output_indices=tuple(int(i) for i in base.output_indices),
         equilibrium_input=None if eq is None else np.asarray(eq, dtype=np.float64),
         quadcopter=hover is not None and hasattr(base, "robot"),
+        forecast=forecast_from_moving(mo, base.scene.d_min) if mo else None,
     )
 
 
@@ -301,6 +305,8 @@ def tracker_from_env(env: Any, tracker_cls: type, *, seed: int = 0,
 def _build(tracker_cls: type, view: EnvView, data: IOData, plan: Any, T_ini: int,  # noqa: N803
            N: int, robust: bool, tkw: dict[str, Any], report: dict[str, Any]) -> Any:  # noqa: N803
     report["output_margin_m"] = float(tkw.get("output_margin", 0.0))
+    if view.forecast is not None:  # the env's moving obstacles: plans wait or evade
+        tkw.setdefault("obstacle_forecast", view.forecast)
     tracker = tracker_cls(data, plan, T_ini=T_ini, N=N, robust=robust,
                            input_set=view.input_set, output_indices=list(view.output_indices),
                            **tkw)

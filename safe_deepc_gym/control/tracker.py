@@ -49,6 +49,7 @@ from safe_deepc_gym.control.deepc import AffineDeePC, BehavioralModel
 from safe_deepc_gym.control.diagnostics import StepDiagnostics, all_finite, read_output, unbatch
 from safe_deepc_gym.control.fallback import FallbackChain
 from safe_deepc_gym.control.history import IOHistory
+from safe_deepc_gym.control.moving import ObstacleForecast, TrackerMoving
 from safe_deepc_gym.control.persistence import TrackerPersistence
 from safe_deepc_gym.control.qp import QPSolution, make_dense_qp
 from safe_deepc_gym.control.recovery import TrackerRecovery
@@ -69,7 +70,7 @@ _STATS = ("steps", "solved", "fallback_shifted", "fallback_stop", "switches", "o
           "stall_rank_cuts", "stalls_unresolved", "over_budget")
 
 
-class DeePCTracker(TrackerRecovery, TrackerPlan, TrackerPersistence):
+class DeePCTracker(TrackerRecovery, TrackerPlan, TrackerPersistence, TrackerMoving):
     """Safe-set tracking DeePC policy (Algorithm 4) with an SB3-like ``predict``.
 
     Parameters
@@ -82,6 +83,8 @@ class DeePCTracker(TrackerRecovery, TrackerPlan, TrackerPersistence):
     config : TrackerConfig, optional
         The options; keyword arguments (the fields of :class:`TrackerConfig`, e.g. ``T_ini``,
         ``N``, ``robust``, ``Q``) build one or replace fields of ``config``.
+    obstacle_forecast : ObstacleForecast, optional
+        Moving obstacles' forecast: plans too close to it wait or evade (:mod:`.moving`).
 
     Attributes
     ----------
@@ -98,8 +101,8 @@ class DeePCTracker(TrackerRecovery, TrackerPlan, TrackerPersistence):
     diagnostics : list of StepDiagnostics
     """
 
-    def __init__(self, data: IOData, plan: Any, config: TrackerConfig | None = None,
-                 **kwargs: Any) -> None:
+    def __init__(self, data: IOData, plan: Any, config: TrackerConfig | None = None, *,
+                 obstacle_forecast: ObstacleForecast | None = None, **kwargs: Any) -> None:
         if not isinstance(data, IOData):
             raise TrackerConfigError(f"data must be an IOData, got {type(data).__name__}")
         if config is None:
@@ -121,6 +124,7 @@ class DeePCTracker(TrackerRecovery, TrackerPlan, TrackerPersistence):
         self.stats: dict[str, int] = {}
         self.diagnostics: list[StepDiagnostics] = []
         self.reset()
+        self._install_forecast(obstacle_forecast)  # moving obstacles (None: no review)
 
     # ----------------------------------------------------------------- setup
     def _build(self, data: IOData) -> None:
@@ -316,6 +320,11 @@ class DeePCTracker(TrackerRecovery, TrackerPlan, TrackerPersistence):
             self._warn(f"QP not solved at step {self._t} (status {status}"
                        f"{'' if reason is None else ', failed check ' + reason}, residual "
                        f"{sol.primal_residual:.2e}); applying the {fallback} fallback input")
+        mv = None if self._forecast is None else self._review_moving(
+            j, theta, action, cert.outputs(x, theta) if ok and x is not None else None)
+        if mv is not None:  # the plan runs at a moving obstacle: wait or evade
+            action, status, useq, ok = mv.action, mv.status, mv.inputs, False
+            self.fallback.accept(mv.inputs)
         dist = math.sqrt(float((d := p - self.qp_references[j]).dot(d)))  # = np.linalg.norm
         at_target = j == self.n_sets - 1 and not outside  # arrived: nothing to progress to
         if self.stall.update(j, dist, ok and not at_target):
@@ -324,7 +333,8 @@ class DeePCTracker(TrackerRecovery, TrackerPlan, TrackerPersistence):
         sigma_norm, ini_res = self._residuals(theta, x if ok else None)
         # a certified step's predictions are formed when read; a rejected one's now
         lazy = (cert, j, x, theta, p) if ok and useq is not None and x is not None else None
-        yseq = cert.outputs(x, theta) if not ok and useq is not None and x is not None else None
+        yseq = mv.outputs if mv is not None else (
+            cert.outputs(x, theta) if not ok and useq is not None and x is not None else None)
         diag = StepDiagnostics(
             t=self._t, active_set=j, switched=switched, outside_set=outside, status=status,
             fallback=fallback, action=action.copy(), betas=None,
