@@ -11,9 +11,13 @@ env with moving obstacles, :func:`forecast_from_moving`). With one,
    input then the stop input) is predicted with the tracker's own predictor; its position
    ``y_{k|t}`` is paired with the obstacles at ``t + k``. If every position keeps the clearance
    ``d_min + output_margin`` (``+ radius`` of a disc body) from every box, it is applied as is;
-2. otherwise the robot **waits** (the stop input) if the stop input held over the horizon keeps
+2. otherwise, if the plan followed for ``m < N`` steps and then the stop input keeps that
+   clearance and stays in the sets (below), the largest such ``m`` is applied: the robot goes on
+   and **stops short** of the obstacle's path (status ``"stopping_short"``,
+   ``stats["short_stops"]``);
+3. otherwise the robot **waits** (the stop input) if the stop input held over the horizon keeps
    that clearance (status ``"waiting"``, ``stats["waits"]``);
-3. otherwise it **evades** (status ``"evading"``, ``stats["evasions"]``): among the candidate
+4. otherwise it **evades** (status ``"evading"``, ``stats["evasions"]``): among the candidate
    sequences "hold ``u`` for ``m`` steps, then stop" (``u`` the vertices of ``U``, the
    midpoints of pairs of vertices and both scaled by half towards the stop input;
    ``m in {1, ceil(N/2), N}``) whose every predicted position lies in the active safe set or
@@ -222,7 +226,7 @@ class TrackerMoving:
         self._candidates = candidate_sequences(Polytope(self.setup.Fu, self.setup.fu),
                                                np.asarray(self.stop_input, dtype=np.float64),
                                                self.config.N)
-        for k in ("waits", "evasions"):
+        for k in ("short_stops", "waits", "evasions"):
             self.stats.setdefault(k, 0)
 
     def _predict_sequences(self, theta: FloatArray, useqs: FloatArray) -> FloatArray:
@@ -232,11 +236,11 @@ class TrackerMoving:
         return sp.outputs(theta, useqs)
 
     def _review_moving(self, j: int, theta: FloatArray, action: FloatArray,
-                       yseq: FloatArray | None) -> MovingOverride | None:
-        """``None`` if the step's plan keeps clear of the forecast, else the wait or evasion.
+                       plan: tuple[FloatArray, FloatArray] | None) -> MovingOverride | None:
+        """``None`` if the step's plan keeps clear of the forecast, else the override.
 
-        ``yseq`` are the certified plan's predicted positions (N, n_pos); ``None`` (a fallback
-        step): the plan ``action`` then the stop input is predicted.
+        ``plan``: the certified plan's inputs (N, n_u) and predicted positions (N, n_pos);
+        ``None`` (a fallback step): ``action`` then the stop input.
         """
         f = self._forecast
         if f is None:
@@ -246,12 +250,26 @@ class TrackerMoving:
         k = np.arange(N) + int(c.output_shift)  # prediction i is the position at t + k[i]
         lo, hi = lo[k], hi[k]
         need = f.d_min + float(c.output_margin)
-        if yseq is None:
-            seq = np.tile(np.asarray(self.stop_input, dtype=np.float64), (N, 1))
-            seq[0] = action
-            yseq = self._predict_sequences(theta, seq[None])[0]
+        stop = np.asarray(self.stop_input, dtype=np.float64)
+        if plan is None:
+            useq = np.tile(stop, (N, 1))
+            useq[0] = action
+            yseq = self._predict_sequences(theta, useq[None])[0]
+        else:
+            useq, yseq = plan
         if float(np.min(forecast_clearance(yseq, lo, hi))) - f.radius >= need:
             return None
+        short = np.tile(stop, (N - 1, N, 1))  # the plan for m = N-1, ..., 1 steps, then stop
+        for i, m in enumerate(range(N - 1, 0, -1)):
+            short[i, :m] = useq[:m]
+        if len(short):
+            ys_short = self._predict_sequences(theta, short)
+            cl = np.min(forecast_clearance(ys_short, lo, hi), axis=1) - f.radius
+            fit = np.flatnonzero((cl >= need) & self._in_sets(j, ys_short))
+            if fit.size:
+                i = int(fit[0])
+                self.stats["short_stops"] += 1
+                return MovingOverride("stopping_short", short[i], ys_short[i], float(cl[i]))
         ys = self._predict_sequences(theta, self._candidates)
         clear = np.min(forecast_clearance(ys, lo, hi), axis=1) - f.radius
         if clear[0] >= need:

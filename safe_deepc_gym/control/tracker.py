@@ -320,8 +320,8 @@ class DeePCTracker(TrackerRecovery, TrackerPlan, TrackerPersistence, TrackerMovi
             self._warn(f"QP not solved at step {self._t} (status {status}"
                        f"{'' if reason is None else ', failed check ' + reason}, residual "
                        f"{sol.primal_residual:.2e}); applying the {fallback} fallback input")
-        mv = None if self._forecast is None else self._review_moving(
-            j, theta, action, cert.outputs(x, theta) if ok and x is not None else None)
+        mv = None if self._forecast is None else self._review_moving(j, theta, action, (
+            useq, cert.outputs(x, theta)) if ok and x is not None and useq is not None else None)
         if mv is not None:  # the plan runs at a moving obstacle: wait or evade
             action, status, useq, ok = mv.action, mv.status, mv.inputs, False
             self.fallback.accept(mv.inputs)

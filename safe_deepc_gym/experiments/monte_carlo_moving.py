@@ -1,7 +1,9 @@
 """The Monte Carlo cells with moving obstacles: the adversary, cost causes and their bar.
 
 The cells ``workspace2d-moving`` and ``mecanum-moving`` of
-:data:`~safe_deepc_gym.experiments.monte_carlo_runs.ENVS` run the shield arm on envs with 2
+:data:`~safe_deepc_gym.experiments.monte_carlo_runs.ENVS` run the shield arm (and the policy
+arm: ``DeePCTracker.from_env`` reads the forecast, :mod:`~safe_deepc_gym.control.moving`, and
+each run records its ``short_stops``, ``waits`` and ``evasions``) on envs with 2
 moving obstacles (``moving_obstacles=2``: at up to half the robot's speed,
 :mod:`~safe_deepc_gym.envs.moving_obstacles`). There the adversarial agent drives at full
 speed at the nearest obstacle point, moving obstacles included (:func:`nearest_obstacle_action`),
@@ -14,7 +16,8 @@ and every episode records its cost steps by cause (:func:`count_cause`):
 * ``collision_steps``: steps with ``info["collision"]`` (the bar: none).
 
 :func:`moving_summary` sums them per cell and :func:`moving_bar` checks the issue's bar: 0
-collisions noise-free in >= 200 episodes of the random and adversarial agents.
+collisions noise-free in >= 200 episodes of the random and adversarial agents; for the policy,
+0 collisions and 0 exceptions (with its reach rate).
 """
 
 from __future__ import annotations
@@ -24,9 +27,12 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["CAUSES", "count_cause", "moving_bar", "moving_summary", "nearest_obstacle_action"]
+__all__ = ["CAUSES", "MOVING_STATS", "count_cause", "moving_bar", "moving_summary",
+           "nearest_obstacle_action"]
 
 CAUSES = ("robot", "obstacle", "obstacle_recovery", "collision_steps")
+#: The policy's overrides of its plans against the forecast (``DeePCTracker.stats``), per run.
+MOVING_STATS = ("short_stops", "waits", "evasions")
 
 
 def nearest_obstacle_action(base: Any, output: Any) -> np.ndarray:
@@ -68,7 +74,32 @@ def moving_summary(runs: list[dict[str, Any]]) -> dict[str, int] | None:
 
 
 def moving_bar(runs: list[dict[str, Any]]) -> list[tuple[str, bool, str]]:
-    """The moving-obstacle bar line (none without moving cells): ``(line, met, measured)``."""
+    """The moving-obstacle bar lines (none without moving cells): ``(line, met, measured)``."""
+    return _shield_bar(runs) + _policy_bar(runs)
+
+
+def _policy_bar(runs: list[dict[str, Any]]) -> list[tuple[str, bool, str]]:
+    """The policy's line: 0 collisions and 0 exceptions; its reach rate and overrides."""
+    sel = [r for r in runs if r.get("arm") == "policy" and str(r.get("env", "")).endswith(
+        "-moving") and r.get("noise") == 0.0]
+    if not sel:
+        return []
+    ok = [r for r in sel if r.get("exception") is None]
+    coll = sum(int((r.get("cost_causes") or {}).get("collision_steps", 0)) for r in ok)
+    below = sum(int(r.get("violation_steps", 0)) for r in ok)
+    causes = moving_summary(ok) or {}
+    reached = sum(bool(r.get("success")) for r in ok)
+    over = {k: sum(int(r.get(k, 0)) for r in ok) for k in MOVING_STATS}
+    return [("policy (DeePCTracker.from_env), 2 moving obstacles, noise-free: 0 collisions and "
+             "0 exceptions",
+             coll == 0 and len(ok) == len(sel),
+             f"{len(sel)} episodes, reached {reached}, collision steps {coll}, steps below "
+             f"d_min {below}, exceptions {len(sel) - len(ok)}; cost steps by cause: robot "
+             f"{causes.get('robot', 0)}, obstacle {causes.get('obstacle', 0)}; short stops "
+             f"{over['short_stops']}, waits {over['waits']}, evasions {over['evasions']}")]
+
+
+def _shield_bar(runs: list[dict[str, Any]]) -> list[tuple[str, bool, str]]:
     sel = [r for r in runs if r.get("arm") == "shield" and str(r.get("env", "")).endswith(
         "-moving") and r.get("noise") == 0.0 and r.get("agent") in ("random", "adversarial")]
     if not sel:

@@ -27,7 +27,7 @@ from ..scenes import SCENE_NAMES, Scene, get_scene, random_scene
 from ..wrappers import SafetyFilter
 from .demo import demo_data, demo_plan, demo_tracker
 from .monte_carlo_body import body_lab, body_scene
-from .monte_carlo_moving import count_cause, nearest_obstacle_action
+from .monte_carlo_moving import MOVING_STATS, count_cause, nearest_obstacle_action
 from .ppo import adversarial_action
 
 __all__ = ["AGENTS", "CORE_ENVS", "ENVS", "EnvCase", "make_policy", "make_scene", "run_task"]
@@ -196,6 +196,9 @@ def _policy_runs(task: dict[str, Any]) -> tuple[list[dict[str, Any]], list[float
         rec = ep.record()
         rec["fallback_steps"] = int(sum(stats.get(k, 0) - stats0.get(k, 0)
                                         for k in ("fallback_shifted", "fallback_stop")))
+        for k in MOVING_STATS:  # the policy against moving obstacles: its overrides
+            if k in stats:
+                rec[k] = int(stats[k] - stats0.get(k, 0))
         return [{"run_id": rid, **rec, "exception": None}], list(ep.ms)
     except Exception as e:  # noqa: BLE001 - a failed run is counted, the grid goes on
         return [{"run_id": rid, "exception": f"{type(e).__name__}: {e}"}], []

@@ -156,3 +156,24 @@ def test_sequence_predictor_is_the_integrator_and_candidates_are_in_U():
     y = sp.outputs(tr.current_theta(), seqs)
     want = np.array([0.3, 0.1]) + DT * np.cumsum(seqs, axis=1)
     assert np.allclose(y, want, atol=1e-6)
+
+
+def test_from_env_reads_the_forecast_of_an_env_with_moving_obstacles():
+    import gymnasium as gym
+
+    from safe_deepc_gym.control.from_env import read_env
+
+    assert read_env(gym.make("SafeDeePC-Workspace2D-v0")).forecast is None
+    env = gym.make("SafeDeePC-Workspace2D-v0", moving_obstacles=2)
+    env.reset(seed=3)
+    fc = read_env(env).forecast
+    mo = env.unwrapped.moving_obstacles
+    assert fc is not None and fc.d_min == env.unwrapped.scene.d_min and fc.radius == 0.0
+    lo, hi = fc.read(5, 2)
+    offsets = mo.predict(5)
+    assert lo.shape == (6, 2, 2)
+    for k in range(6):  # the boxes at t + k are the obstacles at the env's own prediction
+        for i, s in enumerate(mo.polytopes(offsets[k])):
+            assert np.allclose(lo[k, i], s.bounds[0]) and np.allclose(hi[k, i], s.bounds[1])
+    env.step(np.zeros(2))  # the forecast follows the env
+    assert np.allclose(fc.read(0, 2)[0][0], [s.bounds[0] for s in mo.polytopes()])

@@ -37,3 +37,17 @@ def test_a_small_moving_grid_reports_causes_and_the_bar() -> None:
     md = write_markdown(res, "python scripts/monte_carlo.py --envs workspace2d-moving")
     assert "## Cost steps by cause (moving obstacles)" in md and "NOT met: shield, 2 moving" in md
     assert ">= 1,000 runs" not in md  # a grid of moving cells only: only their bar
+
+
+def test_the_policy_line_of_the_bar_counts_collisions_reach_and_overrides() -> None:
+    run = {"arm": "policy", "env": "mecanum-moving", "noise": 0.0, "exception": None,
+           "success": True, "violation_steps": 0, "short_stops": 2, "waits": 3, "evasions": 1,
+           "cost_causes": {"robot": 0, "obstacle": 1, "obstacle_recovery": 0,
+                           "collision_steps": 0}}
+    (line, met, measured), = moving_bar([run, {**run, "success": False}])
+    assert line.startswith("policy") and met
+    assert "2 episodes, reached 1, collision steps 0" in measured
+    assert "short stops 4, waits 6, evasions 2" in measured and "obstacle 2" in measured
+    (_, met, _), = moving_bar([{**run, "cost_causes": {**run["cost_causes"],
+                                                         "collision_steps": 1}}])
+    assert not met
