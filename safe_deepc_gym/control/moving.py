@@ -20,10 +20,11 @@ env with moving obstacles, :func:`forecast_from_moving`). With one,
 4. otherwise it **evades** (status ``"evading"``, ``stats["evasions"]``): among the candidate
    sequences "hold ``u`` for ``m`` steps, then stop" (``u`` the vertices of ``U``, the
    midpoints of pairs of vertices and both scaled by half towards the stop input;
-   ``m in {1, ceil(N/2), N}``) whose every predicted position lies in the active safe set or
-   the next one (both tightened: clear of the walls and the static obstacles, as the QP's
-   plans), the one with the largest smallest forecast clearance over the horizon. If no
-   candidate stays in the sets (the robot is outside them, a disturbance), the stop input.
+   ``m in {1, ceil(N/2), N}``) whose every predicted position lies in one of the plan's safe
+   sets (tightened: clear of the walls and the static obstacles, as the QP's plans; a robot
+   cornered in the active set may step back into the set it came from), the one with the
+   largest smallest forecast clearance over the horizon. If no candidate stays in the sets
+   (the robot is outside them, a disturbance), the stop input.
 
 The applied override becomes the fallback plan (a failed QP next step shifts it, not the plan
 that ran at the obstacle) and is not counted as a solved step by the stall monitor. Predicting
@@ -275,16 +276,16 @@ class TrackerMoving:
         if clear[0] >= need:
             self.stats["waits"] += 1
             return MovingOverride("waiting", self._candidates[0], ys[0], float(clear[0]))
-        ok = self._in_sets(j, ys)
+        ok = self._in_sets(None, ys)
         ok[0] = True  # the stop input: the last resort, as the fallback chain's
         best = int(np.argmax(np.where(ok, clear, -np.inf)))
         self.stats["evasions"] += 1
         return MovingOverride("evading", self._candidates[best], ys[best], float(clear[best]))
 
-    def _in_sets(self, j: int, ys: FloatArray) -> np.ndarray:
-        """Whether every position of each candidate lies in the active or the next set."""
+    def _in_sets(self, j: int | None, ys: FloatArray) -> np.ndarray:
+        """Whether every position of each candidate lies in set ``j`` or ``j + 1`` (None: any)."""
         inside = np.zeros(ys.shape[:2], dtype=bool)
-        for i in range(j, min(j + 2, self.n_sets)):
+        for i in range(self.n_sets) if j is None else range(j, min(j + 2, self.n_sets)):
             F, h = self.tightened.qp_sets[i]  # noqa: N806
             inside |= np.all(ys @ np.asarray(F).T <= np.asarray(h) + SET_TOL, axis=-1)
         return np.all(inside, axis=1)  # type: ignore[no-any-return]
