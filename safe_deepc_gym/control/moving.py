@@ -12,7 +12,8 @@ env with moving obstacles, :func:`forecast_from_moving`). With one,
    ``y_{k|t}`` is paired with the obstacles at ``t + k``. If every position keeps the clearance
    ``d_min + output_margin`` (``+ radius`` of a disc body) from every box, it is applied as is;
 2. otherwise, if the plan followed for ``m < N`` steps and then the stop input keeps that
-   clearance and stays in the sets (below), the largest such ``m`` is applied: the robot goes on
+   clearance and stays in the active or the next safe set (tightened), the largest such ``m``
+   is applied: the robot goes on
    and **stops short** of the obstacle's path (status ``"stopping_short"``,
    ``stats["short_stops"]``);
 3. otherwise the robot **waits** (the stop input) if the stop input held over the horizon keeps
@@ -30,7 +31,9 @@ The applied override becomes the fallback plan (a failed QP next step shifts it,
 that ran at the obstacle) and is not counted as a solved step by the stall monitor. Predicting
 an input sequence ``u`` uses the regularised predictor's least-regularisation ``omega`` that
 produces ``u`` (an equality-constrained least squares, solved once: ``y = P_theta theta +
-P_u u``), the QP's own prediction for ``u``.
+P_u u``), the QP's own prediction for ``u``. A forecast is called once when the tracker is
+built (a wrong shape is refused then, :class:`TrackerConfigError`); an error of the forecast at
+run time is a counted ``internal_error`` fallback of the step (``predict`` never raises).
 
 What is not guaranteed: clearance beyond the horizon of a robot that waits (the next steps
 re-check it), and a robot cornered by an obstacle that leaves no candidate clear (the one with
@@ -221,7 +224,13 @@ class TrackerMoving:
         if not isinstance(forecast, ObstacleForecast):
             raise TrackerConfigError(f"obstacle_forecast must be an ObstacleForecast (or None), "
                                      f"got {type(forecast).__name__}")
-        forecast.read(self.config.N, self.n_pos)  # refuses a wrong shape now
+        try:
+            forecast.read(self.config.N, self.n_pos)  # refuses a wrong shape now
+        except TrackerConfigError:
+            raise
+        except Exception as e:
+            raise TrackerConfigError(f"the obstacle forecast failed when called once to check "
+                                     f"its shape (boxes({self.config.N})): {e!r}") from e
         self._forecast = forecast
         self._seq_pred: SequencePredictor | None = None
         self._candidates = candidate_sequences(Polytope(self.setup.Fu, self.setup.fu),

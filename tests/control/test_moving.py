@@ -125,6 +125,12 @@ def test_bad_forecast_arguments_are_refused():
         ObstacleForecast(3, d_min=0.1)  # type: ignore[arg-type]
     with pytest.raises(TrackerConfigError, match="d_min must be a finite distance"):
         ObstacleForecast(lambda n: None, d_min=-1.0)
+    def not_ready(n):
+        raise AttributeError("no obstacles before the env's reset")
+
+    with pytest.raises(TrackerConfigError, match=r"failed when called once .*before the env"):
+        DeePCTracker(point_data(200), _chain(0.3), T_ini=3, N=10, input_set=L1, n_x=2,
+                     obstacle_forecast=ObstacleForecast(not_ready, d_min=0.1))
     with pytest.raises(TrackerConfigError, match="must be an ObstacleForecast"):
         DeePCTracker(point_data(200), _chain(0.3), T_ini=3, N=10, input_set=L1, n_x=2,
                      obstacle_forecast=lambda n: None)
