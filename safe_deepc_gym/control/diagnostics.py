@@ -24,6 +24,10 @@ Statuses of :attr:`StepDiagnostics.status` besides the solver's own (``"solved"`
 ``"stalled"``
     A certified step that completes a stall (:mod:`~safe_deepc_gym.control.stall`): its input
     is applied, the stall is counted (``stats["stalls"]``) and resolved where possible.
+``"stopping_short"``, ``"waiting"``, ``"evading"``
+    With a moving-obstacle forecast (:mod:`~safe_deepc_gym.control.moving`) the plan came
+    within ``d_min`` of a forecast obstacle: the policy follows it part way and stops, waits
+    (the stop input) or evades (``stats["short_stops"]``, ``"waits"``, ``"evasions"``).
 """
 
 from __future__ import annotations
