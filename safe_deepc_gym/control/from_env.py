@@ -23,7 +23,7 @@ The chosen values are the tracker's ``autoconf`` attribute (a dict, see
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -53,6 +53,7 @@ __all__ = [
     "collect_env_data",
     "env_profile",
     "plan_env_sets",
+    "position_hold",
     "read_env",
     "tracker_from_data",
     "tracker_from_env",
@@ -136,10 +137,20 @@ def collect_env_data(env: Any, profile: dict[str, Any], *, seed: int = 0,
         anchor = np.asarray(view.scene.start, dtype=np.float64)
         hold = quad_hold_position(env, anchor, gain=profile.get("hold_gain", 1.0))
     else:
-        anchor = roomiest_point(view.scene)
-        hold = hold_position(anchor, view.output_indices)
+        anchor, hold = position_hold(view.scene, view.output_indices)
     return collect_data(env, n, seed=seed, pre_controller=hold,
                         dither=profile.get("dither", 1.0), reset_options={"start": anchor})
+
+
+def position_hold(scene: Any, output_indices: Sequence[int]
+                  ) -> tuple[FloatArray, Callable[[FloatArray], FloatArray]]:
+    """The ground robots' data-collection hold: the roomiest free point and the pull back to it.
+
+    Used by :func:`collect_env_data` and by the shield's second-choice collection
+    (:func:`~safe_deepc_gym.wrappers.filter_env.hold_settings`).
+    """
+    anchor = roomiest_point(scene)
+    return anchor, hold_position(anchor, tuple(int(i) for i in output_indices))
 
 
 def plan_env_sets(scene: Any, profile: dict[str, Any], *, seed: int = 0,

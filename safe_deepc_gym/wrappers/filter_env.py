@@ -33,12 +33,12 @@ from numpy.typing import ArrayLike
 
 from safe_deepc_gym._typing import FloatArray
 from safe_deepc_gym.control.filter_qp import SafetyFilterError
+from safe_deepc_gym.control.from_env import position_hold
 from safe_deepc_gym.data.collect import collect_data
-from safe_deepc_gym.data.hold import hold_position, quad_hold_position
+from safe_deepc_gym.data.hold import quad_hold_position
 from safe_deepc_gym.data.iodata import DataError, IOData
 from safe_deepc_gym.envs.protocol import planning_scene
 from safe_deepc_gym.geometry import as_halfspaces
-from safe_deepc_gym.scenes import roomiest_point
 
 __all__ = [
     "T_DATA_EXACT",
@@ -106,9 +106,8 @@ def hold_settings(base: Any, output_fn: OutputFn | None = None) -> dict[str, Any
     kw = collection_settings(base, output_fn)
     if "pre_controller" in kw:
         return None
-    anchor = roomiest_point(planning_scene(base))
-    kw.update(pre_controller=hold_position(anchor, tuple(int(i) for i in base.output_indices)),
-              reset_options={"start": anchor})
+    anchor, hold = position_hold(planning_scene(base), base.output_indices)
+    kw.update(pre_controller=hold, reset_options={"start": anchor})
     return kw
 
 
