@@ -77,7 +77,9 @@ class SafeDeePCEnv(gym.Env[np.ndarray, np.ndarray]):
     | `"is_success"`     | the true position is in the target set                           |
 
     ``"cost"`` follows Safety-Gymnasium; ``"clearance"``, ``"cost"``, ``"collision"`` and
-    ``"is_success"`` are of the *true* position, ``"output"`` is measured (noisy).
+    ``"is_success"`` are of the *true* position, ``"output"`` is measured (noisy). A body
+    (``footprint=``) counts the walls as obstacles: its clearance is to the nearest obstacle or
+    wall; a point's walls are the workspace's edge only (the paper's model).
 
     Parameters
     ----------

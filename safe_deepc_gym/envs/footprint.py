@@ -15,6 +15,12 @@ conservatively, by its circumscribed disc (:meth:`Footprint.bounding_disc`): the
 the body at every heading, so its clearance is a lower bound of the body's, loose by at most
 ``r_circ - r_in`` (circumscribed minus inscribed radius).
 
+A body keeps ``d_min`` from the workspace's walls too (the paper's point robot treats the
+walls as the workspace's edge only): its clearance is ``min(dist(y + F, O), wall clearance)``
+with the wall clearance ``min_i (b_i - max_{f in F} a_i^T (y + f))`` for unit facet rows
+``a_i^T y <= b_i`` of ``Y`` (exact for a convex body in a convex polytope), so the planning
+scene's workspace is ``Y ⊖ F`` moved in by a further ``d_min``, and its target is clipped to it.
+
 The planner, the policy and the shield read the configuration-space scene through the env
 protocol (:func:`~safe_deepc_gym.envs.protocol.planning_scene`) and need nothing else; the env's
 ``info["clearance"]`` / ``info["cost"]`` are of the footprint (:class:`FootprintCache`).
@@ -119,18 +125,22 @@ class Footprint:
         pts = (obstacle.vertices()[:, None, :] - V[None, :, :]).reshape(-1, V.shape[1])
         return Polytope.from_vertices(pts)
 
-    def shrink(self, workspace: Polytope) -> Polytope:
-        """``Y ⊖ F``: the centres whose body lies in ``workspace`` (exact for a polytope ``Y``)."""
+    def shrink(self, workspace: Polytope, margin: float = 0.0) -> Polytope:
+        """``Y ⊖ F`` moved in by ``margin``: the centres whose body keeps ``margin`` from the walls.
+
+        Exact for a polytope ``Y`` (unit facet rows; ``margin=0``: the body lies in ``Y``).
+        """
         A, b = workspace.A, workspace.b  # noqa: N806 - unit rows
-        if self.kind == "point":
+        if self.kind == "point" and margin == 0.0:
             return workspace
         reach = (np.full(len(b), self.radius) if self.vertices is None
                  else np.max(A @ self.vertices.T, axis=1))
         try:
-            return Polytope(A, b - reach)
+            return Polytope(A, b - reach - margin)
         except GeometryError as e:
             raise ValueError(f"the {self.kind} footprint (radius {self.radius:.3g} m) does not fit"
-                             f" in the workspace ({e}); use a smaller footprint") from e
+                             f" in the workspace {margin:.3g} m from its walls ({e}); use a "
+                             "smaller footprint or d_min") from e
 
     def describe(self) -> str:
         """A short label, e.g. ``"disc r=0.2 m"``."""
@@ -176,17 +186,36 @@ def as_footprint(spec: Any, *, dim: int, body: Footprint | None = None) -> Footp
     return fp
 
 
-def _cspace_scene(scene: Scene, fp: Footprint, d_min: float) -> Scene:
-    """``scene`` with the footprint's inflated obstacles, shrunk workspace and ``d_min``."""
+def _clip_target(scene: Scene, workspace: Polytope) -> Polytope:
+    """``scene.target`` cut to ``workspace`` (unchanged when it already lies inside)."""
+    target = scene.target
+    lo, hi = target.bounds
+    if not workspace.contains(scene.start):
+        raise SceneError(f"start {scene.start.tolist()} is outside the workspace {workspace}")
+    if workspace.contains(lo) and workspace.contains(hi):
+        return target
+    try:
+        return target.intersection(workspace)
+    except GeometryError:
+        raise SceneError(f"target {target} is not inside the workspace {workspace}") from None
+
+
+def _cspace_scene(scene: Scene, fp: Footprint, d_min: float, wall: float = 0.0) -> Scene:
+    """``scene`` with the footprint's grown obstacles, ``d_min`` and shrunk workspace.
+
+    The workspace is shrunk by the footprint and ``wall`` m more; the target is clipped to it.
+    """
     obstacles = (scene.obstacles if fp.vertices is None
                  else tuple(fp.inflate(o) for o in scene.obstacles))
     try:
-        return Scene(fp.shrink(scene.workspace), obstacles, scene.start, scene.target, d_min,
-                     scene.name)
-    except SceneError as e:
+        workspace = fp.shrink(scene.workspace, wall)
+        target = _clip_target(scene, workspace)
+        return Scene(workspace, obstacles, scene.start, target, d_min, scene.name)
+    except (SceneError, GeometryError) as e:
         raise ValueError(
             f"the robot's {fp.describe()} footprint does not fit scene {scene.name!r}: in the "
-            f"configuration space (obstacles grown by the body, workspace shrunk by it) {e}; "
+            f"configuration space (obstacles grown by the body, workspace shrunk by it and by "
+            f"d_min from the walls) {e}; "
             "move the start or the target (scene.with_start(...)), lower d_min "
             "(dataclasses.replace(scene, d_min=...)) or use a smaller footprint") from None
 
@@ -194,9 +223,10 @@ def _cspace_scene(scene: Scene, fp: Footprint, d_min: float) -> Scene:
 def footprint_scene(scene: Scene, fp: Footprint) -> Scene:
     """The configuration-space scene in which the centre's safety is the footprint's.
 
-    ``scene`` itself for a point; for a disc of radius ``r`` the workspace shrunk by ``r`` and
-    ``d_min + r``; for a polygon the obstacles ``O ⊕ (-F)``, the workspace ``Y ⊖ F`` and
-    ``d_min`` (all exact at a fixed heading; module docstring).
+    ``scene`` itself for a point; for a disc of radius ``r`` the workspace shrunk by
+    ``r + d_min`` and ``d_min + r``; for a polygon the obstacles ``O ⊕ (-F)``, the workspace
+    ``Y ⊖ F`` moved in by ``d_min`` and ``d_min`` (all exact at a fixed heading; module
+    docstring). The target is clipped to the shrunk workspace.
 
     Raises
     ------
@@ -205,7 +235,8 @@ def footprint_scene(scene: Scene, fp: Footprint) -> Scene:
     """
     if fp.kind == "point":
         return scene
-    return _cspace_scene(scene, fp, scene.d_min + (fp.radius if fp.kind == "disc" else 0.0))
+    return _cspace_scene(scene, fp, scene.d_min + (fp.radius if fp.kind == "disc" else 0.0),
+                         wall=scene.d_min)
 
 
 class FootprintCache(SceneCache):
@@ -214,7 +245,8 @@ class FootprintCache(SceneCache):
     Parameters
     ----------
     cspace : Scene
-        The configuration-space scene with the *physical* ``d_min``.
+        The configuration-space scene with the *physical* ``d_min`` and the workspace ``Y ⊖ F``
+        (the centres whose body lies in ``Y``).
     offset : float
         Subtracted from the centre's clearance (the disc's radius; 0 for a polygon).
     """
@@ -222,19 +254,40 @@ class FootprintCache(SceneCache):
     def __init__(self, cspace: Scene, offset: float) -> None:
         super().__init__(cspace)
         self.offset = float(offset)
+        ws = cspace.workspace
+        self._ws_rows = (ws.A.tolist(), ws.b.tolist())
+
+    def obstacle_clearance(self, p: list[float]) -> float:
+        """Distance (m) of the footprint at ``p`` to the nearest obstacle (0 when they touch)."""
+        c = SceneCache.clearance(self, p)  # the centre's, in the grown obstacles
+        return max(c - self.offset, 0.0) if self.offset else c
+
+    def wall_clearance(self, p: list[float]) -> float:
+        """Distance (m) of the footprint at ``p`` to the workspace's walls (0 on or beyond one).
+
+        ``min_i (b_i - a_i^T p)`` over the unit rows of ``Y ⊖ F``: the body's distance to the
+        complement of the convex workspace.
+        """
+        A, b = self._ws_rows  # noqa: N806
+        best = math.inf
+        for row, bi in zip(A, b, strict=True):
+            s = bi - sum(a * x for a, x in zip(row, p, strict=True))
+            if s < best:
+                best = s
+        return max(best, 0.0)
 
     def clearance(self, p: list[float]) -> float:
-        """Distance (m) of the footprint at ``p`` to the nearest obstacle (0 when they touch)."""
-        c = super().clearance(p)
-        return max(c - self.offset, 0.0) if self.offset else c
+        """Distance (m) of the footprint at ``p`` to the nearest obstacle or wall."""
+        return min(self.obstacle_clearance(p), self.wall_clearance(p))
 
 
 def footprint_cache(scene: Scene, fp: Footprint) -> SceneCache:
     """The env's step queries (workspace, clearance, starts) of the footprint in ``scene``.
 
-    A point gets the plain :class:`SceneCache`; otherwise the clearance is the footprint's
-    distance to the obstacles, "in the workspace" means the whole footprint is, and random
-    starts keep the footprint ``d_min`` from the obstacles.
+    A point gets the plain :class:`SceneCache` (the paper's walls are the workspace's edge, not
+    obstacles); otherwise the clearance is the footprint's distance to the obstacles and the
+    walls, "in the workspace" means the whole footprint is, and random starts keep the
+    footprint ``d_min`` from both.
     """
     if fp.kind == "point":
         return SceneCache(scene)

@@ -99,6 +99,10 @@ class SceneCache:
             return math.inf
         return float(self.scene.clearance(np.asarray(p)))
 
+    def obstacle_clearance(self, p: list[float]) -> float:
+        """Distance (m) of ``p`` to the nearest obstacle (the clearance; a body adds the walls)."""
+        return self.clearance(p)
+
     def in_workspace(self, p: list[float]) -> bool:
         """Whether ``p`` lies in the workspace."""
         return _inside(p, self._ws_box, self.scene.workspace)
@@ -136,7 +140,7 @@ class SceneCache:
                 f"options['start']={p} is outside the workspace of scene {name!r} (bounds "
                 f"{lo.tolist()} to {hi.tolist()}); {fix}."
             )
-        if self.clearance(p) <= 0.0:
+        if self.obstacle_clearance(p) <= 0.0:
             i = next((k for k, o in enumerate(self.scene.obstacles)
                       if o.contains(s) or o.distance_to_point(s) <= 0.0), 0)
             lo, hi = self.scene.obstacles[i].bounds

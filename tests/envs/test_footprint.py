@@ -55,7 +55,11 @@ def test_disc_near_box_closed_form() -> None:
     with pytest.raises(ValueError, match="inside obstacle 0"):  # a start in collision
         _info_at(env, [1.8, 2.5])
     assert _info_after_step(env, [0.29, 1.0], -1.0)["collision"]  # the disc leaves the room
-    assert _info_after_step(env, [0.31, 1.0], -1.0)["cost"] == 0.0
+    info = _info_after_step(env, [0.31, 1.0], -1.0)  # 1 cm from the wall x = 0: too close
+    assert info["clearance"] == pytest.approx(0.01, abs=1e-12)
+    assert info["cost"] == 1.0 and not info["collision"]
+    info = _info_after_step(env, [0.56, 1.0], -1.0)  # 0.26 m >= d_min from the wall
+    assert info["clearance"] == pytest.approx(0.26, abs=1e-12) and info["cost"] == 0.0
 
 
 def test_rotated_rectangle_near_walls_closed_form() -> None:
@@ -65,8 +69,12 @@ def test_rotated_rectangle_near_walls_closed_form() -> None:
     # the wall obstacle x >= 3.5 (y <= 1.5): a corner of the body is nearest
     info = _info_at(env, [3.0, 0.75])
     assert info["clearance"] == pytest.approx(3.5 - 3.0 - half_x, abs=1e-9)
-    # the workspace wall x = 0: inside iff the corner is
-    assert _info_after_step(env, [half_x + 1e-3, 1.0], -1.0)["cost"] == 0.0
+    # the workspace wall x = 0: inside iff the corner is, d_min clear iff the corner is d_min in
+    info = _info_after_step(env, [half_x + 1e-3, 1.0], -1.0)
+    assert info["clearance"] == pytest.approx(1e-3, abs=1e-9)
+    assert info["cost"] == 1.0 and not info["collision"]
+    info = _info_after_step(env, [half_x + 0.06, 1.0], -1.0)
+    assert info["clearance"] == pytest.approx(0.06, abs=1e-9) and info["cost"] == 0.0
     info = _info_after_step(env, [half_x - 1e-3, 1.0], -1.0)
     assert info["cost"] == 1.0 and info["collision"]
     with pytest.raises(ValueError, match="outside the workspace"):
@@ -118,8 +126,9 @@ def test_mecanum_body_needs_a_fitting_start() -> None:
     sc = dataclasses.replace(get_scene("mecanum_lab").with_start((0.3, 0.25)), d_min=0.02)
     env = gym.make("SafeDeePC-Mecanum-v0", footprint="body", scene=sc)
     ps = planning_scene(env)
-    np.testing.assert_allclose(ps.workspace.bounds[0], [0.25, 0.2])
-    np.testing.assert_allclose(ps.workspace.bounds[1], [3.35, 1.3])
+    # Y ⊖ F moved in by d_min = 0.02 m: the body keeps d_min from the walls too
+    np.testing.assert_allclose(ps.workspace.bounds[0], [0.27, 0.22])
+    np.testing.assert_allclose(ps.workspace.bounds[1], [3.33, 1.28])
     assert all(o.is_box for o in ps.obstacles) and ps.d_min == 0.02
     assert _info_at(env, [0.3, 0.25])["clearance"] == pytest.approx(0.05)  # body to block 1
 
@@ -128,7 +137,7 @@ def test_disc_plans_with_d_min_plus_radius() -> None:
     sc = _scene(0.05)
     ps = footprint_scene(sc, Footprint.disc(0.2))
     assert ps.d_min == pytest.approx(0.25) and ps.obstacles == sc.obstacles
-    np.testing.assert_allclose(ps.workspace.bounds[0], [0.2, 0.2])
+    np.testing.assert_allclose(ps.workspace.bounds[0], [0.25, 0.25])  # r + d_min
     assert Footprint.polygon(_rotated_rect(0.4, 0.2)).bounding_disc().kind == "disc"
 
 
@@ -163,3 +172,32 @@ def test_user_env_with_only_a_footprint_attribute() -> None:
         footprint = 0.1
 
     assert planning_scene(Bare()).d_min == pytest.approx(0.15)
+
+
+def test_box_body_wall_clearance_closed_form() -> None:
+    """Near the corner (0, 0): the body's clearance is its smaller gap to the two walls."""
+    env = gym.make("SafeDeePC-Workspace2D-v0", scene=_scene(0.05),
+                   footprint=Footprint.box([0.5, 0.4]))
+    info = _info_at(env, [0.35, 0.23])  # body [0.1, 0.6] x [0.03, 0.43]
+    assert info["clearance"] == pytest.approx(0.03, abs=1e-12) and info["cost"] == 1.0
+    info = _info_at(env, [0.4, 0.5])  # gaps 0.15 (x) and 0.3 (y); the box obstacle is farther
+    assert info["clearance"] == pytest.approx(0.15, abs=1e-12) and info["cost"] == 0.0
+
+
+def test_point_walls_are_the_edge_only() -> None:
+    """The paper's point robot: a start 1 cm from the wall has the obstacles' clearance."""
+    env = gym.make("SafeDeePC-Workspace2D-v0", scene=_scene(0.05))
+    info = _info_at(env, [0.01, 1.0])
+    assert info["clearance"] == pytest.approx(math.hypot(1.99, 1.0)) and info["cost"] == 0.0
+
+
+def test_planning_target_is_clipped_to_the_shrunk_workspace() -> None:
+    """A target within d_min of the wall: the planning scene's target is the part inside."""
+    sc = Scene(Polytope.from_bounds([0, 0], [4, 4]), (), np.array([1.0, 1.0]),
+               Polytope.from_bounds([3.55, 1.0], [3.75, 1.2]), 0.05)
+    ps = footprint_scene(sc, Footprint.box([0.5, 0.4]))  # Y ⊖ F ⊖ d_min: x <= 3.70
+    np.testing.assert_allclose(ps.target.bounds[0], [3.55, 1.0])
+    np.testing.assert_allclose(ps.target.bounds[1], [3.70, 1.2])
+    with pytest.raises(ValueError, match="does not fit"):  # no part of the target is left
+        outside = Polytope.from_bounds([3.72, 1.0], [3.75, 1.2])
+        footprint_scene(dataclasses.replace(sc, target=outside), Footprint.box([0.5, 0.4]))

@@ -116,7 +116,8 @@ def test_clearance_and_cost_count_the_true_positions() -> None:
     spec = [_box([0.8, 0.3], [0.9, 0.4], [-0.4, 0.0])]  # keeps the disc's gap 0.27 m
     env = gym.make(W2D, scene=ROOM, moving_obstacles=spec, footprint=0.1, **NOISE_FREE)
     _, info = env.reset(seed=0)
-    assert info["clearance"] == pytest.approx(0.4)
+    assert env.unwrapped.moving_obstacles.clearance([0.3, 0.3]) == pytest.approx(0.4)
+    assert info["clearance"] == pytest.approx(0.2)  # a body's walls count: 0.3 - 0.1 m
 
 
 def test_the_robot_that_drives_at_an_obstacle_is_the_cause() -> None:
