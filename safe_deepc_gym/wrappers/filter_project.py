@@ -53,11 +53,14 @@ class FilterProjection:
             sets.start(p, u_p, soft=self.soft_margin_max > 0.0)
             if sets.h is None:  # in the margin band: regain clearance fastest
                 return self._recover(th, p)
-        if sets.in_band_set and room(self.scene, p) < sets.margin:
-            # still in the margin band: regain the full margin first, inside the band set
-            out = self._recover_in_band(th, sets.h, sets.band_inner)  # type: ignore[arg-type]
-            if out is not None:
-                return out
+        if sets.in_band_set:
+            if room(self.scene, p) < sets.margin:
+                # still in the margin band: regain the full margin first, inside the band set
+                out = self._recover_in_band(th, sets.h, sets.band_inner)  # type: ignore[arg-type]
+                if out is not None:
+                    return out
+            else:  # the full margin regained: the agent must not drive back into the band
+                sets.leave_band(p, u_p)
         base = cert.values(th, u_p)  # the candidate's values, tested in one or two sets
         if sets.h is not None and cert.check_values(base, sets.h):
             return self._keep(None, cert.plan(th, u_p), u_p.copy(), "certified", 0.0)

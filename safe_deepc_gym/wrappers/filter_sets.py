@@ -20,6 +20,7 @@ Switches are counted in ``stats["set_switches"]``, band starts in ``stats["band_
 from __future__ import annotations
 
 import dataclasses
+import math
 from typing import Any
 
 import numpy as np
@@ -32,6 +33,11 @@ from safe_deepc_gym.planning import PlanningError
 from safe_deepc_gym.wrappers.safe_sets import BoxSetGrower, make_set_grower
 
 __all__ = ["FilterSets", "scene_key"]
+
+#: A band set whose inradius is below this fraction of the margin is not used (the robot would
+#: be pinned in it, e.g. a homothety of a long workspace wedged against a rotated obstacle): the
+#: recovery input moves the robot away instead, and the next step tries a set again.
+_MIN_BAND_INRADIUS = 0.25
 
 
 class FilterSets:
@@ -140,6 +146,22 @@ class FilterSets:
             return h_new  # type: ignore[no-any-return]
         return None
 
+    def leave_band(self, p: FloatArray, u_p: FloatArray) -> None:
+        """Replace the band set by a full-margin set once ``p`` has the full margin again.
+
+        The set is grown around ``p`` alone, else it is the band set's full-margin part
+        (:attr:`band_inner`) when that contains ``p``; otherwise the band set stays. Counted in
+        ``stats["band_exits"]``. Without this the band set, whose plans may run in the band,
+        would let an agent drive the robot back to within a few mm of ``d_min``.
+        """
+        h = _grow(self.grower, p, u_p)
+        inner = self.band_inner
+        if h is None and inner is not None and bool(np.all(self.F @ p <= inner + 1e-12)):
+            h = np.array(inner, dtype=np.float64)
+        if h is not None:
+            self.switch(h)
+            self.stats["band_exits"] = self.stats.get("band_exits", 0) + 1
+
     def _first_set_in_band(self, p: FloatArray, u_p: FloatArray, soft: bool
                            ) -> FloatArray | None:
         """A first safe set when ``p`` is closer than ``d_min + margin`` to an obstacle/wall.
@@ -168,9 +190,9 @@ class FilterSets:
                 grower_margin = self.margin
             except ValueError:
                 grower_scene = sc
-        h = _grow(make_set_grower(grower_scene, self.kind, grower_margin), p, u_p)
-        if h is None:
-            return None
+        h = _grow_roomiest(make_set_grower(grower_scene, self.kind, grower_margin), p, u_p)
+        if h is None or _inradius(self.F, h) < _MIN_BAND_INRADIUS * self.margin:
+            return None  # no set, or one too thin to regain room in: the recovery input
         self.stats["band_start_sets"] += 1
         h = np.asarray(h, dtype=np.float64)
         self._band_h, self._band_margin = h, band_margin
@@ -182,6 +204,35 @@ def _amax_abs_diff(a: FloatArray, b: FloatArray) -> float:
     """``float(np.max(np.abs(a - b)))`` (the same value; ``argmax``, no ufunc reduction)."""
     d = np.abs(a - b)
     return d.item(d.argmax())  # type: ignore[no-any-return]
+
+
+def _grow_roomiest(grower: Any, p: FloatArray, u_p: FloatArray) -> FloatArray | None:
+    """The band set that leaves ``p`` the most room (the proposal's face order first).
+
+    A box grown greedily towards the proposal can be flat where a corner of an obstacle meets
+    a wall (one face grown to the obstacle blocks the other axis), pinning the robot in the
+    band; the box grower is tried with every axis first and the box with the largest
+    inradius (half its smallest width; ties: the proposal's) is kept, so the band recovery has
+    room to regain the margin.
+    """
+    h = _grow(grower, p, u_p)
+    if not isinstance(grower, BoxSetGrower):
+        return h
+    F = np.asarray(grower.F, dtype=np.float64)  # noqa: N806
+    best, best_room = h, -np.inf if h is None else _inradius(F, h)
+    for k in range(p.size):
+        e = np.zeros(p.size)
+        e[k] = 1.0 if u_p.size != p.size or u_p[k] >= 0 else -1.0
+        h_k = _grow(grower, p, e)
+        if h_k is not None and _inradius(F, h_k) > best_room + 1e-9:
+            best, best_room = h_k, _inradius(F, h_k)
+    return best
+
+
+def _inradius(F: FloatArray, h: FloatArray) -> float:  # noqa: N803
+    """Half the smallest width (m) of the box ``F y <= h`` (``inf`` for a set not a box)."""
+    lohi = box_bounds(F, h)
+    return math.inf if lohi is None else 0.5 * float(np.min(lohi[1] - lohi[0]))
 
 
 def _grow(grower: Any, points: FloatArray, u_p: FloatArray) -> FloatArray | None:

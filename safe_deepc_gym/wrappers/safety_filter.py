@@ -85,7 +85,7 @@ __all__ = ["HARD_MARGIN", "SOFT_MARGIN_WEIGHT", "T_DATA_EXACT", "T_DATA_NOISY", 
 
 _STATS = ("steps", "interventions", "certified", "solved", "qp_failures", "fallback_shifted",
           "fallback_stop", "set_switches", "set_switch_rejected", "band_start_sets",
-          "soft_margin_steps", "solver_errors", "uncertified_solutions", "recovery",
+          "band_exits", "soft_margin_steps", "solver_errors", "uncertified_solutions", "recovery",
           "invalid_outputs", "invalid_actions", "internal_errors")
 
 
