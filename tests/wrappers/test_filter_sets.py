@@ -86,3 +86,41 @@ def test_a_robot_that_has_not_moved_gets_the_last_grown_set_without_regrowth() -
     sets.reset()
     sets.grow(pts + 1e-3, -u)  # a new episode forgets it
     assert len(calls) == 4
+
+
+def _corner_at_wall_scene():  # type: ignore[no-untyped-def]
+    """A wall y >= 0 and a box whose corner nearly meets it: a 2.7 cm corridor below the box."""
+    from safe_deepc_gym.geometry import Polytope
+    from safe_deepc_gym.scenes import Scene
+
+    return Scene(Polytope.from_bounds([0.0, 0.0], [3.0, 1.0]),
+                 (Polytope.from_bounds([1.2, 0.027], [2.0, 0.8]),), np.array([0.1, 0.0025]),
+                 Polytope.from_bounds([2.8, 0.8], [2.9, 0.9]), 0.02)
+
+
+def test_band_set_is_the_roomiest_box_not_the_greedy_flat_one() -> None:
+    """Greedy growth towards a diagonal proposal runs x up to the corner and leaves a 1 mm slab."""
+    scene = _corner_at_wall_scene()
+    margin = 0.03
+    sets = FilterSets(scene, "auto", margin, dict(STATS))
+    p, u = np.array([0.1, 0.0025]), np.array([0.5, 0.5])
+    flat = sets.grower.grow(p, u)  # the greedy box with the full margin: none (the wall)
+    assert flat is None
+    sets.start(p, u, soft=True)
+    assert sets.h is not None and sets.stats["band_start_sets"] == 1
+    lo, hi = -sets.h[2:], sets.h[:2]
+    assert hi[1] - lo[1] > 0.05  # room to move away from the wall (the greedy box: ~1 mm)
+    assert np.all(lo <= p) and np.all(p <= hi)
+
+
+def test_band_set_is_left_once_the_margin_is_regained() -> None:
+    scene = get_scene("mecanum_lab")
+    margin = 0.05
+    sets = FilterSets(scene, "auto", margin, {**STATS, "band_exits": 0})
+    sets.start(np.array([0.6 - 0.26, 0.3]), np.zeros(2), soft=True)
+    assert sets.in_band_set
+    q = np.array([0.6 - 0.32, 0.3])  # d_min + margin + 1 cm from the obstacle
+    sets.leave_band(q, np.zeros(2))
+    assert not sets.in_band_set and sets.stats["band_exits"] == 1
+    assert sets.grower.grow(q, np.zeros(2)) is not None and sets.polytope is not None
+    assert sets.polytope.contains(q)
