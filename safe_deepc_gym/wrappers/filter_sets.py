@@ -8,8 +8,11 @@ sets keep ``d_min + margin`` from every obstacle and ``margin`` from the workspa
   ``PlanningError`` means no set). If ``p`` lies in the margin band (clearance in
   ``[d_min, d_min + margin)``), no such set exists; the first set is then grown with the
   margin reduced to half of the room ``p`` leaves (``0.5 min(clearance - d_min, wall
-  distance, margin)``), and its soft-margin slack shrinks accordingly. Without even that set
-  the filter applies its recovery input (:mod:`~safe_deepc_gym.wrappers.filter_recovery`).
+  distance, margin)``), and its soft-margin slack shrinks accordingly; of the boxes grown
+  with each axis first the roomiest is kept. Without even that set (or with one thinner than
+  a quarter of the margin) the filter applies its recovery input
+  (:mod:`~safe_deepc_gym.wrappers.filter_recovery`). Once the robot has the full margin again
+  the band set is replaced by a full-margin set (``stats["band_exits"]``).
 * Later sets: grown around ``p`` and the rest of the certified plan (their bounding box), faces
   facing the proposal first. A grown set contains the remaining certified trajectory, so the
   filter QP is feasible in it whenever it is in the active set (recursive feasibility).
