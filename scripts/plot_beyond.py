@@ -25,7 +25,8 @@ import matplotlib
 matplotlib.use("Agg")
 import gymnasium as gym  # noqa: E402
 import matplotlib.pyplot as plt  # noqa: E402
-from matplotlib.patches import Polygon  # noqa: E402
+from matplotlib.lines import Line2D  # noqa: E402
+from matplotlib.patches import Patch, Polygon  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
@@ -54,13 +55,21 @@ def _scene(ax, sc: Scene) -> None:  # type: ignore[no-untyped-def]
     ax.set_xlim(lo[0] - 0.05, hi[0] + 0.05)
     ax.set_ylim(lo[1] - 0.05, hi[1] + 0.05)
     ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+
+
+#: Legend entries of the marks :func:`_scene` draws.
+_SCENE_MARKS = [Patch(fc="0.25", ec="k", label="obstacle"),
+                Patch(fc="tab:green", label="target"),
+                Line2D([], [], marker="o", ls="", color="tab:red", ms=4, label="start")]
 
 
 def footprint_figure(out: Path) -> None:
     env = gym.make("SafeDeePC-Mecanum-v0", scene=BODY_LAB, footprint="body")
     cs = planning_scene(env)
     plan = plan_safe_sets(dataclasses.replace(cs, d_min=cs.d_min + 0.01), set_shape="box")
-    fig, ax = plt.subplots(figsize=(9, 4.2))
+    fig, ax = plt.subplots(figsize=(11, 4.2))
     _scene(ax, BODY_LAB)
     for o in cs.obstacles:
         _poly(ax, o, fill=False, ec="tab:orange", ls="--", lw=1)
@@ -70,9 +79,17 @@ def footprint_figure(out: Path) -> None:
     body = env.unwrapped.footprint.vertices
     for y in [BODY_LAB.start, *plan.references]:
         ax.add_patch(Polygon(body + y, closed=True, fill=False, ec="tab:red", lw=0.8))
-    ax.set_title("mecanum lab, footprint='body': obstacles grown by the 0.5 m x 0.4 m body "
-                 "(dashed), workspace shrunk (dotted),\nbox chain of the centre, body at the "
-                 "start and the references (red)", fontsize=9)
+    ax.legend(handles=[*_SCENE_MARKS,
+                       Line2D([], [], color="tab:orange", ls="--",
+                              label="obstacle grown by the body"),
+                       Line2D([], [], color="tab:orange", ls=":",
+                              label=f"centre's workspace (body and d_min={cs.d_min:g} m in)"),
+                       Patch(fc="tab:blue", alpha=0.12, ec="tab:blue", label="safe sets (box)"),
+                       Patch(fill=False, ec="tab:red", label="body at start / references")],
+              loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7)
+    ax.set_title("Footprint planning in the mecanum lab (footprint='body', 0.5 m x 0.4 m): "
+                 "the centre's configuration-space scene\nand the box chain of Algorithms 1-3 "
+                 "for the centre", fontsize=9)
     fig.tight_layout()
     fig.savefig(out, dpi=130)
     plt.close(fig)
@@ -93,7 +110,11 @@ def appearing_figure(out: Path) -> dict:
             hatch = "//" if p is new and k in rep.cut else None
             _poly(ax, S, fc="tab:blue", alpha=0.15, ec="tab:blue", lw=0.8, hatch=hatch)
         _poly(ax, ob, fc="tab:red", ec="tab:red")
-        ax.set_title(title, fontsize=9)
+        ax.set_title(f"six_obstacles, SafeSetPlan.update - {title}", fontsize=9)
+    axes[1].legend(handles=[*_SCENE_MARKS, Patch(fc="tab:red", label="added obstacle"),
+                            Patch(fc="tab:blue", alpha=0.15, ec="tab:blue", label="safe sets"),
+                            Patch(fc="tab:blue", alpha=0.15, hatch="//", label="cut sets")],
+                   fontsize=7, loc="lower right")
     fig.tight_layout()
     fig.savefig(out, dpi=130)
     plt.close(fig)
