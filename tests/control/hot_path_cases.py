@@ -179,9 +179,15 @@ def shield_runs(steps: int = 120) -> dict[str, np.ndarray]:
             for f in ("status", "fallback", "active_set"):
                 out[f"{p}/{f}"] = np.array([_NONE if r[f] is None else str(r[f]) for r in recs])
             out[f"{p}/outputs"] = np.array(outs)
-        out[f"shield/{noise}/stats"] = np.array([shield.stats[k] for k in sorted(shield.stats)])
+        out[f"shield/{noise}/stats"] = np.array([shield.stats[k] for k in sorted(shield.stats)
+                                                 if k not in _LATER_COUNTERS])
         shield.close()
     return out
+
+
+#: Counters the shield gained after the record was made (their steps are in the record's
+#: other arrays: a band exit would change the sets and the switch count).
+_LATER_COUNTERS = frozenset({"band_exits"})
 
 
 def record(path: Path = REFERENCE) -> None:
