@@ -35,7 +35,9 @@ def record_demo(arrays: dict[str, np.ndarray], summary: dict[str, Any], seeds: r
 
     for env_id in ENV_IDS:
         for seed in seeds:
-            r = run_demo(env_id, seed=seed, out_dir=None)
+            # the quadcopter in the record's units: the rotor thrusts in N (the paper's)
+            kw = {"normalize_actions": False} if "Quadcopter" in env_id else None
+            r = run_demo(env_id, seed=seed, out_dir=None, env_kwargs=kw)
             key = f"demo/{env_id}/{seed}"
             arrays[key + "/outputs"] = r.outputs
             arrays[key + "/inputs"] = r.inputs

@@ -3,7 +3,8 @@
 :func:`tracker_from_env` is the one-line path (``DeePCTracker.from_env(env, seed=0)``):
 
 1. **read the env** (:func:`read_env`, the only function that reads it): scene, true input set
-   ``U``, the position outputs, the equilibrium input (hover thrust for the quadcopter);
+   ``U``, the position outputs, the equilibrium input (hover thrust for the quadcopter) and the
+   slope of the map from actions to plant inputs (the quadcopter's ``thrust_from_action``);
 2. **the profile** (:func:`env_profile`): the env id's entry of
    :data:`~safe_deepc_gym.envs.profiles.DEMO_SETTINGS` (horizons, set shape, planning margin,
    weights), a generic one for other envs;
@@ -37,6 +38,7 @@ from safe_deepc_gym.control.validation import (
     choose_data_length,
     select_by_validation,
 )
+from safe_deepc_gym.control.weights import affine_slope, plant_weight_in_actions
 from safe_deepc_gym.data import IOData, collect_data
 from safe_deepc_gym.data.hold import hold_position, quad_hold_position
 from safe_deepc_gym.envs.profiles import DEMO_SETTINGS
@@ -82,6 +84,8 @@ class EnvView:
     equilibrium_input: FloatArray | None
     quadcopter: bool
     forecast: ObstacleForecast | None = None  # moving obstacles (control.moving)
+    #: plant input per action unit, per input (``thrust_from_action``'s slope); None: 1
+    input_scale: FloatArray | None = None
 
 
 def read_env(env: Any) -> EnvView:
@@ -100,6 +104,7 @@ def read_env(env: Any) -> EnvView:
     if eq is None and hover is not None:
         eq = np.full(np.asarray(input_set.A).shape[1], float(hover))
     mo = getattr(base, "moving_obstacles", None)
+    to_plant = None if own_u else getattr(base, "thrust_from_action", None)
     return EnvView(
         env_id=None if spec is None else str(spec.id), scene=planning_scene(base),
         input_set=input_set,
@@ -107,6 +112,7 @@ def read_env(env: Any) -> EnvView:
         equilibrium_input=None if eq is None else np.asarray(eq, dtype=np.float64),
         quadcopter=hover is not None and hasattr(base, "robot"),
         forecast=forecast_from_moving(mo, base.scene.d_min) if mo else None,
+        input_scale=None if to_plant is None else affine_slope(to_plant, input_set.A.shape[1]),
     )
 
 
@@ -240,7 +246,11 @@ def _set_size(plan: SafeSetPlan) -> float:
 
 def _tracker_kwargs(view: EnvView, profile: dict[str, Any], n_u: int,
                     overrides: dict[str, Any]) -> dict[str, Any]:
-    tkw: dict[str, Any] = {**profile.get("tracker", {}), **overrides}
+    """The profile's tracker options (its ``R`` put in action units), ``overrides``, ``u_ref``."""
+    tkw: dict[str, Any] = dict(profile.get("tracker", {}))
+    if "R" in tkw:
+        tkw["R"] = plant_weight_in_actions(tkw["R"], view.input_scale)
+    tkw.update(overrides)
     if view.equilibrium_input is not None and view.equilibrium_input.shape == (n_u,):
         tkw.setdefault("u_ref", view.equilibrium_input)
         tkw.setdefault("stop_input", view.equilibrium_input)

@@ -36,7 +36,10 @@ __all__ = [
 #: 2/7 reached); ``docs/self_configuring.md``.
 #: Quadcopter: Sec. 6.1 (T_ini = 10, N = 10, T = 246, OPT) on the four rotor thrusts with the
 #: 12-state output; data around hover under a position hold (``hold_gain``, data collection
-#: only) with dither 0.3; Q = 1000 I on the position, R = I on ``u - u_hover``, damping
+#: only) with dither 0.3 (a fraction of ``U``'s half-width, 0.368 N in either action units);
+#: Q = 1000 I on the position, R = I per N^2 on ``u - u_hover`` (the thrusts in N, as the paper;
+#: ``from_env`` puts it in the env's action units: ``R s^2`` with ``s = T_max / 2`` = 1.22625 N
+#: per unit of the default ``normalize_actions=True``, so both units solve the same QP), damping
 #: ``Q_other`` on velocities (30), attitudes (30) and rates (1), a 0.5 m ``lookahead``, box sets,
 #: least-squares predictor. The velocity damping keeps the flight near the hover the data were
 #: taken at: with 20 (median top speed 1.0 m/s) the nonlinear model braked at a set's face with a
@@ -78,7 +81,7 @@ QUAD_MODES: tuple[str, ...] = ("thrust", "velocity")
 #: ``run_demo("SafeDeePC-Quadcopter-v0", env_kwargs={"measurement_noise_std": s})`` with ``s > 0``
 #: (thrust mode), picked by :func:`demo_settings`: the quadcopter entry of
 #: :data:`DEMO_SETTINGS` with T = 3000 samples (more than the paper's 246), dither 1.0, a 6 cm
-#: ``output_margin`` and attitude damping 100.
+#: ``output_margin`` and attitude damping 100 (R per N^2, as in :data:`DEMO_SETTINGS`).
 QUAD_NOISY_SETTINGS: dict[str, Any] = dict(
     T=3000, T_ini=10, N=10, robust=False, max_steps=3000, set_shape="box",
     quad_mode="thrust", n_x=12, dither=1.0, hold_gain=1.0,

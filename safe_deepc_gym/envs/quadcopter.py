@@ -32,10 +32,26 @@ class QuadcopterEnv(SafeDeePCEnv):
 
     ## Action Space
 
-    ``Box(0, T_max, (4,), float32)`` with ``T_max`` = 2.4525 N (the default, the paper's
-    setting): the **absolute** thrust of each rotor in N (hover is ``m g / 4`` = 1.226 N each).
-    The input set is the box ``U = [0, T_max]^4`` (``env.unwrapped.input_set``); an action
-    outside it is clipped componentwise to ``[0, T_max]`` and ``info["action_clipped"]`` is True.
+    ``Box(-1, 1, (4,), float32)`` (the default, ``normalize_actions=True``: the symmetric box
+    gymnasium's and SB3's checkers recommend): action ``a_i`` sets the **absolute** thrust of
+    rotor ``i`` to ``T_i = T_max (a_i + 1) / 2`` with ``T_max`` = 2.4525 N, so ``a = -1`` is no
+    thrust, ``a = 0`` hover (``m g / 4`` = 1.226 N each, the default parameters) and ``a = 1``
+    full thrust. The input set is the box ``U = [-1, 1]^4`` (``env.unwrapped.input_set``); an
+    action outside it is clipped componentwise and ``info["action_clipped"]`` is True.
+    ``info["applied_action"]`` and ``equilibrium_input`` are in these units (the DeePC policy
+    and the shield work in them); ``info["thrust"]`` is the applied thrusts in N;
+    :meth:`thrust_from_action` / :meth:`action_from_thrust` convert.
+
+    | Num | Action              | Min | Max | Thrust (N)           |
+    | --- | ------------------- | --- | --- | -------------------- |
+    | 0   | rotor 1 (+x)        | -1  | 1   | ``T_max (a_0 + 1)/2`` |
+    | 1   | rotor 2 (+y)        | -1  | 1   | ``T_max (a_1 + 1)/2`` |
+    | 2   | rotor 3 (-x)        | -1  | 1   | ``T_max (a_2 + 1)/2`` |
+    | 3   | rotor 4 (-y)        | -1  | 1   | ``T_max (a_3 + 1)/2`` |
+
+    ``normalize_actions=False`` is the paper's setting (the paper's reproduction uses it):
+    ``Box(0, T_max, (4,), float32)``, the rotor thrusts in N themselves, ``U = [0, T_max]^4``
+    (both checkers then recommend a symmetric box, their only warning):
 
     | Num | Action              | Min | Max   | Unit |
     | --- | ------------------- | --- | ----- | ---- |
@@ -44,12 +60,7 @@ class QuadcopterEnv(SafeDeePCEnv):
     | 2   | thrust rotor 3 (-x) | 0   | T_max | N    |
     | 3   | thrust rotor 4 (-y) | 0   | T_max | N    |
 
-    ``normalize_actions=True`` (the setting for SB3 agents and the checkers, which recommend a
-    symmetric ``[-1, 1]`` box) makes it ``Box(-1, 1, (4,), float32)``: rotor thrust
-    ``T_i = T_max (a_i + 1) / 2``, so ``a = 0`` is hover with the default parameters. Then the
-    input set is ``U = [-1, 1]^4``, ``info["applied_action"]`` and ``equilibrium_input`` are in
-    these units too (the DeePC policy and the shield work in them);
-    :meth:`thrust_from_action` / :meth:`action_from_thrust` convert.
+    The same thrusts fly the same flight in both units (the outputs agree to round-off).
 
     ## Observation Space
 
@@ -71,7 +82,9 @@ class QuadcopterEnv(SafeDeePCEnv):
     ## Info
 
     ``info["output"]`` is the measured 12-state (float64), as the paper uses the state as output;
-    the scene's sets are defined on ``output_indices = [0, 1, 2]``. The other entries are
+    the scene's sets are defined on ``output_indices = [0, 1, 2]``. After a step,
+    ``info["thrust"]`` holds the four applied rotor thrusts in N (float64, in
+    :attr:`thrust_set`), whatever the action units. The other entries are
     described in :class:`~safe_deepc_gym.envs.base.SafeDeePCEnv`.
 
     ## Rewards
@@ -97,7 +110,7 @@ class QuadcopterEnv(SafeDeePCEnv):
     | --- | --- | --- |
     | `scene` | `"quadcopter_walls"` | scene name or `Scene` (3-D) |
     | `dynamics` | `"linear"` | `"linear"` or `"nonlinear"` |
-    | `normalize_actions` | `False` | actions in `[-1, 1]^4` instead of thrusts in N |
+    | `normalize_actions` | `True` | actions in `[-1, 1]^4`; `False`: thrusts in N (the paper's) |
     | `params` | `None` | `QuadcopterParams` (mass, inertia, limits) |
     | `process_noise_std` | `0.0` | std of additive velocity noise per step (m/s) |
     | `measurement_noise_std` | `0.0` | std of the noise on each measured state (SI units) |
@@ -123,7 +136,7 @@ class QuadcopterEnv(SafeDeePCEnv):
         measurement_noise_std: float = 0.0,
         terminate_on_collision: bool = True,
         render_mode: str | None = None,
-        normalize_actions: bool = False,
+        normalize_actions: bool = True,
     ) -> None:
         if dynamics not in QUADCOPTER_MODELS:
             raise ValueError(
@@ -140,6 +153,7 @@ class QuadcopterEnv(SafeDeePCEnv):
         self._action_bounds = (lo, hi)
         self.input_set = Polytope.from_bounds(np.full(4, lo), np.full(4, hi))
         self.action_space = spaces.Box(lo, hi, shape=(4,), dtype=np.float32)
+        self._thrust: list[float] = []  # the thrusts (N) of the last step
         super().__init__(robot, scene, process_noise_std, measurement_noise_std,
                          terminate_on_collision, render_mode)
 
@@ -153,8 +167,18 @@ class QuadcopterEnv(SafeDeePCEnv):
         """The "stop" input: the hover thrust ``m g / 4`` on each rotor, in ``U`` (action units)."""
         return self.action_from_thrust(np.full(4, self.hover_thrust_n))
 
+    @property
+    def thrust_set(self) -> Polytope:
+        """The rotor thrusts' box ``[0, T_max]^4`` (N): ``U`` in the plant's units."""
+        return Polytope.from_bounds(np.zeros(4), np.full(4, self._tmax))
+
     def thrust_from_action(self, action: ArrayLike) -> np.ndarray:
-        """Rotor thrusts (N) of an action (the identity unless ``normalize_actions``)."""
+        """Rotor thrusts (N) of an action (the identity with ``normalize_actions=False``).
+
+        The one map of the actions onto the plant: ``T = T_max (a + 1) / 2``, and its
+        inverse :meth:`action_from_thrust`. ``DeePCTracker.from_env`` reads its slope to
+        express the profile's input weight (per N^2) in the action units.
+        """
         a = np.asarray(action, dtype=np.float64)
         return 0.5 * self._tmax * (a + 1.0) if self.normalize_actions else a.copy()
 
@@ -171,7 +195,14 @@ class QuadcopterEnv(SafeDeePCEnv):
         if self.normalize_actions:  # the robot is stepped with the thrusts in N
             h = 0.5 * self._tmax
             u = [h * (a + 1.0) for a in u]
+        self._thrust = u
         return super()._advance(u)
+
+    def _info(self, p: list[float], output: list[float], **action: Any) -> dict[str, Any]:
+        info = super()._info(p, output, **action)
+        if "applied_action" in action:  # a step (not a reset): the thrusts it applied
+            info["thrust"] = np.array(self._thrust)
+        return info
 
     def _observation_box(self, lo: np.ndarray, hi: np.ndarray) -> ObservationBox:
         v, w, ext = self.obs_speed_limit_m_s, self.obs_rate_limit_rad_s, (hi - lo).tolist()

@@ -84,7 +84,8 @@ class DemoResult:
     outputs: FloatArray
     inputs: FloatArray
     figures: list[str] = field(default_factory=list)
-    #: inputs as applied to the plant (the rotor thrusts for the quadcopter), checked against U
+    #: inputs as applied to the plant (the rotor thrusts in N for the quadcopter, in any action
+    #: units), checked against U in those units (the quadcopter's ``thrust_set``)
     plant_inputs: FloatArray = field(default_factory=lambda: np.zeros((0, 2)))
     references: FloatArray | None = None
     #: bounding box ``(lower, upper)`` of the plant's input set U (for the figures)
@@ -239,7 +240,9 @@ def _run(env_id: str, cfg: dict[str, Any], *, seed: int, out_dir: str | Path | N
 
     inputs = roll.inputs
     plant_u = roll.plant_inputs
-    in_u = bool(np.all(plant_u @ base.input_set.A.T <= base.input_set.b + 1e-9)) if roll.steps \
+    # the quadcopter's plant inputs are its thrusts in N (info["thrust"]) in any action units
+    plant_set = getattr(base, "thrust_set", base.input_set)
+    in_u = bool(np.all(plant_u @ plant_set.A.T <= plant_set.b + 1e-9)) if roll.steps \
         else True
     l1 = float(np.max(np.abs(inputs[:, :2]).sum(axis=1))) if roll.steps else 0.0
     result = DemoResult(
@@ -258,7 +261,7 @@ def _run(env_id: str, cfg: dict[str, Any], *, seed: int, out_dir: str | Path | N
         outputs=roll.outputs,
         inputs=inputs,
         references=np.asarray(tracker.qp_references[:-1], dtype=np.float64),
-        plant_input_bounds=input_box_bounds(base.input_set),
+        plant_input_bounds=input_box_bounds(plant_set),
         autoconf=dict(tracker.autoconf),  # type: ignore[attr-defined]
     )
     if out_dir is not None:

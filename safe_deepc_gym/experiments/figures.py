@@ -267,7 +267,10 @@ def _inputs(result: Any, path: Path) -> Path:
         axs[0].set_title(f"{result.env_id}: DeePC (Algorithm 4) velocity inputs and the input "
                          "set U", fontsize=9)
         return save_figure(fig, path, 120)
-    # DeePC on the rotor thrusts (quadcopter, quad_mode="thrust"): thrusts and U
+    # DeePC on the rotor thrusts (quadcopter, quad_mode="thrust"): thrusts (N, whatever the
+    # action units: the plant inputs) and U in N
+    plant = np.asarray(getattr(result, "plant_inputs", u))
+    u = plant if plant.ndim == 2 and plant.shape == (u.shape[0], 4) else u
     fig, ax = plt.subplots(figsize=(7.5, 4))
     colors = ("tab:blue", "tab:orange", "tab:purple", "tab:brown")
     for i in range(4):

@@ -225,9 +225,11 @@ def _agent_action(agent: str, env: Any, rng: np.random.Generator, info: dict[str
         raise ValueError(f"agent must be one of {AGENTS}, got {agent!r}")
     if quad_loop is None:  # ground robots: full speed, |v|_1 = 1 (the boundary of U)
         return d.astype(np.float32)
-    # quadcopter: fly the direction at 0.5 m/s through the PD attitude loop (rotor thrusts)
+    # quadcopter: fly the direction at 0.5 m/s through the PD attitude loop (rotor thrusts, as
+    # the env's actions: normalize_actions)
     v_cmd = 0.5 * d / max(float(np.linalg.norm(d)), 1e-9)
-    return quad_loop.thrust_at(y, v_cmd).astype(np.float32)
+    to_action = getattr(base, "action_from_thrust", np.asarray)
+    return np.asarray(to_action(quad_loop.thrust_at(y, v_cmd))).astype(np.float32)
 
 
 def _shield_runs(task: dict[str, Any]) -> tuple[list[dict[str, Any]], list[float]]:

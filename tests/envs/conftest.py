@@ -11,8 +11,10 @@ VARIANTS = [
     ("SafeDeePC-Mecanum-v0", {}),
     ("SafeDeePC-Quadcopter-v0", {"dynamics": "linear"}),
     ("SafeDeePC-Quadcopter-v0", {"dynamics": "nonlinear"}),
+    # the paper's units: rotor thrusts in N (the default is [-1, 1]^4)
+    ("SafeDeePC-Quadcopter-v0", {"dynamics": "linear", "normalize_actions": False}),
 ]
-VARIANT_IDS = ["workspace2d", "mecanum", "quad-linear", "quad-nonlinear"]
+VARIANT_IDS = ["workspace2d", "mecanum", "quad-linear", "quad-nonlinear", "quad-thrust-n"]
 
 
 @pytest.fixture(params=VARIANTS, ids=VARIANT_IDS)

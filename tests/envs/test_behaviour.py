@@ -75,11 +75,24 @@ def test_diamond_action_mapping(cls, action, expected, clipped):
 
 
 def test_quadcopter_action_clipping():
-    env = QuadcopterEnv()
+    env = QuadcopterEnv()  # the default: [-1, 1]^4
+    env.reset(seed=0)
+    tmax = env.robot.params.max_thrust_n
+    _, _, _, _, info = env.step(np.array([-3.0, 0.5, 10.0, 1.0], dtype=np.float32))
+    np.testing.assert_allclose(info["applied_action"], [-1.0, 0.5, 1.0, 1.0], rtol=1e-6)
+    np.testing.assert_allclose(info["thrust"], [0.0, 0.75 * tmax, tmax, tmax], rtol=1e-6)
+    assert info["action_clipped"] is True
+    _, _, _, _, info = env.step(np.full(4, -1.0, dtype=np.float32))
+    assert info["action_clipped"] is False
+
+
+def test_quadcopter_thrust_clipping():
+    env = QuadcopterEnv(normalize_actions=False)  # the paper's units: thrusts in N
     env.reset(seed=0)
     tmax = env.robot.params.max_thrust_n
     _, _, _, _, info = env.step(np.array([-1.0, 0.5, 10.0, tmax], dtype=np.float32))
     np.testing.assert_allclose(info["applied_action"], [0.0, 0.5, tmax, tmax], rtol=1e-6)
+    np.testing.assert_array_equal(info["thrust"], info["applied_action"])
     assert info["action_clipped"] is True
     _, _, _, _, info = env.step(np.full(4, 1.0, dtype=np.float32))
     assert info["action_clipped"] is False
@@ -106,13 +119,15 @@ def test_mecanum_env_velocity_converges():
     np.testing.assert_allclose(obs[2:4], [0.5, 0.2], atol=1e-6)
 
 
+@pytest.mark.parametrize("normalize_actions", [True, False])
 @pytest.mark.parametrize("dynamics", ["linear", "nonlinear"])
-def test_quadcopter_env_hover(dynamics):
-    env = QuadcopterEnv(dynamics=dynamics)
+def test_quadcopter_env_hover(dynamics, normalize_actions):
+    env = QuadcopterEnv(dynamics=dynamics, normalize_actions=normalize_actions)
     _, info = env.reset(seed=0)
     y0 = info["output"].copy()
     assert y0.shape == (12,)
-    hover = np.full(4, env.hover_thrust_n)
+    hover = env.action_from_thrust(np.full(4, env.hover_thrust_n))  # 0 when normalised
+    np.testing.assert_allclose(hover, env.equilibrium_input)
     for _ in range(100):
         _, _, term, _, info = env.step(hover)
         assert not term

@@ -1,9 +1,9 @@
 """Gymnasium's and SB3's env checkers print no warning for any registered id.
 
-The quadcopter's default action space is the paper's absolute rotor thrusts ``[0, T_max]`` N;
-both checkers recommend a symmetric ``[-1, 1]`` box for it, and that recommendation is the only
-warning the default gives. ``normalize_actions=True`` (the documented setting for SB3 agents)
-gives no warning at all.
+Every id as ``gym.make`` makes it, and the quadcopter's variants. The quadcopter's default
+action space is ``[-1, 1]^4`` mapped onto the rotor thrusts (``normalize_actions=True``); the
+paper's absolute thrusts ``[0, T_max]`` N (``normalize_actions=False``) make both checkers
+recommend a symmetric box, and that recommendation is the only warning they give.
 """
 
 from __future__ import annotations
@@ -17,11 +17,11 @@ from gymnasium.utils.env_checker import check_env as gym_check_env
 from safe_deepc_gym.envs import ENV_IDS
 
 QUAD = "SafeDeePC-Quadcopter-v0"
-#: every id, and the quadcopter's variants (as SB3 agents use it: normalize_actions=True)
-CASES = [(i, {}) for i in ENV_IDS if i != QUAD] + [
-    (QUAD, {"normalize_actions": True}),
+#: every id as registered (no arguments), and the quadcopter's variants
+CASES = [(i, {}) for i in ENV_IDS] + [
+    (QUAD, {"dynamics": "nonlinear"}),
+    (QUAD, {"measurement_noise_std": 0.01}),
     (QUAD, {"normalize_actions": True, "dynamics": "nonlinear"}),
-    (QUAD, {"normalize_actions": True, "measurement_noise_std": 0.01}),
 ]
 
 
@@ -50,8 +50,15 @@ def test_sb3_check_env_prints_no_warning(env_id, kwargs):
     assert _warnings_of(lambda e: sb3.check_env(e, warn=True), env) == []
 
 
-def test_quadcopter_default_warns_only_about_its_physical_action_box():
+def test_plain_ids_include_every_registered_env():
+    assert {i for i, kw in CASES if not kw} == set(ENV_IDS) >= {QUAD}
+
+
+@pytest.mark.parametrize("dynamics", ["linear", "nonlinear"])
+def test_physical_thrusts_warn_only_about_their_action_box(dynamics):
     sb3 = pytest.importorskip("stable_baselines3.common.env_checker")
     for check in (gym_check_env, lambda e: sb3.check_env(e, warn=True)):
-        msgs = _warnings_of(check, gym.make(QUAD).unwrapped)
+        env = gym.make(QUAD, normalize_actions=False, dynamics=dynamics).unwrapped
+        assert env.action_space.low.min() == 0.0 and env.action_space.high.max() == 2.4525
+        msgs = _warnings_of(check, env)
         assert len(msgs) == 1 and "symmetric and normalized" in msgs[0], msgs

@@ -34,9 +34,11 @@ def test_project_envs_meet_the_protocol(make, variant):
     assert iface.output_indices == tuple(range(base.position_dim))
     assert iface.n_y == base.output_dim and iface.n_u == base.action_space.shape[0]
     assert iface.input_set.contains(iface.equilibrium_input)
-    if variant[0] == "SafeDeePC-Quadcopter-v0":
-        np.testing.assert_allclose(iface.equilibrium_input, 0.5 * 9.81 / 4)
-        np.testing.assert_array_equal(iface.equilibrium_input, np.full(4, base.hover_thrust_n))
+    if variant[0] == "SafeDeePC-Quadcopter-v0":  # the hover thrust m g / 4, in action units
+        hover = np.full(4, base.hover_thrust_n)
+        np.testing.assert_allclose(hover, 0.5 * 9.81 / 4)
+        np.testing.assert_allclose(base.thrust_from_action(iface.equilibrium_input), hover)
+        np.testing.assert_array_equal(iface.equilibrium_input, base.action_from_thrust(hover))
         assert np.all(iface.input_set.b - iface.input_set.A @ iface.equilibrium_input > 0)
     else:
         np.testing.assert_array_equal(iface.equilibrium_input, np.zeros(2))

@@ -12,9 +12,9 @@ import pytest
 from safe_deepc_gym.envs import ENV_IDS, ENV_SPECS
 
 # The checkers (gymnasium's and SB3's check_env) run in test_checker_warnings.py, which asserts
-# that they print no warning. Here the quadcopter's default [0, T_max] action box (absolute
-# thrusts, by design) makes the vector env's checks warn; those warnings are not failures.
-pytestmark = pytest.mark.filterwarnings("ignore::UserWarning")
+# that they print no warning. Every id's default (the quadcopter's [-1, 1] action box too) is
+# warning-free, so here a UserWarning (e.g. of the vector env's checks) is a failure.
+pytestmark = pytest.mark.filterwarnings("error::UserWarning")
 
 
 def test_all_ids_registered_with_time_limit():

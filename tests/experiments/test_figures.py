@@ -82,11 +82,16 @@ def _demo_result(plan: Any, n_u: int) -> DemoResult:
     pos = np.vstack([a + t * (b - a) for a, b in zip(refs[:-1], refs[1:], strict=True)])
     rng = np.random.default_rng(0)
     u = rng.uniform(0.0, 1.0, (pos.shape[0] - 1, n_u))
+    extra = {}
+    if n_u == 4:  # the quadcopter's default: actions in [-1, 1]^4, the plant's thrusts in N
+        u = 2.0 * u - 1.0
+        extra["plant_inputs"] = 2.4525 * (u + 1.0) / 2
     return DemoResult(
         env_id="SafeDeePC-Test-v0", reached=True, steps=pos.shape[0] - 1,
         min_clearance=0.3, d_min=plan.scene.d_min, max_input_l1=1.0, input_bound_ok=True,
         solve_ms=np.zeros(1), fallbacks=0, offline_s={}, plan=plan, outputs=pos, inputs=u,
-        plant_input_bounds=(np.zeros(n_u), np.full(n_u, 2.4525)) if n_u == 4 else None)
+        plant_input_bounds=(np.zeros(n_u), np.full(n_u, 2.4525)) if n_u == 4 else None,
+        **extra)
 
 
 @pytest.mark.parametrize("dim", [2, 3])
@@ -124,6 +129,11 @@ def test_demo_figures(monkeypatch: pytest.MonkeyPatch, tmp_path: Path, plan2d: A
         thrust = [ln.get_color() for ln in ax.get_lines() if ln.get_label().startswith("$T_")]
         bounds = [ln.get_color() for ln in ax.get_lines() if "bounds" in ln.get_label()]
         assert len(set(thrust)) == 4 and not set(thrust) & set(bounds)
+        # the thrusts drawn are the plant's, in N (not the normalised actions)
+        t1 = next(ln for ln in ax.get_lines() if ln.get_label() == "$T_1$")
+        plant = 2.4525 * (_demo_result(plan, n_u).inputs[:, 0] + 1.0) / 2
+        np.testing.assert_allclose(np.asarray(t1.get_ydata(), dtype=float), plant)
+        assert ax.get_ylabel() == "rotor thrust (N)"
     for f in kept:
         plt.close(f)
 

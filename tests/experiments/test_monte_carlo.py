@@ -123,3 +123,25 @@ def test_every_env_key_has_an_episode_cap() -> None:
         assert set(caps) == set(ENVS)
         assert caps["quadcopter-linear"] == (3000 if arm == "policy" else 400)
         assert all(c > 0 for c in caps.values())
+
+
+@pytest.mark.parametrize("normalize_actions", [True, False])
+def test_quadcopter_agents_act_in_the_env_action_units(normalize_actions):
+    """The shield's goal-seeking agent flies its PD thrusts as the env's actions."""
+    import gymnasium as gym
+    import numpy as np
+
+    from safe_deepc_gym.data.hold import QuadAttitudeLoop
+    from safe_deepc_gym.experiments.monte_carlo_runs import _agent_action
+
+    env = gym.make("SafeDeePC-Quadcopter-v0", normalize_actions=normalize_actions)
+    _, info = env.reset(seed=0)
+    base = env.unwrapped
+    loop = QuadAttitudeLoop(base.robot.params)
+    a = _agent_action("goal", env, np.random.default_rng(0), info, loop)
+    assert env.action_space.contains(a)
+    v = base.scene.target.center - info["output"][:3]
+    thrust = loop.thrust_at(info["output"], 0.5 * (v / np.abs(v).sum()) / np.linalg.norm(
+        v / np.abs(v).sum()))
+    np.testing.assert_allclose(base.thrust_from_action(a), thrust, atol=1e-6)
+    assert 0.5 < thrust.min() and thrust.max() < 2.0  # around hover (1.226 N)

@@ -26,14 +26,17 @@ def _run(**kw):
         return run_demo(QUAD, out_dir=None, **kw)
 
 
-def _assert_safe_thrust_flight(r):
+def _assert_safe_thrust_flight(r, normalized=True):
     assert r.reached, r.summary()
     assert r.min_clearance >= r.d_min, r.summary()
     assert r.input_bound_ok and r.fallbacks == 0, r.summary()
-    # the DeePC inputs are the rotor thrusts themselves, inside U = [0, T_max]^4
+    # the DeePC inputs are the rotor thrusts (the default: [-1, 1]^4 mapped onto them), the
+    # plant inputs the thrusts in N, inside [0, T_max]^4
     assert r.inputs.shape[1] == 4
-    np.testing.assert_array_equal(r.inputs, r.plant_inputs)
+    thrust = T_MAX * (r.inputs + 1.0) / 2 if normalized else r.inputs
+    np.testing.assert_allclose(r.plant_inputs, thrust, rtol=0, atol=1e-12)
     assert r.plant_inputs.min() >= 0.0 and r.plant_inputs.max() <= T_MAX
+    np.testing.assert_allclose(r.plant_input_bounds, [np.zeros(4), np.full(4, T_MAX)])
 
 
 @pytest.mark.parametrize("seed", [0, 1])
@@ -43,6 +46,16 @@ def test_thrust_mode_linear_reaches_target_safely(seed):
     _assert_safe_thrust_flight(r)
     # 1877 steps with the profile's velocity damping 30 (1269 with 20, which crashed at 1 mm)
     assert r.steps < 2200, r.summary()
+
+
+def test_thrust_mode_in_newtons_flies_the_same():
+    """The paper's units (``normalize_actions=False``): the same flight as the default's."""
+    r = _run(seed=0, env_kwargs={"normalize_actions": False})
+    _assert_safe_thrust_flight(r, normalized=False)
+    d = _run(seed=0)
+    assert r.steps == d.steps == 1877  # the documented demo flight, in either units
+    np.testing.assert_allclose(d.plant_inputs, r.plant_inputs, atol=1e-8)
+    np.testing.assert_allclose(d.outputs, r.outputs, atol=1e-8)
 
 
 @pytest.mark.parametrize(
@@ -100,9 +113,11 @@ def test_thrust_data_collection_stays_near_the_start():
                         reset_options={"start": start})
     assert data.u.shape == (cfg["T"], 4) and data.n_experiments == 1
     assert np.max(np.abs(data.y[:, :3] - start)) < 0.1
-    assert data.u.min() >= 0.0 and data.u.max() <= T_MAX
+    assert data.u.min() >= -1.0 and data.u.max() <= 1.0  # the default action units
+    thrust = env.unwrapped.thrust_from_action(data.u)
+    assert thrust.min() >= 0.0 and thrust.max() <= T_MAX
     # persistently exciting: the thrusts vary on every rotor
-    assert np.all(data.u.std(axis=0) > 0.05)
+    assert np.all(thrust.std(axis=0) > 0.05)
 
 
 def test_cli_quad_mode(tmp_path, capsys):

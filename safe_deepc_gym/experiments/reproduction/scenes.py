@@ -5,7 +5,9 @@ The tracked runs are *the demo's pipeline*, not a second tuning: :func:`run_scen
 :data:`~safe_deepc_gym.envs.profiles.DEMO_SETTINGS` (data collection, safe-set shape, DeePC
 horizons and :class:`~safe_deepc_gym.control.DeePCTracker` options). For the quadcopter the
 demo's default (``quad_mode="thrust"``, the paper's Sec. 6.1 setting) flies DeePC directly on
-the four rotor thrusts, the env's own input set ``U``, with the full measured 12-state as output;
+the four rotor thrusts in N (``normalize_actions=False``, :data:`SCENE_ENV_KWARGS`: the paper's
+units, not the env's default ``[-1, 1]`` actions), the env's own input set ``U``, with the full
+measured 12-state as output;
 ``quad_mode="velocity"`` runs DeePC over the PD velocity loop
 :class:`~safe_deepc_gym.wrappers.quad_velocity_loop.QuadVelocityLoop`. The paper's set counts
 (Sec. 6.1: 77 -> 25, Example 4.6: 56 -> 16) are about its *homothetic* sets, so the homothetic
@@ -52,6 +54,7 @@ __all__ = [
     "PAPER_SCENES",
     "QUAD_MODE_LABELS",
     "SCENE_ENVS",
+    "SCENE_ENV_KWARGS",
     "HomothetyCount",
     "SceneRun",
     "homothety_count",
@@ -71,6 +74,12 @@ PAPER_SCENES: dict[str, dict[str, float | None]] = {
 SCENE_ENVS: dict[str, str] = {
     "quadcopter_walls": "SafeDeePC-Quadcopter-v0",
     "six_obstacles": "SafeDeePC-Workspace2D-v0",
+}
+#: Env arguments of each scene beyond the scene itself: the quadcopter flies the paper's rotor
+#: thrusts in N (``U = [0, T_max]^4``), not the env's default normalised actions.
+SCENE_ENV_KWARGS: dict[str, dict[str, Any]] = {
+    "quadcopter_walls": {"normalize_actions": False},
+    "six_obstacles": {},
 }
 #: How the documents name the demo's quadcopter modes (``run_demo(quad_mode=...)``).
 QUAD_MODE_LABELS: dict[str, str] = {
@@ -276,7 +285,8 @@ def run_scene_alg4(scene_name: str, *, seed: int = 0, max_steps: int | None = No
                              f"got {quad_mode!r}")
         if quad_mode == "velocity":
             cfg = QUAD_VELOCITY_SETTINGS
-    probe = gym.make(env_id, scene=scene_name)
+    env_kwargs = {"scene": scene_name, **SCENE_ENV_KWARGS[scene_name]}
+    probe = gym.make(env_id, **env_kwargs)
     probe_base = unwrap_safe_env(probe)
     oi = list(probe_base.output_indices)
     dt = float(probe_base.dt)
@@ -285,7 +295,7 @@ def run_scene_alg4(scene_name: str, *, seed: int = 0, max_steps: int | None = No
     v_max = QuadVelocityLoop(probe).v_max if cfg.get("velocity_loop") else None
     probe.close()
     t0 = time.perf_counter()
-    res = run_demo(env_id, seed=seed, out_dir=None, env_kwargs={"scene": scene_name},
+    res = run_demo(env_id, seed=seed, out_dir=None, env_kwargs=env_kwargs,
                    max_steps=max_steps, quad_mode=quad_mode)
     wall = time.perf_counter() - t0
     offline = {k: float(v) for k, v in res.offline_s.items()}

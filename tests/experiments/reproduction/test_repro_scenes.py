@@ -35,8 +35,22 @@ def test_six_obstacles_runs_the_demo_pipeline(tmp_path) -> None:
     assert plot_tracking(s, tmp_path / "t.png", "7").stat().st_size > 0
 
 
-def test_quadcopter_short_run_reports_tracked_and_homothetic_sets(tmp_path) -> None:
+def test_quadcopter_short_run_reports_tracked_and_homothetic_sets(tmp_path, monkeypatch) -> None:
+    from safe_deepc_gym.experiments.reproduction import scenes
+
+    made = []  # the env arguments of the tracked run: the paper's thrusts in N
+    original = scenes.run_demo
+
+    def run_demo(env_id, **kw):
+        made.append(kw["env_kwargs"])
+        res = original(env_id, **kw)
+        made.append(res.inputs)
+        return res
+
+    monkeypatch.setattr(scenes, "run_demo", run_demo)
     s = run_scene_alg4("quadcopter_walls", seed=0, max_steps=150)
+    assert made[0] == {"scene": "quadcopter_walls", "normalize_actions": False}
+    assert made[1].min() >= 0.0 and made[1].max() > 1.0  # DeePC's inputs are thrusts in N
     cfg = DEMO_SETTINGS[SCENE_ENVS["quadcopter_walls"]]
     assert s.set_shape == cfg["set_shape"]
     # the demo's default: DeePC directly on the rotor thrusts, labelled as such
