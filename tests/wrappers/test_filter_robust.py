@@ -62,7 +62,9 @@ def test_quadcopter_default_is_hover_and_safe() -> None:
     env = gym.make("SafeDeePC-Quadcopter-v0")
     f = SafetyFilter(env)
     base = env.unwrapped
-    np.testing.assert_allclose(f.stop_input, base.hover_thrust_n)
+    # the hover thrust, in the env's action units (0 on the default [-1, 1]^4)
+    np.testing.assert_allclose(f.stop_input, base.equilibrium_input)
+    np.testing.assert_allclose(base.thrust_from_action(f.stop_input), base.hover_thrust_n)
     lo, hi = base.input_set.bounds
     rng = np.random.default_rng(1)
     agents = {"random": lambda: rng.uniform(lo, hi), "full_thrust": lambda: hi.copy(),

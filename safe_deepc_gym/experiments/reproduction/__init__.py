@@ -20,6 +20,7 @@ from .reproduce import reproduce_all
 from .scenes import (
     PAPER_SCENES,
     QUAD_MODE_LABELS,
+    SCENE_ENV_KWARGS,
     SCENE_ENVS,
     HomothetyCount,
     SceneRun,
@@ -51,6 +52,7 @@ __all__ = [
     "QUAD_MODE_LABELS",
     "Q_COST",
     "R_COST",
+    "SCENE_ENV_KWARGS",
     "SCENE_ENVS",
     "SOLVER_NAMES",
     "TABLE1_WEIGHTS",
