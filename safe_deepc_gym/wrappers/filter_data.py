@@ -101,6 +101,14 @@ class FilterData:
                     f"estimate the noise for T_ini = {self.T_ini}, N = {self.N}; give "
                     "margin=... (m) or more data (T_data=...)")
             margin = data_margin(sigma)
+            room = 0.5 * float(np.min(np.ptp(self.scene.workspace.vertices(), axis=0)))
+            if margin >= room:
+                raise SafetyFilterError(
+                    f"the data-driven predictor does not fit this env's data: its held-out "
+                    f"error ({sigma:.3g} m per axis, T = {data.T}) gives a margin of "
+                    f"{margin:.3g} m, more than half the workspace ({room:.3g} m); give "
+                    "margin=... (m) and more data (T_data=...), or shield an input the "
+                    "predictor fits (e.g. behind an inner attitude/velocity loop)")
         self.margin = float(margin)
         if n_terminal_auto and sigma > NOISE_FLOOR:
             # noisy data: the two-step equilibrium is often infeasible for the data-driven

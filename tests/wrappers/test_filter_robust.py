@@ -257,3 +257,16 @@ def test_an_obstacle_that_appears_mid_episode_is_kept_clear(w2d: SafetyFilter) -
             break
     assert f.scene.obstacles[-1] is ob
     assert min(clear) >= d_min - 1e-9, clear
+
+
+def test_a_margin_larger_than_the_workspace_is_a_clear_error(monkeypatch: pytest.MonkeyPatch
+                                                             ) -> None:
+    """A predictor whose held-out error gives an impossible margin: the named error, not a
+    PlanningError from deep in the set grower (seen on the noisy quadcopter's thrusts)."""
+    import safe_deepc_gym.wrappers.filter_data as fd
+    from safe_deepc_gym.wrappers import SafetyFilterError
+
+    monkeypatch.setattr(fd, "data_margin", lambda sigma: 54.0)
+    env = gym.make("SafeDeePC-Workspace2D-v0", measurement_noise_std=0.005)
+    with pytest.raises(SafetyFilterError, match=r"margin of 54 m, more than half the workspace"):
+        SafetyFilter(env, data_seed=0)
