@@ -71,6 +71,7 @@ class FilterData:
     aff: AffineDeePC
     robust_model: bool
     collection: str  # "uniform" or "hold" (:meth:`_collect`)
+    scene: Any  # the planning scene (set by the filter before the data are fitted)
 
     def _fit_data(self, base: Any, data: IOData | None, margin: float | None,
                   n_terminal_auto: bool) -> None:
