@@ -1,6 +1,7 @@
 """Closed loops of the main job (``safe-deepc demo``): reach the target safely, inputs in U."""
 
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -8,21 +9,31 @@ import pytest
 from safe_deepc_gym.experiments.demo import DEMO_SETTINGS, QuadVelocityLoop, run_demo
 
 
+@pytest.fixture(scope="module")
+def mecanum_demo(tmp_path_factory):
+    """The mecanum robot's ``safe-deepc demo`` run (seed 0, figures written), run once."""
+    return run_demo("SafeDeePC-Mecanum-v0", seed=0, out_dir=tmp_path_factory.mktemp("demo"))
+
+
 # the quadcopter's demo runs (seed 0, linear and nonlinear dynamics) are checked with the
 # thrust-level assertions in tests/experiments/test_quad_thrust.py
 @pytest.mark.parametrize("env_id", ["SafeDeePC-Mecanum-v0", "SafeDeePC-Workspace2D-v0"])
-def test_demo_reaches_target_safely(env_id):
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)
-        r = run_demo(env_id, seed=0, out_dir=None)
+def test_demo_reaches_target_safely(env_id, request):
+    if env_id == "SafeDeePC-Mecanum-v0":
+        r = request.getfixturevalue("mecanum_demo")
+    else:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            r = run_demo(env_id, seed=0, out_dir=None)
+    assert r.env_id == env_id
     assert r.reached, r.summary()
     assert r.min_clearance >= r.d_min, r.summary()
     assert r.input_bound_ok, r.summary()
     assert r.steps < DEMO_SETTINGS[env_id]["max_steps"]
 
 
-def test_demo_mecanum_summary_and_figures(tmp_path):
-    r = run_demo("SafeDeePC-Mecanum-v0", seed=0, out_dir=tmp_path)
+def test_demo_mecanum_summary_and_figures(mecanum_demo):
+    r = mecanum_demo
     s = r.summary()
     for key in ("reached", "steps", "min_clearance_m", "max_abs_vx_plus_abs_vy",
                 "solve_ms_median", "solve_ms_p95", "autoconf"):
@@ -33,6 +44,7 @@ def test_demo_mecanum_summary_and_figures(tmp_path):
     assert s["max_abs_vx_plus_abs_vy"] <= 1.0 + 1e-9
     assert r.fallbacks == 0
     assert {p.split("/")[-1] for p in r.figures} == {"trajectory.png", "inputs.png"}
+    assert all(Path(p).stat().st_size > 0 for p in r.figures)
 
 
 def test_quad_velocity_loop_hovers_in_place():

@@ -109,12 +109,25 @@ def test_noisy_settings_nonlinear_1mm(seed):
 
 
 def test_cli_measurement_noise_flag(tmp_path, capsys):
+    """``--measurement-noise`` reaches the env: the data's held-out error scales with it.
+
+    The quadcopter's 1 mm flight through ``from_env`` is
+    ``test_data_driven_length_flies_under_1mm_noise``; the flag is checked on the 2-D workspace,
+    whose run takes a second: ten times the noise gives about ten times the held-out error.
+    """
+    import json
+
     from safe_deepc_gym.cli import main
 
     assert main(["demo", "--measurement-noise", "-1", "--out", str(tmp_path)]) == 2
     assert "--measurement-noise" in capsys.readouterr().err
-    # the env gets the noise; run_demo's from_env tracker chooses its data length for it
-    assert main(["demo", "--env", "quadcopter", "--measurement-noise", "0.001", "--json",
-                 "--out", str(tmp_path)]) == 0
-    out = capsys.readouterr().out
-    assert '"reached": true' in out
+    rmse = {}
+    for noise in ("0.001", "0.01"):
+        assert main(["demo", "--env", "workspace2d", "--measurement-noise", noise, "--json",
+                     "--out", str(tmp_path / noise)]) == 0
+        summary = json.loads(capsys.readouterr().out)
+        assert summary["reached"] is True and summary["min_clearance_m"] >= summary["d_min_m"]
+        rmse[noise] = summary["autoconf"]["validation_rmse_m"]
+        # the tightening chosen from the data covers the noise
+        assert summary["autoconf"]["output_margin_m"] > float(noise), summary["autoconf"]
+    assert 0.0 < rmse["0.001"] and 5.0 < rmse["0.01"] / rmse["0.001"] < 20.0, rmse

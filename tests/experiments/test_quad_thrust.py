@@ -36,13 +36,15 @@ def _assert_safe_thrust_flight(r):
     assert r.plant_inputs.min() >= 0.0 and r.plant_inputs.max() <= T_MAX
 
 
-@pytest.mark.parametrize("seed", [0, 1])
-def test_thrust_mode_linear_reaches_target_safely(seed):
-    """Seed 0 is the quadcopter's ``safe-deepc demo`` run (tests/experiments/test_demo.py)."""
-    r = _run(seed=seed)
+def _assert_linear_demo_flight(r):
     _assert_safe_thrust_flight(r)
     # 1877 steps with the profile's velocity damping 30 (1269 with 20, which crashed at 1 mm)
     assert r.steps < 2200, r.summary()
+
+
+def test_thrust_mode_linear_reaches_target_safely():
+    """Seed 1; seed 0, the quadcopter's ``safe-deepc demo`` run, is run by ``test_cli_quad_mode``."""
+    _assert_linear_demo_flight(_run(seed=1))
 
 
 @pytest.mark.parametrize(
@@ -105,10 +107,20 @@ def test_thrust_data_collection_stays_near_the_start():
     assert np.all(data.u.std(axis=0) > 0.05)
 
 
-def test_cli_quad_mode(tmp_path, capsys):
+def test_cli_quad_mode(tmp_path, capsys, monkeypatch):
+    """The quadcopter's ``safe-deepc demo`` (seed 0): the CLI's run is checked like the others."""
+    import safe_deepc_gym.experiments.demo as demo
+
     assert main(["demo", "--env", "mecanum", "--quad-mode", "thrust", "--out",
                  str(tmp_path)]) == 2
     assert "quadcopter only" in capsys.readouterr().err
+    results = []
+
+    def recording_run_demo(*args, **kwargs):
+        results.append(run_demo(*args, **kwargs))
+        return results[-1]
+
+    monkeypatch.setattr(demo, "run_demo", recording_run_demo)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
         assert main(["demo", "--env", "quadcopter", "--quad-mode", "thrust", "--out",
@@ -116,3 +128,5 @@ def test_cli_quad_mode(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "reached the target" in out and "DeePC inputs = rotor thrusts" in out
     assert {p.name for p in tmp_path.iterdir()} >= {"trajectory.png", "inputs.png"}
+    assert len(results) == 1 and results[0].env_id == QUAD
+    _assert_linear_demo_flight(results[0])
