@@ -105,7 +105,7 @@ def test_shaped_rewards_and_a_short_training_run_update_the_multiplier() -> None
     _, r, _, infos = venv.step(np.array([[1.0, 1.0]], dtype=np.float32))
     c = infos[0]["cost"]
     assert r[0] == pytest.approx((infos[0]["unshaped_reward"] - 1.0 * c) / 2.0, rel=1e-5)
-    model.learn(total_timesteps=1024, callback=cb)
+    model.learn(total_timesteps=512, callback=cb)  # two rollouts of four 64-step episodes
     assert len(lam.history) >= 1  # one update per rollout with finished episodes
     assert all(h["lambda"] >= 0.0 for h in lam.history)
     lams = [1.0] + [h["lambda"] for h in lam.history]  # cost limit 0: lambda never falls

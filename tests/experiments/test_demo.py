@@ -8,6 +8,9 @@ import pytest
 
 from safe_deepc_gym.experiments.demo import DEMO_SETTINGS, QuadVelocityLoop, run_demo
 
+# the tests that share the mecanum demo run stay on one pytest-xdist worker (--dist loadgroup)
+mecanum_demo_group = pytest.mark.xdist_group("mecanum_demo")
+
 
 @pytest.fixture(scope="module")
 def mecanum_demo(tmp_path_factory):
@@ -17,6 +20,7 @@ def mecanum_demo(tmp_path_factory):
 
 # the quadcopter's demo runs (seed 0, linear and nonlinear dynamics) are checked with the
 # thrust-level assertions in tests/experiments/test_quad_thrust.py
+@mecanum_demo_group
 @pytest.mark.parametrize("env_id", ["SafeDeePC-Mecanum-v0", "SafeDeePC-Workspace2D-v0"])
 def test_demo_reaches_target_safely(env_id, request):
     if env_id == "SafeDeePC-Mecanum-v0":
@@ -32,6 +36,7 @@ def test_demo_reaches_target_safely(env_id, request):
     assert r.steps < DEMO_SETTINGS[env_id]["max_steps"]
 
 
+@mecanum_demo_group
 def test_demo_mecanum_summary_and_figures(mecanum_demo):
     r = mecanum_demo
     s = r.summary()

@@ -71,7 +71,7 @@ def test_data_driven_length_flies_under_1mm_noise():
     assert r.summary()["autoconf"]["T"] > DEMO_SETTINGS[QUAD]["T"], r.summary()
 
 
-@pytest.mark.parametrize("seed", [0, 1, 2])
+@pytest.mark.parametrize("seed", [0, 1, pytest.param(2, marks=pytest.mark.expensive)])
 def test_noisy_settings_reach_safely_at_1mm(seed):
     r = _run(1e-3, seed=seed, noise_settings=True)
     assert r.reached, r.summary()
@@ -93,6 +93,13 @@ def test_noisy_settings_also_fly_noise_free():
     assert r.reached and r.safe and r.fallbacks == 0, r.summary()
 
 
+def test_noisy_settings_5mm_seed0_reaches_safely():
+    """5 mm, seed 0: no collision, no workspace exit, inputs in U, the target reached."""
+    r = _run(5e-3, seed=0, noise_settings=True)
+    assert not _crashed(r) and r.reached and r.input_bound_ok, r.summary()
+
+
+@pytest.mark.expensive  # five flights; seed 0 runs in the default suite (above)
 def test_noisy_settings_5mm_no_crash():
     """5 mm: seeds 0-4 all safe (no collision, no workspace exit), at least 4 reach."""
     rs = [_run(5e-3, seed=s, noise_settings=True) for s in range(5)]
@@ -101,7 +108,11 @@ def test_noisy_settings_5mm_no_crash():
     assert sum(r.reached for r in rs) >= 4, [r.summary() for r in rs]
 
 
-@pytest.mark.parametrize("seed", [0, 1, 2])
+@pytest.mark.parametrize(
+    "seed",
+    # seeds 1 and 2 run in CI's expensive step (.ci/run)
+    [0, pytest.param(1, marks=pytest.mark.expensive), pytest.param(2, marks=pytest.mark.expensive)],
+)
 def test_noisy_settings_nonlinear_1mm(seed):
     """Nonlinear dynamics at 1 mm (seeds 0-9 all reach, docs/online.md)."""
     r = _run(1e-3, seed=seed, env_kwargs={"dynamics": "nonlinear"}, noise_settings=True)

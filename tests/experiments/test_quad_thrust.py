@@ -43,7 +43,7 @@ def _assert_linear_demo_flight(r):
 
 
 def test_thrust_mode_linear_reaches_target_safely():
-    """Seed 1; seed 0, the quadcopter's ``safe-deepc demo`` run, is run by ``test_cli_quad_mode``."""
+    """Seed 1; seed 0 (the quadcopter's ``safe-deepc demo`` run) is in ``test_cli_quad_mode``."""
     _assert_linear_demo_flight(_run(seed=1))
 
 

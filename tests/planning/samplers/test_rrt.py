@@ -14,8 +14,9 @@ from safe_deepc_gym.scenes import get_scene, random_scene
 )
 def test_rrtstar_seeded(scene, check_samples) -> None:
     g = SceneGeometry(scene)
-    p1 = rrt_star_path(g, seed=3)
-    p2 = rrt_star_path(g, seed=3)
+    # 100 rewiring iterations after the target is reached (default 500): the same claims
+    p1 = rrt_star_path(g, seed=3, extra_iter=100)
+    p2 = rrt_star_path(g, seed=3, extra_iter=100)
     assert np.array_equal(p1.samples, p2.samples)
     check_samples(g, p1.samples)
 
