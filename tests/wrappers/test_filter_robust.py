@@ -33,6 +33,9 @@ def _same(a: Any, b: Any) -> bool:
     return bool(a == b or (a != a and b != b))
 
 
+# the checker is run on the wrapper on purpose (the shield is what is checked); it notes that
+# it would rather see the unwrapped env
+@pytest.mark.filterwarnings("ignore:.*is different from the unwrapped version:UserWarning")
 @pytest.mark.parametrize("env_id", [W2D, "SafeDeePC-Mecanum-v0"])
 def test_check_env_passes(env_id: str) -> None:
     from gymnasium.utils.env_checker import check_env

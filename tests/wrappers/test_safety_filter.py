@@ -240,6 +240,8 @@ def test_sb3_subproc_vec_env_and_auto_reset() -> None:
     venv.close()
 
 
+# SB3's progress bar uses tqdm.rich, which tqdm labels experimental
+@pytest.mark.filterwarnings("ignore:rich is experimental/alpha")
 def test_sb3_progress_bar_callbacks_and_eval_callback(tmp_path: Any) -> None:
     import importlib.util
 
