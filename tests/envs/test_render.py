@@ -11,7 +11,18 @@ import pytest
 
 from safe_deepc_gym.geometry import Polytope
 
+# the drawing depends on the env class (envs/rendering.py), not on the quadcopter's dynamics:
+# one quadcopter variant here, both in the env tests that step the dynamics
+RENDER_VARIANTS = pytest.mark.parametrize(
+    "variant",
+    [("SafeDeePC-Workspace2D-v0", {}), ("SafeDeePC-Mecanum-v0", {}),
+     ("SafeDeePC-Quadcopter-v0", {"dynamics": "linear"})],
+    ids=["workspace2d", "mecanum", "quad-linear"],
+    indirect=True,
+)
 
+
+@RENDER_VARIANTS
 def test_rgb_array_frames(make):
     # frame time is a benchmark (scripts/bench_envs.py), not an assertion here
     env = make(render_mode="rgb_array")
@@ -28,6 +39,7 @@ def test_rgb_array_frames(make):
     )
 
 
+@RENDER_VARIANTS
 def test_safe_sets_are_drawn(variant):
     env_id, kwargs = variant
     env = gym.make(env_id, render_mode="rgb_array", **kwargs)
