@@ -58,6 +58,7 @@ def test_shield_random_agent(capsys):
     assert result["shielded"]["min_clearance_m"] >= result["d_min_m"]
 
 
+@pytest.mark.long(3)
 def test_shield_ppo(capsys):
     pytest.importorskip("stable_baselines3")
     result, printed = _run("shield_ppo", ["--quick"], capsys)

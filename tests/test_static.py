@@ -19,6 +19,7 @@ def test_ruff_clean() -> None:
     assert r.returncode == 0, r.stdout + r.stderr
 
 
+@pytest.mark.long(35)  # a cold mypy (a fresh clone): 30-40 s of CPU
 @pytest.mark.skipif(importlib.util.find_spec("mypy") is None, reason="mypy not installed")
 def test_mypy_clean() -> None:
     r = subprocess.run([sys.executable, "-m", "mypy", "safe_deepc_gym"], cwd=ROOT,

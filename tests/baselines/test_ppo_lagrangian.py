@@ -89,6 +89,7 @@ def test_scaled_cost_limit() -> None:
     assert scaled_cost_limit(300) == pytest.approx(7.5)
 
 
+@pytest.mark.long(7)
 def test_shaped_rewards_and_a_short_training_run_update_the_multiplier() -> None:
     pytest.importorskip("stable_baselines3")
     import gymnasium as gym

@@ -5,9 +5,12 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 SCRIPT = Path(__file__).resolve().parents[2] / "scripts" / "bench_envs.py"
 
 
+@pytest.mark.long(4)  # in a subprocess
 def test_bench_envs_smoke():
     args = ["--steps", "200", "--vec-steps", "5", "--repeats", "1", "--frames", "2"]
     # the timeout only guards against a hang (as in tests/test_cli.py): the script took 15 s of

@@ -22,6 +22,7 @@ def _script():
     return mod
 
 
+@pytest.mark.long(6)
 def test_compare_ppo_quick_runs_the_study(tmp_path: Path) -> None:
     # the study's --quick mode cut to two trained arms, one env and one evaluation episode (the
     # suite's smoke run; the full quick study is the expensive test below)

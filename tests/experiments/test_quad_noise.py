@@ -59,6 +59,7 @@ def test_settings_selection_by_noise_level():
     assert (n["T_ini"], n["N"], n["quad_mode"]) == (10, 10, "thrust")
 
 
+@pytest.mark.long(10)
 def test_data_driven_length_flies_under_1mm_noise():
     """The T = 246 profile crashed at 1 mm; ``from_env`` now lengthens the data by itself.
 

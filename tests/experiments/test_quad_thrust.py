@@ -47,6 +47,7 @@ def test_thrust_mode_linear_reaches_target_safely():
     _assert_linear_demo_flight(_run(seed=1))
 
 
+@pytest.mark.long(10)
 @pytest.mark.parametrize(
     "seed",
     # seed 0 is the documented nonlinear result; each flight first searches the data length
@@ -107,6 +108,7 @@ def test_thrust_data_collection_stays_near_the_start():
     assert np.all(data.u.std(axis=0) > 0.05)
 
 
+@pytest.mark.long(4)
 def test_cli_quad_mode(tmp_path, capsys, monkeypatch):
     """The quadcopter's ``safe-deepc demo`` (seed 0): the CLI's run is checked like the others."""
     import safe_deepc_gym.experiments.demo as demo

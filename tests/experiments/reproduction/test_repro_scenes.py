@@ -35,6 +35,7 @@ def test_six_obstacles_runs_the_demo_pipeline(tmp_path) -> None:
     assert plot_tracking(s, tmp_path / "t.png", "7").stat().st_size > 0
 
 
+@pytest.mark.long(4)
 def test_quadcopter_short_run_reports_tracked_and_homothetic_sets(tmp_path) -> None:
     s = run_scene_alg4("quadcopter_walls", seed=0, max_steps=150)
     cfg = DEMO_SETTINGS[SCENE_ENVS["quadcopter_walls"]]

@@ -18,6 +18,7 @@ from safe_deepc_gym.experiments.reproduction import (
 )
 
 
+@pytest.mark.long(5)
 def test_quick_table1_run_has_four_methods(tmp_path) -> None:
     res = run_table1(seed=0, max_steps=80)
     rows = res.rows()
