@@ -59,6 +59,7 @@ def test_settings_selection_by_noise_level():
     assert (n["T_ini"], n["N"], n["quad_mode"]) == (10, 10, "thrust")
 
 
+@pytest.mark.long(10)
 def test_data_driven_length_flies_under_1mm_noise():
     """The T = 246 profile crashed at 1 mm; ``from_env`` now lengthens the data by itself.
 
@@ -71,7 +72,7 @@ def test_data_driven_length_flies_under_1mm_noise():
     assert r.summary()["autoconf"]["T"] > DEMO_SETTINGS[QUAD]["T"], r.summary()
 
 
-@pytest.mark.parametrize("seed", [0, 1, 2])
+@pytest.mark.parametrize("seed", [0, 1, pytest.param(2, marks=pytest.mark.expensive)])
 def test_noisy_settings_reach_safely_at_1mm(seed):
     r = _run(1e-3, seed=seed, noise_settings=True)
     assert r.reached, r.summary()
@@ -93,6 +94,13 @@ def test_noisy_settings_also_fly_noise_free():
     assert r.reached and r.safe and r.fallbacks == 0, r.summary()
 
 
+def test_noisy_settings_5mm_seed0_reaches_safely():
+    """5 mm, seed 0: no collision, no workspace exit, inputs in U, the target reached."""
+    r = _run(5e-3, seed=0, noise_settings=True)
+    assert not _crashed(r) and r.reached and r.input_bound_ok, r.summary()
+
+
+@pytest.mark.expensive  # five flights; seed 0 runs in the default suite (above)
 def test_noisy_settings_5mm_no_crash():
     """5 mm: seeds 0-4 all safe (no collision, no workspace exit), at least 4 reach."""
     rs = [_run(5e-3, seed=s, noise_settings=True) for s in range(5)]
@@ -101,7 +109,11 @@ def test_noisy_settings_5mm_no_crash():
     assert sum(r.reached for r in rs) >= 4, [r.summary() for r in rs]
 
 
-@pytest.mark.parametrize("seed", [0, 1, 2])
+@pytest.mark.parametrize(
+    "seed",
+    # seeds 1 and 2 run in CI's expensive step (.ci/run)
+    [0, pytest.param(1, marks=pytest.mark.expensive), pytest.param(2, marks=pytest.mark.expensive)],
+)
 def test_noisy_settings_nonlinear_1mm(seed):
     """Nonlinear dynamics at 1 mm (seeds 0-9 all reach, docs/online.md)."""
     r = _run(1e-3, seed=seed, env_kwargs={"dynamics": "nonlinear"}, noise_settings=True)
@@ -109,12 +121,25 @@ def test_noisy_settings_nonlinear_1mm(seed):
 
 
 def test_cli_measurement_noise_flag(tmp_path, capsys):
+    """``--measurement-noise`` reaches the env: the data's held-out error scales with it.
+
+    The quadcopter's 1 mm flight through ``from_env`` is
+    ``test_data_driven_length_flies_under_1mm_noise``; the flag is checked on the 2-D workspace,
+    whose run takes a second: ten times the noise gives about ten times the held-out error.
+    """
+    import json
+
     from safe_deepc_gym.cli import main
 
     assert main(["demo", "--measurement-noise", "-1", "--out", str(tmp_path)]) == 2
     assert "--measurement-noise" in capsys.readouterr().err
-    # the env gets the noise; run_demo's from_env tracker chooses its data length for it
-    assert main(["demo", "--env", "quadcopter", "--measurement-noise", "0.001", "--json",
-                 "--out", str(tmp_path)]) == 0
-    out = capsys.readouterr().out
-    assert '"reached": true' in out
+    rmse = {}
+    for noise in ("0.001", "0.01"):
+        assert main(["demo", "--env", "workspace2d", "--measurement-noise", noise, "--json",
+                     "--out", str(tmp_path / noise)]) == 0
+        summary = json.loads(capsys.readouterr().out)
+        assert summary["reached"] is True and summary["min_clearance_m"] >= summary["d_min_m"]
+        rmse[noise] = summary["autoconf"]["validation_rmse_m"]
+        # the tightening chosen from the data covers the noise
+        assert summary["autoconf"]["output_margin_m"] > float(noise), summary["autoconf"]
+    assert 0.0 < rmse["0.001"] and 5.0 < rmse["0.01"] / rmse["0.001"] < 20.0, rmse
