@@ -15,6 +15,7 @@ import numpy as np
 from safe_deepc_gym.geometry import Polytope
 from safe_deepc_gym.planning import SET_SHAPES, SafeSetPlan, is_set_shape, plan_safe_sets
 from safe_deepc_gym.planning.shapes.box import is_box_scene
+from safe_deepc_gym.scenes import clip_target
 
 __all__ = ["plan_env_sets"]
 
@@ -64,14 +65,13 @@ def _inside_walls(scene: Any, margin: float) -> Any:
     ws = scene.workspace
     norms = np.linalg.norm(ws.A, axis=1)
     lo, hi = scene.target.bounds
-    pts = np.vstack([scene.start, lo, hi])
-    room = float(np.min((ws.b[None, :] - pts @ ws.A.T) / norms[None, :]))
-    target = scene.target
+    rooms = (ws.b[None, :] - np.vstack([scene.start, lo, hi]) @ ws.A.T) / norms[None, :]
+    room = float(np.min(rooms))
+    target: Polytope | None = scene.target
     if not room > 1e-9:  # a target on the wall (a body's target clipped to its workspace):
-        start_room = float(np.min((ws.b - ws.A @ scene.start) / norms))
-        room = start_room  # the walls keep the margin, the target is the part inside
-        target = _clipped(target, Polytope(ws.A, ws.b - min(margin, 0.5 * room) * norms))
-        if target is None:
+        room = float(np.min(rooms[0]))  # the start's: the walls keep the margin,
+        target = clip_target(scene.target, Polytope(ws.A, ws.b - min(margin, 0.5 * room) * norms))
+        if target is None or not target.chebyshev_center()[1] > 1e-6:  # the part inside
             return scene
     shift = min(margin, 0.5 * room)
     if not shift > 1e-9:
@@ -81,12 +81,3 @@ def _inside_walls(scene: Any, margin: float) -> Any:
                                    target=target)
     except ValueError:  # a degenerate workspace: the obstacles' margin alone
         return scene
-
-
-def _clipped(target: Polytope, workspace: Polytope) -> Polytope | None:
-    """``target ∩ workspace`` when it keeps a volume, else None."""
-    try:
-        cut = target.intersection(workspace)
-    except ValueError:
-        return None
-    return cut if cut.chebyshev_center()[1] > 1e-6 else None

@@ -37,7 +37,7 @@ import numpy as np
 from safe_deepc_gym._typing import FloatArray
 from safe_deepc_gym.envs.scene_cache import SceneCache
 from safe_deepc_gym.geometry import GeometryError, Polytope
-from safe_deepc_gym.scenes import Scene, SceneError
+from safe_deepc_gym.scenes import Scene, SceneError, clip_target
 
 __all__ = ["Footprint", "FootprintCache", "as_footprint", "footprint_cache", "footprint_scene"]
 
@@ -187,17 +187,13 @@ def as_footprint(spec: Any, *, dim: int, body: Footprint | None = None) -> Footp
 
 
 def _clip_target(scene: Scene, workspace: Polytope) -> Polytope:
-    """``scene.target`` cut to ``workspace`` (unchanged when it already lies inside)."""
-    target = scene.target
-    lo, hi = target.bounds
+    """``scene.target`` cut to ``workspace`` (:func:`~safe_deepc_gym.scenes.clip_target`)."""
     if not workspace.contains(scene.start):
         raise SceneError(f"start {scene.start.tolist()} is outside the workspace {workspace}")
-    if workspace.contains(lo) and workspace.contains(hi):
-        return target
-    try:
-        return target.intersection(workspace)
-    except GeometryError:
-        raise SceneError(f"target {target} is not inside the workspace {workspace}") from None
+    target = clip_target(scene.target, workspace)
+    if target is None:
+        raise SceneError(f"target {scene.target} is not inside the workspace {workspace}")
+    return target
 
 
 def _cspace_scene(scene: Scene, fp: Footprint, d_min: float, wall: float = 0.0) -> Scene:

@@ -18,12 +18,13 @@ from .named import (
     two_obstacles,
 )
 from .random_scenes import random_scene
-from .scene import Scene, SceneError
+from .scene import Scene, SceneError, clip_target
 
 __all__ = [
     "SCENE_NAMES",
     "Scene",
     "SceneError",
+    "clip_target",
     "get_scene",
     "mecanum_lab",
     "quadcopter_walls",

@@ -19,7 +19,7 @@ from .._typing import FloatArray
 from ..geometry import Polytope
 from ..geometry.distance import PolyArrays, point_dist, poly_arrays
 
-__all__ = ["Scene", "SceneError"]
+__all__ = ["Scene", "SceneError", "clip_target"]
 
 
 class SceneError(ValueError):
@@ -204,3 +204,19 @@ class Scene:
         for f in ("workspace", "obstacles", "start", "target", "d_min", "name", "_obstacle_boxes",
                   "_obstacle_arrays"):
             object.__setattr__(self, f, getattr(other, f))
+
+
+def clip_target(target: Polytope, workspace: Polytope) -> Polytope | None:
+    """``target`` cut to ``workspace``: itself when it lies inside, None when they do not meet.
+
+    A body's target clipped to the centres that keep ``d_min`` from the walls
+    (:func:`~safe_deepc_gym.envs.footprint.footprint_scene`), and a planning target clipped to
+    the workspace moved in by the planning margin.
+    """
+    lo, hi = target.bounds
+    if workspace.contains(lo) and workspace.contains(hi):
+        return target
+    try:
+        return target.intersection(workspace)
+    except ValueError:  # GeometryError: they do not intersect
+        return None
