@@ -18,10 +18,15 @@ and ``0.005``, for the Monte Carlo runs' agents (``random``, ``goal``: full spee
 ``adversarial``; ``_agent_action`` of :mod:`safe_deepc_gym.experiments.monte_carlo_runs`);
 :class:`TimingWrapper` times the bare env step inside each filtered step, and the overhead per
 step is ``time(shield.step(a)) - time(env.step)``: count, median, p95, p99 and max in ms (also
-of the two times themselves). ``step_overhead.cvxpy_yardstick``: the fixed cvxpy DeePC step of
-``bench_online.py`` (:func:`bench_online.cvxpy_yardstick`) measured in the same run, to scale
-absolute times on a slower or loaded machine; ``step_overhead.load_average``:
-``os.getloadavg()`` before and after. ``--solver`` applies to the first section only.
+of the two times themselves). ``step_overhead.planning_yardstick``: the cvxpy yardstick of
+``bench_planning.py`` (:func:`bench_planning.yardstick`, ~13 ms on a quiet machine), measured
+before and after the section in the same run (``median_s``: the mean of the two medians); per
+agent ``scaled_median_ms`` / ``scaled_p99_ms`` are the overhead's median and p99 times
+``13 ms / median_s`` (the issue's bar is on these on a slower or loaded machine).
+``step_overhead.cvxpy_yardstick``: the fixed cvxpy DeePC step of ``bench_online.py``
+(:func:`bench_online.cvxpy_yardstick`) measured in the same run, kept for comparison with older
+runs; ``step_overhead.load_average``: ``os.getloadavg()`` before and after. ``--solver``
+applies to the first section only.
 
 Usage::
 
@@ -247,6 +252,48 @@ def _yardstick() -> dict[str, Any]:
         return {"error": repr(e)}
 
 
+#: The planning yardstick's median on a quiet machine (s): scaled = raw x this / measured.
+PLANNING_YARDSTICK_QUIET_S = 0.013
+
+
+def _planning_yardstick() -> dict[str, Any]:
+    """The cvxpy yardstick of ``bench_planning.py`` (:func:`bench_planning.yardstick`)."""
+    import sys
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    try:
+        from bench_planning import yardstick
+
+        return yardstick()  # type: ignore[no-any-return]
+    except Exception as e:  # noqa: BLE001 - cvxpy missing: the overhead stands without it
+        return {"error": repr(e)}
+
+
+def _scale_overhead(section: dict[str, Any], before: dict[str, Any],
+                    after: dict[str, Any]) -> None:
+    """Add ``planning_yardstick`` and every agent's scaled overhead to ``section`` (in place)."""
+    runs = [y["median_s"] for y in (before, after) if "median_s" in y]
+    ys: dict[str, Any] = {"before": before, "after": after,
+                          "what": "bench_planning.yardstick() before and after the section; "
+                                  "median_s: the mean of their medians",
+                          "quiet_machine_s": PLANNING_YARDSTICK_QUIET_S}
+    if runs:
+        ys["median_s"] = float(np.mean(runs))
+        ys["scale_to_quiet_machine"] = PLANNING_YARDSTICK_QUIET_S / ys["median_s"]
+    section["planning_yardstick"] = ys
+    scale = ys.get("scale_to_quiet_machine")
+    if scale is None:
+        return
+    for v in section.values():
+        if not isinstance(v, dict) or "env_id" not in v:
+            continue
+        for agent in AGENTS:
+            if agent in v:
+                o = v[agent]["overhead"]
+                v[agent]["scaled_median_ms"] = round(o["median_ms"] * scale, 4)
+                v[agent]["scaled_p99_ms"] = round(o["p99_ms"] * scale, 4)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Command line entry point."""
     p = argparse.ArgumentParser(description="safety-filter overhead benchmark (JSON)")
@@ -269,7 +316,9 @@ def main(argv: list[str] | None = None) -> int:
     res: dict[str, Any] = {} if a.overhead else {v: bench(steps, v == "noisy", **fkw)
                                                  for v in variants}
     load0 = os.getloadavg()
+    ys0 = _planning_yardstick()
     res["step_overhead"] = {v: step_overhead(steps, OVERHEAD_NOISE[v]) for v in variants}
+    _scale_overhead(res["step_overhead"], ys0, _planning_yardstick())
     res["step_overhead"]["cvxpy_yardstick"] = _yardstick()
     res["step_overhead"]["load_average"] = {
         "start": [round(v, 2) for v in load0], "end": [round(v, 2) for v in os.getloadavg()],
