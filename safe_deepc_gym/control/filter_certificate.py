@@ -23,10 +23,20 @@ import numpy as np
 from safe_deepc_gym._linalg import pinv_and_null
 from safe_deepc_gym._typing import FloatArray
 
-__all__ = ["BrakingCertificate"]
+__all__ = ["BrakingCertificate", "PlanCheck", "stack_diff"]
 
 #: Weight of the inputs in the braking candidate's least-squares objective.
 BRAKING_INPUT_WEIGHT = 1e-3
+
+
+def stack_diff(n_t: int, N: int, npos: int) -> FloatArray:  # noqa: N803
+    """``D``: the differences ``y_{k+1} - y_k`` over the last ``n_t`` predicted outputs."""
+    D = np.zeros((n_t * npos, N * npos))  # noqa: N806
+    for j in range(n_t):
+        k = N - n_t - 1 + j  # array index of y_{N-nt+j} (y_1 at index 0)
+        D[j * npos:(j + 1) * npos, k * npos:(k + 1) * npos] = -np.eye(npos)
+        D[j * npos:(j + 1) * npos, (k + 1) * npos:(k + 2) * npos] = np.eye(npos)
+    return D
 
 
 class BrakingCertificate:
@@ -97,6 +107,12 @@ class BrakingCertificate:
         self._stop_t = stop_t
         self._z = np.zeros(n_th + nu)
         self.N, self.n_u, self.tol = N, nu, float(tol)
+        self._n_in = Fu_v.shape[0]
+        # the last values(): its array, the verdict of its input rows (the same in every set)
+        # and its output rows as (N, m), a view
+        self._last: FloatArray | None = None
+        self._last_in_ok: bool | None = None
+        self._last_out = np.zeros((N, 0))
 
     def _load(self, theta: FloatArray, u_p: FloatArray) -> FloatArray:
         z = self._z
@@ -122,16 +138,35 @@ class BrakingCertificate:
     def values(self, theta: FloatArray, u_p: FloatArray) -> FloatArray:
         """The candidate's constraint values without the set, ``M z + c`` (reused per set).
 
-        Pass them to :meth:`check_values` for every set to test (one product per step).
+        Pass them to :meth:`check_values` for every set to test (one product per step; the
+        verdict of the input rows, which no set changes, is kept for the sets of these values).
         """
-        return self._M @ self._load(theta, u_p) + self._c
+        base = self._M.dot(self._load(theta, u_p)) + self._c
+        self._last, self._last_in_ok = base, None
+        self._last_out = base[self._rows_out].reshape(self.N, -1)
+        return base
 
     def check_values(self, base: FloatArray, h: FloatArray) -> bool:
-        """:meth:`check` from :meth:`values` (``base`` is not modified)."""
+        """:meth:`check` from :meth:`values` (``base`` is not modified).
+
+        ``max(M z + c - h) <= tol`` with ``h`` subtracted from every output row of its facet:
+        for the last :meth:`values` (unchanged) the input rows are tested once, the output rows
+        per set; a NaN fails (``argmax`` returns it).
+        """
+        tol = self.tol
+        if base is self._last:
+            ok = self._last_in_ok
+            if ok is None:
+                vi = base[: self._n_in]
+                ok = self._last_in_ok = bool(vi.item(vi.argmax()) <= tol)
+            if not ok:
+                return False
+            vo = self._last_out - h
+            return bool(vo.item(vo.argmax()) <= tol)
         val = base.copy()
         vo = val[self._rows_out].reshape(self.N, -1)
         vo -= h
-        return bool(val.item(val.argmax()) <= self.tol)  # = val.max() (no ufunc reduction)
+        return bool(val.item(val.argmax()) <= tol)  # = val.max() (no ufunc reduction)
 
     def plan(self, theta: FloatArray, u_p: FloatArray) -> tuple[FloatArray, FloatArray]:
         """Inputs ``u_{0..N-1}`` (N, n_u) and positions ``y_{1..N}`` (N, n_pos) of the candidate."""
@@ -142,3 +177,46 @@ class BrakingCertificate:
         u = np.concatenate([v, self._stop_t]).reshape(self.N, self.n_u)
         y = (Yz @ z + yc).reshape(self.N, -1)
         return u, y
+
+
+class PlanCheck:
+    """Every constraint of a plan ``w = [u_0; ...; u_{N-1}; y_1; ...; y_N]`` in one product.
+
+    The rows ``Q w - r(h, s) <= tol`` are: inputs ``Fu u_k <= fu`` (``k < N - n_t``),
+    positions ``F y_k <= h + s`` (every ``k``) and the terminal equilibrium
+    ``|y_k - y_{N-n_t}| <= tol`` (``k > N - n_t``, as two one-sided rows).
+
+    Parameters
+    ----------
+    Fu_v, fu_v : ndarray
+        Block-diagonal input-set facets of the free inputs and their offsets.
+    F : ndarray, shape (m, n_pos)
+        Safe-set facets.
+    N, n_terminal, n_u : int
+        Horizon, number of final stop inputs, input dimension.
+    """
+
+    def __init__(self, Fu_v: FloatArray, fu_v: FloatArray, F: FloatArray, *, N: int,  # noqa: N803
+                 n_terminal: int, n_u: int) -> None:
+        m, npos = F.shape
+        nU, k, nt = N * n_u, N - n_terminal, n_terminal  # noqa: N806
+        n_in = Fu_v.shape[0]
+        E = np.zeros((nt * npos, N * npos))  # noqa: N806 - y_{k+j} - y_k, j = 1..n_t
+        for j in range(nt):
+            E[j * npos:(j + 1) * npos, (k - 1) * npos:k * npos] = -np.eye(npos)
+            E[j * npos:(j + 1) * npos, (k + j) * npos:(k + j + 1) * npos] = np.eye(npos)
+        Q = np.zeros((n_in + N * m + 2 * E.shape[0], nU + N * npos))  # noqa: N806
+        Q[:n_in, :Fu_v.shape[1]] = Fu_v
+        Q[n_in:n_in + N * m, nU:] = np.kron(np.eye(N), F)
+        Q[n_in + N * m:, nU:] = np.vstack([E, -E])
+        self._Q = Q
+        self._r = np.zeros(Q.shape[0])
+        self._r[:n_in] = fu_v
+        self._r_h = self._r[n_in:n_in + N * m].reshape(N, m)  # h + s per output, a view
+
+    def ok(self, w: FloatArray, h: FloatArray, s: float, tol: float) -> bool:
+        """Whether the plan ``w`` meets every row to within ``tol`` in ``F y <= h + s``."""
+        np.add(h, s, out=self._r_h)  # broadcast over the N outputs
+        v = self._Q.dot(w)
+        v -= self._r
+        return bool(v.item(v.argmax()) <= tol)  # NaN: False

@@ -37,7 +37,7 @@ import numpy as np
 from safe_deepc_gym._linalg import pinv_and_null
 from safe_deepc_gym._typing import FloatArray
 from safe_deepc_gym.control.deepc import AffineDeePC, BehavioralModel
-from safe_deepc_gym.control.filter_certificate import BrakingCertificate
+from safe_deepc_gym.control.filter_certificate import BrakingCertificate, PlanCheck, stack_diff
 from safe_deepc_gym.control.qp import (
     INF,
     ActiveSetDenseQP,
@@ -141,16 +141,6 @@ def filter_model(data: IOData, T_ini: int, N: int, *, model_order: str | int | N
     return model, aff, bool(robust)
 
 
-def _stack_diff(n_t: int, N: int, npos: int) -> FloatArray:  # noqa: N803
-    """``D``: the differences ``y_{k+1} - y_k`` over the last ``n_t`` predicted outputs."""
-    D = np.zeros((n_t * npos, N * npos))
-    for j in range(n_t):
-        k = N - n_t - 1 + j  # array index of y_{N-nt+j} (y_1 at index 0)
-        D[j * npos:(j + 1) * npos, k * npos:(k + 1) * npos] = -np.eye(npos)
-        D[j * npos:(j + 1) * npos, (k + 1) * npos:(k + 2) * npos] = np.eye(npos)
-    return D
-
-
 class FilterQP:
     """The filter QP of one behavioural model, input set and safe-set shape; its solver.
 
@@ -208,7 +198,7 @@ class FilterQP:
         stop_t = np.tile(stop_input, nt)
         Yv = Py_u[:, :nv]
         y_c = Py_u[:, nv:] @ stop_t  # y = Py_th theta + Yv v + y_c
-        D = _stack_diff(nt, N, npos)
+        D = stack_diff(nt, N, npos)
         Ep, Zt, _ = pinv_and_null(D @ Yv, 1e-9, floor=max(float(np.abs(Yv).max()), 1e-300))
         # v = K_th theta + k_c + Zt xi satisfies the terminal equalities
         K_th = -Ep @ (D @ Py_th)
@@ -263,6 +253,8 @@ class FilterQP:
         self._Yth_full, self._yc_full, self._Yv = Yth_full, yc_full, Yv
         self._stop_t = stop_t
         self._Fu, self._fu, self._nt = Fu, fu, nt
+        self._nU, self._n_plan = N * nu, N * nu + Yth_full.shape[0]
+        self._plan_check = PlanCheck(Fu_v, np.tile(fu, N - nt), F, N=N, n_terminal=nt, n_u=nu)
         #: ``(K_th, k_c, Z)``: free inputs ``v = K_th theta + k_c + Z xi`` (no slack column),
         #: ``(Yth, yc, Yv)``: positions ``y = Yth theta + yc + Yv Z xi`` and the input rows
         #: ``(Fu_v, fu_v)`` (``Fu_v v <= fu_v``): read by the wrapper's recovery input.
@@ -272,6 +264,7 @@ class FilterQP:
         self.certificate = BrakingCertificate(Py_th, Yv, y_c, D, F_b, Fu_v, fu, stop_t, N=N,
                                               n_terminal=nt, n_u=nu, n_pos=npos)
         self.H, self.C = H, C
+        self._x_shape = (H.shape[0],)
         self._prepared = False
         self._new_solver()
 
@@ -317,11 +310,12 @@ class FilterQP:
             The proposal (already in ``U``).
         """
         th = theta
-        off = self._D_theta @ th
-        self._ub_step = self._ub_const - off
+        off = self._D_theta.dot(th)
+        self._ub_step = ub = self._ub_const - off
+        self._ub_out = ub[self._rows_out].reshape(self._n_out_blocks, -1)  # a view of ub
         self._uo_step = (self._ub_out_const - off[self._rows_out]).reshape(self._n_out_blocks, -1)
-        self._g_step = self._G_theta @ th + self._G_prop @ u_p + self._g_const
-        self._v0_step = self._K0_th @ th + self._k0_c
+        self._g_step = self._G_theta.dot(th) + self._G_prop.dot(u_p) + self._g_const
+        self._th_step = th  # first_input's (the caller's array: unchanged within the step)
         self._prepared = True
 
     def solve(self, h: FloatArray, slack_max: float | None = None) -> QPSolution:
@@ -338,7 +332,7 @@ class FilterQP:
         if not self._prepared:
             raise SafetyFilterError("call FilterQP.prepare(theta, u_p) before solve()")
         ub = self._ub_step
-        ub[self._rows_out] = (self._uo_step + h).ravel()
+        np.add(self._uo_step, h, out=self._ub_out)  # the output rows of ub, in place
         if self.soft_margin_max > 0.0:
             ub[-1] = self.soft_margin_max if slack_max is None else slack_max
         self._qp.update(g=self._g_step, u=ub)
@@ -360,33 +354,39 @@ class FilterQP:
         construction), each to within ``tol``. ``None`` when a check fails.
         """
         x = np.asarray(xi, dtype=np.float64) if xi is not None else None
-        if x is None or x.shape != (self.H.shape[0],) or not (
-                math.isfinite(x.sum()) or np.all(np.isfinite(x))):  # a finite sum: all finite
+        if x is None or x.shape != self._x_shape or not (
+                math.isfinite(x.dot(x)) or np.all(np.isfinite(x))):  # finite: all finite
             return None
         s = self.slack(x)
         s_max = self.soft_margin_max if slack_max is None else slack_max
         if self.soft_margin_max > 0.0 and not -tol <= s <= s_max + tol:
             return None
-        u, y = self.plan(theta, x)
-        k = self.N - self._nt  # a.item(a.argmax()): float(np.max(a)), no ufunc reduction
-        a, b = u[:k] @ self._Fu.T - self._fu, y @ self.F.T - h - max(s, 0.0)
-        if a.item(a.argmax()) > tol or b.item(b.argmax()) > tol:
-            return None
-        a = np.abs(y[k:] - y[k - 1])
-        return (u, y) if a.item(a.argmax()) <= tol else None
+        w = self._plan_vector(theta, x)
+        return self._split(w) if self._plan_check.ok(w, h, max(s, 0.0), tol) else None
 
     def first_input(self, xi: FloatArray) -> FloatArray:
         """``u_{0|t}`` of the prepared step's solution ``xi``."""
-        return self._v0_step + self._Z0 @ xi
+        return self._K0_th.dot(self._th_step) + self._k0_c + self._Z0.dot(xi)
 
     def plan(self, theta: FloatArray, xi: FloatArray) -> tuple[FloatArray, FloatArray]:
         """Inputs ``u_{0..N-1}`` (N, n_u) and positions ``y_{1..N}`` (N, n_pos) of ``xi``."""
-        th = theta
-        zx = self._Zt @ xi
-        v = self._K_th @ th + self._k_c + zx
-        u = np.concatenate([v, self._stop_t]).reshape(self.N, self.n_u)
-        y = (self._Yth_full @ th + self._yc_full + self._Yv @ zx).reshape(self.N, -1)
-        return u, y
+        return self._split(self._plan_vector(theta, xi))
+
+    def _split(self, w: FloatArray) -> tuple[FloatArray, FloatArray]:
+        return w[:self._nU].reshape(self.N, self.n_u), w[self._nU:].reshape(self.N, -1)
+
+    def _plan_vector(self, th: FloatArray, xi: FloatArray) -> FloatArray:
+        """``[u_0; ...; u_{N-1}; y_1; ...; y_N]`` of ``xi``, one new array."""
+        zx = self._Zt.dot(xi)
+        w = np.empty(self._n_plan)
+        nv, nU = zx.size, self._nU  # noqa: N806
+        v, y = w[:nv], w[nU:]  # free inputs, stop inputs, positions
+        np.add(self._K_th.dot(th), self._k_c, out=v)
+        v += zx
+        w[nv:nU] = self._stop_t
+        np.add(self._Yth_full.dot(th), self._yc_full, out=y)
+        y += self._Yv.dot(zx)
+        return w
 
     # ------------------------------------------------------------------ pickling
     def __getstate__(self) -> dict[str, Any]:

@@ -129,9 +129,10 @@ class FilterProjection:
                 h: FloatArray, status: str, solve_time: float
                 ) -> tuple[FloatArray, str, float, None]:
         """Apply the certified QP solution ``xi`` (its ``plan``) in ``h`` (or the proposal)."""
-        du = self.filter_qp.first_input(xi) - u_p
+        u0 = plan[0][0]  # u_{0|t} of xi (FilterQP.first_input)
+        du = u0 - u_p
         self.stats["soft_margin_steps"] += int(self.filter_qp.slack(xi) > 1e-9)
-        u = u_p if math.sqrt(float(du @ du)) <= self.pass_tol else plan[0][0]
+        u = u_p if math.sqrt(float(du.dot(du))) <= self.pass_tol else u0
         return self._keep(h, plan, u.copy(), status, solve_time)
 
     def _keep(self, h: FloatArray | None, plan: tuple[FloatArray, FloatArray], u: FloatArray,

@@ -33,9 +33,10 @@ from safe_deepc_gym.control.filter_qp import slack_bound
 from safe_deepc_gym.geometry import Polytope
 from safe_deepc_gym.geometry.normal_form import box_bounds
 from safe_deepc_gym.planning import PlanningError
+from safe_deepc_gym.scenes import Scene
 from safe_deepc_gym.wrappers.safe_sets import BoxSetGrower, make_set_grower
 
-__all__ = ["FilterSets", "scene_key"]
+__all__ = ["FilterSets", "SceneWatch", "scene_key"]
 
 #: A band set whose inradius is below this fraction of the margin is not used (the robot would
 #: be pinned in it, e.g. a homothety of a long workspace wedged against a rotated obstacle): the
@@ -144,9 +145,9 @@ class FilterSets:
         else:
             h_new = _grow(self.grower, points, u_p)
             self._memo_key, self._memo_grower = key, self.grower
-            self._memo_h = None if h_new is None else h_new.copy()
-        if h_new is not None and (self.h is None or _amax_abs_diff(h_new, self.h) > 1e-9):
-            return h_new  # type: ignore[no-any-return]
+            self._memo_h = h_new  # a new array of the grower's; a hit hands out a copy
+        if h_new is not None and (self.h is None or _differs(h_new, self.h, 1e-9)):
+            return h_new
         return None
 
     def leave_band(self, p: FloatArray, u_p: FloatArray) -> None:
@@ -203,10 +204,13 @@ class FilterSets:
         return h
 
 
-def _amax_abs_diff(a: FloatArray, b: FloatArray) -> float:
-    """``float(np.max(np.abs(a - b)))`` (the same value; ``argmax``, no ufunc reduction)."""
-    d = np.abs(a - b)
-    return d.item(d.argmax())  # type: ignore[no-any-return]
+def _differs(a: FloatArray, b: FloatArray, tol: float) -> bool:
+    """``np.max(np.abs(a - b)) > tol`` of two short vectors (Python floats).
+
+    As there, a NaN difference is the maximum and fails the comparison: False.
+    """
+    d = [abs(x - y) for x, y in zip(a.tolist(), b.tolist(), strict=True)]
+    return all(v == v for v in d) and any(v > tol for v in d)
 
 
 def _grow_roomiest(grower: Any, p: FloatArray, u_p: FloatArray) -> FloatArray | None:
@@ -252,3 +256,27 @@ def scene_key(scene: Any) -> tuple[int, ...]:
     if obs is None:
         return (id(scene),)
     return (id(getattr(scene, "workspace", None)), *(id(o) for o in obs))
+
+
+class SceneWatch:
+    """Whether an env's scene changed (:func:`scene_key`) since :meth:`reset`.
+
+    A frozen :class:`~safe_deepc_gym.scenes.Scene` seen before is the same scene without
+    its key being rebuilt (its workspace and obstacle tuple cannot change).
+    """
+
+    def __init__(self, scene: Any) -> None:
+        self.reset(scene)
+
+    def reset(self, scene: Any) -> None:
+        """Compare with ``scene`` from now on."""
+        self._obj, self._key = scene, scene_key(scene)
+
+    def changed(self, scene: Any) -> bool:
+        """Whether ``scene`` has another key than the one of the last :meth:`reset`."""
+        if scene is self._obj and type(scene) is Scene:
+            return False
+        if scene_key(scene) != self._key:
+            return True
+        self._obj = scene  # the same key: a rebuilt but equal scene
+        return False

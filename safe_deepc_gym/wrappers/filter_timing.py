@@ -26,13 +26,18 @@ class FilterTiming:
         """Forget every recorded time."""
         self.filter_times: list[float] = []
         self.solve_times: list[float] = []
-        self.last: dict[str, float] = {"filter_time": 0.0, "solve_time": 0.0}
+
+    @property
+    def last(self) -> dict[str, float]:
+        """The last step's ``{"filter_time": s, "solve_time": s}`` (zeros before any)."""
+        if not self.filter_times:
+            return {"filter_time": 0.0, "solve_time": 0.0}
+        return {"filter_time": self.filter_times[-1], "solve_time": self.solve_times[-1]}
 
     def record(self, filter_time: float, solve_time: float) -> None:
         """Append one step's total filter time and the QP solve time within it."""
         self.filter_times.append(float(filter_time))
         self.solve_times.append(float(solve_time))
-        self.last = {"filter_time": float(filter_time), "solve_time": float(solve_time)}
 
     def summary(self) -> dict[str, dict[str, float]]:
         """``{"filter_time": {...}, "solve_time": {...}}``: count, mean, median, p95, max (s)."""

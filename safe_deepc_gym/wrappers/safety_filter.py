@@ -63,6 +63,7 @@ from safe_deepc_gym.wrappers.filter_env import (
     T_DATA_EXACT,
     T_DATA_NOISY,
     OutputFn,
+    all_finite,
     default_data_length,
     default_margin,
     env_noise_std,
@@ -76,7 +77,7 @@ from safe_deepc_gym.wrappers.filter_episode import FilterEpisode
 from safe_deepc_gym.wrappers.filter_moving import MovingGuard, moving_guard
 from safe_deepc_gym.wrappers.filter_persistence import FilterPersistence
 from safe_deepc_gym.wrappers.filter_project import FilterProjection
-from safe_deepc_gym.wrappers.filter_sets import FilterSets, scene_key
+from safe_deepc_gym.wrappers.filter_sets import FilterSets, SceneWatch
 from safe_deepc_gym.wrappers.filter_timing import FilterTiming
 
 __all__ = ["HARD_MARGIN", "SOFT_MARGIN_WEIGHT", "T_DATA_EXACT", "T_DATA_NOISY", "SafetyFilter",
@@ -176,7 +177,7 @@ class SafetyFilter(FilterData, FilterProjection, FilterPersistence,
         gym.Wrapper.__init__(self, env)
         base, self.output_indices, self._Fu, self._fu = read_env(env)
         self.scene = planning_scene(base)  # the footprint's scene (a point: base.scene)
-        self._scene_src = scene_key(getattr(base, "scene", None))
+        self._scene_watch = SceneWatch(getattr(base, "scene", None))
         self._pos_idx = np.array(self.output_indices, dtype=np.intp)
         self.n_u = self._Fu.shape[1]
         self.T_ini, self.N = int(T_ini), int(N)
@@ -271,11 +272,11 @@ class SafetyFilter(FilterData, FilterProjection, FilterPersistence,
             self.moving_guard.update(self)
         applied, rec = self.filter(action, y_t)
         obs, reward, terminated, truncated, info = self.env.step(applied)
-        if scene_key(getattr(self.env.unwrapped, "scene", None)) != self._scene_src:
+        if self._scene_watch.changed(getattr(self.env.unwrapped, "scene", None)):
             self._new_scene()  # an obstacle appeared or moved: new sets from the next step
         u_env = np.asarray(info.get("applied_action", applied), dtype=np.float64).ravel()
         y = read_output(info, self.n_y, obs, self.output_fn)
-        self._invalid = not np.all(np.isfinite(y))
+        self._invalid = not all_finite(y)
         if self._invalid:
             pass  # a non-finite output never enters the history
         elif self._episode.y is None:
@@ -289,7 +290,7 @@ class SafetyFilter(FilterData, FilterProjection, FilterPersistence,
 
     def _new_scene(self) -> None:
         """Read the env's (footprint) scene; a changed one drops the active set."""
-        self._scene_src = scene_key(getattr(self.env.unwrapped, "scene", None))
+        self._scene_watch.reset(getattr(self.env.unwrapped, "scene", None))
         self.scene = scene = planning_scene(self.env.unwrapped)  # any env exposing a Scene
         if scene is not self.sets.scene:
             self.sets.set_scene(scene)
@@ -314,7 +315,7 @@ class SafetyFilter(FilterData, FilterProjection, FilterPersistence,
         y = None if output is None else np.asarray(output, dtype=np.float64).ravel()
         if y is not None and y.shape != (self.n_y,):
             raise SafetyFilterError(f"output must have {self.n_y} entries, got shape {y.shape}")
-        if y is not None and not np.all(np.isfinite(y)):
+        if y is not None and not all_finite(y):
             if not self.filter_enabled:
                 return u_p, self._record(u_p, u_p, u_p, "disabled", 0.0, None, t0)
             self.stats["invalid_outputs"] += 1
@@ -328,7 +329,7 @@ class SafetyFilter(FilterData, FilterProjection, FilterPersistence,
             raise SafetyFilterError("no output yet: call reset() or pass output=")
         if not self.filter_enabled:
             return u_p, self._record(u_p, u_p, u_p, "disabled", 0.0, None, t0)
-        finite = bool(np.all(np.isfinite(u_p)))
+        finite = all_finite(u_p)
         if not finite:
             self.stats["invalid_actions"] += 1
         u_in = (into_input_set(u_p, self.stop_input, self._Fu, self._fu_slack) if finite
