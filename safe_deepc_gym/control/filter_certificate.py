@@ -213,10 +213,16 @@ class PlanCheck:
         self._r = np.zeros(Q.shape[0])
         self._r[:n_in] = fu_v
         self._r_h = self._r[n_in:n_in + N * m].reshape(N, m)  # h + s per output, a view
+        self._r_of: tuple[FloatArray | None, float] = (None, 0.0)  # a read-only h and s
 
     def ok(self, w: FloatArray, h: FloatArray, s: float, tol: float) -> bool:
         """Whether the plan ``w`` meets every row to within ``tol`` in ``F y <= h + s``."""
-        np.add(h, s, out=self._r_h)  # broadcast over the N outputs
+        h0, s0 = self._r_of
+        if h is not h0 or s != s0 or h.flags.writeable:  # the active set's rows stay
+            self._r_h[:] = h  # over the N outputs
+            if s != 0.0:
+                self._r_h += s
+            self._r_of = (None if h.flags.writeable else h, s)
         v = self._Q.dot(w)
         v -= self._r
         return bool(v.item(v.argmax()) <= tol)  # NaN: False
