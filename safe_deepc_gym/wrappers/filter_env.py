@@ -188,7 +188,8 @@ def into_input_set(u: FloatArray, stop: FloatArray, Fu: FloatArray,  # noqa: N80
     ``slack`` is ``fu - Fu stop`` (:func:`interior_stop_input`).
     """
     d = u - stop
-    r = Fu.dot(d) / slack
+    r = Fu.dot(d)
+    r /= slack
     ratio = r.item(r.argmax())  # = float(np.max(r)) (argmax: no ufunc reduction)
     if ratio <= 1.0:
         return u

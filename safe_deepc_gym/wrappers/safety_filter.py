@@ -349,7 +349,7 @@ class SafetyFilter(FilterData, FilterProjection, FilterPersistence,
                 solve_time: float, fallback: str | None, t0: float) -> dict[str, Any]:
         """``info["safety_filter"]`` of one step; counted in the stats unless disabled."""
         du = applied - u_in
-        corr = math.sqrt(float(du @ du))
+        corr = math.sqrt(du.dot(du))
         intervened = bool(fallback is not None or corr > 0.0)
         ft = time.perf_counter() - t0
         enabled = status != "disabled"
