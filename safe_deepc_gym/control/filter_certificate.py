@@ -222,7 +222,8 @@ class PlanCheck:
             self._r_h[:] = h  # over the N outputs
             if s != 0.0:
                 self._r_h += s
-            self._r_of = (None if h.flags.writeable else h, s)
+            # kept for an h that cannot change: read-only and owning its data (a switched set)
+            self._r_of = (None if h.flags.writeable or h.base is not None else h, s)
         v = self._Q.dot(w)
         v -= self._r
         return bool(v.item(v.argmax()) <= tol)  # NaN: False
