@@ -253,7 +253,9 @@ class FilterQP:
         self._Yth_full, self._yc_full, self._Yv = Yth_full, yc_full, Yv
         self._stop_t = stop_t
         self._Fu, self._fu, self._nt = Fu, fu, nt
-        self._nU, self._n_plan = N * nu, N * nu + Yth_full.shape[0]
+        self._nU = N * nu
+        self._plan_stop = np.zeros(N * nu + Yth_full.shape[0])
+        self._plan_stop[nv:N * nu] = stop_t
         self._plan_check = PlanCheck(Fu_v, np.tile(fu, N - nt), F, N=N, n_terminal=nt, n_u=nu)
         #: ``(K_th, k_c, Z)``: free inputs ``v = K_th theta + k_c + Z xi`` (no slack column),
         #: ``(Yth, yc, Yv)``: positions ``y = Yth theta + yc + Yv Z xi`` and the input rows
@@ -378,12 +380,11 @@ class FilterQP:
     def _plan_vector(self, th: FloatArray, xi: FloatArray) -> FloatArray:
         """``[u_0; ...; u_{N-1}; y_1; ...; y_N]`` of ``xi``, one new array."""
         zx = self._Zt.dot(xi)
-        w = np.empty(self._n_plan)
+        w = self._plan_stop.copy()  # the stop inputs in place
         nv, nU = zx.size, self._nU  # noqa: N806
         v, y = w[:nv], w[nU:]  # free inputs, stop inputs, positions
         np.add(self._K_th.dot(th), self._k_c, out=v)
         v += zx
-        w[nv:nU] = self._stop_t
         np.add(self._Yth_full.dot(th), self._yc_full, out=y)
         y += self._Yv.dot(zx)
         return w

@@ -87,9 +87,11 @@ class FilterEpisode:
 
     def tail(self, p: FloatArray) -> FloatArray:
         """``p`` and the positions of the plan not yet reached, shape (k, n_pos)."""
-        if self.plan_y is None:
+        ch = self.chain
+        y = ch.plan_outputs
+        if y is None:
             return p[None]
-        return np.concatenate((p[None], self.plan_y[max(self.age - 1, 0):]))
+        return np.concatenate((p[None], y[max(ch.age - 1, 0):]))
 
     def fallback(self) -> tuple[FloatArray, str]:
         """The next input of the fallback chain and its kind (``"shifted"`` or ``"stop"``)."""
