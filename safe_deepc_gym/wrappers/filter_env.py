@@ -43,6 +43,7 @@ from safe_deepc_gym.geometry import as_halfspaces
 __all__ = [
     "T_DATA_EXACT",
     "T_DATA_NOISY",
+    "all_finite",
     "collect_and_fit",
     "collection_settings",
     "equilibrium_input",
@@ -175,6 +176,11 @@ def interior_stop_input(stop_input: ArrayLike | None, Fu: FloatArray, fu: FloatA
     return stop, slack
 
 
+def all_finite(a: FloatArray) -> bool:
+    """``bool(np.all(np.isfinite(a)))`` of a small 1-d array (Python floats, no ufuncs)."""
+    return all(map(math.isfinite, a.tolist()))
+
+
 def into_input_set(u: FloatArray, stop: FloatArray, Fu: FloatArray,  # noqa: N803
                    slack: FloatArray) -> FloatArray:
     """``u`` scaled radially towards ``stop`` onto ``U`` if it lies outside (else ``u`` itself).
@@ -182,7 +188,8 @@ def into_input_set(u: FloatArray, stop: FloatArray, Fu: FloatArray,  # noqa: N80
     ``slack`` is ``fu - Fu stop`` (:func:`interior_stop_input`).
     """
     d = u - stop
-    r = Fu.dot(d) / slack
+    r = Fu.dot(d)
+    r /= slack
     ratio = r.item(r.argmax())  # = float(np.max(r)) (argmax: no ufunc reduction)
     if ratio <= 1.0:
         return u
