@@ -54,7 +54,7 @@ class FilterProjection:
             if sets.h is None:  # in the margin band: regain clearance fastest
                 return self._recover(th, p)
         if sets.in_band_set:
-            if room(self.scene, p) < sets.margin:
+            if room(self.scene, p) < sets.margin - 1e-9:  # the recovery stops on the edge
                 # still in the margin band: regain the full margin first, inside the band set
                 out = self._recover_in_band(th, sets.h, sets.band_inner)  # type: ignore[arg-type]
                 if out is not None:
