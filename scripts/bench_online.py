@@ -85,13 +85,21 @@ problem as a parametrised cvxpy direct form (the cross-checks' :func:`cvxpy_dire
 where the model is) on the first logged states: its times, agreement with the first input
 ``predict`` returned and ``ratio_cvxpy_median_over_predict_median``. ``cvxpy_yardstick``
 (:func:`cvxpy_yardstick`): a fixed cvxpy DeePC step measured in the same run, to scale absolute
-times on a slower or loaded machine (``predict_median_over_yardstick``). ``load_average``:
-``os.getloadavg()`` before and after the section (other processes share the 2 cores).
+times on a slower or loaded machine (``predict_median_over_yardstick``). ``planning_yardstick``:
+the yardstick of ``scripts/bench_planning.py`` (:func:`bench_planning.yardstick`, cvxpy Algorithm
+1 per set on six_obstacles, about 13 ms on a quiet reference machine), measured in the same run,
+and per config ``scaled``: the ``predict`` median and p99, the solve and the update + solve
+medians times ``13 ms / planning yardstick`` (the issue's scaling), with the issue's bar and
+whether it is met (``bar``: ``predict`` median and p99 and, where the cvxpy step was measured,
+``cvxpy OSQP median / predict median``). ``load_average``: ``os.getloadavg()`` before and after
+the section (other processes share the 2 cores). ``--skip-cvxpy`` leaves out the cvxpy
+comparisons and the cvxpy yardstick (quick iterations; a results file keeps them).
 
 BLAS threads are limited to 1 before numpy is imported (the QPs are tiny; with 2 cores the
 default thread pool adds milliseconds to the p95).
 
-Usage: ``python scripts/bench_online.py [--steps 200] [--quick] [--predict] [--out PATH]``.
+Usage: ``python scripts/bench_online.py [--steps 200] [--quick] [--predict] [--skip-cvxpy]
+[--out PATH]``.
 The JSON goes to stdout; a full run (neither ``--quick`` nor ``--predict``) also writes it to
 ``docs/results/bench_online.json``, other runs only to ``--out PATH``.
 """
@@ -733,6 +741,13 @@ PREDICT_CONFIGS: dict[str, dict[str, Any]] = {
                        cvxpy_states=(40, 6)),
 }
 
+#: The issue's bar per config of :data:`PREDICT_CONFIGS` (ms after the yardstick scaling of
+#: :func:`scaled_figures`; ``cvxpy_ratio``: smallest ``cvxpy OSQP median / predict median``).
+PREDICT_BAR: dict[str, dict[str, float]] = {
+    "mecanum": {"predict_median_ms": 0.05, "predict_p99_ms": 0.2, "cvxpy_ratio": 200.0},
+    "quadcopter": {"predict_median_ms": 0.08},
+}
+
 #: States of the cvxpy yardstick (:func:`cvxpy_yardstick`; the first, with cvxpy's
 #: compilation, is left out).
 YARDSTICK_STATES = 30
@@ -860,6 +875,57 @@ def cvxpy_yardstick(n_states: int = YARDSTICK_STATES) -> dict[str, Any]:
                      "first (compiling) solve left out, same run")}
 
 
+def planning_yardstick() -> dict[str, Any]:
+    """``scripts/bench_planning.py``'s yardstick (:func:`bench_planning.yardstick`) in this run.
+
+    Returns its result with ``median_ms`` added and ``quiet_ms``: the yardstick of a quiet
+    reference machine (``bench_planning.YARDSTICK_QUIET_S``, 13 ms) the figures are scaled to.
+    """
+    import sys
+
+    here = str(Path(__file__).resolve().parent)
+    if here not in sys.path:
+        sys.path.insert(0, here)
+    from bench_planning import YARDSTICK_QUIET_S, yardstick
+
+    ys = dict(yardstick())
+    if "median_s" in ys:
+        ys["median_ms"] = ys["median_s"] * 1e3
+    ys["quiet_ms"] = YARDSTICK_QUIET_S * 1e3
+    return ys
+
+
+def scaled_figures(r: dict[str, Any], ys: dict[str, Any], bar: dict[str, float]
+                   ) -> dict[str, Any] | None:
+    """A config's times scaled by the planning yardstick (x quiet / measured), and the bar.
+
+    ``None`` if the yardstick failed.
+    """
+    y_ms = ys.get("median_ms")
+    if not y_ms:
+        return None
+    k = ys["quiet_ms"] / y_ms
+    out: dict[str, Any] = {
+        "factor": k,
+        "predict_median_ms": r["predict"]["median_ms"] * k,
+        "predict_p99_ms": r["predict"]["p99_ms"] * k,
+        "qp_solve_median_ms": r["qp_solve"]["median_ms"] * k,
+        "qp_update_plus_solve_median_ms": r["qp_update_plus_solve"]["median_ms"] * k,
+        "what": ("times x quiet_ms / planning_yardstick median (the issue's scaling to a quiet "
+                 "machine), same run"),
+    }
+    met: dict[str, Any] = {}
+    for key in ("predict_median_ms", "predict_p99_ms"):
+        if key in bar:
+            met[key] = {"bar": bar[key], "scaled": out[key], "met": out[key] <= bar[key]}
+    ratio = r.get("cvxpy_OSQP", {}).get("ratio_cvxpy_median_over_predict_median")
+    if "cvxpy_ratio" in bar and ratio is not None:
+        met["cvxpy_ratio"] = {"bar": bar["cvxpy_ratio"], "measured": ratio,
+                              "met": ratio >= bar["cvxpy_ratio"]}
+    out["bar"] = met
+    return out
+
+
 def predict_section(args: argparse.Namespace) -> dict[str, Any]:
     """``DeePCTracker.predict()`` timed through the public API, cvxpy side by side (JSON dict).
 
@@ -871,7 +937,9 @@ def predict_section(args: argparse.Namespace) -> dict[str, Any]:
     agreement with the first input ``predict`` returned and ``cvxpy_median / predict_median``.
     ``cvxpy_yardstick`` (:func:`cvxpy_yardstick`), a fixed cvxpy DeePC step measured in the
     same run: divide an absolute time by it to compare runs on machines of other speed or load
-    (``predict_median_over_yardstick``).
+    (``predict_median_over_yardstick``). ``planning_yardstick`` (:func:`planning_yardstick`)
+    and per config ``scaled`` (:func:`scaled_figures`): the issue's scaling and bar. With
+    ``args.skip_cvxpy`` the cvxpy parts are left out.
     """
     import gymnasium as gym
 
@@ -931,7 +999,7 @@ def predict_section(args: argparse.Namespace) -> dict[str, Any]:
             if c.predictor == "least_squares" else
             "the tracker's DeePC problem in the direct form in g (rank-truncated blocks if the "
             "model is)")
-        for solver in ("OSQP", "CLARABEL"):
+        for solver in () if args.skip_cvxpy else ("OSQP", "CLARABEL"):
             try:
                 cu, ct, sts = cvxpy_on_log(log, solver)
                 ok = np.all(np.isfinite(cu), axis=1)
@@ -944,14 +1012,20 @@ def predict_section(args: argparse.Namespace) -> dict[str, Any]:
                 r[f"cvxpy_{solver}"] = {"error": repr(e)}
         res[name] = r
     try:
-        yardstick = cvxpy_yardstick()
+        yardstick = ({"skipped": "--skip-cvxpy"} if args.skip_cvxpy else cvxpy_yardstick())
     except Exception as e:  # noqa: BLE001
         yardstick = {"error": repr(e)}
     res["cvxpy_yardstick"] = yardstick
+    try:
+        planning = planning_yardstick()
+    except Exception as e:  # noqa: BLE001
+        planning = {"error": repr(e)}
+    res["planning_yardstick"] = planning
     y_ms = yardstick.get("median_ms")
     for name in PREDICT_CONFIGS:
         res[name]["predict_median_over_yardstick"] = (
             res[name]["predict"]["median_ms"] / y_ms if y_ms else None)
+        res[name]["scaled"] = scaled_figures(res[name], planning, PREDICT_BAR.get(name, {}))
     res["load_average"] = {"start": [round(v, 2) for v in load0],
                            "end": [round(v, 2) for v in os.getloadavg()],
                            "cpus": os.cpu_count(),
@@ -1003,6 +1077,9 @@ def main():
     ap.add_argument("--predict", action="store_true",
                     help="only the predict() section (DeePCTracker.from_env through the "
                          "public API, cvxpy side by side); the full run includes it")
+    ap.add_argument("--skip-cvxpy", action="store_true",
+                    help="leave out the predict section's cvxpy comparisons and the cvxpy "
+                         "yardstick (quick iterations)")
     ap.add_argument("--out", default=None,
                     help=f"also write the JSON here (default: {RESULTS_JSON} for a full run, "
                          "nothing for --quick / --predict; '-': nowhere)")
