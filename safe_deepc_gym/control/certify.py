@@ -98,6 +98,7 @@ class SolutionCertifier:
         rng[0, -1], rng[1, -1] = -1.0, 1.0
         Mu = np.hstack([Fub @ pred.Au_theta, Fub @ pred.Au_omega, np.zeros((Fub.shape[0], 1))])
         self._z = np.empty(nt + no + 1)
+        self._z_parts = (self._z[:nt], self._z[nt:])  # views: [theta; x] written in place
         self._M: list[FloatArray] = []
         self._b: list[FloatArray] = []
         self._segments: list[tuple[tuple[str, slice], ...]] = []
@@ -118,9 +119,12 @@ class SolutionCertifier:
                                             ("output_set", slice(a, b)),
                                             ("terminal", slice(b, c))) if sl.stop > sl.start))
 
-    def inputs_ok(self, j: int, x: FloatArray | None, theta: FloatArray
-                  ) -> tuple[str | None, float, FloatArray | None]:
+    def inputs_ok(self, j: int, x: FloatArray | None, theta: FloatArray, *,
+                  finite: bool = False) -> tuple[str | None, float, FloatArray | None]:
         """The tests of :meth:`check` without the diagnostics (the tracker's hot path).
+
+        ``finite=True``: ``x`` is known to be finite (it passed a solver's KKT check,
+        ``QPSolution.kkt_certified``), the test is not repeated.
 
         Returns
         -------
@@ -133,14 +137,15 @@ class SolutionCertifier:
         no = self.n_omega
         if x is None or x.shape != (no + 1,):
             return "shape", float("inf"), None
-        if not all_finite(x):
+        if not (finite or all_finite(x)):
             return "not_finite", float("inf"), None
         pred = self.pred
         uflat = pred.Au_theta.dot(theta) + pred.Au_omega.dot(x[:no])  # = @, cheaper
         useq = uflat.reshape(pred.N, pred.n_u)
         z = self._z
-        z[: self.n_theta] = theta
-        z[self.n_theta:] = x
+        zt, zx = self._z_parts
+        zt[...] = theta
+        zx[...] = x
         v = self._M[j].dot(z)
         v -= self._b[j]
         if not (v.item(v.argmax()) <= self.tol and math.isfinite(uflat.dot(uflat))):  # v.max()

@@ -42,7 +42,7 @@ from numpy.typing import ArrayLike
 from safe_deepc_gym._typing import FloatArray
 from safe_deepc_gym.control.config import TrackerConfigError
 
-__all__ = ["StepDiagnostics", "all_finite", "read_output", "unbatch"]
+__all__ = ["StepDiagnostics", "all_finite", "ini_residual", "read_output", "unbatch"]
 
 
 class LazyPrediction(Protocol):
@@ -60,14 +60,16 @@ _FIELDS = ("t", "active_set", "switched", "outside_set", "status", "fallback", "
            "betas", "solve_time", "setup_time", "total_time", "objective", "primal_residual",
            "iterations", "sigma_norm", "ini_residual", "predicted_inputs", "predicted_outputs",
            "certificate", "error", "stalled")
+#: The fields formed on first read (properties over private slots).
+_LAZY = ("betas", "predicted_outputs", "ini_residual")
 
 
 class StepDiagnostics:
     """Per-step record of :class:`~safe_deepc_gym.control.DeePCTracker`.
 
-    The predicted outputs and the betas of a solved step are formed when first read (the
-    tracker's default, a cheap record) or at the step (``detailed_diagnostics=True``); the
-    values are the same.
+    The predicted outputs and the betas of a solved step, and OPT's ``ini_residual``, are
+    formed when first read (the tracker's default, a cheap record) or at the step
+    (``detailed_diagnostics=True``); the values are the same.
 
     Attributes
     ----------
@@ -100,8 +102,8 @@ class StepDiagnostics:
         The step completed a stall (status ``"stalled"``).
     """
 
-    __slots__ = (*(f for f in _FIELDS if f not in ("betas", "predicted_outputs")),
-                 "_betas", "_outputs", "_lazy")
+    __slots__ = (*(f for f in _FIELDS if f not in _LAZY), "_betas", "_outputs", "_lazy",
+                 "_ini_residual", "_ini_source")
 
     def __init__(self, t: int, active_set: int, switched: bool, outside_set: bool,
                  status: str, fallback: str | None, action: FloatArray,
@@ -112,7 +114,7 @@ class StepDiagnostics:
                  predicted_outputs: FloatArray | None = None, certificate: str | None = None,
                  error: str | None = None, stalled: bool = False,
                  lazy: tuple[LazyPrediction, int, FloatArray, FloatArray, FloatArray] | None
-                 = None) -> None:
+                 = None, ini_source: tuple[FloatArray, FloatArray] | None = None) -> None:
         self.t, self.active_set, self.switched, self.outside_set = t, active_set, switched, \
             outside_set
         self.status, self.fallback, self.action = status, fallback, action
@@ -120,7 +122,9 @@ class StepDiagnostics:
         self.solve_time, self.setup_time, self.total_time = solve_time, setup_time, total_time
         self.objective, self.primal_residual, self.iterations = objective, primal_residual, \
             iterations
-        self.sigma_norm, self.ini_residual = sigma_norm, ini_residual
+        self.sigma_norm, self._ini_residual = sigma_norm, ini_residual
+        #: ``(ini_residual_map, theta)``: forms ``ini_residual`` when first read (OPT)
+        self._ini_source = ini_source
         self.predicted_inputs = predicted_inputs
         self.certificate, self.error, self.stalled = certificate, error, stalled
         #: ``(source, j, x, theta, p)``: forms the outputs and betas when first read
@@ -137,6 +141,18 @@ class StepDiagnostics:
     @predicted_outputs.setter
     def predicted_outputs(self, value: FloatArray | None) -> None:
         self._outputs = value
+
+    @property
+    def ini_residual(self) -> float:
+        """OPT: largest residual of the initial-trajectory equations (:func:`ini_residual`)."""
+        if self._ini_source is not None:
+            self._ini_residual = ini_residual(*self._ini_source)
+            self._ini_source = None
+        return self._ini_residual
+
+    @ini_residual.setter
+    def ini_residual(self, value: float) -> None:
+        self._ini_residual, self._ini_source = value, None
 
     @property
     def betas(self) -> FloatArray | None:
@@ -157,6 +173,11 @@ class StepDiagnostics:
     def __repr__(self) -> str:
         body = ", ".join(f"{f}={getattr(self, f)!r}" for f in _FIELDS)
         return f"StepDiagnostics({body})"
+
+
+def ini_residual(residual_map: FloatArray, theta: FloatArray) -> float:
+    """``max |ini_residual_map theta|`` (0 for an empty map): OPT's initial-trajectory residual."""
+    return float(np.max(np.abs(residual_map @ theta), initial=0.0))
 
 
 def all_finite(a: FloatArray) -> bool:

@@ -25,7 +25,7 @@ import numpy as np
 
 from safe_deepc_gym._typing import FloatArray
 from safe_deepc_gym.control.config import TrackerConfig
-from safe_deepc_gym.control.diagnostics import StepDiagnostics
+from safe_deepc_gym.control.diagnostics import StepDiagnostics, ini_residual
 from safe_deepc_gym.control.fallback import FallbackChain
 from safe_deepc_gym.control.history import IOHistory
 from safe_deepc_gym.control.stall import StallMonitor, stall_rank
@@ -75,16 +75,25 @@ class TrackerRecovery:
             self._qp_set = 0
             self._qp.update(C=self._per_set[0].C)
 
-    def _residuals(self, theta: FloatArray, x: FloatArray | None) -> tuple[float, float]:
-        """``(||sigma||, OPT's y_ini residual)`` of a step (``detailed_diagnostics``)."""
+    def _residuals(self, theta: FloatArray, x: FloatArray | None
+                   ) -> tuple[float, float, tuple[FloatArray, FloatArray] | None]:
+        """``(||sigma||, OPT's y_ini residual, its lazy source)`` of a step.
+
+        ``||sigma||`` only with ``detailed_diagnostics`` (NaN otherwise); OPT's residual
+        (:func:`~safe_deepc_gym.control.diagnostics.ini_residual`) now with
+        ``detailed_diagnostics``, otherwise its source ``(ini_residual_map, theta)`` for the
+        record to form it when read (ROPT: 0).
+        """
         c, aff = self.config, self.aff
         sigma_norm = float("nan")
-        if x is not None and c.robust and c.detailed_diagnostics:
-            sigma = aff.recover(theta, x[: aff.n_omega])["sigma"]
-            sigma_norm = float(np.linalg.norm(sigma)) if sigma is not None else float("nan")
-        ini_res = 0.0 if c.robust else float(
-            np.max(np.abs(aff.ini_residual_map @ theta), initial=0.0))
-        return sigma_norm, ini_res
+        if c.robust:
+            if x is not None and c.detailed_diagnostics:
+                sigma = aff.recover(theta, x[: aff.n_omega])["sigma"]
+                sigma_norm = float(np.linalg.norm(sigma)) if sigma is not None else sigma_norm
+            return sigma_norm, 0.0, None
+        if c.detailed_diagnostics:
+            return sigma_norm, ini_residual(aff.ini_residual_map, theta), None
+        return sigma_norm, 0.0, (aff.ini_residual_map, theta)
 
     def _maybe_refresh(self) -> None:
         """The online data refresh when due; a failed one keeps the model (and warns)."""

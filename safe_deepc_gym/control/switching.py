@@ -16,6 +16,7 @@ term with a ``lookahead`` (a point at most ``lookahead`` ahead of ``y_t`` on the
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -153,5 +154,5 @@ def carrot_reference(y_r: FloatArray, p: ArrayLike, lookahead: float | None) -> 
         return y_r.copy()
     pp = np.asarray(p, dtype=np.float64).ravel()
     d = y_r - pp
-    n = float(np.linalg.norm(d))
+    n = math.sqrt(float(d.dot(d)))  # = np.linalg.norm(d) (its sqrt of the dot), fewer calls
     return y_r.copy() if n <= lookahead else pp + (lookahead / n) * d

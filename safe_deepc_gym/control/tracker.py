@@ -168,6 +168,8 @@ class DeePCTracker(TrackerRecovery, TrackerPlan, TrackerPersistence, TrackerMovi
             opts["time_limit"] = c.time_budget_s
         self._qp = make_dense_qp(core.H, self._per_set[0].C, core.l, core.u, core.g,
                                  solver=c.solver, **opts)
+        if hasattr(self._qp, "prevalidate_C"):  # the sets' rows: checked once, not per switch
+            self._qp.prevalidate_C([ps.C for ps in self._per_set])
         if hasattr(self._qp, "shift_warm_start"):  # active-set solver: cache every set's rows
             for ps in self._per_set[::-1]:
                 self._qp.update(C=ps.C)
@@ -270,22 +272,22 @@ class DeePCTracker(TrackerRecovery, TrackerPlan, TrackerPersistence, TrackerMovi
         self.stats["switches"] += int(switched)
         self.stats["outside"] += int(outside)
         rows = self._per_set[j]
-        theta = self.current_theta()
+        theta = self.history.theta()
         t0 = time.perf_counter()
         core = self.contraction
-        core.fill(rows, theta, core.g, core.u)
+        core.fill(rows, theta, core.g, core.u)  # in place, into the solver's vectors
         if self.config.lookahead is not None:
-            core.g[: core.n_omega] += core.Mq @ (self.q_reference(j, p) - rows.yr)
+            core.g_omega += core.Mq.dot(self.q_reference(j, p) - rows.yr)  # = Mq @ (...)
         # contraction at k = 0 on the measured output: feasible iff phi(y_t) <= 1, i.e. y_t in Y_j
         if not self.switcher.contains(j, p):
             outside = True
-        kw: dict[str, Any] = {"g": core.g, "u": core.u}
-        if j != self._qp_set:
-            kw["C"] = rows.C
-            self._qp_set = j
+        prep = time.perf_counter() - t0  # the filling; the solver times its update (setup_time)
         try:
-            self._qp.update(**kw)
-            prep = time.perf_counter() - t0
+            if j != self._qp_set:
+                self._qp_set = j
+                self._qp.update(g=core.g, u=core.u, C=rows.C)
+            else:
+                self._qp.update(g=core.g, u=core.u)
             sol = self._qp.solve()
         except Exception as e:  # a solver that raises is a counted fallback (status below)
             self._qp_set, prep = -1, 0.0  # re-send the set's rows next step
@@ -302,12 +304,12 @@ class DeePCTracker(TrackerRecovery, TrackerPlan, TrackerPersistence, TrackerMovi
         cert = self._certifier  # this step's (a stall below may rebuild the model)
         ok = x is not None and sol.found and sol.primal_residual <= self.config.primal_tol
         if ok and x is not None:  # never the solver's status alone: check the solution
-            reason, _viol, useq = cert.inputs_ok(j, x, theta)
+            reason, _viol, useq = cert.inputs_ok(j, x, theta, finite=sol.kkt_certified)
             if reason is not None:
                 ok, status = False, "rejected"
                 self.stats["rejected"] += 1
-        over = bool(sol.extras.get("over_budget"))
-        self.stats["over_budget"] += int(over)
+        over = bool(sol.extras.get("over_budget")) if sol.extras else False
+        self.stats["over_budget"] += over
         if ok and useq is not None:
             action = useq[0].copy()
             self.fallback.accept(useq)
@@ -330,7 +332,7 @@ class DeePCTracker(TrackerRecovery, TrackerPlan, TrackerPersistence, TrackerMovi
         if self.stall.update(j, dist, ok and not at_target):
             status, stalled = "stalled", True
             self._resolve_stall()
-        sigma_norm, ini_res = self._residuals(theta, x if ok else None)
+        sigma_norm, ini_res, ini_src = self._residuals(theta, x if ok else None)
         # a certified step's predictions are formed when read; a rejected one's now
         lazy = (cert, j, x, theta, p) if ok and useq is not None and x is not None else None
         yseq = mv.outputs if mv is not None else (
@@ -343,8 +345,8 @@ class DeePCTracker(TrackerRecovery, TrackerPlan, TrackerPersistence, TrackerMovi
             objective=sol.objective / self.contraction.obj_scale,
             primal_residual=sol.primal_residual, iterations=sol.iterations,
             sigma_norm=sigma_norm, ini_residual=ini_res, predicted_inputs=useq,
-            predicted_outputs=yseq, certificate=reason, error=sol.extras.get("error"),
-            stalled=stalled, lazy=lazy,
+            predicted_outputs=yseq, certificate=reason, stalled=stalled, lazy=lazy,
+            error=sol.extras.get("error") if sol.extras else None, ini_source=ini_src,
         )
         if self.config.detailed_diagnostics:  # the full record now
             diag.betas  # noqa: B018 - forms the outputs and the betas

@@ -80,6 +80,10 @@ class QPSolution:
     solver : str
     warm_started : bool
     extras : dict
+    kkt_certified : bool
+        ``(x, z)`` passed the KKT check of a certified solver
+        (:class:`~safe_deepc_gym.control.qp.certified.CertifiedDenseQP`): ``x`` is then finite
+        (a NaN or inf entry makes the stationarity residual non-finite).
     """
 
     x: FloatArray | None
@@ -95,6 +99,7 @@ class QPSolution:
     solver: str = ""
     warm_started: bool = False
     extras: dict[str, Any] = field(default_factory=dict)
+    kkt_certified: bool = False
 
     def is_optimal(self, primal_tol: float = 1e-5) -> bool:
         """``found`` and primal residual below ``primal_tol``."""
@@ -145,6 +150,14 @@ def _amax(a: FloatArray) -> float:
 def _amin(a: FloatArray) -> float:
     """``float(a.min())`` of a non-empty 1-D array, the same value (as :func:`_amax`)."""
     return a.item(a.argmin())  # type: ignore[no-any-return]
+
+
+def _as_vec(v: ArrayLike, n: int) -> FloatArray:
+    """``np.asarray(v, dtype=np.float64).reshape(n)``; a float64 array of shape (n,) as it is."""
+    if type(v) is np.ndarray and v.dtype == np.float64 and v.shape == (n,):
+        return v
+    return np.asarray(v, dtype=np.float64).reshape(n)
+
 
 
 def _clip_inf(a: FloatArray) -> FloatArray:
@@ -236,23 +249,46 @@ class _DenseQP:
         t0 = time.perf_counter()
         changed: dict[str, FloatArray] = {}
         if g is not None:
-            self.g = np.asarray(g, dtype=np.float64).reshape(self.n)
+            self.g = _as_vec(g, self.n)
             changed["g"] = self.g
         if l is not None:
-            self.l = _clip_inf(np.asarray(l, dtype=np.float64).reshape(self.m))
+            self.l = _clip_inf(_as_vec(l, self.m))
             changed["l"] = self.l
         if u is not None:
-            self.u = _clip_inf(np.asarray(u, dtype=np.float64).reshape(self.m))
+            self.u = _clip_inf(_as_vec(u, self.m))
             changed["u"] = self.u
         if H is not None:
             Hm = _mat("H", H, (self.n, self.n))
             self.H = 0.5 * (Hm + Hm.T)
             changed["H"] = self.H
         if C is not None:
-            self.C = _mat("C", C, (self.m, self.n))
+            self.C = self._checked_C(C)
             changed["C"] = self.C
         self._apply_update(changed)
         self._setup_time += time.perf_counter() - t0
+
+    def prevalidate_C(self, mats: list[FloatArray]) -> None:  # noqa: N802
+        """Check constraint matrices once that the caller will pass to :meth:`update` again.
+
+        Every matrix is validated now (as :meth:`update` does); a later ``update(C=M)`` with
+        one of these very objects then skips the check. The caller promises not to modify them
+        in place (e.g. the tracker's rows of each safe set, sent again at every switch).
+        Replaces the matrices given before.
+
+        Raises
+        ------
+        QPError
+            For a matrix of the wrong shape or with non-finite entries.
+        """
+        checked = [_mat("C", M, (self.m, self.n)) for M in mats]
+        self._known_C = {id(M): M for M in checked}
+
+    def _checked_C(self, C: ArrayLike) -> FloatArray:  # noqa: N802, N803
+        """``C`` validated (:func:`_mat`) unless it is one of :meth:`prevalidate_C`'s."""
+        known = self.__dict__.get("_known_C")
+        if known is not None and known.get(id(C)) is C:
+            return C  # type: ignore[return-value]
+        return _mat("C", C, (self.m, self.n))
 
     def _apply_update(self, changed: dict[str, FloatArray]) -> None:
         raise NotImplementedError
@@ -286,10 +322,13 @@ class _DenseQP:
         cx = self.C.dot(x)  # ndarray.dot: the same BLAS call as @, less overhead
         su = self.u - cx
         sl = cx - self.l
-        primal = max(0.0, -min(_amin(su), _amin(sl))) if self.m else 0.0
+        # _amin / _amax written out (a.item(a.argmin()): the same values, fewer calls)
+        primal = max(0.0, -min(su.item(su.argmin()), sl.item(sl.argmin()))) if self.m else 0.0
         hx = self.H.dot(x)
         r = hx + self.g
         r += z.dot(self.C)  # C^T z
-        g_scale = max(1.0, _amax(np.abs(self.g)))
-        stat = _amax(np.abs(r, out=r)) / g_scale
+        ag = np.abs(self.g)
+        g_scale = max(1.0, ag.item(ag.argmax()))
+        np.abs(r, out=r)
+        stat = r.item(r.argmax()) / g_scale
         return primal, stat, su, sl, hx, g_scale

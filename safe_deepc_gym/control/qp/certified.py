@@ -38,7 +38,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from safe_deepc_gym._typing import FloatArray
-from safe_deepc_gym.control.qp.base import QPSolution, _amax, _DenseQP
+from safe_deepc_gym.control.qp.base import QPSolution, _DenseQP
 from safe_deepc_gym.control.qp.proxqp import PersistentDenseQP
 
 __all__ = ["BackendVerdict", "BudgetExceeded", "Certified", "CertifiedDenseQP", "ProxQPFallback"]
@@ -193,6 +193,7 @@ class CertifiedDenseQP(_DenseQP):
                 primal_residual=res.primal_residual, dual_residual=0.0,
                 iterations=res.iterations, setup_time=setup,
                 solve_time=time.perf_counter() - t1, solver=self.solver_name, warm_started=warm,
+                kkt_certified=True,
             )
         if self.time_budget is not None and time.perf_counter() - t1 >= self.time_budget:
             return self._over_budget("time_limit", setup, t1, warm)  # no time for ProxQP
@@ -221,7 +222,8 @@ class CertifiedDenseQP(_DenseQP):
         if gap:
             zp = np.maximum(z, 0.0)
             dgap = float(zp.dot(su) - (z - zp).dot(sl))
-            if not dgap <= stat_tol * g_scale * max(1.0, _amax(np.abs(x))):
+            ax = np.abs(x)
+            if not dgap <= stat_tol * g_scale * max(1.0, ax.item(ax.argmax())):  # _amax
                 return None
         return res, 0.5 * float(x.dot(hx)) + float(self.g.dot(x))  # 0.5 x^T H x + g^T x
 
