@@ -337,17 +337,15 @@ class DeePCTracker(TrackerRecovery, TrackerPlan, TrackerPersistence, TrackerMovi
         lazy = (cert, j, x, theta, p) if ok and useq is not None and x is not None else None
         yseq = mv.outputs if mv is not None else (
             cert.outputs(x, theta) if not ok and useq is not None and x is not None else None)
-        diag = StepDiagnostics(
-            t=self._t, active_set=j, switched=switched, outside_set=outside, status=status,
-            fallback=fallback, action=action.copy(), betas=None,
-            solve_time=sol.solve_time, setup_time=prep + sol.setup_time,
-            total_time=time.perf_counter() - t_start,
-            objective=sol.objective / self.contraction.obj_scale,
-            primal_residual=sol.primal_residual, iterations=sol.iterations,
-            sigma_norm=sigma_norm, ini_residual=ini_res, predicted_inputs=useq,
-            predicted_outputs=yseq, certificate=reason, stalled=stalled, lazy=lazy,
-            error=sol.extras.get("error") if sol.extras else None, ini_source=ini_src,
-        )
+        diag = StepDiagnostics(  # positional, in the order of its signature (a keyword call of
+            # 23 arguments costs microseconds): t .. fallback, action, betas, the 3 times,
+            self._t, j, switched, outside, status, fallback, action.copy(), None, sol.solve_time,
+            prep + sol.setup_time, time.perf_counter() - t_start,
+            # objective, primal_residual, iterations, sigma_norm, ini_residual, predictions
+            sol.objective / self.contraction.obj_scale, sol.primal_residual, sol.iterations,
+            sigma_norm, ini_res, useq, yseq,
+            # certificate, error, stalled, lazy, ini_source
+            reason, sol.extras.get("error") if sol.extras else None, stalled, lazy, ini_src)
         if self.config.detailed_diagnostics:  # the full record now
             diag.betas  # noqa: B018 - forms the outputs and the betas
         return action, diag

@@ -188,13 +188,11 @@ class CertifiedDenseQP(_DenseQP):
             self._backend_failed()
         if res is not None:
             self.n_solves += 1
-            return QPSolution(
-                x=res.x, z=res.z, status="solved", found=True, objective=res.objective,
-                primal_residual=res.primal_residual, dual_residual=0.0,
-                iterations=res.iterations, setup_time=setup,
-                solve_time=time.perf_counter() - t1, solver=self.solver_name, warm_started=warm,
-                kkt_certified=True,
-            )
+            return QPSolution(  # positional, in field order (cheaper than 13 keywords): x, z,
+                # status, found, objective, primal/dual residual, iterations, setup/solve time,
+                # solver, warm_started, extras, kkt_certified
+                res.x, res.z, "solved", True, res.objective, res.primal_residual, 0.0,
+                res.iterations, setup, time.perf_counter() - t1, self.solver_name, warm, {}, True)
         if self.time_budget is not None and time.perf_counter() - t1 >= self.time_budget:
             return self._over_budget("time_limit", setup, t1, warm)  # no time for ProxQP
         sol = self.fallback.solve(setup, t1)
