@@ -160,10 +160,14 @@ def _as_vec(v: ArrayLike, n: int) -> FloatArray:
 
 
 
+#: ``-INF``, ``INF`` and 0 as 0-d arrays: a ufunc takes them faster than Python floats
+_NEG_INF_0D, _INF_0D, ZERO_0D = np.array(-INF), np.array(INF), np.zeros(())
+
+
 def _clip_inf(a: FloatArray) -> FloatArray:
     """``np.clip(a, -INF, INF)`` (a new array; NaN stays NaN) in two ufunc calls."""
-    out = np.maximum(a, -INF)
-    return np.minimum(out, INF, out=out)
+    out = np.maximum(a, _NEG_INF_0D)
+    return np.minimum(out, _INF_0D, out=out)
 
 
 def primal_residual(C: FloatArray, l: FloatArray, u: FloatArray, x: FloatArray) -> float:  # noqa: E741

@@ -38,7 +38,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from safe_deepc_gym._typing import FloatArray
-from safe_deepc_gym.control.qp.base import QPSolution, _DenseQP
+from safe_deepc_gym.control.qp.base import ZERO_0D, QPSolution, _DenseQP
 from safe_deepc_gym.control.qp.proxqp import PersistentDenseQP
 
 __all__ = ["BackendVerdict", "BudgetExceeded", "Certified", "CertifiedDenseQP", "ProxQPFallback"]
@@ -218,7 +218,7 @@ class CertifiedDenseQP(_DenseQP):
         if not (res <= primal_tol and stat <= stat_tol):
             return None
         if gap:
-            zp = np.maximum(z, 0.0)
+            zp = np.maximum(z, ZERO_0D)  # = np.maximum(z, 0.0)
             dgap = float(zp.dot(su) - (z - zp).dot(sl))
             ax = np.abs(x)
             if not dgap <= stat_tol * g_scale * max(1.0, ax.item(ax.argmax())):  # _amax
