@@ -98,7 +98,6 @@ class SolutionCertifier:
         rng[0, -1], rng[1, -1] = -1.0, 1.0
         Mu = np.hstack([Fub @ pred.Au_theta, Fub @ pred.Au_omega, np.zeros((Fub.shape[0], 1))])
         self._z = np.empty(nt + no + 1)
-        self._z_parts = (self._z[:nt], self._z[nt:])  # views: [theta; x] written in place
         self._M: list[FloatArray] = []
         self._b: list[FloatArray] = []
         self._segments: list[tuple[tuple[str, slice], ...]] = []
@@ -143,9 +142,8 @@ class SolutionCertifier:
         uflat = pred.Au_theta.dot(theta) + pred.Au_omega.dot(x[:no])  # = @, cheaper
         useq = uflat.reshape(pred.N, pred.n_u)
         z = self._z
-        zt, zx = self._z_parts
-        zt[...] = theta
-        zx[...] = x
+        z[: self.n_theta] = theta
+        z[self.n_theta:] = x
         v = self._M[j].dot(z)
         v -= self._b[j]
         if not (v.item(v.argmax()) <= self.tol and math.isfinite(uflat.dot(uflat))):  # v.max()

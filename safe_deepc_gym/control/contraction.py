@@ -158,9 +158,8 @@ class ContractionRows:
         self.u[self.rows["b"]] = 1.0
         self.g = np.zeros(self.n_var)
         self.g[no] = k * rho
-        # views of g and u that a step writes, and the products' buffers (fill in place)
-        self.g_omega = self.g[:no]
-        self._u_views = (self.u[self.rows["u"]], self.u[self.rows["y"]])
+        # the products' buffers of a step's fill (the sums go into slices of g and u; slices
+        # taken per call: stored views would not survive a copy of the object)
         self._bufs = (np.empty(no), np.empty(nfu * N), np.empty(nF * N))
 
     def set_rows(self, F: FloatArray, h: FloatArray, yr: FloatArray) -> SetRows:  # noqa: N803
@@ -194,16 +193,16 @@ class ContractionRows:
         """Write the linear term ``g[:n_omega]`` and the upper bounds ``u`` for ``theta``.
 
         Into the object's own ``g`` and ``u`` (the tracker's step) the products go to
-        preallocated buffers and the sums to views of ``g`` and ``u`` (no temporaries).
+        preallocated buffers and the sums straight into ``g`` and ``u`` (no temporaries).
         """
         no = self.n_omega
         if g is self.g and u is self.u and self.Cu_theta is not None and \
                 rows.Cy_theta is not None:  # the tracker's step: the same products, in place
             bg, bu, by = self._bufs
-            vu, vy = self._u_views
-            np.add(self.G_theta.dot(theta, out=bg), rows.g0, out=self.g_omega)
-            np.subtract(self.fu_tile, self.Cu_theta.dot(theta, out=bu), out=vu)
-            np.subtract(rows.rhs, rows.Cy_theta.dot(theta, out=by), out=vy)
+            r = self.rows
+            np.add(self.G_theta.dot(theta, out=bg), rows.g0, out=g[:no])
+            np.subtract(self.fu_tile, self.Cu_theta.dot(theta, out=bu), out=u[r["u"]])
+            np.subtract(rows.rhs, rows.Cy_theta.dot(theta, out=by), out=u[r["y"]])
             return
         g[:no] = self.G_theta.dot(theta) + rows.g0  # ndarray.dot: the BLAS call of @, cheaper
         if self.Cu_theta is not None and rows.Cy_theta is not None:

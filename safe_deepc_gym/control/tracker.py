@@ -277,7 +277,7 @@ class DeePCTracker(TrackerRecovery, TrackerPlan, TrackerPersistence, TrackerMovi
         core = self.contraction
         core.fill(rows, theta, core.g, core.u)  # in place, into the solver's vectors
         if self.config.lookahead is not None:
-            core.g_omega += core.Mq.dot(self.q_reference(j, p) - rows.yr)  # = Mq @ (...)
+            core.g[: core.n_omega] += core.Mq.dot(self.q_reference(j, p) - rows.yr)
         # contraction at k = 0 on the measured output: feasible iff phi(y_t) <= 1, i.e. y_t in Y_j
         if not self.switcher.contains(j, p):
             outside = True
