@@ -105,3 +105,59 @@ def test_lazy_predictions_match_certify_solution():
     np.testing.assert_allclose(d.predicted_inputs, cert.inputs, atol=1e-9)
     np.testing.assert_allclose(d.predicted_outputs, cert.outputs, atol=1e-9)
     np.testing.assert_allclose(d.betas, cert.betas, atol=1e-9)
+
+
+def test_opt_ini_residual_formed_when_read_equals_the_full_record():
+    cheap = _tracker(robust=False, Q=1.0, R=0.1)
+    full = _tracker(robust=False, Q=1.0, R=0.1, detailed_diagnostics=True)
+    _, u_c = _episode(cheap, 30)
+    _, u_f = _episode(full, 30)
+    np.testing.assert_array_equal(u_c, u_f)
+    for dc, df in zip(cheap.diagnostics, full.diagnostics, strict=True):
+        assert df._ini_source is None and dc._ini_source is not None  # at the step / on read
+        assert dc.ini_residual == df.ini_residual and dc._ini_source is None
+    d = cheap.last_diagnostics
+    d.ini_residual = 0.5  # an assigned value replaces the lazy one
+    assert d.ini_residual == 0.5
+
+
+def test_copied_qp_assembly_and_certifier_fill_their_own_vectors():
+    import copy
+
+    tr = _tracker(Q=1.0, R=0.1)
+    _episode(tr, 15)
+    core, cert = tr.contraction, tr._certifier
+    twin, twin_cert = copy.deepcopy(core), copy.deepcopy(cert)  # no stored views
+    theta, rows = tr.current_theta(), tr._per_set[1]
+    core.fill(rows, theta, core.g, core.u)
+    twin.fill(rows, theta, twin.g, twin.u)
+    g, u = core.g.copy(), core.u.copy()
+    core.fill(rows, theta, g, u)  # the general path (other arrays): the same values
+    for a, b in ((twin.g, core.g), (twin.u, core.u), (g, core.g), (u, core.u)):
+        np.testing.assert_array_equal(a, b)
+    x = tr.qp.solve().x
+    assert cert.inputs_ok(1, x, theta)[0] == twin_cert.inputs_ok(1, x, theta)[0]
+    np.testing.assert_array_equal(cert.inputs_ok(1, x, theta)[2],
+                                  twin_cert.inputs_ok(1, x, theta, finite=True)[2])
+
+
+def test_set_rows_are_validated_once_and_other_matrices_every_time():
+    tr = _tracker()
+    qp = tr.qp
+    rows = [ps.C for ps in tr._per_set]
+    assert all(qp._known_C.get(id(C)) is C for C in rows)  # checked at construction
+    bad = rows[0].copy()
+    bad[0, 0] = np.nan
+    with pytest.raises(ValueError, match="non-finite"):
+        qp.update(C=bad)  # not one of the checked matrices
+    with pytest.raises(ValueError, match="non-finite"):
+        qp.prevalidate_C([bad])
+    qp.update(C=rows[1])
+    assert qp.C is rows[1]
+
+
+def test_a_kkt_certified_solve_is_marked():
+    tr = _tracker()
+    tr(np.array([0.05, 0.02]))
+    sol = tr.qp.solve()
+    assert sol.found and sol.kkt_certified and tr.stats["solved"] == 1
