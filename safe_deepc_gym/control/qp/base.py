@@ -13,7 +13,8 @@ the object is built; only the values change.
 The interface shared by all backends (:class:`_DenseQP`):
 
 * ``update(g=..., l=..., u=..., H=..., C=...)`` records new values (shapes checked, bounds
-  clipped to ``+-INF``, ``H`` symmetrised) and hands the changed items to the backend's
+  clipped to ``+-INF``, ``H`` symmetrised, ``C`` checked unless it is one of the matrices
+  checked once by ``prevalidate_C``) and hands the changed items to the backend's
   ``_apply_update`` hook; the time spent is reported as the next solve's ``setup_time``.
 * ``solve()`` returns a :class:`QPSolution` and never raises for a solver failure.
 * ``reset_warm_start()`` makes the next solve cold.
@@ -157,7 +158,6 @@ def _as_vec(v: ArrayLike, n: int) -> FloatArray:
     if type(v) is np.ndarray and v.dtype == np.float64 and v.shape == (n,):
         return v
     return np.asarray(v, dtype=np.float64).reshape(n)
-
 
 
 #: ``-INF``, ``INF`` and 0 as 0-d arrays: a ufunc takes them faster than Python floats
