@@ -118,9 +118,12 @@ class SolutionCertifier:
                                             ("output_set", slice(a, b)),
                                             ("terminal", slice(b, c))) if sl.stop > sl.start))
 
-    def inputs_ok(self, j: int, x: FloatArray | None, theta: FloatArray
-                  ) -> tuple[str | None, float, FloatArray | None]:
+    def inputs_ok(self, j: int, x: FloatArray | None, theta: FloatArray, *,
+                  finite: bool = False) -> tuple[str | None, float, FloatArray | None]:
         """The tests of :meth:`check` without the diagnostics (the tracker's hot path).
+
+        ``finite=True``: ``x`` is known to be finite (it passed a solver's KKT check,
+        ``QPSolution.kkt_certified``), the test is not repeated.
 
         Returns
         -------
@@ -133,7 +136,7 @@ class SolutionCertifier:
         no = self.n_omega
         if x is None or x.shape != (no + 1,):
             return "shape", float("inf"), None
-        if not all_finite(x):
+        if not (finite or all_finite(x)):
             return "not_finite", float("inf"), None
         pred = self.pred
         uflat = pred.Au_theta.dot(theta) + pred.Au_omega.dot(x[:no])  # = @, cheaper

@@ -158,6 +158,9 @@ class ContractionRows:
         self.u[self.rows["b"]] = 1.0
         self.g = np.zeros(self.n_var)
         self.g[no] = k * rho
+        # the products' buffers of a step's fill (the sums go into slices of g and u; slices
+        # taken per call: stored views would not survive a copy of the object)
+        self._bufs = (np.empty(no), np.empty(nfu * N), np.empty(nF * N))
 
     def set_rows(self, F: FloatArray, h: FloatArray, yr: FloatArray) -> SetRows:  # noqa: N803
         """Constraint matrix and vectors of the set ``{y : F y <= h}`` with reference ``yr``."""
@@ -187,8 +190,20 @@ class ContractionRows:
         )
 
     def fill(self, rows: SetRows, theta: FloatArray, g: FloatArray, u: FloatArray) -> None:
-        """Write the linear term ``g[:n_omega]`` and the upper bounds ``u`` for ``theta``."""
+        """Write the linear term ``g[:n_omega]`` and the upper bounds ``u`` for ``theta``.
+
+        Into the object's own ``g`` and ``u`` (the tracker's step) the products go to
+        preallocated buffers and the sums straight into ``g`` and ``u`` (no temporaries).
+        """
         no = self.n_omega
+        if g is self.g and u is self.u and self.Cu_theta is not None and \
+                rows.Cy_theta is not None:  # the tracker's step: the same products, in place
+            bg, bu, by = self._bufs
+            r = self.rows
+            np.add(self.G_theta.dot(theta, out=bg), rows.g0, out=g[:no])
+            np.subtract(self.fu_tile, self.Cu_theta.dot(theta, out=bu), out=u[r["u"]])
+            np.subtract(rows.rhs, rows.Cy_theta.dot(theta, out=by), out=u[r["y"]])
+            return
         g[:no] = self.G_theta.dot(theta) + rows.g0  # ndarray.dot: the BLAS call of @, cheaper
         if self.Cu_theta is not None and rows.Cy_theta is not None:
             u[self.rows["u"]] = self.fu_tile - self.Cu_theta.dot(theta)
