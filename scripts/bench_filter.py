@@ -239,17 +239,21 @@ def step_overhead(steps: int, noise: float, seed: int = 0) -> dict[str, Any]:
     return out
 
 
-def _yardstick() -> dict[str, Any]:
-    """The fixed cvxpy DeePC step of ``bench_online.py`` (same run: scales absolute times)."""
+def _sibling(module: str, func: str) -> dict[str, Any]:
+    """``func()`` of the sibling script ``module`` (``{"error": ...}`` if it cannot run)."""
+    import importlib
     import sys
 
     sys.path.insert(0, str(Path(__file__).resolve().parent))
     try:
-        from bench_online import cvxpy_yardstick
-
-        return cvxpy_yardstick()  # type: ignore[no-any-return]
+        return getattr(importlib.import_module(module), func)()  # type: ignore[no-any-return]
     except Exception as e:  # noqa: BLE001 - cvxpy missing: the overhead stands without it
         return {"error": repr(e)}
+
+
+def _yardstick() -> dict[str, Any]:
+    """The fixed cvxpy DeePC step of ``bench_online.py`` (same run: scales absolute times)."""
+    return _sibling("bench_online", "cvxpy_yardstick")
 
 
 #: The planning yardstick's median on a quiet machine (s): scaled = raw x this / measured.
@@ -258,15 +262,7 @@ PLANNING_YARDSTICK_QUIET_S = 0.013
 
 def _planning_yardstick() -> dict[str, Any]:
     """The cvxpy yardstick of ``bench_planning.py`` (:func:`bench_planning.yardstick`)."""
-    import sys
-
-    sys.path.insert(0, str(Path(__file__).resolve().parent))
-    try:
-        from bench_planning import yardstick
-
-        return yardstick()  # type: ignore[no-any-return]
-    except Exception as e:  # noqa: BLE001 - cvxpy missing: the overhead stands without it
-        return {"error": repr(e)}
+    return _sibling("bench_planning", "yardstick")
 
 
 def _scale_overhead(section: dict[str, Any], before: dict[str, Any],
