@@ -252,23 +252,36 @@ class BoxSetGrower:
             is not safe (then keep the current set).
         """
         P = np.asarray(points, dtype=np.float64).reshape(-1, self.dim)
-        lo = P.min(axis=0).tolist()
-        hi = P.max(axis=0).tolist()
+        cols = P.T.tolist()  # a few points: Python's min/max are the same values, faster
+        if math.isfinite(sum(map(sum, cols))):
+            lo = [min(c) for c in cols]
+            hi = [max(c) for c in cols]
+        else:  # NaN/inf: numpy's propagation, as before
+            lo, hi = P.min(axis=0).tolist(), P.max(axis=0).tolist()
         if not self.is_safe(lo, hi):
             return None
         d2 = self.d * self.d
+        # an obstacle behind the face, or whose nearest possible limit (s <= sqrt(d2); rounding
+        # is monotone) cannot lower the current one, is skipped before its gap is computed:
+        # the limits are those of testing every obstacle
+        dd = math.sqrt(d2)
         dirs = None if direction is None else np.asarray(direction, dtype=np.float64).tolist()
         for k, side in self.face_order(dirs):
             lim = self._wh[k] if side > 0 else self._wl[k]
             for ol, oh in self._obs:
+                if side > 0:
+                    if not ol[k] >= hi[k] - 1e-12 or ol[k] - dd >= lim:
+                        continue
+                elif not oh[k] <= lo[k] + 1e-12 or oh[k] + dd <= lim:
+                    continue
                 r2 = _gap2(ol, oh, lo, hi, skip=k)
                 if r2 >= d2:
                     continue
                 s = math.sqrt(d2 - r2)
                 if side > 0:
-                    if ol[k] >= hi[k] - 1e-12 and ol[k] - s < lim:
+                    if ol[k] - s < lim:
                         lim = ol[k] - s
-                elif oh[k] <= lo[k] + 1e-12 and oh[k] + s > lim:
+                elif oh[k] + s > lim:
                     lim = oh[k] + s
             if side > 0:
                 hi[k] = max(hi[k], lim)
