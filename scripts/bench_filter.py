@@ -26,12 +26,13 @@ agent ``scaled_median_ms`` / ``scaled_p99_ms`` are the overhead's median and p99
 ``step_overhead.cvxpy_yardstick``: the fixed cvxpy DeePC step of ``bench_online.py``
 (:func:`bench_online.cvxpy_yardstick`) measured in the same run, kept for comparison with older
 runs; ``step_overhead.load_average``: ``os.getloadavg()`` before and after. ``--solver``
-applies to the first section only.
+applies to the first section only; ``--safe-set homothety`` runs the ``step_overhead`` section with
+the paper's homothetic sets (the homothety grower) instead of the filter's default boxes.
 
 Usage::
 
     python scripts/bench_filter.py [--steps 3000] [--variant noise_free|noisy|both]
-        [--solver NAME] [--overhead] [--quick] [--out PATH]
+        [--solver NAME] [--overhead] [--quick] [--safe-set auto|box|homothety] [--out PATH]
 
 The JSON goes to stdout; a full run (both variants, the default solver, neither ``--quick``
 (200 steps per agent) nor ``--overhead``) also writes it to ``docs/results/bench_filter.json``,
@@ -189,7 +190,8 @@ def _n_proxqp(shield: SafetyFilter) -> int:
     return int(getattr(shield.filter_qp.backend, "n_fallbacks", 0))
 
 
-def step_overhead(steps: int, noise: float, seed: int = 0) -> dict[str, Any]:
+def step_overhead(steps: int, noise: float, seed: int = 0, safe_set: str = "auto"
+                  ) -> dict[str, Any]:
     """Per-step cost of ``SafetyFilter.step`` beyond the bare env step (JSON-safe dict).
 
     ``SafetyFilter(TimingWrapper(gym.make(ENV_ID, measurement_noise_std=noise)))`` with the
@@ -198,13 +200,15 @@ def step_overhead(steps: int, noise: float, seed: int = 0) -> dict[str, Any]:
     ``steps`` filtered steps from random starts (a new random start when an episode ends). Per
     step: the time of ``shield.step(a)`` and of the one bare env step inside it (the timing
     wrapper's); ``overhead`` is their difference (filter, history, bookkeeping), as count,
-    median, p95, p99 and max in ms.
+    median, p95, p99 and max in ms. ``safe_set`` is the filter's set shape (``"auto"``: its
+    default, boxes on the mecanum; ``"homothety"``: the paper's homothetic sets).
     """
     inner = TimingWrapper(gym.make(ENV_ID, measurement_noise_std=noise))
     t0 = time.perf_counter()
-    shield = SafetyFilter(inner)
+    shield = SafetyFilter(inner, safe_set=safe_set)
     out: dict[str, Any] = {"env_id": ENV_ID, "env_kwargs": {"measurement_noise_std": noise},
-                           "filter": "SafetyFilter(env) defaults", "build_s":
+                           "filter": "SafetyFilter(env) defaults" if safe_set == "auto"
+                           else f"SafetyFilter(env, safe_set={safe_set!r})", "build_s":
                            round(time.perf_counter() - t0, 4), "T_ini": shield.T_ini,
                            "N": shield.N, "T_data": shield.T_data, "solver": shield.solver,
                            "margin_m": shield.margin, "steps_per_agent": steps}
@@ -301,6 +305,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--overhead", action="store_true",
                    help="only the step_overhead section (the full run includes it)")
     p.add_argument("--quick", action="store_true", help="200 steps per agent")
+    p.add_argument("--safe-set", choices=("auto", "box", "homothety"), default="auto",
+                   help="the filter's set shape in the step_overhead section (default: its own)")
     p.add_argument("--out", default=None,
                    help=f"also write the JSON here (default: {RESULTS_JSON} for a full run, "
                         "nothing for --quick / --overhead / one variant / --solver; '-': "
@@ -313,7 +319,8 @@ def main(argv: list[str] | None = None) -> int:
                                                  for v in variants}
     load0 = os.getloadavg()
     ys0 = _planning_yardstick()
-    res["step_overhead"] = {v: step_overhead(steps, OVERHEAD_NOISE[v]) for v in variants}
+    res["step_overhead"] = {v: step_overhead(steps, OVERHEAD_NOISE[v], safe_set=a.safe_set)
+                            for v in variants}
     _scale_overhead(res["step_overhead"], ys0, _planning_yardstick())
     res["step_overhead"]["cvxpy_yardstick"] = _yardstick()
     res["step_overhead"]["load_average"] = {
@@ -322,7 +329,8 @@ def main(argv: list[str] | None = None) -> int:
         "what": "os.getloadavg() (1, 5, 15 min) before and after the section"}
     text = json.dumps(res, indent=1)
     print(text)
-    full = not (a.quick or a.overhead or a.solver is not None or a.variant != "both")
+    full = not (a.quick or a.overhead or a.solver is not None or a.variant != "both"
+                or a.safe_set != "auto")
     path = (RESULTS_JSON if full else None) if a.out is None else (
         None if a.out == "-" else Path(a.out))
     if path is not None:
