@@ -9,14 +9,17 @@ whose rows are exactly ``+-e_i`` is an axis-aligned box ``[lo, hi]``. The set is
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 from numpy.typing import ArrayLike
 from scipy.optimize import linprog
 
-from .._typing import FloatArray
+from .._typing import BoolArray, FloatArray
 from .errors import GeometryError
 
-__all__ = ["as_float_array", "box_bounds", "box_rows", "check_bounded", "readonly", "unit_rows"]
+__all__ = ["as_float_array", "box_bounds", "box_contains", "box_rows", "box_rows_readonly",
+           "check_bounded", "readonly", "unit_rows"]
 
 
 def readonly(x: FloatArray) -> FloatArray:
@@ -76,6 +79,27 @@ def box_rows(dim: int) -> FloatArray:
     """The ``2 dim`` rows ``+e_1, ..., +e_n, -e_1, ..., -e_n`` of a box."""
     eye = np.eye(dim)
     return np.vstack([eye, -eye])
+
+
+@lru_cache(maxsize=8)
+def box_rows_readonly(dim: int) -> FloatArray:
+    """:func:`box_rows` built once per dimension and shared (read-only)."""
+    return readonly(box_rows(dim))
+
+
+def box_contains(p: FloatArray, lo: FloatArray, hi: FloatArray, tol: float) -> BoolArray:
+    """``lo - tol <= p <= hi + tol`` on every axis, for points ``p (..., n)``: bool ``(...)``.
+
+    One comparison per axis and bound on the columns (a reduction over a short last axis is
+    slower than these few vector operations).
+    """
+    n = p.shape[-1]
+    inside = p[..., 0] >= lo[0] - tol
+    inside &= p[..., 0] <= hi[0] + tol
+    for k in range(1, n):
+        inside &= p[..., k] >= lo[k] - tol
+        inside &= p[..., k] <= hi[k] + tol
+    return inside
 
 
 def box_bounds(A: FloatArray, b: FloatArray) -> tuple[FloatArray, FloatArray] | None:  # noqa: N803

@@ -18,7 +18,15 @@ from .._typing import FloatArray
 from .errors import GeometryError
 from .halfspaces import chebyshev_ball
 from .hull import box_corners, halfspace_vertices, hull_halfspaces
-from .normal_form import as_float_array, box_bounds, box_rows, check_bounded, readonly, unit_rows
+from .normal_form import (
+    as_float_array,
+    box_bounds,
+    box_contains,
+    box_rows_readonly,
+    check_bounded,
+    readonly,
+    unit_rows,
+)
 from .projection import box_gap_distance, box_point_distance, polytope_distance, project_onto
 
 #: Default tolerance of membership and feasibility tests (in the units of the polytope, e.g. m).
@@ -109,7 +117,7 @@ class Polytope:
         n = lo.size
         b = np.concatenate([hi, -lo])
         obj = cls.__new__(cls)
-        obj._A = readonly(box_rows(n))
+        obj._A = box_rows_readonly(n)
         obj._b = readonly(b)
         obj._cheb = None
         obj._is_box = True
@@ -224,7 +232,7 @@ class Polytope:
         if p.shape[-1] != self.dim:
             raise GeometryError(f"point has dimension {p.shape[-1]}, polytope has {self.dim}")
         if self._is_box:
-            inside = np.all((p >= self._lo - tol) & (p <= self._hi + tol), axis=-1)
+            inside = box_contains(p, self._lo, self._hi, tol)
         else:
             inside = np.all(p @ self._A.T <= self._b + tol, axis=-1)
         return bool(inside) if p.ndim == 1 else inside

@@ -23,6 +23,7 @@ from numpy.typing import ArrayLike
 
 from .._typing import BoolArray, FloatArray
 from .errors import GeometryError
+from .normal_form import box_contains, box_rows_readonly
 from .polytope import Polytope
 
 __all__ = ["BoxSet", "HSet", "SetLike", "as_hset", "as_polytope", "box_rows",
@@ -78,13 +79,13 @@ class BoxSet(_LightSet):
 
     def contains(self, y: FloatArray, tol: float = 1e-9) -> BoolArray | bool:
         """Membership with slack ``tol`` (negative: strict)."""
-        inside = np.all((y >= self.lo - tol) & (y <= self.hi + tol), axis=-1)
+        inside = box_contains(np.asarray(y), self.lo, self.hi, tol)
         return bool(inside) if np.ndim(y) == 1 else inside
 
     @property
     def A(self) -> FloatArray:
-        """Facet normals ``[I; -I]``."""
-        return box_rows(self.dim)
+        """Facet normals ``[I; -I]`` (shared, read-only)."""
+        return box_rows_readonly(self.dim)
 
     @property
     def b(self) -> FloatArray:

@@ -133,6 +133,38 @@ class SceneGeometry:
         s = (self.obs.A.reshape(m * kf, n) @ P.T).reshape(m, kf, -1) - self.obs.b[..., None]
         return np.maximum(s.max(axis=1).min(axis=0), 0.0)
 
+    def grid_clearance_lower_bound(self, axes: list[FloatArray]) -> FloatArray:
+        """:meth:`clearance_lower_bound` of the grid ``meshgrid(*axes, indexing="ij")``, flat.
+
+        For box obstacles the per-axis gaps depend on one coordinate only, so they are computed
+        per axis value and summed by broadcasting (the same sums, in the same order, as for the
+        points one by one); otherwise the points are built and passed on.
+        """
+        if self.n_obs == 0 or not self.obs_box:
+            P = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, self.dim)
+            return self.clearance_lower_bound(P)
+        n = self.dim
+        g2 = []
+        for k, x in enumerate(axes):
+            q = x[:, None]
+            g = np.maximum(np.maximum(self.olo[:, k] - q, q - self.ohi[:, k]), 0.0)
+            g2.append((g * g).reshape((1,) * k + (x.size,) + (1,) * (n - 1 - k) + (self.n_obs,)))
+        tot = g2[0]
+        for t in g2[1:]:
+            tot = tot + t
+        return np.sqrt(np.min(tot, axis=-1)).reshape(-1)
+
+    def segment_clearance_lower_bound(self, P0: FloatArray, P1: FloatArray) -> FloatArray:
+        """Lower bound of :meth:`segment_clearance`, ``(k,)`` (``inf`` without obstacles).
+
+        The distance of the segments' bounding boxes to the obstacles' bounding boxes.
+        """
+        if self.n_obs == 0:
+            return np.full(P0.shape[0], np.inf)
+        lo = np.minimum(P0, P1)[:, None, :]
+        hi = np.maximum(P0, P1)[:, None, :]
+        return box_dist(lo, hi, self.olo[None], self.ohi[None]).min(axis=1)
+
     def segment_clearance(self, P0: ArrayLike, P1: ArrayLike) -> FloatArray:
         """Exact minimum clearance along each segment ``[P0_k, P1_k]``: ``(k,)``."""
         A = np.atleast_2d(np.asarray(P0, dtype=float))

@@ -273,7 +273,7 @@ def _astar_once(
     centers = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, geom.dim)
     move = float(np.max(np.linalg.norm(offsets * step, axis=1)))
     inside = geom.ws.contains(centers) if not geom.ws_box else np.ones(centers.shape[0], bool)
-    clear = geom.clearance_lower_bound(centers) > geom.d_safe + 0.5 * move
+    clear = geom.grid_clearance_lower_bound(axes) > geom.d_safe + 0.5 * move
     free_idx = np.flatnonzero(inside & clear)
     fc = centers[free_idx]
     margin = max(0.5 * move, 0.2 * geom.d_min)

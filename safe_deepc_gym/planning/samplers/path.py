@@ -23,6 +23,10 @@ from ..scene_geometry import SceneGeometry
 
 __all__ = ["SampledPath", "check_start", "clear_mask", "distill", "resample", "target_anchor"]
 
+#: Relative guard (x the scene extent) of the bounding-box culling of :func:`clear_mask`: a
+#: segment is culled only when its box-to-box lower bound clears the threshold by this much.
+_CULL_GUARD = 1e-9
+
 
 @dataclass(frozen=True)
 class SampledPath:
@@ -81,11 +85,25 @@ def check_start(geom: SceneGeometry) -> FloatArray:
     return s
 
 
-def clear_mask(geom: SceneGeometry, P0: FloatArray, P1: FloatArray, margin: float) -> BoolArray:
-    """Whether each segment ``[P0_k, P1_k]`` keeps more than ``d_safe + margin`` (exact)."""
+def clear_mask(geom: SceneGeometry, P0: FloatArray, P1: FloatArray,
+               margin: float | FloatArray) -> BoolArray:
+    """Whether each segment ``[P0_k, P1_k]`` keeps more than ``d_safe + margin`` (exact).
+
+    ``margin`` is a scalar or one value per segment. Segments whose bounding box keeps more than
+    the threshold (plus a rounding guard) from every obstacle's bounding box are clear without
+    the exact distance; the exact test runs on the others only (the same answers).
+    """
     if P0.shape[0] == 0:
         return np.zeros(0, dtype=bool)
-    return geom.segment_clearance(P0, P1) > geom.d_safe + margin
+    thr = np.broadcast_to(geom.d_safe + np.asarray(margin, dtype=float), (P0.shape[0],))
+    if geom.n_obs == 0:
+        return np.ones(P0.shape[0], dtype=bool)
+    lb = geom.segment_clearance_lower_bound(P0, P1)
+    near = np.flatnonzero(~(lb > thr + _CULL_GUARD * max(1.0, geom.extent)))
+    out = np.ones(P0.shape[0], dtype=bool)
+    if near.size:
+        out[near] = geom.segment_clearance(P0[near], P1[near]) > thr[near]
+    return out
 
 
 def distill(
@@ -99,18 +117,29 @@ def distill(
 
     Visibility means an exact segment clearance ``> d_min + margin`` (``start_margin`` for the
     segments leaving the first point). Candidates are scanned in chunks until a chunk holds no
-    visible point; consecutive raw points must be visible to each other.
+    visible point; consecutive raw points must be visible to each other. The first chunk of
+    every point is tested in one batch up front (the greedy scan visits few points, but one
+    call per visited point cost more than the batch); further chunks are tested when reached.
     """
     out = [raw[0]]
     i = 0
     last = raw.shape[0] - 1
+    # first chunks: j in i + 1 .. min(last, i + chunk) for every i
+    ii, jj = np.triu_indices(raw.shape[0], 1)
+    band = jj - ii <= chunk
+    ii, jj = ii[band], jj[band]
+    first = clear_mask(geom, raw[ii], raw[jj], np.where(ii == 0, start_margin, margin))
+    starts = np.searchsorted(ii, np.arange(raw.shape[0] + 1))
     while i < last:
         mg = start_margin if i == 0 else margin
         best = i + 1
         j0 = i + 1
         while j0 <= last:
             js = np.arange(j0, min(last, j0 + chunk - 1) + 1)
-            ok = clear_mask(geom, np.repeat(raw[i][None], js.size, axis=0), raw[js], mg)
+            if j0 == i + 1:
+                ok = first[starts[i] : starts[i + 1]]
+            else:
+                ok = clear_mask(geom, np.repeat(raw[i][None], js.size, axis=0), raw[js], mg)
             if not np.any(ok):
                 break
             best = int(js[np.flatnonzero(ok)[-1]])
