@@ -119,10 +119,8 @@ class Polytope:
         obj = cls.__new__(cls)
         obj._A = box_rows_readonly(n)
         obj._b = readonly(b)
-        obj._cheb = None
-        obj._is_box = True
-        obj._lo = readonly(-b[n:])
-        obj._hi = readonly(b[:n].copy())
+        obj._cheb, obj._is_box = None, True
+        obj._lo, obj._hi = readonly(-b[n:]), readonly(b[:n].copy())
         return obj
 
     @classmethod
