@@ -113,12 +113,14 @@ class Polytope:
             raise GeometryError(
                 f"empty box: lower {lo.tolist()} > upper {hi.tolist()} on axes {bad}; swap them"
             )
-        # the rows are +-e_i by construction: set the bounds directly (no normal-form search)
-        n = lo.size
-        b = np.concatenate([hi, -lo])
+        return cls._box_trusted(lo, hi)
+
+    @classmethod
+    def _box_trusted(cls, lo: FloatArray, hi: FloatArray) -> Polytope:
+        """The box ``[lo, hi]`` from finite bounds ``lo <= hi``, rows ``+-e_i`` set directly."""
         obj = cls.__new__(cls)
-        obj._A = box_rows_readonly(n)
-        obj._b = readonly(b)
+        n, b = lo.size, np.concatenate([hi, -lo])
+        obj._A, obj._b = box_rows_readonly(n), readonly(b)
         obj._cheb, obj._is_box = None, True
         obj._lo, obj._hi = readonly(-b[n:]), readonly(b[:n].copy())
         return obj
@@ -229,10 +231,8 @@ class Polytope:
         p = np.asarray(y, dtype=np.float64)
         if p.shape[-1] != self.dim:
             raise GeometryError(f"point has dimension {p.shape[-1]}, polytope has {self.dim}")
-        if self._is_box:
-            inside = box_contains(p, self._lo, self._hi, tol)
-        else:
-            inside = np.all(p @ self._A.T <= self._b + tol, axis=-1)
+        inside = (box_contains(p, self._lo, self._hi, tol) if self._is_box
+                  else np.all(p @ self._A.T <= self._b + tol, axis=-1))
         return bool(inside) if p.ndim == 1 else inside
 
     def contains_polytope(self, other: Polytope, tol: float = 1e-7) -> bool:

@@ -93,7 +93,13 @@ class BoxSet(_LightSet):
         return np.concatenate([self.hi, -self.lo])
 
     def _materialise(self) -> Polytope:
-        return Polytope.from_bounds(self.lo, self.hi)
+        lo = np.asarray(self.lo, dtype=np.float64)
+        hi = np.asarray(self.hi, dtype=np.float64)
+        with np.errstate(invalid="ignore"):
+            side = hi - lo  # NaN or +-inf if a bound is not finite
+        if lo.ndim == 1 and float(np.min(side)) >= 0.0 and float(np.max(side)) < np.inf:
+            return Polytope._box_trusted(lo, hi)
+        return Polytope.from_bounds(lo, hi)  # raises the error of the failed check
 
 
 def enumerate_vertices(A: FloatArray, b: FloatArray, tol: float = 1e-9

@@ -43,7 +43,7 @@ def _enter_t(S: SetLike, p: FloatArray, q: FloatArray) -> float:
     with np.errstate(divide="ignore", invalid="ignore"):
         r = num / den
     t = np.max(np.where(den < 0, r, -np.inf), initial=0.0)
-    return float(np.clip(t, 0.0, 1.0))
+    return min(float(t), 1.0)  # t >= 0 (the initial value)
 
 
 def algorithm2(
@@ -102,7 +102,8 @@ def algorithm2(
             )
         first = sets[0]
         inside = first.contains(buf[:L], tol=_STRICT)
-        if not np.any(inside):
+        i = int(inside.argmax())
+        if not inside[i]:
             p_end = buf[L - 1]
             t = _enter_t(first, p_end, anchor)
             # candidates between the entry point and the anchor: the nearest to P[End] whose
@@ -115,9 +116,9 @@ def algorithm2(
             cl = clearance(cand) - d_safe
             ok &= cl > 0
             y_new = None
-            if np.any(ok):
-                best = float(np.max(cl[ok]))
-                pick = np.flatnonzero(ok & (cl >= 0.5 * best))[0]
+            if ok.any():
+                best = float(cl[ok].max())
+                pick = int((ok & (cl >= 0.5 * best)).argmax())
                 y_new = cand[pick]
             if y_new is None:
                 raise PlanningError(
@@ -128,8 +129,6 @@ def algorithm2(
             L += 1
             n_interp += 1
             i = L - 1
-        else:
-            i = int(np.argmax(inside))
         y_s = buf[i].copy()
         L = i
         S, a = build(y_s)

@@ -210,19 +210,22 @@ def check_samples(geom: SceneGeometry, Y: FloatArray) -> None:
     A center must be a finite point of the workspace with clearance ``> d_safe`` (else problem
     (6) has no ``alpha > 0``).
     """
-    if Y.ndim != 2 or Y.shape[1] != geom.dim or not np.all(np.isfinite(Y)):
+    if Y.ndim != 2 or Y.shape[1] != geom.dim or not np.isfinite(Y).all():
         raise PlanningError(
             f"samples must be finite points of dimension {geom.dim}, got shape {Y.shape}"
         )
     inside = geom.ws.contains(Y)
-    if not np.all(inside):
+    if not inside.all():
         bad = Y[np.flatnonzero(~inside)[0]]
         raise PlanningError(f"sample {bad.tolist()} is outside the workspace; move it inside")
     c = geom.clearance_lower_bound(Y)
-    low = np.flatnonzero(~(c > geom.d_safe))
-    if low.size:  # the bound is exact for boxes; re-check the rest exactly
+    ok = c > geom.d_safe
+    if ok.all():
+        return
+    if not geom.obs_box:  # the bound is exact for boxes; re-check the rest exactly
+        low = np.flatnonzero(~ok)
         c[low] = geom.clearance(Y[low])
-    if not np.all(c > geom.d_safe):
+    if not (c > geom.d_safe).all():
         i = int(np.argmin(c))
         raise PlanningError(
             f"sample {Y[i].tolist()} is {c[i]:.6g} m from the nearest obstacle, not more than "
