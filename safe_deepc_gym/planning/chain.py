@@ -101,7 +101,7 @@ def algorithm2(
                 "probably pass too close to an obstacle or the workspace boundary"
             )
         first = sets[0]
-        inside = first.contains(buf[:L], tol=_STRICT)
+        inside = np.asarray(first.contains(buf[:L], tol=_STRICT))
         i = int(inside.argmax())
         if not inside[i]:
             p_end = buf[L - 1]
