@@ -59,23 +59,26 @@ def _alpha_boxes(geom: SceneGeometry, Y: FloatArray) -> tuple[FloatArray, NDArra
         c, e = c[bind], e[bind]
         with np.errstate(divide="ignore", invalid="ignore"):
             bp = np.where(c > 0, np.where(e > 0, c / e, np.inf), -1.0)
-            # the pieces' left ends: 0, then the positive breakpoints in order (a repeated one
-            # repeats a piece, which changes nothing); all n + 1 pieces at once
-            lefts = np.concatenate([np.zeros((c.shape[0], 1)),
-                                    np.sort(np.where(bp > 0, bp, np.inf), axis=1)], axis=1)
-            act = bp[:, None, :] > lefts[:, :, None]  # (pairs, n + 1, n)
-            ea = np.where(act, e[:, None, :], 0.0)
-            ca = np.where(act, c[:, None, :], 0.0)
-            S = np.einsum("ijk,ijk->ij", ea, ea)
-            B = np.einsum("ijk,ijk->ij", ca, ea)
-            C = np.einsum("ijk,ijk->ij", ca, ca)
-            disc = np.maximum(B * B - S * (C - d2), 0.0)
-            # smaller root in the cancellation-free form (C - d^2) / (B + sqrt(disc))
-            root = np.where(S > 0, (C - d2) / (B + np.sqrt(disc)), np.inf)
-            nxt = np.where(act, bp[:, None, :], np.inf).min(axis=2)
-            hit = root <= nxt
-            first = np.argmax(hit, axis=1)
-            r = np.where(hit.any(axis=1), root[np.arange(c.shape[0]), first], np.nan)
+            a = np.zeros(c.shape[0])
+            r = np.full(c.shape[0], np.nan)
+            todo = np.ones(c.shape[0], dtype=bool)
+            for _ in range(n + 1):
+                act = bp > a[:, None]
+                ea = np.where(act, e, 0.0)
+                ca = np.where(act, c, 0.0)
+                S = np.einsum("ij,ij->i", ea, ea)
+                B = np.einsum("ij,ij->i", ca, ea)
+                C = np.einsum("ij,ij->i", ca, ca)
+                disc = np.maximum(B * B - S * (C - d2), 0.0)
+                # smaller root in the cancellation-free form (C - d^2) / (B + sqrt(disc))
+                root = np.where(S > 0, (C - d2) / (B + np.sqrt(disc)), np.inf)
+                nxt = np.where(act, bp, np.inf).min(axis=1)
+                hit = todo & (root <= nxt)
+                r = np.where(hit, root, r)
+                todo &= ~hit
+                if not todo.any():
+                    break
+                a = np.where(todo, nxt, a)
         r = np.clip(np.where(np.isnan(r), 0.0, r), 0.0, 1.0)
         g = np.maximum(c - r[:, None] * e, 0.0)
         if (np.einsum("ij,ij->i", g, g) < d2 * (1 - 1e-9)).any():  # pragma: no cover
