@@ -30,7 +30,8 @@ from .errors import GeometryError
 from .polytope import Polytope
 
 __all__ = ["PolyArrays", "box_dist", "pad_stack", "point_dist", "poly_arrays", "poly_dist",
-           "polytope_edges", "seg_seg", "segment_box_dist", "segment_dist"]
+           "polytope_edges", "seg_seg", "segment_box_dist", "segment_box_dist_pairs",
+           "segment_dist"]
 
 
 def polytope_edges(P: Polytope, V: FloatArray) -> NDArray[np.int64]:
@@ -357,34 +358,42 @@ def segment_box_dist(P0: FloatArray, P1: FloatArray, lo: FloatArray, hi: FloatAr
     ``t -> dist^2(P0 + t (P1 - P0), box)`` is a convex piecewise quadratic with breakpoints where a
     coordinate crosses a face; on every piece the minimiser is in closed form.
     """
-    k, n = P0.shape
-    m = lo.shape[0]
-    p = P0[:, None, :]
-    dv = (P1 - P0)[:, None, :]
+    return _segment_box(P0[:, None, :], (P1 - P0)[:, None, :], lo[None], hi[None])
+
+
+def segment_box_dist_pairs(P0: FloatArray, P1: FloatArray, lo: FloatArray, hi: FloatArray
+                           ) -> FloatArray:
+    """:func:`segment_box_dist` of pairs: ``[P0_k, P1_k]`` to the box ``[lo_k, hi_k]``, ``(k,)``.
+
+    The same arithmetic per pair (for the pairs a culling step leaves).
+    """
+    return _segment_box(P0, P1 - P0, lo, hi)
+
+
+def _segment_box(p: FloatArray, dv: FloatArray, lo: FloatArray, hi: FloatArray) -> FloatArray:
+    """Segments ``p + t dv`` (``t in [0, 1]``) to boxes; all ``(..., n)``, broadcasting."""
     with np.errstate(divide="ignore", invalid="ignore"):
-        t_lo = (lo[None] - p) / dv
-        t_hi = (hi[None] - p) / dv
-    bps = np.concatenate([t_lo, t_hi], axis=-1)  # (k, m, 2n)
+        t_lo = (lo - p) / dv
+        t_hi = (hi - p) / dv
+    bps = np.concatenate([t_lo, t_hi], axis=-1)  # (..., 2n)
     bps = np.where(np.isfinite(bps), np.clip(bps, 0.0, 1.0), 0.0)
-    ts = np.sort(np.concatenate([np.zeros((k, m, 1)), bps, np.ones((k, m, 1))], axis=-1), axis=-1)
-    a0, a1 = ts[..., :-1], ts[..., 1:]  # (k, m, 2n+1) pieces
+    edge = bps.shape[:-1] + (1,)
+    ts = np.sort(np.concatenate([np.zeros(edge), bps, np.ones(edge)], axis=-1), axis=-1)
+    a0, a1 = ts[..., :-1], ts[..., 1:]  # (..., 2n+1) pieces
     mid = 0.5 * (a0 + a1)
-    x_mid = p[:, :, None, :] + mid[..., None] * dv[:, :, None, :]  # (k, m, q, n)
-    below = x_mid < lo[None, :, None, :]
-    above = x_mid > hi[None, :, None, :]
+    pq, dq, loq, hiq = p[..., None, :], dv[..., None, :], lo[..., None, :], hi[..., None, :]
+    x_mid = pq + mid[..., None] * dq  # (..., q, n)
+    below = x_mid < loq
+    above = x_mid > hiq
     # active gap on a piece: alpha_k + beta_k t
-    pb = np.broadcast_to(p[:, :, None, :], x_mid.shape)
-    db = np.broadcast_to(dv[:, :, None, :], x_mid.shape)
-    lob = np.broadcast_to(lo[None, :, None, :], x_mid.shape)
-    hib = np.broadcast_to(hi[None, :, None, :], x_mid.shape)
-    al = np.where(below, lob - pb, np.where(above, pb - hib, 0.0))
-    be = np.where(below, -db, np.where(above, db, 0.0))
+    al = np.where(below, loq - pq, np.where(above, pq - hiq, 0.0))
+    be = np.where(below, -dq, np.where(above, dq, 0.0))
     S = np.sum(be * be, axis=-1)
     Bc = np.sum(al * be, axis=-1)
     with np.errstate(divide="ignore", invalid="ignore"):
         t_star = np.where(S > 0, -Bc / S, a0)
     t_star = np.clip(t_star, a0, a1)
-    x = p[:, :, None, :] + t_star[..., None] * dv[:, :, None, :]
-    gap = np.maximum(np.maximum(lo[None, :, None, :] - x, x - hi[None, :, None, :]), 0.0)
+    x = pq + t_star[..., None] * dq
+    gap = np.maximum(np.maximum(loq - x, x - hiq), 0.0)
     d2 = np.sum(gap * gap, axis=-1).min(axis=-1)
     return np.sqrt(d2)

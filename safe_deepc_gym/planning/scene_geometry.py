@@ -16,9 +16,16 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._typing import FloatArray
+from .._typing import BoolArray, FloatArray
 from ..geometry import Polytope
-from ..geometry.distance import box_dist, pad_stack, poly_arrays, segment_box_dist, segment_dist
+from ..geometry.distance import (
+    box_dist,
+    pad_stack,
+    poly_arrays,
+    segment_box_dist,
+    segment_box_dist_pairs,
+    segment_dist,
+)
 from ..geometry.sets import homothety_offsets
 from ..scenes import Scene
 from ._errors import PlanningError
@@ -29,6 +36,10 @@ __all__ = ["SAFETY_MARGIN", "SceneGeometry", "check_samples"]
 #: Absolute margin (m) added to ``d_min`` when sets are built, so that independent re-checks with
 #: tolerance-limited solvers still see ``dist >= d_min``.
 SAFETY_MARGIN = 1e-8
+#: Relative guard (x the scene extent) of the bounding-box culling of
+#: :meth:`SceneGeometry.segments_clear`: an obstacle is skipped only when the box-to-box lower
+#: bound clears the threshold by this much (so rounding cannot change an answer).
+_CULL_GUARD = 1e-9
 
 
 def _unique_dirs(E: FloatArray, tol: float = 1e-9) -> FloatArray:
@@ -154,16 +165,31 @@ class SceneGeometry:
             tot = tot + t
         return np.sqrt(np.min(tot, axis=-1)).reshape(-1)
 
-    def segment_clearance_lower_bound(self, P0: FloatArray, P1: FloatArray) -> FloatArray:
-        """Lower bound of :meth:`segment_clearance`, ``(k,)`` (``inf`` without obstacles).
+    def segments_clear(self, P0: FloatArray, P1: FloatArray, thr: FloatArray) -> BoolArray:
+        """Whether each segment ``[P0_k, P1_k]`` keeps more than ``thr_k`` from every obstacle.
 
-        The distance of the segments' bounding boxes to the obstacles' bounding boxes.
+        The same answers as ``segment_clearance(P0, P1) > thr``, exact: an obstacle whose
+        bounding box keeps more than ``thr_k`` (plus a rounding guard) from the segment's bounding
+        box is skipped; the exact distance runs on the remaining segment-obstacle pairs (box
+        obstacles) or segments (general obstacles) only.
         """
-        if self.n_obs == 0:
-            return np.full(P0.shape[0], np.inf)
-        lo = np.minimum(P0, P1)[:, None, :]
-        hi = np.maximum(P0, P1)[:, None, :]
-        return box_dist(lo, hi, self.olo[None], self.ohi[None]).min(axis=1)
+        out = np.ones(P0.shape[0], dtype=bool)
+        if self.n_obs == 0 or P0.shape[0] == 0:
+            return out
+        lb = box_dist(np.minimum(P0, P1)[:, None, :], np.maximum(P0, P1)[:, None, :],
+                      self.olo[None], self.ohi[None])  # (k, m)
+        near = ~(lb > thr[:, None] + _CULL_GUARD * max(1.0, self.extent))
+        if not self.obs_box:
+            rows = np.flatnonzero(near.any(axis=1))
+            if rows.size:
+                out[rows] = self.segment_clearance(P0[rows], P1[rows]) > thr[rows]
+            return out
+        ks, js = np.nonzero(near)
+        for s in range(0, ks.size, 20000):
+            k, j = ks[s : s + 20000], js[s : s + 20000]
+            d = segment_box_dist_pairs(P0[k], P1[k], self.olo[j], self.ohi[j])
+            out[k[~(d > thr[k])]] = False
+        return out
 
     def segment_clearance(self, P0: ArrayLike, P1: ArrayLike) -> FloatArray:
         """Exact minimum clearance along each segment ``[P0_k, P1_k]``: ``(k,)``."""

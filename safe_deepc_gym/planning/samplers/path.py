@@ -23,10 +23,6 @@ from ..scene_geometry import SceneGeometry
 
 __all__ = ["SampledPath", "check_start", "clear_mask", "distill", "resample", "target_anchor"]
 
-#: Relative guard (x the scene extent) of the bounding-box culling of :func:`clear_mask`: a
-#: segment is culled only when its box-to-box lower bound clears the threshold by this much.
-_CULL_GUARD = 1e-9
-
 
 @dataclass(frozen=True)
 class SampledPath:
@@ -89,21 +85,10 @@ def clear_mask(geom: SceneGeometry, P0: FloatArray, P1: FloatArray,
                margin: float | FloatArray) -> BoolArray:
     """Whether each segment ``[P0_k, P1_k]`` keeps more than ``d_safe + margin`` (exact).
 
-    ``margin`` is a scalar or one value per segment. Segments whose bounding box keeps more than
-    the threshold (plus a rounding guard) from every obstacle's bounding box are clear without
-    the exact distance; the exact test runs on the others only (the same answers).
+    ``margin`` is a scalar or one value per segment (:meth:`SceneGeometry.segments_clear`).
     """
-    if P0.shape[0] == 0:
-        return np.zeros(0, dtype=bool)
     thr = np.broadcast_to(geom.d_safe + np.asarray(margin, dtype=float), (P0.shape[0],))
-    if geom.n_obs == 0:
-        return np.ones(P0.shape[0], dtype=bool)
-    lb = geom.segment_clearance_lower_bound(P0, P1)
-    near = np.flatnonzero(~(lb > thr + _CULL_GUARD * max(1.0, geom.extent)))
-    out = np.ones(P0.shape[0], dtype=bool)
-    if near.size:
-        out[near] = geom.segment_clearance(P0[near], P1[near]) > thr[near]
-    return out
+    return geom.segments_clear(P0, P1, thr)
 
 
 def distill(
