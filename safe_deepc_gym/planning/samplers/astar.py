@@ -104,12 +104,11 @@ def _dijkstra_csgraph(free: NDArray[np.bool_], shape: tuple[int, ...],
         okg[sl_a + (col,)] = free_g[sl_a] & free_g[sl_b]
     w = np.array([float(np.linalg.norm(offsets[oi] * step)) for oi in order])
     K = order.size
-    idx = np.flatnonzero(ok)
-    r = idx // K
-    c = idx - r * K
     indptr = np.zeros(N + 1, dtype=np.int32)
-    np.cumsum(np.bincount(r, minlength=N), out=indptr[1:])
-    cols = (r + off_flat[order].take(c)).astype(np.int32)
+    np.cumsum(np.count_nonzero(ok, axis=1), out=indptr[1:])
+    c = np.broadcast_to(np.arange(K), (N, K))[ok]  # move of each edge (intp: a fast take)
+    r = np.repeat(np.arange(N, dtype=np.int32), np.diff(indptr))  # its source cell
+    cols = r + off_flat[order].astype(np.int32).take(c)
     G = csr_matrix((w.take(c), cols, indptr), shape=(N, N))
     dist, pred = dijkstra(G, directed=True, indices=s, return_predecessors=True)
     return dist, np.where(pred < 0, -1, pred)
