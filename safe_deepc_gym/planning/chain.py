@@ -146,6 +146,31 @@ def _boxes(sets: Sequence[SetLike]) -> tuple[FloatArray, FloatArray] | None:
     return None
 
 
+def _algorithm3_boxes(lo: FloatArray, hi: FloatArray, block: int = 256
+                      ) -> tuple[list[int], FloatArray]:
+    """:func:`algorithm3` for boxes ``(K, n)``, the furthest later neighbours in one pass.
+
+    The furthest later intersecting box of every box comes from one comparison of all pairs
+    (in blocks of rows), then the chain is followed; the references are the centers of the
+    kept pairs' intersections (the same arithmetic as box by box).
+    """
+    K = lo.shape[0]
+    last = np.zeros(max(K - 1, 0), dtype=np.int64)
+    cols = np.arange(K)
+    for s in range(0, K - 1, block):
+        rows = np.arange(s, min(K - 1, s + block))
+        ilo = np.maximum(lo[rows, None, :], lo[None, :, :])
+        ihi = np.minimum(hi[rows, None, :], hi[None, :, :])
+        ok = np.all(ihi >= ilo, axis=2) & (cols[None, :] > rows[:, None])
+        last[rows] = K - 1 - np.argmax(ok[:, ::-1], axis=1)
+    kept = [0]
+    while kept[-1] < K - 1:
+        kept.append(int(last[kept[-1]]))
+    j, i = np.array(kept[:-1], dtype=np.int64), np.array(kept[1:], dtype=np.int64)
+    refs = 0.5 * (np.maximum(lo[j], lo[i]) + np.minimum(hi[j], hi[i]))
+    return kept, refs.reshape(len(kept) - 1, lo.shape[1])
+
+
 def _chebyshev_center(Sj: HSet, Si: HSet) -> FloatArray:
     """Chebyshev center of ``Sj ∩ Si`` (rows normalised, one HiGHS LP)."""
     A = np.vstack([Sj.A, Si.A])
@@ -178,34 +203,26 @@ def algorithm3(
     """
     K = len(sets)
     boxes = _boxes(sets)
-    light: list[HSet] | None = None
+    if boxes is not None:
+        return _algorithm3_boxes(*boxes)
+    light = [as_hset(S) for S in sets]
+    if bboxes is None:
+        bboxes = (np.array([S.lo for S in light]), np.array([S.hi for S in light]))
+    blo, bhi = bboxes
     kept = [0]
     refs: list[FloatArray] = []
     j = 0
     while j < K - 1:
-        if boxes is not None:
-            lo, hi = boxes
-            ilo = np.maximum(lo[j], lo[j + 1 :])
-            ihi = np.minimum(hi[j], hi[j + 1 :])
-            ok = np.all(ihi >= ilo, axis=1)
-            i = j + 1 + int(np.flatnonzero(ok)[-1])
-            refs.append(0.5 * (np.maximum(lo[j], lo[i]) + np.minimum(hi[j], hi[i])))
-        else:
-            if light is None:
-                light = [as_hset(S) for S in sets]
-            if bboxes is None:
-                bboxes = (np.array([S.lo for S in light]), np.array([S.hi for S in light]))
-            blo, bhi = bboxes
-            cand = np.flatnonzero(
-                np.all(np.minimum(bhi[j], bhi[j + 1 :]) >= np.maximum(blo[j], blo[j + 1 :]), axis=1)
-            )
-            i = j + 1
-            Sj = light[j]
-            for c in cand[::-1]:
-                if c == 0 or sets_intersect(Sj, light[j + 1 + int(c)]):
-                    i = j + 1 + int(c)
-                    break
-            refs.append(_chebyshev_center(Sj, light[i]))
+        cand = np.flatnonzero(
+            np.all(np.minimum(bhi[j], bhi[j + 1 :]) >= np.maximum(blo[j], blo[j + 1 :]), axis=1)
+        )
+        i = j + 1
+        Sj = light[j]
+        for c in cand[::-1]:
+            if c == 0 or sets_intersect(Sj, light[j + 1 + int(c)]):
+                i = j + 1 + int(c)
+                break
+        refs.append(_chebyshev_center(Sj, light[i]))
         kept.append(i)
         j = i
     return kept, np.array(refs).reshape(len(kept) - 1, sets[0].dim)
