@@ -154,14 +154,18 @@ def _algorithm3_boxes(lo: FloatArray, hi: FloatArray, block: int = 256
     (in blocks of rows), then the chain is followed; the references are the centers of the
     kept pairs' intersections (the same arithmetic as box by box).
     """
-    K = lo.shape[0]
+    K, n = lo.shape
     last = np.zeros(max(K - 1, 0), dtype=np.int64)
     cols = np.arange(K)
+    # min(hi_j, hi_i) >= max(lo_j, lo_i) on an axis iff all four bounds pairs are ordered
+    valid = np.all(hi >= lo, axis=1)
+    loT, hiT = lo.T.copy(), hi.T.copy()
     for s in range(0, K - 1, block):
         rows = np.arange(s, min(K - 1, s + block))
-        ilo = np.maximum(lo[rows, None, :], lo[None, :, :])
-        ihi = np.minimum(hi[rows, None, :], hi[None, :, :])
-        ok = np.all(ihi >= ilo, axis=2) & (cols[None, :] > rows[:, None])
+        ok = (cols[None, :] > rows[:, None]) & valid[None, :] & valid[rows, None]
+        for k in range(n):
+            ok &= hiT[k][rows, None] >= loT[k][None, :]
+            ok &= hiT[k][None, :] >= loT[k][rows, None]
         last[rows] = K - 1 - np.argmax(ok[:, ::-1], axis=1)
     kept = [0]
     while kept[-1] < K - 1:
