@@ -82,22 +82,38 @@ def _face_limit(obs: Sequence[tuple[list[float], list[float]]], lo: list[float],
 def _grow_round_robin(obs: Sequence[tuple[list[float], list[float]]], lo: list[float],
                       hi: list[float], ws_lo: list[float], ws_hi: list[float],
                       deltas: list[list[float]], d2: float) -> tuple[list[float], list[float]]:
-    """Push the faces of ``[lo, hi]`` round robin: bounded by ``deltas[r]``, then unbounded."""
+    """Push the faces of ``[lo, hi]`` round robin: bounded by ``deltas[r]``, then unbounded.
+
+    A face that reaches the workspace, or that an obstacle stops without it moving, never moves
+    again: with the face itself fixed, the other faces only grow, which can only lower its limit
+    (the floating-point gaps, sums and roots are monotone), so it is not evaluated again and the
+    result is that of evaluating every face. (A face that did move to an obstacle's limit is
+    evaluated once more: its own gap enters the rounding of the limit.)
+    """
     n = len(lo)
     rounds = len(deltas)
+    done = [[False, False] for _ in range(n)]  # per axis: upper, lower face stopped for good
     for rnd in range(rounds + 1):
         delta = deltas[rnd] if rnd < rounds else [math.inf] * n
         for k in range(n):
             for side in (1, -1):
+                if done[k][side < 0]:
+                    continue
                 lim_o = _face_limit(obs, lo, hi, k, side, d2) if obs else math.inf * side
                 if side > 0:
-                    new = min(ws_hi[k], hi[k] + delta[k], lim_o)
-                    if new > hi[k] + 1e-12:
+                    bound = min(ws_hi[k], hi[k] + delta[k])
+                    new = min(bound, lim_o)
+                    moved = new > hi[k] + 1e-12
+                    if moved:
                         hi[k] = new
+                    done[k][0] = (lim_o < bound and not moved) or hi[k] >= ws_hi[k]
                 else:
-                    new = max(ws_lo[k], lo[k] - delta[k], lim_o)
-                    if new < lo[k] - 1e-12:
+                    bound = max(ws_lo[k], lo[k] - delta[k])
+                    new = max(bound, lim_o)
+                    moved = new < lo[k] - 1e-12
+                    if moved:
                         lo[k] = new
+                    done[k][1] = (lim_o > bound and not moved) or lo[k] <= ws_lo[k]
     return lo, hi
 
 
