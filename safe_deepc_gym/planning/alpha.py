@@ -229,8 +229,13 @@ def _alpha_general(
     return a[np.arange(k), idx], idx
 
 
-def alpha_exact_batch(geom: SceneGeometry, Y: ArrayLike) -> tuple[FloatArray, NDArray[np.int64]]:
+def alpha_exact_batch(geom: SceneGeometry, Y: ArrayLike, *, checked: bool = False
+                      ) -> tuple[FloatArray, NDArray[np.int64]]:
     """:func:`alpha_exact` for many centers at once (one vectorised pass over all pairs).
+
+    ``checked=True``: the caller has already validated ``Y`` as centers (finite ``(k, n)``
+    points in the workspace with clearance ``> d_safe``, see
+    :func:`~.scene_geometry.check_samples`), which is then not repeated.
 
     Returns
     -------
@@ -238,7 +243,8 @@ def alpha_exact_batch(geom: SceneGeometry, Y: ArrayLike) -> tuple[FloatArray, ND
     binding : (k,) int array, the limiting obstacle (``-1`` where ``alpha = 1``).
     """
     Yv = np.atleast_2d(np.asarray(Y, dtype=float))
-    check_samples(geom, Yv)
+    if not checked:
+        check_samples(geom, Yv)
     if geom.n_obs == 0:
         return np.ones(Yv.shape[0]), np.full(Yv.shape[0], -1)
     if geom.box_mode:

@@ -19,6 +19,7 @@ workspace (ii) and at least ``d_min`` from every obstacle (iii), neighbours inte
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from typing import Protocol
 
 import numpy as np
 
@@ -35,6 +36,16 @@ _STRICT = -1e-12
 _DEPTHS = np.array([0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 0.95, 1.0])
 
 
+class SetBuilder(Protocol):
+    """Algorithm 2's set builder: ``y_s -> (set containing y_s, alpha)``.
+
+    ``checked=True`` says that ``y_s`` is a valid center already (finite, in the workspace,
+    clearance ``> d_safe``), so the builder need not validate it again.
+    """
+
+    def __call__(self, y_s: FloatArray, checked: bool = False) -> tuple[SetLike, float]: ...
+
+
 def _enter_t(S: SetLike, p: FloatArray, q: FloatArray) -> float:
     """Smallest ``t`` in [0, 1] with ``p + t (q - p)`` in ``S`` (``q`` must be in ``S``)."""
     d = q - p
@@ -49,7 +60,7 @@ def _enter_t(S: SetLike, p: FloatArray, q: FloatArray) -> float:
 def algorithm2(
     samples: FloatArray,
     target: Polytope,
-    build: Callable[[FloatArray], tuple[SetLike, float]],
+    build: SetBuilder,
     clearance: Callable[[FloatArray], FloatArray],
     d_safe: float,
     depth: float = 0.1,
@@ -62,8 +73,10 @@ def algorithm2(
     samples : (N+1, n) array
         ``y_0 = y_start, ..., y_N in target``.
     target : Polytope
-    build : callable
-        ``y_s -> (set, alpha)``; the set must contain ``y_s``.
+    build : SetBuilder
+        ``y_s -> (set, alpha)``; the set must contain ``y_s``. Samples interpolated inside a set
+        of the builder (which lies in the workspace) have their clearance checked here and are
+        passed with ``checked=True``.
     clearance : callable
         Exact clearance of points ``(k, n) -> (k,)``.
     d_safe : float
@@ -103,7 +116,8 @@ def algorithm2(
         first = sets[0]
         inside = np.asarray(first.contains(buf[:L], tol=_STRICT))
         i = int(inside.argmax())
-        if not inside[i]:
+        interp = not inside[i]
+        if interp:
             p_end = buf[L - 1]
             t = _enter_t(first, p_end, anchor)
             # candidates between the entry point and the anchor: the nearest to P[End] whose
@@ -131,7 +145,9 @@ def algorithm2(
             i = L - 1
         y_s = buf[i].copy()
         L = i
-        S, a = build(y_s)
+        # an interpolated sample inside a built set is a valid center (the target need not lie
+        # in the workspace exactly: a sample in it is checked by the builder)
+        S, a = build(y_s, checked=interp and bool(centers))
         sets.insert(0, S)
         centers.insert(0, y_s)
         alphas.insert(0, a)

@@ -153,8 +153,11 @@ class BoxBuilder:
         """Nothing to precompute (the builder protocol of :func:`~.factory.make_builder`)."""
         return None
 
-    def __call__(self, y_s: FloatArray) -> tuple[BoxSet, float]:
-        """The box grown from ``y_s`` and ``alpha = NaN`` (not a homothety)."""
+    def __call__(self, y_s: FloatArray, checked: bool = False) -> tuple[BoxSet, float]:
+        """The box grown from ``y_s`` and ``alpha = NaN`` (not a homothety).
+
+        ``checked`` (the builder protocol) changes nothing: the growth needs the clearance.
+        """
         g = self.geom
         d2 = g.d_safe**2
         c_box = float(g.clearance(y_s)[0])

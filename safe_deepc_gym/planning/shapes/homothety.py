@@ -67,19 +67,24 @@ class HomothetyBuilder:
             for y, ai in zip(samples, a, strict=True):
                 self._cache[y.tobytes()] = float(ai)
 
-    def alpha(self, y_s: FloatArray) -> float:
-        """``alpha*`` at ``y_s`` (cached)."""
+    def alpha(self, y_s: FloatArray, checked: bool = False) -> float:
+        """``alpha*`` at ``y_s`` (cached); ``checked``: ``y_s`` is a validated center."""
         key = y_s.tobytes()
         if key not in self._cache:
             if self.method == "exact":
-                self._cache[key] = float(alpha_exact_batch(self.geom, y_s[None])[0][0])
+                a = alpha_exact_batch(self.geom, y_s[None], checked=checked)[0][0]
+                self._cache[key] = float(a)
             else:
                 self._cache[key] = alpha_bisection(self.geom, y_s, self.eps)
         return self._cache[key]
 
-    def __call__(self, y_s: FloatArray) -> tuple[Polytope | BoxSet, float]:
-        """``(Ybar(y_s, alpha*), alpha*)``; a light :class:`BoxSet` for a box workspace."""
-        a = self.alpha(y_s)
+    def __call__(self, y_s: FloatArray, checked: bool = False) -> tuple[Polytope | BoxSet, float]:
+        """``(Ybar(y_s, alpha*), alpha*)``; a light :class:`BoxSet` for a box workspace.
+
+        ``checked``: ``y_s`` is known to be a valid center (finite, in the workspace, clearance
+        ``> d_safe``), e.g. a sample Algorithm 2 interpolated inside one of these sets.
+        """
+        a = self.alpha(y_s, checked)
         if not a > 0:
             raise PlanningError(f"alpha = {a} at y_s = {y_s.tolist()}: the set is a point")
         g = self.geom

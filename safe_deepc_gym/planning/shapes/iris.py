@@ -199,8 +199,11 @@ class IrisBuilder:
         r = float((s / np.sqrt(((A @ L) ** 2).sum(axis=1))).min())
         return x, r * L
 
-    def __call__(self, y_s: FloatArray) -> tuple[HSet, float]:
-        """The region grown from the seed ``y_s`` and ``alpha = NaN`` (not a homothety)."""
+    def __call__(self, y_s: FloatArray, checked: bool = False) -> tuple[HSet, float]:
+        """The region grown from the seed ``y_s`` and ``alpha = NaN`` (not a homothety).
+
+        ``checked`` (the builder protocol) changes nothing: the growth needs the clearance.
+        """
         g = self.geom
         n = g.dim
         c = y_s.copy()
