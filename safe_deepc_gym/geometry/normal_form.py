@@ -90,15 +90,16 @@ def box_rows_readonly(dim: int) -> FloatArray:
 def box_contains(p: FloatArray, lo: FloatArray, hi: FloatArray, tol: float) -> BoolArray:
     """``lo - tol <= p <= hi + tol`` on every axis, for points ``p (..., n)``: bool ``(...)``.
 
-    One comparison per axis and bound on the columns (a reduction over a short last axis is
-    slower than these few vector operations).
+    ``lo``, ``hi``: ``(..., n)`` too (broadcasting, e.g. many boxes against many points). One
+    comparison per axis and bound on the columns (a reduction over a short last axis is slower
+    than these few vector operations).
     """
     n = p.shape[-1]
-    inside = p[..., 0] >= lo[0] - tol
-    inside &= p[..., 0] <= hi[0] + tol
+    inside = p[..., 0] >= lo[..., 0] - tol
+    inside &= p[..., 0] <= hi[..., 0] + tol
     for k in range(1, n):
-        inside &= p[..., k] >= lo[k] - tol
-        inside &= p[..., k] <= hi[k] + tol
+        inside &= p[..., k] >= lo[..., k] - tol
+        inside &= p[..., k] <= hi[..., k] + tol
     return inside
 
 

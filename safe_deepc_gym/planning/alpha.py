@@ -64,21 +64,21 @@ def _alpha_boxes(geom: SceneGeometry, Y: FloatArray) -> tuple[FloatArray, NDArra
             todo = np.ones(c.shape[0], dtype=bool)
             for _ in range(n + 1):
                 act = bp > a[:, None]
-                ea = np.where(act, e, 0.0)
-                ca = np.where(act, c, 0.0)
+                ea = e * act  # c, e >= 0 and finite: the same as where(act, ., 0)
+                ca = c * act
                 S = np.einsum("ij,ij->i", ea, ea)
                 B = np.einsum("ij,ij->i", ca, ea)
-                C = np.einsum("ij,ij->i", ca, ca)
-                disc = np.maximum(B * B - S * (C - d2), 0.0)
+                Cd = np.einsum("ij,ij->i", ca, ca) - d2
+                disc = np.maximum(B * B - S * Cd, 0.0)
                 # smaller root in the cancellation-free form (C - d^2) / (B + sqrt(disc))
-                root = np.where(S > 0, (C - d2) / (B + np.sqrt(disc)), np.inf)
+                root = np.where(S > 0, Cd / (B + np.sqrt(disc)), np.inf)
                 nxt = np.where(act, bp, np.inf).min(axis=1)
                 hit = todo & (root <= nxt)
-                r = np.where(hit, root, r)
+                np.copyto(r, root, where=hit)
                 todo &= ~hit
                 if not todo.any():
                     break
-                a = np.where(todo, nxt, a)
+                np.copyto(a, nxt, where=todo)
         r = np.clip(np.where(np.isnan(r), 0.0, r), 0.0, 1.0)
         g = np.maximum(c - r[:, None] * e, 0.0)
         if (np.einsum("ij,ij->i", g, g) < d2 * (1 - 1e-9)).any():  # pragma: no cover

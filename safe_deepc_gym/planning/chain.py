@@ -22,6 +22,7 @@ from collections.abc import Callable, Sequence
 from typing import Protocol
 
 import numpy as np
+from numpy.typing import NDArray
 
 from .._typing import FloatArray
 from ..geometry import Polytope, chebyshev_ball
@@ -44,6 +45,13 @@ class SetBuilder(Protocol):
     """
 
     def __call__(self, y_s: FloatArray, checked: bool = False) -> tuple[SetLike, float]: ...
+
+    def first_inside(self, samples: FloatArray, tol: float) -> NDArray[np.int64] | None:
+        """Per sample as a center, the earliest sample in its set (slack ``tol``, -1: none).
+
+        ``None`` if the builder cannot tell in advance (then the samples are tested per set).
+        """
+        ...
 
 
 def _enter_t(S: SetLike, p: FloatArray, q: FloatArray) -> float:
@@ -107,6 +115,9 @@ def algorithm2(
     alphas: list[float] = []
     anchor = samples[-1]
     n_interp = 0
+    # the earliest sample inside each set built around a sample, if the builder knows them all
+    first_in = build.first_inside(samples[:N], _STRICT)
+    center = -1  # index of the first set's center among the samples (-1: target, interpolated)
     while L > 0:
         if len(centers) >= cap:
             raise PlanningError(
@@ -114,9 +125,13 @@ def algorithm2(
                 "probably pass too close to an obstacle or the workspace boundary"
             )
         first = sets[0]
-        inside = np.asarray(first.contains(buf[:L], tol=_STRICT))
-        i = int(inside.argmax())
-        interp = not inside[i]
+        if first_in is not None and center >= 0:
+            i = int(first_in[center])  # the earliest overall: inside buf[:L] iff below L
+            interp = not 0 <= i < L
+        else:
+            inside = np.asarray(first.contains(buf[:L], tol=_STRICT))
+            i = int(inside.argmax())
+            interp = not inside[i]
         if interp:
             p_end = buf[L - 1]
             t = _enter_t(first, p_end, anchor)
@@ -148,6 +163,7 @@ def algorithm2(
         # an interpolated sample inside a built set is a valid center (the target need not lie
         # in the workspace exactly: a sample in it is checked by the builder)
         S, a = build(y_s, checked=interp and bool(centers))
+        center = -1 if interp else i
         sets.insert(0, S)
         centers.insert(0, y_s)
         alphas.insert(0, a)

@@ -72,7 +72,7 @@ class SceneGeometry:
         self.ws = ws
         self.ws_box = ws.is_box
         self.ws_lo, self.ws_hi = (np.asarray(x, dtype=float) for x in ws.bounds)
-        self._ws_lohi = np.stack([self.ws_lo, self.ws_hi])
+        self.ws_lohi = np.stack([self.ws_lo, self.ws_hi])  # (2, n)
         self.ws_arr = poly_arrays([ws], self.dim, error=PlanningError)
         self.extent = float(np.max(self.ws_hi - self.ws_lo))
         obs = scene.obstacles
@@ -218,7 +218,7 @@ class SceneGeometry:
 
     def homothety_box(self, y_s: FloatArray, alpha: float) -> tuple[FloatArray, FloatArray]:
         """Bounds ``(lo, hi)`` of ``Ybar(y_s, alpha)`` for a box workspace."""
-        lohi = y_s + alpha * (self._ws_lohi - y_s)
+        lohi = y_s + alpha * (self.ws_lohi - y_s)
         return lohi[0], lohi[1]
 
     def set_distances(self, y_s: FloatArray, alpha: float) -> FloatArray:

@@ -153,6 +153,10 @@ class BoxBuilder:
         """Nothing to precompute (the builder protocol of :func:`~.factory.make_builder`)."""
         return None
 
+    def first_inside(self, samples: FloatArray, tol: float) -> None:
+        """Not available (each set is grown on demand): Algorithm 2 tests the samples."""
+        return None
+
     def __call__(self, y_s: FloatArray, checked: bool = False) -> tuple[BoxSet, float]:
         """The box grown from ``y_s`` and ``alpha = NaN`` (not a homothety).
 

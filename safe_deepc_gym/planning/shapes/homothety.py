@@ -18,10 +18,11 @@ from __future__ import annotations
 from typing import Literal
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from ..._typing import FloatArray
 from ...geometry import Polytope
+from ...geometry.normal_form import box_contains
 from ...geometry.sets import BoxSet, homothety_offsets
 from ...scenes import Scene
 from .._errors import PlanningError
@@ -59,6 +60,7 @@ class HomothetyBuilder:
         self.method = method
         self.eps = eps
         self._cache: dict[bytes, float] = {}
+        self._prepared: tuple[FloatArray, FloatArray] | None = None
 
     def prepare(self, samples: FloatArray) -> None:
         """Compute the alphas of all samples at once (exact method only)."""
@@ -66,6 +68,30 @@ class HomothetyBuilder:
             a, _ = alpha_exact_batch(self.geom, samples)
             for y, ai in zip(samples, a, strict=True):
                 self._cache[y.tobytes()] = float(ai)
+            self._prepared = (samples.copy(), a)
+
+    def first_inside(self, samples: FloatArray, tol: float, block: int = 256
+                     ) -> NDArray[np.int64] | None:
+        """Per sample as a center: the earliest sample in its set with slack ``tol`` (-1: none).
+
+        Algorithm 2's search for the next center, for every set it can build around a sample
+        at once (box workspace and the samples given to :meth:`prepare`; else ``None``). The
+        boxes and the membership tests are those of :meth:`__call__` and ``BoxSet.contains``.
+        """
+        if self._prepared is None or not self.geom.ws_box:
+            return None
+        Y, a = self._prepared
+        if Y.shape != samples.shape or not np.array_equal(Y, samples):
+            return None
+        out = np.full(Y.shape[0], -1, dtype=np.int64)
+        W = self.geom.ws_lohi
+        for s in range(0, Y.shape[0], block):
+            y = Y[s : s + block, None, :]
+            lohi = y + a[s : s + block, None, None] * (W - y)  # (b, 2, n) as homothety_box
+            inside = box_contains(Y, lohi[:, :1, :], lohi[:, 1:, :], tol)  # (b, N)
+            j = inside.argmax(axis=1)
+            out[s : s + block] = np.where(inside[np.arange(j.size), j], j, -1)
+        return out
 
     def alpha(self, y_s: FloatArray, checked: bool = False) -> float:
         """``alpha*`` at ``y_s`` (cached); ``checked``: ``y_s`` is a validated center."""

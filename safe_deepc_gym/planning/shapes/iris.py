@@ -111,6 +111,10 @@ class IrisBuilder:
         """Nothing to precompute (the builder protocol of :func:`~.factory.make_builder`)."""
         return None
 
+    def first_inside(self, samples: FloatArray, tol: float) -> None:
+        """Not available (each set is grown on demand): Algorithm 2 tests the samples."""
+        return None
+
     def _hyperplanes(
         self, y_s: FloatArray, c: FloatArray, C: FloatArray
     ) -> tuple[FloatArray, FloatArray]:
