@@ -10,7 +10,6 @@ waypoints (:func:`distill`), then resampled at a fixed spacing (:func:`resample`
 
 from __future__ import annotations
 
-import itertools
 import math
 from dataclasses import dataclass, field
 from typing import Any
@@ -138,9 +137,10 @@ def resample(waypoints: FloatArray, spacing: float) -> FloatArray:
     """Points along a polyline at most ``spacing`` apart (all waypoints kept)."""
     if not spacing > 0:
         raise PlanningError(f"sample spacing must be > 0, got {spacing}")
-    pts = [waypoints[:1]]
-    for a, b in itertools.pairwise(waypoints):
-        k = max(1, math.ceil(float(np.linalg.norm(b - a)) / spacing))
-        t = np.arange(1, k + 1)[:, None] / k
-        pts.append(a + t * (b - a))
-    return np.concatenate(pts, axis=0)
+    D = waypoints[1:] - waypoints[:-1]
+    ks = np.array([max(1, math.ceil(float(np.linalg.norm(d)) / spacing)) for d in D],
+                  dtype=np.int64).reshape(-1)
+    seg = np.repeat(np.arange(ks.size), ks)  # the segment of every new point
+    j = np.arange(seg.size) - np.repeat(np.cumsum(ks) - ks, ks) + 1  # 1..k within it
+    t = (j / ks[seg])[:, None]
+    return np.concatenate([waypoints[:1], waypoints[:-1][seg] + t * D[seg]], axis=0)
