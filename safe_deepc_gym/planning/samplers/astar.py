@@ -49,32 +49,48 @@ def default_resolution(geom: SceneGeometry) -> float:
 
 def _connect(
     geom: SceneGeometry,
-    point: FloatArray,
+    points: list[FloatArray],
     centers: FloatArray,
-    margin: float,
-    what: str,
+    margins: list[float],
+    whats: list[str],
     resolution: float,
-) -> int:
-    """Index of the nearest free cell center visible from ``point``."""
+) -> list[int]:
+    """Index of the nearest free cell center visible from each point (one batch per window)."""
     if centers.shape[0] == 0:
         raise PlanningError(
             f"no free grid cell at resolution {resolution:.4g} m: every cell is within "
             f"d_min = {geom.d_min} m (+ half a cell) of an obstacle or outside the workspace; "
             "the scene has no free space at this resolution - use a finer resolution"
         )
-    d = np.linalg.norm(centers - point, axis=1)
-    order = np.argsort(d)
+    orders = [np.argsort(np.linalg.norm(centers - pt, axis=1)) for pt in points]
+    found: list[int | None] = [None] * len(points)
+    open_ = list(range(len(points)))  # points still searching (windows left, none visible yet)
     for lo in (0, 64, 512):
-        cand = order[lo : lo * 8 + 64]
-        if cand.size == 0:
+        cands = {k: orders[k][lo : lo * 8 + 64] for k in open_}
+        open_ = [k for k in open_ if cands[k].size]
+        if not open_:
             break
-        ok = clear_mask(geom, np.repeat(point[None], cand.size, axis=0), centers[cand], margin)
-        if np.any(ok):
-            return int(cand[np.flatnonzero(ok)[0]])
-    raise PlanningError(
-        f"the {what} {point.tolist()} sees no free grid cell at resolution {resolution:.4g} m "
-        "without passing within d_min of an obstacle; use a finer resolution"
-    )
+        P0 = np.concatenate([np.repeat(points[k][None], cands[k].size, axis=0) for k in open_])
+        P1 = np.concatenate([centers[cands[k]] for k in open_])
+        mg = np.concatenate([np.full(cands[k].size, margins[k]) for k in open_])
+        ok = clear_mask(geom, P0, P1, mg)
+        at = 0
+        for k in list(open_):
+            hit = np.flatnonzero(ok[at : at + cands[k].size])
+            at += cands[k].size
+            if hit.size:
+                found[k] = int(cands[k][hit[0]])
+                open_.remove(k)
+        if not open_:
+            break
+    for k, f in enumerate(found):
+        if f is None:
+            raise PlanningError(
+                f"the {whats[k]} {points[k].tolist()} sees no free grid cell at resolution "
+                f"{resolution:.4g} m without passing within d_min of an obstacle; use a finer "
+                "resolution"
+            )
+    return [int(f) for f in found if f is not None]
 
 
 def _dijkstra_csgraph(free: NDArray[np.bool_], shape: tuple[int, ...],
@@ -279,8 +295,8 @@ def _astar_once(
     start_margin = min(margin, 0.5 * (c0 - geom.d_safe))
     gc = float(geom.clearance(goal)[0])
     goal_margin = min(margin, 0.5 * (gc - geom.d_safe))
-    si = _connect(geom, start, fc, start_margin, "start", res)
-    gi = _connect(geom, goal, fc, goal_margin, "target center", res)
+    si, gi = _connect(geom, [start, goal], fc, [start_margin, goal_margin],
+                      ["start", "target center"], res)
     t1 = time.perf_counter()
     path, pred, dist = _grid_search(
         free_idx, shape, offsets, step, int(free_idx[si]), int(free_idx[gi]), backend
