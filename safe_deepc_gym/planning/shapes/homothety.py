@@ -66,8 +66,10 @@ class HomothetyBuilder:
         """Compute the alphas of all samples at once (exact method only)."""
         if self.method == "exact" and samples.shape[0]:
             a, _ = alpha_exact_batch(self.geom, samples)
-            for y, ai in zip(samples, a, strict=True):
-                self._cache[y.tobytes()] = float(ai)
+            raw = np.ascontiguousarray(samples, dtype=np.float64).tobytes()
+            rb = len(raw) // samples.shape[0]  # the bytes of one row: its ``tobytes()`` key
+            self._cache.update(zip((raw[i : i + rb] for i in range(0, len(raw), rb)),
+                                   a.tolist(), strict=True))
             self._prepared = (samples.copy(), a)
 
     def first_inside(self, samples: FloatArray, tol: float, block: int = 256
