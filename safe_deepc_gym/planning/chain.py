@@ -19,7 +19,7 @@ workspace (ii) and at least ``d_min`` from every obstacle (iii), neighbours inte
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from typing import Protocol
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 from numpy.typing import NDArray
@@ -37,6 +37,7 @@ _STRICT = -1e-12
 _DEPTHS = np.array([0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 0.95, 1.0])
 
 
+@runtime_checkable
 class SetBuilder(Protocol):
     """Algorithm 2's set builder: ``y_s -> (set containing y_s, alpha)``.
 
@@ -68,7 +69,7 @@ def _enter_t(S: SetLike, p: FloatArray, q: FloatArray) -> float:
 def algorithm2(
     samples: FloatArray,
     target: Polytope,
-    build: SetBuilder,
+    build: SetBuilder | Callable[[FloatArray], tuple[SetLike, float]],
     clearance: Callable[[FloatArray], FloatArray],
     d_safe: float,
     depth: float = 0.1,
@@ -81,10 +82,11 @@ def algorithm2(
     samples : (N+1, n) array
         ``y_0 = y_start, ..., y_N in target``.
     target : Polytope
-    build : SetBuilder
-        ``y_s -> (set, alpha)``; the set must contain ``y_s``. Samples interpolated inside a set
-        of the builder (which lies in the workspace) have their clearance checked here and are
-        passed with ``checked=True``.
+    build : SetBuilder or callable
+        ``y_s -> (set, alpha)``; the set must contain ``y_s``. A :class:`SetBuilder` (the
+        builders of ``make_builder``) also gets ``checked=True`` for the samples interpolated
+        inside one of its sets (which lie in the workspace; their clearance is checked here), and
+        may give the earliest sample inside every set around a sample in advance.
     clearance : callable
         Exact clearance of points ``(k, n) -> (k,)``.
     d_safe : float
@@ -116,7 +118,8 @@ def algorithm2(
     anchor = samples[-1]
     n_interp = 0
     # the earliest sample inside each set built around a sample, if the builder knows them all
-    first_in = build.first_inside(samples[:N], _STRICT)
+    builder = build if isinstance(build, SetBuilder) else None
+    first_in = builder.first_inside(samples[:N], _STRICT) if builder is not None else None
     center = -1  # index of the first set's center among the samples (-1: target, interpolated)
     while L > 0:
         if len(centers) >= cap:
@@ -162,7 +165,10 @@ def algorithm2(
         L = i
         # an interpolated sample inside a built set is a valid center (the target need not lie
         # in the workspace exactly: a sample in it is checked by the builder)
-        S, a = build(y_s, checked=interp and bool(centers))
+        if builder is not None:
+            S, a = builder(y_s, checked=interp and bool(centers))
+        else:
+            S, a = build(y_s)
         center = -1 if interp else i
         sets.insert(0, S)
         centers.insert(0, y_s)
