@@ -8,10 +8,10 @@ Algorithm 3, ``verify()`` and the minimum clearance. For the homothety, Algorith
 centers solved by a parametrised cvxpy model of the Lemma 4.1 SOCP (Clarabel) side by side (per
 set) and the largest alpha difference.
 
-The *yardstick* is that cvxpy Algorithm-1 time per set on six_obstacles, measured in the same
-run (about 13 ms on a quiet machine): ``scaled_*`` figures are times x 13 ms / yardstick.
-``--baseline PATH`` times the same plans with the library of another source tree (e.g. the main
-branch) in a subprocess per scene, interleaved with this tree's, and reports the ratios.
+The *yardstick* is that cvxpy Algorithm-1 time per set on six_obstacles, measured before and
+after the scenes (the median; about 13 ms on a quiet machine): ``scaled_*`` figures are times x
+13 ms / yardstick. ``--baseline PATH`` times the same plans with another source tree's library
+(e.g. main) in a child process, alternating plan by plan with this tree's, and gives the ratios.
 
 Usage::
 
@@ -195,31 +195,89 @@ def make_scene(name: str) -> Scene:
     return random_scene(seed, dim=spec[0], rotated=spec[1])
 
 
-def time_shapes(scene: Scene, repeats: int) -> dict:
-    """Median wall/CPU times of ``plan_safe_sets`` per shape (one warm-up plan each)."""
-    out: dict = {}
+def _plan_row(runs: list[dict]) -> dict:
+    """Medians of timed plans (``{"cpu", "timings", "sets_before", "sets_after"}`` each)."""
+    med = {k: statistics.median(r["timings"][k] for r in runs) for k in runs[0]["timings"]}
+    nb = runs[-1]["sets_before"]
+    return {
+        "time_total_s": med["total"], "time_path_s": med["path"], "time_sets_s": med["sets"],
+        "time_simplification_s": med["simplification"],
+        "cpu_total_s": statistics.median(r["cpu"] for r in runs),
+        "per_set_s": med["sets"] / max(1, nb - 1),
+        "sets_before": nb, "sets_after": runs[-1]["sets_after"],
+    }
+
+
+def timed_plan(scene: Scene, shape: str) -> dict:
+    """One ``plan_safe_sets`` with its CPU time (``{"error": ...}`` when it raises)."""
+    c0 = time.process_time()
+    try:
+        p = plan_safe_sets(scene, set_shape=shape)
+    except (PlanningError, ValueError) as e:
+        return {"error": str(e)}
+    return {"cpu": time.process_time() - c0, "timings": dict(p.timings),
+            "sets_before": p.n_sets_before_simplification, "sets_after": p.n_sets}
+
+
+class Baseline:
+    """A child process planning with the library of another tree, one plan per request."""
+
+    def __init__(self, tree: str) -> None:
+        env = dict(os.environ, BENCH_PLANNING_TREE=tree, PYTHONPATH=tree)
+        self.proc = subprocess.Popen([sys.executable, str(Path(__file__).resolve()), "--serve"],
+                                     env=env, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                                     text=True)
+
+    def plan(self, name: str, shape: str) -> dict:
+        """:func:`timed_plan` of scene ``name`` in the child."""
+        pin, pout = self.proc.stdin, self.proc.stdout
+        line = ""
+        if pin is not None and pout is not None and self.proc.poll() is None:
+            pin.write(f"{name} {shape}\n")
+            pin.flush()
+            line = pout.readline()
+        return json.loads(line) if line else {"error": "the baseline process ended"}
+
+
+def serve() -> None:
+    """``--serve``: answer ``"<scene> <shape>"`` lines with :func:`timed_plan` as JSON."""
+    scenes: dict[str, Scene] = {}
+    for line in sys.stdin:
+        name, shape = line.split()
+        if name not in scenes:
+            scenes[name] = make_scene(name)
+        print(json.dumps(timed_plan(scenes[name], shape), default=float), flush=True)
+
+
+def time_shapes(scene: Scene, repeats: int, name: str = "",
+                base: Baseline | None = None) -> tuple[dict, dict]:
+    """Median wall/CPU times of ``plan_safe_sets`` per shape (one warm-up plan each).
+
+    With ``base`` (scene ``name`` in the other tree) the plans alternate between the two trees
+    (ours first on even repeats, the baseline's first on odd ones), so that both see the same
+    load; returns ``(ours, baseline)``.
+    """
+    out, bout = {}, {}
     for shape in SHAPES:
-        try:
-            plan_safe_sets(scene, set_shape=shape)
-        except (PlanningError, ValueError) as e:
-            out[shape] = {"error": str(e)}
-            continue
-        runs, cpu = [], []
-        for _ in range(repeats):
-            c0 = time.process_time()
-            runs.append(plan_safe_sets(scene, set_shape=shape))
-            cpu.append(time.process_time() - c0)
-        med = {k: statistics.median(r.timings[k] for r in runs) for k in runs[0].timings}
-        p = runs[-1]
-        nb = p.n_sets_before_simplification
-        out[shape] = {
-            "time_total_s": med["total"], "time_path_s": med["path"], "time_sets_s": med["sets"],
-            "time_simplification_s": med["simplification"],
-            "cpu_total_s": statistics.median(cpu),
-            "per_set_s": med["sets"] / max(1, nb - 1),
-            "sets_before": nb, "sets_after": p.n_sets,
-        }
-    return out
+        w = timed_plan(scene, shape)  # warm-up
+        bw = base.plan(name, shape) if base is not None else {"error": "no baseline"}
+        if "error" in w:
+            out[shape] = {"error": w["error"]}
+        if base is not None and "error" in bw:
+            bout[shape] = {"error": bw["error"]}
+        runs: list[dict] = []
+        bruns: list[dict] = []
+        for r in range(repeats):
+            for ours in ((True, False) if r % 2 == 0 else (False, True)):
+                if ours and "error" not in w:
+                    runs.append(timed_plan(scene, shape))
+                elif not ours and base is not None and "error" not in bw:
+                    bruns.append(base.plan(name, shape))
+        if runs:
+            out[shape] = _plan_row(runs)
+        if bruns:
+            bout[shape] = _plan_row(bruns)
+    return out, bout
 
 
 def check_shapes(scene: Scene, timed: dict) -> None:
@@ -232,17 +290,6 @@ def check_shapes(scene: Scene, timed: dict) -> None:
         row["verify_ok"] = rep.ok
         row["covered"] = coverage(plan)
         row["min_clearance_minus_dmin"] = rep.min_clearance - scene.d_min
-
-
-def baseline_times(tree: str, name: str, repeats: int) -> dict:
-    """:func:`time_shapes` of scene ``name`` with the library of ``tree`` (a subprocess)."""
-    env = dict(os.environ, BENCH_PLANNING_TREE=tree, PYTHONPATH=tree)
-    cmd = [sys.executable, str(Path(__file__).resolve()), "--child", name,
-           "--repeats", str(repeats)]
-    res = subprocess.run(cmd, env=env, capture_output=True, text=True, check=False)
-    if res.returncode != 0:
-        return {"error": res.stderr.strip().splitlines()[-1] if res.stderr else "failed"}
-    return json.loads(res.stdout)
 
 
 def yardstick(n_centers: int = 10) -> dict:
@@ -258,10 +305,20 @@ def yardstick(n_centers: int = 10) -> dict:
             t = time.perf_counter()
             cvx.alpha(y)
             ts.append(time.perf_counter() - t)
-        return {"median_s": statistics.median(ts), "count": len(ts),
+        return {"median_s": statistics.median(ts), "count": len(ts), "samples_s": ts,
                 "what": "cvxpy (Clarabel) Algorithm 1 per set on six_obstacles, same run"}
     except ImportError:
         return {"error": "cvxpy not installed"}
+
+
+def combine_yardsticks(first: dict, last: dict) -> dict:
+    """The yardstick measured before and after the scenes: the median of both samples."""
+    if "samples_s" not in first or "samples_s" not in last:
+        return first
+    ts = first["samples_s"] + last["samples_s"]
+    return {"median_s": statistics.median(ts), "count": len(ts),
+            "median_start_s": first["median_s"], "median_end_s": last["median_s"],
+            "what": first["what"] + " (measured before and after the scenes)"}
 
 
 def _median(v: list[float]) -> float | None:
@@ -305,21 +362,22 @@ def main() -> None:
     ap.add_argument("--baseline", help="another source tree to time side by side (e.g. main)")
     ap.add_argument("--out", default=str(ROOT / "docs" / "results" / "bench_planning.json"),
                     help="JSON output ('-' for stdout only)")
-    ap.add_argument("--child", help=argparse.SUPPRESS)
+    ap.add_argument("--serve", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args()
-    if args.child:
-        print(json.dumps(time_shapes(make_scene(args.child), args.repeats), default=float))
+    if args.serve:
+        serve()
         return
     names = list(SCENE_NAMES) + [f"random_{s}" for s, _, _ in scene_specs(args.quick)]
-    ys = yardstick()
+    ys0 = yardstick()
+    base = Baseline(args.baseline) if args.baseline else None
     rows = []
     for name in names:
         sc = make_scene(name)
         row: dict = {"scene": name, "dim": sc.dim, "n_obstacles": len(sc.obstacles),
                      "rotated": not all(o.is_box for o in sc.obstacles)}
-        row["shapes"] = time_shapes(sc, args.repeats)
-        if args.baseline:
-            row["baseline"] = baseline_times(args.baseline, name, args.repeats)
+        row["shapes"], b_row = time_shapes(sc, args.repeats, name, base)
+        if base is not None:
+            row["baseline"] = b_row
         check_shapes(sc, row["shapes"])
         try:
             row["homothety_vs_cvxpy"] = bench_scene(sc, args.repeats, args.cvxpy_centers)
@@ -327,6 +385,9 @@ def main() -> None:
             row["homothety_vs_cvxpy"] = {"error": str(e)}
         rows.append(row)
         print(f"# {name} done", file=sys.stderr)
+    if base is not None and base.proc.stdin is not None:
+        base.proc.stdin.close()  # the child ends
+    ys = combine_yardsticks(ys0, yardstick())
     report = {"command": "python scripts/bench_planning.py " + " ".join(sys.argv[1:]),
               "yardstick": ys, "summary": summarise(rows, ys), "scenes": rows}
     text = json.dumps(report, indent=1, default=float)
