@@ -23,6 +23,7 @@ from numpy.typing import ArrayLike
 
 from .._typing import BoolArray, FloatArray
 from .errors import GeometryError
+from .normal_form import box_contains, box_rows_readonly
 from .polytope import Polytope
 
 __all__ = ["BoxSet", "HSet", "SetLike", "as_hset", "as_polytope", "box_rows",
@@ -78,13 +79,13 @@ class BoxSet(_LightSet):
 
     def contains(self, y: FloatArray, tol: float = 1e-9) -> BoolArray | bool:
         """Membership with slack ``tol`` (negative: strict)."""
-        inside = np.all((y >= self.lo - tol) & (y <= self.hi + tol), axis=-1)
+        inside = box_contains(np.asarray(y), self.lo, self.hi, tol)
         return bool(inside) if np.ndim(y) == 1 else inside
 
     @property
     def A(self) -> FloatArray:
-        """Facet normals ``[I; -I]``."""
-        return box_rows(self.dim)
+        """Facet normals ``[I; -I]`` (shared, read-only)."""
+        return box_rows_readonly(self.dim)
 
     @property
     def b(self) -> FloatArray:
@@ -92,7 +93,13 @@ class BoxSet(_LightSet):
         return np.concatenate([self.hi, -self.lo])
 
     def _materialise(self) -> Polytope:
-        return Polytope.from_bounds(self.lo, self.hi)
+        lo = np.asarray(self.lo, dtype=np.float64)
+        hi = np.asarray(self.hi, dtype=np.float64)
+        with np.errstate(invalid="ignore"):
+            side = hi - lo  # NaN or +-inf if a bound is not finite
+        if lo.ndim == 1 and float(np.min(side)) >= 0.0 and float(np.max(side)) < np.inf:
+            return Polytope._box_trusted(lo, hi)
+        return Polytope.from_bounds(lo, hi)  # raises the error of the failed check
 
 
 def enumerate_vertices(A: FloatArray, b: FloatArray, tol: float = 1e-9

@@ -64,21 +64,21 @@ def _alpha_boxes(geom: SceneGeometry, Y: FloatArray) -> tuple[FloatArray, NDArra
             todo = np.ones(c.shape[0], dtype=bool)
             for _ in range(n + 1):
                 act = bp > a[:, None]
-                ea = np.where(act, e, 0.0)
-                ca = np.where(act, c, 0.0)
+                ea = e * act  # c, e >= 0 and finite: the same as where(act, ., 0)
+                ca = c * act
                 S = np.einsum("ij,ij->i", ea, ea)
                 B = np.einsum("ij,ij->i", ca, ea)
-                C = np.einsum("ij,ij->i", ca, ca)
-                disc = np.maximum(B * B - S * (C - d2), 0.0)
+                Cd = np.einsum("ij,ij->i", ca, ca) - d2
+                disc = np.maximum(B * B - S * Cd, 0.0)
                 # smaller root in the cancellation-free form (C - d^2) / (B + sqrt(disc))
-                root = np.where(S > 0, (C - d2) / (B + np.sqrt(disc)), np.inf)
+                root = np.where(S > 0, Cd / (B + np.sqrt(disc)), np.inf)
                 nxt = np.where(act, bp, np.inf).min(axis=1)
                 hit = todo & (root <= nxt)
-                r = np.where(hit, root, r)
+                np.copyto(r, root, where=hit)
                 todo &= ~hit
                 if not todo.any():
                     break
-                a = np.where(todo, nxt, a)
+                np.copyto(a, nxt, where=todo)
         r = np.clip(np.where(np.isnan(r), 0.0, r), 0.0, 1.0)
         g = np.maximum(c - r[:, None] * e, 0.0)
         if (np.einsum("ij,ij->i", g, g) < d2 * (1 - 1e-9)).any():  # pragma: no cover
@@ -229,8 +229,13 @@ def _alpha_general(
     return a[np.arange(k), idx], idx
 
 
-def alpha_exact_batch(geom: SceneGeometry, Y: ArrayLike) -> tuple[FloatArray, NDArray[np.int64]]:
+def alpha_exact_batch(geom: SceneGeometry, Y: ArrayLike, *, checked: bool = False
+                      ) -> tuple[FloatArray, NDArray[np.int64]]:
     """:func:`alpha_exact` for many centers at once (one vectorised pass over all pairs).
+
+    ``checked=True``: the caller has already validated ``Y`` as centers (finite ``(k, n)``
+    points in the workspace with clearance ``> d_safe``, see
+    :func:`~.scene_geometry.check_samples`), which is then not repeated.
 
     Returns
     -------
@@ -238,7 +243,8 @@ def alpha_exact_batch(geom: SceneGeometry, Y: ArrayLike) -> tuple[FloatArray, ND
     binding : (k,) int array, the limiting obstacle (``-1`` where ``alpha = 1``).
     """
     Yv = np.atleast_2d(np.asarray(Y, dtype=float))
-    check_samples(geom, Yv)
+    if not checked:
+        check_samples(geom, Yv)
     if geom.n_obs == 0:
         return np.ones(Yv.shape[0]), np.full(Yv.shape[0], -1)
     if geom.box_mode:

@@ -19,8 +19,10 @@ workspace (ii) and at least ``d_min`` from every obstacle (iii), neighbours inte
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from typing import Protocol, runtime_checkable
 
 import numpy as np
+from numpy.typing import NDArray
 
 from .._typing import FloatArray
 from ..geometry import Polytope, chebyshev_ball
@@ -35,6 +37,24 @@ _STRICT = -1e-12
 _DEPTHS = np.array([0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 0.95, 1.0])
 
 
+@runtime_checkable
+class SetBuilder(Protocol):
+    """Algorithm 2's set builder: ``y_s -> (set containing y_s, alpha)``.
+
+    ``checked=True`` says that ``y_s`` is a valid center already (finite, in the workspace,
+    clearance ``> d_safe``), so the builder need not validate it again.
+    """
+
+    def __call__(self, y_s: FloatArray, checked: bool = False) -> tuple[SetLike, float]: ...
+
+    def first_inside(self, samples: FloatArray, tol: float) -> NDArray[np.int64] | None:
+        """Per sample as a center, the earliest sample in its set (slack ``tol``, -1: none).
+
+        ``None`` if the builder cannot tell in advance (then the samples are tested per set).
+        """
+        ...
+
+
 def _enter_t(S: SetLike, p: FloatArray, q: FloatArray) -> float:
     """Smallest ``t`` in [0, 1] with ``p + t (q - p)`` in ``S`` (``q`` must be in ``S``)."""
     d = q - p
@@ -43,13 +63,13 @@ def _enter_t(S: SetLike, p: FloatArray, q: FloatArray) -> float:
     with np.errstate(divide="ignore", invalid="ignore"):
         r = num / den
     t = np.max(np.where(den < 0, r, -np.inf), initial=0.0)
-    return float(np.clip(t, 0.0, 1.0))
+    return min(float(t), 1.0)  # t >= 0 (the initial value)
 
 
 def algorithm2(
     samples: FloatArray,
     target: Polytope,
-    build: Callable[[FloatArray], tuple[SetLike, float]],
+    build: SetBuilder | Callable[[FloatArray], tuple[SetLike, float]],
     clearance: Callable[[FloatArray], FloatArray],
     d_safe: float,
     depth: float = 0.1,
@@ -62,8 +82,11 @@ def algorithm2(
     samples : (N+1, n) array
         ``y_0 = y_start, ..., y_N in target``.
     target : Polytope
-    build : callable
-        ``y_s -> (set, alpha)``; the set must contain ``y_s``.
+    build : SetBuilder or callable
+        ``y_s -> (set, alpha)``; the set must contain ``y_s``. A :class:`SetBuilder` (the
+        builders of ``make_builder``) also gets ``checked=True`` for the samples interpolated
+        inside one of its sets (which lie in the workspace; their clearance is checked here), and
+        may give the earliest sample inside every set around a sample in advance.
     clearance : callable
         Exact clearance of points ``(k, n) -> (k,)``.
     d_safe : float
@@ -94,6 +117,10 @@ def algorithm2(
     alphas: list[float] = []
     anchor = samples[-1]
     n_interp = 0
+    # the earliest sample inside each set built around a sample, if the builder knows them all
+    builder = build if isinstance(build, SetBuilder) else None
+    first_in = builder.first_inside(samples[:N], _STRICT) if builder is not None else None
+    center = -1  # index of the first set's center among the samples (-1: target, interpolated)
     while L > 0:
         if len(centers) >= cap:
             raise PlanningError(
@@ -101,8 +128,14 @@ def algorithm2(
                 "probably pass too close to an obstacle or the workspace boundary"
             )
         first = sets[0]
-        inside = first.contains(buf[:L], tol=_STRICT)
-        if not np.any(inside):
+        if first_in is not None and center >= 0:
+            i = int(first_in[center])  # the earliest overall: inside buf[:L] iff below L
+            interp = not 0 <= i < L
+        else:
+            inside = np.asarray(first.contains(buf[:L], tol=_STRICT))
+            i = int(inside.argmax())
+            interp = not inside[i]
+        if interp:
             p_end = buf[L - 1]
             t = _enter_t(first, p_end, anchor)
             # candidates between the entry point and the anchor: the nearest to P[End] whose
@@ -115,9 +148,9 @@ def algorithm2(
             cl = clearance(cand) - d_safe
             ok &= cl > 0
             y_new = None
-            if np.any(ok):
-                best = float(np.max(cl[ok]))
-                pick = np.flatnonzero(ok & (cl >= 0.5 * best))[0]
+            if ok.any():
+                best = float(cl[ok].max())
+                pick = int((ok & (cl >= 0.5 * best)).argmax())
                 y_new = cand[pick]
             if y_new is None:
                 raise PlanningError(
@@ -128,11 +161,15 @@ def algorithm2(
             L += 1
             n_interp += 1
             i = L - 1
-        else:
-            i = int(np.argmax(inside))
         y_s = buf[i].copy()
         L = i
-        S, a = build(y_s)
+        # an interpolated sample inside a built set is a valid center (the target need not lie
+        # in the workspace exactly: a sample in it is checked by the builder)
+        if builder is not None:
+            S, a = builder(y_s, checked=interp and bool(centers))
+        else:
+            S, a = build(y_s)
+        center = -1 if interp else i
         sets.insert(0, S)
         centers.insert(0, y_s)
         alphas.insert(0, a)
@@ -145,6 +182,35 @@ def _boxes(sets: Sequence[SetLike]) -> tuple[FloatArray, FloatArray] | None:
     if all(S.is_box for S in sets):
         return np.array([S.bounds[0] for S in sets]), np.array([S.bounds[1] for S in sets])
     return None
+
+
+def _algorithm3_boxes(lo: FloatArray, hi: FloatArray, block: int = 256
+                      ) -> tuple[list[int], FloatArray]:
+    """:func:`algorithm3` for boxes ``(K, n)``, the furthest later neighbours in one pass.
+
+    The furthest later intersecting box of every box comes from one comparison of all pairs
+    (in blocks of rows), then the chain is followed; the references are the centers of the
+    kept pairs' intersections (the same arithmetic as box by box).
+    """
+    K, n = lo.shape
+    last = np.zeros(max(K - 1, 0), dtype=np.int64)
+    cols = np.arange(K)
+    # min(hi_j, hi_i) >= max(lo_j, lo_i) on an axis iff all four bounds pairs are ordered
+    valid = np.all(hi >= lo, axis=1)
+    loT, hiT = lo.T.copy(), hi.T.copy()
+    for s in range(0, K - 1, block):
+        rows = np.arange(s, min(K - 1, s + block))
+        ok = (cols[None, :] > rows[:, None]) & valid[None, :] & valid[rows, None]
+        for k in range(n):
+            ok &= hiT[k][rows, None] >= loT[k][None, :]
+            ok &= hiT[k][None, :] >= loT[k][rows, None]
+        last[rows] = K - 1 - np.argmax(ok[:, ::-1], axis=1)
+    kept = [0]
+    while kept[-1] < K - 1:
+        kept.append(int(last[kept[-1]]))
+    j, i = np.array(kept[:-1], dtype=np.int64), np.array(kept[1:], dtype=np.int64)
+    refs = 0.5 * (np.maximum(lo[j], lo[i]) + np.minimum(hi[j], hi[i]))
+    return kept, refs.reshape(len(kept) - 1, lo.shape[1])
 
 
 def _chebyshev_center(Sj: HSet, Si: HSet) -> FloatArray:
@@ -179,34 +245,26 @@ def algorithm3(
     """
     K = len(sets)
     boxes = _boxes(sets)
-    light: list[HSet] | None = None
+    if boxes is not None:
+        return _algorithm3_boxes(*boxes)
+    light = [as_hset(S) for S in sets]
+    if bboxes is None:
+        bboxes = (np.array([S.lo for S in light]), np.array([S.hi for S in light]))
+    blo, bhi = bboxes
     kept = [0]
     refs: list[FloatArray] = []
     j = 0
     while j < K - 1:
-        if boxes is not None:
-            lo, hi = boxes
-            ilo = np.maximum(lo[j], lo[j + 1 :])
-            ihi = np.minimum(hi[j], hi[j + 1 :])
-            ok = np.all(ihi >= ilo, axis=1)
-            i = j + 1 + int(np.flatnonzero(ok)[-1])
-            refs.append(0.5 * (np.maximum(lo[j], lo[i]) + np.minimum(hi[j], hi[i])))
-        else:
-            if light is None:
-                light = [as_hset(S) for S in sets]
-            if bboxes is None:
-                bboxes = (np.array([S.lo for S in light]), np.array([S.hi for S in light]))
-            blo, bhi = bboxes
-            cand = np.flatnonzero(
-                np.all(np.minimum(bhi[j], bhi[j + 1 :]) >= np.maximum(blo[j], blo[j + 1 :]), axis=1)
-            )
-            i = j + 1
-            Sj = light[j]
-            for c in cand[::-1]:
-                if c == 0 or sets_intersect(Sj, light[j + 1 + int(c)]):
-                    i = j + 1 + int(c)
-                    break
-            refs.append(_chebyshev_center(Sj, light[i]))
+        cand = np.flatnonzero(
+            np.all(np.minimum(bhi[j], bhi[j + 1 :]) >= np.maximum(blo[j], blo[j + 1 :]), axis=1)
+        )
+        i = j + 1
+        Sj = light[j]
+        for c in cand[::-1]:
+            if c == 0 or sets_intersect(Sj, light[j + 1 + int(c)]):
+                i = j + 1 + int(c)
+                break
+        refs.append(_chebyshev_center(Sj, light[i]))
         kept.append(i)
         j = i
     return kept, np.array(refs).reshape(len(kept) - 1, sets[0].dim)

@@ -16,9 +16,16 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._typing import FloatArray
+from .._typing import BoolArray, FloatArray
 from ..geometry import Polytope
-from ..geometry.distance import box_dist, pad_stack, poly_arrays, segment_box_dist, segment_dist
+from ..geometry.distance import (
+    box_dist,
+    pad_stack,
+    poly_arrays,
+    segment_box_dist,
+    segment_box_dist_pairs,
+    segment_dist,
+)
 from ..geometry.sets import homothety_offsets
 from ..scenes import Scene
 from ._errors import PlanningError
@@ -29,6 +36,10 @@ __all__ = ["SAFETY_MARGIN", "SceneGeometry", "check_samples"]
 #: Absolute margin (m) added to ``d_min`` when sets are built, so that independent re-checks with
 #: tolerance-limited solvers still see ``dist >= d_min``.
 SAFETY_MARGIN = 1e-8
+#: Relative guard (x the scene extent) of the bounding-box culling of
+#: :meth:`SceneGeometry.segments_clear`: an obstacle is skipped only when the box-to-box lower
+#: bound clears the threshold by this much (so rounding cannot change an answer).
+_CULL_GUARD = 1e-9
 
 
 def _unique_dirs(E: FloatArray, tol: float = 1e-9) -> FloatArray:
@@ -61,6 +72,7 @@ class SceneGeometry:
         self.ws = ws
         self.ws_box = ws.is_box
         self.ws_lo, self.ws_hi = (np.asarray(x, dtype=float) for x in ws.bounds)
+        self.ws_lohi = np.stack([self.ws_lo, self.ws_hi])  # (2, n)
         self.ws_arr = poly_arrays([ws], self.dim, error=PlanningError)
         self.extent = float(np.max(self.ws_hi - self.ws_lo))
         obs = scene.obstacles
@@ -133,6 +145,53 @@ class SceneGeometry:
         s = (self.obs.A.reshape(m * kf, n) @ P.T).reshape(m, kf, -1) - self.obs.b[..., None]
         return np.maximum(s.max(axis=1).min(axis=0), 0.0)
 
+    def grid_clearance_lower_bound(self, axes: list[FloatArray]) -> FloatArray:
+        """:meth:`clearance_lower_bound` of the grid ``meshgrid(*axes, indexing="ij")``, flat.
+
+        For box obstacles the per-axis gaps depend on one coordinate only, so they are computed
+        per axis value and summed by broadcasting (the same sums, in the same order, as for the
+        points one by one); otherwise the points are built and passed on.
+        """
+        if self.n_obs == 0 or not self.obs_box:
+            P = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, self.dim)
+            return self.clearance_lower_bound(P)
+        n = self.dim
+        g2 = []
+        for k, x in enumerate(axes):
+            q = x[:, None]
+            g = np.maximum(np.maximum(self.olo[:, k] - q, q - self.ohi[:, k]), 0.0)
+            g2.append((g * g).reshape((1,) * k + (x.size,) + (1,) * (n - 1 - k) + (self.n_obs,)))
+        tot = g2[0]
+        for t in g2[1:]:
+            tot = tot + t
+        return np.sqrt(np.min(tot, axis=-1)).reshape(-1)
+
+    def segments_clear(self, P0: FloatArray, P1: FloatArray, thr: FloatArray) -> BoolArray:
+        """Whether each segment ``[P0_k, P1_k]`` keeps more than ``thr_k`` from every obstacle.
+
+        The same answers as ``segment_clearance(P0, P1) > thr``, exact: an obstacle whose
+        bounding box keeps more than ``thr_k`` (plus a rounding guard) from the segment's bounding
+        box is skipped; the exact distance runs on the remaining segment-obstacle pairs (box
+        obstacles) or segments (general obstacles) only.
+        """
+        out = np.ones(P0.shape[0], dtype=bool)
+        if self.n_obs == 0 or P0.shape[0] == 0:
+            return out
+        lb = box_dist(np.minimum(P0, P1)[:, None, :], np.maximum(P0, P1)[:, None, :],
+                      self.olo[None], self.ohi[None])  # (k, m)
+        near = ~(lb > thr[:, None] + _CULL_GUARD * max(1.0, self.extent))
+        if not self.obs_box:
+            rows = np.flatnonzero(near.any(axis=1))
+            if rows.size:
+                out[rows] = self.segment_clearance(P0[rows], P1[rows]) > thr[rows]
+            return out
+        ks, js = np.nonzero(near)
+        for s in range(0, ks.size, 20000):
+            k, j = ks[s : s + 20000], js[s : s + 20000]
+            d = segment_box_dist_pairs(P0[k], P1[k], self.olo[j], self.ohi[j])
+            out[k[~(d > thr[k])]] = False
+        return out
+
     def segment_clearance(self, P0: ArrayLike, P1: ArrayLike) -> FloatArray:
         """Exact minimum clearance along each segment ``[P0_k, P1_k]``: ``(k,)``."""
         A = np.atleast_2d(np.asarray(P0, dtype=float))
@@ -159,7 +218,8 @@ class SceneGeometry:
 
     def homothety_box(self, y_s: FloatArray, alpha: float) -> tuple[FloatArray, FloatArray]:
         """Bounds ``(lo, hi)`` of ``Ybar(y_s, alpha)`` for a box workspace."""
-        return y_s + alpha * (self.ws_lo - y_s), y_s + alpha * (self.ws_hi - y_s)
+        lohi = y_s + alpha * (self.ws_lohi - y_s)
+        return lohi[0], lohi[1]
 
     def set_distances(self, y_s: FloatArray, alpha: float) -> FloatArray:
         """Exact ``dist(Ybar(y_s, alpha), O_i)`` for every obstacle (QP for non-boxes)."""
@@ -178,19 +238,22 @@ def check_samples(geom: SceneGeometry, Y: FloatArray) -> None:
     A center must be a finite point of the workspace with clearance ``> d_safe`` (else problem
     (6) has no ``alpha > 0``).
     """
-    if Y.ndim != 2 or Y.shape[1] != geom.dim or not np.all(np.isfinite(Y)):
+    if Y.ndim != 2 or Y.shape[1] != geom.dim or not np.isfinite(Y).all():
         raise PlanningError(
             f"samples must be finite points of dimension {geom.dim}, got shape {Y.shape}"
         )
     inside = geom.ws.contains(Y)
-    if not np.all(inside):
+    if not inside.all():
         bad = Y[np.flatnonzero(~inside)[0]]
         raise PlanningError(f"sample {bad.tolist()} is outside the workspace; move it inside")
     c = geom.clearance_lower_bound(Y)
-    low = np.flatnonzero(~(c > geom.d_safe))
-    if low.size:  # the bound is exact for boxes; re-check the rest exactly
+    ok = c > geom.d_safe
+    if ok.all():
+        return
+    if not geom.obs_box:  # the bound is exact for boxes; re-check the rest exactly
+        low = np.flatnonzero(~ok)
         c[low] = geom.clearance(Y[low])
-    if not np.all(c > geom.d_safe):
+    if not (c > geom.d_safe).all():
         i = int(np.argmin(c))
         raise PlanningError(
             f"sample {Y[i].tolist()} is {c[i]:.6g} m from the nearest obstacle, not more than "

@@ -10,7 +10,6 @@ waypoints (:func:`distill`), then resampled at a fixed spacing (:func:`resample`
 
 from __future__ import annotations
 
-import itertools
 import math
 from dataclasses import dataclass, field
 from typing import Any
@@ -81,11 +80,14 @@ def check_start(geom: SceneGeometry) -> FloatArray:
     return s
 
 
-def clear_mask(geom: SceneGeometry, P0: FloatArray, P1: FloatArray, margin: float) -> BoolArray:
-    """Whether each segment ``[P0_k, P1_k]`` keeps more than ``d_safe + margin`` (exact)."""
-    if P0.shape[0] == 0:
-        return np.zeros(0, dtype=bool)
-    return geom.segment_clearance(P0, P1) > geom.d_safe + margin
+def clear_mask(geom: SceneGeometry, P0: FloatArray, P1: FloatArray,
+               margin: float | FloatArray) -> BoolArray:
+    """Whether each segment ``[P0_k, P1_k]`` keeps more than ``d_safe + margin`` (exact).
+
+    ``margin`` is a scalar or one value per segment (:meth:`SceneGeometry.segments_clear`).
+    """
+    thr = np.broadcast_to(geom.d_safe + np.asarray(margin, dtype=float), (P0.shape[0],))
+    return geom.segments_clear(P0, P1, thr)
 
 
 def distill(
@@ -99,18 +101,29 @@ def distill(
 
     Visibility means an exact segment clearance ``> d_min + margin`` (``start_margin`` for the
     segments leaving the first point). Candidates are scanned in chunks until a chunk holds no
-    visible point; consecutive raw points must be visible to each other.
+    visible point; consecutive raw points must be visible to each other. The first chunk of
+    every point is tested in one batch up front (the greedy scan visits few points, but one
+    call per visited point cost more than the batch); further chunks are tested when reached.
     """
     out = [raw[0]]
     i = 0
     last = raw.shape[0] - 1
+    # first chunks: j in i + 1 .. min(last, i + chunk) for every i
+    ii, jj = np.triu_indices(raw.shape[0], 1)
+    band = jj - ii <= chunk
+    ii, jj = ii[band], jj[band]
+    first = clear_mask(geom, raw[ii], raw[jj], np.where(ii == 0, start_margin, margin))
+    starts = np.searchsorted(ii, np.arange(raw.shape[0] + 1))
     while i < last:
         mg = start_margin if i == 0 else margin
         best = i + 1
         j0 = i + 1
         while j0 <= last:
             js = np.arange(j0, min(last, j0 + chunk - 1) + 1)
-            ok = clear_mask(geom, np.repeat(raw[i][None], js.size, axis=0), raw[js], mg)
+            if j0 == i + 1:
+                ok = first[starts[i] : starts[i + 1]]
+            else:
+                ok = clear_mask(geom, np.repeat(raw[i][None], js.size, axis=0), raw[js], mg)
             if not np.any(ok):
                 break
             best = int(js[np.flatnonzero(ok)[-1]])
@@ -124,9 +137,10 @@ def resample(waypoints: FloatArray, spacing: float) -> FloatArray:
     """Points along a polyline at most ``spacing`` apart (all waypoints kept)."""
     if not spacing > 0:
         raise PlanningError(f"sample spacing must be > 0, got {spacing}")
-    pts = [waypoints[:1]]
-    for a, b in itertools.pairwise(waypoints):
-        k = max(1, math.ceil(float(np.linalg.norm(b - a)) / spacing))
-        t = np.arange(1, k + 1)[:, None] / k
-        pts.append(a + t * (b - a))
-    return np.concatenate(pts, axis=0)
+    D = waypoints[1:] - waypoints[:-1]
+    ks = np.array([max(1, math.ceil(float(np.linalg.norm(d)) / spacing)) for d in D],
+                  dtype=np.int64).reshape(-1)
+    seg = np.repeat(np.arange(ks.size), ks)  # the segment of every new point
+    j = np.arange(seg.size) - np.repeat(np.cumsum(ks) - ks, ks) + 1  # 1..k within it
+    t = (j / ks[seg])[:, None]
+    return np.concatenate([waypoints[:1], waypoints[:-1][seg] + t * D[seg]], axis=0)
