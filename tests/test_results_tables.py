@@ -36,9 +36,10 @@ def test_variants_without_an_env_id_and_agents_not_run_are_skipped_in_the_agent_
     assert [(r[0], r[3]) for r in rows] == [("a", "goal"), ("a", "adversarial"), ("b", "random")]
     assert rows[0][:5] == ["a", 300, 0.01, "goal", 1] and rows[0][6] == "1.000 / 2.000"
     head, rows = t.filter_overhead({"step_overhead": variants})
-    assert len(head) == len(rows[0]) == 6
+    assert len(head) == len(rows[0]) == 7
     assert [(r[0], r[1]) for r in rows] == [("a", "goal"), ("a", "adversarial"), ("b", "random")]
     assert rows[0][2] == "1.000 / 2.000 / 3.000" and rows[-1][5] == "2 / 7"
+    assert rows[0][6] == "-"  # a result without the scaled figures
     assert t.filter_overhead({}) == (head, [])
 
 
@@ -51,3 +52,29 @@ def test_the_stored_results_render_one_row_per_variant_and_agent(kind: str, name
     n = sum(a in v for v in runs.values() if isinstance(v, dict) and "env_id" in v
             for a in ("goal", "random", "adversarial"))
     assert n > 0 and len(rows) == n and all(len(r) == len(head) for r in rows)
+
+
+def test_the_scaled_columns_show_the_stored_scaled_figures() -> None:
+    t = _tables()
+    a = _agent(1.0) | {"scaled_median_ms": 0.0251, "scaled_p99_ms": 0.1}
+    _, rows = t.filter_overhead({"step_overhead": {"a": {"env_id": "E-v0", "goal": a}}})
+    assert rows[0][6] == "0.025 / 0.100"
+    data = json.loads((DOCS / "results" / "bench_online_predict.json").read_text())
+    head, rows = t.predict(data)
+    assert rows and all(len(r) == len(head) for r in rows)
+    sc = data["predict"]["mecanum"]["scaled"]
+    assert rows[0][-1] == f"{sc['predict_median_ms']:.3f} / {sc['predict_p99_ms']:.3f}"
+
+
+def test_planning_shapes_render_one_row_per_scene_and_shape_with_the_scaled_time() -> None:
+    ok = {"time_total_s": 0.02, "per_set_s": 0.001, "sets_before": 9, "sets_after": 4,
+          "verify_ok": True, "min_clearance_minus_dmin": 0.0}
+    data = {"summary": {"scale_to_quiet_machine": 0.5},
+            "scenes": [{"scene": "s", "dim": 2, "rotated": False,
+                        "shapes": {"box": ok, "iris": {"error": "no"}}}]}
+    head, rows = _tables().planning_shapes(data)
+    assert len(rows) == 2 and all(len(r) == len(head) for r in rows)
+    assert rows[0][3:8] == ["box", 20.0, 10.0, 1.0, "9 / 4"] and rows[1][8] == "no"
+    stored = json.loads((DOCS / "results" / "bench_planning.json").read_text())
+    head, rows = _tables().planning_shapes(stored)
+    assert len(rows) == sum(len(s["shapes"]) for s in stored["scenes"]) > 0

@@ -17,17 +17,22 @@ The path is relative to the docs source directory. ``kind`` picks the layout:
     ``predict`` step (median / p95 ms), the solver's iterations and the QP size;
 ``predict``
     ``scripts/bench_online.py --predict``: per env, ``DeePCTracker.predict()`` as a user calls
-    it and the QP solve inside it (median / p95 / p99 ms), their ratio and the cvxpy step of
-    the same run;
+    it and the QP solve inside it (median / p95 / p99 ms), their ratio, the cvxpy step of
+    the same run and ``predict()`` scaled to a quiet machine (x 13 ms / the planning
+    yardstick of the same run);
 ``filter``
     ``scripts/bench_filter.py``: per env variant and agent, cost steps without and with the
     filter and the filter's time per step;
 ``filter-overhead``
     ``scripts/bench_filter.py --overhead``: per noise level and agent, ``SafetyFilter.step()``
-    minus the bare env step (median / p95 / p99 ms);
+    minus the bare env step (median / p95 / p99 ms), also scaled to a quiet machine;
 ``planning``
-    ``scripts/bench_planning.py``: per scene, planning time, sets before / after Algorithm 3,
-    clearance and ``verify()``.
+    the older ``docs/figures/planning_bench.json``: per scene, planning time, sets before /
+    after Algorithm 3, clearance and ``verify()``;
+``planning-shapes``
+    ``scripts/bench_planning.py``: per scene and set shape, the end-to-end time (median), the
+    same time scaled to a quiet machine by the cvxpy yardstick of the same run, the time per
+    set, the sets before / after Algorithm 3, ``verify()`` and the clearance margin.
 
 Each table is built from the JSON when the page is read (the file is a dependency of the page:
 a new result rebuilds it), so the numbers in the docs are the ones the scripts wrote.
@@ -104,12 +109,20 @@ def _ms3(d: dict[str, Any]) -> str:
     return f"{d['median_ms']:.3f} / {d['p95_ms']:.3f} / {d['p99_ms']:.3f}"
 
 
+def _scaled(d: dict[str, Any] | None, median: str, p99: str) -> str:
+    """``median / p99`` of a record's times scaled by the cvxpy yardstick ("-" if absent)."""
+    if not d or median not in d:
+        return "-"
+    return f"{d[median]:.3f} / {d[p99]:.3f}"
+
+
 def predict(data: dict[str, Any]) -> tuple[list[str], list[Row]]:
     """One row per env of the ``predict`` section of ``bench_online.py``."""
     block = data.get("predict", data)
     head = ["env", "T_ini, N", "predict(), ms (median / p95 / p99)",
             "QP solve, ms (median / p95 / p99)", "predict / solve (medians)",
-            "cvxpy OSQP, ms (median)", "cvxpy / predict (medians)", "calls"]
+            "cvxpy OSQP, ms (median)", "cvxpy / predict (medians)", "calls",
+            "predict() scaled to a quiet machine, ms (median / p99)"]
     rows = []
     for env in ("mecanum", "quadcopter"):
         r = block.get(env)
@@ -122,20 +135,23 @@ def predict(data: dict[str, Any]) -> tuple[list[str], list[Row]]:
                      _ms3(r["predict"]), _ms3(r["qp_solve"]), ratio,
                      cv.get("median_ms", "-"),
                      cv.get("ratio_cvxpy_median_over_predict_median", "-"),
-                     r["predict"]["count"]])
+                     r["predict"]["count"], _scaled(r.get("scaled"), "predict_median_ms",
+                                                    "predict_p99_ms")])
     return head, rows
 
 
 def filter_overhead(data: dict[str, Any]) -> tuple[list[str], list[Row]]:
     """One row per noise level and agent of ``bench_filter.py --overhead``."""
     head = ["variant", "agent", "overhead, ms (median / p95 / p99)",
-            "filtered step, ms (median)", "env step, ms (median)", "certified / solved"]
+            "filtered step, ms (median)", "env step, ms (median)", "certified / solved",
+            "overhead scaled to a quiet machine, ms (median / p99)"]
     rows: list[Row] = []
     for variant, _, agent, a in _variant_agents(data.get("step_overhead", {}),
                                                 ("random", "goal", "adversarial")):
         st = a["filter_stats"]
         rows.append([variant, agent, _ms3(a["overhead"]), a["filter_step"]["median_ms"],
-                     a["env_step"]["median_ms"], f"{st['certified']} / {st['solved']}"])
+                     a["env_step"]["median_ms"], f"{st['certified']} / {st['solved']}",
+                     _scaled(a, "scaled_median_ms", "scaled_p99_ms")])
     return head, rows
 
 
@@ -176,6 +192,26 @@ def planning(data: dict[str, Any]) -> tuple[list[str], list[Row]]:
     return head, rows
 
 
+def planning_shapes(data: dict[str, Any]) -> tuple[list[str], list[Row]]:
+    """One row per scene and set shape of ``bench_planning.py``."""
+    scale = data.get("summary", {}).get("scale_to_quiet_machine")
+    head = ["scene", "dim", "rotated", "shape", "total (ms)", "total scaled (ms)",
+            "per set (ms)", "sets before / after", "verify()", "clearance - d_min (m)"]
+    rows: list[Row] = []
+    for s in data["scenes"]:
+        for shape, r in s["shapes"].items():
+            if "error" in r:
+                rows.append([s["scene"], s["dim"], s["rotated"], shape, "-", "-", "-", "-",
+                             r["error"][:60], "-"])
+                continue
+            total = 1e3 * r["time_total_s"]
+            rows.append([s["scene"], s["dim"], s["rotated"], shape, total,
+                         total * scale if scale else "-", 1e3 * r["per_set_s"],
+                         f"{r['sets_before']} / {r['sets_after']}", r.get("verify_ok", "-"),
+                         r.get("min_clearance_minus_dmin", "-")])
+    return head, rows
+
+
 KINDS: dict[str, Callable[[dict[str, Any]], tuple[list[str], list[Row]]]] = {
     "monte-carlo": monte_carlo,
     "online": online,
@@ -183,6 +219,7 @@ KINDS: dict[str, Callable[[dict[str, Any]], tuple[list[str], list[Row]]]] = {
     "filter": filter_bench,
     "filter-overhead": filter_overhead,
     "planning": planning,
+    "planning-shapes": planning_shapes,
 }
 
 
