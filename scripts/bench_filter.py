@@ -20,9 +20,11 @@ and ``0.005``, for the Monte Carlo runs' agents (``random``, ``goal``: full spee
 step is ``time(shield.step(a)) - time(env.step)``: count, median, p95, p99 and max in ms (also
 of the two times themselves). ``step_overhead.planning_yardstick``: the cvxpy yardstick of
 ``bench_planning.py`` (:func:`bench_planning.yardstick`, ~13 ms on a quiet machine), measured
-before and after the section in the same run (``median_s``: the mean of the two medians); per
-agent ``scaled_median_ms`` / ``scaled_p99_ms`` are the overhead's median and p99 times
-``13 ms / median_s`` (the issue's bar is on these on a slower or loaded machine).
+before and after the section in the same run (``median_s``: the mean of the two medians), and
+per agent ``planning_yardstick_during``, the same yardstick sampled every 100 steps during the
+agent's run (this machine's speed drifts by up to 2x within minutes); ``scaled_median_ms`` /
+``scaled_p99_ms`` are the overhead's median and p99 times ``13 ms / planning_yardstick_during``
+(``13 ms / median_s`` without it): the issue's bar is on these on a slower or loaded machine.
 ``step_overhead.cvxpy_yardstick``: the fixed cvxpy DeePC step of ``bench_online.py``
 (:func:`bench_online.cvxpy_yardstick`) measured in the same run, kept for comparison with older
 runs; ``step_overhead.load_average``: ``os.getloadavg()`` before and after. ``--solver``
@@ -201,7 +203,10 @@ def step_overhead(steps: int, noise: float, seed: int = 0, safe_set: str = "auto
     step: the time of ``shield.step(a)`` and of the one bare env step inside it (the timing
     wrapper's); ``overhead`` is their difference (filter, history, bookkeeping), as count,
     median, p95, p99 and max in ms. ``safe_set`` is the filter's set shape (``"auto"``: its
-    default, boxes on the mecanum; ``"homothety"``: the paper's homothetic sets).
+    default, boxes on the mecanum; ``"homothety"``: the paper's homothetic sets). Per agent
+    ``planning_yardstick_during``: the cvxpy yardstick of ``bench_planning.py`` sampled once
+    every :data:`YARDSTICK_EVERY` steps between two steps (outside the timed ones), so that it
+    sees the machine at the speed the steps ran (absent without cvxpy).
     """
     inner = TimingWrapper(gym.make(ENV_ID, measurement_noise_std=noise))
     t0 = time.perf_counter()
@@ -220,7 +225,10 @@ def step_overhead(steps: int, noise: float, seed: int = 0, safe_set: str = "auto
         inner.step_times.clear()
         shield_t: list[float] = []
         episodes = 0
-        for _ in range(steps):
+        sampler = _sampler()
+        for k in range(steps):
+            if sampler is not None and k % YARDSTICK_EVERY == 0:
+                sampler.sample()
             a = _agent_action(agent, shield, rng, info, None)
             n0 = len(inner.step_times)
             t = time.perf_counter()
@@ -239,6 +247,10 @@ def step_overhead(steps: int, noise: float, seed: int = 0, safe_set: str = "auto
                       "episodes_ended": episodes,
                       "qp_proxqp_fallbacks": _n_proxqp(shield) - fb0,
                       "filter_stats": {k: v - before[k] for k, v in shield.stats.items()}}
+        if sampler is not None:
+            during = sampler.result(f"sampled every {YARDSTICK_EVERY} steps, between the steps")
+            during.pop("samples_s")
+            out[agent]["planning_yardstick_during"] = during
     shield.close()
     return out
 
@@ -262,6 +274,23 @@ def _yardstick() -> dict[str, Any]:
 
 #: The planning yardstick's median on a quiet machine (s): scaled = raw x this / measured.
 PLANNING_YARDSTICK_QUIET_S = 0.013
+
+
+#: Filtered steps per sample of the yardstick taken during an agent's run.
+YARDSTICK_EVERY = 100
+
+
+def _sampler() -> Any:
+    """A :class:`bench_planning.Yardstick` (``None`` without cvxpy)."""
+    import sys
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    try:
+        from bench_planning import Yardstick
+
+        return Yardstick()
+    except ImportError:
+        return None
 
 
 def _planning_yardstick() -> dict[str, Any]:
@@ -290,8 +319,10 @@ def _scale_overhead(section: dict[str, Any], before: dict[str, Any],
         for agent in AGENTS:
             if agent in v:
                 o = v[agent]["overhead"]
-                v[agent]["scaled_median_ms"] = round(o["median_ms"] * scale, 4)
-                v[agent]["scaled_p99_ms"] = round(o["p99_ms"] * scale, 4)
+                during = v[agent].get("planning_yardstick_during", {}).get("median_s")
+                k = PLANNING_YARDSTICK_QUIET_S / during if during else scale
+                v[agent]["scaled_median_ms"] = round(o["median_ms"] * k, 4)
+                v[agent]["scaled_p99_ms"] = round(o["p99_ms"] * k, 4)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -87,9 +87,13 @@ where the model is) on the first logged states: its times, agreement with the fi
 (:func:`cvxpy_yardstick`): a fixed cvxpy DeePC step measured in the same run, to scale absolute
 times on a slower or loaded machine (``predict_median_over_yardstick``). ``planning_yardstick``:
 the yardstick of ``scripts/bench_planning.py`` (:func:`bench_planning.yardstick`, cvxpy Algorithm
-1 per set on six_obstacles, about 13 ms on a quiet reference machine), measured in the same run,
-and per config ``scaled``: the ``predict`` median and p99, the solve and the update + solve
-medians times ``13 ms / planning yardstick`` (the issue's scaling), with the issue's bar and
+1 per set on six_obstacles, about 13 ms on a quiet reference machine), measured after the
+section, and per config ``planning_yardstick_during``: the same yardstick sampled once every
+:data:`YARDSTICK_EVERY` ``predict`` calls between the calls (:class:`bench_planning.Yardstick`;
+this machine's speed drifts by up to 2x within minutes, so a yardstick taken before or after
+can miss the speed the calls ran at), and ``scaled``: the ``predict`` median and p99, the solve
+and the update + solve medians times ``13 ms / planning_yardstick_during`` (the issue's
+scaling), with the issue's bar and
 whether it is met (``bar``: ``predict`` median and p99 and, where the cvxpy step was measured,
 ``cvxpy OSQP median / predict median``). ``load_average``: ``os.getloadavg()`` before and after
 the section (other processes share the 2 cores). ``--skip-cvxpy`` leaves out the cvxpy
@@ -768,12 +772,14 @@ def tail_stats_ms(v: Sequence[float]) -> dict[str, float]:
 
 
 def predict_episodes(env: Any, policy: DeePCTracker, episodes: int,
-                     max_steps: int | None) -> dict[str, Any]:
+                     max_steps: int | None, yardstick: Any = None) -> dict[str, Any]:
     """Closed-loop episodes through the public API, timing ``policy.predict`` itself.
 
     Episode ``k``: ``env.reset(seed=k)``, ``policy.reset()``, then ``predict`` (timed with
     ``time.perf_counter`` around the call only) / ``env.step`` / ``policy.observe`` until the
-    episode terminates, truncates or succeeds (or ``max_steps``).
+    episode terminates, truncates or succeeds (or ``max_steps``). ``yardstick``
+    (a :class:`bench_planning.Yardstick`): one sample every :data:`YARDSTICK_EVERY` calls,
+    between two calls (outside the timed ones), so it sees the machine at the speed the calls ran.
 
     Returns
     -------
@@ -823,6 +829,8 @@ def predict_episodes(env: Any, policy: DeePCTracker, episodes: int,
             obs, _r, term, trunc, info = env.step(u)
             policy.observe(info["applied_action"], info["output"])
             n += 1
+            if yardstick is not None and len(out["predict_s"]) % YARDSTICK_EVERY == 0:
+                yardstick.sample()
             success = bool(info.get("is_success", False))
             if term or trunc or success or (max_steps is not None and n >= max_steps):
                 break
@@ -879,6 +887,25 @@ def cvxpy_yardstick(n_states: int = YARDSTICK_STATES) -> dict[str, Any]:
                      "first (compiling) solve left out, same run")}
 
 
+#: ``predict`` calls per sample of the yardstick taken during the episodes.
+YARDSTICK_EVERY = 20
+
+
+def yardstick_sampler() -> Any:
+    """A :class:`bench_planning.Yardstick` (``None`` without cvxpy)."""
+    import sys
+
+    here = str(Path(__file__).resolve().parent)
+    if here not in sys.path:
+        sys.path.insert(0, here)
+    from bench_planning import Yardstick
+
+    try:
+        return Yardstick()
+    except ImportError:
+        return None
+
+
 def planning_yardstick() -> dict[str, Any]:
     """``scripts/bench_planning.py``'s yardstick (:func:`bench_planning.yardstick`) in this run.
 
@@ -894,6 +921,20 @@ def planning_yardstick() -> dict[str, Any]:
 
     ys = dict(yardstick())
     if "median_s" in ys:
+        ys["median_ms"] = ys["median_s"] * 1e3
+    ys["quiet_ms"] = YARDSTICK_QUIET_S * 1e3
+    return ys
+
+
+def _during(sampler: Any) -> dict[str, Any]:
+    """The yardstick sampled during a config's episodes, in :func:`planning_yardstick`'s form."""
+    if sampler is None:
+        return {"error": "cvxpy not installed"}
+    ys = sampler.result(f"sampled every {YARDSTICK_EVERY} predict calls, between the calls")
+    from bench_planning import YARDSTICK_QUIET_S  # on sys.path since yardstick_sampler
+
+    ys.pop("samples_s")
+    if ys["median_s"] is not None:
         ys["median_ms"] = ys["median_s"] * 1e3
     ys["quiet_ms"] = YARDSTICK_QUIET_S * 1e3
     return ys
@@ -915,8 +956,9 @@ def scaled_figures(r: dict[str, Any], ys: dict[str, Any], bar: dict[str, float]
         "predict_p99_ms": r["predict"]["p99_ms"] * k,
         "qp_solve_median_ms": r["qp_solve"]["median_ms"] * k,
         "qp_update_plus_solve_median_ms": r["qp_update_plus_solve"]["median_ms"] * k,
-        "what": ("times x quiet_ms / planning_yardstick median (the issue's scaling to a quiet "
-                 "machine), same run"),
+        "what": ("times x quiet_ms / the planning yardstick's median (the issue's scaling to "
+                 "a quiet machine): sampled during the config's episodes "
+                 "(planning_yardstick_during), else measured after the section"),
     }
     met: dict[str, Any] = {}
     for key in ("predict_median_ms", "predict_p99_ms"):
@@ -1052,8 +1094,9 @@ def predict_section(args: argparse.Namespace) -> dict[str, Any]:
         build = time.perf_counter() - t0
         base = env.unwrapped
         rank0 = policy.model.rank
+        sampler = yardstick_sampler()
         run = predict_episodes(env, policy, pc["episodes"][q],
-                               pc["quick_max_steps"] if args.quick else None)
+                               pc["quick_max_steps"] if args.quick else None, sampler)
         env.close()
         pred = tail_stats_ms(run["predict_s"])
         c = policy.config
@@ -1081,6 +1124,7 @@ def predict_section(args: argparse.Namespace) -> dict[str, Any]:
                              "qp_solve": tail_stats_ms(run["steady_solve_s"])},
             "ratio_predict_median_over_qp_solve_median": (
                 pred["median_ms"] / float(np.median(run["solve_s"]) * 1e3)),
+            "planning_yardstick_during": _during(sampler),
         }
         log = run["log"][: pc["cvxpy_states"][q]]
         ours_u = np.array([e[5] for e in log])
@@ -1117,7 +1161,9 @@ def predict_section(args: argparse.Namespace) -> dict[str, Any]:
     for name in PREDICT_CONFIGS:
         res[name]["predict_median_over_yardstick"] = (
             res[name]["predict"]["median_ms"] / y_ms if y_ms else None)
-        res[name]["scaled"] = scaled_figures(res[name], planning, PREDICT_BAR.get(name, {}))
+        during = res[name]["planning_yardstick_during"]
+        res[name]["scaled"] = scaled_figures(
+            res[name], during if during.get("median_ms") else planning, PREDICT_BAR.get(name, {}))
     if args.baseline:
         bases = baseline_policies(args.baseline, [pc["env_id"] for pc in PREDICT_CONFIGS.values()])
         res["baseline"] = {

@@ -292,23 +292,51 @@ def check_shapes(scene: Scene, timed: dict) -> None:
         row["min_clearance_minus_dmin"] = rep.min_clearance - scene.d_min
 
 
+class Yardstick:
+    """The yardstick sampled during a measurement: one center's cvxpy Algorithm 1 per sample.
+
+    The machine's speed drifts by up to 2x within minutes here, so a yardstick measured before
+    or after a benchmark can miss the speed the benchmark ran at. :meth:`sample` (called between
+    timed steps, outside them) times the next of the same ``n_centers`` centers of the
+    :func:`yardstick`, cycling; :meth:`result` is their median, in the format of
+    :func:`yardstick`. The model is built and compiled (one solve) at construction.
+    """
+
+    def __init__(self, n_centers: int = 10) -> None:
+        sc = get_scene("six_obstacles")
+        self._cvx = CvxpyBisection(sc)
+        centers = np.asarray(plan_safe_sets(sc).info["centers_before"])
+        sel = centers[np.linspace(0, len(centers) - 1, n_centers + 1).astype(int)]
+        self._cvx.alpha(sel[0])  # the first, compiling, solve left out
+        self.centers = sel[1:]
+        self.samples_s: list[float] = []
+
+    def sample(self) -> float:
+        """Time one center's Algorithm 1 (s), record and return it."""
+        y = self.centers[len(self.samples_s) % len(self.centers)]
+        t = time.perf_counter()
+        self._cvx.alpha(y)
+        dt = time.perf_counter() - t
+        self.samples_s.append(dt)
+        return dt
+
+    def result(self, what: str = "same run") -> dict:
+        """``median_s`` / ``count`` / ``samples_s`` / ``what`` of the samples so far."""
+        ts = self.samples_s
+        return {"median_s": statistics.median(ts) if ts else None, "count": len(ts),
+                "samples_s": list(ts),
+                "what": f"cvxpy (Clarabel) Algorithm 1 per set on six_obstacles, {what}"}
+
+
 def yardstick(n_centers: int = 10) -> dict:
     """cvxpy Algorithm 1 per set on six_obstacles (the first, compiling, solve left out)."""
     try:
-        sc = get_scene("six_obstacles")
-        cvx = CvxpyBisection(sc)
-        centers = np.asarray(plan_safe_sets(sc).info["centers_before"])
-        sel = centers[np.linspace(0, len(centers) - 1, n_centers + 1).astype(int)]
-        cvx.alpha(sel[0])
-        ts = []
-        for y in sel[1:]:
-            t = time.perf_counter()
-            cvx.alpha(y)
-            ts.append(time.perf_counter() - t)
-        return {"median_s": statistics.median(ts), "count": len(ts), "samples_s": ts,
-                "what": "cvxpy (Clarabel) Algorithm 1 per set on six_obstacles, same run"}
+        ys = Yardstick(n_centers)
     except ImportError:
         return {"error": "cvxpy not installed"}
+    for _ in range(n_centers):
+        ys.sample()
+    return ys.result()
 
 
 def combine_yardsticks(first: dict, last: dict) -> dict:
