@@ -90,10 +90,9 @@ class StepDiagnostics:
     iterations : int
     sigma_norm : float
         ``||sigma||`` of ROPT (``detailed_diagnostics``), NaN otherwise.
-    ini_residual : float
-        OPT: largest residual of the initial-trajectory equations.
     predicted_inputs : ndarray or None
-        The solution's input sequence (``predicted_outputs`` and ``betas``: the properties).
+        The solution's input sequence (``predicted_outputs``, ``betas`` and ``ini_residual``:
+        the properties).
     certificate : str or None
         The failed test of the independent check (status ``"rejected"``), else ``None``.
     error : str or None
