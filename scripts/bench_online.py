@@ -22,7 +22,9 @@ the number of data columns (mosaic data).
 
 Cross-checks. Each one solves the SAME optimisation problem written two ways, on the SAME states:
 a closed loop is logged (history, current output, active set), and every solver is *replayed* on
-the logged states (``replay``), so no solver's trajectory depends on its own earlier answers. Each
+the logged states (``replay``), so no solver's trajectory depends on its own earlier answers. The
+replayed trackers keep their model (:data:`FIXED_MODEL`: no stall detection, whose rank cut
+would change the problem in the middle of a replay), and the direct forms use that model. Each
 replayed step starts without the tracker's fallback state (``tracker.fallback``), and a step on
 which the
 tracker did not accept the backend's solution (not solved, primal residual > ``primal_tol``, input
@@ -273,6 +275,11 @@ def make_data(cfg, T, seed=0, experiments=1):
             x = cfg["A"] @ x + cfg["B"] @ u
         datas.append(IOData(us, np.array(ys), 0.1))
     return datas[0] if experiments == 1 else IOData.concatenate(datas)
+
+
+#: The cross-checks' trackers keep their model: no stall detection, so no rank cut during a
+#: replay (a cut changes the problem mid-replay, and the direct form uses one model for all).
+FIXED_MODEL = {"stall_steps": None, "stall_time": None}
 
 
 def tracker(cfg, data, robust, solver="proxsuite", **kw):
@@ -1260,8 +1267,9 @@ def qpsolvers_tracker(cfg, data, backend, options):
     """
     from safe_deepc_gym.control.qp import QpsolversQP
 
-    tr = tracker(cfg, data, True, solver="clarabel")
-    assert isinstance(tr.qp, QpsolversQP)
+    tr = tracker(cfg, data, True, solver="clarabel", **FIXED_MODEL)
+    if not isinstance(tr.qp, QpsolversQP):
+        raise TypeError(f"expected the qpsolvers slow path, got {type(tr.qp).__name__}")
     tr.qp.solver_name, tr.qp.options = backend, dict(options)
     return tr
 
@@ -1314,20 +1322,21 @@ def _run(args, out, qpsolvers):
                 r["update_plus_solve"]["median_ms"] / rd["update_plus_solve"]["median_ms"])
             if robust:
                 ref_log = log
-                tra = tracker(cfg, data, True, solver="active_set")
+                tra = tracker(cfg, data, True, solver="active_set", **FIXED_MODEL)
                 ours_u, ours_t, ours_ok = replay(tra, log)
                 res["ROPT_replay"] = {**stats_ms(ours_t[1:]),
                                       "n_not_solved": int((~ours_ok).sum())}
                 res["reduced_qp_hessian"] = reduced_hessian(tra)
                 # DAQP on the same states as the active set (and so as cvxpy below)
-                du, dt_, dok = replay(tracker(cfg, data, True, solver="daqp"), log)
+                du, dt_, dok = replay(tracker(cfg, data, True, solver="daqp", **FIXED_MODEL),
+                                      log)
                 res["ROPT_daqp_replay"] = {**stats_ms(dt_[1:]),
                                            **compare(du, dok, ours_u, ours_ok)}
         # cvxpy side by side (ROPT)
         n_cmp = 30 if args.quick else min(len(ref_log), 100)
         for solver in ("OSQP", "CLARABEL"):
             try:
-                cu, ct, sts = cvxpy_direct(cfg, tr, ref_log[:n_cmp], solver)
+                cu, ct, sts = cvxpy_direct(cfg, tra, ref_log[:n_cmp], solver)
                 res[f"cvxpy_{solver}"] = cvxpy_entry(cu, ct, sts, ours_u[:n_cmp], ours_t[:n_cmp],
                                                      ours_ok[:n_cmp], CVXPY_TIGHT[solver])
             except Exception as e:  # noqa: BLE001
