@@ -255,25 +255,21 @@ def step_overhead(steps: int, noise: float, seed: int = 0, safe_set: str = "auto
     return out
 
 
-def _sibling(module: str, func: str) -> dict[str, Any]:
+def _sibling(module: str, func: str) -> Any:
     """``func()`` of the sibling script ``module`` (``{"error": ...}`` if it cannot run)."""
     import importlib
     import sys
 
     sys.path.insert(0, str(Path(__file__).resolve().parent))
     try:
-        return getattr(importlib.import_module(module), func)()  # type: ignore[no-any-return]
+        return getattr(importlib.import_module(module), func)()
     except Exception as e:  # noqa: BLE001 - cvxpy missing: the overhead stands without it
         return {"error": repr(e)}
 
 
 def _yardstick() -> dict[str, Any]:
     """The fixed cvxpy DeePC step of ``bench_online.py`` (same run: scales absolute times)."""
-    return _sibling("bench_online", "cvxpy_yardstick")
-
-
-#: The planning yardstick's median on a quiet machine (s): scaled = raw x this / measured.
-PLANNING_YARDSTICK_QUIET_S = 0.013
+    return _sibling("bench_online", "cvxpy_yardstick")  # type: ignore[no-any-return]
 
 
 #: Filtered steps per sample of the yardstick taken during an agent's run.
@@ -281,34 +277,38 @@ YARDSTICK_EVERY = 100
 
 
 def _sampler() -> Any:
-    """A :class:`bench_planning.Yardstick` (``None`` without cvxpy)."""
+    """:func:`bench_planning.yardstick_sampler` (``None`` if it cannot run)."""
+    s = _sibling("bench_planning", "yardstick_sampler")
+    return None if isinstance(s, dict) else s
+
+
+def _quiet_s() -> float:
+    """The planning yardstick on a quiet machine (``bench_planning.YARDSTICK_QUIET_S``, s)."""
     import sys
 
     sys.path.insert(0, str(Path(__file__).resolve().parent))
-    try:
-        from bench_planning import Yardstick
+    from bench_planning import YARDSTICK_QUIET_S
 
-        return Yardstick()
-    except ImportError:
-        return None
+    return float(YARDSTICK_QUIET_S)
 
 
 def _planning_yardstick() -> dict[str, Any]:
     """The cvxpy yardstick of ``bench_planning.py`` (:func:`bench_planning.yardstick`)."""
-    return _sibling("bench_planning", "yardstick")
+    return _sibling("bench_planning", "yardstick")  # type: ignore[no-any-return]
 
 
 def _scale_overhead(section: dict[str, Any], before: dict[str, Any],
                     after: dict[str, Any]) -> None:
     """Add ``planning_yardstick`` and every agent's scaled overhead to ``section`` (in place)."""
+    quiet = _quiet_s()
     runs = [y["median_s"] for y in (before, after) if "median_s" in y]
     ys: dict[str, Any] = {"before": before, "after": after,
                           "what": "bench_planning.yardstick() before and after the section; "
                                   "median_s: the mean of their medians",
-                          "quiet_machine_s": PLANNING_YARDSTICK_QUIET_S}
+                          "quiet_machine_s": quiet}
     if runs:
         ys["median_s"] = float(np.mean(runs))
-        ys["scale_to_quiet_machine"] = PLANNING_YARDSTICK_QUIET_S / ys["median_s"]
+        ys["scale_to_quiet_machine"] = quiet / ys["median_s"]
     section["planning_yardstick"] = ys
     scale = ys.get("scale_to_quiet_machine")
     if scale is None:
@@ -320,7 +320,7 @@ def _scale_overhead(section: dict[str, Any], before: dict[str, Any],
             if agent in v:
                 o = v[agent]["overhead"]
                 during = v[agent].get("planning_yardstick_during", {}).get("median_s")
-                k = PLANNING_YARDSTICK_QUIET_S / during if during else scale
+                k = quiet / during if during else scale
                 v[agent]["scaled_median_ms"] = round(o["median_ms"] * k, 4)
                 v[agent]["scaled_p99_ms"] = round(o["p99_ms"] * k, 4)
 

@@ -899,18 +899,15 @@ YARDSTICK_EVERY = 20
 
 
 def yardstick_sampler() -> Any:
-    """A :class:`bench_planning.Yardstick` (``None`` without cvxpy)."""
+    """:func:`bench_planning.yardstick_sampler` (``None`` without cvxpy)."""
     import sys
 
     here = str(Path(__file__).resolve().parent)
     if here not in sys.path:
         sys.path.insert(0, here)
-    from bench_planning import Yardstick
+    from bench_planning import yardstick_sampler as sampler
 
-    try:
-        return Yardstick()
-    except ImportError:
-        return None
+    return sampler()
 
 
 def planning_yardstick() -> dict[str, Any]:

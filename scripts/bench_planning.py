@@ -328,11 +328,18 @@ class Yardstick:
                 "what": f"cvxpy (Clarabel) Algorithm 1 per set on six_obstacles, {what}"}
 
 
+def yardstick_sampler(n_centers: int = 10) -> Yardstick | None:
+    """A :class:`Yardstick` to sample during a measurement (``None`` without cvxpy)."""
+    try:
+        return Yardstick(n_centers)
+    except ImportError:
+        return None
+
+
 def yardstick(n_centers: int = 10) -> dict:
     """cvxpy Algorithm 1 per set on six_obstacles (the first, compiling, solve left out)."""
-    try:
-        ys = Yardstick(n_centers)
-    except ImportError:
+    ys = yardstick_sampler(n_centers)
+    if ys is None:
         return {"error": "cvxpy not installed"}
     for _ in range(n_centers):
         ys.sample()

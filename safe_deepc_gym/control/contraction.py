@@ -192,22 +192,16 @@ class ContractionRows:
     def fill(self, rows: SetRows, theta: FloatArray, g: FloatArray, u: FloatArray) -> None:
         """Write the linear term ``g[:n_omega]`` and the upper bounds ``u`` for ``theta``.
 
-        Into the object's own ``g`` and ``u`` (the tracker's step) the products go to
-        preallocated buffers and the sums straight into ``g`` and ``u`` (no temporaries).
+        ``g`` and ``u`` are float64 vectors of the QP's sizes; the products go to preallocated
+        buffers and the sums straight into ``g`` and ``u`` (no temporaries).
         """
         no = self.n_omega
-        if g is self.g and u is self.u and self.Cu_theta is not None and \
-                rows.Cy_theta is not None:  # the tracker's step: the same products, in place
-            bg, bu, by = self._bufs
-            r = self.rows
-            np.add(self.G_theta.dot(theta, out=bg), rows.g0, out=g[:no])
+        bg, bu, by = self._bufs
+        r = self.rows
+        np.add(self.G_theta.dot(theta, out=bg), rows.g0, out=g[:no])
+        if self.Cu_theta is not None and rows.Cy_theta is not None:
             np.subtract(self.fu_tile, self.Cu_theta.dot(theta, out=bu), out=u[r["u"]])
             np.subtract(rows.rhs, rows.Cy_theta.dot(theta, out=by), out=u[r["y"]])
-            return
-        g[:no] = self.G_theta.dot(theta) + rows.g0  # ndarray.dot: the BLAS call of @, cheaper
-        if self.Cu_theta is not None and rows.Cy_theta is not None:
-            u[self.rows["u"]] = self.fu_tile - self.Cu_theta.dot(theta)
-            u[self.rows["y"]] = rows.rhs - rows.Cy_theta.dot(theta)
         else:
             u[self.rows["u"]] = self.fu_tile - self.Fu_b @ (self.pred.Au_theta @ theta)
             u[self.rows["y"]] = rows.rhs - rows.Fb @ (self.pred.Ay_theta @ theta)

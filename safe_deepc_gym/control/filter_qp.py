@@ -244,12 +244,10 @@ class FilterQP:
             ub_const = np.append(ub_const, self.soft_margin_max)
             lb_const = np.append(lb_const, 0.0)
             Zt = np.hstack([Zt, np.zeros((Zt.shape[0], 1))])  # s does not move the inputs
-            Z0 = Zt[:nu]
         self._G_theta, self._G_prop, self._g_const = G_theta, G_prop, g_const
         self._D_theta, self._ub_const, self._lb_const = D_theta, ub_const, lb_const
         # recovery of the plan from xi
         self._K_th, self._k_c, self._Zt = K_th, k_c, Zt
-        self._K0_th, self._k0_c, self._Z0 = K_th[:nu].copy(), k_c[:nu].copy(), Z0.copy()
         self._Yth_full, self._yc_full, self._Yv = Yth_full, yc_full, Yv
         self._stop_t = stop_t
         self._Fu, self._fu, self._nt = Fu, fu, nt
@@ -367,8 +365,8 @@ class FilterQP:
         return self._split(w) if self._plan_check.ok(w, h, max(s, 0.0), tol) else None
 
     def first_input(self, xi: FloatArray) -> FloatArray:
-        """``u_{0|t}`` of the prepared step's solution ``xi``."""
-        return self._K0_th.dot(self._th_step) + self._k0_c + self._Z0.dot(xi)
+        """``u_{0|t}`` of the prepared step's solution ``xi`` (the first input of its plan)."""
+        return self._plan_vector(self._th_step, xi)[: self.n_u]
 
     def plan(self, theta: FloatArray, xi: FloatArray) -> tuple[FloatArray, FloatArray]:
         """Inputs ``u_{0..N-1}`` (N, n_u) and positions ``y_{1..N}`` (N, n_pos) of ``xi``."""

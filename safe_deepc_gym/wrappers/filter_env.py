@@ -43,7 +43,6 @@ from safe_deepc_gym.geometry import as_halfspaces
 __all__ = [
     "T_DATA_EXACT",
     "T_DATA_NOISY",
-    "all_finite",
     "collect_and_fit",
     "collection_settings",
     "equilibrium_input",
@@ -174,11 +173,6 @@ def interior_stop_input(stop_input: ArrayLike | None, Fu: FloatArray, fu: FloatA
             f"stop_input {stop.tolist()} must lie in the interior of U: pass the env's "
             "equilibrium input (stop_input=..., or env.unwrapped.equilibrium_input)")
     return stop, slack
-
-
-def all_finite(a: FloatArray) -> bool:
-    """``bool(np.all(np.isfinite(a)))`` of a small 1-d array (Python floats, no ufuncs)."""
-    return all(map(math.isfinite, a.tolist()))
 
 
 def into_input_set(u: FloatArray, stop: FloatArray, Fu: FloatArray,  # noqa: N803

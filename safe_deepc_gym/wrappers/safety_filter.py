@@ -45,6 +45,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from safe_deepc_gym._typing import FloatArray
+from safe_deepc_gym.control.diagnostics import all_finite
 from safe_deepc_gym.control.filter_certificate import BrakingCertificate
 from safe_deepc_gym.control.filter_qp import (
     HARD_MARGIN,
@@ -63,7 +64,6 @@ from safe_deepc_gym.wrappers.filter_env import (
     T_DATA_EXACT,
     T_DATA_NOISY,
     OutputFn,
-    all_finite,
     default_data_length,
     default_margin,
     env_noise_std,

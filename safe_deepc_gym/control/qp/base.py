@@ -138,21 +138,6 @@ def _check_budget(budget: float | None) -> float | None:
     return b
 
 
-def _amax(a: FloatArray) -> float:
-    """``float(a.max())`` of a non-empty 1-D array: the same value (NaN if ``a`` has one).
-
-    ``a.item(a.argmax())``: ``argmax`` is a plain loop where ``max`` is a ufunc reduction,
-    several times dearer on the short vectors of a step, and ``item`` gives a Python float
-    (comparisons of numpy scalars cost more again); ``argmax`` stops at the first NaN.
-    """
-    return a.item(a.argmax())  # type: ignore[no-any-return]
-
-
-def _amin(a: FloatArray) -> float:
-    """``float(a.min())`` of a non-empty 1-D array, the same value (as :func:`_amax`)."""
-    return a.item(a.argmin())  # type: ignore[no-any-return]
-
-
 def _as_vec(v: ArrayLike, n: int) -> FloatArray:
     """``np.asarray(v, dtype=np.float64).reshape(n)``; a float64 array of shape (n,) as it is."""
     if type(v) is np.ndarray and v.dtype == np.float64 and v.shape == (n,):
@@ -225,6 +210,8 @@ class _DenseQP:
     u: FloatArray
     g: FloatArray
     _setup_time: float = 0.0
+    #: :meth:`prevalidate_C`'s matrices by ``id`` (``None``: every ``C`` is checked)
+    _known_C: dict[int, FloatArray] | None = None  # noqa: N815
 
     def __init__(
         self,
@@ -289,7 +276,7 @@ class _DenseQP:
 
     def _checked_C(self, C: ArrayLike) -> FloatArray:  # noqa: N802, N803
         """``C`` validated (:func:`_mat`) unless it is one of :meth:`prevalidate_C`'s."""
-        known = self.__dict__.get("_known_C")
+        known = self._known_C
         if known is not None and known.get(id(C)) is C:
             return C  # type: ignore[return-value]
         return _mat("C", C, (self.m, self.n))
@@ -326,7 +313,8 @@ class _DenseQP:
         cx = self.C.dot(x)  # ndarray.dot: the same BLAS call as @, less overhead
         su = self.u - cx
         sl = cx - self.l
-        # _amin / _amax written out (a.item(a.argmin()): the same values, fewer calls)
+        # a.item(a.argmin()) = float(a.min()), the same value: argmin is a plain loop where min
+        # is a ufunc reduction, several times dearer on a step's short vectors (NaN: returned)
         primal = max(0.0, -min(su.item(su.argmin()), sl.item(sl.argmin()))) if self.m else 0.0
         hx = self.H.dot(x)
         r = hx + self.g

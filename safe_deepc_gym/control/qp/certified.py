@@ -221,7 +221,7 @@ class CertifiedDenseQP(_DenseQP):
             zp = np.maximum(z, ZERO_0D)  # = np.maximum(z, 0.0)
             dgap = float(zp.dot(su) - (z - zp).dot(sl))
             ax = np.abs(x)
-            if not dgap <= stat_tol * g_scale * max(1.0, ax.item(ax.argmax())):  # _amax
+            if not dgap <= stat_tol * g_scale * max(1.0, ax.item(ax.argmax())):  # = max |x|
                 return None
         return res, 0.5 * float(x.dot(hx)) + float(self.g.dot(x))  # 0.5 x^T H x + g^T x
 
