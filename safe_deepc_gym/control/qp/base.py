@@ -26,8 +26,9 @@ The optimality conditions (KKT) of ``(x, z)``, with ``z_i > 0`` for an active up
     stationarity:    H x + g + C^T z = 0,
     complementarity: z_i^+ (u - C x)_i = 0 and z_i^- (C x - l)_i = 0;
 
-:func:`primal_residual` and :meth:`_DenseQP._kkt_residuals` evaluate them from the data alone,
-independently of any solver.
+:func:`primal_residual` and the certified solvers' KKT check
+(:meth:`~safe_deepc_gym.control.qp.certified.CertifiedDenseQP._kkt_check`) evaluate them from the
+data alone, independently of any solver.
 """
 
 from __future__ import annotations
@@ -291,36 +292,3 @@ class _DenseQP:
     def solve(self) -> QPSolution:
         """Solve with the current data (never raises for a solver failure)."""
         raise NotImplementedError
-
-    def _kkt_residuals(
-        self, x: FloatArray, z: FloatArray
-    ) -> tuple[float, float, FloatArray, FloatArray, FloatArray, float]:
-        """KKT residuals of ``(x, z)`` on the current data, computed from the data alone.
-
-        Returns
-        -------
-        primal : float
-            Largest violation of ``l <= C x <= u`` (0 when feasible).
-        stationarity : float
-            ``||H x + g + C^T z||_inf`` relative to ``max(1, ||g||_inf)``.
-        su, sl : ndarray
-            Slacks ``u - C x`` and ``C x - l``.
-        hx : ndarray
-            ``H x`` (for the objective).
-        g_scale : float
-            ``max(1, ||g||_inf)``.
-        """
-        cx = self.C.dot(x)  # ndarray.dot: the same BLAS call as @, less overhead
-        su = self.u - cx
-        sl = cx - self.l
-        # a.item(a.argmin()) = float(a.min()), the same value: argmin is a plain loop where min
-        # is a ufunc reduction, several times dearer on a step's short vectors (NaN: returned)
-        primal = max(0.0, -min(su.item(su.argmin()), sl.item(sl.argmin()))) if self.m else 0.0
-        hx = self.H.dot(x)
-        r = hx + self.g
-        r += z.dot(self.C)  # C^T z
-        ag = np.abs(self.g)
-        g_scale = max(1.0, ag.item(ag.argmax()))
-        np.abs(r, out=r)
-        stat = r.item(r.argmax()) / g_scale
-        return primal, stat, su, sl, hx, g_scale

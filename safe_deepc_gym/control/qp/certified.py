@@ -147,6 +147,9 @@ class CertifiedDenseQP(_DenseQP):
         super().__init__(H, C, l, u, g)
         self.fallback = ProxQPFallback(self.H, self.C, self.l, self.u, self.g,
                                        **proxsuite_options)
+        # r^T r <= tol^2 margin proves ||r||_inf < tol (r of length n): 1 - margin exceeds the
+        # relative rounding error of a sum of n squares in any order, n eps / (1 - n eps)
+        self._sum_margin = 1.0 - 1e-9 - 2.0 * self.n * float(np.finfo(np.float64).eps)
         self.n_solves = 0
         self.n_cold_resolves = 0
         self.n_over_budget = 0
@@ -211,18 +214,47 @@ class CertifiedDenseQP(_DenseQP):
         """``(primal residual, objective)`` if ``(x, z)`` passes the KKT check, else ``None``.
 
         Primal violation ``<= primal_tol``, relative stationarity ``<= stat_tol`` and, with
-        ``gap``, the duality gap ``<= stat_tol max(1, ||g||_inf) max(1, ||x||_inf)``. NaNs fail
-        every comparison.
+        ``gap``, the duality gap ``<= stat_tol max(1, ||g||_inf) max(1, ||x||_inf)``, computed
+        from the current data alone. NaNs fail every comparison.
+
+        Notes
+        -----
+        The common case costs no norm: with ``r = H x + g + C^T z``, a BLAS sum of squares
+        ``r^T r <= stat_tol^2 (1 - 1e-9 - 2 n eps)`` proves ``||r||_inf < stat_tol`` (the margin
+        covers the sum's rounding), and ``max(1, ||g||_inf) >= 1`` then passes the stationarity
+        test; a gap ``<= stat_tol`` passes its bound, which is ``>= stat_tol``. Only otherwise are
+        ``||g||_inf``, ``||r||_inf`` and ``||x||_inf`` formed for the test itself, so the
+        verdict is the one of the plain test on every input.
         """
-        res, stat, su, sl, hx, g_scale = self._kkt_residuals(x, z)
-        if not (res <= primal_tol and stat <= stat_tol):
+        C = self.C
+        cx = C.dot(x)  # ndarray.dot: the same BLAS call as @, less overhead
+        su = self.u - cx  # slacks u - C x and C x - l
+        sl = cx - self.l
+        # a.item(a.argmin()) = float(a.min()), the same value: argmin is a plain loop where min
+        # is a ufunc reduction, several times dearer on a step's short vectors (NaN: returned)
+        res = max(0.0, -min(su.item(su.argmin()), sl.item(sl.argmin()))) if self.m else 0.0
+        if not res <= primal_tol:
             return None
+        hx = self.H.dot(x)
+        r = hx + self.g
+        r += z.dot(C)  # C^T z
+        g_scale = 0.0  # max(1, ||g||_inf), formed only when a test needs it
+        if not r.dot(r) <= stat_tol * stat_tol * self._sum_margin:
+            ag = np.abs(self.g)
+            g_scale = max(1.0, ag.item(ag.argmax()))
+            np.abs(r, out=r)
+            if not r.item(r.argmax()) / g_scale <= stat_tol:  # = max |r| / g_scale
+                return None
         if gap:
             zp = np.maximum(z, ZERO_0D)  # = np.maximum(z, 0.0)
             dgap = float(zp.dot(su) - (z - zp).dot(sl))
-            ax = np.abs(x)
-            if not dgap <= stat_tol * g_scale * max(1.0, ax.item(ax.argmax())):  # = max |x|
-                return None
+            if not dgap <= stat_tol:
+                if not g_scale:
+                    ag = np.abs(self.g)
+                    g_scale = max(1.0, ag.item(ag.argmax()))
+                ax = np.abs(x)
+                if not dgap <= stat_tol * g_scale * max(1.0, ax.item(ax.argmax())):  # max |x|
+                    return None
         return res, 0.5 * float(x.dot(hx)) + float(self.g.dot(x))  # 0.5 x^T H x + g^T x
 
     # -------------------------------------------------------- backend hooks
