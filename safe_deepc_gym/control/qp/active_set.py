@@ -306,4 +306,4 @@ class ActiveSetDenseQP(CertifiedDenseQP):
         if ok is None:
             return None
         self._active = [int(j) for j in ia]
-        return Certified(x, z, ok[0], ok[1], len(self._active))
+        return x, z, ok[0], ok[1], len(self._active)

@@ -32,7 +32,7 @@ of ProxQP.
 from __future__ import annotations
 
 import time
-from typing import Any, NamedTuple
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -52,14 +52,9 @@ class BudgetExceeded(BackendVerdict):
     """Raised by a backend stopped by its time or iteration limit (the status as argument)."""
 
 
-class Certified(NamedTuple):
-    """A backend answer that passed the KKT check."""
-
-    x: FloatArray
-    z: FloatArray
-    primal_residual: float
-    objective: float
-    iterations: int
+#: A backend answer that passed the KKT check: ``(x, z, primal_residual, objective,
+#: iterations)``, a plain tuple (a NamedTuple's constructor costs a microsecond per solve).
+Certified = tuple[FloatArray, FloatArray, float, float, int]
 
 
 class ProxQPFallback:
@@ -133,7 +128,7 @@ class CertifiedDenseQP(_DenseQP):
 
     Notes
     -----
-    Subclasses implement the backend hooks: ``_backend_solve()`` (a :class:`Certified` answer
+    Subclasses implement the backend hooks: ``_backend_solve()`` (a :data:`Certified` answer
     or ``None``), ``_backend_update(changed)``, ``_backend_reset()``, ``_backend_warm()``
     (whether the next backend solve is warm-started) and optionally ``_backend_failed()``
     (after an exception) and ``_after_fallback(sol)``.
@@ -191,11 +186,12 @@ class CertifiedDenseQP(_DenseQP):
             self._backend_failed()
         if res is not None:
             self.n_solves += 1
+            x, z, primal, objective, iterations = res
             return QPSolution(  # positional, in field order (cheaper than 13 keywords): x, z,
                 # status, found, objective, primal/dual residual, iterations, setup/solve time,
                 # solver, warm_started, extras, kkt_certified
-                res.x, res.z, "solved", True, res.objective, res.primal_residual, 0.0,
-                res.iterations, setup, time.perf_counter() - t1, self.solver_name, warm, {}, True)
+                x, z, "solved", True, objective, primal, 0.0, iterations, setup,
+                time.perf_counter() - t1, self.solver_name, warm, {}, True)
         if self.time_budget is not None and time.perf_counter() - t1 >= self.time_budget:
             return self._over_budget("time_limit", setup, t1, warm)  # no time for ProxQP
         sol = self.fallback.solve(setup, t1)

@@ -130,7 +130,10 @@ class DaqpDenseQP(CertifiedDenseQP):
     def _flush(self) -> None:
         p = self._pending
         if p:  # only the changed items (DAQP parses every keyword it is given)
-            self._model.update(**{_DAQP_NAMES[k]: v for k, v in p.items()})
+            if len(p) == 2 and "g" in p and "u" in p:  # a tracker's step, without the renaming
+                self._model.update(f=p["g"], bupper=p["u"])
+            else:
+                self._model.update(**{_DAQP_NAMES[k]: v for k, v in p.items()})
             self._pending = {}
 
     # ---------------------------------------------------------- backend hooks
@@ -176,4 +179,4 @@ class DaqpDenseQP(CertifiedDenseQP):
         ok = self._kkt_check(x, z, self.primal_tol, self.stat_tol, gap=True)
         if ok is None:
             return None
-        return Certified(x, z, ok[0], ok[1], int(info["iterations"]))
+        return x, z, ok[0], ok[1], int(info["iterations"])
