@@ -213,6 +213,8 @@ class _DenseQP:
     _setup_time: float = 0.0
     #: :meth:`prevalidate_C`'s matrices by ``id`` (``None``: every ``C`` is checked)
     _known_C: dict[int, FloatArray] | None = None  # noqa: N815
+    #: ``l`` has a NaN entry (possible through :meth:`update` only; ``check_data`` rejects one)
+    _l_has_nan: bool = False
 
     def __init__(
         self,
@@ -245,6 +247,7 @@ class _DenseQP:
             changed["g"] = self.g
         if l is not None:
             self.l = _clip_inf(_as_vec(l, self.m))
+            self._l_has_nan = bool(np.isnan(self.l).any())
             changed["l"] = self.l
         if u is not None:
             self.u = _clip_inf(_as_vec(u, self.m))

@@ -220,7 +220,10 @@ class CertifiedDenseQP(_DenseQP):
         covers the sum's rounding), and ``max(1, ||g||_inf) >= 1`` then passes the stationarity
         test; a gap ``<= stat_tol`` passes its bound, which is ``>= stat_tol``. Only otherwise are
         ``||g||_inf``, ``||r||_inf`` and ``||x||_inf`` formed for the test itself, so the
-        verdict is the one of the plain test on every input.
+        verdict is the one of the plain test on every input. Without a negative multiplier the
+        gap is ``z^T (u - C x)``: the lower slacks' term is a sum of zeros (once the primal test
+        passed, ``C x - l`` is finite, or NaN where ``u - C x`` is NaN too, unless ``l`` has a
+        NaN), the same value up to the sign of a zero.
         """
         C = self.C
         cx = C.dot(x)  # ndarray.dot: the same BLAS call as @, less overhead
@@ -242,8 +245,11 @@ class CertifiedDenseQP(_DenseQP):
             if not r.item(r.argmax()) / g_scale <= stat_tol:  # = max |r| / g_scale
                 return None
         if gap:
-            zp = np.maximum(z, ZERO_0D)  # = np.maximum(z, 0.0)
-            dgap = float(zp.dot(su) - (z - zp).dot(sl))
+            if z.item(z.argmin()) >= 0.0 and not self._l_has_nan:  # no lower-bound multiplier:
+                dgap = float(z.dot(su))  # z^+ = z and z^- = 0, whose product with sl is +-0
+            else:
+                zp = np.maximum(z, ZERO_0D)  # = np.maximum(z, 0.0)
+                dgap = float(zp.dot(su) - (z - zp).dot(sl))
             if not dgap <= stat_tol:
                 if not g_scale:
                     ag = np.abs(self.g)

@@ -45,6 +45,8 @@ def test_kkt_verdict_and_values_are_the_plain_tests(g_size):
         scale = tol * 10.0 ** rng.uniform(-3, 3)  # around both tolerances
         x += scale * rng.standard_normal(n) * (rng.random() < 0.7)
         z += scale * rng.standard_normal(m) * (rng.random() < 0.7)
+        if k % 3 == 0:
+            z = np.abs(z)  # no lower-bound multiplier (the gap without the lower slacks)
         if k % 50 == 0:
             x *= 10.0  # ||x||_inf > 1 scales the gap's bound
         if k % 97 == 0:
@@ -68,3 +70,14 @@ def test_kkt_stationarity_at_the_tolerance():
         x = np.full(3, v)
         assert (qp._kkt_check(x, z, 1e-7, 1e-7, gap=True) is not None) == ok
         assert (plain_kkt(qp, x, z, 1e-7, 1e-7, True) is not None) == ok
+
+
+def test_kkt_gap_with_a_nan_lower_bound_fails_as_the_plain_test():
+    # x = 0.5 inside the box, z = 0: only the NaN in C x - l fails the gap (0 NaN = NaN)
+    qp = DaqpDenseQP(np.eye(2), np.eye(2), np.full(2, -1.0), np.full(2, 1.0), np.full(2, -0.5))
+    s = qp.solve()
+    assert s.found and s.z is not None and not s.z.any()
+    assert qp._kkt_check(s.x, s.z, 1e-7, 1e-7, gap=True) is not None
+    qp.update(l=np.array([np.nan, -1.0]))  # update does not reject it: the check must
+    assert qp._kkt_check(s.x, s.z, 1e-7, 1e-7, gap=True) is None
+    assert plain_kkt(qp, s.x, s.z, 1e-7, 1e-7, True) is None
