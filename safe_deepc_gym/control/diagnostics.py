@@ -60,6 +60,8 @@ _FIELDS = ("t", "active_set", "switched", "outside_set", "status", "fallback", "
            "betas", "solve_time", "setup_time", "total_time", "objective", "primal_residual",
            "iterations", "sigma_norm", "ini_residual", "predicted_inputs", "predicted_outputs",
            "certificate", "error", "stalled")
+#: Arrays up to this size are summed as Python floats by :func:`all_finite`.
+_SHORT = 16
 #: The fields formed on first read (properties over private slots).
 _LAZY = ("betas", "predicted_outputs", "ini_residual")
 
@@ -182,9 +184,13 @@ def ini_residual(residual_map: FloatArray, theta: FloatArray) -> float:
 def all_finite(a: FloatArray) -> bool:
     """Whether every entry of the 1-D array ``a`` is finite.
 
-    A finite sum of squares first (one BLAS dot, cheaper than a ufunc reduction: NaN and inf
-    make it non-finite); only if it is not (a NaN, an inf or an overflow) the exact test.
+    A finite sum first (NaN and inf make it non-finite): of the entries as Python floats for a
+    short array (an output, an input: cheaper than a BLAS call), else of the squares (one BLAS
+    dot, cheaper than a ufunc reduction); only if it is not (a NaN, an inf or an overflow) the
+    exact test.
     """
+    if a.size <= _SHORT and a.ndim == 1:
+        return math.isfinite(sum(a.tolist())) or bool(np.all(np.isfinite(a)))
     return math.isfinite(a.dot(a)) or bool(np.all(np.isfinite(a)))
 
 

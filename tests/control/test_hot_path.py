@@ -161,3 +161,18 @@ def test_a_kkt_certified_solve_is_marked():
     tr(np.array([0.05, 0.02]))
     sol = tr.qp.solve()
     assert sol.found and sol.kkt_certified and tr.stats["solved"] == 1
+
+
+@pytest.mark.parametrize("n", [1, 2, 12, 16, 17, 40])  # a Python sum up to 16 entries, a dot above
+def test_all_finite_is_the_exact_test(n):
+    from safe_deepc_gym.control.diagnostics import all_finite
+
+    rng = np.random.default_rng(n)
+    for bad in (None, np.nan, np.inf, -np.inf, 1e308):  # 1e308: the sum overflows, entries finite
+        a = rng.standard_normal(n)
+        if bad is not None:
+            a[rng.integers(n)] = bad
+            if bad == 1e308:
+                a[:] = 1e308
+        with np.errstate(over="ignore"):  # the dot of 1e308s overflows (then the exact test)
+            assert all_finite(a) == bool(np.all(np.isfinite(a)))
