@@ -139,9 +139,13 @@ def _check_budget(budget: float | None) -> float | None:
     return b
 
 
+#: The native float64 dtype (a singleton: other byte orders take the converting path)
+_F64 = np.dtype(np.float64)
+
+
 def _as_vec(v: ArrayLike, n: int) -> FloatArray:
     """``np.asarray(v, dtype=np.float64).reshape(n)``; a float64 array of shape (n,) as it is."""
-    if type(v) is np.ndarray and v.dtype == np.float64 and v.shape == (n,):
+    if type(v) is np.ndarray and v.dtype is _F64 and v.shape == (n,):  # `is`: cheaper than ==
         return v
     return np.asarray(v, dtype=np.float64).reshape(n)
 
