@@ -26,8 +26,9 @@ The optimality conditions (KKT) of ``(x, z)``, with ``z_i > 0`` for an active up
     stationarity:    H x + g + C^T z = 0,
     complementarity: z_i^+ (u - C x)_i = 0 and z_i^- (C x - l)_i = 0;
 
-:func:`primal_residual` and :meth:`_DenseQP._kkt_residuals` evaluate them from the data alone,
-independently of any solver.
+:func:`primal_residual` and the certified solvers' KKT check
+(:meth:`~safe_deepc_gym.control.qp.certified.CertifiedDenseQP._kkt_check`) evaluate them from the
+data alone, independently of any solver.
 """
 
 from __future__ import annotations
@@ -138,9 +139,13 @@ def _check_budget(budget: float | None) -> float | None:
     return b
 
 
+#: The native float64 dtype (a singleton: other byte orders take the converting path)
+_F64 = np.dtype(np.float64)
+
+
 def _as_vec(v: ArrayLike, n: int) -> FloatArray:
     """``np.asarray(v, dtype=np.float64).reshape(n)``; a float64 array of shape (n,) as it is."""
-    if type(v) is np.ndarray and v.dtype == np.float64 and v.shape == (n,):
+    if type(v) is np.ndarray and v.dtype is _F64 and v.shape == (n,):  # `is`: cheaper than ==
         return v
     return np.asarray(v, dtype=np.float64).reshape(n)
 
@@ -212,6 +217,8 @@ class _DenseQP:
     _setup_time: float = 0.0
     #: :meth:`prevalidate_C`'s matrices by ``id`` (``None``: every ``C`` is checked)
     _known_C: dict[int, FloatArray] | None = None  # noqa: N815
+    #: ``l`` has a NaN entry (possible through :meth:`update` only; ``check_data`` rejects one)
+    _l_has_nan: bool = False
 
     def __init__(
         self,
@@ -244,6 +251,7 @@ class _DenseQP:
             changed["g"] = self.g
         if l is not None:
             self.l = _clip_inf(_as_vec(l, self.m))
+            self._l_has_nan = bool(np.isnan(self.l).any())
             changed["l"] = self.l
         if u is not None:
             self.u = _clip_inf(_as_vec(u, self.m))
@@ -291,36 +299,3 @@ class _DenseQP:
     def solve(self) -> QPSolution:
         """Solve with the current data (never raises for a solver failure)."""
         raise NotImplementedError
-
-    def _kkt_residuals(
-        self, x: FloatArray, z: FloatArray
-    ) -> tuple[float, float, FloatArray, FloatArray, FloatArray, float]:
-        """KKT residuals of ``(x, z)`` on the current data, computed from the data alone.
-
-        Returns
-        -------
-        primal : float
-            Largest violation of ``l <= C x <= u`` (0 when feasible).
-        stationarity : float
-            ``||H x + g + C^T z||_inf`` relative to ``max(1, ||g||_inf)``.
-        su, sl : ndarray
-            Slacks ``u - C x`` and ``C x - l``.
-        hx : ndarray
-            ``H x`` (for the objective).
-        g_scale : float
-            ``max(1, ||g||_inf)``.
-        """
-        cx = self.C.dot(x)  # ndarray.dot: the same BLAS call as @, less overhead
-        su = self.u - cx
-        sl = cx - self.l
-        # a.item(a.argmin()) = float(a.min()), the same value: argmin is a plain loop where min
-        # is a ufunc reduction, several times dearer on a step's short vectors (NaN: returned)
-        primal = max(0.0, -min(su.item(su.argmin()), sl.item(sl.argmin()))) if self.m else 0.0
-        hx = self.H.dot(x)
-        r = hx + self.g
-        r += z.dot(self.C)  # C^T z
-        ag = np.abs(self.g)
-        g_scale = max(1.0, ag.item(ag.argmax()))
-        np.abs(r, out=r)
-        stat = r.item(r.argmax()) / g_scale
-        return primal, stat, su, sl, hx, g_scale
