@@ -29,7 +29,7 @@ from ...geometry.sets import BoxSet, box_rows
 from ...scenes import Scene
 from .._errors import PlanningError
 from ..scene_geometry import SceneGeometry
-from .box_general import grow_box_general, sat_axes
+from .box_general import ConvexObstacles, grow_box_general
 
 __all__ = ["BoxBuilder", "BoxSetGrower", "is_box_scene"]
 
@@ -124,7 +124,7 @@ class BoxBuilder:
     ----------
     geom : SceneGeometry
         A scene with a box workspace. Box obstacles get the closed-form face limits; general
-        convex obstacles (rotated boxes, any polytopes) the certified Newton limits of
+        convex obstacles (rotated boxes, any polytopes) the exact closed-form limits of
         :mod:`.box_general` (the same schedule).
     rounds : int
         Rounds of bounded growth (each face moves at most ``extent / rounds`` more per round)
@@ -143,10 +143,10 @@ class BoxBuilder:
         self.rounds = rounds
         self._obs = (list(zip(geom.olo.tolist(), geom.ohi.tolist(), strict=True))
                      if geom.box_mode else [])
-        self._sat = sat_axes(geom.obs) if not geom.box_mode else None
+        self._conv = ConvexObstacles(geom.obs) if not geom.box_mode else None
         ext = geom.ws_hi - geom.ws_lo
-        self._deltas = [ext / rounds * (rnd + 1) for rnd in range(rounds)]  # per round, once
-        self._deltas_l = [x.tolist() for x in self._deltas]
+        # per round, once
+        self._deltas_l = [(ext / rounds * (rnd + 1)).tolist() for rnd in range(rounds)]
         self._ws = (geom.ws_lo.tolist(), geom.ws_hi.tolist())
 
     def prepare(self, samples: FloatArray) -> None:
@@ -174,17 +174,13 @@ class BoxBuilder:
         h0 = min(0.999 * (c_box - g.d_safe) / np.sqrt(g.dim), 0.05 * g.extent)
         lo = np.maximum(y_s - h0, g.ws_lo)
         hi = np.minimum(y_s + h0, g.ws_hi)
-        if self._sat is not None:
-            lo, hi = grow_box_general(
-                g.obs, self._sat, lo, hi, g.ws_lo, g.ws_hi, self._deltas, g.d_safe,
-                1e-10 * max(1.0, g.extent),
+        if self._conv is not None:
+            lo_l, hi_l = grow_box_general(self._conv, lo.tolist(), hi.tolist(), *self._ws,
+                                          self._deltas_l, g.d_safe)
+        else:
+            lo_l, hi_l = _grow_round_robin(
+                self._obs, lo.tolist(), hi.tolist(), *self._ws, self._deltas_l, d2
             )
-            if np.any(hi - lo <= 1e-12):
-                raise PlanningError(f"the box grown at {y_s.tolist()} is flat (sides {hi - lo})")
-            return BoxSet(lo, hi), float("nan")
-        lo_l, hi_l = _grow_round_robin(
-            self._obs, lo.tolist(), hi.tolist(), *self._ws, self._deltas_l, d2
-        )
         lo, hi = np.array(lo_l), np.array(hi_l)
         if np.any(hi - lo <= 1e-12):
             raise PlanningError(f"the box grown at {y_s.tolist()} is flat (sides {hi - lo})")

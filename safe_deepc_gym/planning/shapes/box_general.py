@@ -1,188 +1,296 @@
 """Axis-aligned safe boxes against general convex obstacles (rotated boxes, any polytopes).
 
-A box ``B = [lo, hi]`` keeps ``d`` from a convex obstacle ``O`` iff ``B ∩ (O ⊕ d-ball) = {}``,
-i.e. iff the polytope distance ``dist(B, O) >= d``. Moving one face, ``hi_k = t`` (or
-``lo_k = t``), ``dist(t)`` is convex and non-increasing in how far the face has moved (partial
-minimisation over the jointly convex set ``{(x, t) : x in B(t)}``). For a unit ``u`` the
-separation
+A box ``B = [lo, hi]`` keeps ``d`` from a convex obstacle ``O`` iff it misses the interior of
+``O_d = O ⊕ d-ball``. Moving the face ``(k, side)`` sweeps the slab
+``S = {x : lo_j <= x_j <= hi_j, j != k}`` along axis ``k``, so the face may move up to the
+nearest point, along ``k``, of ``K = O_d ∩ S`` (closed form, exact up to rounding):
 
-    ``sep_u(t) = min_{x in O} u.x - max_{z in B(t)} u.z``
+``min_{x in K} x_k = min_{y in O} h(y)``, ``h(y) = y_k - sqrt(d^2 - g(y))`` with
+``g(y) = dist^2(y_{-k}, R)`` (``R`` the slab's rectangle: the lowest point of the ball around
+``y`` inside ``S`` lies above the point of ``R`` nearest ``y_{-k}``); ``max x_k`` is the same with
+``+ sqrt``. ``h`` is convex (a partial minimisation of a jointly convex problem), ``C^1`` (``g``
+is), and on each region of a fixed clamping pattern of ``y_{-k}`` against ``R`` it is
+``y_k - sqrt(d^2 - q(y))`` with ``q`` a quadratic. Its minimum over the polytope is in the relative
+interior of a face of ``O``, where it is stationary on the face's affine hull:
 
-is affine in ``t`` with slope ``-max(u_k, 0)`` (``min(u_k, 0)`` for a lower face) and a lower
-bound of ``dist(t)`` for every ``t``; with ``u`` the direction between the closest points of
-``B(t)`` and ``O`` it is the tangent of ``dist`` (Danskin). Newton from the left on all obstacles
-at once (:func:`~safe_deepc_gym.geometry.distance.poly_dist` for the closest pairs) therefore
-never overshoots the crossing ``dist(t) = d``, and every iterate is certified by a separating
-hyperplane; the face limit is the smallest crossing over the obstacles.
+* on an edge ``p(s) = a + s e``: per interval of ``s`` between the crossings of ``p_j(s)`` with
+  ``lo_j``/``hi_j``, ``q(s) = A (s - s0)^2 + q0``, and ``h`` has the single stationary point
+  ``s* = s0 - e_k sqrt((d^2 - q0) / (A (A + e_k^2)))`` (``+`` for the maximum), clipped to the
+  interval (``h`` is convex there; a clipped point stays where ``q <= d^2`` whenever the interval
+  meets it); ``A = 0``: ``h`` is affine, an end is the minimum. The vertices are edge ends. In
+  2-D these are the vertex arcs ``v - d e_k`` and ``v_k - sqrt(d^2 - (v_j - c)^2)`` and the
+  offset edges crossing the strip lines.
+* (3-D) in a facet with outward unit normal ``n``: the gradient of ``h`` is ``(y - x) / w``
+  (``x`` the point of ``K``, ``w = y_k - x_k``), parallel to ``n`` only where ``x = y + d n``
+  lies on a corner line of the slab (``x_{-k}`` a corner of ``R``, the one ``n_{-k}`` points
+  away from; both when a component is 0), i.e. the corner line's crossing of the offset facet,
+  kept when ``y = x - d n`` is in ``O``. Elsewhere the gradient is not parallel to ``n`` unless
+  ``n`` has a zero component ``j != k``, where ``h`` is constant along a direction of the facet
+  and its minimum is also reached on an edge or at a corner line (both evaluated).
+
+Every candidate is a point of ``K`` (rounding aside), so the extremes are exact. ``K`` is convex and
+misses the interior of the safe box, so the upper face is limited by ``O`` iff ``K`` reaches
+beyond it (``max x_k > hi_k``), at ``max(min x_k, hi_k)`` (mirrored for the lower face). A box
+only touching ``O_d`` on a side (the face that stopped there) does not block the other faces.
+Pure Python floats: a handful of nearby obstacles per face, where numpy's overhead dominates.
 """
 
 from __future__ import annotations
 
-import itertools
-
-import numpy as np
+import math
 
 from ..._typing import FloatArray
-from ...geometry.distance import PolyArrays, poly_dist
-from ...geometry.sets import box_rows
+from ...geometry.distance import PolyArrays
 
-__all__ = ["face_limit_general", "grow_box_general", "sat_axes"]
+__all__ = ["ConvexObstacles", "face_limit_general", "grow_box_general", "k_range"]
 
-#: Newton iterations per face (the convex crossing converges in a handful).
-_MAX_NEWTON = 30
-
-
-def _box_arrays(lo: FloatArray, hi: FloatArray, k: int, side: int, t: FloatArray
-                ) -> tuple[FloatArray, FloatArray]:
-    """Bounds ``(m, n)`` of the boxes ``[lo, hi]`` with the face ``(k, side)`` moved to ``t_j``."""
-    m = t.size
-    Lo = np.repeat(lo[None], m, axis=0)
-    Hi = np.repeat(hi[None], m, axis=0)
-    if side > 0:
-        Hi[:, k] = t
-    else:
-        Lo[:, k] = t
-    return Lo, Hi
+#: Tolerance (x the obstacle's size) of the test that a facet candidate's foot lies in ``O``.
+_IN_TOL = 1e-12
 
 
-def _box_dist(ob: PolyArrays, Lo: FloatArray, Hi: FloatArray
-              ) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """``dist([Lo_j, Hi_j], O_j)`` and the closest points (exact for disjoint sets)."""
-    m, n = Lo.shape
-    bits = _BITS[n]
-    V = np.where(bits[None], Hi[:, None, :], Lo[:, None, :])  # (m, 2^n, n)
-    e0, e1 = _EDGES[n]
-    A = np.broadcast_to(box_rows(n), (m, 2 * n, n))
-    return poly_dist(V, V[:, e0], V[:, e1], A, np.concatenate([Hi, -Lo], axis=1), ob)
+def _unpadded(x: FloatArray) -> list[list[float]]:
+    """The rows of a :func:`~safe_deepc_gym.geometry.distance.pad_stack` block, padding removed."""
+    rows = x.tolist()
+    while len(rows) > 1 and rows[-1] == rows[0]:
+        rows.pop()
+    return rows
 
 
-def _sep(ob: PolyArrays, Lo: FloatArray, Hi: FloatArray, U: FloatArray) -> FloatArray:
-    """``sep_{U_j}([Lo_j, Hi_j], O_j)``: a certified lower bound of their distance, ``(m,)``."""
-    s_o = np.min(np.einsum("mvn,mn->mv", ob.V, U), axis=1)
-    return s_o - np.sum(np.where(U > 0, U * Hi, U * Lo), axis=1)
+class ConvexObstacles:
+    """Per-scene lists of the obstacles' features (Python floats, padding removed).
 
-
-def _edges(n: int) -> tuple[list[int], list[int]]:
-    """Vertex index pairs of the edges of a box (vertices in :data:`_BITS` order)."""
-    e0, e1 = [], []
-    for i in range(2**n):
-        for k in range(n):
-            if not (i >> (n - 1 - k)) & 1:
-                e0.append(i)
-                e1.append(i | (1 << (n - 1 - k)))
-    return e0, e1
-
-
-def sat_axes(ob: PolyArrays) -> tuple[FloatArray, FloatArray]:
-    """Candidate separating directions per obstacle and their obstacle support values.
-
-    ``D (m, nd, n)``: the obstacle's inward facet normals and ``+-e_i`` (the box's normals);
-    ``s_o (m, nd)``: ``min_{x in O_j} D_jq . x``. Computed once per scene.
+    Parameters
+    ----------
+    ob : PolyArrays
+        The obstacles' padded arrays (:attr:`~safe_deepc_gym.planning.SceneGeometry.obs`).
     """
-    m, _, n = ob.A.shape
-    eye = np.vstack([np.eye(n), -np.eye(n)])
-    D = np.concatenate([-ob.A, np.broadcast_to(eye, (m, 2 * n, n))], axis=1)
-    return D, np.min(np.einsum("mqn,mvn->mqv", D, ob.V), axis=2)
+
+    def __init__(self, ob: PolyArrays) -> None:
+        self.n = int(ob.V.shape[2])
+        self.lo: list[list[float]] = ob.lo.tolist()
+        self.hi: list[list[float]] = ob.hi.tolist()
+        #: per obstacle: edges ``(a, b - a)``
+        self.edges: list[list[tuple[list[float], list[float]]]] = []
+        #: per obstacle: facets ``(n, b)`` (unit outward normals)
+        self.facets: list[list[tuple[list[float], float]]] = []
+        #: per obstacle: the tolerance of the membership test of a facet candidate's foot
+        self.tol: list[float] = []
+        for i in range(ob.m):
+            pairs = sorted({(tuple(a), tuple(b)) for a, b in zip(
+                ob.E0[i].tolist(), ob.E1[i].tolist(), strict=True)})
+            self.edges.append([(list(a), [q - p for p, q in zip(a, b, strict=True)])
+                               for a, b in pairs])
+            A = _unpadded(ob.A[i])
+            b = ob.b[i].tolist()[:len(A)]
+            self.facets.append(list(zip(A, b, strict=True)))
+            size = max(1.0, max(abs(v) for v in self.lo[i] + self.hi[i]))
+            self.tol.append(_IN_TOL * size)
+
+    @property
+    def m(self) -> int:
+        """Number of obstacles."""
+        return len(self.edges)
 
 
-_BITS = {n: np.array(list(itertools.product((0, 1), repeat=n)), dtype=bool) for n in (1, 2, 3)}
-_EDGES = {n: _edges(n) for n in (1, 2, 3)}
+def k_range(obs: ConvexObstacles, i: int, lo: list[float], hi: list[float], k: int, d: float
+            ) -> tuple[float, float]:
+    """``(min, max)`` of ``x_k`` over ``K = (O_i ⊕ d-ball) ∩ slab`` (``(inf, -inf)`` if empty).
+
+    The slab is ``lo_j <= x_j <= hi_j`` for ``j != k`` (``lo[k]``, ``hi[k]`` are not read).
+    """
+    n = obs.n
+    J = [j for j in range(n) if j != k]
+    d2 = d * d
+    kmin, kmax = math.inf, -math.inf
+    for a, e in obs.edges[i]:
+        br = [0.0, 1.0]
+        miss = False
+        for j in J:
+            aj, ej, lj, hj = a[j], e[j], lo[j], hi[j]
+            bj = aj + ej
+            if (aj if aj < bj else bj) > hj + d or (aj if aj > bj else bj) < lj - d:
+                miss = True
+                break
+            if ej != 0.0:
+                s = (lj - aj) / ej
+                if 0.0 < s < 1.0:
+                    br.append(s)
+                s = (hj - aj) / ej
+                if 0.0 < s < 1.0:
+                    br.append(s)
+        if miss:
+            continue
+        br.sort()
+        ak, u = a[k], e[k]
+        for q in range(len(br) - 1):
+            s1, s2 = br[q], br[q + 1]
+            if not s2 > s1:
+                continue
+            sm = 0.5 * (s1 + s2)
+            cs: list[tuple[float, float]] = []  # active gaps c0 + c1 s
+            qa = 0.0
+            for j in J:
+                pj = a[j] + sm * e[j]
+                if pj < lo[j]:
+                    cs.append((lo[j] - a[j], -e[j]))
+                elif pj > hi[j]:
+                    cs.append((a[j] - hi[j], e[j]))
+                else:
+                    continue
+                qa += cs[-1][1] * cs[-1][1]
+            if qa > 0.0:
+                s0 = -sum(c0 * c1 for c0, c1 in cs) / qa
+                g0 = sum((c0 + c1 * s0) ** 2 for c0, c1 in cs)
+                rem = d2 - g0
+                if rem < 0.0:
+                    continue
+                r = u * math.sqrt(rem / (qa * (qa + u * u)))
+                lo_s, hi_s = s0 - r, s0 + r
+                lo_s = s1 if lo_s < s1 else s2 if lo_s > s2 else lo_s
+                hi_s = s1 if hi_s < s1 else s2 if hi_s > s2 else hi_s
+            else:
+                lo_s, hi_s = (s1, s2) if u > 0.0 else (s2, s1)
+            for s, up in ((lo_s, False), (hi_s, True)):
+                g = 0.0
+                for j in J:
+                    pj = a[j] + s * e[j]
+                    gj = lo[j] - pj
+                    if pj - hi[j] > gj:
+                        gj = pj - hi[j]
+                    if gj > 0.0:
+                        g += gj * gj
+                if g > d2:
+                    continue
+                w = math.sqrt(d2 - g)
+                if up:
+                    v = ak + s * u + w
+                    if v > kmax:
+                        kmax = v
+                else:
+                    v = ak + s * u - w
+                    if v < kmin:
+                        kmin = v
+    if n == 3:
+        kmin, kmax = _corner_lines(obs, i, lo, hi, k, J, d, kmin, kmax)
+    return kmin, kmax
 
 
-def face_limit_general(ob: PolyArrays, sat: tuple[FloatArray, FloatArray], lo: FloatArray,
-                       hi: FloatArray, k: int, side: int, t_max: float, d: float, tol: float
-                       ) -> tuple[float, bool]:
+def _corner_lines(obs: ConvexObstacles, i: int, lo: list[float], hi: list[float], k: int,
+                  J: list[int], d: float, kmin: float, kmax: float) -> tuple[float, float]:
+    """Fold in the crossings of the slab's corner lines with the offset facets (3-D)."""
+    ja, jb = J
+    facets = obs.facets[i]
+    tol = obs.tol[i]
+    for nv, beta in facets:
+        nk = nv[k]
+        if nk == 0.0:
+            continue
+        na, nb = nv[ja], nv[jb]
+        cas = (hi[ja],) if na < 0.0 else (lo[ja],) if na > 0.0 else (lo[ja], hi[ja])
+        cbs = (hi[jb],) if nb < 0.0 else (lo[jb],) if nb > 0.0 else (lo[jb], hi[jb])
+        for ca in cas:
+            for cb in cbs:
+                xk = (beta + d - na * ca - nb * cb) / nk
+                y = [0.0, 0.0, 0.0]
+                y[ja], y[jb], y[k] = ca - d * na, cb - d * nb, xk - d * nk
+                if all(f[0] * y[0] + f[1] * y[1] + f[2] * y[2] <= fb + tol for f, fb in facets):
+                    if xk < kmin:
+                        kmin = xk
+                    if xk > kmax:
+                        kmax = xk
+    return kmin, kmax
+
+
+def face_limit_general(obs: ConvexObstacles, lo: list[float], hi: list[float], k: int,
+                       side: int, t_max: float, d: float,
+                       cache: dict[int, tuple[float, float]]) -> tuple[float, bool]:
     """Furthest position ``t`` (towards ``t_max``) of the face ``(k, side)`` keeping ``d``.
 
     ``[lo, hi]`` must keep ``d`` from every obstacle. Obstacles whose bounding box keeps ``d``
-    from the whole swept box are culled, then those a separating axis of :func:`sat_axes`
-    certifies; the rest run Newton, started at the best certified axis root. Returns the
+    from the whole swept box are culled; ``cache`` holds the :func:`k_range` of the others for
+    the current slab (the caller clears it when a face of another axis moves). Returns the
     position and whether an obstacle limits it (else it is ``t_max``).
     """
-    t0 = float(hi[k] if side > 0 else lo[k])
-    if (t_max - t0) * side <= 0 or ob.m == 0:
+    t0 = hi[k] if side > 0 else lo[k]
+    if (t_max - t0) * side <= 0 or obs.m == 0:
         return t0, False
-    Ls, Hs = _box_arrays(lo, hi, k, side, np.array([t_max]))
-    gap = np.maximum(np.maximum(ob.lo - Hs, Ls - ob.hi), 0.0)
-    near = np.flatnonzero(np.sum(gap * gap, axis=1) < d * d)
-    if near.size == 0:
-        return t_max, False
-    D, s_o = sat[0][near], sat[1][near]
-    h_sw = np.sum(np.where(D > 0, D * Hs[:, None, :], D * Ls[:, None, :]), axis=2)
-    cert = np.max(s_o - h_sw, axis=1) >= d
-    near = near[~cert]
-    if near.size == 0:
-        return t_max, False
-    D, s_o = D[~cert], s_o[~cert]
-    obn = ob.take(near)
-    Lo, Hi = _box_arrays(lo, hi, k, side, np.full(near.size, t_max))
-    dist, p, q = _box_dist(obn, Lo, Hi)
-    U = (q - p) / np.maximum(dist, 1e-300)[:, None]
-    free = _sep(obn, Lo, Hi, U) >= d  # certified: the swept box keeps d from these
-    if np.all(free):
-        return t_max, False
-    keep = np.flatnonzero(~free)
-    obn, D, s_o = obn.take(keep), D[keep], s_o[keep]
-    # start: the furthest position an axis certifies (affine sep_u, slope max(u_k side, 0))
-    L0, H0 = _box_arrays(lo, hi, k, side, np.full(obn.m, t0))
-    sep0 = s_o - np.sum(np.where(D > 0, D * H0[:, None, :], D * L0[:, None, :]), axis=2)
-    sl0 = np.maximum(D[:, :, k] * side, 0.0)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        adv = np.where(sep0 >= d, np.where(sl0 > 0, (sep0 - d) / sl0, np.inf), 0.0)
-    t = t0 + side * np.minimum(np.max(adv, axis=1), abs(t_max - t0))
-    for _ in range(_MAX_NEWTON):
-        Lo, Hi = _box_arrays(lo, hi, k, side, t)
-        dist, p, q = _box_dist(obn, Lo, Hi)
-        U = (q - p) / np.maximum(dist, 1e-300)[:, None]
-        sep = _sep(obn, Lo, Hi, U)
-        slope = np.maximum(U[:, k] * side, 0.0)  # -d sep / d(face motion)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            step = np.where(slope > 0, (sep - d) / slope, np.inf)
-        new = t + side * np.maximum(step, 0.0)
-        new = np.minimum(new, t_max) if side > 0 else np.maximum(new, t_max)
-        done = (dist - d <= tol) | (np.abs(new - t) <= tol) | (new == t_max)
-        t = new
-        if np.all(done):
-            break
-    lim = float(np.min(t) if side > 0 else np.max(t))
-    return lim, lim != t_max
+    n = obs.n
+    d2 = d * d
+    lim = t_max
+    limited = False
+    for i in range(obs.m):
+        ol, oh = obs.lo[i], obs.hi[i]
+        g2 = 0.0
+        for j in range(n):
+            if j == k:
+                a, b = (ol[j] - t_max, lo[j] - oh[j]) if side > 0 else (ol[j] - hi[j],
+                                                                         t_max - oh[j])
+            else:
+                a, b = ol[j] - hi[j], lo[j] - oh[j]
+            gj = a if a >= b else b
+            if gj > 0.0:
+                g2 += gj * gj
+        if not g2 < d2:
+            continue
+        # K is at least d - |gap_k| from the obstacle's bounding box along k: skip the obstacles
+        # that cannot lower the current limit
+        if (ol[k] - d >= lim) if side > 0 else (oh[k] + d <= lim):
+            continue
+        rng = cache.get(i)
+        if rng is None:
+            rng = cache[i] = k_range(obs, i, lo, hi, k, d)
+        kmin, kmax = rng
+        if side > 0:
+            if kmax > t0:
+                t = kmin if kmin > t0 else t0
+                if t < lim:
+                    lim, limited = t, True
+        elif kmin < t0:
+            t = kmax if kmax < t0 else t0
+            if t > lim:
+                lim, limited = t, True
+    return lim, limited
 
 
-def grow_box_general(ob: PolyArrays, sat: tuple[FloatArray, FloatArray], lo: FloatArray,
-                     hi: FloatArray, ws_lo: FloatArray, ws_hi: FloatArray,
-                     deltas: list[FloatArray], d: float, tol: float
-                     ) -> tuple[FloatArray, FloatArray]:
+def grow_box_general(obs: ConvexObstacles, lo: list[float], hi: list[float],
+                     ws_lo: list[float], ws_hi: list[float], deltas: list[list[float]], d: float
+                     ) -> tuple[list[float], list[float]]:
     """Push the faces of ``[lo, hi]`` round robin (bounded by ``deltas[r]``, then unbounded).
 
     The same schedule as the closed-form growth of box obstacles, with
-    :func:`face_limit_general` as the limit of each face.
+    :func:`face_limit_general` as the limit of each face. ``lo`` and ``hi`` are updated in place.
     """
-    n = lo.size
-    lo, hi = lo.copy(), hi.copy()
+    n = len(lo)
     rounds = len(deltas)
     # a face stopped by an obstacle never moves again: the other faces only grow, so its swept
     # box only gets larger (and closer to that obstacle)
     blocked: set[tuple[int, int]] = set()
+    caches: list[dict[int, tuple[float, float]]] = [{} for _ in range(n)]
     for rnd in range(rounds + 1):
-        delta = deltas[rnd] if rnd < rounds else np.full(n, np.inf)
+        delta = deltas[rnd] if rnd < rounds else [math.inf] * n
         grew = False
         for k in range(n):
             for side in (1, -1):
                 if (k, side) in blocked:
                     continue
                 if side > 0:
-                    t_max = min(float(ws_hi[k]), float(hi[k] + delta[k]))
+                    t_max = min(ws_hi[k], hi[k] + delta[k])
                 else:
-                    t_max = max(float(ws_lo[k]), float(lo[k] - delta[k]))
-                new, limited = face_limit_general(ob, sat, lo, hi, k, side, t_max, d, tol)
+                    t_max = max(ws_lo[k], lo[k] - delta[k])
+                new, limited = face_limit_general(obs, lo, hi, k, side, t_max, d, caches[k])
                 if limited:
                     blocked.add((k, side))
+                moved = False
                 if side > 0 and new > hi[k] + 1e-12:
                     hi[k] = new
-                    grew = True
+                    grew = moved = True
                 elif side < 0 and new < lo[k] - 1e-12:
                     lo[k] = new
-                    grew = True
+                    grew = moved = True
+                if moved:  # the slabs of the other axes changed
+                    for j in range(n):
+                        if j != k:
+                            caches[j].clear()
         if not grew and rnd >= rounds:
             break
     return lo, hi
