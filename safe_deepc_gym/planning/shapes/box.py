@@ -143,7 +143,7 @@ class BoxBuilder:
         self.rounds = rounds
         self._obs = (list(zip(geom.olo.tolist(), geom.ohi.tolist(), strict=True))
                      if geom.box_mode else [])
-        self._conv = ConvexObstacles(geom.obs) if not geom.box_mode else None
+        self._conv = ConvexObstacles(geom.obs, geom.d_safe) if not geom.box_mode else None
         ext = geom.ws_hi - geom.ws_lo
         # per round, once
         self._deltas_l = [(ext / rounds * (rnd + 1)).tolist() for rnd in range(rounds)]
@@ -164,7 +164,8 @@ class BoxBuilder:
         """
         g = self.geom
         d2 = g.d_safe**2
-        c_box = float(g.clearance(y_s)[0])
+        c_box = (float(g.clearance(y_s)[0]) if self._conv is None
+                 else self._conv.clearance(np.asarray(y_s, dtype=float).tolist()))
         if not c_box > g.d_safe:
             raise PlanningError(
                 f"center {y_s.tolist()} is {c_box:.6g} m from the nearest obstacle, within "
@@ -176,7 +177,7 @@ class BoxBuilder:
         hi = np.minimum(y_s + h0, g.ws_hi)
         if self._conv is not None:
             lo_l, hi_l = grow_box_general(self._conv, lo.tolist(), hi.tolist(), *self._ws,
-                                          self._deltas_l, g.d_safe)
+                                          self._deltas_l)
         else:
             lo_l, hi_l = _grow_round_robin(
                 self._obs, lo.tolist(), hi.tolist(), *self._ws, self._deltas_l, d2
