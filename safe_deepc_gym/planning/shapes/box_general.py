@@ -3,7 +3,7 @@
 The same face-by-face growth as for box obstacles (:mod:`.box`): a face ``(k, side)`` of the
 safe box ``[lo, hi]`` sweeps the slab of the other axes, and moves up to the nearest point along
 ``k`` of ``K = (O ⊕ d-ball) ∩ slab`` over the obstacles ahead of it, given in closed form by
-:func:`~.box_slab.k_range` (exact up to rounding). ``K`` is convex and misses the interior of the
+:func:`~.box_slab.k_extreme` (exact up to rounding). ``K`` is convex and misses the interior of the
 safe box, so ``O`` limits the upper face iff ``K`` reaches beyond it (``max x_k > hi_k``), at
 ``max(min x_k, hi_k)`` (mirrored for the lower face); an obstacle only touching the box on a side
 (where another face stopped) does not block the face. Pure Python floats: a handful of nearby
@@ -13,64 +13,89 @@ obstacles per face, where numpy's per-call overhead dominates.
 from __future__ import annotations
 
 import math
+from typing import Any
 
-from .box_slab import ConvexObstacles, k_range
+from .box_slab import ConvexObstacles, k_extreme
 
 __all__ = ["ConvexObstacles", "face_limit_general", "grow_box_general"]
 
 
 def face_limit_general(obs: ConvexObstacles, lo: list[float], hi: list[float], k: int,
-                       side: int, t_max: float, cache: dict[int, tuple[float, float]]
+                       side: int, t_max: float, cache: dict[int, list[Any]]
                        ) -> tuple[float, bool]:
     """Furthest position ``t`` (towards ``t_max``) of the face ``(k, side)`` keeping ``d``.
 
-    ``[lo, hi]`` must keep ``d`` from every obstacle. ``cache`` holds the :func:`k_range` of
-    obstacles for the current slab (the caller clears it when a face of another axis moves); of
-    the others, those whose bounding box keeps ``d`` from the whole swept box, or cannot lower
-    the limit so far, are culled (the exact range would leave the limit unchanged). Returns the
-    position and whether an obstacle limits it (else it is ``t_max``).
+    ``[lo, hi]`` must keep ``d`` from every obstacle. ``cache`` holds ``[min, exact, max,
+    exact]`` of ``x_k`` over ``K`` per obstacle for the current slab (``None`` until needed; a
+    search capped at the limit so far gives a bound, not exact), cleared by the caller when a
+    face of another axis moves; of the others, those whose bounding box
+    keeps ``d`` from the whole swept box, or cannot lower the limit so far, are culled (the
+    exact extremes would leave the limit unchanged). For the upper face the minimum decides when
+    it is beyond the face (``K`` is ahead), else the maximum tells whether ``K`` reaches past the
+    face (mirrored for the lower face). Returns the position and whether an obstacle limits it
+    (else it is ``t_max``).
     """
     t0 = hi[k] if side > 0 else lo[k]
     if (t_max - t0) * side <= 0 or obs.m == 0:
         return t0, False
     n = obs.n
     d, d2 = obs.d, obs.d2
+    sg = float(side)
     lim = t_max
     limited = False
     for i in range(obs.m):
-        rng = cache.get(i)
-        if rng is None:
+        ext = cache.get(i)
+        if ext is None:
             ol, oh = obs.lo[i], obs.hi[i]
-            # the bounding box's distance to the swept box (stops once a gap alone reaches d)
+            # the bounding box's distance to the slab (stops once the sum reaches d^2: then K
+            # is empty, for both faces of the axis), then to the swept box
             g2 = 0.0
             for j in range(n):
                 if j != k:
                     a, b = ol[j] - hi[j], lo[j] - oh[j]
-                elif side > 0:
-                    a, b = ol[j] - t_max, lo[j] - oh[j]
-                else:
-                    a, b = ol[j] - hi[j], t_max - oh[j]
-                gj = a if a >= b else b
-                if gj > 0.0:
-                    g2 += gj * gj
-                    if not g2 < d2:
-                        break
+                    gj = a if a >= b else b
+                    if gj > 0.0:
+                        g2 += gj * gj
+                        if not g2 < d2:
+                            break
+            if not g2 < d2:
+                cache[i] = [math.inf, True, -math.inf, True]
+                continue
+            a, b = (ol[k] - t_max, lo[k] - oh[k]) if side > 0 else (ol[k] - hi[k], t_max - oh[k])
+            gj = a if a >= b else b
+            if gj > 0.0:
+                g2 += gj * gj
             if not g2 < d2:
                 continue
             # K lies within d of the bounding box along k: skip what cannot lower the limit
             if (ol[k] - d >= lim) if side > 0 else (oh[k] + d <= lim):
                 continue
-            rng = cache[i] = k_range(obs, i, lo, hi, k)
-        kmin, kmax = rng
-        if side > 0:
-            if kmax > t0:
-                t = kmin if kmin > t0 else t0
-                if t < lim:
-                    lim, limited = t, True
-        elif kmin < t0:
-            t = kmax if kmax < t0 else t0
-            if t > lim:
-                lim, limited = t, True
+            ext = cache[i] = [None, False, None, False]
+        # near: the extreme facing the face (the minimum for the upper face), far: the other;
+        # each is exact or, where the search was capped, a bound on the far side of it
+        near, far = (0, 2) if side > 0 else (2, 0)
+        e_far = ext[far]
+        if e_far is not None and not (e_far - t0) * sg > 0.0:
+            continue  # K does not reach past the face
+        e_near, exact = ext[near], ext[near + 1]
+        if e_near is None or (not exact and (e_near - lim) * sg < 0.0):
+            # unknown, or bounded short of the limit so far: search up to that limit
+            e_near = k_extreme(obs, i, lo, hi, k, sg, lim)
+            exact = (e_near - lim) * sg < 0.0
+            ext[near], ext[near + 1] = e_near, exact
+        if not exact:
+            continue  # not nearer than the limit so far
+        if (e_near - t0) * sg > 0.0:
+            t = e_near  # K is ahead of the face
+        else:
+            if e_far is None or not ext[far + 1]:
+                e_far = ext[far] = k_extreme(obs, i, lo, hi, k, -sg)
+                ext[far + 1] = True
+            if not (e_far - t0) * sg > 0.0:
+                continue
+            t = t0  # K reaches past the face and touches the box: it cannot move
+        if (t - lim) * sg < 0.0:
+            lim, limited = t, True
     return lim, limited
 
 
@@ -87,7 +112,7 @@ def grow_box_general(obs: ConvexObstacles, lo: list[float], hi: list[float],
     # a face stopped by an obstacle never moves again: the other faces only grow, so its swept
     # box only gets larger (and closer to that obstacle)
     blocked: set[tuple[int, int]] = set()
-    caches: list[dict[int, tuple[float, float]]] = [{} for _ in range(n)]
+    caches: list[dict[int, list[Any]]] = [{} for _ in range(n)]
     for rnd in range(rounds + 1):
         delta = deltas[rnd] if rnd < rounds else [math.inf] * n
         grew = False

@@ -17,7 +17,8 @@ interior of a face of ``O``, where it is stationary on the face's affine hull:
   ``lo_j``/``hi_j``, ``q(s) = A (s - s0)^2 + q0``, and ``h`` has the single stationary point
   ``s* = s0 - e_k sqrt((d^2 - q0) / (A (A + e_k^2)))`` (``+`` for the maximum), clipped to the
   interval (``h`` is convex there; a clipped point stays where ``q <= d^2`` whenever the interval
-  meets it); ``A = 0``: ``h`` is affine, an end is the minimum. The vertices are edge ends. In
+  meets it); ``A = 0``: ``h`` is affine, its minimum at an end: a vertex, or the end of a
+  neighbouring interval (whose clipped minimum is no larger). The vertices are edge ends. In
   2-D these are the vertex arcs ``v - d e_k`` and ``v_k - sqrt(d^2 - (v_j - c)^2)`` and the
   offset edges crossing the strip lines.
 * (3-D) in a facet with outward unit normal ``n``: the gradient of ``h`` is ``(y - x) / w``
@@ -43,7 +44,14 @@ from ..._typing import FloatArray
 from ...geometry.distance import PolyArrays
 from .._errors import PlanningError
 
-__all__ = ["ConvexObstacles", "k_range"]
+__all__ = ["ConvexObstacles", "k_extreme", "k_range"]
+
+#: An edge ``(a, b - a, min(a_j, b_j), max(a_j, b_j))`` and a facet ``(n, b)``.
+_Edge = tuple[list[float], list[float], list[float], list[float]]
+_Facet = tuple[list[float], float]
+#: Vertices, edges and facets, each with the lower bound it is sorted by.
+_Orders = tuple[list[tuple[float, list[float]]], list[tuple[float, _Edge]],
+                list[tuple[float, _Facet]]]
 
 #: Tolerance (x the obstacle's size) of the test that a facet candidate's foot lies in ``O``.
 _IN_TOL = 1e-12
@@ -81,13 +89,16 @@ class ConvexObstacles:
         #: per obstacle: vertices
         self.verts: list[list[list[float]]] = []
         #: per obstacle: edges ``(a, b - a, min(a_j, b_j), max(a_j, b_j))``
-        self.edges: list[list[tuple[list[float], list[float], list[float], list[float]]]] = []
+        self.edges: list[list[_Edge]] = []
         #: per obstacle (2-D): the offset edges ``(a + d n, b + d n)``, ``n`` the outward normal
         self.offset: list[list[tuple[list[float], list[float]]]] = []
         #: per obstacle: facets ``(n, b)`` (unit outward normals)
-        self.facets: list[list[tuple[list[float], float]]] = []
+        self.facets: list[list[_Facet]] = []
         #: per obstacle: the tolerance of the membership test of a facet candidate's foot
         self.tol: list[float] = []
+        #: per obstacle and ``(k, sg)`` (3-D): the vertices, edges and facets facing ``-sg e_k``
+        #: in increasing order of a lower bound of their ``sg x_k`` over ``K`` (plus ``d``)
+        self.order: list[dict[tuple[int, float], _Orders]] = []
         for i in range(ob.m):
             V = _unpadded(ob.V[i])
             self.verts.append(V)
@@ -112,6 +123,29 @@ class ConvexObstacles:
             self.facets.append(list(zip(A, ob.b[i].tolist()[:len(A)], strict=True)))
             size = max(1.0, max(abs(v) for v in self.lo[i] + self.hi[i]))
             self.tol.append(_IN_TOL * size)
+            if self.n == 3:
+                self.order.append(self._orders(i, 1e-9 * size))
+
+    def _orders(self, i: int, tol: float) -> dict[tuple[int, float], _Orders]:
+        """The sorted features of obstacle ``i`` per ``(k, sg)`` (:attr:`order`)."""
+        V, d = self.verts[i], self.d
+        out = {}
+        for k in range(3):
+            for sg in (1.0, -1.0):
+                vs = sorted(((sg * v[k], v) for v in V), key=lambda x: x[0])
+                es = sorted((((e[2][k] if sg > 0.0 else -e[3][k]), e) for e in self.edges[i]),
+                            key=lambda x: x[0])
+                fs = []
+                for f in self.facets[i]:
+                    nk = sg * f[0][k]
+                    if nk < 0.0:
+                        on = [sg * v[k] for v in V if abs(
+                            sum(a * b for a, b in zip(f[0], v, strict=True)) - f[1]) <= tol]
+                        low = min(on) if on else min(sg * v[k] for v in V)
+                        fs.append((low + d * nk, f))
+                fs.sort(key=lambda x: x[0])
+                out[(k, sg)] = (vs, es, fs)
+        return out
 
     @property
     def m(self) -> int:
@@ -175,79 +209,79 @@ def k_range(obs: ConvexObstacles, i: int, lo: list[float], hi: list[float], k: i
     """``(min, max)`` of ``x_k`` over ``K = (O_i ⊕ d-ball) ∩ slab`` (``(inf, -inf)`` if empty).
 
     The slab is ``lo_j <= x_j <= hi_j`` for ``j != k`` (``lo[k]``, ``hi[k]`` are not read).
-    The vertices first (``h`` at the point of ``R`` nearest each), then in 2-D the offset edges
-    on the strip lines, in 3-D the edges whose capsule could still pass those extremes
-    (``min(a_k, b_k) - d`` below the minimum, or the mirror) and the corner lines.
     """
-    n = obs.n
+    return k_extreme(obs, i, lo, hi, k, 1.0), k_extreme(obs, i, lo, hi, k, -1.0)
+
+
+def k_extreme(obs: ConvexObstacles, i: int, lo: list[float], hi: list[float], k: int,
+              sg: float, cap: float | None = None) -> float:
+    """``min`` (``sg = 1``) or ``max`` (``sg = -1``) of ``x_k`` over ``K`` of :func:`k_range`.
+
+    Computed as ``sg min(sg x_k)``, of which only values below ``sg cap`` are sought: the result
+    is exact when it is on the near side of ``cap`` (``< cap`` for ``sg = 1``; no cap: ``None``),
+    else ``cap`` itself (the extreme is not nearer). The vertices first (``h`` at the point of ``R``
+    nearest each), then in 2-D the offset edges on the strip lines, in 3-D the edges whose
+    capsule could still pass that extreme and the corner lines. ``inf * sg`` when ``K`` is empty.
+    """
     d, d2 = obs.d, obs.d2
-    kmin, kmax = math.inf, -math.inf
-    if n == 2:
+    best = math.inf if cap is None else sg * cap  # of sg x_k
+    if obs.n == 2:
         j = 1 - k
         lj, hj = lo[j], hi[j]
         for v in obs.verts[i]:
             vj = v[j]
             g = lj - vj if vj < lj else vj - hj if vj > hj else 0.0
             if g <= d:
-                w = math.sqrt(d2 - g * g) if g > 0.0 else d
-                vk = v[k]
-                if vk - w < kmin:
-                    kmin = vk - w
-                if vk + w > kmax:
-                    kmax = vk + w
+                x = sg * v[k] - (math.sqrt(d2 - g * g) if g > 0.0 else d)
+                if x < best:
+                    best = x
         for p, q in obs.offset[i]:
             pj, qj = p[j], q[j]
             if pj == qj:
                 continue
             for c in (lj, hj):
                 if (pj - c) * (qj - c) <= 0.0:
-                    x = p[k] + (c - pj) / (qj - pj) * (q[k] - p[k])
-                    if x < kmin:
-                        kmin = x
-                    if x > kmax:
-                        kmax = x
-        return kmin, kmax
-    J = [j for j in range(n) if j != k]
-    for v in obs.verts[i]:
-        g = 0.0
-        for j in J:
-            vj = v[j]
-            gj = lo[j] - vj
-            if vj - hi[j] > gj:
-                gj = vj - hi[j]
-            if gj > 0.0:
-                g += gj * gj
-        if g <= d2:
-            w = math.sqrt(d2 - g)
-            if v[k] - w < kmin:
-                kmin = v[k] - w
-            if v[k] + w > kmax:
-                kmax = v[k] + w
-    kmin, kmax = _capsules(obs, i, lo, hi, k, J, kmin, kmax)
-    return _corner_lines(obs, i, lo, hi, k, J, kmin, kmax)
-
-
-def _capsules(obs: ConvexObstacles, i: int, lo: list[float], hi: list[float], k: int,
-              J: list[int], kmin: float, kmax: float) -> tuple[float, float]:
-    """Fold in the stationary points of ``h`` inside the edges (3-D; clipped per interval).
-
-    An edge is skipped when its capsule misses the slab or cannot pass the extremes so far:
-    its points of ``K`` lie within ``sqrt(d^2 - G)`` of the edge's range along ``k``, ``G`` the
-    squared distance of its bounding box to ``R``.
-    """
-    d2 = obs.d2
-    ja, jb = J
+                    x = sg * (p[k] + (c - pj) / (qj - pj) * (q[k] - p[k]))
+                    if x < best:
+                        best = x
+        return sg * best
+    ja, jb = (1, 2) if k == 0 else (0, 2) if k == 1 else (0, 1)
     la, ha, lb, hb = lo[ja], hi[ja], lo[jb], hi[jb]
-    for a, e, emin, emax in obs.edges[i]:
+    vs, es, fs = obs.order[i][(k, sg)]
+    for key, v in vs:
+        if not key - d < best:
+            break
+        va, vb = v[ja], v[jb]
+        ga = la - va if va < la else va - ha if va > ha else 0.0
+        gb = lb - vb if vb < lb else vb - hb if vb > hb else 0.0
+        g = ga * ga + gb * gb
+        if g <= d2:
+            x = sg * v[k] - math.sqrt(d2 - g)
+            if x < best:
+                best = x
+    best = _capsules(es, lo, hi, k, ja, jb, sg, d2, best)
+    return sg * _corner_lines(obs, i, fs, lo, hi, k, ja, jb, sg, best)
+
+
+def _capsules(es: list[tuple[float, _Edge]], lo: list[float], hi: list[float], k: int,
+              ja: int, jb: int, sg: float, d2: float, best: float) -> float:
+    """Fold into ``best`` (of ``sg x_k``) the minima of ``sg h`` inside the edges (3-D).
+
+    Per interval of ``s`` the stationary point, clipped. An edge is skipped when its capsule
+    misses the slab or cannot pass ``best``: its points of ``K`` lie within ``sqrt(d^2 - G)``
+    of the edge's range along ``k``, ``G`` the squared distance of its bounding box to ``R``
+    (``es`` is in increasing order of that range's end: the rest is skipped once ``d`` cannot
+    bridge the gap).
+    """
+    d = math.sqrt(d2)
+    la, ha, lb, hb = lo[ja], hi[ja], lo[jb], hi[jb]
+    for key, (a, e, emin, emax) in es:
+        if not key - d < best:
+            break
         ga = la - emax[ja] if emax[ja] < la else emin[ja] - ha if emin[ja] > ha else 0.0
         gb = lb - emax[jb] if emax[jb] < lb else emin[jb] - hb if emin[jb] > hb else 0.0
         G = ga * ga + gb * gb
-        if G > d2:
-            continue
-        wb = math.sqrt(d2 - G)
-        want_lo = emin[k] - wb < kmin
-        want_hi = emax[k] + wb > kmax
-        if not (want_lo or want_hi):
+        if G > d2 or not key - math.sqrt(d2 - G) < best:
             continue
         aa, ab, ea, eb = a[ja], a[jb], e[ja], e[jb]
         br = [0.0, 1.0]
@@ -263,10 +297,10 @@ def _capsules(obs: ConvexObstacles, i: int, lo: list[float], hi: list[float], k:
                     br.append(s)
         if len(br) > 2:
             br.sort()
-        ak, u = a[k], e[k]
+        ak, u = sg * a[k], sg * e[k]
         for q in range(len(br) - 1):
             s1, s2 = br[q], br[q + 1]
-            if not s2 > s1:
+            if not s2 > s1 or not ak + (s1 if u > 0.0 else s2) * u - d < best:
                 continue
             sm = 0.5 * (s1 + s2)
             # the active gaps c0 + c1 s on this interval (0 + 0 s where inside)
@@ -274,53 +308,46 @@ def _capsules(obs: ConvexObstacles, i: int, lo: list[float], hi: list[float], k:
             ca0, ca1 = (la - aa, -ea) if pa < la else (aa - ha, ea) if pa > ha else (0.0, 0.0)
             cb0, cb1 = (lb - ab, -eb) if pb < lb else (ab - hb, eb) if pb > hb else (0.0, 0.0)
             qa = ca1 * ca1 + cb1 * cb1
-            if qa > 0.0:
-                s0 = -(ca0 * ca1 + cb0 * cb1) / qa
-                rem = d2 - (ca0 + ca1 * s0) ** 2 - (cb0 + cb1 * s0) ** 2
-                if rem < 0.0:
-                    continue
-                r = u * math.sqrt(rem / (qa * (qa + u * u)))
-                lo_s, hi_s = s0 - r, s0 + r
-                lo_s = s1 if lo_s < s1 else s2 if lo_s > s2 else lo_s
-                hi_s = s1 if hi_s < s1 else s2 if hi_s > s2 else hi_s
-            else:
-                lo_s, hi_s = (s1, s2) if u > 0.0 else (s2, s1)
-            if want_lo:
-                g = d2 - (ca0 + ca1 * lo_s) ** 2 - (cb0 + cb1 * lo_s) ** 2
-                if g >= 0.0 and ak + lo_s * u - math.sqrt(g) < kmin:
-                    kmin = ak + lo_s * u - math.sqrt(g)
-            if want_hi:
-                g = d2 - (ca0 + ca1 * hi_s) ** 2 - (cb0 + cb1 * hi_s) ** 2
-                if g >= 0.0 and ak + hi_s * u + math.sqrt(g) > kmax:
-                    kmax = ak + hi_s * u + math.sqrt(g)
-    return kmin, kmax
+            if not qa > 0.0:
+                # h is affine here: its minimum is at an end, a vertex or the end of the
+                # neighbouring interval, where the clipped minimum is no larger
+                continue
+            s0 = -(ca0 * ca1 + cb0 * cb1) / qa
+            rem = d2 - (ca0 + ca1 * s0) ** 2 - (cb0 + cb1 * s0) ** 2
+            if rem < 0.0:
+                continue
+            s = s0 - u * math.sqrt(rem / (qa * (qa + u * u)))
+            s = s1 if s < s1 else s2 if s > s2 else s
+            g = d2 - (ca0 + ca1 * s) ** 2 - (cb0 + cb1 * s) ** 2
+            if g >= 0.0 and ak + s * u - math.sqrt(g) < best:
+                best = ak + s * u - math.sqrt(g)
+    return best
 
 
-def _corner_lines(obs: ConvexObstacles, i: int, lo: list[float], hi: list[float], k: int,
-                  J: list[int], kmin: float, kmax: float) -> tuple[float, float]:
-    """Fold in the crossings of the slab's corner lines with the offset facets (3-D)."""
+def _corner_lines(obs: ConvexObstacles, i: int, fs: list[tuple[float, _Facet]],
+                  lo: list[float], hi: list[float], k: int, ja: int, jb: int, sg: float,
+                  best: float) -> float:
+    """Fold into ``best`` (of ``sg x_k``) the corner lines' crossings of the offset facets (3-D).
+
+    The lowest point of a corner line in ``O_d`` is on a facet facing down (``n_k < 0``), the
+    highest on one facing up; ``x_k = y_k + d n_k`` with ``y`` in the facet bounds what it can
+    give (``fs``: those facets in increasing order of that bound).
+    """
     d = obs.d
-    ja, jb = J
     facets = obs.facets[i]
     tol = obs.tol[i]
-    olk, ohk = obs.lo[i][k], obs.hi[i][k]
-    for nv, beta in facets:
-        nk = nv[k]
-        # the lowest point of a corner line in O_d is on a facet facing down (n_k < 0), the
-        # highest on one facing up; x_k = y_k + d n_k with y in O
-        if not (olk + d * nk < kmin if nk < 0.0 else ohk + d * nk > kmax if nk > 0.0 else False):
-            continue
+    for key, (nv, beta) in fs:
+        if not key < best:
+            break
         na, nb = nv[ja], nv[jb]
         cas = (hi[ja],) if na < 0.0 else (lo[ja],) if na > 0.0 else (lo[ja], hi[ja])
         cbs = (hi[jb],) if nb < 0.0 else (lo[jb],) if nb > 0.0 else (lo[jb], hi[jb])
         for ca in cas:
             for cb in cbs:
-                xk = (beta + d - na * ca - nb * cb) / nk
+                xk = (beta + d - na * ca - nb * cb) / nv[k]
                 y = [0.0, 0.0, 0.0]
-                y[ja], y[jb], y[k] = ca - d * na, cb - d * nb, xk - d * nk
-                if all(f[0] * y[0] + f[1] * y[1] + f[2] * y[2] <= fb + tol for f, fb in facets):
-                    if nk < 0.0:
-                        kmin = xk if xk < kmin else kmin
-                    else:
-                        kmax = xk if xk > kmax else kmax
-    return kmin, kmax
+                y[ja], y[jb], y[k] = ca - d * na, cb - d * nb, xk - d * nv[k]
+                if sg * xk < best and all(f[0] * y[0] + f[1] * y[1] + f[2] * y[2] <= fb + tol
+                                          for f, fb in facets):
+                    best = sg * xk
+    return best
