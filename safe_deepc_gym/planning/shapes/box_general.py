@@ -25,12 +25,13 @@ def face_limit_general(obs: ConvexObstacles, lo: list[float], hi: list[float], k
                        ) -> tuple[float, bool]:
     """Furthest position ``t`` (towards ``t_max``) of the face ``(k, side)`` keeping ``d``.
 
-    ``[lo, hi]`` must keep ``d`` from every obstacle. ``cache`` holds ``[min, exact, max,
-    exact]`` of ``x_k`` over ``K`` per obstacle for the current slab (``None`` until needed; a
-    search capped at the limit so far gives a bound, not exact), cleared by the caller when a
-    face of another axis moves; of the others, those whose bounding box
-    keeps ``d`` from the whole swept box, or cannot lower the limit so far, are culled (the
-    exact extremes would leave the limit unchanged). For the upper face the minimum decides when
+    ``[lo, hi]`` must keep ``d`` from every obstacle. ``cache`` holds ``[min, exact, max, exact,
+    G]`` per obstacle for the current slab (cleared by the caller when a face of another axis
+    moves): the extremes of ``x_k`` over ``K``, exact or bounds (first the bounding box's ``-+
+    d``, then a search capped at the limit so far), and ``G`` the bounding box's squared
+    distance to the slab. Obstacles whose bounding box keeps ``d`` from the swept box, or whose
+    bounds show that they cannot lower the limit so far, are skipped (the exact extremes would
+    leave the limit unchanged). For the upper face the minimum decides when
     it is beyond the face (``K`` is ahead), else the maximum tells whether ``K`` reaches past the
     face (mirrored for the lower face). Returns the position and whether an obstacle limits it
     (else it is ``t_max``).
@@ -45,10 +46,10 @@ def face_limit_general(obs: ConvexObstacles, lo: list[float], hi: list[float], k
     limited = False
     for i in range(obs.m):
         ext = cache.get(i)
+        ol, oh = obs.lo[i], obs.hi[i]
         if ext is None:
-            ol, oh = obs.lo[i], obs.hi[i]
-            # the bounding box's distance to the slab (stops once the sum reaches d^2: then K
-            # is empty, for both faces of the axis), then to the swept box
+            # the bounding box's squared distance to the slab (stops once it reaches d^2: then
+            # K is empty); the bounding box bounds the extremes until they are searched
             g2 = 0.0
             for j in range(n):
                 if j != k:
@@ -58,28 +59,22 @@ def face_limit_general(obs: ConvexObstacles, lo: list[float], hi: list[float], k
                         g2 += gj * gj
                         if not g2 < d2:
                             break
-            if not g2 < d2:
-                cache[i] = [math.inf, True, -math.inf, True]
-                continue
-            a, b = (ol[k] - t_max, lo[k] - oh[k]) if side > 0 else (ol[k] - hi[k], t_max - oh[k])
-            gj = a if a >= b else b
-            if gj > 0.0:
-                g2 += gj * gj
-            if not g2 < d2:
-                continue
-            # K lies within d of the bounding box along k: skip what cannot lower the limit
-            if (ol[k] - d >= lim) if side > 0 else (oh[k] + d <= lim):
-                continue
-            ext = cache[i] = [None, False, None, False]
+            ext = cache[i] = ([math.inf, True, -math.inf, True, g2] if not g2 < d2
+                              else [ol[k] - d, False, oh[k] + d, False, g2])
+        # the bounding box's distance to the swept box
+        a, b = (ol[k] - t_max, lo[k] - oh[k]) if side > 0 else (ol[k] - hi[k], t_max - oh[k])
+        gj = a if a >= b else b
+        if not (ext[4] + gj * gj if gj > 0.0 else ext[4]) < d2:
+            continue
         # near: the extreme facing the face (the minimum for the upper face), far: the other;
         # each is exact or, where the search was capped, a bound on the far side of it
         near, far = (0, 2) if side > 0 else (2, 0)
         e_far = ext[far]
-        if e_far is not None and not (e_far - t0) * sg > 0.0:
+        if not (e_far - t0) * sg > 0.0:
             continue  # K does not reach past the face
         e_near, exact = ext[near], ext[near + 1]
-        if e_near is None or (not exact and (e_near - lim) * sg < 0.0):
-            # unknown, or bounded short of the limit so far: search up to that limit
+        if not exact and (e_near - lim) * sg < 0.0:
+            # bounded short of the limit so far: search up to that limit
             e_near = k_extreme(obs, i, lo, hi, k, sg, lim)
             exact = (e_near - lim) * sg < 0.0
             ext[near], ext[near + 1] = e_near, exact
@@ -88,7 +83,7 @@ def face_limit_general(obs: ConvexObstacles, lo: list[float], hi: list[float], k
         if (e_near - t0) * sg > 0.0:
             t = e_near  # K is ahead of the face
         else:
-            if e_far is None or not ext[far + 1]:
+            if not ext[far + 1]:
                 e_far = ext[far] = k_extreme(obs, i, lo, hi, k, -sg)
                 ext[far + 1] = True
             if not (e_far - t0) * sg > 0.0:
