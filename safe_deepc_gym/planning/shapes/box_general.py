@@ -5,9 +5,10 @@ safe box ``[lo, hi]`` sweeps the slab of the other axes, and moves up to the nea
 ``k`` of ``K = (O ⊕ d-ball) ∩ slab`` over the obstacles ahead of it, given in closed form by
 :func:`~.box_slab.k_extreme` (exact up to rounding). ``K`` is convex and misses the interior of the
 safe box, so ``O`` limits the upper face iff ``K`` reaches beyond it (``max x_k > hi_k``), at
-``max(min x_k, hi_k)`` (mirrored for the lower face); an obstacle only touching the box on a side
-(where another face stopped) does not block the face. Pure Python floats: a handful of nearby
-obstacles per face, where numpy's per-call overhead dominates.
+``max(min x_k, hi_k)`` (mirrored for the lower face). Where ``K`` touches the box (another face
+stopped at ``O``) and reaches past the face, the slab narrowed by rounding decides: a contact
+along a side (a flat offset facet) does not block the face, a corner contact does. Pure Python
+floats: a handful of nearby obstacles per face, where numpy's per-call overhead dominates.
 """
 
 from __future__ import annotations
@@ -88,10 +89,32 @@ def face_limit_general(obs: ConvexObstacles, lo: list[float], hi: list[float], k
                 ext[far + 1] = True
             if not (e_far - t0) * sg > 0.0:
                 continue
-            t = t0  # K reaches past the face and touches the box: it cannot move
+            # K reaches past the face and touches the box (where a face of another axis
+            # stopped): decided on the slab narrowed by rounding, so that a contact along a
+            # side (a flat offset facet) does not block the face, a corner contact does
+            t = _touching_limit(obs, i, lo, hi, k, sg, t0)
+            if t is None:
+                continue
         if (t - lim) * sg < 0.0:
             lim, limited = t, True
     return lim, limited
+
+
+def _touching_limit(obs: ConvexObstacles, i: int, lo: list[float], hi: list[float], k: int,
+                    sg: float, t0: float) -> float | None:
+    """The limit from obstacle ``i``, whose ``K`` straddles the face, on the narrowed slab.
+
+    The slab's sides move in by ``eps`` (:attr:`ConvexObstacles.tol`, rounding): a box at
+    ``d`` from ``O`` along a side stays within ``d - eps sqrt(n - 1)`` of it whatever the face
+    does. ``None`` when ``O`` no longer limits the face.
+    """
+    eps = obs.tol[i]
+    lo_e = [x + eps if j != k and hi[j] - x > 2.0 * eps else x for j, x in enumerate(lo)]
+    hi_e = [x - eps if j != k and x - lo[j] > 2.0 * eps else x for j, x in enumerate(hi)]
+    if not (k_extreme(obs, i, lo_e, hi_e, k, -sg) - t0) * sg > 0.0:
+        return None
+    near = k_extreme(obs, i, lo_e, hi_e, k, sg)
+    return near if (near - t0) * sg > 0.0 else t0
 
 
 def grow_box_general(obs: ConvexObstacles, lo: list[float], hi: list[float],

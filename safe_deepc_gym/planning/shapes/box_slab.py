@@ -53,7 +53,8 @@ _Facet = tuple[list[float], float]
 _Orders = tuple[list[tuple[float, list[float]]], list[tuple[float, _Edge]],
                 list[tuple[float, _Facet]]]
 
-#: Tolerance (x the obstacle's size) of the test that a facet candidate's foot lies in ``O``.
+#: Rounding tolerance (x the obstacle's coordinates' size): a facet candidate's foot in ``O``,
+#: the narrowing of a slab where ``K`` touches the box.
 _IN_TOL = 1e-12
 
 
@@ -94,7 +95,8 @@ class ConvexObstacles:
         self.offset: list[list[tuple[list[float], list[float]]]] = []
         #: per obstacle: facets ``(n, b)`` (unit outward normals)
         self.facets: list[list[_Facet]] = []
-        #: per obstacle: the tolerance of the membership test of a facet candidate's foot
+        #: per obstacle: the rounding tolerance (x its coordinates' size) of the membership
+        #: test of a facet candidate's foot and of the narrowed slab of a contact
         self.tol: list[float] = []
         #: per obstacle and ``(k, sg)`` (3-D): the vertices, edges and facets facing ``-sg e_k``
         #: in increasing order of a lower bound of their ``sg x_k`` over ``K`` (plus ``d``)

@@ -106,6 +106,20 @@ def test_k_range_of_an_octahedron_on_a_corner_line() -> None:
     assert kmin == pytest.approx(x, abs=1e-12) and kmax == pytest.approx(-x, abs=1e-12)
 
 
+
+def test_a_flat_side_contact_does_not_block_a_face() -> None:
+    """The box sits exactly d above a box obstacle's top (a flat offset facet): its right face
+    slides along it freely; the left face of a box touching with its corner cannot move."""
+    P = Polytope.from_bounds([1.0, 0.0], [2.0, 0.5])
+    tri = Polytope.from_vertices([[0.0, 1.6], [0.3, 1.6], [0.0, 1.9]])  # general obstacles
+    obs = ConvexObstacles(poly_arrays([P, tri], 2), 0.1)
+    assert face_limit_general(obs, [1.2, 0.6], [1.4, 0.8], 0, 1, 2.5, {}) == (2.5, False)
+    # corner (2 + 0.1 cos 45deg, 0.5 + 0.1 sin 45deg) on the arc around (2, 0.5): blocked
+    c = 0.1 / math.sqrt(2.0)
+    t, limited = face_limit_general(obs, [2.0 + c, 0.5 + c], [2.3, 0.8], 0, -1, 1.5, {})
+    assert limited and t == pytest.approx(2.0 + c, abs=1e-9)
+
+
 @pytest.mark.parametrize(("seed", "dim"), [(6, 2), (17, 3)])
 def test_clearance_matches_the_geometry_module(seed: int, dim: int) -> None:
     g = SceneGeometry(random_scene(seed, dim=dim, rotated=True))
