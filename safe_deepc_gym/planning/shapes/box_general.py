@@ -1,188 +1,161 @@
 """Axis-aligned safe boxes against general convex obstacles (rotated boxes, any polytopes).
 
-A box ``B = [lo, hi]`` keeps ``d`` from a convex obstacle ``O`` iff ``B ∩ (O ⊕ d-ball) = {}``,
-i.e. iff the polytope distance ``dist(B, O) >= d``. Moving one face, ``hi_k = t`` (or
-``lo_k = t``), ``dist(t)`` is convex and non-increasing in how far the face has moved (partial
-minimisation over the jointly convex set ``{(x, t) : x in B(t)}``). For a unit ``u`` the
-separation
-
-    ``sep_u(t) = min_{x in O} u.x - max_{z in B(t)} u.z``
-
-is affine in ``t`` with slope ``-max(u_k, 0)`` (``min(u_k, 0)`` for a lower face) and a lower
-bound of ``dist(t)`` for every ``t``; with ``u`` the direction between the closest points of
-``B(t)`` and ``O`` it is the tangent of ``dist`` (Danskin). Newton from the left on all obstacles
-at once (:func:`~safe_deepc_gym.geometry.distance.poly_dist` for the closest pairs) therefore
-never overshoots the crossing ``dist(t) = d``, and every iterate is certified by a separating
-hyperplane; the face limit is the smallest crossing over the obstacles.
+The same face-by-face growth as for box obstacles (:mod:`.box`): a face ``(k, side)`` of the
+safe box ``[lo, hi]`` sweeps the slab of the other axes, and moves up to the nearest point along
+``k`` of ``K = (O ⊕ d-ball) ∩ slab`` over the obstacles ahead of it, given in closed form by
+:func:`~.box_slab.k_extreme` (exact up to rounding). ``K`` is convex and misses the interior of the
+safe box, so ``O`` limits the upper face iff ``K`` reaches beyond it (``max x_k > hi_k``), at
+``max(min x_k, hi_k)`` (mirrored for the lower face). Where ``K`` touches the box (another face
+stopped at ``O``) and reaches past the face, the slab narrowed by rounding decides: a contact
+along a side (a flat offset facet) does not block the face, a corner contact does. Pure Python
+floats: a handful of nearby obstacles per face, where numpy's per-call overhead dominates.
 """
 
 from __future__ import annotations
 
-import itertools
+import math
+from typing import Any
 
-import numpy as np
+from .box_slab import ConvexObstacles, k_extreme
 
-from ..._typing import FloatArray
-from ...geometry.distance import PolyArrays, poly_dist
-from ...geometry.sets import box_rows
-
-__all__ = ["face_limit_general", "grow_box_general", "sat_axes"]
-
-#: Newton iterations per face (the convex crossing converges in a handful).
-_MAX_NEWTON = 30
+__all__ = ["ConvexObstacles", "face_limit_general", "grow_box_general"]
 
 
-def _box_arrays(lo: FloatArray, hi: FloatArray, k: int, side: int, t: FloatArray
-                ) -> tuple[FloatArray, FloatArray]:
-    """Bounds ``(m, n)`` of the boxes ``[lo, hi]`` with the face ``(k, side)`` moved to ``t_j``."""
-    m = t.size
-    Lo = np.repeat(lo[None], m, axis=0)
-    Hi = np.repeat(hi[None], m, axis=0)
-    if side > 0:
-        Hi[:, k] = t
-    else:
-        Lo[:, k] = t
-    return Lo, Hi
-
-
-def _box_dist(ob: PolyArrays, Lo: FloatArray, Hi: FloatArray
-              ) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """``dist([Lo_j, Hi_j], O_j)`` and the closest points (exact for disjoint sets)."""
-    m, n = Lo.shape
-    bits = _BITS[n]
-    V = np.where(bits[None], Hi[:, None, :], Lo[:, None, :])  # (m, 2^n, n)
-    e0, e1 = _EDGES[n]
-    A = np.broadcast_to(box_rows(n), (m, 2 * n, n))
-    return poly_dist(V, V[:, e0], V[:, e1], A, np.concatenate([Hi, -Lo], axis=1), ob)
-
-
-def _sep(ob: PolyArrays, Lo: FloatArray, Hi: FloatArray, U: FloatArray) -> FloatArray:
-    """``sep_{U_j}([Lo_j, Hi_j], O_j)``: a certified lower bound of their distance, ``(m,)``."""
-    s_o = np.min(np.einsum("mvn,mn->mv", ob.V, U), axis=1)
-    return s_o - np.sum(np.where(U > 0, U * Hi, U * Lo), axis=1)
-
-
-def _edges(n: int) -> tuple[list[int], list[int]]:
-    """Vertex index pairs of the edges of a box (vertices in :data:`_BITS` order)."""
-    e0, e1 = [], []
-    for i in range(2**n):
-        for k in range(n):
-            if not (i >> (n - 1 - k)) & 1:
-                e0.append(i)
-                e1.append(i | (1 << (n - 1 - k)))
-    return e0, e1
-
-
-def sat_axes(ob: PolyArrays) -> tuple[FloatArray, FloatArray]:
-    """Candidate separating directions per obstacle and their obstacle support values.
-
-    ``D (m, nd, n)``: the obstacle's inward facet normals and ``+-e_i`` (the box's normals);
-    ``s_o (m, nd)``: ``min_{x in O_j} D_jq . x``. Computed once per scene.
-    """
-    m, _, n = ob.A.shape
-    eye = np.vstack([np.eye(n), -np.eye(n)])
-    D = np.concatenate([-ob.A, np.broadcast_to(eye, (m, 2 * n, n))], axis=1)
-    return D, np.min(np.einsum("mqn,mvn->mqv", D, ob.V), axis=2)
-
-
-_BITS = {n: np.array(list(itertools.product((0, 1), repeat=n)), dtype=bool) for n in (1, 2, 3)}
-_EDGES = {n: _edges(n) for n in (1, 2, 3)}
-
-
-def face_limit_general(ob: PolyArrays, sat: tuple[FloatArray, FloatArray], lo: FloatArray,
-                       hi: FloatArray, k: int, side: int, t_max: float, d: float, tol: float
+def face_limit_general(obs: ConvexObstacles, lo: list[float], hi: list[float], k: int,
+                       side: int, t_max: float, cache: dict[int, list[Any]]
                        ) -> tuple[float, bool]:
     """Furthest position ``t`` (towards ``t_max``) of the face ``(k, side)`` keeping ``d``.
 
-    ``[lo, hi]`` must keep ``d`` from every obstacle. Obstacles whose bounding box keeps ``d``
-    from the whole swept box are culled, then those a separating axis of :func:`sat_axes`
-    certifies; the rest run Newton, started at the best certified axis root. Returns the
-    position and whether an obstacle limits it (else it is ``t_max``).
+    ``[lo, hi]`` must keep ``d`` from every obstacle. ``cache`` holds ``[min, exact, max, exact,
+    G]`` per obstacle for the current slab (cleared by the caller when a face of another axis
+    moves): the extremes of ``x_k`` over ``K``, exact or bounds (first the bounding box's ``-+
+    d``, then a search capped at the limit so far), and ``G`` the bounding box's squared
+    distance to the slab. Obstacles whose bounding box keeps ``d`` from the swept box, or whose
+    bounds show that they cannot lower the limit so far, are skipped (the exact extremes would
+    leave the limit unchanged). For the upper face the minimum decides when
+    it is beyond the face (``K`` is ahead), else the maximum tells whether ``K`` reaches past the
+    face (mirrored for the lower face). Returns the position and whether an obstacle limits it
+    (else it is ``t_max``).
     """
-    t0 = float(hi[k] if side > 0 else lo[k])
-    if (t_max - t0) * side <= 0 or ob.m == 0:
+    t0 = hi[k] if side > 0 else lo[k]
+    if (t_max - t0) * side <= 0 or obs.m == 0:
         return t0, False
-    Ls, Hs = _box_arrays(lo, hi, k, side, np.array([t_max]))
-    gap = np.maximum(np.maximum(ob.lo - Hs, Ls - ob.hi), 0.0)
-    near = np.flatnonzero(np.sum(gap * gap, axis=1) < d * d)
-    if near.size == 0:
-        return t_max, False
-    D, s_o = sat[0][near], sat[1][near]
-    h_sw = np.sum(np.where(D > 0, D * Hs[:, None, :], D * Ls[:, None, :]), axis=2)
-    cert = np.max(s_o - h_sw, axis=1) >= d
-    near = near[~cert]
-    if near.size == 0:
-        return t_max, False
-    D, s_o = D[~cert], s_o[~cert]
-    obn = ob.take(near)
-    Lo, Hi = _box_arrays(lo, hi, k, side, np.full(near.size, t_max))
-    dist, p, q = _box_dist(obn, Lo, Hi)
-    U = (q - p) / np.maximum(dist, 1e-300)[:, None]
-    free = _sep(obn, Lo, Hi, U) >= d  # certified: the swept box keeps d from these
-    if np.all(free):
-        return t_max, False
-    keep = np.flatnonzero(~free)
-    obn, D, s_o = obn.take(keep), D[keep], s_o[keep]
-    # start: the furthest position an axis certifies (affine sep_u, slope max(u_k side, 0))
-    L0, H0 = _box_arrays(lo, hi, k, side, np.full(obn.m, t0))
-    sep0 = s_o - np.sum(np.where(D > 0, D * H0[:, None, :], D * L0[:, None, :]), axis=2)
-    sl0 = np.maximum(D[:, :, k] * side, 0.0)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        adv = np.where(sep0 >= d, np.where(sl0 > 0, (sep0 - d) / sl0, np.inf), 0.0)
-    t = t0 + side * np.minimum(np.max(adv, axis=1), abs(t_max - t0))
-    for _ in range(_MAX_NEWTON):
-        Lo, Hi = _box_arrays(lo, hi, k, side, t)
-        dist, p, q = _box_dist(obn, Lo, Hi)
-        U = (q - p) / np.maximum(dist, 1e-300)[:, None]
-        sep = _sep(obn, Lo, Hi, U)
-        slope = np.maximum(U[:, k] * side, 0.0)  # -d sep / d(face motion)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            step = np.where(slope > 0, (sep - d) / slope, np.inf)
-        new = t + side * np.maximum(step, 0.0)
-        new = np.minimum(new, t_max) if side > 0 else np.maximum(new, t_max)
-        done = (dist - d <= tol) | (np.abs(new - t) <= tol) | (new == t_max)
-        t = new
-        if np.all(done):
-            break
-    lim = float(np.min(t) if side > 0 else np.max(t))
-    return lim, lim != t_max
+    n = obs.n
+    d, d2 = obs.d, obs.d2
+    sg = float(side)
+    lim = t_max
+    limited = False
+    for i in range(obs.m):
+        ext = cache.get(i)
+        ol, oh = obs.lo[i], obs.hi[i]
+        if ext is None:
+            # the bounding box's squared distance to the slab (stops once it reaches d^2: then
+            # K is empty); the bounding box bounds the extremes until they are searched
+            g2 = 0.0
+            for j in range(n):
+                if j != k:
+                    a, b = ol[j] - hi[j], lo[j] - oh[j]
+                    gj = a if a >= b else b
+                    if gj > 0.0:
+                        g2 += gj * gj
+                        if not g2 < d2:
+                            break
+            ext = cache[i] = ([math.inf, True, -math.inf, True, g2] if not g2 < d2
+                              else [ol[k] - d, False, oh[k] + d, False, g2])
+        # the bounding box's distance to the swept box
+        a, b = (ol[k] - t_max, lo[k] - oh[k]) if side > 0 else (ol[k] - hi[k], t_max - oh[k])
+        gj = a if a >= b else b
+        if not (ext[4] + gj * gj if gj > 0.0 else ext[4]) < d2:
+            continue
+        # near: the extreme facing the face (the minimum for the upper face), far: the other;
+        # each is exact or, where the search was capped, a bound on the far side of it
+        near, far = (0, 2) if side > 0 else (2, 0)
+        e_far = ext[far]
+        if not (e_far - t0) * sg > 0.0:
+            continue  # K does not reach past the face
+        e_near, exact = ext[near], ext[near + 1]
+        if not exact and (e_near - lim) * sg < 0.0:
+            # bounded short of the limit so far: search up to that limit
+            e_near = k_extreme(obs, i, lo, hi, k, sg, lim)
+            exact = (e_near - lim) * sg < 0.0
+            ext[near], ext[near + 1] = e_near, exact
+        if not exact:
+            continue  # not nearer than the limit so far
+        if (e_near - t0) * sg > 0.0:
+            t = e_near  # K is ahead of the face
+        else:
+            if not ext[far + 1]:
+                e_far = ext[far] = k_extreme(obs, i, lo, hi, k, -sg)
+                ext[far + 1] = True
+            if not (e_far - t0) * sg > 0.0:
+                continue
+            # K reaches past the face and touches the box (where a face of another axis
+            # stopped): decided on the slab narrowed by rounding, so that a contact along a
+            # side (a flat offset facet) does not block the face, a corner contact does
+            t = _touching_limit(obs, i, lo, hi, k, sg, t0)
+            if t is None:
+                continue
+        if (t - lim) * sg < 0.0:
+            lim, limited = t, True
+    return lim, limited
 
 
-def grow_box_general(ob: PolyArrays, sat: tuple[FloatArray, FloatArray], lo: FloatArray,
-                     hi: FloatArray, ws_lo: FloatArray, ws_hi: FloatArray,
-                     deltas: list[FloatArray], d: float, tol: float
-                     ) -> tuple[FloatArray, FloatArray]:
+def _touching_limit(obs: ConvexObstacles, i: int, lo: list[float], hi: list[float], k: int,
+                    sg: float, t0: float) -> float | None:
+    """The limit from obstacle ``i``, whose ``K`` straddles the face, on the narrowed slab.
+
+    The slab's sides move in by ``eps`` (:attr:`ConvexObstacles.tol`, rounding): a box at
+    ``d`` from ``O`` along a side stays within ``d - eps sqrt(n - 1)`` of it whatever the face
+    does. ``None`` when ``O`` no longer limits the face.
+    """
+    eps = obs.tol[i]
+    lo_e = [x + eps if j != k and hi[j] - x > 2.0 * eps else x for j, x in enumerate(lo)]
+    hi_e = [x - eps if j != k and x - lo[j] > 2.0 * eps else x for j, x in enumerate(hi)]
+    if not (k_extreme(obs, i, lo_e, hi_e, k, -sg) - t0) * sg > 0.0:
+        return None
+    near = k_extreme(obs, i, lo_e, hi_e, k, sg)
+    return near if (near - t0) * sg > 0.0 else t0
+
+
+def grow_box_general(obs: ConvexObstacles, lo: list[float], hi: list[float],
+                     ws_lo: list[float], ws_hi: list[float], deltas: list[list[float]]
+                     ) -> tuple[list[float], list[float]]:
     """Push the faces of ``[lo, hi]`` round robin (bounded by ``deltas[r]``, then unbounded).
 
     The same schedule as the closed-form growth of box obstacles, with
-    :func:`face_limit_general` as the limit of each face.
+    :func:`face_limit_general` as the limit of each face. ``lo`` and ``hi`` are updated in place.
     """
-    n = lo.size
-    lo, hi = lo.copy(), hi.copy()
+    n = len(lo)
     rounds = len(deltas)
     # a face stopped by an obstacle never moves again: the other faces only grow, so its swept
     # box only gets larger (and closer to that obstacle)
     blocked: set[tuple[int, int]] = set()
+    caches: list[dict[int, list[Any]]] = [{} for _ in range(n)]
     for rnd in range(rounds + 1):
-        delta = deltas[rnd] if rnd < rounds else np.full(n, np.inf)
+        delta = deltas[rnd] if rnd < rounds else [math.inf] * n
         grew = False
         for k in range(n):
             for side in (1, -1):
                 if (k, side) in blocked:
                     continue
                 if side > 0:
-                    t_max = min(float(ws_hi[k]), float(hi[k] + delta[k]))
+                    t_max = min(ws_hi[k], hi[k] + delta[k])
                 else:
-                    t_max = max(float(ws_lo[k]), float(lo[k] - delta[k]))
-                new, limited = face_limit_general(ob, sat, lo, hi, k, side, t_max, d, tol)
+                    t_max = max(ws_lo[k], lo[k] - delta[k])
+                new, limited = face_limit_general(obs, lo, hi, k, side, t_max, caches[k])
                 if limited:
                     blocked.add((k, side))
+                moved = False
                 if side > 0 and new > hi[k] + 1e-12:
                     hi[k] = new
-                    grew = True
+                    grew = moved = True
                 elif side < 0 and new < lo[k] - 1e-12:
                     lo[k] = new
-                    grew = True
+                    grew = moved = True
+                if moved:  # the slabs of the other axes changed
+                    for j in range(n):
+                        if j != k:
+                            caches[j].clear()
         if not grew and rnd >= rounds:
             break
     return lo, hi
