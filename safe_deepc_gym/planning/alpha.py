@@ -7,8 +7,8 @@ a jointly convex problem), so ``alpha_i`` is the unique crossing ``dist(alpha) =
 ``alpha* = min(1, min_i alpha_i)``:
 
 * boxes (box workspace and box obstacles): the per-axis gaps are linear in ``alpha``,
-  ``dist^2`` is piecewise quadratic, and the crossing is solved in closed form for all
-  sample-obstacle pairs at once;
+  ``dist^2`` is piecewise quadratic, and the crossing is solved in closed form
+  (:mod:`.alpha_boxes`: all sample-obstacle pairs at once, or one center in Python floats);
 * general polytopes: lower bounds from the separating axes (support values precomputed per
   scene) and upper bounds from points within ``d_min`` of each obstacle cull the obstacles that
   cannot bind; the rest run Newton from the left on the convex function, with the derivative
@@ -27,66 +27,10 @@ from numpy.typing import ArrayLike, NDArray
 from .._typing import FloatArray
 from ..geometry.distance import poly_dist
 from ._errors import PlanningError
+from .alpha_boxes import alpha_box_one, alpha_boxes
 from .scene_geometry import SceneGeometry, check_samples
 
 __all__ = ["alpha_exact", "alpha_exact_batch"]
-
-
-def _alpha_boxes(geom: SceneGeometry, Y: FloatArray) -> tuple[FloatArray, NDArray[np.int64]]:
-    """Closed-form crossing of the piecewise-quadratic ``dist^2(alpha) = d^2`` (all boxes).
-
-    Per axis the gap of ``Ybar(y, a)`` to an obstacle box is ``max(0, c_k - a e_k)`` with
-    ``c_k`` the gap of ``y`` and ``e_k >= 0`` the distance of ``y`` to the workspace face in that
-    direction. ``dist^2(a)`` is convex, decreasing and quadratic between the breakpoints
-    ``c_k / e_k``; walking the pieces left to right (at most ``n + 1``, vectorised over all
-    sample-obstacle pairs) and taking the smaller root of the active quadratic gives the crossing
-    exactly. Pairs for which the whole workspace keeps ``d_min`` are culled first.
-    """
-    k, n = Y.shape
-    m = geom.n_obs
-    d2 = geom.d_safe**2
-    yy = Y[:, None, :]
-    c1 = geom.olo[None] - yy  # gap beyond the upper face of the set: c1 - a (U - y)
-    c2 = yy - geom.ohi[None]  # gap beyond the lower face: c2 - a (y - L)
-    up = c1 >= c2
-    c = np.maximum(np.where(up, c1, c2), 0.0).reshape(-1, n)
-    e = np.where(up, geom.ws_hi - yy, yy - geom.ws_lo).reshape(-1, n)
-    e = np.where(c > 0, e, 0.0)
-    g1 = np.maximum(c - e, 0.0)
-    alpha_pairs = np.ones(k * m)
-    bind = np.einsum("ij,ij->i", g1, g1) < d2
-    if bind.any():
-        c, e = c[bind], e[bind]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            bp = np.where(c > 0, np.where(e > 0, c / e, np.inf), -1.0)
-            a = np.zeros(c.shape[0])
-            r = np.full(c.shape[0], np.nan)
-            todo = np.ones(c.shape[0], dtype=bool)
-            for _ in range(n + 1):
-                act = bp > a[:, None]
-                ea = e * act  # c, e >= 0 and finite: the same as where(act, ., 0)
-                ca = c * act
-                S = np.einsum("ij,ij->i", ea, ea)
-                B = np.einsum("ij,ij->i", ca, ea)
-                Cd = np.einsum("ij,ij->i", ca, ca) - d2
-                disc = np.maximum(B * B - S * Cd, 0.0)
-                # smaller root in the cancellation-free form (C - d^2) / (B + sqrt(disc))
-                root = np.where(S > 0, Cd / (B + np.sqrt(disc)), np.inf)
-                nxt = np.where(act, bp, np.inf).min(axis=1)
-                hit = todo & (root <= nxt)
-                np.copyto(r, root, where=hit)
-                todo &= ~hit
-                if not todo.any():
-                    break
-                np.copyto(a, nxt, where=todo)
-        r = np.clip(np.where(np.isnan(r), 0.0, r), 0.0, 1.0)
-        g = np.maximum(c - r[:, None] * e, 0.0)
-        if (np.einsum("ij,ij->i", g, g) < d2 * (1 - 1e-9)).any():  # pragma: no cover
-            raise PlanningError("closed-form alpha failed its own distance check; please report")
-        alpha_pairs[bind] = r
-    alpha_pairs = alpha_pairs.reshape(k, m)
-    idx = alpha_pairs.argmin(axis=1)
-    return alpha_pairs[np.arange(k), idx], idx
 
 
 def _roots(s_o: FloatArray, h_w: FloatArray, uy: FloatArray, d: float) -> FloatArray:
@@ -243,19 +187,28 @@ def alpha_exact_batch(geom: SceneGeometry, Y: ArrayLike, *, checked: bool = Fals
     binding : (k,) int array, the limiting obstacle (``-1`` where ``alpha = 1``).
     """
     Yv = np.atleast_2d(np.asarray(Y, dtype=float))
-    if not checked:
+    # one center of a box scene: Python floats (the same bits), validated only when needed
+    one = geom.box_mode and geom.n_obs > 0 and Yv.shape == (1, geom.dim)
+    if one:
+        a1, k1, bad, valid = alpha_box_one(geom, Yv[0])
+    if not (checked or (one and valid)):
         check_samples(geom, Yv)
     if geom.n_obs == 0:
         return np.ones(Yv.shape[0]), np.full(Yv.shape[0], -1)
+    if one:
+        if bad:  # pragma: no cover
+            raise PlanningError("closed-form alpha failed its own distance check; please report")
+        return np.array([a1]), np.array([k1 if a1 < 1.0 else -1])
     if geom.box_mode:
-        a, k = _alpha_boxes(geom, Yv)
+        a, k = alpha_boxes(geom, Yv)
     else:
         a, k = _alpha_general(geom, Yv)
     a = np.minimum(a, 1.0)
     return a, np.where(a < 1.0, k, -1)
 
 
-def alpha_exact(geom: SceneGeometry, y_s: ArrayLike) -> tuple[float, int]:
+def alpha_exact(geom: SceneGeometry, y_s: ArrayLike, *, checked: bool = False
+                ) -> tuple[float, int]:
     """Maximal ``alpha`` of problem (6) without bisection.
 
     Parameters
@@ -263,6 +216,8 @@ def alpha_exact(geom: SceneGeometry, y_s: ArrayLike) -> tuple[float, int]:
     geom : SceneGeometry
     y_s : array_like, shape (n,)
         Center of the homothety; must have clearance ``> d_min``.
+    checked : bool
+        ``y_s`` is known to be a valid center (see :func:`alpha_exact_batch`).
 
     Returns
     -------
@@ -275,5 +230,5 @@ def alpha_exact(geom: SceneGeometry, y_s: ArrayLike) -> tuple[float, int]:
     y = np.asarray(y_s, dtype=float)
     if y.shape != (geom.dim,):
         raise PlanningError(f"y_s must have shape ({geom.dim},), got {y.shape}")
-    a, k = alpha_exact_batch(geom, y[None])
-    return float(a[0]), int(k[0])
+    a_v, k_v = alpha_exact_batch(geom, y[None], checked=checked)
+    return float(a_v[0]), int(k_v[0])
