@@ -173,6 +173,21 @@ def _alpha_general(
     return a[np.arange(k), idx], idx
 
 
+def _alpha_one(geom: SceneGeometry, y: FloatArray, checked: bool) -> tuple[float, int] | None:
+    """One center ``(n,)`` of a box scene in Python floats (the batch's bits); else ``None``.
+
+    Validated by ``check_samples`` (which raises) only when not certainly valid.
+    """
+    if not (geom.box_mode and geom.n_obs > 0 and y.shape == (geom.dim,)):
+        return None
+    a, k, bad, valid = alpha_box_one(geom, y)
+    if not (checked or valid):
+        check_samples(geom, y[None])
+    if bad:  # pragma: no cover
+        raise PlanningError("closed-form alpha failed its own distance check; please report")
+    return a, (k if a < 1.0 else -1)
+
+
 def alpha_exact_batch(geom: SceneGeometry, Y: ArrayLike, *, checked: bool = False
                       ) -> tuple[FloatArray, NDArray[np.int64]]:
     """:func:`alpha_exact` for many centers at once (one vectorised pass over all pairs).
@@ -187,18 +202,13 @@ def alpha_exact_batch(geom: SceneGeometry, Y: ArrayLike, *, checked: bool = Fals
     binding : (k,) int array, the limiting obstacle (``-1`` where ``alpha = 1``).
     """
     Yv = np.atleast_2d(np.asarray(Y, dtype=float))
-    # one center of a box scene: Python floats (the same bits), validated only when needed
-    one = geom.box_mode and geom.n_obs > 0 and Yv.shape == (1, geom.dim)
-    if one:
-        a1, k1, bad, valid = alpha_box_one(geom, Yv[0])
-    if not (checked or (one and valid)):
+    one = _alpha_one(geom, Yv[0], checked) if Yv.shape[0] == 1 and Yv.ndim == 2 else None
+    if one is not None:
+        return np.array([one[0]]), np.array([one[1]])
+    if not checked:
         check_samples(geom, Yv)
     if geom.n_obs == 0:
         return np.ones(Yv.shape[0]), np.full(Yv.shape[0], -1)
-    if one:
-        if bad:  # pragma: no cover
-            raise PlanningError("closed-form alpha failed its own distance check; please report")
-        return np.array([a1]), np.array([k1 if a1 < 1.0 else -1])
     if geom.box_mode:
         a, k = alpha_boxes(geom, Yv)
     else:
@@ -230,5 +240,8 @@ def alpha_exact(geom: SceneGeometry, y_s: ArrayLike, *, checked: bool = False
     y = np.asarray(y_s, dtype=float)
     if y.shape != (geom.dim,):
         raise PlanningError(f"y_s must have shape ({geom.dim},), got {y.shape}")
-    a_v, k_v = alpha_exact_batch(geom, y[None], checked=checked)
-    return float(a_v[0]), int(k_v[0])
+    one = _alpha_one(geom, y, checked)
+    if one is not None:
+        return one
+    a, k = alpha_exact_batch(geom, y[None], checked=checked)
+    return float(a[0]), int(k[0])

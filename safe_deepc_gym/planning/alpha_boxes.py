@@ -96,11 +96,11 @@ def _box_crossing(ops: Any, c1: Any, c2: Any, hg: Any, lg: Any, d2: float
     where, maximum, minimum, div = ops.where, ops.maximum, ops.minimum, ops.div
     inf = math.inf
     ax = range(len(c1))
-    # Sums over the axes run in two lanes, even and odd axes, added at the end: the order of
-    # numpy's einsum that this closed form used before (``(x0 + x2) + x1`` in 3-D), the same
-    # on arrays and on floats.
+    # Sums over the axes run in two lanes from 0, even and odd axes, added at the end: the
+    # order of numpy's (two-lane SIMD) einsum that this closed form used before, ``(x0 + x2) +
+    # x1`` in 3-D, the same on arrays and on floats.
     c, e, bp = [], [], []
-    g1s, gcs = [0.0, 0.0], [0.0, 0.0]  # |gap at alpha = 1|^2 and |gap of y|^2 per lane
+    g0 = g1 = y0 = y1 = 0.0  # |gap at alpha = 1|^2 and |gap of y|^2, even and odd lanes
     for k in ax:
         c1k, c2k = c1[k], c2[k]
         ck = maximum(maximum(c1k, c2k), 0.0)  # = max(where(c1 >= c2, c1, c2), 0)
@@ -110,41 +110,47 @@ def _box_crossing(ops: Any, c1: Any, c2: Any, hg: Any, lg: Any, d2: float
         e.append(ek)
         bp.append(where(pos, div(ek > 0, ck, ek, inf), -1.0))
         g = maximum(ck - ek, 0.0)
-        g1s[k & 1] = g1s[k & 1] + g * g
-        gcs[k & 1] = gcs[k & 1] + ck * ck
-    bind = g1s[0] + g1s[1] < d2
+        if k & 1:
+            g1, y1 = g1 + g * g, y1 + ck * ck
+        else:
+            g0, y0 = g0 + g * g, y0 + ck * ck
+    bind = g0 + g1 < d2
     a: Any = 0.0
     r: Any = 0.0  # no crossing found (cannot happen for a valid center): 0
     todo = bind
     for _ in range(len(c) + 1):
         if not ops.any(todo):
             break
-        S, B, C = [0.0, 0.0], [0.0, 0.0], [0.0, 0.0]
+        s0 = s1 = b0 = b1 = q0 = q1 = 0.0
         nxt: Any = inf
         for k in ax:
             act = bp[k] > a
             ea = e[k] * act  # c, e >= 0: the same as where(act, ., 0)
             ca = c[k] * act
-            S[k & 1] = S[k & 1] + ea * ea
-            B[k & 1] = B[k & 1] + ca * ea
-            C[k & 1] = C[k & 1] + ca * ca
+            if k & 1:
+                s1, b1, q1 = s1 + ea * ea, b1 + ca * ea, q1 + ca * ca
+            else:
+                s0, b0, q0 = s0 + ea * ea, b0 + ca * ea, q0 + ca * ca
             nxt = minimum(nxt, where(act, bp[k], inf))
-        Sv, Bv = S[0] + S[1], B[0] + B[1]
-        Cd = (C[0] + C[1]) - d2
-        disc = maximum(Bv * Bv - Sv * Cd, 0.0)
+        S, B = s0 + s1, b0 + b1
+        Cd = (q0 + q1) - d2
+        disc = maximum(B * B - S * Cd, 0.0)
         # smaller root in the cancellation-free form (C - d^2) / (B + sqrt(disc))
-        root = div(Sv > 0, Cd, Bv + ops.sqrt(disc), inf)
+        root = div(S > 0, Cd, B + ops.sqrt(disc), inf)
         hit = todo & (root <= nxt)
         r = where(hit, root, r)
         todo = todo ^ hit  # todo & ~hit, on arrays and on bools
         a = where(todo, nxt, a)
     r = minimum(maximum(r, 0.0), 1.0)
-    gs = [0.0, 0.0]
+    g0 = g1 = 0.0
     for k in ax:
         g = maximum(c[k] - r * e[k], 0.0)
-        gs[k & 1] = gs[k & 1] + g * g
-    bad = bind & (gs[0] + gs[1] < d2 * (1 - 1e-9))
-    return where(bind, r, 1.0), bad, gcs[0] + gcs[1]
+        if k & 1:
+            g1 = g1 + g * g
+        else:
+            g0 = g0 + g * g
+    bad = bind & (g0 + g1 < d2 * (1 - 1e-9))
+    return where(bind, r, 1.0), bad, y0 + y1
 
 
 def alpha_boxes(geom: SceneGeometry, Y: FloatArray) -> tuple[FloatArray, NDArray[np.int64]]:

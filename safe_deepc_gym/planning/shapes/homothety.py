@@ -100,8 +100,7 @@ class HomothetyBuilder:
         key = y_s.tobytes()
         if key not in self._cache:
             if self.method == "exact":
-                a = alpha_exact_batch(self.geom, y_s[None], checked=checked)[0][0]
-                self._cache[key] = float(a)
+                self._cache[key] = alpha_exact(self.geom, y_s, checked=checked)[0]
             else:
                 self._cache[key] = alpha_bisection(self.geom, y_s, self.eps)
         return self._cache[key]
@@ -138,6 +137,7 @@ class HomothetySetGrower:
         self.F = np.asarray(ws.A, dtype=np.float64)
         self._b = np.asarray(ws.b, dtype=np.float64)
         self._shrink = float(margin) * np.linalg.norm(self.F, axis=1)
+        self._cap = self._b - self._shrink  # every facet moved in by the margin
         self.dim = scene.dim
 
     def grow(self, points: ArrayLike, direction: ArrayLike | None = None) -> FloatArray | None:
@@ -163,7 +163,7 @@ class HomothetySetGrower:
         # the margin from the workspace boundary: a facet of the homothety lies
         # (1 - alpha) (b_i - F_i y) inside the wall already, so only what is missing of the
         # margin is removed (shrinking every facet by the margin can exclude y itself)
-        h = np.minimum(homothety_offsets(self.F, self._b, y, alpha), self._b - self._shrink)
+        h = np.minimum(homothety_offsets(self.F, self._b, y, alpha), self._cap)
         if np.any(P @ self.F.T > h + 1e-12):
             return None
         return h
