@@ -176,10 +176,15 @@ _BOX_FLOATS: weakref.WeakKeyDictionary[SceneGeometry, tuple[list[list[float]], .
 
 
 def alpha_box_one(geom: SceneGeometry, y: FloatArray) -> tuple[float, int, bool, bool]:
-    """:func:`_box_crossing` of one center in Python floats, obstacle by obstacle.
+    """:func:`_box_crossing` of one center in Python floats, the obstacles that can bind only.
 
     The same operations as :func:`alpha_boxes` on the same numbers, hence the same bits; a
-    handful of obstacles costs microseconds instead of a few dozen numpy calls.
+    handful of obstacles costs microseconds instead of a few dozen numpy calls. An obstacle is
+    skipped when a lower bound of its alpha exceeds the best one found (with a margin far above
+    rounding), so the minimum and its first index are unchanged: ``Ybar(y, a)`` lies in the
+    cube of half-width ``a R`` around ``y`` (``R`` the largest distance of ``y`` to a
+    workspace face), so ``dist >= G - a R`` with ``G`` the largest per-axis gap of ``y`` to the
+    obstacle, and ``alpha_j >= (G - d) / R``. The nearest obstacles (smallest bounds) go first.
 
     Returns
     -------
@@ -198,16 +203,30 @@ def alpha_box_one(geom: SceneGeometry, y: FloatArray) -> tuple[float, int, bool,
     ax = range(len(yl))
     hg = [whi[k] - yl[k] for k in ax]
     lg = [yl[k] - wlo[k] for k in ax]
-    d2 = geom.d_safe**2
-    valid = all(h > 0 for h in hg) and all(v > 0 for v in lg)
-    best, arg, bad = math.inf, -1, False
+    d = geom.d_safe
+    d2 = d**2
+    thr = d2 * (1 + 1e-9)
+    valid = min(hg) > 0 and min(lg) > 0
+    R = max(max(hg), max(lg))
+    order = []
     for j in range(len(olo)):
+        lo, hi = olo[j], ohi[j]
+        G = -math.inf
+        for k in ax:
+            G = max(G, lo[k] - yl[k], yl[k] - hi[k])
+        order.append(((G - d) / R if R > 0 else -math.inf, j, G))
+    order.sort()
+    best, arg, bad = math.inf, -1, False
+    for bound, j, G in order:
+        if bound * (1 - 1e-9) - 1e-12 > best:  # alpha_j > best: cannot bind
+            valid = valid and G > 0 and G * G > thr
+            continue
         lo, hi = olo[j], ohi[j]
         c1 = [lo[k] - yl[k] for k in ax]
         c2 = [yl[k] - hi[k] for k in ax]
         a, bad_j, gap2 = _box_crossing(_FloatOps, c1, c2, hg, lg, d2)
         bad = bad or bad_j
-        valid = valid and gap2 > d2 * (1 + 1e-9)
-        if a < best:
+        valid = valid and gap2 > thr
+        if a < best or (a == best and j < arg):
             best, arg = a, j
     return best, arg, bad, valid
