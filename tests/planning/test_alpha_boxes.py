@@ -1,0 +1,86 @@
+"""The box closed form of the exact alpha: one center in Python floats = the batch, bit for bit."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from safe_deepc_gym.planning import PlanningError, SceneGeometry, alpha_exact, alpha_exact_batch
+from safe_deepc_gym.planning.alpha_boxes import alpha_box_one, alpha_boxes
+from safe_deepc_gym.planning.scene_geometry import check_samples
+from safe_deepc_gym.planning.shapes import HomothetyBuilder
+from safe_deepc_gym.scenes import get_scene, random_scene
+
+BOX_SCENES = {
+    "mecanum": lambda: get_scene("mecanum_lab"),
+    "six": lambda: get_scene("six_obstacles"),
+    "quad": lambda: get_scene("quadcopter_walls"),
+    "rand2d": lambda: random_scene(2, dim=2, rotated=False),
+    "rand3d": lambda: random_scene(12, dim=3, rotated=False),
+}
+
+
+def _centers(g: SceneGeometry, n: int, seed: int) -> np.ndarray:
+    """Valid centers, many of them just outside ``d_safe`` or near a wall (the hard cases)."""
+    rng = np.random.default_rng(seed)
+    Y = g.ws_lo + rng.random((40 * n, g.dim)) * (g.ws_hi - g.ws_lo)
+    c = g.clearance(Y)
+    near = Y[(c > g.d_safe) & (c < g.d_safe * 1.01)][: n // 2]
+    return np.vstack([near, Y[c > g.d_safe][: n - len(near)]])
+
+
+@pytest.mark.parametrize("margin", [1e-8, 0.03])
+@pytest.mark.parametrize("name", list(BOX_SCENES))
+def test_one_center_in_floats_is_the_batch(name: str, margin: float) -> None:
+    g = SceneGeometry(BOX_SCENES[name](), margin=margin)
+    Y = _centers(g, 300, 7)
+    a, k = alpha_boxes(g, Y)
+    for i, y in enumerate(Y):
+        a1, k1, bad, _ = alpha_box_one(g, y)
+        assert not bad
+        assert a1 == a[i] and k1 == k[i]  # the same bits, the same first binding obstacle
+        assert alpha_exact(g, y) == (a1, k1 if a1 < 1.0 else -1)
+    ab, kb = alpha_exact_batch(g, Y[:1])
+    assert ab.tolist() == [a[0]] and kb.tolist() == [k[0] if a[0] < 1.0 else -1]
+
+
+@pytest.mark.parametrize("name", ["mecanum", "rand3d"])
+def test_certainly_valid_implies_check_samples_passes(name: str) -> None:
+    g = SceneGeometry(BOX_SCENES[name]())
+    rng = np.random.default_rng(3)
+    Y = g.ws_lo - 0.1 + rng.random((2000, g.dim)) * (g.ws_hi - g.ws_lo + 0.2)
+    n_valid = 0
+    for y in Y:
+        if alpha_box_one(g, y)[3]:
+            check_samples(g, y[None])  # must not raise
+            n_valid += 1
+    assert 0 < n_valid < len(Y)
+
+
+@pytest.mark.parametrize(
+    ("y", "match"),
+    [
+        ([0.75, 0.3], "d_min"),  # inside an obstacle
+        ([0.5, 0.3], "d_min"),  # within d_safe of one
+        ([-0.5, 0.3], "outside the workspace"),
+        ([1e300, 0.3], "outside the workspace"),
+        ([np.inf, 0.3], "finite"),
+        ([np.nan, 0.3], "finite"),
+    ],
+)
+def test_invalid_center_raises_as_check_samples(y: list[float], match: str) -> None:
+    g = SceneGeometry(get_scene("mecanum_lab"))
+    with pytest.raises(PlanningError, match=match):
+        alpha_exact(g, np.array(y))
+    with pytest.raises(PlanningError, match=match):
+        alpha_exact_batch(g, np.array([y]))
+    with pytest.raises(PlanningError, match=match):
+        HomothetyBuilder(g).alpha(np.array(y))
+
+
+def test_garbage_in_floats_raises_nothing_else() -> None:
+    """Unvalidated garbage must not crash the float evaluator (it is validated after)."""
+    g = SceneGeometry(get_scene("mecanum_lab"))
+    for y in ([np.nan, np.nan], [np.inf, -np.inf], [1e308, -1e308], [0.75, 0.3], [-3.0, 9.0]):
+        _, _, _, valid = alpha_box_one(g, np.array(y))
+        assert not valid
