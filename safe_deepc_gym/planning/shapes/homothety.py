@@ -61,6 +61,8 @@ class HomothetyBuilder:
         self.eps = eps
         self._cache: dict[bytes, float] = {}
         self._prepared: tuple[FloatArray, FloatArray] | None = None
+        self._rows: dict[bytes, int] = {}  # a prepared sample's row, by its ``tobytes()`` key
+        self._boxes: FloatArray | None = None  # (N, 2, n) their sets' bounds (first_inside)
 
     def prepare(self, samples: FloatArray) -> None:
         """Compute the alphas of all samples at once (exact method only)."""
@@ -68,9 +70,11 @@ class HomothetyBuilder:
             a, _ = alpha_exact_batch(self.geom, samples)
             raw = np.ascontiguousarray(samples, dtype=np.float64).tobytes()
             rb = len(raw) // samples.shape[0]  # the bytes of one row: its ``tobytes()`` key
-            self._cache.update(zip((raw[i : i + rb] for i in range(0, len(raw), rb)),
-                                   a.tolist(), strict=True))
+            keys = [raw[i : i + rb] for i in range(0, len(raw), rb)]
+            self._cache.update(zip(keys, a.tolist(), strict=True))
+            self._rows = {k: i for i, k in enumerate(keys)}
             self._prepared = (samples.copy(), a)
+            self._boxes = None
 
     def first_inside(self, samples: FloatArray, tol: float, block: int = 256
                      ) -> NDArray[np.int64] | None:
@@ -87,12 +91,15 @@ class HomothetyBuilder:
             return None
         out = np.full(Y.shape[0], -1, dtype=np.int64)
         W = self.geom.ws_lohi
+        boxes = np.empty((Y.shape[0], 2, Y.shape[1]))
         for s in range(0, Y.shape[0], block):
             y = Y[s : s + block, None, :]
             lohi = y + a[s : s + block, None, None] * (W - y)  # (b, 2, n) as homothety_box
+            boxes[s : s + block] = lohi
             inside = box_contains(Y, lohi[:, :1, :], lohi[:, 1:, :], tol)  # (b, N)
             j = inside.argmax(axis=1)
             out[s : s + block] = np.where(inside[np.arange(j.size), j], j, -1)
+        self._boxes = boxes  # the sets of __call__ around these samples, built here once
         return out
 
     def alpha(self, y_s: FloatArray, checked: bool = False) -> float:
@@ -116,6 +123,10 @@ class HomothetyBuilder:
             raise PlanningError(f"alpha = {a} at y_s = {y_s.tolist()}: the set is a point")
         g = self.geom
         if g.ws_box:
+            boxes = self._boxes
+            i = None if boxes is None else self._rows.get(y_s.tobytes())
+            if boxes is not None and i is not None:  # a prepared sample: first_inside's box
+                return BoxSet(boxes[i, 0], boxes[i, 1]), a
             return BoxSet(*g.homothety_box(y_s, a)), a
         return g.homothety(y_s, a), a
 
