@@ -60,9 +60,8 @@ def _enter_t(S: SetLike, p: FloatArray, q: FloatArray) -> float:
     d = q - p
     num = S.b - S.A @ p
     den = S.A @ d
-    with np.errstate(divide="ignore", invalid="ignore"):
-        r = num / den
-    t = np.max(np.where(den < 0, r, -np.inf), initial=0.0)
+    r = np.divide(num, den, out=np.full(den.shape, -np.inf), where=den < 0)  # entering facets
+    t = np.max(r, initial=0.0)
     return min(float(t), 1.0)  # t >= 0 (the initial value)
 
 
