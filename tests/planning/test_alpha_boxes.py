@@ -38,7 +38,9 @@ def test_one_center_in_floats_is_the_batch(name: str, margin: float) -> None:
     for i, y in enumerate(Y):
         a1, k1, bad, _ = alpha_box_one(g, y)
         assert not bad
-        assert a1 == a[i] and k1 == k[i]  # the same bits, the same first binding obstacle
+        assert a1 == a[i]  # the same bits
+        if a1 < 1.0:  # the same first binding obstacle (none where alpha = 1)
+            assert k1 == k[i]
         assert alpha_exact(g, y) == (a1, k1 if a1 < 1.0 else -1)
     ab, kb = alpha_exact_batch(g, Y[:1])
     assert ab.tolist() == [a[0]] and kb.tolist() == [k[0] if a[0] < 1.0 else -1]
