@@ -181,10 +181,10 @@ def alpha_box_one(geom: SceneGeometry, y: FloatArray) -> tuple[float, int, bool,
     The same operations as :func:`alpha_boxes` on the same numbers, hence the same bits; a
     handful of obstacles costs microseconds instead of a few dozen numpy calls. An obstacle is
     skipped when a lower bound of its alpha exceeds the best one found (with a margin far above
-    rounding), so the minimum and its first index are unchanged: ``Ybar(y, a)`` lies in the
-    cube of half-width ``a R`` around ``y`` (``R`` the largest distance of ``y`` to a
-    workspace face), so ``dist >= G - a R`` with ``G`` the largest per-axis gap of ``y`` to the
-    obstacle, and ``alpha_j >= (G - d) / R``. The nearest obstacles (smallest bounds) go first.
+    rounding), so the minimum and its first index are unchanged: on an axis where ``y`` has a
+    gap ``g > d`` to the obstacle, ``Ybar(y, a)`` keeps the gap ``g - a e`` (``e`` the distance
+    of ``y`` to the workspace face on that side), so ``alpha_j >= (g - d) / e``; the
+    obstacles with the smallest bounds go first.
 
     Returns
     -------
@@ -207,14 +207,17 @@ def alpha_box_one(geom: SceneGeometry, y: FloatArray) -> tuple[float, int, bool,
     d2 = d**2
     thr = d2 * (1 + 1e-9)
     valid = min(hg) > 0 and min(lg) > 0
-    R = max(max(hg), max(lg))
     order = []
     for j in range(len(olo)):
         lo, hi = olo[j], ohi[j]
-        G = -math.inf
+        G = bound = -math.inf
         for k in ax:
-            G = max(G, lo[k] - yl[k], yl[k] - hi[k])
-        order.append(((G - d) / R if R > 0 else -math.inf, j, G))
+            v, w = lo[k] - yl[k], yl[k] - hi[k]
+            gap, ek = (v, hg[k]) if v > w else (w, lg[k])
+            G = max(G, gap)
+            if gap > d and ek > 0:  # this axis alone keeps d up to (gap - d) / e
+                bound = max(bound, (gap - d) / ek)
+        order.append((bound, j, G))
     order.sort()
     best, arg, bad = math.inf, -1, False
     for bound, j, G in order:
