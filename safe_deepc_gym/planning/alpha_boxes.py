@@ -38,8 +38,7 @@ class _ArrayOps:
     @staticmethod
     def div(cond: Any, num: Any, den: Any, fill: float) -> Any:
         """``num / den`` where ``cond``, else ``fill`` (no division elsewhere)."""
-        with np.errstate(divide="ignore", invalid="ignore"):
-            return np.divide(num, den, out=np.full(np.shape(num), fill), where=cond)
+        return np.divide(num, den, out=np.full(np.shape(num), fill), where=cond)
 
 
 class _FloatOps:
@@ -162,7 +161,8 @@ def alpha_boxes(geom: SceneGeometry, Y: FloatArray) -> tuple[FloatArray, NDArray
     c2 = (yt - geom.ohi.T[:, None, :]).reshape(n, -1)
     hg = np.broadcast_to(geom.ws_hi[:, None, None] - yt, (n, k, m)).reshape(n, -1)
     lg = np.broadcast_to(yt - geom.ws_lo[:, None, None], (n, k, m)).reshape(n, -1)
-    ap, bad, _ = _box_crossing(_ArrayOps, c1, c2, hg, lg, geom.d_safe**2)
+    with np.errstate(divide="ignore", invalid="ignore"):  # x / 0 as IEEE, as the floats
+        ap, bad, _ = _box_crossing(_ArrayOps, c1, c2, hg, lg, geom.d_safe**2)
     if np.any(bad):  # pragma: no cover
         raise PlanningError("closed-form alpha failed its own distance check; please report")
     ap = np.asarray(ap).reshape(k, m)
