@@ -173,15 +173,20 @@ def _alpha_general(
     return a[np.arange(k), idx], idx
 
 
-def _alpha_one(geom: SceneGeometry, y: FloatArray, checked: bool) -> tuple[float, int] | None:
+def _alpha_one(geom: SceneGeometry, y: FloatArray, checked: bool, quick: bool = False
+               ) -> tuple[float, int] | None:
     """One center ``(n,)`` of a box scene in Python floats (the batch's bits); else ``None``.
 
-    Validated by ``check_samples`` (which raises) only when not certainly valid.
+    Validated by ``check_samples`` (which raises) only when not certainly valid; ``quick``:
+    a center certainly within ``d_safe`` of an obstacle raises at once (a shorter message).
     """
     if not (geom.box_mode and geom.n_obs > 0 and y.shape == (geom.dim,)):
         return None
     a, k, bad, valid = alpha_box_one(geom, y)
-    if not (checked or valid):
+    if not checked and valid < 1:
+        if quick and valid < 0:
+            raise PlanningError(f"{y.tolist()} is within d_min + margin = {geom.d_safe} m of "
+                                "an obstacle: no homothety around it")
         check_samples(geom, y[None])
     if bad:  # pragma: no cover
         raise PlanningError("closed-form alpha failed its own distance check; please report")
@@ -217,8 +222,8 @@ def alpha_exact_batch(geom: SceneGeometry, Y: ArrayLike, *, checked: bool = Fals
     return a, np.where(a < 1.0, k, -1)
 
 
-def alpha_exact(geom: SceneGeometry, y_s: ArrayLike, *, checked: bool = False
-                ) -> tuple[float, int]:
+def alpha_exact(geom: SceneGeometry, y_s: ArrayLike, *, checked: bool = False,
+                quick: bool = False) -> tuple[float, int]:
     """Maximal ``alpha`` of problem (6) without bisection.
 
     Parameters
@@ -228,6 +233,9 @@ def alpha_exact(geom: SceneGeometry, y_s: ArrayLike, *, checked: bool = False
         Center of the homothety; must have clearance ``> d_min``.
     checked : bool
         ``y_s`` is known to be a valid center (see :func:`alpha_exact_batch`).
+    quick : bool
+        Box scenes: a center certainly within ``d_safe`` of an obstacle raises without the
+        full validation (a shorter message; the safety filter's grower in the margin band).
 
     Returns
     -------
@@ -240,7 +248,7 @@ def alpha_exact(geom: SceneGeometry, y_s: ArrayLike, *, checked: bool = False
     y = np.asarray(y_s, dtype=float)
     if y.shape != (geom.dim,):
         raise PlanningError(f"y_s must have shape ({geom.dim},), got {y.shape}")
-    one = _alpha_one(geom, y, checked)
+    one = _alpha_one(geom, y, checked, quick)
     if one is not None:
         return one
     a, k = alpha_exact_batch(geom, y[None], checked=checked)

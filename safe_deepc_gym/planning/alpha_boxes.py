@@ -175,7 +175,7 @@ _BOX_FLOATS: weakref.WeakKeyDictionary[SceneGeometry, tuple[list[list[float]], .
     weakref.WeakKeyDictionary())
 
 
-def alpha_box_one(geom: SceneGeometry, y: FloatArray) -> tuple[float, int, bool, bool]:
+def alpha_box_one(geom: SceneGeometry, y: FloatArray) -> tuple[float, int, bool, int]:
     """:func:`_box_crossing` of one center in Python floats, the obstacles that can bind only.
 
     The same operations as :func:`alpha_boxes` on the same numbers, hence the same bits; a
@@ -190,9 +190,10 @@ def alpha_box_one(geom: SceneGeometry, y: FloatArray) -> tuple[float, int, bool,
     -------
     alpha, binding : as :func:`alpha_boxes` (``binding`` also where ``alpha = 1``)
     bad : the distance check failed (a bug, or ``y`` is not a valid center)
-    valid : ``y`` is certainly a valid center: strictly inside the workspace, squared
-        clearance above ``d_safe^2 (1 + 1e-9)`` (``check_samples`` would pass; False tells
-        nothing)
+    valid : 1 if ``y`` is certainly a valid center (strictly inside the workspace, squared
+        clearance above ``d_safe^2 (1 + 1e-9)``: ``check_samples`` would pass), -1 if it
+        certainly is not (squared distance to an obstacle below ``d_safe^2 (1 - 1e-9)``:
+        ``check_samples`` would raise), 0 if this does not tell
     """
     fl = _BOX_FLOATS.get(geom)
     if fl is None:
@@ -205,7 +206,8 @@ def alpha_box_one(geom: SceneGeometry, y: FloatArray) -> tuple[float, int, bool,
     lg = [yl[k] - wlo[k] for k in ax]
     d = geom.d_safe
     d2 = d**2
-    thr = d2 * (1 + 1e-9)
+    thr, low = d2 * (1 + 1e-9), d2 * (1 - 1e-9)
+    inside = False  # certainly within d_safe of an obstacle
     valid = min(hg) > 0 and min(lg) > 0
     order = []
     for j in range(len(olo)):
@@ -230,6 +232,7 @@ def alpha_box_one(geom: SceneGeometry, y: FloatArray) -> tuple[float, int, bool,
         a, bad_j, gap2 = _box_crossing(_FloatOps, c1, c2, hg, lg, d2)
         bad = bad or bad_j
         valid = valid and gap2 > thr
+        inside = inside or gap2 < low
         if a < best or (a == best and j < arg):
             best, arg = a, j
-    return best, arg, bad, valid
+    return best, arg, bad, (-1 if inside else int(valid))

@@ -8,7 +8,7 @@ import pytest
 from safe_deepc_gym.planning import PlanningError, SceneGeometry, alpha_exact, alpha_exact_batch
 from safe_deepc_gym.planning.alpha_boxes import alpha_box_one, alpha_boxes
 from safe_deepc_gym.planning.scene_geometry import check_samples
-from safe_deepc_gym.planning.shapes import HomothetyBuilder
+from safe_deepc_gym.planning.shapes import HomothetyBuilder, HomothetySetGrower
 from safe_deepc_gym.scenes import get_scene, random_scene
 
 BOX_SCENES = {
@@ -47,16 +47,22 @@ def test_one_center_in_floats_is_the_batch(name: str, margin: float) -> None:
 
 
 @pytest.mark.parametrize("name", ["mecanum", "rand3d"])
-def test_certainly_valid_implies_check_samples_passes(name: str) -> None:
+def test_certainly_valid_or_invalid_as_check_samples(name: str) -> None:
     g = SceneGeometry(BOX_SCENES[name]())
     rng = np.random.default_rng(3)
     Y = g.ws_lo - 0.1 + rng.random((2000, g.dim)) * (g.ws_hi - g.ws_lo + 0.2)
-    n_valid = 0
+    n = {1: 0, 0: 0, -1: 0}
     for y in Y:
-        if alpha_box_one(g, y)[3]:
+        valid = alpha_box_one(g, y)[3]
+        n[valid] += 1
+        if valid == 1:
             check_samples(g, y[None])  # must not raise
-            n_valid += 1
-    assert 0 < n_valid < len(Y)
+        elif valid == -1:
+            with pytest.raises(PlanningError, match="d_min|outside the workspace"):
+                check_samples(g, y[None])
+            with pytest.raises(PlanningError, match="d_min"):
+                alpha_exact(g, y, quick=True)
+    assert n[1] and n[-1] and n[0]
 
 
 @pytest.mark.parametrize(
@@ -85,4 +91,15 @@ def test_garbage_in_floats_raises_nothing_else() -> None:
     g = SceneGeometry(get_scene("mecanum_lab"))
     for y in ([np.nan, np.nan], [np.inf, -np.inf], [1e308, -1e308], [0.75, 0.3], [-3.0, 9.0]):
         _, _, _, valid = alpha_box_one(g, np.array(y))
-        assert not valid
+        assert valid < 1
+
+
+def test_grower_in_the_band_raises() -> None:
+    """The shield's grower raises PlanningError around a point within d_min + margin."""
+    sc = get_scene("mecanum_lab")
+    grower = HomothetySetGrower(sc, margin=0.01)
+    with pytest.raises(PlanningError, match="d_min"):
+        grower.grow(np.array([0.5, 0.3]))  # 0.1 m from an obstacle
+    with pytest.raises(PlanningError, match="d_min"):
+        grower.grow(np.array([0.9 + 0.255, 0.3]))  # in the band of 0.25 m + 0.01 m
+    assert grower.grow(np.array([0.9 + 0.3, 0.3])) is not None

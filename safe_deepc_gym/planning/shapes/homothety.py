@@ -168,7 +168,7 @@ class HomothetySetGrower:
         """
         P = np.asarray(points, dtype=np.float64).reshape(-1, self.dim)
         y = P[0]
-        alpha, _ = alpha_exact(self._geom, y)
+        alpha, _ = alpha_exact(self._geom, y, quick=True)  # in the band: PlanningError
         if not alpha > 0:
             return None
         # the margin from the workspace boundary: a facet of the homothety lies
