@@ -77,13 +77,14 @@ class FilterSets:
     def reset(self) -> None:
         """No active set (a new episode)."""
         self.h: FloatArray | None = None
+        self._h_list: list[float] = []  # self.h as Python floats
         self.set_id = -1
         self._band_h: FloatArray | None = None
         self._band_slack = 0.0
         self._band_margin = 0.0
         self._memo_key: tuple[Any, bytes, bytes] | None = None  # the last growth (grow)
         self._memo_grower: Any = None
-        self._memo_h: FloatArray | None = None
+        self._memo_h: FloatArray | list[float] | None = None
 
     def set_scene(self, scene: Any) -> None:
         """Grow the next sets in ``scene`` (a reset with a new scene)."""
@@ -117,6 +118,7 @@ class FilterSets:
         """Make ``h`` the active set (read-only from now on: shared with the info dicts)."""
         h.flags.writeable = False  # shared with info["safety_filter"]["safe_set_h"] (no copy)
         self.h, self.set_id = h, self.set_id + 1
+        self._h_list = h.tolist()  # grow()'s comparison
         self.stats["set_switches"] += 1
 
     def start(self, p: FloatArray, u_p: FloatArray, soft: bool) -> None:
@@ -137,18 +139,19 @@ class FilterSets:
 
         A robot that has not moved (same points, same proposal: pinned at a wall, stopped) gets
         the set grown for them the step before without a new growth (a grower is a function
-        of its arguments).
+        of its arguments). The box grower's set is compared with the active one as Python
+        floats before it becomes an array (a set the same as the active makes none).
         """
         key = (points.shape, points.tobytes(), u_p.tobytes())
         if key == self._memo_key and self._memo_grower is self.grower:
-            h_new = None if self._memo_h is None else self._memo_h.copy()
+            h_new = self._memo_h
         else:
-            h_new = _grow(self.grower, points, u_p)
+            h_new = _grow(self.grower, points, u_p, as_list=True)
             self._memo_key, self._memo_grower = key, self.grower
-            self._memo_h = h_new  # a new array of the grower's; a hit hands out a copy
-        if h_new is not None and (self.h is None or _differs(h_new, self.h, 1e-9)):
-            return h_new
-        return None
+            self._memo_h = h_new  # a list (box grower) or a new array of the grower's
+        if h_new is None or not (self.h is None or _differs(h_new, self._h_list, 1e-9)):
+            return None
+        return np.array(h_new, dtype=np.float64)  # a new array (a memo hit's too)
 
     def leave_band(self, p: FloatArray, u_p: FloatArray) -> None:
         """Replace the band set by a full-margin set once ``p`` has the full margin again.
@@ -204,12 +207,12 @@ class FilterSets:
         return h
 
 
-def _differs(a: FloatArray, b: FloatArray, tol: float) -> bool:
+def _differs(a: FloatArray | list[float], b: list[float], tol: float) -> bool:
     """``np.max(np.abs(a - b)) > tol`` of two short vectors (Python floats).
 
     As there, a NaN difference is the maximum and fails the comparison: False.
     """
-    d = [abs(x - y) for x, y in zip(a.tolist(), b.tolist(), strict=True)]
+    d = [abs(x - y) for x, y in zip(a if isinstance(a, list) else a.tolist(), b, strict=True)]
     return all(v == v for v in d) and any(v > tol for v in d)
 
 
@@ -242,13 +245,21 @@ def _inradius(F: FloatArray, h: FloatArray) -> float:  # noqa: N803
     return math.inf if lohi is None else 0.5 * float(np.min(lohi[1] - lohi[0]))
 
 
-def _grow(grower: Any, points: FloatArray, u_p: FloatArray) -> FloatArray | None:
-    """``grower.grow``; None where no set exists (a grower raises PlanningError in the band)."""
+def _grow(grower: Any, points: FloatArray, u_p: FloatArray, as_list: bool = False
+          ) -> Any:
+    """``grower.grow`` as an array; None where no set exists.
+
+    A grower raises PlanningError in the band. ``as_list``: the box grower's set as Python
+    floats (``grow_list``) instead of an array.
+    """
     try:
+        if as_list and type(grower) is BoxSetGrower:
+            return grower.grow_list(points, u_p)
         h = grower.grow(points, u_p)
     except PlanningError:  # the output is within d_min + margin of an obstacle
         return None
     return None if h is None else np.asarray(h, dtype=np.float64)
+
 
 def scene_key(scene: Any) -> tuple[int, ...]:
     """Identity of a scene's workspace and obstacles (a rebuilt but equal scene keeps it)."""

@@ -240,6 +240,14 @@ class BoxSetGrower:
         self.F = box_rows(self.dim)
         self._wl, self._wh = self.ws_lo.tolist(), self.ws_hi.tolist()
         self._obs = [(a.tolist(), b.tolist()) for a, b in zip(self.olo, self.ohi, strict=True)]
+        self._d2 = self.d * self.d
+        self._dd = math.sqrt(self._d2)
+        #: per axis ``k`` the other axes, in order (the gap of a face of axis ``k``)
+        self._others = [[j for j in range(self.dim) if j != k] for k in range(self.dim)]
+        #: per axis ``k`` the obstacles by lower bound ``ol[k]`` (ascending: the upper face meets
+        #: the nearest first) and by upper bound ``oh[k]`` (descending: the lower face's)
+        self._by_lo = [sorted(self._obs, key=lambda o, k=k: o[0][k]) for k in range(self.dim)]
+        self._by_hi = [sorted(self._obs, key=lambda o, k=k: -o[1][k]) for k in range(self.dim)]
 
     def is_safe(self, lo: Sequence[float], hi: Sequence[float]) -> bool:
         """Whether the box ``[lo, hi]`` is in the (shrunk) workspace and ``d`` from obstacles."""
@@ -247,14 +255,20 @@ class BoxSetGrower:
         for k in range(self.dim):
             if lo[k] < wl[k] - 1e-12 or hi[k] > wh[k] + 1e-12:
                 return False
-        d2 = self.d * self.d - 1e-12
-        return not any(_gap2(ol, oh, lo, hi) < d2 for ol, oh in self._obs)
+        d2 = self._d2 - 1e-12
+        for ol, oh in self._obs:  # a loop, not any(genexpr): the same test, no generator
+            if _gap2(ol, oh, lo, hi) < d2:
+                return False
+        return True
 
     def face_order(self, direction: Sequence[float] | None) -> list[tuple[int, int]]:
         """Faces ``(axis, side)``: those facing ``direction`` first (largest component first)."""
         n = self.dim
         v = [0.0] * n if direction is None else [float(x) for x in direction]
-        axes = sorted(range(n), key=lambda k: -abs(v[k]))
+        if n == 2:  # the stable sort of two keys: swapped iff the second key is smaller
+            axes = [1, 0] if -abs(v[1]) < -abs(v[0]) else [0, 1]
+        else:
+            axes = sorted(range(n), key=lambda k: -abs(v[k]))
         fwd = [(k, 1 if v[k] >= 0 else -1) for k in axes]
         return fwd + [(k, -s) for k, s in fwd]
 
@@ -274,6 +288,12 @@ class BoxSetGrower:
             ``h = [hi; -lo]`` of the box ``{y : [I; -I] y <= h}``, or ``None`` if the seed itself
             is not safe (then keep the current set).
         """
+        h = self.grow_list(points, direction)
+        return None if h is None else np.array(h)
+
+    def grow_list(self, points: ArrayLike, direction: ArrayLike | None = None
+                  ) -> list[float] | None:
+        """:meth:`grow` as a list of Python floats (the caller compares it before an array)."""
         P = np.asarray(points, dtype=np.float64).reshape(-1, self.dim)
         cols = P.T.tolist()  # a few points: Python's min/max are the same values, faster
         if math.isfinite(sum(map(sum, cols))):
@@ -283,31 +303,60 @@ class BoxSetGrower:
             lo, hi = P.min(axis=0).tolist(), P.max(axis=0).tolist()
         if not self.is_safe(lo, hi):
             return None
-        d2 = self.d * self.d
+        d2, dd, others, wl, wh = self._d2, self._dd, self._others, self._wl, self._wh
         # an obstacle behind the face, or whose nearest possible limit (s <= sqrt(d2); rounding
         # is monotone) cannot lower the current one, is skipped before its gap is computed:
-        # the limits are those of testing every obstacle
-        dd = math.sqrt(d2)
-        dirs = None if direction is None else np.asarray(direction, dtype=np.float64).tolist()
+        # the limits are those of testing every obstacle. The obstacles come nearest first, so
+        # the first one out of reach ends the face (the ones after it are further: monotone
+        # rounding again); a limit is a minimum (maximum) of the same values in any order (no
+        # candidate is -0.0: s > 0). The gap over the other axes is _gap2(..., skip=k) inline
+        # (the same sum in the same order).
+        if direction is None:
+            dirs = None
+        elif type(direction) is np.ndarray and direction.dtype == np.float64:
+            dirs = direction.tolist()
+        else:
+            dirs = np.asarray(direction, dtype=np.float64).tolist()
         for k, side in self.face_order(dirs):
-            lim = self._wh[k] if side > 0 else self._wl[k]
-            for ol, oh in self._obs:
-                if side > 0:
-                    if not ol[k] >= hi[k] - 1e-12 or ol[k] - dd >= lim:
+            oth, up = others[k], side > 0
+            if up:
+                lim, edge, near = wh[k], hi[k] - 1e-12, self._by_lo[k]
+            else:
+                lim, edge, near = wl[k], lo[k] + 1e-12, self._by_hi[k]
+            for ol, oh in near:
+                if up:
+                    c = ol[k]
+                    if not c >= edge:  # behind the face (a NaN edge: every obstacle)
                         continue
-                elif not oh[k] <= lo[k] + 1e-12 or oh[k] + dd <= lim:
-                    continue
-                r2 = _gap2(ol, oh, lo, hi, skip=k)
+                    if c - dd >= lim:
+                        break
+                else:
+                    c = oh[k]
+                    if not c <= edge:
+                        continue
+                    if c + dd <= lim:
+                        break
+                r2 = 0.0
+                for j in oth:
+                    gj = ol[j] - hi[j]
+                    gj2 = lo[j] - oh[j]
+                    if gj2 > gj:
+                        gj = gj2
+                    if gj > 0.0:
+                        r2 += gj * gj
                 if r2 >= d2:
                     continue
-                s = math.sqrt(d2 - r2)
-                if side > 0:
-                    if ol[k] - s < lim:
-                        lim = ol[k] - s
-                elif oh[k] + s > lim:
-                    lim = oh[k] + s
-            if side > 0:
-                hi[k] = max(hi[k], lim)
-            else:
-                lo[k] = min(lo[k], lim)
-        return np.array(hi + [-x for x in lo])
+                if up:
+                    v = c - math.sqrt(d2 - r2)
+                    if v < lim:
+                        lim = v
+                else:
+                    v = c + math.sqrt(d2 - r2)
+                    if v > lim:
+                        lim = v
+            if up:
+                if lim > hi[k]:  # = max(hi[k], lim)
+                    hi[k] = lim
+            elif lim < lo[k]:  # = min(lo[k], lim)
+                lo[k] = lim
+        return hi + [-x for x in lo]
