@@ -246,8 +246,11 @@ class BoxSetGrower:
         self._others = [[j for j in range(self.dim) if j != k] for k in range(self.dim)]
         #: per axis ``k`` the obstacles by lower bound ``ol[k]`` (ascending: the upper face meets
         #: the nearest first) and by upper bound ``oh[k]`` (descending: the lower face's)
-        self._by_lo = [sorted(self._obs, key=lambda o, k=k: o[0][k]) for k in range(self.dim)]
-        self._by_hi = [sorted(self._obs, key=lambda o, k=k: -o[1][k]) for k in range(self.dim)]
+        self._by_lo: list[list[tuple[list[float], list[float]]]] = []
+        self._by_hi: list[list[tuple[list[float], list[float]]]] = []
+        for k in range(self.dim):
+            self._by_lo.append(sorted(self._obs, key=lambda o: o[0][k]))  # noqa: B023
+            self._by_hi.append(sorted(self._obs, key=lambda o: -o[1][k]))  # noqa: B023
 
     def is_safe(self, lo: Sequence[float], hi: Sequence[float]) -> bool:
         """Whether the box ``[lo, hi]`` is in the (shrunk) workspace and ``d`` from obstacles."""
