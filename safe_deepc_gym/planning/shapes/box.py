@@ -191,22 +191,6 @@ class BoxBuilder:
         return BoxSet(lo, hi), float("nan")
 
 
-def _gap2(ol: Sequence[float], oh: Sequence[float], lo: Sequence[float], hi: Sequence[float],
-          skip: int = -1) -> float:
-    """Squared distance of the boxes ``[lo, hi]`` and ``[ol, oh]`` over the axes but ``skip``."""
-    g2 = 0.0
-    for j in range(len(lo)):
-        if j == skip:
-            continue
-        gj = ol[j] - hi[j]
-        gj2 = lo[j] - oh[j]
-        if gj2 > gj:
-            gj = gj2
-        if gj > 0.0:
-            g2 += gj * gj
-    return g2
-
-
 class BoxSetGrower:
     """Grow obstacle-free boxes face by face (closed form) in a box scene.
 
@@ -242,6 +226,11 @@ class BoxSetGrower:
         self._obs = [(a.tolist(), b.tolist()) for a, b in zip(self.olo, self.ohi, strict=True)]
         self._d2 = self.d * self.d
         self._dd = math.sqrt(self._d2)
+        self._axes = range(self.dim)
+        #: two axes: the face orders by [axis 1 first][v_0 >= 0][v_1 >= 0] (see _faces)
+        self._orders2 = [[[self._order_of(ax, [1.0 if s0 else -1.0, 1.0 if s1 else -1.0])
+                           for s1 in (False, True)] for s0 in (False, True)]
+                         for ax in ([0, 1], [1, 0])]
         #: per axis ``k`` the other axes, in order (the gap of a face of axis ``k``)
         self._others = [[j for j in range(self.dim) if j != k] for k in range(self.dim)]
         #: per axis ``k`` the obstacles by lower bound ``ol[k]`` (ascending: the upper face meets
@@ -259,21 +248,37 @@ class BoxSetGrower:
             if lo[k] < wl[k] - 1e-12 or hi[k] > wh[k] + 1e-12:
                 return False
         d2 = self._d2 - 1e-12
-        for ol, oh in self._obs:  # a loop, not any(genexpr): the same test, no generator
-            if _gap2(ol, oh, lo, hi) < d2:
+        axes = self._axes
+        for ol, oh in self._obs:  # squared box distance: the per-axis gaps, in axis order
+            g2 = 0.0
+            for j in axes:
+                gj = ol[j] - hi[j]
+                gj2 = lo[j] - oh[j]
+                if gj2 > gj:
+                    gj = gj2
+                if gj > 0.0:
+                    g2 += gj * gj
+            if g2 < d2:
                 return False
         return True
 
     def face_order(self, direction: Sequence[float] | None) -> list[tuple[int, int]]:
         """Faces ``(axis, side)``: those facing ``direction`` first (largest component first)."""
+        return list(self._faces(direction))
+
+    @staticmethod
+    def _order_of(axes: list[int], v: list[float]) -> tuple[tuple[int, int], ...]:
+        """The faces of ``axes`` (in that order) towards the signs of ``v``, then the others."""
+        fwd = [(k, 1 if v[k] >= 0 else -1) for k in axes]
+        return tuple(fwd + [(k, -s) for k, s in fwd])
+
+    def _faces(self, direction: Sequence[float] | None) -> tuple[tuple[int, int], ...]:
+        """:meth:`face_order` as a tuple (two axes: one of the eight orders, built once)."""
         n = self.dim
         v = [0.0] * n if direction is None else [float(x) for x in direction]
         if n == 2:  # the stable sort of two keys: swapped iff the second key is smaller
-            axes = [1, 0] if -abs(v[1]) < -abs(v[0]) else [0, 1]
-        else:
-            axes = sorted(range(n), key=lambda k: -abs(v[k]))
-        fwd = [(k, 1 if v[k] >= 0 else -1) for k in axes]
-        return fwd + [(k, -s) for k, s in fwd]
+            return self._orders2[-abs(v[1]) < -abs(v[0])][v[0] >= 0][v[1] >= 0]
+        return self._order_of(sorted(range(n), key=lambda k: -abs(v[k])), v)
 
     def grow(self, points: ArrayLike, direction: ArrayLike | None = None) -> FloatArray | None:
         """Maximal box (greedy per face) containing ``points``.
@@ -312,15 +317,15 @@ class BoxSetGrower:
         # the limits are those of testing every obstacle. The obstacles come nearest first, so
         # the first one out of reach ends the face (the ones after it are further: monotone
         # rounding again); a limit is a minimum (maximum) of the same values in any order (no
-        # candidate is -0.0: s > 0). The gap over the other axes is _gap2(..., skip=k) inline
-        # (the same sum in the same order).
+        # candidate is -0.0: s > 0). The gap over the other axes is is_safe's sum without axis k
+        # (in axis order).
         if direction is None:
             dirs = None
         elif type(direction) is np.ndarray and direction.dtype == np.float64:
             dirs = direction.tolist()
         else:
             dirs = np.asarray(direction, dtype=np.float64).tolist()
-        for k, side in self.face_order(dirs):
+        for k, side in self._faces(dirs):
             oth, up = others[k], side > 0
             if up:
                 lim, edge, near = wh[k], hi[k] - 1e-12, self._by_lo[k]
