@@ -212,8 +212,14 @@ def _differs(a: FloatArray | list[float], b: list[float], tol: float) -> bool:
 
     As there, a NaN difference is the maximum and fails the comparison: False.
     """
-    d = [abs(x - y) for x, y in zip(a if isinstance(a, list) else a.tolist(), b, strict=True)]
-    return all(v == v for v in d) and any(v > tol for v in d)
+    big = False
+    for x, y in zip(a if isinstance(a, list) else a.tolist(), b, strict=True):
+        v = abs(x - y)
+        if v != v:
+            return False
+        if v > tol:
+            big = True
+    return big
 
 
 def _grow_roomiest(grower: Any, p: FloatArray, u_p: FloatArray) -> FloatArray | None:
