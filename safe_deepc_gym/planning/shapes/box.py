@@ -227,6 +227,7 @@ class BoxSetGrower:
         self._d2 = self.d * self.d
         self._dd = math.sqrt(self._d2)
         self._axes = range(self.dim)
+        self._last_unsafe = -1  # is_safe: the obstacle of the last unsafe box (-1: none)
         #: two axes: the face orders by [axis 1 first][v_0 >= 0][v_1 >= 0] (see _faces)
         self._orders2 = [[[self._order_of(ax, [1.0 if s0 else -1.0, 1.0 if s1 else -1.0])
                            for s1 in (False, True)] for s0 in (False, True)]
@@ -249,8 +250,13 @@ class BoxSetGrower:
                 return False
         d2 = self._d2 - 1e-12
         axes = self._axes
-        for ol, oh in self._obs:  # squared box distance: the per-axis gaps, in axis order
-            g2 = 0.0
+        # the obstacle that made the last unsafe box unsafe is tested first (the robot is
+        # usually still next to it); the verdict is that of testing them in any order
+        obs = self._obs
+        first = self._last_unsafe
+        for i in (first, *range(len(obs))) if first >= 0 else range(len(obs)):
+            ol, oh = obs[i]
+            g2 = 0.0  # squared box distance: the per-axis gaps, in axis order
             for j in axes:
                 gj = ol[j] - hi[j]
                 gj2 = lo[j] - oh[j]
@@ -259,6 +265,7 @@ class BoxSetGrower:
                 if gj > 0.0:
                     g2 += gj * gj
             if g2 < d2:
+                self._last_unsafe = i
                 return False
         return True
 
