@@ -176,7 +176,7 @@ class SafetyFilter(FilterData, FilterProjection, FilterPersistence,
         gym.utils.RecordConstructorArgs.__init__(self, **args)  # env.spec.make() rebuilds it
         gym.Wrapper.__init__(self, env)
         base, self.output_indices, self._Fu, self._fu = read_env(env)
-        self._base = base  # env.unwrapped (read once per step: the scene watch)
+        self._base = base  # env.unwrapped (step: the scene watch)
         self.scene = planning_scene(base)  # the footprint's scene (a point: base.scene)
         self._scene_watch = SceneWatch(getattr(base, "scene", None))
         self._pos_idx = np.array(self.output_indices, dtype=np.intp)
@@ -270,7 +270,6 @@ class SafetyFilter(FilterData, FilterProjection, FilterPersistence,
             raise SafetyFilterError("call reset() before step()")
         if self.moving_guard:  # the obstacles' predicted motion from now on
             self.moving_guard.update(self)
-        # a valid output is the history's own (finite, already in theta): filter's default
         applied, rec = self.filter(action, np.full(self.n_y, np.nan) if self._invalid else None)
         obs, reward, terminated, truncated, info = self.env.step(applied)
         if self._scene_watch.changed(getattr(self._base, "scene", None)):

@@ -228,14 +228,10 @@ class BoxSetGrower:
         self._dd = math.sqrt(self._d2)
         self._axes = range(self.dim)
         self._last_unsafe = -1  # is_safe: the obstacle of the last unsafe box (-1: none)
-        #: two axes: the face orders by [axis 1 first][v_0 >= 0][v_1 >= 0] (see _faces)
-        self._orders2 = [[[self._order_of(ax, [1.0 if s0 else -1.0, 1.0 if s1 else -1.0])
-                           for s1 in (False, True)] for s0 in (False, True)]
-                         for ax in ([0, 1], [1, 0])]
         #: per axis ``k`` the other axes, in order (the gap of a face of axis ``k``)
         self._others = [[j for j in range(self.dim) if j != k] for k in range(self.dim)]
-        #: per axis ``k`` the obstacles by lower bound ``ol[k]`` (ascending: the upper face meets
-        #: the nearest first) and by upper bound ``oh[k]`` (descending: the lower face's)
+        #: per axis ``k`` the obstacles by ``ol[k]`` ascending (for the upper face: nearest first)
+        #: and by ``oh[k]`` descending (the lower face's)
         self._by_lo: list[list[tuple[list[float], list[float]]]] = []
         self._by_hi: list[list[tuple[list[float], list[float]]]] = []
         for k in range(self.dim):
@@ -250,9 +246,7 @@ class BoxSetGrower:
                 return False
         d2 = self._d2 - 1e-12
         axes = self._axes
-        # the obstacle that made the last unsafe box unsafe is tested first (the robot is
-        # usually still next to it); the verdict is that of testing them in any order
-        obs = self._obs
+        obs = self._obs  # the last unsafe box's obstacle first (the same verdict in any order)
         first = self._last_unsafe
         for i in (first, *range(len(obs))) if first >= 0 else range(len(obs)):
             ol, oh = obs[i]
@@ -271,21 +265,14 @@ class BoxSetGrower:
 
     def face_order(self, direction: Sequence[float] | None) -> list[tuple[int, int]]:
         """Faces ``(axis, side)``: those facing ``direction`` first (largest component first)."""
-        return list(self._faces(direction))
-
-    @staticmethod
-    def _order_of(axes: list[int], v: list[float]) -> tuple[tuple[int, int], ...]:
-        """The faces of ``axes`` (in that order) towards the signs of ``v``, then the others."""
-        fwd = [(k, 1 if v[k] >= 0 else -1) for k in axes]
-        return tuple(fwd + [(k, -s) for k, s in fwd])
-
-    def _faces(self, direction: Sequence[float] | None) -> tuple[tuple[int, int], ...]:
-        """:meth:`face_order` as a tuple (two axes: one of the eight orders, built once)."""
         n = self.dim
         v = [0.0] * n if direction is None else [float(x) for x in direction]
         if n == 2:  # the stable sort of two keys: swapped iff the second key is smaller
-            return self._orders2[-abs(v[1]) < -abs(v[0])][v[0] >= 0][v[1] >= 0]
-        return self._order_of(sorted(range(n), key=lambda k: -abs(v[k])), v)
+            axes = [1, 0] if -abs(v[1]) < -abs(v[0]) else [0, 1]
+        else:
+            axes = sorted(range(n), key=lambda k: -abs(v[k]))
+        fwd = [(k, 1 if v[k] >= 0 else -1) for k in axes]
+        return fwd + [(k, -s) for k, s in fwd]
 
     def grow(self, points: ArrayLike, direction: ArrayLike | None = None) -> FloatArray | None:
         """Maximal box (greedy per face) containing ``points``.
@@ -319,20 +306,12 @@ class BoxSetGrower:
         if not self.is_safe(lo, hi):
             return None
         d2, dd, others, wl, wh = self._d2, self._dd, self._others, self._wl, self._wh
-        # an obstacle behind the face, or whose nearest possible limit (s <= sqrt(d2); rounding
-        # is monotone) cannot lower the current one, is skipped before its gap is computed:
-        # the limits are those of testing every obstacle. The obstacles come nearest first, so
-        # the first one out of reach ends the face (the ones after it are further: monotone
-        # rounding again); a limit is a minimum (maximum) of the same values in any order (no
-        # candidate is -0.0: s > 0). The gap over the other axes is is_safe's sum without axis k
-        # (in axis order).
-        if direction is None:
-            dirs = None
-        elif type(direction) is np.ndarray and direction.dtype == np.float64:
-            dirs = direction.tolist()
-        else:
-            dirs = np.asarray(direction, dtype=np.float64).tolist()
-        for k, side in self._faces(dirs):
+        # obstacles nearest first: one behind the face is skipped, the first whose nearest
+        # possible limit (s <= sqrt(d2), monotone rounding) cannot lower the current one ends
+        # the face; a limit is a min (max) of the same values in any order (none is -0.0: s > 0),
+        # so the limits are those of testing every obstacle. r2: is_safe's sum without axis k.
+        dirs = None if direction is None else np.asarray(direction, dtype=np.float64).tolist()
+        for k, side in self.face_order(dirs):
             oth, up = others[k], side > 0
             if up:
                 lim, edge, near = wh[k], hi[k] - 1e-12, self._by_lo[k]
