@@ -64,7 +64,7 @@ class FilterProjection:
         base = cert.values(th, u_p)  # the candidate's values, tested in one or two sets
         if sets.h is not None and cert.check_values(base, sets.h):
             return self._keep(None, cert.plan(th, u_p), u_p.copy(), "certified", 0.0)
-        h_new = sets.grow(ep.tail(p), u_p)
+        h_new = None if sets.excludes(p) else sets.grow(ep.tail(p), u_p)
         if h_new is not None and cert.check_values(base, h_new):
             return self._keep(h_new, cert.plan(th, u_p), u_p.copy(), "certified", 0.0)
         qp.prepare(th, u_p)

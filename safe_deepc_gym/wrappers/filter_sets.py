@@ -153,6 +153,19 @@ class FilterSets:
             return None
         return np.array(h_new, dtype=np.float64)  # a new array (a memo hit's too)
 
+    def excludes(self, p: FloatArray) -> bool:
+        """Whether no set grown around points that include ``p`` exists (:meth:`grow`: None).
+
+        The box grower's test of the point ``p`` alone (a box around more points is no further
+        from any obstacle or wall, per axis and in floating point: the same verdict without
+        the points' bounding box; the other points are a certified plan's, finite). Other
+        growers: False. A noisy output often lies in the margin band: then no growth at all.
+        """
+        if type(self.grower) is not BoxSetGrower:
+            return False
+        pl = p.tolist()
+        return not self.grower.is_safe(pl, pl)
+
     def leave_band(self, p: FloatArray, u_p: FloatArray) -> None:
         """Replace the band set by a full-margin set once ``p`` has the full margin again.
 

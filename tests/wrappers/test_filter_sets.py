@@ -124,3 +124,24 @@ def test_band_set_is_left_once_the_margin_is_regained() -> None:
     assert not sets.in_band_set and sets.stats["band_exits"] == 1
     assert sets.grower.grow(q, np.zeros(2)) is not None and sets.polytope is not None
     assert sets.polytope.contains(q)
+
+
+def test_an_output_that_excludes_every_box_means_no_growth() -> None:
+    """``excludes(p)``: no box around points with ``p`` (grow's None), seen from ``p`` alone."""
+    scene = get_scene("mecanum_lab")
+    sets = FilterSets(scene, "auto", 0.01, dict(STATS))
+    rng = np.random.default_rng(0)
+    lo, hi = scene.workspace.bounds
+    excluded = 0
+    for _ in range(400):
+        p = rng.uniform(lo, hi)
+        pts = np.vstack([p, p + rng.normal(0.0, 0.05, (5, 2))])
+        u = rng.normal(0.0, 1.0, 2)
+        if sets.excludes(p):
+            excluded += 1
+            assert sets.grower.grow(pts, u) is None and sets.grow(pts, u) is None
+        else:
+            assert sets.grower.is_safe(p.tolist(), p.tolist())
+    assert 20 < excluded < 380
+    homothety = FilterSets(scene, "homothety", 0.01, dict(STATS))
+    assert not homothety.excludes(np.array([0.0, 0.0]))  # only the box grower's test
