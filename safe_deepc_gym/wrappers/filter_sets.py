@@ -156,15 +156,16 @@ class FilterSets:
     def excludes(self, p: FloatArray) -> bool:
         """Whether no set grown around points that include ``p`` exists (:meth:`grow`: None).
 
-        The box grower's test of the point ``p`` alone (a box around more points is no further
-        from any obstacle or wall, per axis and in floating point: the same verdict without
-        the points' bounding box; the other points are a certified plan's, finite). Other
-        growers: False. A noisy output often lies in the margin band: then no growth at all.
+        The box grower's quick test of the point ``p`` alone (the workspace and the obstacle of
+        the last unsafe box): a box around more points is no further from any obstacle or
+        wall, per axis and in floating point (the other points are a certified plan's, finite).
+        False: not shown (other growers: always). A noisy output often lies in the margin band
+        next to the same obstacle: then no growth at all.
         """
         if type(self.grower) is not BoxSetGrower:
             return False
         pl = p.tolist()
-        return not self.grower.is_safe(pl, pl)
+        return not self.grower.is_safe(pl, pl, quick=True)
 
     def leave_band(self, p: FloatArray, u_p: FloatArray) -> None:
         """Replace the band set by a full-margin set once ``p`` has the full margin again.

@@ -139,9 +139,8 @@ def test_an_output_that_excludes_every_box_means_no_growth() -> None:
         u = rng.normal(0.0, 1.0, 2)
         if sets.excludes(p):
             excluded += 1
+            assert not sets.grower.is_safe(p.tolist(), p.tolist())
             assert sets.grower.grow(pts, u) is None and sets.grow(pts, u) is None
-        else:
-            assert sets.grower.is_safe(p.tolist(), p.tolist())
-    assert 20 < excluded < 380
+    assert excluded > 0  # the quick test: the walls and the last obstacle that was too close
     homothety = FilterSets(scene, "homothety", 0.01, dict(STATS))
     assert not homothety.excludes(np.array([0.0, 0.0]))  # only the box grower's test

@@ -238,8 +238,12 @@ class BoxSetGrower:
             self._by_lo.append(sorted(self._obs, key=lambda o: o[0][k]))  # noqa: B023
             self._by_hi.append(sorted(self._obs, key=lambda o: -o[1][k]))  # noqa: B023
 
-    def is_safe(self, lo: Sequence[float], hi: Sequence[float]) -> bool:
-        """Whether the box ``[lo, hi]`` is in the (shrunk) workspace and ``d`` from obstacles."""
+    def is_safe(self, lo: Sequence[float], hi: Sequence[float], quick: bool = False) -> bool:
+        """Whether the box ``[lo, hi]`` is in the (shrunk) workspace and ``d`` from obstacles.
+
+        ``quick``: only the workspace and the obstacle of the last unsafe box are tested (True
+        then means "not shown unsafe").
+        """
         wl, wh = self._wl, self._wh
         for k in range(self.dim):
             if lo[k] < wl[k] - 1e-12 or hi[k] > wh[k] + 1e-12:
@@ -248,7 +252,8 @@ class BoxSetGrower:
         axes = self._axes
         obs = self._obs  # the last unsafe box's obstacle first (the same verdict in any order)
         first = self._last_unsafe
-        for i in (first, *range(len(obs))) if first >= 0 else range(len(obs)):
+        order = range(len(obs)) if first < 0 else (first, *range(len(obs)))
+        for i in (order[:1] if first >= 0 else ()) if quick else order:
             ol, oh = obs[i]
             g2 = 0.0  # squared box distance: the per-axis gaps, in axis order
             for j in axes:
