@@ -228,6 +228,7 @@ class BoxSetGrower:
         self._dd = math.sqrt(self._d2)
         self._axes = range(self.dim)
         self._last_unsafe = -1  # is_safe: the obstacle of the last unsafe box (-1: none)
+        self._orders: dict[tuple[bool, bool, bool], tuple[tuple[int, int], ...]] = {}
         #: per axis ``k`` the other axes, in order (the gap of a face of axis ``k``)
         self._others = [[j for j in range(self.dim) if j != k] for k in range(self.dim)]
         #: per axis ``k`` the obstacles by ``ol[k]`` ascending (for the upper face: nearest first)
@@ -272,12 +273,19 @@ class BoxSetGrower:
         """Faces ``(axis, side)``: those facing ``direction`` first (largest component first)."""
         n = self.dim
         v = [0.0] * n if direction is None else [float(x) for x in direction]
-        if n == 2:  # the stable sort of two keys: swapped iff the second key is smaller
-            axes = [1, 0] if -abs(v[1]) < -abs(v[0]) else [0, 1]
+        if n == 2:  # the stable sort of two keys (swapped iff the second is smaller); signs
+            key = (-abs(v[1]) < -abs(v[0]), v[0] >= 0, v[1] >= 0)
+            known = self._orders.get(key)
+            if known is not None:
+                return list(known)
+            axes = [1, 0] if key[0] else [0, 1]
         else:
             axes = sorted(range(n), key=lambda k: -abs(v[k]))
         fwd = [(k, 1 if v[k] >= 0 else -1) for k in axes]
-        return fwd + [(k, -s) for k, s in fwd]
+        faces = fwd + [(k, -s) for k, s in fwd]
+        if n == 2:
+            self._orders[key] = tuple(faces)  # at most 8
+        return faces
 
     def grow(self, points: ArrayLike, direction: ArrayLike | None = None) -> FloatArray | None:
         """Maximal box (greedy per face) containing ``points``.
