@@ -85,6 +85,7 @@ class FilterSets:
         self._memo_key: tuple[Any, bytes, bytes] | None = None  # the last growth (grow)
         self._memo_grower: Any = None
         self._memo_h: FloatArray | list[float] | None = None
+        self._no_box = False  # the last growth found none (excludes is worth trying)
 
     def set_scene(self, scene: Any) -> None:
         """Grow the next sets in ``scene`` (a reset with a new scene)."""
@@ -149,6 +150,7 @@ class FilterSets:
             h_new = _grow(self.grower, points, u_p, as_list=True)
             self._memo_key, self._memo_grower = key, self.grower
             self._memo_h = h_new  # a list (box grower) or a new array of the grower's
+        self._no_box = h_new is None
         if h_new is None or not (self.h is None or _differs(h_new, self._h_list, 1e-9)):
             return None
         return np.array(h_new, dtype=np.float64)  # a new array (a memo hit's too)
@@ -159,10 +161,10 @@ class FilterSets:
         The box grower's quick test of the point ``p`` alone (the workspace and the obstacle of
         the last unsafe box): a box around more points is no further from any obstacle or
         wall, per axis and in floating point (the other points are a certified plan's, finite).
-        False: not shown (other growers: always). A noisy output often lies in the margin band
-        next to the same obstacle: then no growth at all.
+        False: not shown (other growers: always). Tried only after a growth that found no box:
+        a noisy output often lies in the margin band next to the same obstacle for many steps.
         """
-        if type(self.grower) is not BoxSetGrower:
+        if not self._no_box or type(self.grower) is not BoxSetGrower:
             return False
         pl = p.tolist()
         return not self.grower.is_safe(pl, pl, quick=True)

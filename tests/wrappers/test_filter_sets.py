@@ -132,15 +132,20 @@ def test_an_output_that_excludes_every_box_means_no_growth() -> None:
     sets = FilterSets(scene, "auto", 0.01, dict(STATS))
     rng = np.random.default_rng(0)
     lo, hi = scene.workspace.bounds
+    assert not sets.excludes(np.array([0.0, 0.0]))  # only tried after a growth found no box
     excluded = 0
+    p = rng.uniform(lo, hi)
     for _ in range(400):
-        p = rng.uniform(lo, hi)
+        p = p + rng.normal(0.0, 0.1, 2) if rng.random() < 0.8 else rng.uniform(lo, hi)
         pts = np.vstack([p, p + rng.normal(0.0, 0.05, (5, 2))])
         u = rng.normal(0.0, 1.0, 2)
         if sets.excludes(p):
             excluded += 1
             assert not sets.grower.is_safe(p.tolist(), p.tolist())
-            assert sets.grower.grow(pts, u) is None and sets.grow(pts, u) is None
-    assert excluded > 0  # the quick test: the walls and the last obstacle that was too close
+            assert sets.grower.grow(pts, u) is None
+        else:
+            sets.grow(pts, u)
+    assert excluded > 10  # the walls and the last obstacle that was too close
     homothety = FilterSets(scene, "homothety", 0.01, dict(STATS))
+    homothety._no_box = True
     assert not homothety.excludes(np.array([0.0, 0.0]))  # only the box grower's test

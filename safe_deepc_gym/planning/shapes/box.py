@@ -253,8 +253,11 @@ class BoxSetGrower:
         axes = self._axes
         obs = self._obs  # the last unsafe box's obstacle first (the same verdict in any order)
         first = self._last_unsafe
-        order = range(len(obs)) if first < 0 else (first, *range(len(obs)))
-        for i in (order[:1] if first >= 0 else ()) if quick else order:
+        if quick:
+            order: Sequence[int] = (first,) if first >= 0 else ()
+        else:
+            order = range(len(obs)) if first < 0 else (first, *range(len(obs)))
+        for i in order:
             ol, oh = obs[i]
             g2 = 0.0  # squared box distance: the per-axis gaps, in axis order
             for j in axes:
