@@ -141,7 +141,8 @@ class BrakingCertificate:
         Pass them to :meth:`check_values` for every set to test (one product per step; the
         verdict of the input rows, which no set changes, is kept for the sets of these values).
         """
-        base = self._M.dot(self._load(theta, u_p)) + self._c
+        base = self._M.dot(self._load(theta, u_p))
+        base += self._c  # = M z + c (no second array)
         self._last, self._last_in_ok = base, None
         self._last_out = base[self._rows_out].reshape(self.N, -1)
         return base

@@ -314,7 +314,10 @@ class FilterQP:
         self._ub_step = ub = self._ub_const - off
         self._ub_out = ub[self._rows_out].reshape(self._n_out_blocks, -1)  # a view of ub
         self._uo_step = (self._ub_out_const - off[self._rows_out]).reshape(self._n_out_blocks, -1)
-        self._g_step = self._G_theta.dot(th) + self._G_prop.dot(u_p) + self._g_const
+        g = self._G_theta.dot(th)  # (G_theta th + G_prop u_p) + g_const, in place
+        g += self._G_prop.dot(u_p)
+        g += self._g_const
+        self._g_step = g
         self._th_step = th  # first_input's (the caller's array: unchanged within the step)
         self._prepared = True
 
