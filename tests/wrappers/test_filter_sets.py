@@ -67,13 +67,13 @@ def test_a_robot_that_has_not_moved_gets_the_last_grown_set_without_regrowth() -
     p, u = np.array([0.3, 0.3]), np.array([0.1, 0.0])
     sets.start(p, u, soft=True)
     calls = []
-    grow = sets.grower.grow
+    grow = sets.grower.grow_list  # the box grower's growth as FilterSets.grow calls it
 
     def counting(points, direction=None):
         calls.append(1)
         return grow(points, direction)
 
-    sets.grower.grow = counting  # type: ignore[method-assign]
+    sets.grower.grow_list = counting  # type: ignore[method-assign]
     pts = np.array([[0.3, 0.95], [0.8, 0.95]])
     h1 = sets.grow(pts, u)
     h2 = sets.grow(pts.copy(), u.copy())  # the same points and proposal: no new growth
@@ -124,3 +124,28 @@ def test_band_set_is_left_once_the_margin_is_regained() -> None:
     assert not sets.in_band_set and sets.stats["band_exits"] == 1
     assert sets.grower.grow(q, np.zeros(2)) is not None and sets.polytope is not None
     assert sets.polytope.contains(q)
+
+
+def test_an_output_that_excludes_every_box_means_no_growth() -> None:
+    """``excludes(p)``: no box around points with ``p`` (grow's None), seen from ``p`` alone."""
+    scene = get_scene("mecanum_lab")
+    sets = FilterSets(scene, "auto", 0.01, dict(STATS))
+    rng = np.random.default_rng(0)
+    lo, hi = scene.workspace.bounds
+    assert not sets.excludes(np.array([0.0, 0.0]))  # only tried after a growth found no box
+    excluded = 0
+    p = rng.uniform(lo, hi)
+    for _ in range(400):
+        p = p + rng.normal(0.0, 0.1, 2) if rng.random() < 0.8 else rng.uniform(lo, hi)
+        pts = np.vstack([p, p + rng.normal(0.0, 0.05, (5, 2))])
+        u = rng.normal(0.0, 1.0, 2)
+        if sets.excludes(p):
+            excluded += 1
+            assert not sets.grower.is_safe(p.tolist(), p.tolist())
+            assert sets.grower.grow(pts, u) is None
+        else:
+            sets.grow(pts, u)
+    assert excluded > 10  # the walls and the last obstacle that was too close
+    homothety = FilterSets(scene, "homothety", 0.01, dict(STATS))
+    homothety._no_box = True
+    assert not homothety.excludes(np.array([0.0, 0.0]))  # only the box grower's test

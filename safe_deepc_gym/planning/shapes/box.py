@@ -189,22 +189,6 @@ class BoxBuilder:
         return BoxSet(lo, hi), float("nan")
 
 
-def _gap2(ol: Sequence[float], oh: Sequence[float], lo: Sequence[float], hi: Sequence[float],
-          skip: int = -1) -> float:
-    """Squared distance of the boxes ``[lo, hi]`` and ``[ol, oh]`` over the axes but ``skip``."""
-    g2 = 0.0
-    for j in range(len(lo)):
-        if j == skip:
-            continue
-        gj = ol[j] - hi[j]
-        gj2 = lo[j] - oh[j]
-        if gj2 > gj:
-            gj = gj2
-        if gj > 0.0:
-            g2 += gj * gj
-    return g2
-
-
 class BoxSetGrower:
     """Grow obstacle-free boxes face by face (closed form) in a box scene.
 
@@ -238,23 +222,71 @@ class BoxSetGrower:
         self.F = box_rows(self.dim)
         self._wl, self._wh = self.ws_lo.tolist(), self.ws_hi.tolist()
         self._obs = [(a.tolist(), b.tolist()) for a, b in zip(self.olo, self.ohi, strict=True)]
+        self._d2 = self.d * self.d
+        self._dd = math.sqrt(self._d2)
+        self._axes = range(self.dim)
+        self._last_unsafe = -1  # is_safe: the obstacle of the last unsafe box (-1: none)
+        self._orders: dict[tuple[bool, bool, bool], tuple[tuple[int, int], ...]] = {}
+        #: per axis ``k`` the other axes, in order (the gap of a face of axis ``k``)
+        self._others = [[j for j in range(self.dim) if j != k] for k in range(self.dim)]
+        #: per axis ``k`` the obstacles by ``ol[k]`` ascending (for the upper face: nearest first)
+        #: and by ``oh[k]`` descending (the lower face's)
+        self._by_lo: list[list[tuple[list[float], list[float]]]] = []
+        self._by_hi: list[list[tuple[list[float], list[float]]]] = []
+        for k in range(self.dim):
+            self._by_lo.append(sorted(self._obs, key=lambda o: o[0][k]))  # noqa: B023
+            self._by_hi.append(sorted(self._obs, key=lambda o: -o[1][k]))  # noqa: B023
 
-    def is_safe(self, lo: Sequence[float], hi: Sequence[float]) -> bool:
-        """Whether the box ``[lo, hi]`` is in the (shrunk) workspace and ``d`` from obstacles."""
+    def is_safe(self, lo: Sequence[float], hi: Sequence[float], quick: bool = False) -> bool:
+        """Whether the box ``[lo, hi]`` is in the (shrunk) workspace and ``d`` from obstacles.
+
+        ``quick``: only the workspace and the obstacle of the last unsafe box are tested (True
+        then means "not shown unsafe").
+        """
         wl, wh = self._wl, self._wh
         for k in range(self.dim):
             if lo[k] < wl[k] - 1e-12 or hi[k] > wh[k] + 1e-12:
                 return False
-        d2 = self.d * self.d - 1e-12
-        return not any(_gap2(ol, oh, lo, hi) < d2 for ol, oh in self._obs)
+        d2 = self._d2 - 1e-12
+        axes = self._axes
+        obs = self._obs  # the last unsafe box's obstacle first (the same verdict in any order)
+        first = self._last_unsafe
+        if quick:
+            order: Sequence[int] = (first,) if first >= 0 else ()
+        else:
+            order = range(len(obs)) if first < 0 else (first, *range(len(obs)))
+        for i in order:
+            ol, oh = obs[i]
+            g2 = 0.0  # squared box distance: the per-axis gaps, in axis order
+            for j in axes:
+                gj = ol[j] - hi[j]
+                gj2 = lo[j] - oh[j]
+                if gj2 > gj:
+                    gj = gj2
+                if gj > 0.0:
+                    g2 += gj * gj
+            if g2 < d2:
+                self._last_unsafe = i
+                return False
+        return True
 
     def face_order(self, direction: Sequence[float] | None) -> list[tuple[int, int]]:
         """Faces ``(axis, side)``: those facing ``direction`` first (largest component first)."""
         n = self.dim
         v = [0.0] * n if direction is None else [float(x) for x in direction]
-        axes = sorted(range(n), key=lambda k: -abs(v[k]))
+        if n == 2:  # the stable sort of two keys (swapped iff the second is smaller); signs
+            key = (-abs(v[1]) < -abs(v[0]), v[0] >= 0, v[1] >= 0)
+            known = self._orders.get(key)
+            if known is not None:
+                return list(known)
+            axes = [1, 0] if key[0] else [0, 1]
+        else:
+            axes = sorted(range(n), key=lambda k: -abs(v[k]))
         fwd = [(k, 1 if v[k] >= 0 else -1) for k in axes]
-        return fwd + [(k, -s) for k, s in fwd]
+        faces = fwd + [(k, -s) for k, s in fwd]
+        if n == 2:
+            self._orders[key] = tuple(faces)  # at most 8
+        return faces
 
     def grow(self, points: ArrayLike, direction: ArrayLike | None = None) -> FloatArray | None:
         """Maximal box (greedy per face) containing ``points``.
@@ -272,6 +304,12 @@ class BoxSetGrower:
             ``h = [hi; -lo]`` of the box ``{y : [I; -I] y <= h}``, or ``None`` if the seed itself
             is not safe (then keep the current set).
         """
+        h = self.grow_list(points, direction)
+        return None if h is None else np.array(h)
+
+    def grow_list(self, points: ArrayLike, direction: ArrayLike | None = None
+                  ) -> list[float] | None:
+        """:meth:`grow` as a list of Python floats (the caller compares it before an array)."""
         P = np.asarray(points, dtype=np.float64).reshape(-1, self.dim)
         cols = P.T.tolist()  # a few points: Python's min/max are the same values, faster
         if math.isfinite(sum(map(sum, cols))):
@@ -281,31 +319,52 @@ class BoxSetGrower:
             lo, hi = P.min(axis=0).tolist(), P.max(axis=0).tolist()
         if not self.is_safe(lo, hi):
             return None
-        d2 = self.d * self.d
-        # an obstacle behind the face, or whose nearest possible limit (s <= sqrt(d2); rounding
-        # is monotone) cannot lower the current one, is skipped before its gap is computed:
-        # the limits are those of testing every obstacle
-        dd = math.sqrt(d2)
+        d2, dd, others, wl, wh = self._d2, self._dd, self._others, self._wl, self._wh
+        # obstacles nearest first: one behind the face is skipped, the first whose nearest
+        # possible limit (s <= sqrt(d2), monotone rounding) cannot lower the current one ends
+        # the face; a limit is a min (max) of the same values in any order (none is -0.0: s > 0),
+        # so the limits are those of testing every obstacle. r2: is_safe's sum without axis k.
         dirs = None if direction is None else np.asarray(direction, dtype=np.float64).tolist()
         for k, side in self.face_order(dirs):
-            lim = self._wh[k] if side > 0 else self._wl[k]
-            for ol, oh in self._obs:
-                if side > 0:
-                    if not ol[k] >= hi[k] - 1e-12 or ol[k] - dd >= lim:
+            oth, up = others[k], side > 0
+            if up:
+                lim, edge, near = wh[k], hi[k] - 1e-12, self._by_lo[k]
+            else:
+                lim, edge, near = wl[k], lo[k] + 1e-12, self._by_hi[k]
+            for ol, oh in near:
+                if up:
+                    c = ol[k]
+                    if not c >= edge:  # behind the face (a NaN edge: every obstacle)
                         continue
-                elif not oh[k] <= lo[k] + 1e-12 or oh[k] + dd <= lim:
-                    continue
-                r2 = _gap2(ol, oh, lo, hi, skip=k)
+                    if c - dd >= lim:
+                        break
+                else:
+                    c = oh[k]
+                    if not c <= edge:
+                        continue
+                    if c + dd <= lim:
+                        break
+                r2 = 0.0
+                for j in oth:
+                    gj = ol[j] - hi[j]
+                    gj2 = lo[j] - oh[j]
+                    if gj2 > gj:
+                        gj = gj2
+                    if gj > 0.0:
+                        r2 += gj * gj
                 if r2 >= d2:
                     continue
-                s = math.sqrt(d2 - r2)
-                if side > 0:
-                    if ol[k] - s < lim:
-                        lim = ol[k] - s
-                elif oh[k] + s > lim:
-                    lim = oh[k] + s
-            if side > 0:
-                hi[k] = max(hi[k], lim)
-            else:
-                lo[k] = min(lo[k], lim)
-        return np.array(hi + [-x for x in lo])
+                if up:
+                    v = c - math.sqrt(d2 - r2)
+                    if v < lim:
+                        lim = v
+                else:
+                    v = c + math.sqrt(d2 - r2)
+                    if v > lim:
+                        lim = v
+            if up:
+                if lim > hi[k]:  # = max(hi[k], lim)
+                    hi[k] = lim
+            elif lim < lo[k]:  # = min(lo[k], lim)
+                lo[k] = lim
+        return hi + [-x for x in lo]
