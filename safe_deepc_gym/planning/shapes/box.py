@@ -1,5 +1,6 @@
-"""Axis-aligned safe boxes grown face by face in closed form (box workspace; box obstacles here,
-general convex ones in :mod:`.box_general`).
+"""Axis-aligned safe boxes grown face by face in closed form.
+
+Box workspace; box obstacles here, general convex ones in :mod:`.box_general`.
 
 The Euclidean distance of two boxes is ``sqrt(sum_j gap_j^2)`` with ``gap_j`` the per-axis gap.
 Pushing one face of axis ``k`` keeps ``d`` (``d_min`` plus margins, m) from an obstacle iff the
