@@ -49,9 +49,14 @@ __all__ = ["ConvexObstacles", "k_extreme", "k_range"]
 #: An edge ``(a, b - a, min(a_j, b_j), max(a_j, b_j))`` and a facet ``(n, b)``.
 _Edge = tuple[list[float], list[float], list[float], list[float]]
 _Facet = tuple[list[float], float]
-#: Vertices, edges and facets, each with the lower bound it is sorted by.
-_Orders = tuple[list[tuple[float, list[float]]], list[tuple[float, _Edge]],
-                list[tuple[float, _Facet]]]
+#: Per ``(k, sg)`` (3-D), the other axes ``ja < jb``: a vertex ``(sg v_k, v_ja, v_jb)``, an
+#: edge ``(key, sg a_k, sg e_k, a_ja, a_jb, e_ja, e_jb, min_ja, max_ja, min_jb, max_jb)`` and a
+#: facet ``(key, n_k, n_ja, n_jb, b, ia, ib)`` (``ia``, ``ib``: the corners of the slab's
+#: rectangle on each axis, 1 the upper, 0 the lower, 2 both), each sorted by its first entry.
+_V3 = tuple[float, float, float]
+_E3 = tuple[float, float, float, float, float, float, float, float, float, float, float]
+_F3 = tuple[float, float, float, float, float, int, int]
+_Orders = tuple[list[_V3], list[_E3], list[_F3]]
 
 #: Rounding tolerance (x the obstacle's coordinates' size): a facet candidate's foot in ``O``,
 #: the narrowing of a slab where ``K`` touches the box.
@@ -131,20 +136,26 @@ class ConvexObstacles:
     def _orders(self, i: int, tol: float) -> dict[tuple[int, float], _Orders]:
         """The sorted features of obstacle ``i`` per ``(k, sg)`` (:attr:`order`)."""
         V, d = self.verts[i], self.d
+        # per facet its vertices (the same residuals for every (k, sg))
+        on_f = [[v for v in V if abs(f[0] * v[0] + f[1] * v[1] + f[2] * v[2] - fb) <= tol]
+                for f, fb in self.facets[i]]
         out = {}
         for k in range(3):
+            ja, jb = (1, 2) if k == 0 else (0, 2) if k == 1 else (0, 1)
             for sg in (1.0, -1.0):
-                vs = sorted(((sg * v[k], v) for v in V), key=lambda x: x[0])
-                es = sorted((((e[2][k] if sg > 0.0 else -e[3][k]), e) for e in self.edges[i]),
-                            key=lambda x: x[0])
+                vs = sorted(((sg * v[k], v[ja], v[jb]) for v in V), key=lambda x: x[0])
+                es = sorted((((c0[k] if sg > 0.0 else -c1[k]), sg * a[k], sg * e[k], a[ja],
+                              a[jb], e[ja], e[jb], c0[ja], c1[ja], c0[jb], c1[jb])
+                             for a, e, c0, c1 in self.edges[i]), key=lambda x: x[0])
                 fs = []
-                for f in self.facets[i]:
-                    nk = sg * f[0][k]
+                for (f, fb), on in zip(self.facets[i], on_f, strict=True):
+                    nk = sg * f[k]
                     if nk < 0.0:
-                        on = [sg * v[k] for v in V if abs(
-                            sum(a * b for a, b in zip(f[0], v, strict=True)) - f[1]) <= tol]
-                        low = min(on) if on else min(sg * v[k] for v in V)
-                        fs.append((low + d * nk, f))
+                        low = min(sg * v[k] for v in (on or V))
+                        na, nb = f[ja], f[jb]
+                        fs.append((low + d * nk, f[k], na, nb, fb,
+                                   1 if na < 0.0 else 0 if na > 0.0 else 2,
+                                   1 if nb < 0.0 else 0 if nb > 0.0 else 2))
                 fs.sort(key=lambda x: x[0])
                 out[(k, sg)] = (vs, es, fs)
         return out
@@ -250,23 +261,22 @@ def k_extreme(obs: ConvexObstacles, i: int, lo: list[float], hi: list[float], k:
     ja, jb = (1, 2) if k == 0 else (0, 2) if k == 1 else (0, 1)
     la, ha, lb, hb = lo[ja], hi[ja], lo[jb], hi[jb]
     vs, es, fs = obs.order[i][(k, sg)]
-    for key, v in vs:
+    for key, va, vb in vs:
         if not key - d < best:
             break
-        va, vb = v[ja], v[jb]
         ga = la - va if va < la else va - ha if va > ha else 0.0
         gb = lb - vb if vb < lb else vb - hb if vb > hb else 0.0
         g = ga * ga + gb * gb
         if g <= d2:
-            x = sg * v[k] - math.sqrt(d2 - g)
+            x = key - math.sqrt(d2 - g)
             if x < best:
                 best = x
-    best = _capsules(es, lo, hi, k, ja, jb, sg, d2, best)
-    return sg * _corner_lines(obs, i, fs, lo, hi, k, ja, jb, sg, best)
+    best = _capsules(es, la, ha, lb, hb, d2, best)
+    return sg * _corner_lines(obs, i, fs, la, ha, lb, hb, k, ja, jb, sg, best)
 
 
-def _capsules(es: list[tuple[float, _Edge]], lo: list[float], hi: list[float], k: int,
-              ja: int, jb: int, sg: float, d2: float, best: float) -> float:
+def _capsules(es: list[_E3], la: float, ha: float, lb: float, hb: float, d2: float,
+              best: float) -> float:
     """Fold into ``best`` (of ``sg x_k``) the minima of ``sg h`` inside the edges (3-D).
 
     Per interval of ``s`` the stationary point, clipped. An edge is skipped when its capsule
@@ -276,16 +286,14 @@ def _capsules(es: list[tuple[float, _Edge]], lo: list[float], hi: list[float], k
     bridge the gap).
     """
     d = math.sqrt(d2)
-    la, ha, lb, hb = lo[ja], hi[ja], lo[jb], hi[jb]
-    for key, (a, e, emin, emax) in es:
+    for key, ak, u, aa, ab, ea, eb, mna, mxa, mnb, mxb in es:
         if not key - d < best:
             break
-        ga = la - emax[ja] if emax[ja] < la else emin[ja] - ha if emin[ja] > ha else 0.0
-        gb = lb - emax[jb] if emax[jb] < lb else emin[jb] - hb if emin[jb] > hb else 0.0
+        ga = la - mxa if mxa < la else mna - ha if mna > ha else 0.0
+        gb = lb - mxb if mxb < lb else mnb - hb if mnb > hb else 0.0
         G = ga * ga + gb * gb
         if G > d2 or not key - math.sqrt(d2 - G) < best:
             continue
-        aa, ab, ea, eb = a[ja], a[jb], e[ja], e[jb]
         br = [0.0, 1.0]
         if ea != 0.0:
             for c in (la, ha):
@@ -299,7 +307,6 @@ def _capsules(es: list[tuple[float, _Edge]], lo: list[float], hi: list[float], k
                     br.append(s)
         if len(br) > 2:
             br.sort()
-        ak, u = sg * a[k], sg * e[k]
         for q in range(len(br) - 1):
             s1, s2 = br[q], br[q + 1]
             if not s2 > s1 or not ak + (s1 if u > 0.0 else s2) * u - d < best:
@@ -326,8 +333,8 @@ def _capsules(es: list[tuple[float, _Edge]], lo: list[float], hi: list[float], k
     return best
 
 
-def _corner_lines(obs: ConvexObstacles, i: int, fs: list[tuple[float, _Facet]],
-                  lo: list[float], hi: list[float], k: int, ja: int, jb: int, sg: float,
+def _corner_lines(obs: ConvexObstacles, i: int, fs: list[_F3], la: float, ha: float,
+                  lb: float, hb: float, k: int, ja: int, jb: int, sg: float,
                   best: float) -> float:
     """Fold into ``best`` (of ``sg x_k``) the corner lines' crossings of the offset facets (3-D).
 
@@ -338,18 +345,21 @@ def _corner_lines(obs: ConvexObstacles, i: int, fs: list[tuple[float, _Facet]],
     d = obs.d
     facets = obs.facets[i]
     tol = obs.tol[i]
-    for key, (nv, beta) in fs:
+    ca_all, cb_all = ((la,), (ha,), (la, ha)), ((lb,), (hb,), (lb, hb))
+    y = [0.0, 0.0, 0.0]
+    for key, nk, na, nb, beta, ia, ib in fs:
         if not key < best:
             break
-        na, nb = nv[ja], nv[jb]
-        cas = (hi[ja],) if na < 0.0 else (lo[ja],) if na > 0.0 else (lo[ja], hi[ja])
-        cbs = (hi[jb],) if nb < 0.0 else (lo[jb],) if nb > 0.0 else (lo[jb], hi[jb])
-        for ca in cas:
-            for cb in cbs:
-                xk = (beta + d - na * ca - nb * cb) / nv[k]
-                y = [0.0, 0.0, 0.0]
-                y[ja], y[jb], y[k] = ca - d * na, cb - d * nb, xk - d * nv[k]
-                if sg * xk < best and all(f[0] * y[0] + f[1] * y[1] + f[2] * y[2] <= fb + tol
-                                          for f, fb in facets):
+        for ca in ca_all[ia]:
+            for cb in cb_all[ib]:
+                xk = (beta + d - na * ca - nb * cb) / nk
+                if not sg * xk < best:
+                    continue
+                y[ja], y[jb], y[k] = ca - d * na, cb - d * nb, xk - d * nk
+                y0, y1, y2 = y
+                for f, fb in facets:
+                    if not f[0] * y0 + f[1] * y1 + f[2] * y2 <= fb + tol:
+                        break
+                else:
                     best = sg * xk
     return best
