@@ -45,9 +45,15 @@ def face_limit_general(obs: ConvexObstacles, lo: list[float], hi: list[float], k
     sg = float(side)
     lim = t_max
     limited = False
-    for i in range(obs.m):
-        ext = cache.get(i)
+    # nearest first along k: the rest are d or more ahead of the swept box (which they skip)
+    for i in (obs.by_lo[k] if side > 0 else obs.by_hi[k]):
         ol, oh = obs.lo[i], obs.hi[i]
+        if side > 0:
+            if not ol[k] - t_max < d:
+                break
+        elif not t_max - oh[k] < d:
+            break
+        ext = cache.get(i)
         if ext is None:
             # the bounding box's squared distance to the slab (stops once it reaches d^2: then
             # K is empty); the bounding box bounds the extremes until they are searched

@@ -106,6 +106,9 @@ class ConvexObstacles:
         #: per obstacle and ``(k, sg)`` (3-D): the vertices, edges and facets facing ``-sg e_k``
         #: in increasing order of a lower bound of their ``sg x_k`` over ``K`` (plus ``d``)
         self.order: list[dict[tuple[int, float], _Orders]] = []
+        #: per axis ``k``: the obstacles by ``lo_k`` ascending and by ``hi_k`` descending
+        self.by_lo = [sorted(range(ob.m), key=lambda i: self.lo[i][k]) for k in range(self.n)]
+        self.by_hi = [sorted(range(ob.m), key=lambda i: -self.hi[i][k]) for k in range(self.n)]
         for i in range(ob.m):
             V = _unpadded(ob.V[i])
             self.verts.append(V)
