@@ -165,27 +165,27 @@ class BoxBuilder:
         """
         g = self.geom
         d2 = g.d_safe**2
+        y = np.asarray(y_s, dtype=float).tolist()
         c_box = (float(g.clearance(y_s)[0]) if self._conv is None
-                 else self._conv.clearance(np.asarray(y_s, dtype=float).tolist()))
+                 else self._conv.clearance(y))
         if not c_box > g.d_safe:
             raise PlanningError(
-                f"center {y_s.tolist()} is {c_box:.6g} m from the nearest obstacle, within "
+                f"center {y} is {c_box:.6g} m from the nearest obstacle, within "
                 f"d_min = {g.d_min} m; a box around it cannot keep d_min"
             )
-        # start from the cube inscribed in the ball of radius clearance - d (y_s stays interior)
-        h0 = min(0.999 * (c_box - g.d_safe) / np.sqrt(g.dim), 0.05 * g.extent)
-        lo = np.maximum(y_s - h0, g.ws_lo)
-        hi = np.minimum(y_s + h0, g.ws_hi)
+        # start from the cube inscribed in the ball of radius clearance - d (y_s stays interior;
+        # Python floats: the same IEEE operations as numpy's, elementwise)
+        h0 = min(0.999 * (c_box - g.d_safe) / math.sqrt(g.dim), 0.05 * g.extent)
+        ws_lo, ws_hi = self._ws
+        lo_l = [max(v - h0, w) for v, w in zip(y, ws_lo, strict=True)]
+        hi_l = [min(v + h0, w) for v, w in zip(y, ws_hi, strict=True)]
         if self._conv is not None:
-            lo_l, hi_l = grow_box_general(self._conv, lo.tolist(), hi.tolist(), *self._ws,
-                                          self._deltas_l)
+            lo_l, hi_l = grow_box_general(self._conv, lo_l, hi_l, ws_lo, ws_hi, self._deltas_l)
         else:
-            lo_l, hi_l = _grow_round_robin(
-                self._obs, lo.tolist(), hi.tolist(), *self._ws, self._deltas_l, d2
-            )
+            lo_l, hi_l = _grow_round_robin(self._obs, lo_l, hi_l, ws_lo, ws_hi, self._deltas_l, d2)
         lo, hi = np.array(lo_l), np.array(hi_l)
-        if np.any(hi - lo <= 1e-12):
-            raise PlanningError(f"the box grown at {y_s.tolist()} is flat (sides {hi - lo})")
+        if any(b - a <= 1e-12 for a, b in zip(lo_l, hi_l, strict=True)):
+            raise PlanningError(f"the box grown at {y} is flat (sides {hi - lo})")
         return BoxSet(lo, hi), float("nan")
 
 
