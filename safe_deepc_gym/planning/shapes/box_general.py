@@ -30,12 +30,13 @@ def face_limit_general(obs: ConvexObstacles, lo: list[float], hi: list[float], k
     G]`` per obstacle for the current slab (cleared by the caller when a face of another axis
     moves): the extremes of ``x_k`` over ``K``, exact or bounds (first the bounding box's ``-+
     d``, then a search capped at the limit so far), and ``G`` the bounding box's squared
-    distance to the slab. Obstacles whose bounding box keeps ``d`` from the swept box, or whose
-    bounds show that they cannot lower the limit so far, are skipped (the exact extremes would
-    leave the limit unchanged). For the upper face the minimum decides when
-    it is beyond the face (``K`` is ahead), else the maximum tells whether ``K`` reaches past the
-    face (mirrored for the lower face). Returns the position and whether an obstacle limits it
-    (else it is ``t_max``).
+    distance to the slab. The obstacles are visited nearest first along ``k`` (the first ``d`` or
+    more ahead of the swept box ends the loop); those whose bounding box keeps ``d`` from the
+    swept box, or whose bounds show that they cannot lower the limit so far, are skipped (the
+    exact extremes would leave the limit unchanged: the limit is a minimum, the same for any
+    order). For the upper face the minimum decides when it is beyond the face (``K`` is ahead),
+    else the maximum tells whether ``K`` reaches past the face (mirrored for the lower face).
+    Returns the position and whether an obstacle limits it (else it is ``t_max``).
     """
     t0 = hi[k] if side > 0 else lo[k]
     if (t_max - t0) * side <= 0 or obs.m == 0:

@@ -31,7 +31,8 @@ interior of a face of ``O``, where it is stationary on the face's affine hull:
 
 ``O``'s interior holds no stationary point (``dh/dy_k = 1``). Every candidate is a point of
 ``K`` (rounding aside), so the extremes are exact; in 3-D an edge is evaluated only where its
-capsule could pass the vertices' extremes, a facet only where it could pass those found so far.
+capsule could pass the vertices' extremes, a facet only where it could pass those found so far
+(per obstacle and ``(k, sg)`` the features are precomputed as sorted flat tuples).
 :meth:`ConvexObstacles.clearance` is the exact distance of a point (the box's seed) to the
 obstacles, pruned by their bounding boxes. Pure Python floats: a handful of obstacles per call.
 """

@@ -6,6 +6,7 @@ The distances here are the geometry module's exact feature distances (``poly_dis
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -159,6 +160,30 @@ def test_grown_boxes_are_face_maximal(seed: int, dim: int) -> None:
                         continue
                     L[k] -= 1e-6
                 assert _box_dist(L, H, g.obs) < g.d_safe
+        grown += 1
+
+
+@pytest.mark.parametrize(("seed", "dim"), [(8, 2), (16, 3)])
+def test_boxes_do_not_depend_on_the_obstacle_order(seed: int, dim: int) -> None:
+    """The faces visit the obstacles nearest first and stop at the first out of reach, the
+    searches are capped at the limit so far: the boxes are bit-identical for any order."""
+    sc = random_scene(seed, dim=dim, rotated=True)
+    rev = dataclasses.replace(sc, obstacles=tuple(reversed(sc.obstacles)))
+    g, g_rev = SceneGeometry(sc), SceneGeometry(rev)
+    build, build_rev = BoxBuilder(g), BoxBuilder(g_rev)
+    obs = ConvexObstacles(g.obs, g.d_safe)
+    for k in range(dim):
+        assert [obs.lo[i][k] for i in obs.by_lo[k]] == sorted(o[k] for o in obs.lo)
+        assert [obs.hi[i][k] for i in obs.by_hi[k]] == sorted((o[k] for o in obs.hi), reverse=True)
+    rng = np.random.default_rng(seed)
+    grown = 0
+    while grown < 20:
+        y = rng.uniform(g.ws_lo, g.ws_hi)
+        if not g.clearance(y)[0] > 1.2 * g.d_safe:
+            continue
+        lo, hi = build(y)[0].bounds
+        lo_r, hi_r = build_rev(y)[0].bounds
+        assert np.array_equal(lo, lo_r) and np.array_equal(hi, hi_r)
         grown += 1
 
 
