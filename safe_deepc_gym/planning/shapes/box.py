@@ -1,10 +1,10 @@
-"""Axis-aligned safe boxes grown face by face in closed form (box workspace; box obstacles here,
-general convex ones in :mod:`.box_general`).
+"""Axis-aligned safe boxes grown face by face in closed form in a box workspace.
 
-The Euclidean distance of two boxes is ``sqrt(sum_j gap_j^2)`` with ``gap_j`` the per-axis gap.
-Pushing one face of axis ``k`` keeps ``d`` (``d_min`` plus margins, m) from an obstacle iff the
-gap on axis ``k`` stays at least ``sqrt(d^2 - sum_{j != k} gap_j^2)``; this gives the face's limit
-per obstacle directly (no bisection, no solver). A box is ``{y : [I; -I] y <= [hi; -lo]}``.
+Box obstacles here, general convex ones in :mod:`.box_general`. The Euclidean distance of two
+boxes is ``sqrt(sum_j gap_j^2)`` with ``gap_j`` the per-axis gap. Pushing one face of axis ``k``
+keeps ``d`` (``d_min`` plus margins, m) from an obstacle iff the gap on axis ``k`` stays at least
+``sqrt(d^2 - sum_{j != k} gap_j^2)``; this gives the face's limit per obstacle directly (no
+bisection, no solver). A box is ``{y : [I; -I] y <= [hi; -lo]}``.
 
 The same growth serves both phases:
 
