@@ -28,7 +28,7 @@ from .._typing import FloatArray
 from ..geometry.distance import poly_dist
 from ._errors import PlanningError
 from .alpha_boxes import alpha_box_one, alpha_boxes
-from .scene_geometry import SceneGeometry, check_samples
+from .scene_geometry import SceneGeometry, check_samples, clearance_error
 
 __all__ = ["alpha_exact", "alpha_exact_batch"]
 
@@ -177,16 +177,19 @@ def _alpha_one(geom: SceneGeometry, y: FloatArray, checked: bool, quick: bool = 
                ) -> tuple[float, int] | None:
     """One center ``(n,)`` of a box scene in Python floats (the batch's bits); else ``None``.
 
-    Validated by ``check_samples`` (which raises) only when not certainly valid; ``quick``:
-    a center certainly within ``d_safe`` of an obstacle raises at once (a shorter message).
+    Validated by ``check_samples`` (which raises) only where the floats do not tell its verdict
+    (:func:`~.alpha_boxes.alpha_box_one`); ``quick``: a center certainly within ``d_safe`` of an
+    obstacle raises at once (a shorter message).
     """
     if not (geom.box_mode and geom.n_obs > 0 and y.shape == (geom.dim,)):
         return None
-    a, k, bad, valid = alpha_box_one(geom, y)
+    a, k, bad, valid, clear = alpha_box_one(geom, y)
     if not checked and valid < 1:
-        if quick and valid < 0:
+        if quick and valid == -1:
             raise PlanningError(f"{y.tolist()} is within d_min + margin = {geom.d_safe} m of "
                                 "an obstacle: no homothety around it")
+        if valid == -2:  # check_samples' verdict and value, from the floats
+            raise clearance_error(geom, y, clear)
         check_samples(geom, y[None])
     if bad:  # pragma: no cover
         raise PlanningError("closed-form alpha failed its own distance check; please report")

@@ -90,7 +90,10 @@ def _box_crossing(ops: Any, c1: Any, c2: Any, hg: Any, lg: Any, d2: float
     -------
     alpha : the pairs' alphas in ``[0, 1]``
     bad : whether a pair fails the distance check at its alpha (a bug if ever true)
-    gap2 : the squared distance of ``y`` to the obstacle
+    gap2 : the squared distance of ``y`` to the obstacle, the squares of the gaps summed
+        axis by axis from 0: the operations and order of :meth:`SceneGeometry.clearance`
+        (``np.sum`` over a short axis), so ``sqrt(gap2)`` is its value (the bits of
+        ``check_samples``' test)
     """
     where, maximum, minimum, div = ops.where, ops.maximum, ops.minimum, ops.div
     inf = math.inf
@@ -99,7 +102,8 @@ def _box_crossing(ops: Any, c1: Any, c2: Any, hg: Any, lg: Any, d2: float
     # order of numpy's (two-lane SIMD) einsum that this closed form used before, ``(x0 + x2) +
     # x1`` in 3-D, the same on arrays and on floats.
     c, e, bp = [], [], []
-    g0 = g1 = y0 = y1 = 0.0  # |gap at alpha = 1|^2 and |gap of y|^2, even and odd lanes
+    g0 = g1 = 0.0  # |gap at alpha = 1|^2, even and odd lanes
+    y2 = 0.0  # |gap of y|^2, in the order of SceneGeometry.clearance
     for k in ax:
         c1k, c2k = c1[k], c2[k]
         ck = maximum(maximum(c1k, c2k), 0.0)  # = max(where(c1 >= c2, c1, c2), 0)
@@ -109,10 +113,11 @@ def _box_crossing(ops: Any, c1: Any, c2: Any, hg: Any, lg: Any, d2: float
         e.append(ek)
         bp.append(where(pos, div(ek > 0, ck, ek, inf), -1.0))
         g = maximum(ck - ek, 0.0)
+        y2 = y2 + ck * ck
         if k & 1:
-            g1, y1 = g1 + g * g, y1 + ck * ck
+            g1 = g1 + g * g
         else:
-            g0, y0 = g0 + g * g, y0 + ck * ck
+            g0 = g0 + g * g
     bind = g0 + g1 < d2
     a: Any = 0.0
     r: Any = 0.0  # no crossing found (cannot happen for a valid center): 0
@@ -149,7 +154,7 @@ def _box_crossing(ops: Any, c1: Any, c2: Any, hg: Any, lg: Any, d2: float
         else:
             g0 = g0 + g * g
     bad = bind & (g0 + g1 < d2 * (1 - 1e-9))
-    return where(bind, r, 1.0), bad, y0 + y1
+    return where(bind, r, 1.0), bad, y2
 
 
 def alpha_boxes(geom: SceneGeometry, Y: FloatArray) -> tuple[FloatArray, NDArray[np.int64]]:
@@ -175,7 +180,7 @@ _BOX_FLOATS: weakref.WeakKeyDictionary[SceneGeometry, tuple[list[list[float]], .
     weakref.WeakKeyDictionary())
 
 
-def alpha_box_one(geom: SceneGeometry, y: FloatArray) -> tuple[float, int, bool, int]:
+def alpha_box_one(geom: SceneGeometry, y: FloatArray) -> tuple[float, int, bool, int, float]:
     """:func:`_box_crossing` of one center in Python floats, the obstacles that can bind only.
 
     The same operations as :func:`alpha_boxes` on the same numbers, hence the same bits; a
@@ -186,14 +191,23 @@ def alpha_box_one(geom: SceneGeometry, y: FloatArray) -> tuple[float, int, bool,
     of ``y`` to the workspace face on that side), so ``alpha_j >= (g - d) / e``; the
     obstacles with the smallest bounds go first.
 
+    The verdict of ``check_samples`` on ``y`` comes with it: its test ``clearance > d_safe``
+    runs on the same bits (``sqrt(gap2)`` of :func:`_box_crossing` is the value of
+    :meth:`SceneGeometry.clearance`); a skipped obstacle passes when one axis alone keeps a
+    squared gap above ``d_safe^2 (1 + 1e-9)`` (then so does its ``gap2``, far above rounding).
+
     Returns
     -------
     alpha, binding : as :func:`alpha_boxes` (``binding`` also where ``alpha = 1``)
     bad : the distance check failed (a bug, or ``y`` is not a valid center)
-    valid : 1 if ``y`` is certainly a valid center (strictly inside the workspace, squared
-        clearance above ``d_safe^2 (1 + 1e-9)``: ``check_samples`` would pass), -1 if it
-        certainly is not (squared distance to an obstacle below ``d_safe^2 (1 - 1e-9)``:
-        ``check_samples`` would raise), 0 if this does not tell
+    valid : 1 if ``check_samples`` would pass (``y`` strictly inside the workspace and the
+        test passes for every obstacle); -1 if ``y`` is certainly within ``d_safe`` of an
+        obstacle (squared distance below ``d_safe^2 (1 - 1e-9)``); -2 if ``check_samples``
+        would raise its clearance error with the value ``clear`` (``y`` strictly inside the
+        workspace, the test fails, every skipped obstacle passes); 0 if this does not tell
+        (the workspace boundary, a non-finite ``y``, a skipped obstacle that does not tell)
+    clear : ``sqrt`` of the smallest ``gap2`` of the obstacles evaluated: the clearance of
+        ``y`` as ``check_samples`` reports it where ``valid`` is -2
     """
     fl = _BOX_FLOATS.get(geom)
     if fl is None:
@@ -208,7 +222,10 @@ def alpha_box_one(geom: SceneGeometry, y: FloatArray) -> tuple[float, int, bool,
     d2 = d**2
     thr, low = d2 * (1 + 1e-9), d2 * (1 - 1e-9)
     inside = False  # certainly within d_safe of an obstacle
-    valid = min(hg) > 0 and min(lg) > 0
+    strict = min(hg) > 0 and min(lg) > 0  # ws.contains passes (if y is finite)
+    told = True  # every skipped obstacle passes the test
+    fails = False  # the test fails for an obstacle evaluated (never for a NaN)
+    g2min = math.inf
     order = []
     for j in range(len(olo)):
         lo, hi = olo[j], ohi[j]
@@ -222,17 +239,27 @@ def alpha_box_one(geom: SceneGeometry, y: FloatArray) -> tuple[float, int, bool,
         order.append((bound, j, G))
     order.sort()
     best, arg, bad = math.inf, -1, False
+    passes = True  # the test passes for every obstacle evaluated (NaN: fails)
     for bound, j, G in order:
         if bound * (1 - 1e-9) - 1e-12 > best:  # alpha_j > best: cannot bind
-            valid = valid and G > 0 and G * G > thr
+            told = told and G > 0 and G * G > thr
             continue
         lo, hi = olo[j], ohi[j]
         c1 = [lo[k] - yl[k] for k in ax]
         c2 = [yl[k] - hi[k] for k in ax]
         a, bad_j, gap2 = _box_crossing(_FloatOps, c1, c2, hg, lg, d2)
         bad = bad or bad_j
-        valid = valid and gap2 > thr
+        r = math.sqrt(gap2)
+        passes = passes and r > d  # check_samples' test, on its bits
+        fails = fails or r <= d
+        g2min = min(g2min, gap2)
         inside = inside or gap2 < low
         if a < best or (a == best and j < arg):
             best, arg = a, j
-    return best, arg, bad, (-1 if inside else int(valid))
+    if inside:
+        valid = -1
+    elif strict and told:
+        valid = 1 if passes else (-2 if fails else 0)
+    else:
+        valid = 0
+    return best, arg, bad, valid, math.sqrt(g2min)

@@ -255,8 +255,13 @@ def check_samples(geom: SceneGeometry, Y: FloatArray) -> None:
         c[low] = geom.clearance(Y[low])
     if not (c > geom.d_safe).all():
         i = int(np.argmin(c))
-        raise PlanningError(
-            f"sample {Y[i].tolist()} is {c[i]:.6g} m from the nearest obstacle, not more than "
-            f"d_min = {geom.d_min} m: problem (8) has no alpha > 0; use samples with clearance "
-            "> d_min"
-        )
+        raise clearance_error(geom, Y[i], float(c[i]))
+
+
+def clearance_error(geom: SceneGeometry, y: FloatArray, c: float) -> PlanningError:
+    """The error of :func:`check_samples` for the sample ``y`` with clearance ``c <= d_safe``."""
+    return PlanningError(
+        f"sample {y.tolist()} is {c:.6g} m from the nearest obstacle, not more than "
+        f"d_min = {geom.d_min} m: problem (8) has no alpha > 0; use samples with clearance "
+        "> d_min"
+    )

@@ -7,7 +7,7 @@ import pytest
 
 from safe_deepc_gym.planning import PlanningError, SceneGeometry, alpha_exact, alpha_exact_batch
 from safe_deepc_gym.planning.alpha_boxes import alpha_box_one, alpha_boxes
-from safe_deepc_gym.planning.scene_geometry import check_samples
+from safe_deepc_gym.planning.scene_geometry import check_samples, clearance_error
 from safe_deepc_gym.planning.shapes import HomothetyBuilder, HomothetySetGrower
 from safe_deepc_gym.scenes import get_scene, random_scene
 
@@ -36,7 +36,7 @@ def test_one_center_in_floats_is_the_batch(name: str, margin: float) -> None:
     Y = _centers(g, 300, 7)
     a, k = alpha_boxes(g, Y)
     for i, y in enumerate(Y):
-        a1, k1, bad, _ = alpha_box_one(g, y)
+        a1, k1, bad, _, _ = alpha_box_one(g, y)
         assert not bad
         assert a1 == a[i]  # the same bits
         if a1 < 1.0:  # the same first binding obstacle (none where alpha = 1)
@@ -51,9 +51,16 @@ def test_certainly_valid_or_invalid_as_check_samples(name: str) -> None:
     g = SceneGeometry(BOX_SCENES[name]())
     rng = np.random.default_rng(3)
     Y = g.ws_lo - 0.1 + rng.random((2000, g.dim)) * (g.ws_hi - g.ws_lo + 0.2)
-    n = {1: 0, 0: 0, -1: 0}
-    for y in Y:
-        valid = alpha_box_one(g, y)[3]
+    # and points on the d_safe boundary of an obstacle face, a few ulps either side
+    j = rng.integers(0, g.n_obs, 2000)
+    k = rng.integers(0, g.dim, 2000)
+    B = g.olo[j] + rng.random((2000, g.dim)) * (g.ohi[j] - g.olo[j])
+    r = np.arange(2000)
+    B[r, k] = np.where(r % 2, g.ohi[j, k] + g.d_safe, g.olo[j, k] - g.d_safe)
+    B += rng.integers(-3, 4, B.shape) * np.spacing(B)
+    n = {1: 0, 0: 0, -1: 0, -2: 0}
+    for y in np.vstack([Y, B]):
+        _, _, _, valid, clear = alpha_box_one(g, y)
         n[valid] += 1
         if valid == 1:
             check_samples(g, y[None])  # must not raise
@@ -62,7 +69,11 @@ def test_certainly_valid_or_invalid_as_check_samples(name: str) -> None:
                 check_samples(g, y[None])
             with pytest.raises(PlanningError, match="d_min"):
                 alpha_exact(g, y, quick=True)
-    assert n[1] and n[-1] and n[0]
+        elif valid == -2:  # check_samples' own error, word for word
+            with pytest.raises(PlanningError) as e:
+                check_samples(g, y[None])
+            assert str(e.value) == str(clearance_error(g, y, clear))
+    assert n[1] and n[-1] and n[0] and n[-2]
 
 
 @pytest.mark.parametrize(
@@ -90,7 +101,7 @@ def test_garbage_in_floats_raises_nothing_else() -> None:
     """Unvalidated garbage must not crash the float evaluator (it is validated after)."""
     g = SceneGeometry(get_scene("mecanum_lab"))
     for y in ([np.nan, np.nan], [np.inf, -np.inf], [1e308, -1e308], [0.75, 0.3], [-3.0, 9.0]):
-        _, _, _, valid = alpha_box_one(g, np.array(y))
+        _, _, _, valid, _ = alpha_box_one(g, np.array(y))
         assert valid < 1
 
 
