@@ -26,7 +26,7 @@ from numpy.typing import NDArray
 
 from .._typing import FloatArray
 from ..geometry import Polytope, chebyshev_ball
-from ..geometry.sets import HSet, SetLike, as_hset, sets_intersect
+from ..geometry.sets import BoxSet, HSet, SetLike, as_hset, sets_intersect
 from ._errors import PlanningError
 
 __all__ = ["algorithm2", "algorithm3"]
@@ -56,7 +56,22 @@ class SetBuilder(Protocol):
 
 
 def _enter_t(S: SetLike, p: FloatArray, q: FloatArray) -> float:
-    """Smallest ``t`` in [0, 1] with ``p + t (q - p)`` in ``S`` (``q`` must be in ``S``)."""
+    """Smallest ``t`` in [0, 1] with ``p + t (q - p)`` in ``S`` (``q`` must be in ``S``).
+
+    A :class:`BoxSet` runs in Python floats: its rows ``[I; -I]`` make ``A p = [p; -p]`` exact,
+    so the entering facets' ratios ``(b - A p) / (A d)`` are the same operations on the same
+    numbers as on arrays (a handful of floats instead of a dozen numpy calls).
+    """
+    if isinstance(S, BoxSet):
+        t = 0.0
+        for lo, hi, pk, qk in zip(S.lo.tolist(), S.hi.tolist(), p.tolist(), q.tolist(),
+                                  strict=True):
+            dk = qk - pk
+            if dk < 0:  # the facet e_k y <= hi_k: (hi_k - p_k) / d_k
+                t = max(t, (hi - pk) / dk)
+            elif dk > 0:  # -e_k y <= -lo_k: (-lo_k - (-p_k)) / (-d_k)
+                t = max(t, (-lo - -pk) / -dk)
+        return min(t, 1.0)
     d = q - p
     num = S.b - S.A @ p
     den = S.A @ d
