@@ -5,8 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from safe_deepc_gym.geometry.sets import as_polytope
+from safe_deepc_gym.geometry.sets import BoxSet, HSet, as_polytope
 from safe_deepc_gym.planning import PlanningError, SceneGeometry, algorithm2, algorithm3
+from safe_deepc_gym.planning.chain import _enter_t
 from safe_deepc_gym.planning.shapes import make_builder
 from safe_deepc_gym.scenes import get_scene
 
@@ -43,3 +44,22 @@ def test_algorithm2_input_errors() -> None:
         algorithm2(sc.start[None], sc.target, build, g.clearance, g.d_safe)
     with pytest.raises(PlanningError, match="not in the target"):
         algorithm2(np.stack([sc.start, sc.start]), sc.target, build, g.clearance, g.d_safe)
+
+
+def test_enter_t_of_a_box_in_floats_is_the_array_one() -> None:
+    """The float entry point into a BoxSet has the bits of the same formula on its H-form."""
+    rng = np.random.default_rng(7)
+    for it in range(3000):
+        n = 2 + it % 2
+        lo = rng.normal(size=n) * rng.choice([1e-3, 1.0, 100.0])
+        hi = lo + rng.random(n) * rng.choice([1e-3, 1.0, 100.0])
+        S = BoxSet(lo, hi)
+        q = lo + rng.random(n) * (hi - lo)
+        p = rng.normal(size=n) * 10
+        if it % 5 == 0:
+            p[1] = q[1]  # parallel to a pair of facets
+        if it % 7 == 0:
+            p[0] = hi[0]  # on a facet
+        t = _enter_t(S, p, q)
+        assert 0.0 <= t <= 1.0
+        assert t == _enter_t(HSet(S.A, S.b), p, q)
