@@ -125,6 +125,10 @@ class SceneGeometry:
         if self.n_obs == 0:
             return np.full(P.shape[0], np.inf)
         if self.obs_box:
+            if P.shape[0] <= 20000:  # one chunk (e.g. Algorithm 2's candidates): no loop
+                q = P[:, None, :]
+                gap = np.maximum(np.maximum(self.olo - q, q - self.ohi), 0.0)
+                return np.sqrt((gap * gap).sum(axis=-1).min(axis=-1))
             out = np.empty(P.shape[0])
             for s in range(0, P.shape[0], 20000):
                 q = P[s : s + 20000, None, :]
