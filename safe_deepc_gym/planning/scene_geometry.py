@@ -125,6 +125,10 @@ class SceneGeometry:
         if self.n_obs == 0:
             return np.full(P.shape[0], np.inf)
         if self.obs_box:
+            if P.shape[0] <= 20000:  # one chunk (e.g. Algorithm 2's candidates): no loop
+                q = P[:, None, :]
+                gap = np.maximum(np.maximum(self.olo - q, q - self.ohi), 0.0)
+                return np.sqrt((gap * gap).sum(axis=-1).min(axis=-1))
             out = np.empty(P.shape[0])
             for s in range(0, P.shape[0], 20000):
                 q = P[s : s + 20000, None, :]
@@ -255,8 +259,13 @@ def check_samples(geom: SceneGeometry, Y: FloatArray) -> None:
         c[low] = geom.clearance(Y[low])
     if not (c > geom.d_safe).all():
         i = int(np.argmin(c))
-        raise PlanningError(
-            f"sample {Y[i].tolist()} is {c[i]:.6g} m from the nearest obstacle, not more than "
-            f"d_min = {geom.d_min} m: problem (8) has no alpha > 0; use samples with clearance "
-            "> d_min"
-        )
+        raise clearance_error(geom, Y[i], float(c[i]))
+
+
+def clearance_error(geom: SceneGeometry, y: FloatArray, c: float) -> PlanningError:
+    """The error of :func:`check_samples` for the sample ``y`` with clearance ``c <= d_safe``."""
+    return PlanningError(
+        f"sample {y.tolist()} is {c:.6g} m from the nearest obstacle, not more than "
+        f"d_min = {geom.d_min} m: problem (8) has no alpha > 0; use samples with clearance "
+        "> d_min"
+    )
