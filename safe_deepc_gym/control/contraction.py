@@ -67,6 +67,7 @@ class SetRows:
     d: FloatArray
     Fyr: FloatArray
     inv_d: FloatArray
+    rhs_uy: FloatArray | None = None  # [tile(fu, N); rhs]: the bounds of the rows u and y
 
 
 class ContractionRows:
@@ -158,9 +159,13 @@ class ContractionRows:
         self.u[self.rows["b"]] = 1.0
         self.g = np.zeros(self.n_var)
         self.g[no] = k * rho
-        # the products' buffers of a step's fill (the sums go into slices of g and u; slices
-        # taken per call: stored views would not survive a copy of the object)
-        self._bufs = (np.empty(no), np.empty(nfu * N), np.empty(nF * N))
+        # the products' buffers of a step's fill: the input rows' and the output rows' products
+        # side by side in one buffer (the bounds of both are one subtraction); the views of a
+        # step's vectors are kept with their bases (a copy of the object rebuilds them)
+        self._nuy = nuy = nfu * N + nF * N
+        self._buf_uy = np.empty(nuy)
+        self._bufs = (np.empty(no), self._buf_uy[: nfu * N], self._buf_uy[nfu * N:])
+        self._views: tuple[FloatArray, ...] = ()
 
     def set_rows(self, F: FloatArray, h: FloatArray, yr: FloatArray) -> SetRows:  # noqa: N803
         """Constraint matrix and vectors of the set ``{y : F y <= h}`` with reference ``yr``."""
@@ -187,7 +192,23 @@ class ContractionRows:
             g0=g0, F=F, h=h, yr=yr, d=d, Fyr=F @ yr,
             # rows with y_r on the facet (d = 0) act as hard bounds: gauge inf if violated
             inv_d=np.where(d > 1e-12, 1.0 / np.maximum(d, 1e-12), 1e12),
+            rhs_uy=np.concatenate([self.fu_tile, rhs.ravel()]),
         )
+
+    def _step_views(self, g: FloatArray, u: FloatArray) -> tuple[FloatArray, ...]:
+        """``(bg, bu, by, buy, g[:n_omega], u[:n_u_rows + n_y_rows])`` for ``g, u``.
+
+        ``bu``, ``by``: views of ``buy``. The views are kept while they are views of this
+        object's buffer and of ``g``, ``u`` (a copy of the object or other vectors rebuild them).
+        """
+        v, buy = self._views, self._buf_uy
+        if v and v[1].base is buy and v[4].base is g and v[5].base is u:
+            return v
+        bg, bu, _by = self._bufs
+        nu = bu.shape[0]
+        self._bufs = (bg, buy[:nu], buy[nu:])
+        v = self._views = (*self._bufs, buy, g[: self.n_omega], u[: self._nuy])
+        return v
 
     def fill(self, rows: SetRows, theta: FloatArray, g: FloatArray, u: FloatArray) -> None:
         """Write the linear term ``g[:n_omega]`` and the upper bounds ``u`` for ``theta``.
@@ -195,6 +216,16 @@ class ContractionRows:
         ``g`` and ``u`` are float64 vectors of the QP's sizes; the products go to preallocated
         buffers and the sums straight into ``g`` and ``u`` (no temporaries).
         """
+        if (self.Cu_theta is not None and rows.Cy_theta is not None
+                and rows.rhs_uy is not None and g.base is None and u.base is None):
+            # the products and sums of the branch below, the bounds' differences in one call
+            # (rows u and y are adjacent; owned g, u: the views' cache keys on their bases)
+            bg, bu, by, buy, gw, uw = self._step_views(g, u)
+            np.add(self.G_theta.dot(theta, out=bg), rows.g0, gw)
+            self.Cu_theta.dot(theta, out=bu)
+            rows.Cy_theta.dot(theta, out=by)
+            np.subtract(rows.rhs_uy, buy, uw)
+            return
         no = self.n_omega
         bg, bu, by = self._bufs
         r = self.rows

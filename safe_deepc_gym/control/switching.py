@@ -9,7 +9,10 @@ lies in no set, the index is kept and the step is flagged ``outside``.
 
 :func:`next_active_set` is the rule on a membership mask (any membership test);
 :class:`SetSwitcher` adds the membership tests of half-space sets (one matrix-vector product for
-all sets) and keeps the active index. :func:`carrot_reference` is the reference of the tracking
+all sets) and keeps the active index; :meth:`SetSwitcher.contains_active` is the active set's
+own test (:meth:`SetSwitcher.contains`), answered from :meth:`SetSwitcher.update`'s product when
+that one passed the set with a margin above both rounding errors (the stacked product and a
+set's own may round differently). :func:`carrot_reference` is the reference of the tracking
 term with a ``lookahead`` (a point at most ``lookahead`` ahead of ``y_t`` on the segment to
 ``y_r``).
 """
@@ -82,6 +85,20 @@ class SetSwitcher:
         ends = np.cumsum([A.shape[0] for A, _ in self.sets]).tolist()
         self._bounds = list(zip([0, *ends[:-1]], ends, strict=True))  # rows in _F_all
         self.active: int | None = None
+        # contains_active from update's product (module doc): |F p| <= l1 |p|_inf and |h| are
+        # bounded so that no sum overflows below _p_safe; the margin of set j at |p|_inf = a is
+        # K u (l1_j a + |h|_j + |tol|) + tiny (K = 4 n + 8: twice the error of both tests)
+        u, n = 2.0 ** -53, self._F_all.shape[1]
+        l1 = [float(np.abs(A).sum(axis=1).max(initial=0.0)) for A, _ in self.sets]
+        hm = [float(np.abs(b).max(initial=0.0)) for _, b in self.sets]
+        fin = bool(np.all(np.isfinite(self._F_all)) and np.all(np.isfinite(self._h_all)))
+        big = max([*l1, *hm, abs(self.set_tol), 1.0])
+        full = all(A.shape[0] > 0 for A, _ in self.sets)  # max over every set's rows
+        self._p_safe = 1e300 / big if fin and full and big < 1e300 else -1.0
+        k = (4.0 * n + 8.0) * u
+        self._margin = [(k * a, k * (b + abs(self.set_tol)) + 1e-290)
+                        for a, b in zip(l1, hm, strict=True)]
+        self._passed: tuple[int, FloatArray] | None = None  # (j, p): update's verdict margin
 
     @property
     def n_sets(self) -> int:
@@ -91,10 +108,26 @@ class SetSwitcher:
     def reset(self) -> None:
         """Forget the active set (a new episode)."""
         self.active = None
+        self._passed = None
 
     def contains(self, j: int, p: FloatArray) -> bool:
         """Whether set ``j`` contains ``p``."""
         return all((self.sets[j][0].dot(p) <= self._h_tol[j]).tolist())
+
+    def contains_active(self, p: FloatArray) -> bool:
+        """``contains(active, p)`` (index 0 before the first step) after ``update(p)``.
+
+        True without a product when :meth:`update` found every row of the active set at
+        ``F p - h <= set_tol - E``: ``E`` bounds the difference of the two tests' roundings
+        (each product within ``gamma_n sum |F_ik p_k|`` of the exact one, whatever the order of
+        the sums; the subtraction and ``h + set_tol`` within an ulp), so ``contains`` passes
+        too; otherwise :meth:`contains` itself.
+        """
+        j = self.active or 0
+        ps = self._passed
+        if ps is not None and ps[0] == j and ps[1] is p:
+            return True
+        return self.contains(j, p)
 
     def inside_all(self, p: FloatArray) -> BoolArray:
         """Boolean array: which sets contain ``p`` (one matrix-vector product)."""
@@ -109,7 +142,46 @@ class SetSwitcher:
         one and its successors while they contain ``p``, else the sets from the last down to
         the first that contains it.
         """
-        rows = ((self._F_all.dot(p) - self._h_all) <= self.set_tol).tolist()
+        self._passed = None
+        pl = p.tolist()
+        if not (pl and (t := sum(pl)) == t  # not NaN
+                and (pa := max(-min(pl), max(pl))) <= self._p_safe):  # no overflow below
+            return self._update_rows(((self._F_all.dot(p) - self._h_all) <= self.set_tol
+                                      ).tolist())
+        # no overflow: no NaN, and all(x <= tol) over a set's rows is max(x) <= tol
+        s = (self._F_all.dot(p) - self._h_all).tolist()
+        tol, bounds, prev = self.set_tol, self._bounds, self.active
+        if prev is not None:
+            a, b = bounds[prev]
+            m = max(s[a:b])
+            if m <= tol:
+                i, n = prev, len(bounds)
+                while i + 1 < n:
+                    a, b = bounds[i + 1]
+                    m1 = max(s[a:b])
+                    if not m1 <= tol:
+                        break
+                    i, m = i + 1, m1
+                self.active = i
+                mg = self._margin[i]
+                if m <= tol - (mg[0] * pa + mg[1]):
+                    self._passed = (i, p)
+                return i != prev, False
+        for k in range(len(bounds) - 1, -1, -1):  # the highest set that contains p
+            a, b = bounds[k]
+            m = max(s[a:b])
+            if m <= tol:
+                self.active = k
+                mg = self._margin[k]
+                if m <= tol - (mg[0] * pa + mg[1]):
+                    self._passed = (k, p)
+                return prev is not None and k != prev, False
+        if prev is None:  # in no set: the index is kept (0 at the first step)
+            self.active = 0
+        return False, True
+
+    def _update_rows(self, rows: list[bool]) -> tuple[bool, bool]:
+        """:meth:`update` on the rows' boolean tests (``F p - h <= set_tol``)."""
         bounds, prev = self._bounds, self.active
         if prev is not None:
             a, b = bounds[prev]

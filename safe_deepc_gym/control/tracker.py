@@ -279,7 +279,7 @@ class DeePCTracker(TrackerRecovery, TrackerPlan, TrackerPersistence, TrackerMovi
         if self.config.lookahead is not None:
             core.g[: core.n_omega] += core.Mq.dot(self.q_reference(j, p) - rows.yr)
         # contraction at k = 0 on the measured output: feasible iff phi(y_t) <= 1, i.e. y_t in Y_j
-        if not self.switcher.contains(j, p):
+        if not self.switcher.contains_active(p):  # = contains(j, p)
             outside = True
         prep = time.perf_counter() - t0  # the filling; the solver times its update (setup_time)
         try:

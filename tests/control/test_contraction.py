@@ -31,6 +31,27 @@ def test_rows_of_a_smaller_set_are_padded():
     assert 0.0 < core.obj_scale and np.allclose(core.H, core.H.T)
 
 
+def test_fill_writes_the_sums_of_the_products_also_after_a_copy():
+    import copy
+    from dataclasses import replace
+
+    pred = point_predictor()
+    core = ContractionRows(pred, L1.A, L1.b, 4, rho=1.0, beta_reg=1e-3, Q=np.eye(2),
+                           R=0.1 * np.eye(2))
+    rows = core.set_rows(TRI.A, TRI.b, np.array([0.1, -0.2]))
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        theta = rng.normal(size=core.G_theta.shape[1])
+        g, u = core.g.copy(), core.u.copy()
+        core.fill(replace(rows, rhs_uy=None), theta, g, u)  # the three separate sums
+        core.fill(rows, theta, core.g, core.u)
+        assert core.g.tobytes() == g.tobytes() and core.u.tobytes() == u.tobytes()
+        twin = copy.deepcopy(core)
+        twin.fill(rows, 2.0 * theta, twin.g, twin.u)
+        core.fill(rows, 2.0 * theta, core.g, core.u)
+        assert twin.g.tobytes() == core.g.tobytes() and twin.u.tobytes() == core.u.tobytes()
+
+
 def test_gauge_and_beta_chain():
     pred = point_predictor()
     core = ContractionRows(pred, L1.A, L1.b, 4, rho=1.0, beta_reg=0.0, Q=np.zeros((2, 2)),

@@ -62,3 +62,32 @@ def test_default_tolerance_keeps_an_output_on_a_facet_inside():
     on_facet = np.array([1.5 - 5e-7, 0.5])  # just past set 1's facet x = 1.5, as solved
     assert sw.update(on_facet) == (False, False) and sw.active == 1
     assert not SetSwitcher(sets, 1e-9).contains(1, on_facet)
+
+
+def test_contains_active_is_contains_on_facets_and_far_points():
+    # the active set's test answered from update's product agrees with contains bit for bit:
+    # random sets and points, points on a facet (+ set_tol) moved by a few ulps, huge points
+    rng = np.random.default_rng(3)
+    derived = 0
+    for _ in range(60):
+        n = int(rng.choice([2, 3]))
+        sets = [(rng.normal(size=(m, n)) * 10.0 ** rng.uniform(-2, 2),
+                 np.abs(rng.normal(size=m)) + 0.1) for m in rng.integers(1, 8, size=4)]
+        tol = float(rng.choice([0.0, 1e-9, 1e-6]))
+        sw = SetSwitcher(sets, tol)
+        for step in range(60):
+            F, h = sets[int(rng.integers(len(sets)))]
+            i, x0 = int(rng.integers(F.shape[0])), rng.normal(size=n)
+            p = x0 + (h[i] + tol * (step % 2) - F[i] @ x0) / (F[i] @ F[i]) * F[i]
+            for _ in range(int(rng.integers(0, 4))):
+                p = np.nextafter(p, rng.choice([-np.inf, np.inf]))
+            p = p * 1e200 if step % 29 == 0 else (rng.normal(size=n) if step % 3 else p)
+            mask = sw.inside_all(p).tolist()  # the stacked product's tests (update's)
+            expected = next_active_set(sw.active, mask)
+            assert sw.update(p) == expected[1:] and sw.active == expected[0]
+            assert sw.contains_active(p) == sw.contains(sw.active, p)
+            derived += sw._passed is not None
+    assert derived > 500  # most steps need no second product
+    sw = SetSwitcher([(np.zeros((0, 2)), np.zeros(0)), (np.eye(2), np.ones(2))], 1e-9)
+    assert sw.update(np.array([2.0, 0.0])) == (False, False) and sw.active == 0
+    assert sw.contains_active(np.array([2.0, 0.0]))
