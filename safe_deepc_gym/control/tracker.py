@@ -265,12 +265,16 @@ class DeePCTracker(TrackerRecovery, TrackerPlan, TrackerPersistence, TrackerMovi
         return self.predict(None, output=y)[0]
 
     def _step(self, y: FloatArray, t_start: float) -> tuple[FloatArray, StepDiagnostics]:
-        p = y[self._pos]
+        ps = self._pos_slice
+        p = y[self._pos] if ps is None else y[ps].copy()  # the same new array
         switched, outside = self.switcher.update(p)
-        j = int(self.switcher.active or 0)
-        self.stats["steps"] += 1
-        self.stats["switches"] += int(switched)
-        self.stats["outside"] += int(outside)
+        j = self.switcher.active or 0
+        st = self.stats
+        st["steps"] += 1
+        if switched:
+            st["switches"] += 1
+        if outside:
+            st["outside"] += 1
         rows = self._per_set[j]
         theta = self.history.theta()
         t0 = time.perf_counter()
@@ -308,8 +312,10 @@ class DeePCTracker(TrackerRecovery, TrackerPlan, TrackerPersistence, TrackerMovi
             if reason is not None:
                 ok, status = False, "rejected"
                 self.stats["rejected"] += 1
-        over = bool(sol.extras.get("over_budget")) if sol.extras else False
-        self.stats["over_budget"] += over
+        ex = sol.extras
+        over = bool(ex.get("over_budget")) if ex else False
+        if over:
+            self.stats["over_budget"] += 1
         if ok and useq is not None:
             action = useq[0].copy()
             self.fallback.accept(useq)
@@ -345,7 +351,7 @@ class DeePCTracker(TrackerRecovery, TrackerPlan, TrackerPersistence, TrackerMovi
             sol.objective / self.contraction.obj_scale, sol.primal_residual, sol.iterations,
             sigma_norm, ini_res, useq, yseq,
             # certificate, error, stalled, lazy, ini_source
-            reason, sol.extras.get("error") if sol.extras else None, stalled, lazy, ini_src)
+            reason, ex.get("error") if ex else None, stalled, lazy, ini_src)
         if self.config.detailed_diagnostics:  # the full record now
             diag.betas  # noqa: B018 - forms the outputs and the betas
         return action, diag

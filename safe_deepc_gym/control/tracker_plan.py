@@ -42,6 +42,9 @@ class TrackerPlan:
         s = self.setup = resolve_setup(c, plan, self.n_u, self.n_y)
         self.n_sets, self.n_pos, self.output_indices = len(s.sets), s.n_pos, s.output_indices
         self._pos = np.array(s.output_indices, dtype=int)  # y -> the position components
+        ix = [int(i) for i in s.output_indices]  # adjacent components: a slice (its copy)
+        self._pos_slice = slice(ix[0], ix[-1] + 1) if ix and ix == list(
+            range(ix[0], ix[-1] + 1)) else None
         self.stop_input, self.u_ref = s.stop_input, s.u_ref
         self.other_outputs, self.y_other_ref = s.other_outputs, s.y_other_ref
         ts = self.tightened = tighten_sets(s.sets, s.references, c.output_margin,
