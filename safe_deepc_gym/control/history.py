@@ -44,8 +44,14 @@ class IOHistory:
 
     def reset(self) -> None:
         """Empty the window (a new episode)."""
-        self.u: FloatArray | None = None
-        self.y: FloatArray | None = None
+        T, nu, ny = self.T_ini, self.n_u, self.n_y
+        # the window in theta's layout: [u_ini; the T_ini outputs of theta] (theta is its copy);
+        # the other output (y_{t-T_ini} with output_shift=1, y_t with 0) beside it
+        self._buf = np.empty(T * nu + T * ny)
+        self._u = self._buf[: T * nu].reshape(T, nu)
+        self._yw = self._buf[T * nu:].reshape(T, ny)
+        self._yx = np.empty(ny)
+        self._started = False
         self.pending: FloatArray | None = None
         self.fresh = False
         self.online_u: list[FloatArray] = []
@@ -54,49 +60,79 @@ class IOHistory:
     @property
     def started(self) -> bool:
         """Whether the window holds a trajectory."""
-        return self.y is not None
+        return self._started
+
+    @property
+    def u(self) -> FloatArray | None:
+        """``u_ini`` (T_ini, n_u), a view of the window (``None`` before the first output)."""
+        return self._u if self._started else None
+
+    @property
+    def y(self) -> FloatArray | None:
+        """``y_{t-T_ini..t}`` (T_ini + 1, n_y), a copy (``None`` before the first output)."""
+        if not self._started:
+            return None
+        pair = (self._yx[None], self._yw) if self.output_shift == 1 else (self._yw, self._yx[None])
+        return np.concatenate(pair)
 
     def init(self, y: FloatArray, stop_input: FloatArray) -> None:
         """Start at ``y``, assuming the system rested there under ``stop_input`` before."""
-        self.u = np.tile(stop_input, (self.T_ini, 1))
-        self.y = np.tile(y, (self.T_ini + 1, 1))
+        self._u[:] = stop_input
+        self._yw[:] = y
+        self._yx[:] = y
+        self._started = True
         self.online_y = [y]
         self.online_u = []
 
     def push(self, u: FloatArray | None, y: FloatArray | None) -> None:
         """Shift in the input ``u`` and/or the output ``y``."""
-        if u is not None and self.u is not None:
-            self.u[:-1] = self.u[1:]
-            self.u[-1] = u
+        if u is not None and self._started:
+            w = self._u
+            w[:-1] = w[1:]
+            w[-1] = u
             if self.record:
                 self.online_u.append(u)
-        if y is not None and self.y is not None:
-            self.y[:-1] = self.y[1:]
-            self.y[-1] = y
+        if y is not None and self._started:
+            w = self._yw
+            if self.output_shift == 1:  # the oldest output leaves theta
+                self._yx[:] = w[0]
+                w[:-1] = w[1:]
+                w[-1] = y
+            else:  # the current output enters theta
+                w[:-1] = w[1:]
+                w[-1] = self._yx
+                self._yx[:] = y
             if self.record:
                 self.online_y.append(y)
 
     def measure(self, y: FloatArray, stop_input: FloatArray) -> None:
         """Record the current output ``y_t`` (completes the pending transition, if any)."""
-        if self.y is None:
+        if not self._started:
             self.init(y, stop_input)
         elif self.pending is not None:
             self.push(self.pending, y)
-        else:  # after set_history/observe, or measured twice: replace the current output
-            self.y[-1] = y
+        elif self.output_shift == 1:  # after set_history/observe, or measured twice: replace
+            self._yw[-1] = y
+        else:
+            self._yx[:] = y
         self.fresh = False
 
     def set(self, u_ini: ArrayLike, y_ini: ArrayLike) -> None:
         """Replace the window: ``u_ini`` (T_ini, n_u), ``y_ini`` (T_ini + 1, n_y)."""
         u = np.asarray(u_ini, dtype=np.float64).reshape(self.T_ini, self.n_u)
         y = np.asarray(y_ini, dtype=np.float64).reshape(self.T_ini + 1, self.n_y)
-        self.u, self.y = u.copy(), y.copy()
+        self._u[:] = u
+        if self.output_shift == 1:
+            self._yx[:], self._yw[:] = y[0], y[1:]
+        else:
+            self._yw[:], self._yx[:] = y[:-1], y[-1]
+        self._started = True
         self.pending = None
         self.fresh = True
 
     def observe(self, u: FloatArray, y: FloatArray, stop_input: FloatArray) -> None:
         """Record a transition: ``u`` applied, then ``y`` measured (shapes checked by caller)."""
-        if self.y is None:
+        if not self._started:
             self.init(y, stop_input)
             self.fresh = True
             return
@@ -119,8 +155,6 @@ class IOHistory:
         ValueError
             Before the first output.
         """
-        if self.u is None or self.y is None:
+        if not self._started:
             raise ValueError("the history is empty: measure an output (or set_history) first")
-        yi = self.y[1:] if self.output_shift == 1 else self.y[:-1]
-        # the flat views joined: the same copy as concatenate(..., axis=None), a third cheaper
-        return np.concatenate((self.u.ravel(), yi.ravel()))
+        return self._buf.copy()  # = concatenate((u.ravel(), y[1:] or y[:-1] .ravel()))

@@ -250,7 +250,8 @@ class DeePCTracker(TrackerRecovery, TrackerPlan, TrackerPersistence, TrackerMovi
             action, diag = self._invalid_output(y)
         else:
             self.history.measure(y, self.stop_input)
-            self._maybe_refresh()
+            if self.config.refresh_every:  # the online data refresh when enabled
+                self._maybe_refresh()
             try:
                 action, diag = self._step(y, t_start)
             except Exception as e:  # never propagates: a counted fallback

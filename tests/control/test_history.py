@@ -49,3 +49,26 @@ def test_online_experiment():
     u, y = h.online_experiment(4)
     np.testing.assert_array_equal(u.ravel(), [0, 1, 2, 3])
     np.testing.assert_array_equal(y.ravel(), [0, 1, 2, 3])
+
+
+@pytest.mark.parametrize("shift", [1, 0])
+def test_theta_is_the_window_joined_after_every_kind_of_update(shift):
+    rng = np.random.default_rng(shift)
+    h = IOHistory(3, 2, 2, output_shift=shift)
+    assert h.u is None and h.y is None
+    h.measure(rng.normal(size=2), np.zeros(2))
+    for k in range(12):
+        if k % 4 == 3:
+            h.set(rng.normal(size=(3, 2)), rng.normal(size=(4, 2)))
+        elif k % 4 == 2:
+            h.observe(rng.normal(size=2), rng.normal(size=2), np.zeros(2))
+        else:
+            h.pending = rng.normal(size=2) if k % 4 == 0 else None
+            h.measure(rng.normal(size=2), np.zeros(2))
+        yi = h.y[1:] if shift == 1 else h.y[:-1]
+        assert h.y.shape == (4, 2) and h.u.shape == (3, 2)
+        np.testing.assert_array_equal(h.theta(), np.concatenate([h.u.ravel(), yi.ravel()]))
+    theta = h.theta()
+    h.pending = rng.normal(size=2)
+    h.measure(rng.normal(size=2), np.zeros(2))
+    assert not np.array_equal(theta, h.theta())  # a copy: the window moved on, theta did not
