@@ -99,10 +99,6 @@ class SetSwitcher:
         self._margin = [(k * a, k * (b + abs(self.set_tol)) + 1e-290)
                         for a, b in zip(l1, hm, strict=True)]
         self._passed: tuple[int, FloatArray] | None = None  # (j, p): update's verdict margin
-        # the rows as Python floats (2-D and 3-D positions): the active set and its successors
-        # tested without a product when every row is clear of the bound by the margin
-        self._py_rows = [[(*r, hh) for r, hh in zip(A.tolist(), b.tolist(), strict=True)]
-                         for A, b in self.sets] if n in (2, 3) else None
 
     @property
     def n_sets(self) -> int:
@@ -142,9 +138,10 @@ class SetSwitcher:
         """Switch for the measured position ``p``; returns ``(switched, outside)``.
 
         The rule of :func:`next_active_set` on the tests of :meth:`inside_all` (the same
-        product and comparisons), evaluated only for the sets the rule looks at: the active
-        one and its successors while they contain ``p``, else the sets from the last down to
-        the first that contains it.
+        product, subtraction and comparisons: without NaN, every row of a set passes iff its
+        largest does), looking only at the sets the rule needs: the active one and its
+        successors while they contain ``p``, else the sets from the last down to the first
+        that contains it. An output that could overflow the sums: the rows' boolean tests.
         """
         self._passed = None
         pl = p.tolist()
@@ -152,65 +149,26 @@ class SetSwitcher:
                 and (pa := max(-min(pl), max(pl))) <= self._p_safe):  # no overflow below
             return self._update_rows(((self._F_all.dot(p) - self._h_all) <= self.set_tol
                                       ).tolist())
-        prev = self.active
-        if prev is not None and self._py_rows is not None and self._clear(prev, pl, pa) > 0:
-            i, n = prev, len(self._bounds)
-            while i + 1 < n and (c := self._clear(i + 1, pl, pa)) > 0:
+        # no overflow, no NaN: all(x <= tol) over a set's rows is max(x) <= tol
+        mx = np.maximum.reduceat(self._F_all.dot(p) - self._h_all, self._offsets).tolist()
+        tol, prev, n = self.set_tol, self.active, len(mx)
+        if prev is not None and mx[prev] <= tol:
+            i = prev
+            while i + 1 < n and mx[i + 1] <= tol:
                 i += 1
-            if i + 1 == n or c < 0:  # every verdict clear: those of the product's tests
-                self.active = i
+        else:
+            i = n - 1  # the highest set that contains p
+            while i >= 0 and not mx[i] <= tol:
+                i -= 1
+        if i >= 0:
+            self.active = i
+            a, b = self._margin[i]
+            if mx[i] <= tol - (a * pa + b):
                 self._passed = (i, p)
-                return i != prev, False
-        # no overflow: no NaN, and all(x <= tol) over a set's rows is max(x) <= tol
-        s = (self._F_all.dot(p) - self._h_all).tolist()
-        tol, bounds = self.set_tol, self._bounds
-        if prev is not None:
-            a, b = bounds[prev]
-            m = max(s[a:b])
-            if m <= tol:
-                i, n = prev, len(bounds)
-                while i + 1 < n:
-                    a, b = bounds[i + 1]
-                    m1 = max(s[a:b])
-                    if not m1 <= tol:
-                        break
-                    i, m = i + 1, m1
-                self.active = i
-                mg = self._margin[i]
-                if m <= tol - (mg[0] * pa + mg[1]):
-                    self._passed = (i, p)
-                return i != prev, False
-        for k in range(len(bounds) - 1, -1, -1):  # the highest set that contains p
-            a, b = bounds[k]
-            m = max(s[a:b])
-            if m <= tol:
-                self.active = k
-                mg = self._margin[k]
-                if m <= tol - (mg[0] * pa + mg[1]):
-                    self._passed = (k, p)
-                return prev is not None and k != prev, False
+            return prev is not None and i != prev, False
         if prev is None:  # in no set: the index is kept (0 at the first step)
             self.active = 0
         return False, True
-
-    def _clear(self, k: int, pl: list[float], pa: float) -> int:
-        """Set ``k``'s tests of ``p`` in Python floats: 1 passed, -1 failed, 0 too close.
-
-        ``m``, the largest ``F_i p - h_i`` summed left to right, is within the margin of both
-        products' (the stacked one of :meth:`update` and :meth:`contains`'): ``m <= set_tol -
-        E`` passes both tests, ``m > set_tol + E`` fails :meth:`update`'s.
-        """
-        a, b = self._margin[k]
-        e = a * pa + b
-        rows = self._py_rows[k]  # type: ignore[index]
-        if len(pl) == 2:
-            p0, p1 = pl
-            m = max([f0 * p0 + f1 * p1 - h for f0, f1, h in rows])
-        else:
-            p0, p1, p2 = pl
-            m = max([f0 * p0 + f1 * p1 + f2 * p2 - h for f0, f1, f2, h in rows])
-        tol = self.set_tol
-        return 1 if m <= tol - e else (-1 if m > tol + e else 0)
 
     def _update_rows(self, rows: list[bool]) -> tuple[bool, bool]:
         """:meth:`update` on the rows' boolean tests (``F p - h <= set_tol``)."""
