@@ -271,11 +271,8 @@ class DeePCTracker(TrackerRecovery, TrackerPlan, TrackerPersistence, TrackerMovi
         switched, outside = self.switcher.update(p)
         j = self.switcher.active or 0
         st = self.stats
-        st["steps"] += 1
-        if switched:
-            st["switches"] += 1
-        if outside:
-            st["outside"] += 1
+        st["steps"], st["switches"], st["outside"] = (  # bools: 0 or 1
+            st["steps"] + 1, st["switches"] + switched, st["outside"] + outside)
         rows = self._per_set[j]
         theta = self.history.theta()
         t0 = time.perf_counter()
@@ -313,10 +310,8 @@ class DeePCTracker(TrackerRecovery, TrackerPlan, TrackerPersistence, TrackerMovi
             if reason is not None:
                 ok, status = False, "rejected"
                 self.stats["rejected"] += 1
-        ex = sol.extras
-        over = bool(ex.get("over_budget")) if ex else False
-        if over:
-            self.stats["over_budget"] += 1
+        over = bool(ex.get("over_budget")) if (ex := sol.extras) else False
+        self.stats["over_budget"] += over
         if ok and useq is not None:
             action = useq[0].copy()
             self.fallback.accept(useq)
