@@ -250,7 +250,8 @@ class DeePCTracker(TrackerRecovery, TrackerPlan, TrackerPersistence, TrackerMovi
             action, diag = self._invalid_output(y)
         else:
             self.history.measure(y, self.stop_input)
-            self._maybe_refresh()
+            if self.config.refresh_every:  # the online data refresh when enabled
+                self._maybe_refresh()
             try:
                 action, diag = self._step(y, t_start)
             except Exception as e:  # never propagates: a counted fallback
@@ -265,12 +266,13 @@ class DeePCTracker(TrackerRecovery, TrackerPlan, TrackerPersistence, TrackerMovi
         return self.predict(None, output=y)[0]
 
     def _step(self, y: FloatArray, t_start: float) -> tuple[FloatArray, StepDiagnostics]:
-        p = y[self._pos]
+        ps = self._pos_slice
+        p = y[self._pos] if ps is None else y[ps].copy()  # the same new array
         switched, outside = self.switcher.update(p)
-        j = int(self.switcher.active or 0)
-        self.stats["steps"] += 1
-        self.stats["switches"] += int(switched)
-        self.stats["outside"] += int(outside)
+        j = self.switcher.active or 0
+        st = self.stats
+        st["steps"], st["switches"], st["outside"] = (  # bools: 0 or 1
+            st["steps"] + 1, st["switches"] + switched, st["outside"] + outside)
         rows = self._per_set[j]
         theta = self.history.theta()
         t0 = time.perf_counter()
@@ -279,7 +281,7 @@ class DeePCTracker(TrackerRecovery, TrackerPlan, TrackerPersistence, TrackerMovi
         if self.config.lookahead is not None:
             core.g[: core.n_omega] += core.Mq.dot(self.q_reference(j, p) - rows.yr)
         # contraction at k = 0 on the measured output: feasible iff phi(y_t) <= 1, i.e. y_t in Y_j
-        if not self.switcher.contains(j, p):
+        if not self.switcher.contains_active(p):  # = contains(j, p)
             outside = True
         prep = time.perf_counter() - t0  # the filling; the solver times its update (setup_time)
         try:
@@ -308,7 +310,7 @@ class DeePCTracker(TrackerRecovery, TrackerPlan, TrackerPersistence, TrackerMovi
             if reason is not None:
                 ok, status = False, "rejected"
                 self.stats["rejected"] += 1
-        over = bool(sol.extras.get("over_budget")) if sol.extras else False
+        over = bool(ex.get("over_budget")) if (ex := sol.extras) else False
         self.stats["over_budget"] += over
         if ok and useq is not None:
             action = useq[0].copy()
@@ -345,7 +347,7 @@ class DeePCTracker(TrackerRecovery, TrackerPlan, TrackerPersistence, TrackerMovi
             sol.objective / self.contraction.obj_scale, sol.primal_residual, sol.iterations,
             sigma_norm, ini_res, useq, yseq,
             # certificate, error, stalled, lazy, ini_source
-            reason, sol.extras.get("error") if sol.extras else None, stalled, lazy, ini_src)
+            reason, ex.get("error") if ex else None, stalled, lazy, ini_src)
         if self.config.detailed_diagnostics:  # the full record now
             diag.betas  # noqa: B018 - forms the outputs and the betas
         return action, diag
