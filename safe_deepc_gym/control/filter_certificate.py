@@ -107,12 +107,12 @@ class BrakingCertificate:
         self._stop_t = stop_t
         self._z = np.zeros(n_th + nu)
         self.N, self.n_u, self.tol = N, nu, float(tol)
-        self._n_in = Fu_v.shape[0]
-        # the last values(): its array, the verdict of its input rows (the same in every set)
-        # and its output rows as (N, m), a view
+        # the last values()' array, and the offsets [0 (input rows); h per output] of a set
+        # (check_values: one subtraction per set; kept for an h that cannot change)
         self._last: FloatArray | None = None
-        self._last_in_ok: bool | None = None
-        self._last_out = np.zeros((N, 0))
+        self._r = np.zeros(self._M.shape[0])
+        self._r_h = self._r[self._rows_out].reshape(N, -1)  # a view
+        self._r_of: FloatArray | None = None
 
     def _load(self, theta: FloatArray, u_p: FloatArray) -> FloatArray:
         z = self._z
@@ -138,32 +138,28 @@ class BrakingCertificate:
     def values(self, theta: FloatArray, u_p: FloatArray) -> FloatArray:
         """The candidate's constraint values without the set, ``M z + c`` (reused per set).
 
-        Pass them to :meth:`check_values` for every set to test (one product per step; the
-        verdict of the input rows, which no set changes, is kept for the sets of these values).
+        Pass them to :meth:`check_values` for every set to test (one product per step).
         """
         base = self._M.dot(self._load(theta, u_p))
         base += self._c  # = M z + c (no second array)
-        self._last, self._last_in_ok = base, None
-        self._last_out = base[self._rows_out].reshape(self.N, -1)
+        self._last = base
         return base
 
     def check_values(self, base: FloatArray, h: FloatArray) -> bool:
         """:meth:`check` from :meth:`values` (``base`` is not modified).
 
         ``max(M z + c - h) <= tol`` with ``h`` subtracted from every output row of its facet:
-        for the last :meth:`values` (unchanged) the input rows are tested once, the output rows
-        per set; a NaN fails (``argmax`` returns it).
+        for the last :meth:`values` (unchanged) as ``base - [0; h; ...; h]`` (the input rows
+        minus 0.0 are themselves), the offsets kept for a read-only ``h`` owning its data (a
+        switched set); a NaN fails (``argmax`` returns it).
         """
         tol = self.tol
         if base is self._last:
-            ok = self._last_in_ok
-            if ok is None:
-                vi = base[: self._n_in]
-                ok = self._last_in_ok = bool(vi.item(vi.argmax()) <= tol)
-            if not ok:
-                return False
-            vo = self._last_out - h
-            return bool(vo.item(vo.argmax()) <= tol)
+            if h is not self._r_of or h.flags.writeable:
+                self._r_h[:] = h  # over the N outputs
+                self._r_of = None if h.flags.writeable or h.base is not None else h
+            v = base - self._r
+            return bool(v.item(v.argmax()) <= tol)
         val = base.copy()
         vo = val[self._rows_out].reshape(self.N, -1)
         vo -= h

@@ -183,8 +183,7 @@ class FilterQP:
         # regularisation (ROPT: lambda_sigma ||sigma||^2) subject to Au (omega) = u_f (KKT,
         # closed form; the inverse for exact data), hence the predictor
         # y = Py_theta theta + Py_u u_f of the behavioural model (exact on LTI data)
-        A = aff.Au_omega
-        no = aff.n_omega
+        A, no = aff.Au_omega, aff.n_omega
         K = np.zeros((no + nu * N, no + nu * N))
         K[:no, :no] = 2.0 * aff.H_omega
         K[:no, no:] = A.T
@@ -196,16 +195,13 @@ class FilterQP:
         Py_th = aff.Ay_theta + aff.Ay_omega @ W_th
         nv = nu * (N - nt)  # free inputs u_0 .. u_{N-nt-1}; the last nt are the stop input
         stop_t = np.tile(stop_input, nt)
-        Yv = Py_u[:, :nv]
-        y_c = Py_u[:, nv:] @ stop_t  # y = Py_th theta + Yv v + y_c
+        Yv, y_c = Py_u[:, :nv], Py_u[:, nv:] @ stop_t  # y = Py_th theta + Yv v + y_c
         D = stack_diff(nt, N, npos)
         Ep, Zt, _ = pinv_and_null(D @ Yv, 1e-9, floor=max(float(np.abs(Yv).max()), 1e-300))
         # v = K_th theta + k_c + Zt xi satisfies the terminal equalities
         K_th = -Ep @ (D @ Py_th)
         k_c = -Ep @ (D @ y_c)
-        Z0, Zr = Zt[:nu], Zt[nu:]
-        w = u_reg
-        nx = Zt.shape[1]
+        Z0, Zr, w, nx = Zt[:nu], Zt[nu:], u_reg, Zt.shape[1]
         H = 2.0 * (Z0.T @ Z0 + w * (Zr.T @ Zr)) + 1e-10 * np.eye(nx)
         stop_r = np.tile(stop_input, N - nt - 1)
         G_theta = 2.0 * (Z0.T @ K_th[:nu] + w * Zr.T @ K_th[nu:])
@@ -218,8 +214,7 @@ class FilterQP:
         # active set degenerate (more active rows than variables when the robot is pinned)
         self._n_out_blocks = N - nt
         F_q = F_b[: (N - nt) * F.shape[0]]
-        Yth_full = Py_th + Yv @ K_th
-        yc_full = Yv @ k_c + y_c
+        Yth_full, yc_full = Py_th + Yv @ K_th, Yv @ k_c + y_c
         C = np.vstack([Fu_v @ Zt, F_q @ Yv @ Zt])
         D_theta = np.vstack([Fu_v @ K_th, F_q @ Yth_full])
         n_in = Fu_v.shape[0]
@@ -249,9 +244,7 @@ class FilterQP:
         # recovery of the plan from xi
         self._K_th, self._k_c, self._Zt = K_th, k_c, Zt
         self._Yth_full, self._yc_full, self._Yv = Yth_full, yc_full, Yv
-        self._stop_t = stop_t
-        self._Fu, self._fu, self._nt = Fu, fu, nt
-        self._nU = N * nu
+        self._stop_t, self._Fu, self._fu, self._nt, self._nU = stop_t, Fu, fu, nt, N * nu
         self._plan_stop = np.zeros(N * nu + Yth_full.shape[0])
         self._plan_stop[nv:N * nu] = stop_t
         self._plan_check = PlanCheck(Fu_v, np.tile(fu, N - nt), F, N=N, n_terminal=nt, n_u=nu)
@@ -265,7 +258,6 @@ class FilterQP:
                                               n_terminal=nt, n_u=nu, n_pos=npos)
         self.H, self.C = H, C
         self._x_shape = (H.shape[0],)
-        self._prepared = False
         self._new_solver()
 
     # ------------------------------------------------------------------ solver
@@ -283,6 +275,13 @@ class FilterQP:
         return {**fb, **self.solver_options}
 
     def _new_solver(self) -> None:
+        # prepare()'s ub without h, its output rows as (N - n_t, m) and solve()'s ub (views);
+        # a new solver (also after unpickling) needs a new prepare()
+        self._prepared = False
+        self._uo_flat = np.zeros(self._ub_out_const.size)
+        self._uo_step = self._uo_flat.reshape(self._n_out_blocks, -1)
+        self._ub_step = np.zeros(self.C.shape[0])
+        self._ub_out = self._ub_step[self._rows_out].reshape(self._n_out_blocks, -1)
         self._qp: DaqpDenseQP | ActiveSetDenseQP | PersistentDenseQP | QpsolversQP
         self._qp = make_dense_qp(self.H, self.C, self._lb_const, self._ub_const, None,
                                  solver=self.solver, **self.solver_settings())
@@ -310,10 +309,9 @@ class FilterQP:
             The proposal (already in ``U``).
         """
         th = theta
-        off = self._D_theta.dot(th)
-        self._ub_step = ub = self._ub_const - off
-        self._ub_out = ub[self._rows_out].reshape(self._n_out_blocks, -1)  # a view of ub
-        self._uo_step = (self._ub_out_const - off[self._rows_out]).reshape(self._n_out_blocks, -1)
+        off = self._D_theta.dot(th)  # into the step's buffers (update copies u)
+        np.subtract(self._ub_const, off, out=self._ub_step)
+        np.subtract(self._ub_out_const, off[self._rows_out], out=self._uo_flat)
         g = self._G_theta.dot(th)  # (G_theta th + G_prop u_p) + g_const, in place
         g += self._G_prop.dot(u_p)
         g += self._g_const
@@ -346,19 +344,20 @@ class FilterQP:
         return float(xi[-1]) if self.soft_margin_max > 0.0 else 0.0
 
     def certified_plan(self, theta: FloatArray, xi: Any, h: FloatArray,
-                       slack_max: float | None = None, tol: float = 1e-6
-                       ) -> tuple[FloatArray, FloatArray] | None:
+                       slack_max: float | None = None, tol: float = 1e-6, *,
+                       finite: bool = False) -> tuple[FloatArray, FloatArray] | None:
         """The plan ``(u, y)`` of a returned solution ``xi`` if it passes an independent check.
 
         Rebuilds the plan of ``xi`` and checks, whatever the solver reported: ``xi`` finite and
         of the right size, inputs ``u_{0..N-n_t-1}`` in ``U``, predicted positions
         ``y_{1..N}`` in ``F y <= h + s``, the slack ``s`` in ``[0, s_max]`` and the terminal
         equilibrium (``y_{N-n_t} = ... = y_N``; the last ``n_t`` inputs are ``u_stop`` by
-        construction), each to within ``tol``. ``None`` when a check fails.
+        construction), each to within ``tol``. ``None`` when a check fails. ``finite``: ``xi``
+        is known finite (``QPSolution.kkt_certified``), not tested again.
         """
         x = np.asarray(xi, dtype=np.float64) if xi is not None else None
         if x is None or x.shape != self._x_shape or not (
-                math.isfinite(x.dot(x)) or np.all(np.isfinite(x))):  # finite: all finite
+                finite or math.isfinite(x.dot(x)) or np.all(np.isfinite(x))):  # all finite
             return None
         s = self.slack(x)
         s_max = self.soft_margin_max if slack_max is None else slack_max

@@ -40,6 +40,8 @@ class FilterProjection:
     primal_tol: float
     pass_tol: float
     scene: Any
+    #: ``||applied - proposal||`` of the step when :meth:`_project` knows it (else None)
+    _step_corr: float | None = None
 
     def _project(self, u_p: FloatArray) -> tuple[FloatArray, str, float, str | None]:
         """Certify the proposal or solve the filter QP; returns applied, status, time, fallback.
@@ -83,7 +85,8 @@ class FilterProjection:
             solve_time += sol.solve_time
             status = sol.status
             if sol.is_optimal(self.primal_tol):
-                plan = qp.certified_plan(th, sol.x, h, s_max, self.primal_tol)
+                plan = qp.certified_plan(th, sol.x, h, s_max, self.primal_tol,
+                                         finite=sol.kkt_certified)
                 if plan is not None and sol.x is not None:
                     return self._solved(u_p, sol.x, plan, h, status, solve_time)
                 self.stats["uncertified_solutions"] += 1  # "solved" but not a certified plan
@@ -132,8 +135,12 @@ class FilterProjection:
         u0 = plan[0][0]  # u_{0|t} of xi (FilterQP.first_input)
         du = u0 - u_p
         self.stats["soft_margin_steps"] += int(self.filter_qp.slack(xi) > 1e-9)
-        u = u_p if math.sqrt(float(du.dot(du))) <= self.pass_tol else u0
-        return self._keep(h, plan, u.copy(), status, solve_time)
+        corr = math.sqrt(float(du.dot(du)))
+        passed = corr <= self.pass_tol
+        out = self._keep(h, plan, (u_p if passed else u0).copy(), status, solve_time)
+        # the record's ||applied - proposal||: this one, or 0.0 for the (finite) proposal
+        self._step_corr = 0.0 if passed else corr
+        return out
 
     def _keep(self, h: FloatArray | None, plan: tuple[FloatArray, FloatArray], u: FloatArray,
               status: str, solve_time: float) -> tuple[FloatArray, str, float, None]:
@@ -142,4 +149,5 @@ class FilterProjection:
             self.sets.switch(h)
         self._episode.keep(*plan)
         self.stats["certified" if status == "certified" else "solved"] += 1
+        self._step_corr = 0.0  # the proposal itself (finite: in U) unless _solved says otherwise
         return u, status, solve_time, None

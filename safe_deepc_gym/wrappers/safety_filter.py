@@ -341,6 +341,7 @@ class SafetyFilter(FilterData, FilterProjection, FilterPersistence,
             self.filter_qp.reset_warm_start()
             applied, status, solve_time, fallback = (self.stop_input.copy(), "internal_error",
                                                      0.0, "stop")
+            self._step_corr = None
         if not finite:
             status = "invalid_action"
         return applied, self._record(u_p, u_in, applied, status, solve_time, fallback, t0)
@@ -348,11 +349,11 @@ class SafetyFilter(FilterData, FilterProjection, FilterPersistence,
     def _record(self, u_p: FloatArray, u_in: FloatArray, applied: FloatArray, status: str,
                 solve_time: float, fallback: str | None, t0: float) -> dict[str, Any]:
         """``info["safety_filter"]`` of one step; counted in the stats unless disabled."""
-        du = applied - u_in
-        corr = math.sqrt(du.dot(du))
+        corr, self._step_corr = self._step_corr, None  # _project's ||applied - u_in|| if known
+        if corr is None:
+            corr = math.sqrt((du := applied - u_in).dot(du))
         intervened = bool(fallback is not None or corr > 0.0)
-        ft = time.perf_counter() - t0
-        enabled = status != "disabled"
+        ft, enabled = time.perf_counter() - t0, status != "disabled"
         if enabled:
             st, es = self.stats, self.episode_stats
             st["steps"] += 1

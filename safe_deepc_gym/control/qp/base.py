@@ -154,10 +154,17 @@ def _as_vec(v: ArrayLike, n: int) -> FloatArray:
 _NEG_INF_0D, _INF_0D, ZERO_0D = np.array(-INF), np.array(INF), np.zeros(())
 
 
+#: the clip ufunc itself (np.clip's Python wrapper costs more than the clip; numpy 1.x: core)
+_clip_ufunc: Any = (getattr(np, "_core", None) or np.core).umath.clip
+
+
 def _clip_inf(a: FloatArray) -> FloatArray:
-    """``np.clip(a, -INF, INF)`` (a new array; NaN stays NaN) in two ufunc calls."""
-    out = np.maximum(a, _NEG_INF_0D)
-    return np.minimum(out, _INF_0D, out=out)
+    """``np.clip(a, -INF, INF)`` (a new array; NaN stays NaN) in one ufunc call.
+
+    The ufunc's ``min(max(a, -INF), INF)`` with NaN kept: the values of ``np.maximum`` then
+    ``np.minimum``.
+    """
+    return _clip_ufunc(a, _NEG_INF_0D, _INF_0D)  # type: ignore[no-any-return]
 
 
 def primal_residual(C: FloatArray, l: FloatArray, u: FloatArray, x: FloatArray) -> float:  # noqa: E741

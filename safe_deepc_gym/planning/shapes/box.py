@@ -223,9 +223,10 @@ class BoxSetGrower:
         self._wl, self._wh = self.ws_lo.tolist(), self.ws_hi.tolist()
         self._obs = [(a.tolist(), b.tolist()) for a, b in zip(self.olo, self.ohi, strict=True)]
         self._d2 = self.d * self.d
-        self._dd = math.sqrt(self._d2)
-        self._axes = range(self.dim)
+        self._dd, self._axes = math.sqrt(self._d2), range(self.dim)
         self._last_unsafe = -1  # is_safe: the obstacle of the last unsafe box (-1: none)
+        #: the last grown box that passed is_safe (grow_list: a seed inside it is safe too)
+        self._safe_box: tuple[list[float], list[float]] | None = None
         self._orders: dict[tuple[bool, bool, bool], tuple[tuple[int, int], ...]] = {}
         #: per axis ``k`` the other axes, in order (the gap of a face of axis ``k``)
         self._others = [[j for j in range(self.dim) if j != k] for k in range(self.dim)]
@@ -317,7 +318,7 @@ class BoxSetGrower:
             hi = [max(c) for c in cols]
         else:  # NaN/inf: numpy's propagation, as before
             lo, hi = P.min(axis=0).tolist(), P.max(axis=0).tolist()
-        if not self.is_safe(lo, hi):
+        if not self._in_safe_box(lo, hi) and not self.is_safe(lo, hi):
             return None
         d2, dd, others, wl, wh = self._d2, self._dd, self._others, self._wl, self._wh
         # obstacles nearest first: one behind the face is skipped, the first whose nearest
@@ -367,4 +368,33 @@ class BoxSetGrower:
                     hi[k] = lim
             elif lim < lo[k]:  # = min(lo[k], lim)
                 lo[k] = lim
+        self._remember_safe(lo, hi)
         return hi + [-x for x in lo]
+
+    def _in_safe_box(self, lo: list[float], hi: list[float]) -> bool:
+        """Whether ``[lo, hi]`` lies in the last grown box known safe (then it is safe).
+
+        :meth:`is_safe` is monotone in floating point: a box inside a safe one has per-axis
+        gaps, their squares and sums no smaller (rounding is monotone) and lies in the
+        workspace, so its verdict is True too (NaN: not inside, the full test).
+        """
+        if (box := self._safe_box) is None:
+            return False
+        slo, shi = box
+        for k in self._axes:
+            if not (lo[k] >= slo[k] and hi[k] <= shi[k]):
+                return False
+        return True
+
+    def _remember_safe(self, lo: list[float], hi: list[float]) -> None:
+        """Keep the grown box ``[lo, hi]`` for :meth:`_in_safe_box` if :meth:`is_safe` passes.
+
+        Tested once per new box (a growth mostly repeats the last one); the order of
+        :meth:`is_safe`'s next tests (``_last_unsafe``) is left as it was.
+        """
+        if (box := self._safe_box) is not None and box[0] == lo and box[1] == hi:
+            return
+        last = self._last_unsafe
+        if self.is_safe(lo, hi):
+            self._safe_box = (lo[:], hi[:])
+        self._last_unsafe = last
