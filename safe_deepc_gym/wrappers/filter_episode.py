@@ -11,6 +11,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from safe_deepc_gym._typing import FloatArray
@@ -37,6 +39,8 @@ class FilterEpisode:
         self.stop_input = stop_input
         self.n_u = stop_input.size
         self.chain = FallbackChain(stop_input, horizon=N)
+        self._cols: list[list[float]] = []  # tail_box: the columns of the plan _cols_of
+        self._cols_of: FloatArray | None = None
         self.reset(None)
 
     def reset(self, y: FloatArray | None) -> None:
@@ -53,9 +57,12 @@ class FilterEpisode:
         """Append the applied input ``u`` and the new output ``y`` (the oldest sample drops)."""
         th, nu, ny, Ti = self.theta, self.n_u, self.n_y, self.T_ini
         nU = nu * Ti
-        th[: nU - nu] = th[nu:nU]
+        if nu == ny:  # both blocks shift by nu: one move (the seam is overwritten by u)
+            th[:-nu] = th[nu:]
+        else:
+            th[: nU - nu] = th[nu:nU]
+            th[nU: nU + ny * (Ti - 1)] = th[nU + ny:]
         th[nU - nu: nU] = u
-        th[nU: nU + ny * (Ti - 1)] = th[nU + ny:]
         th[nU + ny * (Ti - 1):] = y
         self.y = y
 
@@ -92,6 +99,26 @@ class FilterEpisode:
         if y is None:
             return p[None]
         return np.concatenate((p[None], y[max(ch.age - 1, 0):]))
+
+    def tail_box(self, p: FloatArray) -> tuple[list[float], list[float]] | None:
+        """The bounding box ``(lo, hi)`` of :meth:`tail` as Python floats (None: not finite).
+
+        The per-axis ``min``/``max`` of the tail's columns in the same order (``p`` first), so
+        the same values as ``BoxSetGrower.grow_list``'s (ties: the first, zero signs too).
+        """
+        ch = self.chain
+        y = ch.plan_outputs
+        pl = p.tolist()
+        if y is None:
+            cols = [[v] for v in pl]
+        else:
+            if y is not self._cols_of:  # the plan's columns once per plan
+                self._cols, self._cols_of = y.T.tolist(), y
+            a = max(ch.age - 1, 0)
+            cols = [[v, *c[a:]] for v, c in zip(pl, self._cols, strict=True)]
+        if not math.isfinite(sum(map(sum, cols))):
+            return None
+        return [min(c) for c in cols], [max(c) for c in cols]
 
     def fallback(self) -> tuple[FloatArray, str]:
         """The next input of the fallback chain and its kind (``"shifted"`` or ``"stop"``)."""

@@ -49,6 +49,7 @@ class FilterProjection:
         The grown set contains the remaining certified trajectory, so one QP per step in the
         common case; the active set is only tried when the grown one fails.
         """
+        self._step_corr = None  # set by _keep / _solved (an exception after them: none)
         qp, cert, sets, ep = self.filter_qp, self.certificate, self.sets, self._episode
         th, p = ep.theta, ep.y[self._pos_idx]  # type: ignore[index]
         if sets.h is None:
@@ -66,7 +67,10 @@ class FilterProjection:
         base = cert.values(th, u_p)  # the candidate's values, tested in one or two sets
         if sets.h is not None and cert.check_values(base, sets.h):
             return self._keep(None, cert.plan(th, u_p), u_p.copy(), "certified", 0.0)
-        h_new = None if sets.excludes(p) else sets.grow(ep.tail(p), u_p)
+        h_new = None
+        if not sets.excludes(p):
+            box = ep.tail_box(p) if sets.box_grower else None  # None: not finite
+            h_new = sets.grow(ep.tail(p), u_p) if box is None else sets.grow_box(*box, u_p)
         if h_new is not None and cert.check_values(base, h_new):
             return self._keep(h_new, cert.plan(th, u_p), u_p.copy(), "certified", 0.0)
         qp.prepare(th, u_p)

@@ -82,7 +82,7 @@ class FilterSets:
         self._band_h: FloatArray | None = None
         self._band_slack = 0.0
         self._band_margin = 0.0
-        self._memo_key: tuple[Any, bytes, bytes] | None = None  # the last growth (grow)
+        self._memo_key: tuple[Any, Any, bytes] | None = None  # the last growth (grow)
         self._memo_grower: Any = None
         self._memo_h: FloatArray | list[float] | None = None
         self._no_box = False  # the last growth found none (excludes is worth trying)
@@ -150,6 +150,33 @@ class FilterSets:
             h_new = _grow(self.grower, points, u_p, as_list=True)
             self._memo_key, self._memo_grower = key, self.grower
             self._memo_h = h_new  # a list (box grower) or a new array of the grower's
+        return self._grown(h_new)
+
+    def grow_box(self, lo: list[float], hi: list[float], u_p: FloatArray) -> FloatArray | None:
+        """:meth:`grow` of the box grower from the points' bounding box ``[lo, hi]`` (floats).
+
+        The box grower's set depends on the points only through it; the memo is keyed by it
+        (no zero in it: ``-0.0 == 0.0``, whose sign the set may keep).
+        """
+        key = (tuple(lo), tuple(hi), u_p.tobytes())
+        if (key == self._memo_key and self._memo_grower is self.grower
+                and 0.0 not in lo and 0.0 not in hi):
+            h_new = self._memo_h
+        else:
+            try:
+                h_new = self.grower.grow_box(lo, hi, u_p)
+            except PlanningError:
+                h_new = None
+            self._memo_key, self._memo_grower, self._memo_h = key, self.grower, h_new
+        return self._grown(h_new)
+
+    @property
+    def box_grower(self) -> bool:
+        """Whether the grower is the box grower (:meth:`grow_box` applies)."""
+        return type(self.grower) is BoxSetGrower
+
+    def _grown(self, h_new: FloatArray | list[float] | None) -> FloatArray | None:
+        """A grown set as a new array, or None (no set, or the same as the active)."""
         self._no_box = h_new is None
         if h_new is None or not (self.h is None or _differs(h_new, self._h_list, 1e-9)):
             return None

@@ -341,7 +341,6 @@ class SafetyFilter(FilterData, FilterProjection, FilterPersistence,
             self.filter_qp.reset_warm_start()
             applied, status, solve_time, fallback = (self.stop_input.copy(), "internal_error",
                                                      0.0, "stop")
-            self._step_corr = None
         if not finite:
             status = "invalid_action"
         return applied, self._record(u_p, u_in, applied, status, solve_time, fallback, t0)

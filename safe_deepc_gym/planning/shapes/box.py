@@ -318,6 +318,11 @@ class BoxSetGrower:
             hi = [max(c) for c in cols]
         else:  # NaN/inf: numpy's propagation, as before
             lo, hi = P.min(axis=0).tolist(), P.max(axis=0).tolist()
+        return self.grow_box(lo, hi, direction)
+
+    def grow_box(self, lo: list[float], hi: list[float], direction: ArrayLike | None = None
+                 ) -> list[float] | None:
+        """:meth:`grow_list` from the seed box ``[lo, hi]`` (lists, changed in place)."""
         if not self._in_safe_box(lo, hi) and not self.is_safe(lo, hi):
             return None
         d2, dd, others, wl, wh = self._d2, self._dd, self._others, self._wl, self._wh
@@ -374,9 +379,8 @@ class BoxSetGrower:
     def _in_safe_box(self, lo: list[float], hi: list[float]) -> bool:
         """Whether ``[lo, hi]`` lies in the last grown box known safe (then it is safe).
 
-        :meth:`is_safe` is monotone in floating point: a box inside a safe one has per-axis
-        gaps, their squares and sums no smaller (rounding is monotone) and lies in the
-        workspace, so its verdict is True too (NaN: not inside, the full test).
+        :meth:`is_safe` is then True too: the per-axis gaps, squares and sums are no smaller
+        (rounding is monotone) and the workspace holds (NaN: not inside, the full test).
         """
         if (box := self._safe_box) is None:
             return False
@@ -387,11 +391,7 @@ class BoxSetGrower:
         return True
 
     def _remember_safe(self, lo: list[float], hi: list[float]) -> None:
-        """Keep the grown box ``[lo, hi]`` for :meth:`_in_safe_box` if :meth:`is_safe` passes.
-
-        Tested once per new box (a growth mostly repeats the last one); the order of
-        :meth:`is_safe`'s next tests (``_last_unsafe``) is left as it was.
-        """
+        """Keep a new grown box for :meth:`_in_safe_box` if safe (``_last_unsafe`` kept)."""
         if (box := self._safe_box) is not None and box[0] == lo and box[1] == hi:
             return
         last = self._last_unsafe
