@@ -41,3 +41,36 @@ def test_fallback_chain_shifts_the_plan_then_stops() -> None:
     assert kinds == ["shifted"] * (N - 1)
     v, kind = ep.fallback()
     assert kind == "stop" and not v.any()
+
+
+def test_history_shift_with_other_input_and_output_sizes() -> None:
+    rng = np.random.default_rng(1)
+    for nu, ny in ((2, 2), (2, 3), (3, 2)):
+        ep = FilterEpisode(T_ini=4, N=3, n_y=ny, stop_input=np.zeros(nu))
+        ep.reset(rng.standard_normal(ny))
+        ref = ep.theta.copy()
+        for _ in range(6):
+            u, y = rng.standard_normal(nu), rng.standard_normal(ny)
+            U, Y = ref[: 4 * nu].reshape(4, nu), ref[4 * nu:].reshape(4, ny)  # noqa: N806
+            ref = np.r_[np.vstack([U[1:], u]).ravel(), np.vstack([Y[1:], y]).ravel()]
+            ep.push(u, y)
+            assert ep.theta.tobytes() == ref.tobytes()
+
+
+def test_tail_box_is_the_tails_bounding_box() -> None:
+    ep = FilterEpisode(T_ini=2, N=4, n_y=2, stop_input=np.zeros(2))
+    ep.reset(np.zeros(2))
+    p = np.array([0.5, -0.0])
+    assert ep.tail_box(p) == ([0.5, -0.0], [0.5, -0.0])
+    y = np.array([[0.0, 1.0], [0.7, -2.0], [0.1, 0.0], [0.2, 3.0]])
+    ep.keep(np.zeros((4, 2)), y)
+    for _ in range(3):
+        tail = ep.tail(p)
+        cols = tail.T.tolist()
+        box = ep.tail_box(p)
+        assert box is not None
+        assert box == ([min(c) for c in cols], [max(c) for c in cols])
+        # the first of equal minima (the sign of a zero) as Python's min over the tail
+        assert [np.signbit(v) for v in box[0]] == [np.signbit(min(c)) for c in cols]
+        ep.fallback()
+    assert ep.tail_box(np.array([np.nan, 0.0])) is None
