@@ -40,6 +40,8 @@ class FilterProjection:
     primal_tol: float
     pass_tol: float
     scene: Any
+    #: ``||applied - proposal||`` of the step when :meth:`_project` knows it (else None)
+    _step_corr: float | None = None
 
     def _project(self, u_p: FloatArray) -> tuple[FloatArray, str, float, str | None]:
         """Certify the proposal or solve the filter QP; returns applied, status, time, fallback.
@@ -47,6 +49,7 @@ class FilterProjection:
         The grown set contains the remaining certified trajectory, so one QP per step in the
         common case; the active set is only tried when the grown one fails.
         """
+        self._step_corr = None  # set by _keep / _solved (an exception after them: none)
         qp, cert, sets, ep = self.filter_qp, self.certificate, self.sets, self._episode
         th, p = ep.theta, ep.y[self._pos_idx]  # type: ignore[index]
         if sets.h is None:
@@ -64,7 +67,10 @@ class FilterProjection:
         base = cert.values(th, u_p)  # the candidate's values, tested in one or two sets
         if sets.h is not None and cert.check_values(base, sets.h):
             return self._keep(None, cert.plan(th, u_p), u_p.copy(), "certified", 0.0)
-        h_new = None if sets.excludes(p) else sets.grow(ep.tail(p), u_p)
+        h_new = None
+        if not sets.excludes(p):
+            box = ep.tail_box(p) if sets.box_grower else None  # None: not finite
+            h_new = sets.grow(ep.tail(p), u_p) if box is None else sets.grow_box(*box, u_p)
         if h_new is not None and cert.check_values(base, h_new):
             return self._keep(h_new, cert.plan(th, u_p), u_p.copy(), "certified", 0.0)
         qp.prepare(th, u_p)
@@ -83,7 +89,8 @@ class FilterProjection:
             solve_time += sol.solve_time
             status = sol.status
             if sol.is_optimal(self.primal_tol):
-                plan = qp.certified_plan(th, sol.x, h, s_max, self.primal_tol)
+                plan = qp.certified_plan(th, sol.x, h, s_max, self.primal_tol,
+                                         finite=sol.kkt_certified)
                 if plan is not None and sol.x is not None:
                     return self._solved(u_p, sol.x, plan, h, status, solve_time)
                 self.stats["uncertified_solutions"] += 1  # "solved" but not a certified plan
@@ -132,8 +139,12 @@ class FilterProjection:
         u0 = plan[0][0]  # u_{0|t} of xi (FilterQP.first_input)
         du = u0 - u_p
         self.stats["soft_margin_steps"] += int(self.filter_qp.slack(xi) > 1e-9)
-        u = u_p if math.sqrt(float(du.dot(du))) <= self.pass_tol else u0
-        return self._keep(h, plan, u.copy(), status, solve_time)
+        corr = math.sqrt(float(du.dot(du)))
+        passed = corr <= self.pass_tol
+        out = self._keep(h, plan, (u_p if passed else u0).copy(), status, solve_time)
+        # the record's ||applied - proposal||: this one, or 0.0 for the (finite) proposal
+        self._step_corr = 0.0 if passed else corr
+        return out
 
     def _keep(self, h: FloatArray | None, plan: tuple[FloatArray, FloatArray], u: FloatArray,
               status: str, solve_time: float) -> tuple[FloatArray, str, float, None]:
@@ -142,4 +153,5 @@ class FilterProjection:
             self.sets.switch(h)
         self._episode.keep(*plan)
         self.stats["certified" if status == "certified" else "solved"] += 1
+        self._step_corr = 0.0  # the proposal itself (finite: in U) unless _solved says otherwise
         return u, status, solve_time, None
