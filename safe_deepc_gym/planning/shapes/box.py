@@ -20,7 +20,7 @@ The same growth serves both phases:
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -189,6 +189,20 @@ class BoxBuilder:
         return BoxSet(lo, hi), float("nan")
 
 
+def _gap2(ol: Sequence[float], oh: Sequence[float], lo: Sequence[float], hi: Sequence[float],
+          axes: Iterable[int]) -> float:
+    """Squared distance of the boxes ``[lo, hi]`` and ``[ol, oh]`` over ``axes`` (in order)."""
+    g2 = 0.0
+    for j in axes:
+        gj = ol[j] - hi[j]
+        gj2 = lo[j] - oh[j]
+        if gj2 > gj:
+            gj = gj2
+        if gj > 0.0:
+            g2 += gj * gj
+    return g2
+
+
 class BoxSetGrower:
     """Grow obstacle-free boxes face by face (closed form) in a box scene.
 
@@ -258,15 +272,7 @@ class BoxSetGrower:
             order = range(len(obs)) if first < 0 else (first, *range(len(obs)))
         for i in order:
             ol, oh = obs[i]
-            g2 = 0.0  # squared box distance: the per-axis gaps, in axis order
-            for j in axes:
-                gj = ol[j] - hi[j]
-                gj2 = lo[j] - oh[j]
-                if gj2 > gj:
-                    gj = gj2
-                if gj > 0.0:
-                    g2 += gj * gj
-            if g2 < d2:
+            if _gap2(ol, oh, lo, hi, axes) < d2:
                 self._last_unsafe = i
                 return False
         return True
@@ -350,14 +356,7 @@ class BoxSetGrower:
                         continue
                     if c + dd <= lim:
                         break
-                r2 = 0.0
-                for j in oth:
-                    gj = ol[j] - hi[j]
-                    gj2 = lo[j] - oh[j]
-                    if gj2 > gj:
-                        gj = gj2
-                    if gj > 0.0:
-                        r2 += gj * gj
+                r2 = _gap2(ol, oh, lo, hi, oth)
                 if r2 >= d2:
                     continue
                 if up:
