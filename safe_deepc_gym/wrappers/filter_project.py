@@ -40,8 +40,6 @@ class FilterProjection:
     primal_tol: float
     pass_tol: float
     scene: Any
-    #: ``||applied - proposal||`` of the step when :meth:`_project` knows it (else None)
-    _step_corr: float | None = None
 
     def _project(self, u_p: FloatArray) -> tuple[FloatArray, str, float, str | None]:
         """Certify the proposal or solve the filter QP; returns applied, status, time, fallback.
@@ -49,7 +47,6 @@ class FilterProjection:
         The grown set contains the remaining certified trajectory, so one QP per step in the
         common case; the active set is only tried when the grown one fails.
         """
-        self._step_corr = None  # set by _keep / _solved (an exception after them: none)
         qp, cert, sets, ep = self.filter_qp, self.certificate, self.sets, self._episode
         th, p = ep.theta, ep.y[self._pos_idx]  # type: ignore[index]
         if sets.h is None:
@@ -139,12 +136,8 @@ class FilterProjection:
         u0 = plan[0][0]  # u_{0|t} of xi (FilterQP.first_input)
         du = u0 - u_p
         self.stats["soft_margin_steps"] += int(self.filter_qp.slack(xi) > 1e-9)
-        corr = math.sqrt(float(du.dot(du)))
-        passed = corr <= self.pass_tol
-        out = self._keep(h, plan, (u_p if passed else u0).copy(), status, solve_time)
-        # the record's ||applied - proposal||: this one, or 0.0 for the (finite) proposal
-        self._step_corr = 0.0 if passed else corr
-        return out
+        passed = math.sqrt(float(du.dot(du))) <= self.pass_tol
+        return self._keep(h, plan, (u_p if passed else u0).copy(), status, solve_time)
 
     def _keep(self, h: FloatArray | None, plan: tuple[FloatArray, FloatArray], u: FloatArray,
               status: str, solve_time: float) -> tuple[FloatArray, str, float, None]:
@@ -153,5 +146,4 @@ class FilterProjection:
             self.sets.switch(h)
         self._episode.keep(*plan)
         self.stats["certified" if status == "certified" else "solved"] += 1
-        self._step_corr = 0.0  # the proposal itself (finite: in U) unless _solved says otherwise
         return u, status, solve_time, None

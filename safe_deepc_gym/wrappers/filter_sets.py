@@ -140,16 +140,15 @@ class FilterSets:
 
         A robot that has not moved (same points, same proposal: pinned at a wall, stopped) gets
         the set grown for them the step before without a new growth (a grower is a function
-        of its arguments). The box grower's set is compared with the active one as Python
-        floats before it becomes an array (a set the same as the active makes none).
+        of its arguments). A set the same as the active one makes none (:meth:`_grown`).
         """
         key = (points.shape, points.tobytes(), u_p.tobytes())
         if key == self._memo_key and self._memo_grower is self.grower:
             h_new = self._memo_h
         else:
-            h_new = _grow(self.grower, points, u_p, as_list=True)
+            h_new = _grow(self.grower, points, u_p)
             self._memo_key, self._memo_grower = key, self.grower
-            self._memo_h = h_new  # a list (box grower) or a new array of the grower's
+            self._memo_h = h_new  # a new array of the grower's (_grown hands out a copy)
         return self._grown(h_new)
 
     def grow_box(self, lo: list[float], hi: list[float], u_p: FloatArray) -> FloatArray | None:
@@ -191,7 +190,7 @@ class FilterSets:
         False: not shown (other growers: always). Tried only after a growth that found no box:
         a noisy output often lies in the margin band next to the same obstacle for many steps.
         """
-        if not self._no_box or type(self.grower) is not BoxSetGrower:
+        if not self._no_box or not self.box_grower:
             return False
         pl = p.tolist()
         return not self.grower.is_safe(pl, pl, quick=True)
@@ -294,16 +293,9 @@ def _inradius(F: FloatArray, h: FloatArray) -> float:  # noqa: N803
     return math.inf if lohi is None else 0.5 * float(np.min(lohi[1] - lohi[0]))
 
 
-def _grow(grower: Any, points: FloatArray, u_p: FloatArray, as_list: bool = False
-          ) -> Any:
-    """``grower.grow`` as an array; None where no set exists.
-
-    A grower raises PlanningError in the band. ``as_list``: the box grower's set as Python
-    floats (``grow_list``) instead of an array.
-    """
+def _grow(grower: Any, points: FloatArray, u_p: FloatArray) -> FloatArray | None:
+    """``grower.grow``; None where no set exists (a grower raises PlanningError in the band)."""
     try:
-        if as_list and type(grower) is BoxSetGrower:
-            return grower.grow_list(points, u_p)
         h = grower.grow(points, u_p)
     except PlanningError:  # the output is within d_min + margin of an obstacle
         return None

@@ -348,9 +348,8 @@ class SafetyFilter(FilterData, FilterProjection, FilterPersistence,
     def _record(self, u_p: FloatArray, u_in: FloatArray, applied: FloatArray, status: str,
                 solve_time: float, fallback: str | None, t0: float) -> dict[str, Any]:
         """``info["safety_filter"]`` of one step; counted in the stats unless disabled."""
-        corr, self._step_corr = self._step_corr, None  # _project's ||applied - u_in|| if known
-        if corr is None:
-            corr = math.sqrt((du := applied - u_in).dot(du))
+        du = applied - u_in
+        corr = math.sqrt(du.dot(du))
         intervened = bool(fallback is not None or corr > 0.0)
         ft, enabled = time.perf_counter() - t0, status != "disabled"
         if enabled:
