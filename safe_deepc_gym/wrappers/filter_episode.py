@@ -11,12 +11,11 @@
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from safe_deepc_gym._typing import FloatArray
 from safe_deepc_gym.control.fallback import FallbackChain
+from safe_deepc_gym.planning.shapes.box import column_bounds
 
 __all__ = ["FilterEpisode"]
 
@@ -104,7 +103,7 @@ class FilterEpisode:
         """The bounding box ``(lo, hi)`` of :meth:`tail` as Python floats (None: not finite).
 
         The per-axis ``min``/``max`` of the tail's columns in the same order (``p`` first), so
-        the same values as ``BoxSetGrower.grow_list``'s (ties: the first, zero signs too).
+        the same values as ``BoxSetGrower.grow_list``'s (:func:`column_bounds`).
         """
         ch = self.chain
         y = ch.plan_outputs
@@ -116,9 +115,7 @@ class FilterEpisode:
                 self._cols, self._cols_of = y.T.tolist(), y
             a = max(ch.age - 1, 0)
             cols = [[v, *c[a:]] for v, c in zip(pl, self._cols, strict=True)]
-        if not math.isfinite(sum(map(sum, cols))):
-            return None
-        return [min(c) for c in cols], [max(c) for c in cols]
+        return column_bounds(cols)
 
     def fallback(self) -> tuple[FloatArray, str]:
         """The next input of the fallback chain and its kind (``"shifted"`` or ``"stop"``)."""

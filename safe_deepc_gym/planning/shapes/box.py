@@ -32,7 +32,7 @@ from .._errors import PlanningError
 from ..scene_geometry import SceneGeometry
 from .box_general import ConvexObstacles, grow_box_general
 
-__all__ = ["BoxBuilder", "BoxSetGrower", "is_box_scene"]
+__all__ = ["BoxBuilder", "BoxSetGrower", "column_bounds", "is_box_scene"]
 
 
 def is_box_scene(scene: Scene) -> bool:
@@ -189,6 +189,16 @@ class BoxBuilder:
         return BoxSet(lo, hi), float("nan")
 
 
+def column_bounds(cols: list[list[float]]) -> tuple[list[float], list[float]] | None:
+    """Per-axis ``(min, max)`` of the columns ``cols[k]`` (Python floats; None: not finite).
+
+    For a few points Python's ``min``/``max`` give numpy's values (ties: the first), faster.
+    """
+    if not math.isfinite(sum(map(sum, cols))):
+        return None
+    return [min(c) for c in cols], [max(c) for c in cols]
+
+
 def _gap2(ol: Sequence[float], oh: Sequence[float], lo: Sequence[float], hi: Sequence[float],
           axes: Iterable[int]) -> float:
     """Squared distance of the boxes ``[lo, hi]`` and ``[ol, oh]`` over ``axes`` (in order)."""
@@ -241,7 +251,6 @@ class BoxSetGrower:
         self._last_unsafe = -1  # is_safe: the obstacle of the last unsafe box (-1: none)
         #: the last grown box that passed is_safe (grow_list: a seed inside it is safe too)
         self._safe_box: tuple[list[float], list[float]] | None = None
-        self._orders: dict[tuple[bool, bool, bool], tuple[tuple[int, int], ...]] = {}
         #: per axis ``k`` the other axes, in order (the gap of a face of axis ``k``)
         self._others = [[j for j in range(self.dim) if j != k] for k in range(self.dim)]
         #: per axis ``k`` the obstacles by ``ol[k]`` ascending (for the upper face: nearest first)
@@ -281,19 +290,9 @@ class BoxSetGrower:
         """Faces ``(axis, side)``: those facing ``direction`` first (largest component first)."""
         n = self.dim
         v = [0.0] * n if direction is None else [float(x) for x in direction]
-        if n == 2:  # the stable sort of two keys (swapped iff the second is smaller); signs
-            key = (-abs(v[1]) < -abs(v[0]), v[0] >= 0, v[1] >= 0)
-            known = self._orders.get(key)
-            if known is not None:
-                return list(known)
-            axes = [1, 0] if key[0] else [0, 1]
-        else:
-            axes = sorted(range(n), key=lambda k: -abs(v[k]))
+        axes = sorted(range(n), key=lambda k: -abs(v[k]))
         fwd = [(k, 1 if v[k] >= 0 else -1) for k in axes]
-        faces = fwd + [(k, -s) for k, s in fwd]
-        if n == 2:
-            self._orders[key] = tuple(faces)  # at most 8
-        return faces
+        return fwd + [(k, -s) for k, s in fwd]
 
     def grow(self, points: ArrayLike, direction: ArrayLike | None = None) -> FloatArray | None:
         """Maximal box (greedy per face) containing ``points``.
@@ -318,13 +317,10 @@ class BoxSetGrower:
                   ) -> list[float] | None:
         """:meth:`grow` as a list of Python floats (the caller compares it before an array)."""
         P = np.asarray(points, dtype=np.float64).reshape(-1, self.dim)
-        cols = P.T.tolist()  # a few points: Python's min/max are the same values, faster
-        if math.isfinite(sum(map(sum, cols))):
-            lo = [min(c) for c in cols]
-            hi = [max(c) for c in cols]
-        else:  # NaN/inf: numpy's propagation, as before
-            lo, hi = P.min(axis=0).tolist(), P.max(axis=0).tolist()
-        return self.grow_box(lo, hi, direction)
+        box = column_bounds(P.T.tolist())
+        if box is None:  # NaN/inf: numpy's propagation, as before
+            box = P.min(axis=0).tolist(), P.max(axis=0).tolist()
+        return self.grow_box(*box, direction)
 
     def grow_box(self, lo: list[float], hi: list[float], direction: ArrayLike | None = None
                  ) -> list[float] | None:
