@@ -126,16 +126,18 @@ class SceneGeometry:
             return np.full(P.shape[0], np.inf)
         if self.obs_box:
             if P.shape[0] <= 20000:  # one chunk (e.g. Algorithm 2's candidates): no loop
-                q = P[:, None, :]
-                gap = np.maximum(np.maximum(self.olo - q, q - self.ohi), 0.0)
-                return np.sqrt((gap * gap).sum(axis=-1).min(axis=-1))
+                return self._box_clearance(P)
             out = np.empty(P.shape[0])
             for s in range(0, P.shape[0], 20000):
-                q = P[s : s + 20000, None, :]
-                gap = np.maximum(np.maximum(self.olo - q, q - self.ohi), 0.0)
-                out[s : s + 20000] = np.sqrt(np.min(np.sum(gap * gap, axis=-1), axis=-1))
+                out[s : s + 20000] = self._box_clearance(P[s : s + 20000])
             return out
         return segment_dist(P, P, self.obs).min(axis=1)
+
+    def _box_clearance(self, P: FloatArray) -> FloatArray:
+        """:meth:`clearance` of the points ``P`` to box obstacles (the per-axis gaps)."""
+        q = P[:, None, :]
+        gap = np.maximum(np.maximum(self.olo - q, q - self.ohi), 0.0)
+        return np.sqrt((gap * gap).sum(axis=-1).min(axis=-1))  # type: ignore[no-any-return]
 
     def clearance_lower_bound(self, X: ArrayLike) -> FloatArray:
         """Vectorised lower bound of :meth:`clearance` (exact for boxes)."""
