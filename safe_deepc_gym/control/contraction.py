@@ -216,24 +216,15 @@ class ContractionRows:
         ``g`` and ``u`` are float64 vectors of the QP's sizes; the products go to preallocated
         buffers and the sums straight into ``g`` and ``u`` (no temporaries).
         """
-        if (self.Cu_theta is not None and rows.Cy_theta is not None
-                and rows.rhs_uy is not None and g.base is None and u.base is None):
-            # the products and sums of the branch below, the bounds' differences in one call
-            # (rows u and y are adjacent; owned g, u: the views' cache keys on their bases)
+        if self.Cu_theta is not None and rows.Cy_theta is not None and rows.rhs_uy is not None:
+            # rows u and y are adjacent at the start of u: their bounds in one subtraction
             bg, bu, by, buy, gw, uw = self._step_views(g, u)
             np.add(self.G_theta.dot(theta, out=bg), rows.g0, gw)
             self.Cu_theta.dot(theta, out=bu)
             rows.Cy_theta.dot(theta, out=by)
             np.subtract(rows.rhs_uy, buy, uw)
-            return
-        no = self.n_omega
-        bg, bu, by = self._bufs
-        r = self.rows
-        np.add(self.G_theta.dot(theta, out=bg), rows.g0, out=g[:no])
-        if self.Cu_theta is not None and rows.Cy_theta is not None:
-            np.subtract(self.fu_tile, self.Cu_theta.dot(theta, out=bu), out=u[r["u"]])
-            np.subtract(rows.rhs, rows.Cy_theta.dot(theta, out=by), out=u[r["y"]])
         else:
+            g[: self.n_omega] = self.G_theta.dot(theta) + rows.g0
             u[self.rows["u"]] = self.fu_tile - self.Fu_b @ (self.pred.Au_theta @ theta)
             u[self.rows["y"]] = rows.rhs - rows.Fb @ (self.pred.Ay_theta @ theta)
 

@@ -33,7 +33,6 @@ def test_rows_of_a_smaller_set_are_padded():
 
 def test_fill_writes_the_sums_of_the_products_also_after_a_copy():
     import copy
-    from dataclasses import replace
 
     pred = point_predictor()
     core = ContractionRows(pred, L1.A, L1.b, 4, rho=1.0, beta_reg=1e-3, Q=np.eye(2),
@@ -42,8 +41,10 @@ def test_fill_writes_the_sums_of_the_products_also_after_a_copy():
     rng = np.random.default_rng(0)
     for _ in range(5):
         theta = rng.normal(size=core.G_theta.shape[1])
-        g, u = core.g.copy(), core.u.copy()
-        core.fill(replace(rows, rhs_uy=None), theta, g, u)  # the three separate sums
+        g, u = core.g.copy(), core.u.copy()  # the three separate sums
+        g[: core.n_omega] = core.G_theta.dot(theta) + rows.g0
+        u[core.rows["u"]] = core.fu_tile - core.Cu_theta.dot(theta)
+        u[core.rows["y"]] = rows.rhs - rows.Cy_theta.dot(theta)
         core.fill(rows, theta, core.g, core.u)
         assert core.g.tobytes() == g.tobytes() and core.u.tobytes() == u.tobytes()
         twin = copy.deepcopy(core)
