@@ -12,9 +12,12 @@ lies in no set, the index is kept and the step is flagged ``outside``.
 all sets) and keeps the active index; :meth:`SetSwitcher.contains_active` is the active set's
 own test (:meth:`SetSwitcher.contains`), answered from :meth:`SetSwitcher.update`'s product when
 that one passed the set with a margin above both rounding errors (the stacked product and a
-set's own may round differently). :func:`carrot_reference` is the reference of the tracking
-term with a ``lookahead`` (a point at most ``lookahead`` ahead of ``y_t`` on the segment to
-``y_r``).
+set's own may round differently). From an active set on, :meth:`SetSwitcher.update` first
+tests the few sets the rule looks at in Python floats (sets of up to :data:`_PY_ROWS` rows in
+2-D/3-D): a verdict beyond that margin is the product's, so the stacked product is formed only
+when the active set is left or a verdict is within the margin. :func:`carrot_reference` is
+the reference of the tracking term with a ``lookahead`` (a point at most ``lookahead`` ahead of
+``y_t`` on the segment to ``y_r``).
 """
 
 from __future__ import annotations
@@ -28,6 +31,9 @@ from numpy.typing import ArrayLike
 from safe_deepc_gym._typing import BoolArray, FloatArray
 
 __all__ = ["SetSwitcher", "carrot_reference", "next_active_set"]
+
+#: Sets of up to this many rows (in 2-D or 3-D) are tested in Python floats first.
+_PY_ROWS = 16
 
 
 def next_active_set(prev: int | None, inside: Sequence[bool] | BoolArray
@@ -99,6 +105,11 @@ class SetSwitcher:
         self._margin = [(k * a, k * (b + abs(self.set_tol)) + 1e-290)
                         for a, b in zip(l1, hm, strict=True)]
         self._passed: tuple[int, FloatArray] | None = None  # (j, p): update's verdict margin
+        # the certain verdicts of update's first test (module doc): every small set's rows as
+        # Python floats (F_r..., h_r), None for a set of more rows or another dimension
+        self._rows_py = [[(*f, c) for f, c in zip(A.tolist(), b.tolist(), strict=True)]
+                         if A.shape[0] <= _PY_ROWS and n in (2, 3) else None
+                         for A, b in self.sets]
 
     @property
     def n_sets(self) -> int:
@@ -149,6 +160,8 @@ class SetSwitcher:
                 and (pa := max(-min(pl), max(pl))) <= self._p_safe):  # no overflow below
             return self._update_rows(((self._F_all.dot(p) - self._h_all) <= self.set_tol
                                       ).tolist())
+        if (prev := self.active) is not None and (r := self._certain(prev, p, pl, pa)):
+            return r
         # no overflow, no NaN: all(x <= tol) over a set's rows is max(x) <= tol
         mx = np.maximum.reduceat(self._F_all.dot(p) - self._h_all, self._offsets).tolist()
         tol, prev, n = self.set_tol, self.active, len(mx)
@@ -169,6 +182,56 @@ class SetSwitcher:
         if prev is None:  # in no set: the index is kept (0 at the first step)
             self.active = 0
         return False, True
+
+    def _certain(self, prev: int, p: FloatArray, pl: list[float], pa: float
+                 ) -> tuple[bool, bool] | None:
+        """:meth:`update` from the active set on, where every verdict it needs is certain.
+
+        The largest ``F_r p - h_r`` of a set in Python floats (:meth:`_py_max`) lies within the
+        set's margin ``a |p|_inf + b`` of the stacked product's (and of :meth:`contains`'):
+        below ``set_tol`` by more than the margin the set contains ``p`` for both tests (and
+        the active set's own test needs no product), above by more it does not. ``None``
+        (the product decides) when the active set is not certainly inside, a verdict is not
+        certain or a set is not small.
+        """
+        tol, mg, n = self.set_tol, self._margin, len(self._rows_py)
+        v = self._py_max(prev, pl)
+        a, b = mg[prev]
+        if v is None or not v <= tol - (a * pa + b):
+            return None
+        i = prev
+        while i + 1 < n:
+            v = self._py_max(i + 1, pl)
+            if v is None:
+                return None
+            a, b = mg[i + 1]
+            m = a * pa + b
+            if v <= tol - m:
+                i += 1
+            elif v > tol + m:
+                break
+            else:
+                return None
+        self.active, self._passed = i, (i, p)  # set i passed with the margin
+        return i != prev, False
+
+    def _py_max(self, k: int, pl: list[float]) -> float | None:
+        """``max_r F_r p - h_r`` of set ``k`` in Python floats (``None``: not a small set)."""
+        rows = self._rows_py[k]
+        if rows is None:
+            return None
+        m = -math.inf  # loops: cheaper than max() of a list comprehension for a few rows
+        if len(pl) == 2:
+            p0, p1 = pl
+            for f0, f1, c in rows:
+                if (v := f0 * p0 + f1 * p1 - c) > m:
+                    m = v
+            return m
+        p0, p1, p2 = pl
+        for f0, f1, f2, c in rows:
+            if (v := f0 * p0 + f1 * p1 + f2 * p2 - c) > m:
+                m = v
+        return m
 
     def _update_rows(self, rows: list[bool]) -> tuple[bool, bool]:
         """:meth:`update` on the rows' boolean tests (``F p - h <= set_tol``)."""

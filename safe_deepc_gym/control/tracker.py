@@ -42,19 +42,17 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from safe_deepc_gym._typing import FloatArray
-from safe_deepc_gym.control.certify import SolutionCertifier
 from safe_deepc_gym.control.config import TrackerConfig, TrackerConfigError
-from safe_deepc_gym.control.contraction import ContractionRows, OtherOutputs, SetRows
-from safe_deepc_gym.control.deepc import AffineDeePC, BehavioralModel
 from safe_deepc_gym.control.diagnostics import StepDiagnostics, all_finite, read_output, unbatch
 from safe_deepc_gym.control.fallback import FallbackChain
 from safe_deepc_gym.control.history import IOHistory
 from safe_deepc_gym.control.moving import ObstacleForecast, TrackerMoving
 from safe_deepc_gym.control.persistence import TrackerPersistence
-from safe_deepc_gym.control.qp import QPSolution, make_dense_qp
+from safe_deepc_gym.control.qp import QPSolution
 from safe_deepc_gym.control.recovery import TrackerRecovery
 from safe_deepc_gym.control.stall import StallMonitor
 from safe_deepc_gym.control.switching import carrot_reference
+from safe_deepc_gym.control.tracker_build import TrackerBuild
 from safe_deepc_gym.control.tracker_plan import TrackerPlan
 from safe_deepc_gym.data.iodata import IOData
 
@@ -68,9 +66,12 @@ _MIRRORED = ("T_ini", "N", "robust", "lambda_sigma", "lambda_g_scaling", "solver
 _STATS = ("steps", "solved", "fallback_shifted", "fallback_stop", "switches", "outside",
           "invalid_output", "solver_errors", "rejected", "internal_errors", "stalls",
           "stall_rank_cuts", "stalls_unresolved", "over_budget")
+#: ``(sigma_norm, ini_residual, ini_source)`` of ROPT's cheap record (``_residuals``' values)
+_NO_RESIDUALS = (float("nan"), 0.0, None)
 
 
-class DeePCTracker(TrackerRecovery, TrackerPlan, TrackerPersistence, TrackerMoving):
+class DeePCTracker(TrackerBuild, TrackerRecovery, TrackerPlan, TrackerPersistence,
+                   TrackerMoving):
     """Safe-set tracking DeePC policy (Algorithm 4) with an SB3-like ``predict``.
 
     Parameters
@@ -125,56 +126,6 @@ class DeePCTracker(TrackerRecovery, TrackerPlan, TrackerPersistence, TrackerMovi
         self.diagnostics: list[StepDiagnostics] = []
         self.reset()
         self._install_forecast(obstacle_forecast)  # moving obstacles (None: no review)
-
-    # ----------------------------------------------------------------- setup
-    def _build(self, data: IOData) -> None:
-        """Model, parametrisation, the reduced QP of every set and the solver."""
-        t0 = time.perf_counter()
-        c, s = self.config, self.setup
-        self.model = BehavioralModel(
-            data, c.T_ini, c.N, n_x=c.n_x, output_shift=c.output_shift, kind=c.kind,
-            check=c.check_data, rank=c.rank,
-            relative_outputs=self.output_indices if c.relative_outputs else None,
-        )
-        comps = self.output_indices + self.other_outputs
-        aff_all = self.model.parametrize(
-            robust=c.robust, lambda_g=self.lambda_g, lambda_sigma=c.lambda_sigma,
-            output_components=comps, lambda_g_scaling=c.lambda_g_scaling,
-            predictor=c.predictor,
-        )
-        N, npos, n_c = c.N, self.n_pos, len(comps)
-        pos_rows = np.array([k * n_c + j for k in range(N) for j in range(npos)], dtype=int)
-        oth_rows = np.array([k * n_c + j for k in range(N) for j in range(npos, n_c)], dtype=int)
-        # the constrained position rows; the other rows (Q_other) are kept separately
-        self.aff: AffineDeePC = aff_all if not self.other_outputs else replace(
-            aff_all, output_components=self.output_indices,
-            Ay_theta=aff_all.Ay_theta[pos_rows], Ay_omega=aff_all.Ay_omega[pos_rows],
-        )
-        other = OtherOutputs(Ay_theta=aff_all.Ay_theta[oth_rows],
-                             Ay_omega=aff_all.Ay_omega[oth_rows], Q=s.Q_other,
-                             y_ref=s.y_other_ref)
-        nF = max(A.shape[0] for A, _ in self.tightened.qp_sets)
-        core = self.contraction = ContractionRows(
-            self.aff, s.Fu, s.fu, nF, rho=c.rho, beta_reg=c.beta_reg, Q=s.Q, R=s.R,
-            u_ref=s.u_ref, other=other,
-        )
-        self._per_set: list[SetRows] = [core.set_rows(F, h, self.qp_references[j])
-                                        for j, (F, h) in enumerate(self.tightened.qp_sets)]
-        self._certifier = SolutionCertifier(self.aff, self._per_set, s.Fu, s.fu, c.primal_tol)
-        self.n_var, self.n_con, self._H = core.n_var, core.n_con, core.H
-        self._qp_set = 0
-        opts = dict(c.solver_options or {})
-        if c.time_budget_s is not None:
-            opts["time_limit"] = c.time_budget_s
-        self._qp = make_dense_qp(core.H, self._per_set[0].C, core.l, core.u, core.g,
-                                 solver=c.solver, **opts)
-        if hasattr(self._qp, "prevalidate_C"):  # the sets' rows: checked once, not per switch
-            self._qp.prevalidate_C([ps.C for ps in self._per_set])
-        if hasattr(self._qp, "shift_warm_start"):  # active-set solver: cache every set's rows
-            for ps in self._per_set[::-1]:
-                self._qp.update(C=ps.C)
-            self._qp.solve()
-        self.build_time = time.perf_counter() - t0
 
     # ------------------------------------------------------------- episodes
     def reset(self) -> None:
@@ -266,34 +217,37 @@ class DeePCTracker(TrackerRecovery, TrackerPlan, TrackerPersistence, TrackerMovi
         return self.predict(None, output=y)[0]
 
     def _step(self, y: FloatArray, t_start: float) -> tuple[FloatArray, StepDiagnostics]:
-        ps = self._pos_slice
+        ps, sw, st, core = self._pos_slice, self.switcher, self.stats, self.contraction
         p = y[self._pos] if ps is None else y[ps].copy()  # the same new array
-        switched, outside = self.switcher.update(p)
-        j = self.switcher.active or 0
-        st = self.stats
-        st["steps"], st["switches"], st["outside"] = (  # bools: 0 or 1
-            st["steps"] + 1, st["switches"] + switched, st["outside"] + outside)
+        switched, outside = sw.update(p)
+        j = sw.active or 0
+        st["steps"] += 1
+        if switched:
+            st["switches"] += 1
+        if outside:
+            st["outside"] += 1
         rows = self._per_set[j]
         theta = self.history.theta()
         t0 = time.perf_counter()
-        core = self.contraction
-        core.fill(rows, theta, core.g, core.u)  # in place, into the solver's vectors
+        g, u = core.g, core.u
+        core.fill(rows, theta, g, u)  # in place, into the solver's vectors
         if self.config.lookahead is not None:
-            core.g[: core.n_omega] += core.Mq.dot(self.q_reference(j, p) - rows.yr)
+            g[: core.n_omega] += core.Mq.dot(self.q_reference(j, p) - rows.yr)
         # contraction at k = 0 on the measured output: feasible iff phi(y_t) <= 1, i.e. y_t in Y_j
-        if not self.switcher.contains_active(p):  # = contains(j, p)
+        if not sw.contains_active(p):  # = contains(j, p)
             outside = True
         prep = time.perf_counter() - t0  # the filling; the solver times its update (setup_time)
+        qp = self._qp
         try:
             if j != self._qp_set:
                 self._qp_set = j
-                self._qp.update(g=core.g, u=core.u, C=rows.C)
+                qp.update(g=g, u=u, C=rows.C)
             else:
-                self._qp.update(g=core.g, u=core.u)
-            sol = self._qp.solve()
+                qp.update(g=g, u=u)
+            sol = qp.solve()
         except Exception as e:  # a solver that raises is a counted fallback (status below)
             self._qp_set, prep = -1, 0.0  # re-send the set's rows next step
-            self.stats["solver_errors"] += 1
+            st["solver_errors"] += 1
             sol = QPSolution(x=None, status="solver_error", extras={"error": repr(e)})
         return self._finish(sol, theta, p, j, switched, outside, prep, t_start)
 
@@ -301,7 +255,7 @@ class DeePCTracker(TrackerRecovery, TrackerPlan, TrackerPersistence, TrackerMovi
                 switched: bool, outside: bool, prep: float,
                 t_start: float) -> tuple[FloatArray, StepDiagnostics]:
         """Check the solution, apply it or the fallback chain, record the step."""
-        fallback, useq, x = None, None, sol.x
+        fallback, useq, x, st = None, None, sol.x, self.stats
         status, reason, stalled = sol.status, None, False
         cert = self._certifier  # this step's (a stall below may rebuild the model)
         ok = x is not None and sol.found and sol.primal_residual <= self.config.primal_tol
@@ -309,18 +263,21 @@ class DeePCTracker(TrackerRecovery, TrackerPlan, TrackerPersistence, TrackerMovi
             reason, _viol, useq = cert.inputs_ok(j, x, theta, finite=sol.kkt_certified)
             if reason is not None:
                 ok, status = False, "rejected"
-                self.stats["rejected"] += 1
-        over = bool(ex.get("over_budget")) if (ex := sol.extras) else False
-        self.stats["over_budget"] += over
+                st["rejected"] += 1
+        if (ex := sol.extras) and ex.get("over_budget"):
+            over = True
+            st["over_budget"] += 1
+        else:
+            over = False
         if ok and useq is not None:
             action = useq[0].copy()
             self.fallback.accept(useq)
-            self.stats["solved"] += 1
+            st["solved"] += 1
         else:
             if not over:  # a stopped solve's working set is progress: the next one resumes it
                 self._reset_solver()
             action, fallback = self.fallback.next()
-            self.stats[f"fallback_{fallback}"] += 1
+            st[f"fallback_{fallback}"] += 1
             self._warn(f"QP not solved at step {self._t} (status {status}"
                        f"{'' if reason is None else ', failed check ' + reason}, residual "
                        f"{sol.primal_residual:.2e}); applying the {fallback} fallback input")
@@ -329,12 +286,14 @@ class DeePCTracker(TrackerRecovery, TrackerPlan, TrackerPersistence, TrackerMovi
         if mv is not None:  # the plan runs at a moving obstacle: wait or evade
             action, status, useq, ok = mv.action, mv.status, mv.inputs, False
             self.fallback.accept(mv.inputs)
-        dist = math.sqrt(float((d := p - self.qp_references[j]).dot(d)))  # = np.linalg.norm
+        dist = math.sqrt((d := p - self.qp_references[j]).dot(d))  # = np.linalg.norm
         at_target = j == self.n_sets - 1 and not outside  # arrived: nothing to progress to
         if self.stall.update(j, dist, ok and not at_target):
             status, stalled = "stalled", True
             self._resolve_stall()
-        sigma_norm, ini_res, ini_src = self._residuals(theta, x if ok else None)
+        c = self.config  # ROPT's cheap record: no residuals to form (see _residuals)
+        sigma_norm, ini_res, ini_src = (_NO_RESIDUALS if c.robust and not c.detailed_diagnostics
+                                        else self._residuals(theta, x if ok else None))
         # a certified step's predictions are formed when read; a rejected one's now
         lazy = (cert, j, x, theta, p) if ok and useq is not None and x is not None else None
         yseq = mv.outputs if mv is not None else (
@@ -348,7 +307,7 @@ class DeePCTracker(TrackerRecovery, TrackerPlan, TrackerPersistence, TrackerMovi
             sigma_norm, ini_res, useq, yseq,
             # certificate, error, stalled, lazy, ini_source
             reason, ex.get("error") if ex else None, stalled, lazy, ini_src)
-        if self.config.detailed_diagnostics:  # the full record now
+        if c.detailed_diagnostics:  # the full record now
             diag.betas  # noqa: B018 - forms the outputs and the betas
         return action, diag
 
