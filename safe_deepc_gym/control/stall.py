@@ -26,14 +26,34 @@ target without stall handling (8 stood still at the start, model rank 65 instead
 
 from __future__ import annotations
 
+import math
+from collections.abc import Sequence
+
 import numpy as np
 
 from safe_deepc_gym._typing import FloatArray
 
-__all__ = ["GAP_RATIO", "StallMonitor", "rank_gap", "stall_rank"]
+__all__ = ["GAP_RATIO", "StallMonitor", "distance", "rank_gap", "stall_rank"]
 
 #: smallest ratio ``s_r / s_{r+1}`` of consecutive singular values that counts as a rank gap
 GAP_RATIO = 1e3
+
+
+def distance(p: Sequence[float], r: Sequence[float]) -> float:
+    """``||p - r||_2`` of a position and a reference given as Python floats (the progress measure).
+
+    ``sqrt(sum_i (p_i - r_i)^2)`` summed in order from 0.0, as ``np.dot(d, d)`` sums a short
+    vector (the BLAS's loop below its 16-entry blocks: the same bits, checked on 2-D and 3-D
+    positions); longer vectors through ``np.dot`` itself.
+    """
+    if len(p) > 3:
+        d = np.subtract(p, r)
+        return math.sqrt(d.dot(d))
+    s = 0.0
+    for a, b in zip(p, r, strict=True):
+        e = a - b
+        s += e * e
+    return math.sqrt(s)
 
 
 def rank_gap(singular_values: FloatArray, rank: int, ratio: float = GAP_RATIO) -> int | None:

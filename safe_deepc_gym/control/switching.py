@@ -29,8 +29,9 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from safe_deepc_gym._typing import BoolArray, FloatArray
+from safe_deepc_gym.control.stall import distance
 
-__all__ = ["SetSwitcher", "carrot_reference", "next_active_set"]
+__all__ = ["SetSwitcher", "carrot_point", "carrot_reference", "next_active_set"]
 
 #: Sets of up to this many rows (in 2-D or 3-D) are tested in Python floats first.
 _PY_ROWS = 16
@@ -257,6 +258,19 @@ class SetSwitcher:
         return False, True
 
 
+def carrot_point(y_r: Sequence[float], p: Sequence[float], lookahead: float) -> list[float]:
+    """:func:`carrot_reference` on Python floats (the same operations entry by entry).
+
+    ``list(y_r)`` when ``||y_r - p|| <= lookahead``, else ``p + (lookahead / n) (y_r - p)``
+    with ``n = ||y_r - p||`` (:func:`~safe_deepc_gym.control.stall.distance`).
+    """
+    n = distance(p, y_r)  # ||p - y_r||: the same squares as ||y_r - p||
+    if n <= lookahead:
+        return list(y_r)
+    k = lookahead / n
+    return [a + k * (b - a) for a, b in zip(p, y_r, strict=True)]
+
+
 def carrot_reference(y_r: FloatArray, p: ArrayLike, lookahead: float | None) -> FloatArray:
     """Reference of the tracking term: ``y_r``, or the point ``lookahead`` ahead of ``p``.
 
@@ -273,11 +287,9 @@ def carrot_reference(y_r: FloatArray, p: ArrayLike, lookahead: float | None) -> 
     -------
     ndarray (n_pos,)
         ``y_r`` (a copy) when ``lookahead`` is ``None`` or ``y_r`` is within it, otherwise
-        ``p + lookahead (y_r - p) / ||y_r - p||``.
+        ``p + lookahead (y_r - p) / ||y_r - p||`` (:func:`carrot_point`).
     """
     if lookahead is None:
         return y_r.copy()
     pp = np.asarray(p, dtype=np.float64).ravel()
-    d = y_r - pp
-    n = math.sqrt(float(d.dot(d)))  # = np.linalg.norm(d) (its sqrt of the dot), fewer calls
-    return y_r.copy() if n <= lookahead else pp + (lookahead / n) * d
+    return np.array(carrot_point(y_r.tolist(), pp.tolist(), lookahead), dtype=np.float64)

@@ -33,7 +33,6 @@ batched action), the returned input completes the transition at the next ``predi
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import replace
 from typing import Any
@@ -50,8 +49,8 @@ from safe_deepc_gym.control.moving import ObstacleForecast, TrackerMoving
 from safe_deepc_gym.control.persistence import TrackerPersistence
 from safe_deepc_gym.control.qp import QPSolution
 from safe_deepc_gym.control.recovery import TrackerRecovery
-from safe_deepc_gym.control.stall import StallMonitor
-from safe_deepc_gym.control.switching import carrot_reference
+from safe_deepc_gym.control.stall import StallMonitor, distance
+from safe_deepc_gym.control.switching import carrot_point, carrot_reference
 from safe_deepc_gym.control.tracker_build import TrackerBuild
 from safe_deepc_gym.control.tracker_plan import TrackerPlan
 from safe_deepc_gym.data.iodata import IOData
@@ -232,7 +231,8 @@ class DeePCTracker(TrackerBuild, TrackerRecovery, TrackerPlan, TrackerPersistenc
         g, u = core.g, core.u
         core.fill(rows, theta, g, u)  # in place, into the solver's vectors
         if self.config.lookahead is not None:
-            g[: core.n_omega] += core.Mq.dot(self.q_reference(j, p) - rows.yr)
+            q = carrot_point(self._qp_ref_lists[j], p.tolist(), self.config.lookahead)
+            g[: core.n_omega] += core.Mq.dot(np.subtract(q, rows.yr))  # = q_reference(j, p)
         # contraction at k = 0 on the measured output: feasible iff phi(y_t) <= 1, i.e. y_t in Y_j
         if not sw.contains_active(p):  # = contains(j, p)
             outside = True
@@ -286,7 +286,7 @@ class DeePCTracker(TrackerBuild, TrackerRecovery, TrackerPlan, TrackerPersistenc
         if mv is not None:  # the plan runs at a moving obstacle: wait or evade
             action, status, useq, ok = mv.action, mv.status, mv.inputs, False
             self.fallback.accept(mv.inputs)
-        dist = math.sqrt((d := p - self.qp_references[j]).dot(d))  # = np.linalg.norm
+        dist = distance(p.tolist(), self._qp_ref_lists[j])  # = np.linalg.norm(p - ref)
         at_target = j == self.n_sets - 1 and not outside  # arrived: nothing to progress to
         if self.stall.update(j, dist, ok and not at_target):
             status, stalled = "stalled", True

@@ -51,6 +51,7 @@ class TrackerPlan:
                                            c.final_approach)
         self.margins, self.facet_weights = ts.margins, ts.facet_weights
         self.references, self.qp_references = ts.references, ts.qp_references
+        self._qp_ref_lists: list[list[float]] = ts.qp_references.tolist()  # the stall's distance
         self.final_approach_active = ts.final_approach_active
         self.switcher = SetSwitcher(ts.switch_sets, c.set_tol)
         self.plan = plan

@@ -91,3 +91,42 @@ def test_contains_active_is_contains_on_facets_and_far_points():
     sw = SetSwitcher([(np.zeros((0, 2)), np.zeros(0)), (np.eye(2), np.ones(2))], 1e-9)
     assert sw.update(np.array([2.0, 0.0])) == (False, False) and sw.active == 0
     assert sw.contains_active(np.array([2.0, 0.0]))
+
+
+def test_carrot_point_is_the_array_formula_entry_by_entry():
+    # carrot_reference (Python floats) = p + (lookahead / n) (y_r - p) of arrays, same bits
+    from safe_deepc_gym.control.stall import distance
+    from safe_deepc_gym.control.switching import carrot_point
+
+    rng = np.random.default_rng(5)
+    for _ in range(300):
+        n = int(rng.choice([2, 3]))
+        yr, p = rng.normal(size=n) * 3.0, rng.normal(size=n)
+        la = float(rng.uniform(0.1, 4.0))
+        d = yr - p
+        dist = distance(p.tolist(), yr.tolist())
+        assert dist == np.sqrt(sum(v * v for v in d.tolist()))  # the sum in order from 0.0
+        assert np.isclose(dist, np.linalg.norm(d), rtol=1e-15, atol=0.0)
+        expect = yr if dist <= la else p + (la / dist) * d
+        assert np.array_equal(carrot_reference(yr, p, la), expect)
+        assert carrot_point(yr.tolist(), p.tolist(), la) == expect.tolist()
+
+
+def test_python_verdicts_agree_with_the_stacked_product_near_facets():
+    # update's Python-float tests (small sets) are certain only beyond the margin: on points a
+    # few ulps from a facet it falls back to the product and the verdicts stay the product's
+    sets = [(p.A, p.b) for p in boxes()]
+    sw = SetSwitcher(sets, 0.0)
+    rng = np.random.default_rng(7)
+    sw.update(np.array([1.0, 0.5]))
+    for _ in range(400):
+        x = 1.5 if rng.random() < 0.5 else 2.0  # facets of sets 0 and 1
+        p = np.array([x, rng.uniform(0.1, 0.9)])
+        for _ in range(int(rng.integers(0, 3))):
+            p = np.nextafter(p, rng.choice([-np.inf, np.inf]))
+        prev = sw.active
+        expected = next_active_set(prev, sw.inside_all(p).tolist())
+        assert sw.update(p) == expected[1:] and sw.active == expected[0]
+        assert sw.contains_active(p) == sw.contains(sw.active, p)
+        if not sw.contains(sw.active, p):
+            sw.update(np.array([1.0, 0.5]))
