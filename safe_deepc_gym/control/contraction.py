@@ -210,21 +210,28 @@ class ContractionRows:
         v = self._views = (*self._bufs, buy, g[: self.n_omega], u[: self._nuy])
         return v
 
-    def fill(self, rows: SetRows, theta: FloatArray, g: FloatArray, u: FloatArray) -> None:
+    def fill(self, rows: SetRows, theta: FloatArray, g: FloatArray, u: FloatArray,
+             shift: FloatArray | None = None) -> None:
         """Write the linear term ``g[:n_omega]`` and the upper bounds ``u`` for ``theta``.
 
         ``g`` and ``u`` are float64 vectors of the QP's sizes; the products go to preallocated
-        buffers and the sums straight into ``g`` and ``u`` (no temporaries).
+        buffers and the sums straight into ``g`` and ``u`` (no temporaries). ``shift``: the
+        ``Q`` term's reference moved by ``shift`` from the set's (``lookahead``), i.e.
+        ``g[:n_omega] += Mq shift`` after the sum.
         """
         if self.Cu_theta is not None and rows.Cy_theta is not None and rows.rhs_uy is not None:
             # rows u and y are adjacent at the start of u: their bounds in one subtraction
             bg, bu, by, buy, gw, uw = self._step_views(g, u)
             np.add(self.G_theta.dot(theta, out=bg), rows.g0, gw)
+            if shift is not None:
+                np.add(gw, self.Mq.dot(shift), gw)
             self.Cu_theta.dot(theta, out=bu)
             rows.Cy_theta.dot(theta, out=by)
             np.subtract(rows.rhs_uy, buy, uw)
         else:
             g[: self.n_omega] = self.G_theta.dot(theta) + rows.g0
+            if shift is not None:
+                g[: self.n_omega] += self.Mq.dot(shift)
             u[self.rows["u"]] = self.fu_tile - self.Fu_b @ (self.pred.Au_theta @ theta)
             u[self.rows["y"]] = rows.rhs - rows.Fb @ (self.pred.Ay_theta @ theta)
 

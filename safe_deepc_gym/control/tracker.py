@@ -228,11 +228,12 @@ class DeePCTracker(TrackerBuild, TrackerRecovery, TrackerPlan, TrackerPersistenc
         rows = self._per_set[j]
         theta = self.history.theta()
         t0 = time.perf_counter()
-        g, u = core.g, core.u
-        core.fill(rows, theta, g, u)  # in place, into the solver's vectors
-        if self.config.lookahead is not None:
-            q = carrot_point(self._qp_ref_lists[j], p.tolist(), self.config.lookahead)
-            g[: core.n_omega] += core.Mq.dot(np.subtract(q, rows.yr))  # = q_reference(j, p)
+        g, u, shift, la = core.g, core.u, None, self.config.lookahead
+        if la is not None:  # the Q term's reference q_reference(j, p) - the set's (rows.yr)
+            r = self._qp_ref_lists[j]
+            shift = np.array([a - b for a, b in zip(carrot_point(r, p.tolist(), la), r,
+                                                       strict=True)])
+        core.fill(rows, theta, g, u, shift)  # in place, into the solver's vectors
         # contraction at k = 0 on the measured output: feasible iff phi(y_t) <= 1, i.e. y_t in Y_j
         if not sw.contains_active(p):  # = contains(j, p)
             outside = True
