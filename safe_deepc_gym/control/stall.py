@@ -44,16 +44,17 @@ def distance(p: Sequence[float], r: Sequence[float]) -> float:
 
     ``sqrt(sum_i (p_i - r_i)^2)`` summed in order from 0.0, as ``np.dot(d, d)`` sums a short
     vector (the BLAS's loop below its 16-entry blocks: the same bits, checked on 2-D and 3-D
-    positions); longer vectors through ``np.dot`` itself.
+    positions); other lengths through ``np.dot`` itself.
     """
-    if len(p) > 3:
-        d = np.subtract(p, r)
-        return math.sqrt(d.dot(d))
-    s = 0.0
-    for a, b in zip(p, r, strict=True):
-        e = a - b
-        s += e * e
-    return math.sqrt(s)
+    n = len(p)
+    if n == 2:
+        a, b = p[0] - r[0], p[1] - r[1]
+        return math.sqrt(0.0 + a * a + b * b)
+    if n == 3:
+        a, b, c = p[0] - r[0], p[1] - r[1], p[2] - r[2]
+        return math.sqrt(0.0 + a * a + b * b + c * c)
+    d = np.subtract(p, r)
+    return math.sqrt(d.dot(d))
 
 
 def rank_gap(singular_values: FloatArray, rank: int, ratio: float = GAP_RATIO) -> int | None:

@@ -258,13 +258,15 @@ class SetSwitcher:
         return False, True
 
 
-def carrot_point(y_r: Sequence[float], p: Sequence[float], lookahead: float) -> list[float]:
+def carrot_point(y_r: Sequence[float], p: Sequence[float], lookahead: float,
+                 n: float | None = None) -> list[float]:
     """:func:`carrot_reference` on Python floats (the same operations entry by entry).
 
-    ``list(y_r)`` when ``||y_r - p|| <= lookahead``, else ``p + (lookahead / n) (y_r - p)``
-    with ``n = ||y_r - p||`` (:func:`~safe_deepc_gym.control.stall.distance`).
+    ``list(y_r)`` when ``n = ||y_r - p|| <= lookahead`` (``n``: given, else
+    :func:`~safe_deepc_gym.control.stall.distance`), else ``p + (lookahead / n) (y_r - p)``.
     """
-    n = distance(p, y_r)  # ||p - y_r||: the same squares as ||y_r - p||
+    if n is None:
+        n = distance(p, y_r)  # ||p - y_r||: the same squares as ||y_r - p||
     if n <= lookahead:
         return list(y_r)
     k = lookahead / n

@@ -227,11 +227,12 @@ class DeePCTracker(TrackerBuild, TrackerRecovery, TrackerPlan, TrackerPersistenc
             st["outside"] += 1
         rows = self._per_set[j]
         theta = self.history.theta()
+        r = self._qp_ref_lists[j]  # = qp_references[j] (rows.yr) as Python floats
+        dist = distance(pl := p.tolist(), r)  # = np.linalg.norm(p - r): the stall's progress
         t0 = time.perf_counter()
         g, u, shift, la = core.g, core.u, None, self.config.lookahead
-        if la is not None:  # the Q term's reference q_reference(j, p) - the set's (rows.yr)
-            r = self._qp_ref_lists[j]
-            shift = np.array([a - b for a, b in zip(carrot_point(r, p.tolist(), la), r,
+        if la is not None:  # the Q term's reference q_reference(j, p) minus the set's
+            shift = np.array([a - b for a, b in zip(carrot_point(r, pl, la, dist), r,
                                                        strict=True)])
         core.fill(rows, theta, g, u, shift)  # in place, into the solver's vectors
         # contraction at k = 0 on the measured output: feasible iff phi(y_t) <= 1, i.e. y_t in Y_j
@@ -250,11 +251,11 @@ class DeePCTracker(TrackerBuild, TrackerRecovery, TrackerPlan, TrackerPersistenc
             self._qp_set, prep = -1, 0.0  # re-send the set's rows next step
             st["solver_errors"] += 1
             sol = QPSolution(x=None, status="solver_error", extras={"error": repr(e)})
-        return self._finish(sol, theta, p, j, switched, outside, prep, t_start)
+        return self._finish(sol, theta, p, j, switched, outside, prep, t_start, dist)
 
     def _finish(self, sol: QPSolution, theta: FloatArray, p: FloatArray, j: int,
-                switched: bool, outside: bool, prep: float,
-                t_start: float) -> tuple[FloatArray, StepDiagnostics]:
+                switched: bool, outside: bool, prep: float, t_start: float,
+                dist: float) -> tuple[FloatArray, StepDiagnostics]:
         """Check the solution, apply it or the fallback chain, record the step."""
         fallback, useq, x, st = None, None, sol.x, self.stats
         status, reason, stalled = sol.status, None, False
@@ -287,7 +288,6 @@ class DeePCTracker(TrackerBuild, TrackerRecovery, TrackerPlan, TrackerPersistenc
         if mv is not None:  # the plan runs at a moving obstacle: wait or evade
             action, status, useq, ok = mv.action, mv.status, mv.inputs, False
             self.fallback.accept(mv.inputs)
-        dist = distance(p.tolist(), self._qp_ref_lists[j])  # = np.linalg.norm(p - ref)
         at_target = j == self.n_sets - 1 and not outside  # arrived: nothing to progress to
         if self.stall.update(j, dist, ok and not at_target):
             status, stalled = "stalled", True
