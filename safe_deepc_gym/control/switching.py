@@ -146,17 +146,20 @@ class SetSwitcher:
         viol = self._F_all @ p - self._h_all
         return np.maximum.reduceat(viol, self._offsets) <= self.set_tol
 
-    def update(self, p: FloatArray) -> tuple[bool, bool]:
+    def update(self, p: FloatArray, pl: list[float] | None = None) -> tuple[bool, bool]:
         """Switch for the measured position ``p``; returns ``(switched, outside)``.
 
         The rule of :func:`next_active_set` on the tests of :meth:`inside_all` (the same
         product, subtraction and comparisons: without NaN, every row of a set passes iff its
         largest does), looking only at the sets the rule needs: the active one and its
         successors while they contain ``p``, else the sets from the last down to the first
-        that contains it. An output that could overflow the sums: the rows' boolean tests.
+        that contains it; from an active set on, first with the certain verdicts of
+        :meth:`_certain` (no product). An output that could overflow the sums: the rows'
+        boolean tests. ``pl``: ``p.tolist()`` if the caller has it.
         """
         self._passed = None
-        pl = p.tolist()
+        if pl is None:
+            pl = p.tolist()
         if not (pl and (t := sum(pl)) == t  # not NaN
                 and (pa := max(-min(pl), max(pl))) <= self._p_safe):  # no overflow below
             return self._update_rows(((self._F_all.dot(p) - self._h_all) <= self.set_tol

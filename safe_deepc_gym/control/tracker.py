@@ -218,7 +218,7 @@ class DeePCTracker(TrackerBuild, TrackerRecovery, TrackerPlan, TrackerPersistenc
     def _step(self, y: FloatArray, t_start: float) -> tuple[FloatArray, StepDiagnostics]:
         ps, sw, st, core = self._pos_slice, self.switcher, self.stats, self.contraction
         p = y[self._pos] if ps is None else y[ps].copy()  # the same new array
-        switched, outside = sw.update(p)
+        switched, outside = sw.update(p, pl := p.tolist())
         j = sw.active or 0
         st["steps"] += 1
         if switched:
@@ -228,7 +228,7 @@ class DeePCTracker(TrackerBuild, TrackerRecovery, TrackerPlan, TrackerPersistenc
         rows = self._per_set[j]
         theta = self.history.theta()
         r = self._qp_ref_lists[j]  # = qp_references[j] (rows.yr) as Python floats
-        dist = distance(pl := p.tolist(), r)  # = np.linalg.norm(p - r): the stall's progress
+        dist = distance(pl, r)  # = np.linalg.norm(p - r): the stall's progress
         t0 = time.perf_counter()
         g, u, shift, la = core.g, core.u, None, self.config.lookahead
         if la is not None:  # the Q term's reference q_reference(j, p) minus the set's
