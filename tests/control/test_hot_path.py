@@ -176,3 +176,17 @@ def test_all_finite_is_the_exact_test(n):
                 a[:] = 1e308
         with np.errstate(over="ignore"):  # the dot of 1e308s overflows (then the exact test)
             assert all_finite(a) == bool(np.all(np.isfinite(a)))
+
+
+def test_read_output_takes_a_float64_output_as_is_and_converts_the_rest():
+    from safe_deepc_gym.control.diagnostics import read_output
+
+    y = np.array([0.5, -1.0])
+    assert read_output(None, y, None, None, 2) is y  # the memory asarray(y).ravel() views
+    for other in ([0.5, -1.0], np.array([[0.5, -1.0]]), np.array([1, 2]),
+                  np.array([0.5, 9.0, -1.0])[::2], np.array([0.5, -1.0], dtype=">f8")):
+        out = read_output(None, other, None, None, 2)
+        assert out.dtype == np.float64 and out.shape == (2,)
+        np.testing.assert_array_equal(out, np.asarray(other, dtype=np.float64).ravel())
+    with pytest.raises(TrackerConfigError, match="must have 2 entries"):
+        read_output(None, np.zeros(3), None, None, 2)
