@@ -26,14 +26,35 @@ target without stall handling (8 stood still at the start, model rank 65 instead
 
 from __future__ import annotations
 
+import math
+from collections.abc import Sequence
+
 import numpy as np
 
 from safe_deepc_gym._typing import FloatArray
 
-__all__ = ["GAP_RATIO", "StallMonitor", "rank_gap", "stall_rank"]
+__all__ = ["GAP_RATIO", "StallMonitor", "distance", "rank_gap", "stall_rank"]
 
 #: smallest ratio ``s_r / s_{r+1}`` of consecutive singular values that counts as a rank gap
 GAP_RATIO = 1e3
+
+
+def distance(p: Sequence[float], r: Sequence[float]) -> float:
+    """``||p - r||_2`` of a position and a reference given as Python floats (the progress measure).
+
+    ``sqrt(sum_i (p_i - r_i)^2)`` summed in order from 0.0, as ``np.dot(d, d)`` sums a short
+    vector (the BLAS's loop below its 16-entry blocks: the same bits, checked on 2-D and 3-D
+    positions); other lengths through ``np.dot`` itself.
+    """
+    n = len(p)
+    if n == 2:
+        a, b = p[0] - r[0], p[1] - r[1]
+        return math.sqrt(0.0 + a * a + b * b)
+    if n == 3:
+        a, b, c = p[0] - r[0], p[1] - r[1], p[2] - r[2]
+        return math.sqrt(0.0 + a * a + b * b + c * c)
+    d = np.subtract(p, r)
+    return math.sqrt(d.dot(d))
 
 
 def rank_gap(singular_values: FloatArray, rank: int, ratio: float = GAP_RATIO) -> int | None:
