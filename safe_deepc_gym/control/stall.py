@@ -27,7 +27,6 @@ target without stall handling (8 stood still at the start, model rank 65 instead
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 
 import numpy as np
 
@@ -39,22 +38,16 @@ __all__ = ["GAP_RATIO", "StallMonitor", "distance", "rank_gap", "stall_rank"]
 GAP_RATIO = 1e3
 
 
-def distance(p: Sequence[float], r: Sequence[float]) -> float:
-    """``||p - r||_2`` of a position and a reference given as Python floats (the progress measure).
+def distance(p: FloatArray, r: FloatArray) -> float:
+    """``||p - r||_2`` of a position and a reference (the progress measure, = ``np.linalg.norm``).
 
-    ``sqrt(sum_i (p_i - r_i)^2)`` summed in order from 0.0, as ``np.dot(d, d)`` sums a short
-    vector (the BLAS's loop below its 16-entry blocks: the same bits, checked on 2-D and 3-D
-    positions); other lengths through ``np.dot`` itself.
+    The square root of the BLAS's ``d.dot(d)``, not of a Python sum: BLAS kernels differ in
+    how they sum a short vector (OpenBLAS's SkylakeX kernel fuses the multiply-adds, its
+    Haswell kernel does not), and the carrot and the stall must round as the recorded code does
+    on every platform.
     """
-    n = len(p)
-    if n == 2:
-        a, b = p[0] - r[0], p[1] - r[1]
-        return math.sqrt(0.0 + a * a + b * b)
-    if n == 3:
-        a, b, c = p[0] - r[0], p[1] - r[1], p[2] - r[2]
-        return math.sqrt(0.0 + a * a + b * b + c * c)
-    d = np.subtract(p, r)
-    return math.sqrt(d.dot(d))
+    d = p - r
+    return math.sqrt(float(d.dot(d)))
 
 
 def rank_gap(singular_values: FloatArray, rank: int, ratio: float = GAP_RATIO) -> int | None:

@@ -261,15 +261,13 @@ class SetSwitcher:
         return False, True
 
 
-def carrot_point(y_r: Sequence[float], p: Sequence[float], lookahead: float,
-                 n: float | None = None) -> list[float]:
+def carrot_point(y_r: Sequence[float], p: Sequence[float], lookahead: float, n: float
+                 ) -> list[float]:
     """:func:`carrot_reference` on Python floats (the same operations entry by entry).
 
-    ``list(y_r)`` when ``n = ||y_r - p|| <= lookahead`` (``n``: given, else
+    ``list(y_r)`` when ``n = ||y_r - p|| <= lookahead`` (``n``: from
     :func:`~safe_deepc_gym.control.stall.distance`), else ``p + (lookahead / n) (y_r - p)``.
     """
-    if n is None:
-        n = distance(p, y_r)  # ||p - y_r||: the same squares as ||y_r - p||
     if n <= lookahead:
         return list(y_r)
     k = lookahead / n
@@ -297,4 +295,5 @@ def carrot_reference(y_r: FloatArray, p: ArrayLike, lookahead: float | None) -> 
     if lookahead is None:
         return y_r.copy()
     pp = np.asarray(p, dtype=np.float64).ravel()
-    return np.array(carrot_point(y_r.tolist(), pp.tolist(), lookahead), dtype=np.float64)
+    n = distance(pp, y_r)  # ||p - y_r||: the same squares as ||y_r - p||
+    return np.array(carrot_point(y_r.tolist(), pp.tolist(), lookahead, n), dtype=np.float64)

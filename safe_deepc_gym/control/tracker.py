@@ -228,7 +228,7 @@ class DeePCTracker(TrackerBuild, TrackerRecovery, TrackerPlan, TrackerPersistenc
         rows = self._per_set[j]
         theta = self.history.theta()
         r = self._qp_ref_lists[j]  # = qp_references[j] (rows.yr) as Python floats
-        dist = distance(pl, r)  # = np.linalg.norm(p - r): the stall's progress
+        dist = distance(p, self.qp_references[j])  # = np.linalg.norm: the stall's progress
         t0 = time.perf_counter()
         g, u, shift, la = core.g, core.u, None, self.config.lookahead
         if la is not None:  # the Q term's reference q_reference(j, p) minus the set's

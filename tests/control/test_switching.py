@@ -94,7 +94,8 @@ def test_contains_active_is_contains_on_facets_and_far_points():
 
 
 def test_carrot_point_is_the_array_formula_entry_by_entry():
-    # carrot_reference (Python floats) = p + (lookahead / n) (y_r - p) of arrays, same bits
+    # carrot_reference (Python floats) = p + (lookahead / n) (y_r - p) of arrays, same bits;
+    # the distance is the BLAS's dot (its rounding of a short sum is the platform's)
     from safe_deepc_gym.control.stall import distance
     from safe_deepc_gym.control.switching import carrot_point
 
@@ -104,12 +105,12 @@ def test_carrot_point_is_the_array_formula_entry_by_entry():
         yr, p = rng.normal(size=n) * 3.0, rng.normal(size=n)
         la = float(rng.uniform(0.1, 4.0))
         d = yr - p
-        dist = distance(p.tolist(), yr.tolist())
-        assert dist == np.sqrt(sum(v * v for v in d.tolist()))  # the sum in order from 0.0
+        dist = distance(p, yr)
+        assert dist == np.sqrt(d.dot(d))
         assert np.isclose(dist, np.linalg.norm(d), rtol=1e-15, atol=0.0)
         expect = yr if dist <= la else p + (la / dist) * d
         assert np.array_equal(carrot_reference(yr, p, la), expect)
-        assert carrot_point(yr.tolist(), p.tolist(), la) == expect.tolist()
+        assert carrot_point(yr.tolist(), p.tolist(), la, dist) == expect.tolist()
 
 
 def test_python_verdicts_agree_with_the_stacked_product_near_facets():
