@@ -20,6 +20,9 @@ from .box_slab import ConvexObstacles, k_extreme
 
 __all__ = ["ConvexObstacles", "face_limit_general", "grow_box_general"]
 
+#: Per dimension and axis ``k``, the other axes in increasing order.
+_OTHERS = {2: ((1,), (0,)), 3: ((1, 2), (0, 2), (0, 1))}
+
 
 def face_limit_general(obs: ConvexObstacles, lo: list[float], hi: list[float], k: int,
                        side: int, t_max: float, cache: dict[int, list[Any]]
@@ -41,42 +44,45 @@ def face_limit_general(obs: ConvexObstacles, lo: list[float], hi: list[float], k
     t0 = hi[k] if side > 0 else lo[k]
     if (t_max - t0) * side <= 0 or obs.m == 0:
         return t0, False
-    n = obs.n
     d, d2 = obs.d, obs.d2
+    olo, ohi = obs.lo, obs.hi
+    others = _OTHERS[obs.n][k]
     sg = float(side)
+    up = side > 0
+    # near: the extreme facing the face (the minimum for the upper face), far: the other;
+    # each is exact or, where the search was capped, a bound on the far side of it
+    near, far = (0, 2) if up else (2, 0)
+    lk, hk = lo[k], hi[k]
     lim = t_max
     limited = False
     # nearest first along k: the rest are d or more ahead of the swept box (which they skip)
-    for i in (obs.by_lo[k] if side > 0 else obs.by_hi[k]):
-        ol, oh = obs.lo[i], obs.hi[i]
-        if side > 0:
-            if not ol[k] - t_max < d:
+    for i in (obs.by_lo[k] if up else obs.by_hi[k]):
+        olk, ohk = olo[i][k], ohi[i][k]
+        if up:
+            if not olk - t_max < d:
                 break
-        elif not t_max - oh[k] < d:
+        elif not t_max - ohk < d:
             break
         ext = cache.get(i)
         if ext is None:
             # the bounding box's squared distance to the slab (stops once it reaches d^2: then
             # K is empty); the bounding box bounds the extremes until they are searched
+            ol, oh = olo[i], ohi[i]
             g2 = 0.0
-            for j in range(n):
-                if j != k:
-                    a, b = ol[j] - hi[j], lo[j] - oh[j]
-                    gj = a if a >= b else b
-                    if gj > 0.0:
-                        g2 += gj * gj
-                        if not g2 < d2:
-                            break
+            for j in others:
+                a, b = ol[j] - hi[j], lo[j] - oh[j]
+                gj = a if a >= b else b
+                if gj > 0.0:
+                    g2 += gj * gj
+                    if not g2 < d2:
+                        break
             ext = cache[i] = ([math.inf, True, -math.inf, True, g2] if not g2 < d2
-                              else [ol[k] - d, False, oh[k] + d, False, g2])
+                              else [olk - d, False, ohk + d, False, g2])
         # the bounding box's distance to the swept box
-        a, b = (ol[k] - t_max, lo[k] - oh[k]) if side > 0 else (ol[k] - hi[k], t_max - oh[k])
+        a, b = (olk - t_max, lk - ohk) if up else (olk - hk, t_max - ohk)
         gj = a if a >= b else b
         if not (ext[4] + gj * gj if gj > 0.0 else ext[4]) < d2:
             continue
-        # near: the extreme facing the face (the minimum for the upper face), far: the other;
-        # each is exact or, where the search was capped, a bound on the far side of it
-        near, far = (0, 2) if side > 0 else (2, 0)
         e_far = ext[far]
         if not (e_far - t0) * sg > 0.0:
             continue  # K does not reach past the face
@@ -135,23 +141,33 @@ def grow_box_general(obs: ConvexObstacles, lo: list[float], hi: list[float],
     n = len(lo)
     rounds = len(deltas)
     # a face stopped by an obstacle never moves again: the other faces only grow, so its swept
-    # box only gets larger (and closer to that obstacle)
-    blocked: set[tuple[int, int]] = set()
+    # box only gets larger (and closer to that obstacle); nor does one at the workspace (its
+    # limit is its position)
+    blocked = [[False, False] for _ in range(n)]  # per axis: the upper, the lower face
     caches: list[dict[int, list[Any]]] = [{} for _ in range(n)]
+    others = _OTHERS[n]
+    inf = [math.inf] * n
     for rnd in range(rounds + 1):
-        delta = deltas[rnd] if rnd < rounds else [math.inf] * n
+        delta = deltas[rnd] if rnd < rounds else inf
         grew = False
         for k in range(n):
             for side in (1, -1):
-                if (k, side) in blocked:
+                bk = blocked[k]
+                if bk[side < 0]:
                     continue
                 if side > 0:
+                    if not hi[k] < ws_hi[k]:
+                        bk[0] = True
+                        continue
                     t_max = min(ws_hi[k], hi[k] + delta[k])
                 else:
+                    if not lo[k] > ws_lo[k]:
+                        bk[1] = True
+                        continue
                     t_max = max(ws_lo[k], lo[k] - delta[k])
                 new, limited = face_limit_general(obs, lo, hi, k, side, t_max, caches[k])
                 if limited:
-                    blocked.add((k, side))
+                    bk[side < 0] = True
                 moved = False
                 if side > 0 and new > hi[k] + 1e-12:
                     hi[k] = new
@@ -160,9 +176,8 @@ def grow_box_general(obs: ConvexObstacles, lo: list[float], hi: list[float],
                     lo[k] = new
                     grew = moved = True
                 if moved:  # the slabs of the other axes changed
-                    for j in range(n):
-                        if j != k:
-                            caches[j].clear()
+                    for j in others[k]:
+                        caches[j].clear()
         if not grew and rnd >= rounds:
             break
     return lo, hi

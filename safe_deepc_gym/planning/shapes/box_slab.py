@@ -32,7 +32,8 @@ interior of a face of ``O``, where it is stationary on the face's affine hull:
 ``O``'s interior holds no stationary point (``dh/dy_k = 1``). Every candidate is a point of
 ``K`` (rounding aside), so the extremes are exact; in 3-D an edge is evaluated only where its
 capsule could pass the vertices' extremes, a facet only where it could pass those found so far
-(per obstacle and ``(k, sg)`` the features are precomputed as sorted flat tuples).
+(per obstacle and ``(k, sg)`` the features are sorted flat tuples, built on first use; the 3-D
+pass is :func:`~.box_slab3d.extreme_3d`).
 :meth:`ConvexObstacles.clearance` is the exact distance of a point (the box's seed) to the
 obstacles, pruned by their bounding boxes. Pure Python floats: a handful of obstacles per call.
 """
@@ -41,23 +42,18 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from ..._typing import FloatArray
 from ...geometry.distance import PolyArrays
 from .._errors import PlanningError
+from .box_slab3d import Orders, extreme_3d, feature_orders
 
 __all__ = ["ConvexObstacles", "k_extreme", "k_range"]
 
 #: An edge ``(a, b - a, min(a_j, b_j), max(a_j, b_j))`` and a facet ``(n, b)``.
 _Edge = tuple[list[float], list[float], list[float], list[float]]
 _Facet = tuple[list[float], float]
-#: Per ``(k, sg)`` (3-D), the other axes ``ja < jb``: a vertex ``(sg v_k, v_ja, v_jb)``, an
-#: edge ``(key, sg a_k, sg e_k, a_ja, a_jb, e_ja, e_jb, min_ja, max_ja, min_jb, max_jb)`` and a
-#: facet ``(key, n_k, n_ja, n_jb, b, ia, ib)`` (``ia``, ``ib``: the corners of the slab's
-#: rectangle on each axis, 1 the upper, 0 the lower, 2 both), each sorted by its first entry.
-_V3 = tuple[float, float, float]
-_E3 = tuple[float, float, float, float, float, float, float, float, float, float, float]
-_F3 = tuple[float, float, float, float, float, int, int]
-_Orders = tuple[list[_V3], list[_E3], list[_F3]]
 
 #: Rounding tolerance (x the obstacle's coordinates' size): a facet candidate's foot in ``O``,
 #: the narrowing of a slab where ``K`` touches the box.
@@ -104,65 +100,90 @@ class ConvexObstacles:
         #: per obstacle: the rounding tolerance (x its coordinates' size) of the membership
         #: test of a facet candidate's foot and of the narrowed slab of a contact
         self.tol: list[float] = []
-        #: per obstacle and ``(k, sg)`` (3-D): the vertices, edges and facets facing ``-sg e_k``
-        #: in increasing order of a lower bound of their ``sg x_k`` over ``K`` (plus ``d``)
-        self.order: list[dict[tuple[int, float], _Orders]] = []
+        #: per obstacle and ``(k, sg)`` at ``2 k + (sg < 0)`` (3-D): the vertices, edges and
+        #: facets facing ``-sg e_k`` in increasing order of a lower bound of their ``sg x_k``
+        #: over ``K`` (plus ``d``), built on first use (:meth:`orders`)
+        self.order: list[list[Orders | None]] = []
+        #: per obstacle (3-D): the facets ``(n_0, n_1, n_2, b + tol)``, and per facet its
+        #: vertices (on first use)
+        self.member: list[list[tuple[float, float, float, float]]] = []
+        self._on_f: list[list[list[list[float]]] | None] = []
+        self._on_tol: list[float] = []
+        #: ``sqrt(d^2)``, the radius of the edge capsules
+        self.dq = math.sqrt(self.d2)
         #: per axis ``k``: the obstacles by ``lo_k`` ascending and by ``hi_k`` descending
         self.by_lo = [sorted(range(ob.m), key=lambda i: self.lo[i][k]) for k in range(self.n)]
         self.by_hi = [sorted(range(ob.m), key=lambda i: -self.hi[i][k]) for k in range(self.n)]
+        n, d = self.n, self.d
+        # the edges of all obstacles (duplicates of the padding removed) in one array
+        E0, E1 = ob.E0.tolist(), ob.E1.tolist()
+        pairs = [sorted({(tuple(a), tuple(b)) for a, b in zip(E0[i], E1[i], strict=True)})
+                 for i in range(ob.m)]
+        P = np.array([p for pi in pairs for p in pi], dtype=float).reshape(-1, 2, n)
+        PA, PB = P[:, 0], P[:, 1]
+        ea, ee, emn, emx = PA.tolist(), (PB - PA).tolist(), np.minimum(PA, PB).tolist(), \
+            np.maximum(PA, PB).tolist()
+        #: per obstacle: the edges ``(a_0, a_1, a_2, e_0, e_1, e_2, |e|^2)`` (``a_2 = e_2 = 0``
+        #: in 2-D) and the facets ``(n_0, n_1, n_2, b)`` of :meth:`clearance`
+        self.flat_edges: list[list[tuple[float, float, float, float, float, float, float]]] = []
+        self.flat_facets: list[list[tuple[float, float, float, float]]] = []
+        q = 0
         for i in range(ob.m):
             V = _unpadded(ob.V[i])
             self.verts.append(V)
-            cen = [sum(c) / len(V) for c in zip(*V, strict=True)]
-            pairs = sorted({(tuple(a), tuple(b)) for a, b in zip(
-                ob.E0[i].tolist(), ob.E1[i].tolist(), strict=True)})
-            edges, offset = [], []
-            for a, b in pairs:
-                e = [q - p for p, q in zip(a, b, strict=True)]
-                edges.append((list(a), e, [min(p, q) for p, q in zip(a, b, strict=True)],
-                              [max(p, q) for p, q in zip(a, b, strict=True)]))
-                if self.n == 2:
+            r = slice(q, q + len(pairs[i]))
+            q = r.stop
+            edges = list(zip(ea[r], ee[r], emn[r], emx[r], strict=True))
+            self.edges.append(edges)
+            flat = []
+            for a, e, _, _ in edges:
+                a2, e2 = (a[2], e[2]) if n == 3 else (0.0, 0.0)
+                flat.append((a[0], a[1], a2, e[0], e[1], e2, e[0] * e[0] + e[1] * e[1] + e2 * e2))
+            self.flat_edges.append(flat)
+            if n == 2:
+                cen = [sum(c) / len(V) for c in zip(*V, strict=True)]
+                offset = []
+                for (a, e, _, _), b in zip(edges, PB[r].tolist(), strict=True):
                     nrm = math.hypot(e[0], e[1])
                     nv = [e[1] / nrm, -e[0] / nrm]
                     if nv[0] * (cen[0] - a[0]) + nv[1] * (cen[1] - a[1]) > 0.0:
                         nv = [-nv[0], -nv[1]]
-                    offset.append(([a[0] + self.d * nv[0], a[1] + self.d * nv[1]],
-                                   [b[0] + self.d * nv[0], b[1] + self.d * nv[1]]))
-            self.edges.append(edges)
-            self.offset.append(offset)
+                    offset.append(([a[0] + d * nv[0], a[1] + d * nv[1]],
+                                   [b[0] + d * nv[0], b[1] + d * nv[1]]))
+                self.offset.append(offset)
+            else:
+                self.offset.append([])
             A = _unpadded(ob.A[i])
-            self.facets.append(list(zip(A, ob.b[i].tolist()[:len(A)], strict=True)))
+            facets = list(zip(A, ob.b[i].tolist()[:len(A)], strict=True))
+            self.facets.append(facets)
+            self.flat_facets.append([(f[0], f[1], f[2] if n == 3 else 0.0, fb)
+                                     for f, fb in facets])
             size = max(1.0, max(abs(v) for v in self.lo[i] + self.hi[i]))
-            self.tol.append(_IN_TOL * size)
-            if self.n == 3:
-                self.order.append(self._orders(i, 1e-9 * size))
+            tol = _IN_TOL * size
+            self.tol.append(tol)
+            if n == 3:
+                self.order.append([None] * 6)
+                self.member.append([(f[0], f[1], f[2], fb + tol) for f, fb in facets])
+                self._on_f.append(None)
+                self._on_tol.append(1e-9 * size)
 
-    def _orders(self, i: int, tol: float) -> dict[tuple[int, float], _Orders]:
-        """The sorted features of obstacle ``i`` per ``(k, sg)`` (:attr:`order`)."""
-        V, d = self.verts[i], self.d
-        # per facet its vertices (the same residuals for every (k, sg))
-        on_f = [[v for v in V if abs(f[0] * v[0] + f[1] * v[1] + f[2] * v[2] - fb) <= tol]
+    def orders(self, i: int, k: int, sg: float) -> Orders:
+        """The sorted features of obstacle ``i`` for ``(k, sg)`` (:attr:`order`, 3-D)."""
+        slot = 2 * k + (1 if sg < 0.0 else 0)
+        got = self.order[i][slot]
+        if got is not None:
+            return got
+        on_f = self._on_f[i]
+        if on_f is None:
+            # per facet its vertices (the same residuals for every (k, sg))
+            V = self.verts[i]
+            tol = self._on_tol[i]
+            on_f = self._on_f[i] = [
+                [v for v in V if abs(f[0] * v[0] + f[1] * v[1] + f[2] * v[2] - fb) <= tol]
                 for f, fb in self.facets[i]]
-        out = {}
-        for k in range(3):
-            ja, jb = (1, 2) if k == 0 else (0, 2) if k == 1 else (0, 1)
-            for sg in (1.0, -1.0):
-                vs = sorted(((sg * v[k], v[ja], v[jb]) for v in V), key=lambda x: x[0])
-                es = sorted((((c0[k] if sg > 0.0 else -c1[k]), sg * a[k], sg * e[k], a[ja],
-                              a[jb], e[ja], e[jb], c0[ja], c1[ja], c0[jb], c1[jb])
-                             for a, e, c0, c1 in self.edges[i]), key=lambda x: x[0])
-                fs = []
-                for (f, fb), on in zip(self.facets[i], on_f, strict=True):
-                    nk = sg * f[k]
-                    if nk < 0.0:
-                        low = min(sg * v[k] for v in (on or V))
-                        na, nb = f[ja], f[jb]
-                        fs.append((low + d * nk, f[k], na, nb, fb,
-                                   1 if na < 0.0 else 0 if na > 0.0 else 2,
-                                   1 if nb < 0.0 else 0 if nb > 0.0 else 2))
-                fs.sort(key=lambda x: x[0])
-                out[(k, sg)] = (vs, es, fs)
-        return out
+        got = self.order[i][slot] = feature_orders(self.verts[i], self.edges[i], self.facets[i],
+                                                   on_f, self.d, k, sg)
+        return got
 
     @property
     def m(self) -> int:
@@ -177,13 +198,16 @@ class ConvexObstacles:
         whose foot is in the obstacle) of an obstacle ``y`` is outside of.
         """
         n = self.n
+        olo, ohi = self.lo, self.hi
         order = []
         for i in range(self.m):
+            ol, oh = olo[i], ohi[i]
             g = 0.0
             for j in range(n):
-                gj = self.lo[i][j] - y[j]
-                if y[j] - self.hi[i][j] > gj:
-                    gj = y[j] - self.hi[i][j]
+                yj = y[j]
+                gj = ol[j] - yj
+                if yj - oh[j] > gj:
+                    gj = yj - oh[j]
                 if gj > 0.0:
                     g += gj * gj
             order.append((g, i))
@@ -193,30 +217,28 @@ class ConvexObstacles:
         for g, i in order:
             if not g < best:
                 break
-            facets = self.facets[i]
+            facets = self.flat_facets[i]
             if n == 3:
-                viol = [f[0] * y0 + f[1] * y1 + f[2] * y2 - fb for f, fb in facets]
+                viol = [f0 * y0 + f1 * y1 + f2 * y2 - fb for f0, f1, f2, fb in facets]
             else:
-                viol = [f[0] * y0 + f[1] * y1 - fb for f, fb in facets]
+                viol = [f0 * y0 + f1 * y1 - fb for f0, f1, _, fb in facets]
             if max(viol) <= 0.0:
                 return 0.0
-            for a, e, _, _ in self.edges[i]:
-                r0, r1 = y0 - a[0], y1 - a[1]
-                r2 = y2 - a[2] if n == 3 else 0.0
-                e0, e1 = e[0], e[1]
-                e2 = e[2] if n == 3 else 0.0
-                ee = e0 * e0 + e1 * e1 + e2 * e2
+            for a0, a1, a2, e0, e1, e2, ee in self.flat_edges[i]:
+                r0, r1, r2 = y0 - a0, y1 - a1, y2 - a2
                 t = (r0 * e0 + r1 * e1 + r2 * e2) / ee if ee > 0.0 else 0.0
                 t = 0.0 if t < 0.0 else 1.0 if t > 1.0 else t
                 dd = (r0 - t * e0) ** 2 + (r1 - t * e1) ** 2 + (r2 - t * e2) ** 2
                 best = dd if dd < best else best
             if n == 3:
-                tol = self.tol[i]
-                for (f, _), sv in zip(facets, viol, strict=True):
+                member = self.member[i]
+                for (f0, f1, f2, _), sv in zip(facets, viol, strict=True):
                     if sv > 0.0 and sv * sv < best:
-                        p0, p1, p2 = y0 - sv * f[0], y1 - sv * f[1], y2 - sv * f[2]
-                        if all(h[0] * p0 + h[1] * p1 + h[2] * p2 <= hb + tol
-                               for h, hb in facets):
+                        p0, p1, p2 = y0 - sv * f0, y1 - sv * f1, y2 - sv * f2
+                        for h0, h1, h2, hbt in member:
+                            if not h0 * p0 + h1 * p1 + h2 * p2 <= hbt:
+                                break
+                        else:
                             best = sv * sv
         return math.sqrt(best)
 
@@ -262,108 +284,5 @@ def k_extreme(obs: ConvexObstacles, i: int, lo: list[float], hi: list[float], k:
                     if x < best:
                         best = x
         return sg * best
-    ja, jb = (1, 2) if k == 0 else (0, 2) if k == 1 else (0, 1)
-    la, ha, lb, hb = lo[ja], hi[ja], lo[jb], hi[jb]
-    vs, es, fs = obs.order[i][(k, sg)]
-    for key, va, vb in vs:
-        if not key - d < best:
-            break
-        ga = la - va if va < la else va - ha if va > ha else 0.0
-        gb = lb - vb if vb < lb else vb - hb if vb > hb else 0.0
-        g = ga * ga + gb * gb
-        if g <= d2:
-            x = key - math.sqrt(d2 - g)
-            if x < best:
-                best = x
-    best = _capsules(es, la, ha, lb, hb, d2, best)
-    return sg * _corner_lines(obs, i, fs, la, ha, lb, hb, k, ja, jb, sg, best)
-
-
-def _capsules(es: list[_E3], la: float, ha: float, lb: float, hb: float, d2: float,
-              best: float) -> float:
-    """Fold into ``best`` (of ``sg x_k``) the minima of ``sg h`` inside the edges (3-D).
-
-    Per interval of ``s`` the stationary point, clipped. An edge is skipped when its capsule
-    misses the slab or cannot pass ``best``: its points of ``K`` lie within ``sqrt(d^2 - G)``
-    of the edge's range along ``k``, ``G`` the squared distance of its bounding box to ``R``
-    (``es`` is in increasing order of that range's end: the rest is skipped once ``d`` cannot
-    bridge the gap).
-    """
-    d = math.sqrt(d2)
-    for key, ak, u, aa, ab, ea, eb, mna, mxa, mnb, mxb in es:
-        if not key - d < best:
-            break
-        ga = la - mxa if mxa < la else mna - ha if mna > ha else 0.0
-        gb = lb - mxb if mxb < lb else mnb - hb if mnb > hb else 0.0
-        G = ga * ga + gb * gb
-        if G > d2 or not key - math.sqrt(d2 - G) < best:
-            continue
-        br = [0.0, 1.0]
-        if ea != 0.0:
-            for c in (la, ha):
-                s = (c - aa) / ea
-                if 0.0 < s < 1.0:
-                    br.append(s)
-        if eb != 0.0:
-            for c in (lb, hb):
-                s = (c - ab) / eb
-                if 0.0 < s < 1.0:
-                    br.append(s)
-        if len(br) > 2:
-            br.sort()
-        for q in range(len(br) - 1):
-            s1, s2 = br[q], br[q + 1]
-            if not s2 > s1 or not ak + (s1 if u > 0.0 else s2) * u - d < best:
-                continue
-            sm = 0.5 * (s1 + s2)
-            # the active gaps c0 + c1 s on this interval (0 + 0 s where inside)
-            pa, pb = aa + sm * ea, ab + sm * eb
-            ca0, ca1 = (la - aa, -ea) if pa < la else (aa - ha, ea) if pa > ha else (0.0, 0.0)
-            cb0, cb1 = (lb - ab, -eb) if pb < lb else (ab - hb, eb) if pb > hb else (0.0, 0.0)
-            qa = ca1 * ca1 + cb1 * cb1
-            if not qa > 0.0:
-                # h is affine here: its minimum is at an end, a vertex or the end of the
-                # neighbouring interval, where the clipped minimum is no larger
-                continue
-            s0 = -(ca0 * ca1 + cb0 * cb1) / qa
-            rem = d2 - (ca0 + ca1 * s0) ** 2 - (cb0 + cb1 * s0) ** 2
-            if rem < 0.0:
-                continue
-            s = s0 - u * math.sqrt(rem / (qa * (qa + u * u)))
-            s = s1 if s < s1 else s2 if s > s2 else s
-            g = d2 - (ca0 + ca1 * s) ** 2 - (cb0 + cb1 * s) ** 2
-            if g >= 0.0 and ak + s * u - math.sqrt(g) < best:
-                best = ak + s * u - math.sqrt(g)
-    return best
-
-
-def _corner_lines(obs: ConvexObstacles, i: int, fs: list[_F3], la: float, ha: float,
-                  lb: float, hb: float, k: int, ja: int, jb: int, sg: float,
-                  best: float) -> float:
-    """Fold into ``best`` (of ``sg x_k``) the corner lines' crossings of the offset facets (3-D).
-
-    The lowest point of a corner line in ``O_d`` is on a facet facing down (``n_k < 0``), the
-    highest on one facing up; ``x_k = y_k + d n_k`` with ``y`` in the facet bounds what it can
-    give (``fs``: those facets in increasing order of that bound).
-    """
-    d = obs.d
-    facets = obs.facets[i]
-    tol = obs.tol[i]
-    ca_all, cb_all = ((la,), (ha,), (la, ha)), ((lb,), (hb,), (lb, hb))
-    y = [0.0, 0.0, 0.0]
-    for key, nk, na, nb, beta, ia, ib in fs:
-        if not key < best:
-            break
-        for ca in ca_all[ia]:
-            for cb in cb_all[ib]:
-                xk = (beta + d - na * ca - nb * cb) / nk
-                if not sg * xk < best:
-                    continue
-                y[ja], y[jb], y[k] = ca - d * na, cb - d * nb, xk - d * nk
-                y0, y1, y2 = y
-                for f, fb in facets:
-                    if not f[0] * y0 + f[1] * y1 + f[2] * y2 <= fb + tol:
-                        break
-                else:
-                    best = sg * xk
-    return best
+    return sg * extreme_3d(obs.orders(i, k, sg), obs.member[i], d, d2, obs.dq, lo, hi, k, sg,
+                           best)
