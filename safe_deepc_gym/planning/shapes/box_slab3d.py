@@ -13,58 +13,85 @@ further call and tuple of arguments showed.
 from __future__ import annotations
 
 from math import sqrt
+from operator import itemgetter
 
-__all__ = ["Orders", "extreme_3d", "feature_orders"]
+__all__ = ["Orders", "extreme_3d", "feature_orders", "member_orders"]
 
 #: Per ``(k, sg)``, the other axes ``ja < jb``: a vertex ``(sg v_k, v_ja, v_jb)``, an edge
 #: ``(key, sg a_k, sg e_k, a_ja, a_jb, e_ja, e_jb, min_ja, max_ja, min_jb, max_jb, (sg e_k)^2)``
-#: and a facet ``(key, n_k, n_ja, n_jb, b + d, ia, ib)`` (``ia``, ``ib``: the corners of the
-#: slab's rectangle on each axis, 1 the upper, 0 the lower, 2 both), each sorted by its key.
+#: and a facet ``(key, n_k, n_ja, n_jb, b + d, ia, ib, member)`` (``ia``, ``ib``: the corners of
+#: the slab's rectangle on each axis, 1 the upper, 0 the lower, 2 both; ``member``: the facets
+#: ``(n_0, n_1, n_2, b + tol)`` of the foot's test), each sorted by its key.
 _V3 = tuple[float, float, float]
 _E3 = tuple[float, float, float, float, float, float, float, float, float, float, float, float]
-_F3 = tuple[float, float, float, float, float, int, int]
+_M3 = tuple[float, float, float, float]
+_F3 = tuple[float, float, float, float, float, int, int, list[_M3]]
 Orders = tuple[list[_V3], list[_E3], list[_F3]]
 #: The other axes of each axis.
 _OTHER = ((1, 2), (0, 2), (0, 1))
+_first = itemgetter(0)
 
 
 def feature_orders(V: list[list[float]], edges: list[tuple[list[float], list[float],
                    list[float], list[float]]], facets: list[tuple[list[float], float]],
-                   on_f: list[list[list[float]]], d: float, k: int, sg: float) -> Orders:
+                   on_f: list[list[list[float]]], member: list[list[_M3]], d: float, k: int,
+                   sg: float) -> Orders:
     """The vertices, edges and facets (facing ``-sg e_k``) of one obstacle for ``(k, sg)``.
 
     ``on_f``: per facet its vertices (or none, then all of ``V`` bound it); a facet's key is the
-    lowest ``sg v_k`` of its vertices plus ``d n_k``, an edge's its lowest ``sg x_k``.
+    lowest ``sg v_k`` of its vertices plus ``d n_k``, an edge's its lowest ``sg x_k``;
+    ``member``: per facet the obstacle's facets ``(n_0, n_1, n_2, b + tol)`` in the order its
+    candidates' feet are tested (:func:`member_orders`).
     """
     ja, jb = _OTHER[k]
-    vs = sorted(((sg * v[k], v[ja], v[jb]) for v in V), key=lambda x: x[0])
-    es = []
-    for a, e, c0, c1 in edges:
-        u = sg * e[k]
-        es.append(((c0[k] if sg > 0.0 else -c1[k]), sg * a[k], u, a[ja], a[jb], e[ja], e[jb],
-                   c0[ja], c1[ja], c0[jb], c1[jb], u * u))
-    es.sort(key=lambda x: x[0])
+    # sg = +-1: sg x is x or -x exactly (and min(-x) is -max(x))
+    if sg > 0.0:
+        vs = [(v[k], v[ja], v[jb]) for v in V]
+        es = [(c0[k], a[k], e[k], a[ja], a[jb], e[ja], e[jb], c0[ja], c1[ja], c0[jb], c1[jb],
+               e[k] * e[k]) for a, e, c0, c1 in edges]
+    else:
+        vs = [(-v[k], v[ja], v[jb]) for v in V]
+        es = [(-c1[k], -a[k], -e[k], a[ja], a[jb], e[ja], e[jb], c0[ja], c1[ja], c0[jb], c1[jb],
+               (-e[k]) * (-e[k])) for a, e, c0, c1 in edges]
+    vs.sort(key=_first)
+    es.sort(key=_first)
     fs = []
-    for (f, fb), on in zip(facets, on_f, strict=True):
+    for (f, fb), on, mem in zip(facets, on_f, member, strict=True):
         nk = sg * f[k]
         if nk < 0.0:
-            low = min(sg * v[k] for v in (on or V))
+            ks = [v[k] for v in (on or V)]
+            low = min(ks) if sg > 0.0 else -max(ks)
             na, nb = f[ja], f[jb]
             fs.append((low + d * nk, f[k], na, nb, fb + d,
                        1 if na < 0.0 else 0 if na > 0.0 else 2,
-                       1 if nb < 0.0 else 0 if nb > 0.0 else 2))
-    fs.sort(key=lambda x: x[0])
+                       1 if nb < 0.0 else 0 if nb > 0.0 else 2, mem))
+    fs.sort(key=_first)
     return vs, es, fs
 
 
-def extreme_3d(orders: Orders, member: list[tuple[float, float, float, float]], d: float,
-               d2: float, dq: float, lo: list[float], hi: list[float], k: int, sg: float,
-               best: float) -> float:
+def member_orders(member: list[_M3]) -> list[list[_M3]]:
+    """Per facet the facets of :func:`feature_orders`' ``member``: the least parallel first.
+
+    A corner line's crossing of a facet's offset has its foot on that facet; it is outside the
+    obstacle, if at all, beyond a neighbouring facet (the order changes no verdict, only how soon
+    a failing test stops).
+    """
+    out = []
+    for q, (a0, a1, a2, _) in enumerate(member):
+        def key(r: int, a0: float = a0, a1: float = a1, a2: float = a2, q: int = q
+                ) -> tuple[bool, float]:
+            h = member[r]
+            return r == q, abs(a0 * h[0] + a1 * h[1] + a2 * h[2])
+        out.append([member[r] for r in sorted(range(len(member)), key=key)])
+    return out
+
+
+def extreme_3d(orders: Orders, d: float, d2: float, dq: float, lo: list[float],
+               hi: list[float], k: int, sg: float, best: float) -> float:
     """``min(sg x_k)`` over ``K``, or ``best`` when that is not larger (3-D).
 
-    ``orders``: :func:`feature_orders` of the obstacle for ``(k, sg)``; ``member``: its facets
-    ``(n_0, n_1, n_2, b + tol)`` (the membership test of a facet candidate's foot); ``dq`` is
-    ``sqrt(d2)`` (the capsules' radius).
+    ``orders``: :func:`feature_orders` of the obstacle for ``(k, sg)``; ``dq`` is ``sqrt(d2)``
+    (the capsules' radius).
     """
     vs, es, fs = orders
     ja, jb = _OTHER[k]
@@ -140,7 +167,7 @@ def extreme_3d(orders: Orders, member: list[tuple[float, float, float, float]], 
     # the corner lines' crossings of the offset facets facing -sg e_k (fs by the lowest
     # x_k = y_k + d n_k a facet can give), kept where the foot y = x - d n is in O
     cas, cbs = ((la,), (ha,), (la, ha)), ((lb,), (hb,), (lb, hb))
-    for key, nk, na, nb, bd, ia, ib in fs:
+    for key, nk, na, nb, bd, ia, ib, member in fs:
         if not key < best:
             break
         for ca in cas[ia]:
