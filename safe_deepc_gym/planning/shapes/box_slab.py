@@ -47,7 +47,7 @@ import numpy as np
 from ..._typing import FloatArray
 from ...geometry.distance import PolyArrays
 from .._errors import PlanningError
-from .box_slab3d import Orders, extreme_3d, feature_orders, member_orders
+from .box_slab3d import Orders, extreme_3d, feature_orders
 
 __all__ = ["ConvexObstacles", "k_extreme", "k_range"]
 
@@ -109,7 +109,6 @@ class ConvexObstacles:
         self.member: list[list[tuple[float, float, float, float]]] = []
         self._on_f: list[list[list[list[float]]] | None] = []
         self._on_tol: list[float] = []
-        self._by_f: list[list[list[tuple[float, float, float, float]]]] = []
         #: ``sqrt(d^2)``, the radius of the edge capsules
         self.dq = math.sqrt(self.d2)
         #: per axis ``k``: the obstacles by ``lo_k`` ascending and by ``hi_k`` descending
@@ -166,7 +165,6 @@ class ConvexObstacles:
                 self.order.append([None] * 6)
                 self.member.append([(f[0], f[1], f[2], fb + tol) for f, fb in facets])
                 self._on_f.append(None)
-                self._by_f.append([])
                 self._on_tol.append(1e-9 * size)
 
     def orders(self, i: int, k: int, sg: float) -> Orders:
@@ -183,9 +181,8 @@ class ConvexObstacles:
             on_f = self._on_f[i] = [
                 [v for v in V if abs(f[0] * v[0] + f[1] * v[1] + f[2] * v[2] - fb) <= tol]
                 for f, fb in self.facets[i]]
-            self._by_f[i] = member_orders(self.member[i])
         got = self.order[i][slot] = feature_orders(self.verts[i], self.edges[i], self.facets[i],
-                                                   on_f, self._by_f[i], self.d, k, sg)
+                                                   on_f, self.member[i], self.d, k, sg)
         return got
 
     @property

@@ -15,7 +15,7 @@ from __future__ import annotations
 from math import sqrt
 from operator import itemgetter
 
-__all__ = ["Orders", "extreme_3d", "feature_orders", "member_orders"]
+__all__ = ["Orders", "extreme_3d", "feature_orders"]
 
 #: Per ``(k, sg)``, the other axes ``ja < jb``: a vertex ``(sg v_k, v_ja, v_jb)``, an edge
 #: ``(key, sg a_k, sg e_k, a_ja, a_jb, e_ja, e_jb, min_ja, max_ja, min_jb, max_jb, (sg e_k)^2)``
@@ -34,14 +34,14 @@ _first = itemgetter(0)
 
 def feature_orders(V: list[list[float]], edges: list[tuple[list[float], list[float],
                    list[float], list[float]]], facets: list[tuple[list[float], float]],
-                   on_f: list[list[list[float]]], member: list[list[_M3]], d: float, k: int,
+                   on_f: list[list[list[float]]], member: list[_M3], d: float, k: int,
                    sg: float) -> Orders:
     """The vertices, edges and facets (facing ``-sg e_k``) of one obstacle for ``(k, sg)``.
 
     ``on_f``: per facet its vertices (or none, then all of ``V`` bound it); a facet's key is the
     lowest ``sg v_k`` of its vertices plus ``d n_k``, an edge's its lowest ``sg x_k``;
-    ``member``: per facet the obstacle's facets ``(n_0, n_1, n_2, b + tol)`` in the order its
-    candidates' feet are tested (:func:`member_orders`).
+    ``member``: the obstacle's facets ``(n_0, n_1, n_2, b + tol)`` (the test of a facet
+    candidate's foot).
     """
     ja, jb = _OTHER[k]
     # sg = +-1: sg x is x or -x exactly (and min(-x) is -max(x))
@@ -56,7 +56,7 @@ def feature_orders(V: list[list[float]], edges: list[tuple[list[float], list[flo
     vs.sort(key=_first)
     es.sort(key=_first)
     fs = []
-    for (f, fb), on, mem in zip(facets, on_f, member, strict=True):
+    for (f, fb), on in zip(facets, on_f, strict=True):
         nk = sg * f[k]
         if nk < 0.0:
             ks = [v[k] for v in (on or V)]
@@ -64,26 +64,9 @@ def feature_orders(V: list[list[float]], edges: list[tuple[list[float], list[flo
             na, nb = f[ja], f[jb]
             fs.append((low + d * nk, f[k], na, nb, fb + d,
                        1 if na < 0.0 else 0 if na > 0.0 else 2,
-                       1 if nb < 0.0 else 0 if nb > 0.0 else 2, mem))
+                       1 if nb < 0.0 else 0 if nb > 0.0 else 2, member))
     fs.sort(key=_first)
     return vs, es, fs
-
-
-def member_orders(member: list[_M3]) -> list[list[_M3]]:
-    """Per facet the facets of :func:`feature_orders`' ``member``: the least parallel first.
-
-    A corner line's crossing of a facet's offset has its foot on that facet; it is outside the
-    obstacle, if at all, beyond a neighbouring facet (the order changes no verdict, only how soon
-    a failing test stops).
-    """
-    out = []
-    for q, (a0, a1, a2, _) in enumerate(member):
-        def key(r: int, a0: float = a0, a1: float = a1, a2: float = a2, q: int = q
-                ) -> tuple[bool, float]:
-            h = member[r]
-            return r == q, abs(a0 * h[0] + a1 * h[1] + a2 * h[2])
-        out.append([member[r] for r in sorted(range(len(member)), key=key)])
-    return out
 
 
 def extreme_3d(orders: Orders, d: float, d2: float, dq: float, lo: list[float],
