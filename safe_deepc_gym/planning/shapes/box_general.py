@@ -145,7 +145,7 @@ def grow_box_general(obs: ConvexObstacles, lo: list[float], hi: list[float],
     # limit is its position)
     blocked = [[False, False] for _ in range(n)]  # per axis: the upper, the lower face
     caches: list[dict[int, list[Any]]] = [{} for _ in range(n)]
-    others = _OTHERS[n]
+    others = _OTHERS[obs.n]
     inf = [math.inf] * n
     for rnd in range(rounds + 1):
         delta = deltas[rnd] if rnd < rounds else inf

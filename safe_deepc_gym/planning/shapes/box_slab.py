@@ -121,8 +121,9 @@ class ConvexObstacles:
                  for i in range(ob.m)]
         P = np.array([p for pi in pairs for p in pi], dtype=float).reshape(-1, 2, n)
         PA, PB = P[:, 0], P[:, 1]
-        ea, ee, emn, emx = PA.tolist(), (PB - PA).tolist(), np.minimum(PA, PB).tolist(), \
-            np.maximum(PA, PB).tolist()
+        # b - a, min, max: the same IEEE operations as Python's on the floats
+        ea, ee = PA.tolist(), (PB - PA).tolist()
+        emn, emx = np.minimum(PA, PB).tolist(), np.maximum(PA, PB).tolist()
         #: per obstacle: the edges ``(a_0, a_1, a_2, e_0, e_1, e_2, |e|^2)`` (``a_2 = e_2 = 0``
         #: in 2-D) and the facets ``(n_0, n_1, n_2, b)`` of :meth:`clearance`
         self.flat_edges: list[list[tuple[float, float, float, float, float, float, float]]] = []
