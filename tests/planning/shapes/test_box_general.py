@@ -108,6 +108,21 @@ def test_k_range_of_an_octahedron_on_a_corner_line() -> None:
 
 
 
+def test_k_range_over_a_wide_slab_is_the_bounding_box() -> None:
+    """A slab whose rectangle holds the obstacle's projection with room to spare: every vertex
+    and edge is inside it, no corner line comes near, so the extremes are the lowest and the
+    highest vertex -+ d, bit for bit (the edges inside the slab give nothing lower)."""
+    rng = np.random.default_rng(3)
+    for _ in range(10):
+        P = _random_polytope(rng, 3)
+        obs = ConvexObstacles(poly_arrays([P], 3), 0.1)
+        V = np.array(obs.verts[0])
+        lo, hi = (V.min(axis=0) - 1.0).tolist(), (V.max(axis=0) + 1.0).tolist()
+        for k in range(3):
+            assert k_range(obs, 0, lo, hi, k) == (float(V[:, k].min()) - 0.1,
+                                                  float(V[:, k].max()) + 0.1)
+
+
 def test_a_flat_side_contact_does_not_block_a_face() -> None:
     """The box sits exactly d above a box obstacle's top (a flat offset facet): its right face
     slides along it freely; the left face of a box touching with its corner cannot move."""
