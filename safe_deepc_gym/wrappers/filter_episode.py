@@ -108,14 +108,13 @@ class FilterEpisode:
         ch = self.chain
         y = ch.plan_outputs
         pl = p.tolist()
-        if y is None:
-            cols = [[v] for v in pl]
-        else:
-            if y is not self._cols_of:  # the plan's columns once per plan
-                self._cols, self._cols_of = y.T.tolist(), y
-            a = max(ch.age - 1, 0)
-            cols = [[v, *c[a:]] for v, c in zip(pl, self._cols, strict=True)]
-        return column_bounds(cols)
+        a = ch.age - 1
+        if y is None or a >= y.shape[0]:
+            return column_bounds([[v] for v in pl])
+        if y is not self._cols_of:  # the plan's columns once per plan
+            self._cols, self._cols_of = y.T.tolist(), y
+        cols = self._cols if a <= 0 else [c[a:] for c in self._cols]
+        return column_bounds(cols, pl)
 
     def fallback(self) -> tuple[FloatArray, str]:
         """The next input of the fallback chain and its kind (``"shifted"`` or ``"stop"``)."""

@@ -189,14 +189,23 @@ class BoxBuilder:
         return BoxSet(lo, hi), float("nan")
 
 
-def column_bounds(cols: list[list[float]]) -> tuple[list[float], list[float]] | None:
+def column_bounds(cols: list[list[float]], lead: Sequence[float] | None = None
+                  ) -> tuple[list[float], list[float]] | None:
     """Per-axis ``(min, max)`` of the columns ``cols[k]`` (Python floats; None: not finite).
 
-    For a few points Python's ``min``/``max`` give numpy's values (ties: the first), faster.
+    ``lead``: a first value per axis, ``lead[k]`` before ``cols[k]`` (the same ``min`` and
+    ``max`` as of ``[lead[k], *cols[k]]``, ties to the first, without the list). For a few
+    points Python's ``min``/``max`` give numpy's values (ties: the first), faster.
     """
-    if not math.isfinite(sum(map(sum, cols))):
-        return None
-    return [min(c) for c in cols], [max(c) for c in cols]
+    lo, hi, s = [], [], 0.0
+    for k, c in enumerate(cols):
+        a, b, s = min(c), max(c), s + sum(c)
+        if lead is not None:  # min([v, *c]) is v unless an entry is smaller (max: larger)
+            v = lead[k]
+            a, b, s = (a if a < v else v), (b if b > v else v), s + v
+        lo.append(a)
+        hi.append(b)
+    return (lo, hi) if math.isfinite(s) else None
 
 
 def _gap2(ol: Sequence[float], oh: Sequence[float], lo: Sequence[float], hi: Sequence[float],
@@ -229,8 +238,7 @@ class BoxSetGrower:
         if not is_box_scene(scene):
             raise PlanningError(
                 f"BoxSetGrower needs a box workspace and box obstacles; scene {scene.name!r} has "
-                "general polytopes: use safe_set='homothety'"
-            )
+                "general polytopes: use safe_set='homothety'")
         if not np.isfinite(margin) or margin < 0:
             raise PlanningError(f"margin must be finite and >= 0, got {margin}")
         self.dim = scene.dim
@@ -249,8 +257,10 @@ class BoxSetGrower:
         self._d2 = self.d * self.d
         self._dd, self._axes = math.sqrt(self._d2), range(self.dim)
         self._last_unsafe = -1  # is_safe: the obstacle of the last unsafe box (-1: none)
-        #: the last grown box that passed is_safe (grow_list: a seed inside it is safe too)
+        #: the last grown box that passed is_safe (grow_list: a seed inside it is safe too) and
+        #: the last grown box not yet tested (tested when a seed first lies inside it)
         self._safe_box: tuple[list[float], list[float]] | None = None
+        self._new_box: tuple[list[float], list[float]] | None = None
         #: per axis ``k`` the other axes, in order (the gap of a face of axis ``k``)
         self._others = [[j for j in range(self.dim) if j != k] for k in range(self.dim)]
         #: per axis ``k`` the obstacles by ``ol[k]`` ascending (for the upper face: nearest first)
@@ -288,10 +298,12 @@ class BoxSetGrower:
 
     def face_order(self, direction: Sequence[float] | None) -> list[tuple[int, int]]:
         """Faces ``(axis, side)``: those facing ``direction`` first (largest component first)."""
-        n = self.dim
-        v = [0.0] * n if direction is None else [float(x) for x in direction]
-        axes = sorted(range(n), key=lambda k: -abs(v[k]))
-        fwd = [(k, 1 if v[k] >= 0 else -1) for k in axes]
+        return self._faces([0.0] * self.dim if direction is None else [float(x) for x in direction])
+
+    def _faces(self, v: list[float]) -> list[tuple[int, int]]:
+        """:meth:`face_order` of the direction ``v`` (Python floats)."""
+        neg = [-abs(x) for x in v]
+        fwd = [(k, 1 if v[k] >= 0 else -1) for k in sorted(self._axes, key=neg.__getitem__)]
         return fwd + [(k, -s) for k, s in fwd]
 
     def grow(self, points: ArrayLike, direction: ArrayLike | None = None) -> FloatArray | None:
@@ -332,64 +344,53 @@ class BoxSetGrower:
         # possible limit (s <= sqrt(d2), monotone rounding) cannot lower the current one ends
         # the face; a limit is a min (max) of the same values in any order (none is -0.0: s > 0),
         # so the limits are those of testing every obstacle. r2: is_safe's sum without axis k.
-        dirs = None if direction is None else np.asarray(direction, dtype=np.float64).tolist()
-        for k, side in self.face_order(dirs):
+        # A lower face runs negated (c = -oh[k]): negation is exact and commutes with rounding.
+        dirs = ([0.0] * self.dim if direction is None
+                else np.asarray(direction, dtype=np.float64).tolist())
+        for k, side in self._faces(dirs):
             oth, up = others[k], side > 0
-            if up:
-                lim, edge, near = wh[k], hi[k] - 1e-12, self._by_lo[k]
-            else:
-                lim, edge, near = wl[k], lo[k] + 1e-12, self._by_hi[k]
-            for ol, oh in near:
-                if up:
-                    c = ol[k]
-                    if not c >= edge:  # behind the face (a NaN edge: every obstacle)
-                        continue
-                    if c - dd >= lim:
-                        break
-                else:
-                    c = oh[k]
-                    if not c <= edge:
-                        continue
-                    if c + dd <= lim:
-                        break
-                r2 = _gap2(ol, oh, lo, hi, oth)
-                if r2 >= d2:
+            lim, edge = (wh[k], hi[k] - 1e-12) if up else (-wl[k], -(lo[k] + 1e-12))
+            for ol, oh in (self._by_lo if up else self._by_hi)[k]:
+                c = ol[k] if up else -oh[k]
+                if not c >= edge:  # behind the face (a NaN edge: every obstacle)
                     continue
-                if up:
-                    v = c - math.sqrt(d2 - r2)
-                    if v < lim:
-                        lim = v
-                else:
-                    v = c + math.sqrt(d2 - r2)
-                    if v > lim:
-                        lim = v
+                if c - dd >= lim:
+                    break
+                r2 = _gap2(ol, oh, lo, hi, oth)
+                if r2 < d2 and (v := c - math.sqrt(d2 - r2)) < lim:
+                    lim = v
             if up:
                 if lim > hi[k]:  # = max(hi[k], lim)
                     hi[k] = lim
-            elif lim < lo[k]:  # = min(lo[k], lim)
-                lo[k] = lim
-        self._remember_safe(lo, hi)
+            elif -lim < lo[k]:  # = min(lo[k], -lim)
+                lo[k] = -lim
+        box = self._safe_box  # the new box is tested when a seed first lies in it
+        self._new_box = None if box is not None and box == (lo, hi) else (lo[:], hi[:])
         return hi + [-x for x in lo]
 
     def _in_safe_box(self, lo: list[float], hi: list[float]) -> bool:
-        """Whether ``[lo, hi]`` lies in the last grown box known safe (then it is safe).
+        """Whether ``[lo, hi]`` lies in a grown box known safe (then :meth:`is_safe` is True too).
 
-        :meth:`is_safe` is then True too: the per-axis gaps, squares and sums are no smaller
-        (rounding is monotone) and the workspace holds (NaN: not inside, the full test).
+        The per-axis gaps, squares and sums are no smaller (rounding is monotone) and the
+        workspace holds (NaN: not inside, the full test). The last grown box is tested only when
+        a seed first lies in it (``_last_unsafe`` kept): then known safe, or forgotten.
         """
-        if (box := self._safe_box) is None:
+        if (box := self._safe_box) is not None and _box_in(lo, hi, box, self._axes):
+            return True
+        if (box := self._new_box) is None or not _box_in(lo, hi, box, self._axes):
             return False
-        slo, shi = box
-        for k in self._axes:
-            if not (lo[k] >= slo[k] and hi[k] <= shi[k]):
-                return False
-        return True
-
-    def _remember_safe(self, lo: list[float], hi: list[float]) -> None:
-        """Keep a new grown box for :meth:`_in_safe_box` if safe (``_last_unsafe`` kept)."""
-        if (box := self._safe_box) is not None and box[0] == lo and box[1] == hi:
-            return
-        last = self._last_unsafe
-        if self.is_safe(lo, hi):
-            self._safe_box = (lo[:], hi[:])
+        self._new_box, last = None, self._last_unsafe
+        safe = self.is_safe(*box)
         self._last_unsafe = last
+        self._safe_box = box if safe else self._safe_box
+        return safe
+
+
+def _box_in(lo: list[float], hi: list[float], box: tuple[list[float], list[float]],
+            axes: Iterable[int]) -> bool:
+    """Whether ``[lo, hi]`` lies in ``box`` (a NaN: False)."""
+    blo, bhi = box
+    for k in axes:
+        if not (lo[k] >= blo[k] and hi[k] <= bhi[k]):
+            return False
+    return True
