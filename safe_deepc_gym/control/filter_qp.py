@@ -267,17 +267,17 @@ class FilterQP:
         # the ProxQP fallback mostly meets infeasible QPs: a short iteration budget
         fb = {"eps_abs": 1e-8 if solver != "proxsuite" else 1e-9, "max_iter": 200}
         if solver == "daqp":  # an infeasible QP confirmed by a cold DAQP solve, not ProxQP
-            return {"primal_tol": 1e-7, "confirm_infeasible": True, **fb,
-                    **self.solver_options}
+            return {"primal_tol": 1e-7, "confirm_infeasible": True, **fb, **self.solver_options}
         if solver == "active_set":
             # max_iter is the active-set solver's own limit here (rows added per solve)
             return {"eps_abs": 1e-8, "tol": 1e-7, "max_iter": 30, **self.solver_options}
         return {**fb, **self.solver_options}
 
     def _new_solver(self) -> None:
-        # prepare()'s ub without h, its output rows as (N - n_t, m) and solve()'s ub (views);
-        # a new solver (also after unpickling) needs a new prepare()
-        self._prepared = False
+        # prepare()'s D_theta theta and its output rows, ub without h, its output rows as
+        # (N - n_t, m), solve()'s ub (views); a new solver (also unpickled) needs a prepare()
+        self._prepared, self._off = False, np.zeros(self.C.shape[0])
+        self._off_out = self._off[self._rows_out]
         self._uo_flat = np.zeros(self._ub_out_const.size)
         self._uo_step = self._uo_flat.reshape(self._n_out_blocks, -1)
         self._ub_step = np.zeros(self.C.shape[0])
@@ -308,15 +308,14 @@ class FilterQP:
         u_p : ndarray, shape (n_u,)
             The proposal (already in ``U``).
         """
-        th = theta
-        off = self._D_theta.dot(th)  # into the step's buffers (update copies u)
+        off = self._D_theta.dot(theta, self._off)  # into the step's buffers (update copies u)
         np.subtract(self._ub_const, off, out=self._ub_step)
-        np.subtract(self._ub_out_const, off[self._rows_out], out=self._uo_flat)
-        g = self._G_theta.dot(th)  # (G_theta th + G_prop u_p) + g_const, in place
+        np.subtract(self._ub_out_const, self._off_out, out=self._uo_flat)
+        g = self._G_theta.dot(theta)  # (G_theta th + G_prop u_p) + g_const, in place
         g += self._G_prop.dot(u_p)
         g += self._g_const
         self._g_step = g
-        self._th_step = th  # first_input's (the caller's array: unchanged within the step)
+        self._th_step = theta  # first_input's (the caller's array: unchanged within the step)
         self._prepared = True
 
     def solve(self, h: FloatArray, slack_max: float | None = None) -> QPSolution:
@@ -359,8 +358,7 @@ class FilterQP:
         if x is None or x.shape != self._x_shape or not (
                 finite or math.isfinite(x.dot(x)) or np.all(np.isfinite(x))):  # all finite
             return None
-        s = self.slack(x)
-        s_max = self.soft_margin_max if slack_max is None else slack_max
+        s, s_max = self.slack(x), self.soft_margin_max if slack_max is None else slack_max
         if self.soft_margin_max > 0.0 and not -tol <= s <= s_max + tol:
             return None
         w = self._plan_vector(theta, x)
@@ -381,11 +379,12 @@ class FilterQP:
         """``[u_0; ...; u_{N-1}; y_1; ...; y_N]`` of ``xi``, one new array."""
         zx = self._Zt.dot(xi)
         w = self._plan_stop.copy()  # the stop inputs in place
-        nv, nU = zx.size, self._nU  # noqa: N806
-        v, y = w[:nv], w[nU:]  # free inputs, stop inputs, positions
-        np.add(self._K_th.dot(th), self._k_c, out=v)
+        v, y = w[:zx.size], w[self._nU:]  # free inputs, stop inputs, positions
+        self._K_th.dot(th, v)  # (K_th th + k_c) + Z xi, in place (dot into v: the same sums)
+        v += self._k_c
         v += zx
-        np.add(self._Yth_full.dot(th), self._yc_full, out=y)
+        self._Yth_full.dot(th, y)
+        y += self._yc_full
         y += self._Yv.dot(zx)
         return w
 

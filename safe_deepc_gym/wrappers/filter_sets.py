@@ -177,7 +177,8 @@ class FilterSets:
     def _grown(self, h_new: FloatArray | list[float] | None) -> FloatArray | None:
         """A grown set as a new array, or None (no set, or the same as the active)."""
         self._no_box = h_new is None
-        if h_new is None or not (self.h is None or _differs(h_new, self._h_list, 1e-9)):
+        if h_new is None or (type(h_new) is list and h_new == self._h_list) or not (
+                self.h is None or _differs(h_new, self._h_list, 1e-9)):  # equal: no difference
             return None
         return np.array(h_new, dtype=np.float64)  # a new array (a memo hit's too)
 

@@ -247,9 +247,8 @@ class SafetyFilter(FilterData, FilterProjection, FilterPersistence,
         self._episode.reset(y)
         self.sets.reset()
         self.filter_qp.reset_warm_start()
-        self.episode_stats: dict[str, float] = {
-            "steps": 0, "interventions": 0, "fallbacks": 0, "correction_sum": 0.0,
-            "filter_time_sum": 0.0}
+        self.episode_stats: dict[str, float] = {"steps": 0, "interventions": 0, "fallbacks": 0,
+                                                "correction_sum": 0.0, "filter_time_sum": 0.0}
 
     # ------------------------------------------------------------------ gym API
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -277,11 +276,9 @@ class SafetyFilter(FilterData, FilterProjection, FilterPersistence,
         u_env = np.asarray(info.get("applied_action", applied), dtype=np.float64).ravel()
         y = read_output(info, self.n_y, obs, self.output_fn)
         self._invalid = not all_finite(y)
-        if self._invalid:
-            pass  # a non-finite output never enters the history
-        elif self._episode.y is None:
+        if not self._invalid and self._episode.y is None:  # a non-finite one never enters
             self._reset_history(y)  # the first finite output of the episode
-        else:
+        elif not self._invalid:
             self._episode.push(u_env, y)
         if self.correction_penalty:
             reward = float(reward) - self.correction_penalty * rec["correction"]
@@ -343,14 +340,17 @@ class SafetyFilter(FilterData, FilterProjection, FilterPersistence,
                                                      0.0, "stop")
         if not finite:
             status = "invalid_action"
-        return applied, self._record(u_p, u_in, applied, status, solve_time, fallback, t0)
+        return applied, self._record(u_p, u_in, applied, status, solve_time, fallback, t0,
+                                     self._corr)
 
     def _record(self, u_p: FloatArray, u_in: FloatArray, applied: FloatArray, status: str,
-                solve_time: float, fallback: str | None, t0: float) -> dict[str, Any]:
+                solve_time: float, fallback: str | None, t0: float, corr: float | None = None
+                ) -> dict[str, Any]:
         """``info["safety_filter"]`` of one step; counted in the stats unless disabled."""
-        du = applied - u_in
-        corr = math.sqrt(du.dot(du))
-        intervened = bool(fallback is not None or corr > 0.0)
+        if corr is None:  # else ||applied - u_in||, known to _project (the same sums)
+            du = applied - u_in
+            corr = math.sqrt(du.dot(du))
+        intervened = fallback is not None or corr > 0.0
         ft, enabled = time.perf_counter() - t0, status != "disabled"
         if enabled:
             st, es = self.stats, self.episode_stats

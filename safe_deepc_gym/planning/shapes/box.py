@@ -261,15 +261,13 @@ class BoxSetGrower:
         #: the last grown box not yet tested (tested when a seed first lies inside it)
         self._safe_box: tuple[list[float], list[float]] | None = None
         self._new_box: tuple[list[float], list[float]] | None = None
+        self._face_memo: dict[tuple[bool, bool, bool] | None, list[tuple[int, int]]] = {}
         #: per axis ``k`` the other axes, in order (the gap of a face of axis ``k``)
         self._others = [[j for j in range(self.dim) if j != k] for k in range(self.dim)]
         #: per axis ``k`` the obstacles by ``ol[k]`` ascending (for the upper face: nearest first)
         #: and by ``oh[k]`` descending (the lower face's)
-        self._by_lo: list[list[tuple[list[float], list[float]]]] = []
-        self._by_hi: list[list[tuple[list[float], list[float]]]] = []
-        for k in range(self.dim):
-            self._by_lo.append(sorted(self._obs, key=lambda o: o[0][k]))  # noqa: B023
-            self._by_hi.append(sorted(self._obs, key=lambda o: -o[1][k]))  # noqa: B023
+        self._by_lo = [sorted(self._obs, key=lambda o: o[0][k]) for k in self._axes]  # noqa: B023
+        self._by_hi = [sorted(self._obs, key=lambda o: -o[1][k]) for k in self._axes]  # noqa: B023
 
     def is_safe(self, lo: Sequence[float], hi: Sequence[float], quick: bool = False) -> bool:
         """Whether the box ``[lo, hi]`` is in the (shrunk) workspace and ``d`` from obstacles.
@@ -281,10 +279,8 @@ class BoxSetGrower:
         for k in range(self.dim):
             if lo[k] < wl[k] - 1e-12 or hi[k] > wh[k] + 1e-12:
                 return False
-        d2 = self._d2 - 1e-12
-        axes = self._axes
-        obs = self._obs  # the last unsafe box's obstacle first (the same verdict in any order)
-        first = self._last_unsafe
+        # the last unsafe box's obstacle first (the same verdict in any order)
+        d2, axes, obs, first = self._d2 - 1e-12, self._axes, self._obs, self._last_unsafe
         if quick:
             order: Sequence[int] = (first,) if first >= 0 else ()
         else:
@@ -298,13 +294,20 @@ class BoxSetGrower:
 
     def face_order(self, direction: Sequence[float] | None) -> list[tuple[int, int]]:
         """Faces ``(axis, side)``: those facing ``direction`` first (largest component first)."""
-        return self._faces([0.0] * self.dim if direction is None else [float(x) for x in direction])
+        return list(self._faces([0.0] * self.dim if direction is None
+                                else [float(x) for x in direction]))
 
     def _faces(self, v: list[float]) -> list[tuple[int, int]]:
-        """:meth:`face_order` of the direction ``v`` (Python floats)."""
-        neg = [-abs(x) for x in v]
-        fwd = [(k, 1 if v[k] >= 0 else -1) for k in sorted(self._axes, key=neg.__getitem__)]
-        return fwd + [(k, -s) for k, s in fwd]
+        """:meth:`face_order` of ``v`` (floats); in 2-D kept per sort order and signs (shared)."""
+        # two keys sort swapped iff the second is smaller: -abs(v[1]) < -abs(v[0])
+        key = (abs(v[1]) > abs(v[0]), v[0] >= 0, v[1] >= 0) if self.dim == 2 else None
+        if (faces := self._face_memo.get(key)) is None:
+            neg = [-abs(x) for x in v]
+            fwd = [(k, 1 if v[k] >= 0 else -1) for k in sorted(self._axes, key=neg.__getitem__)]
+            faces = fwd + [(k, -s) for k, s in fwd]
+            if key is not None:
+                self._face_memo[key] = faces
+        return faces
 
     def grow(self, points: ArrayLike, direction: ArrayLike | None = None) -> FloatArray | None:
         """Maximal box (greedy per face) containing ``points``.
@@ -364,8 +367,7 @@ class BoxSetGrower:
                     hi[k] = lim
             elif -lim < lo[k]:  # = min(lo[k], -lim)
                 lo[k] = -lim
-        box = self._safe_box  # the new box is tested when a seed first lies in it
-        self._new_box = None if box is not None and box == (lo, hi) else (lo[:], hi[:])
+        self._new_box = None if self._safe_box == (lo, hi) else (lo[:], hi[:])  # tested later
         return hi + [-x for x in lo]
 
     def _in_safe_box(self, lo: list[float], hi: list[float]) -> bool:
