@@ -18,6 +18,8 @@ the proposal itself, so the QP would return ``u_p`` too.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from safe_deepc_gym._linalg import pinv_and_null
@@ -114,6 +116,11 @@ class BrakingCertificate:
         self._r_h = self._r[self._rows_out].reshape(N, -1)  # a view
         self._r_of: FloatArray | None = None
 
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        """Unpickled: the offsets' view of ``_r`` again (numpy does not keep views), no cache."""
+        self.__dict__.update(state)
+        self._r_h, self._r_of = self._r[self._rows_out].reshape(self.N, -1), None
+
     def _load(self, theta: FloatArray, u_p: FloatArray) -> FloatArray:
         z = self._z
         nth = theta.size
@@ -209,8 +216,14 @@ class PlanCheck:
         self._Q = Q
         self._r = np.zeros(Q.shape[0])
         self._r[:n_in] = fu_v
-        self._r_h = self._r[n_in:n_in + N * m].reshape(N, m)  # h + s per output, a view
+        self._h_rows, self._h_shape = slice(n_in, n_in + N * m), (N, m)
+        self._r_h = self._r[self._h_rows].reshape(N, m)  # h + s per output, a view
         self._r_of: tuple[FloatArray | None, float] = (None, 0.0)  # a read-only h and s
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        """Unpickled: the offsets' view of ``_r`` again (numpy does not keep views), no cache."""
+        self.__dict__.update(state)
+        self._r_h, self._r_of = self._r[self._h_rows].reshape(*self._h_shape), (None, 0.0)
 
     def ok(self, w: FloatArray, h: FloatArray, s: float, tol: float) -> bool:
         """Whether the plan ``w`` meets every row to within ``tol`` in ``F y <= h + s``."""

@@ -274,14 +274,13 @@ class FilterQP:
         return {**fb, **self.solver_options}
 
     def _new_solver(self) -> None:
-        # prepare()'s D_theta theta and its output rows, ub without h, its output rows as
-        # (N - n_t, m), solve()'s ub (views); a new solver (also unpickled) needs a prepare()
+        # prepare()'s D_theta theta (its output rows), ub without h; solve()'s ub (its output rows)
+        # and h over them, kept for a read-only h owning its data; a new solver needs a prepare()
         self._prepared, self._off = False, np.zeros(self.C.shape[0])
         self._off_out = self._off[self._rows_out]
-        self._uo_flat = np.zeros(self._ub_out_const.size)
-        self._uo_step = self._uo_flat.reshape(self._n_out_blocks, -1)
-        self._ub_step = np.zeros(self.C.shape[0])
-        self._ub_out = self._ub_step[self._rows_out].reshape(self._n_out_blocks, -1)
+        self._uo_flat, self._ub_step = np.zeros(self._ub_out_const.size), np.zeros(self.C.shape[0])
+        self._ub_out, self._h_rows = self._ub_step[self._rows_out], self._uo_flat
+        self._h_of: FloatArray | None = None
         self._qp: DaqpDenseQP | ActiveSetDenseQP | PersistentDenseQP | QpsolversQP
         self._qp = make_dense_qp(self.H, self.C, self._lb_const, self._ub_const, None,
                                  solver=self.solver, **self.solver_settings())
@@ -331,11 +330,13 @@ class FilterQP:
         """
         if not self._prepared:
             raise SafetyFilterError("call FilterQP.prepare(theta, u_p) before solve()")
-        ub = self._ub_step
-        np.add(self._uo_step, h, out=self._ub_out)  # the output rows of ub, in place
+        if h is not self._h_of or h.flags.writeable:  # h repeated over the N - n_t outputs
+            self._h_rows = np.tile(h, self._n_out_blocks)
+            self._h_of = None if h.flags.writeable or h.base is not None else h
+        np.add(self._uo_flat, self._h_rows, out=self._ub_out)  # the output rows of ub, in place
         if self.soft_margin_max > 0.0:
-            ub[-1] = self.soft_margin_max if slack_max is None else slack_max
-        self._qp.update(g=self._g_step, u=ub)
+            self._ub_step[-1] = self.soft_margin_max if slack_max is None else slack_max
+        self._qp.update(g=self._g_step, u=self._ub_step)
         return self._qp.solve()
 
     def slack(self, xi: FloatArray) -> float:

@@ -11,6 +11,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from safe_deepc_gym._typing import FloatArray
@@ -51,19 +53,30 @@ class FilterEpisode:
             self.theta[nu * Ti:] = np.tile(y, Ti)  # at rest at y before t = 0
         self.y = y
         self.chain.reset()
+        self._views()
+
+    def _views(self) -> None:
+        """push()'s views of ``theta``: the moves ``(to, from)`` and the last input and output."""
+        th, nu, ny, Ti = self.theta, self.n_u, self.n_y, self.T_ini  # noqa: N806
+        nU = nu * Ti  # noqa: N806
+        if nu == ny:  # both blocks shift by nu: one move (the seam is overwritten by u)
+            self._moves = [(th[:-nu], th[nu:])]
+        else:
+            self._moves = [(th[: nU - nu], th[nu:nU]), (th[nU: nU + ny * (Ti - 1)], th[nU + ny:])]
+        self._u_last, self._y_last = th[nU - nu: nU], th[nU + ny * (Ti - 1):]
 
     def push(self, u: FloatArray, y: FloatArray) -> None:
         """Append the applied input ``u`` and the new output ``y`` (the oldest sample drops)."""
-        th, nu, ny, Ti = self.theta, self.n_u, self.n_y, self.T_ini
-        nU = nu * Ti
-        if nu == ny:  # both blocks shift by nu: one move (the seam is overwritten by u)
-            th[:-nu] = th[nu:]
-        else:
-            th[: nU - nu] = th[nu:nU]
-            th[nU: nU + ny * (Ti - 1)] = th[nU + ny:]
-        th[nU - nu: nU] = u
-        th[nU + ny * (Ti - 1):] = y
+        for to, fro in self._moves:
+            to[...] = fro
+        self._u_last[...] = u
+        self._y_last[...] = y
         self.y = y
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        """Unpickled: the views of ``theta`` again (numpy does not keep views)."""
+        self.__dict__.update(state)
+        self._views()
 
     def replace_output(self, y: FloatArray) -> None:
         """Make ``y`` the current output (the last sample of ``theta``)."""

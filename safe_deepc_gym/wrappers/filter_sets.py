@@ -82,7 +82,7 @@ class FilterSets:
         self._band_h: FloatArray | None = None
         self._band_slack = 0.0
         self._band_margin = 0.0
-        self._memo_key: tuple[Any, Any, bytes] | None = None  # the last growth (grow)
+        self._memo_key: tuple[Any, ...] | None = None  # the last growth (grow, grow_box)
         self._memo_grower: Any = None
         self._memo_h: FloatArray | list[float] | None = None
         self._no_box = False  # the last growth found none (excludes is worth trying)
@@ -157,7 +157,7 @@ class FilterSets:
         The box grower's set depends on the points only through it; the memo is keyed by it
         (no zero in it: ``-0.0 == 0.0``, whose sign the set may keep).
         """
-        key = (tuple(lo), tuple(hi), u_p.tobytes())
+        key = (*lo, *hi, u_p.tobytes())
         if (key == self._memo_key and self._memo_grower is self.grower
                 and 0.0 not in lo and 0.0 not in hi):
             h_new = self._memo_h

@@ -193,9 +193,8 @@ def column_bounds(cols: list[list[float]], lead: Sequence[float] | None = None
                   ) -> tuple[list[float], list[float]] | None:
     """Per-axis ``(min, max)`` of the columns ``cols[k]`` (Python floats; None: not finite).
 
-    ``lead``: a first value per axis, ``lead[k]`` before ``cols[k]`` (the same ``min`` and
-    ``max`` as of ``[lead[k], *cols[k]]``, ties to the first, without the list). For a few
-    points Python's ``min``/``max`` give numpy's values (ties: the first), faster.
+    With ``lead``, of ``[lead[k], *cols[k]]`` (without the list). For a few points Python's
+    ``min``/``max`` give numpy's values (ties: the first), faster.
     """
     lo, hi, s = [], [], 0.0
     for k, c in enumerate(cols):
@@ -213,8 +212,7 @@ def _gap2(ol: Sequence[float], oh: Sequence[float], lo: Sequence[float], hi: Seq
     """Squared distance of the boxes ``[lo, hi]`` and ``[ol, oh]`` over ``axes`` (in order)."""
     g2 = 0.0
     for j in axes:
-        gj = ol[j] - hi[j]
-        gj2 = lo[j] - oh[j]
+        gj, gj2 = ol[j] - hi[j], lo[j] - oh[j]
         if gj2 > gj:
             gj = gj2
         if gj > 0.0:
@@ -264,10 +262,12 @@ class BoxSetGrower:
         self._face_memo: dict[tuple[bool, bool, bool] | None, list[tuple[int, int]]] = {}
         #: per axis ``k`` the other axes, in order (the gap of a face of axis ``k``)
         self._others = [[j for j in range(self.dim) if j != k] for k in range(self.dim)]
-        #: per axis ``k`` the obstacles by ``ol[k]`` ascending (for the upper face: nearest first)
-        #: and by ``oh[k]`` descending (the lower face's)
-        self._by_lo = [sorted(self._obs, key=lambda o: o[0][k]) for k in self._axes]  # noqa: B023
-        self._by_hi = [sorted(self._obs, key=lambda o: -o[1][k]) for k in self._axes]  # noqa: B023
+        #: per face ``(k, side)`` the obstacles nearest first ``(c, ol, oh)``: the upper face's by
+        #: ``c = ol[k]`` ascending, the lower face's by ``c = -oh[k]`` ascending (stable sorts)
+        self._near: dict[tuple[int, int], list[tuple[float, list[float], list[float]]]] = {}
+        for k in self._axes:
+            self._near[k, 1] = sorted([(a[k], a, b) for a, b in self._obs], key=lambda t: t[0])
+            self._near[k, -1] = sorted([(-b[k], a, b) for a, b in self._obs], key=lambda t: t[0])
 
     def is_safe(self, lo: Sequence[float], hi: Sequence[float], quick: bool = False) -> bool:
         """Whether the box ``[lo, hi]`` is in the (shrunk) workspace and ``d`` from obstacles.
@@ -348,13 +348,11 @@ class BoxSetGrower:
         # the face; a limit is a min (max) of the same values in any order (none is -0.0: s > 0),
         # so the limits are those of testing every obstacle. r2: is_safe's sum without axis k.
         # A lower face runs negated (c = -oh[k]): negation is exact and commutes with rounding.
-        dirs = ([0.0] * self.dim if direction is None
-                else np.asarray(direction, dtype=np.float64).tolist())
+        dirs = [0.0] * self.dim if direction is None else np.asarray(direction, np.float64).tolist()
         for k, side in self._faces(dirs):
             oth, up = others[k], side > 0
             lim, edge = (wh[k], hi[k] - 1e-12) if up else (-wl[k], -(lo[k] + 1e-12))
-            for ol, oh in (self._by_lo if up else self._by_hi)[k]:
-                c = ol[k] if up else -oh[k]
+            for c, ol, oh in self._near[k, side]:
                 if not c >= edge:  # behind the face (a NaN edge: every obstacle)
                     continue
                 if c - dd >= lim:
@@ -362,10 +360,9 @@ class BoxSetGrower:
                 r2 = _gap2(ol, oh, lo, hi, oth)
                 if r2 < d2 and (v := c - math.sqrt(d2 - r2)) < lim:
                     lim = v
-            if up:
-                if lim > hi[k]:  # = max(hi[k], lim)
-                    hi[k] = lim
-            elif -lim < lo[k]:  # = min(lo[k], -lim)
+            if up and lim > hi[k]:  # = max(hi[k], lim)
+                hi[k] = lim
+            elif not up and -lim < lo[k]:  # = min(lo[k], -lim)
                 lo[k] = -lim
         self._new_box = None if self._safe_box == (lo, hi) else (lo[:], hi[:])  # tested later
         return hi + [-x for x in lo]
