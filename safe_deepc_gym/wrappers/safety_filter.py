@@ -204,9 +204,10 @@ class SafetyFilter(FilterData, FilterProjection, FilterPersistence,
                 raise SafetyFilterError(f"margin must be finite and >= 0, got {margin}")
         self.safe_set_kind = safe_set
         self.stats: dict[str, int] = dict.fromkeys(_STATS, 0)
-        if stop_input is None:
-            stop_input = equilibrium_input(base, self.n_u)
-        self.stop_input, self._fu_slack = interior_stop_input(stop_input, self._Fu, self._fu)
+        self.stop_input, self._fu_slack = interior_stop_input(
+            equilibrium_input(base, self.n_u) if stop_input is None else stop_input, self._Fu,
+            self._fu)
+        self._zero_stop = not np.signbit(self.stop_input).any() and not self.stop_input.any()
         self.output_fn = output_fn
         self.timing = FilterTiming()
         self.model_order, self.robust = model_order, robust
@@ -329,8 +330,8 @@ class SafetyFilter(FilterData, FilterProjection, FilterPersistence,
         finite = all_finite(u_p)
         if not finite:
             self.stats["invalid_actions"] += 1
-        u_in = (into_input_set(u_p, self.stop_input, self._Fu, self._fu_slack) if finite
-                else self.stop_input.copy())
+        u_in = (into_input_set(u_p, self.stop_input, self._Fu, self._fu_slack,
+                               zero_stop=self._zero_stop) if finite else self.stop_input.copy())
         try:
             applied, status, solve_time, fallback = self._project(u_in)
         except Exception:  # noqa: BLE001 - never crash the episode: a counted stop input
