@@ -23,7 +23,14 @@ from safe_deepc_gym.wrappers.filter_episode import FilterEpisode
 from safe_deepc_gym.wrappers.filter_recovery import band_recovery, recovery_input, room
 from safe_deepc_gym.wrappers.filter_sets import FilterSets
 
-__all__ = ["FilterProjection"]
+__all__ = ["FilterProjection", "position_index"]
+
+
+def position_index(indices: tuple[int, ...]) -> slice | NDArray[np.intp]:
+    """``y[index]``: the position components of an output (a slice, a view, if contiguous)."""
+    if indices and indices == tuple(range(indices[0], indices[0] + len(indices))):
+        return slice(indices[0], indices[0] + len(indices))
+    return np.array(indices, dtype=np.intp)
 
 
 class FilterProjection:
@@ -33,7 +40,7 @@ class FilterProjection:
     certificate: BrakingCertificate
     sets: FilterSets
     _episode: FilterEpisode
-    _pos_idx: NDArray[np.intp]
+    _pos_idx: slice | NDArray[np.intp]
     stats: dict[str, int]
     stop_input: FloatArray
     soft_margin_max: float

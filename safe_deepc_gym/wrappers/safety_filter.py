@@ -76,7 +76,7 @@ from safe_deepc_gym.wrappers.filter_env import (
 from safe_deepc_gym.wrappers.filter_episode import FilterEpisode
 from safe_deepc_gym.wrappers.filter_moving import MovingGuard, moving_guard
 from safe_deepc_gym.wrappers.filter_persistence import FilterPersistence
-from safe_deepc_gym.wrappers.filter_project import FilterProjection
+from safe_deepc_gym.wrappers.filter_project import FilterProjection, position_index
 from safe_deepc_gym.wrappers.filter_sets import FilterSets, SceneWatch
 from safe_deepc_gym.wrappers.filter_timing import FilterTiming
 
@@ -179,7 +179,7 @@ class SafetyFilter(FilterData, FilterProjection, FilterPersistence,
         self._base = base  # env.unwrapped (step: the scene watch)
         self.scene = planning_scene(base)  # the footprint's scene (a point: base.scene)
         self._scene_watch = SceneWatch(getattr(base, "scene", None))
-        self._pos_idx = np.array(self.output_indices, dtype=np.intp)
+        self._pos_idx = position_index(self.output_indices)
         self.n_u = self._Fu.shape[1]
         self.T_ini, self.N = int(T_ini), int(N)
         self.n_terminal = 2 if n_terminal is None else int(n_terminal)  # None: from the data
