@@ -255,14 +255,12 @@ def _differs(a: FloatArray | list[float], b: list[float], tol: float) -> bool:
 
     As there, a NaN difference is the maximum and fails the comparison: False.
     """
-    big = False
-    for x, y in zip(a if isinstance(a, list) else a.tolist(), b, strict=True):
-        v = abs(x - y)
-        if v != v:
-            return False
-        if v > tol:
-            big = True
-    return big
+    al = a if isinstance(a, list) else a.tolist()
+    if len(al) != len(b):
+        raise ValueError(f"vectors of {len(al)} and {len(b)} entries")
+    d = list(map(abs, map(float.__sub__, al, b)))  # |x - y| (C loops)
+    s = sum(d)  # NaN iff a difference is NaN (the entries are >= 0)
+    return s == s and bool(d) and max(d) > tol
 
 
 def _grow_roomiest(grower: Any, p: FloatArray, u_p: FloatArray) -> FloatArray | None:
