@@ -281,6 +281,9 @@ class FilterQP:
         self._uo_flat, self._ub_step = np.zeros(self._ub_out_const.size), np.zeros(self.C.shape[0])
         self._ub_out, self._h_rows = self._ub_step[self._rows_out], self._uo_flat
         self._h_of: FloatArray | None = None
+        w = self._w = self._plan_stop.copy()  # _plan_vector's buffer: the stop inputs stay
+        self._w_v, self._w_y1 = w[:self._Zt.shape[0]], w[self._nU:]  # and its views
+        self._w_u, self._w_y = w[:self._nU].reshape(self.N, -1), self._w_y1.reshape(self.N, -1)
         self._qp: DaqpDenseQP | ActiveSetDenseQP | PersistentDenseQP | QpsolversQP
         self._qp = make_dense_qp(self.H, self.C, self._lb_const, self._ub_const, None,
                                  solver=self.solver, **self.solver_settings())
@@ -325,8 +328,7 @@ class FilterQP:
         h : ndarray, shape (m,)
             Offsets of the safe set.
         slack_max : float, optional
-            Bound of the soft-margin slack in this set (default ``soft_margin_max``; a set
-            grown with a smaller margin has less to give). Ignored without a slack.
+            The set's soft-margin slack bound (default ``soft_margin_max``; ignored without one).
         """
         if not self._prepared:
             raise SafetyFilterError("call FilterQP.prepare(theta, u_p) before solve()")
@@ -363,37 +365,35 @@ class FilterQP:
         if self.soft_margin_max > 0.0 and not -tol <= s <= s_max + tol:
             return None
         w = self._plan_vector(theta, x)
-        return self._split(w) if self._plan_check.ok(w, h, max(s, 0.0), tol) else None
+        return self._split() if self._plan_check.ok(w, h, max(s, 0.0), tol) else None
 
     def first_input(self, xi: FloatArray) -> FloatArray:
         """``u_{0|t}`` of the prepared step's solution ``xi`` (the first input of its plan)."""
-        return self._plan_vector(self._th_step, xi)[: self.n_u]
+        return self._plan_vector(self._th_step, xi)[: self.n_u].copy()
 
     def plan(self, theta: FloatArray, xi: FloatArray) -> tuple[FloatArray, FloatArray]:
         """Inputs ``u_{0..N-1}`` (N, n_u) and positions ``y_{1..N}`` (N, n_pos) of ``xi``."""
-        return self._split(self._plan_vector(theta, xi))
+        self._plan_vector(theta, xi)
+        return self._split()
 
-    def _split(self, w: FloatArray) -> tuple[FloatArray, FloatArray]:
-        return w[:self._nU].reshape(self.N, self.n_u), w[self._nU:].reshape(self.N, -1)
+    def _split(self) -> tuple[FloatArray, FloatArray]:
+        return self._w_u.copy(), self._w_y.copy()  # the buffer's plan as two new arrays
 
     def _plan_vector(self, th: FloatArray, xi: FloatArray) -> FloatArray:
-        """``[u_0; ...; u_{N-1}; y_1; ...; y_N]`` of ``xi``, one new array."""
+        """``[u_0; ...; u_{N-1}; y_1; ...; y_N]`` of ``xi`` in the buffer ``_w`` (reused)."""
         zx = self._Zt.dot(xi)
-        w = self._plan_stop.copy()  # the stop inputs in place
-        v, y = w[:zx.size], w[self._nU:]  # free inputs, stop inputs, positions
+        v, y = self._w_v, self._w_y1  # free inputs and positions (the stop inputs stay)
         self._K_th.dot(th, v)  # (K_th th + k_c) + Z xi, in place (dot into v: the same sums)
         v += self._k_c
         v += zx
         self._Yth_full.dot(th, y)
         y += self._yc_full
         y += self._Yv.dot(zx)
-        return w
+        return self._w
 
     # ------------------------------------------------------------------ pickling
     def __getstate__(self) -> dict[str, Any]:
-        state = self.__dict__.copy()
-        state["_qp"] = None  # proxsuite objects do not pickle; rebuilt on load
-        return state
+        return {**self.__dict__, "_qp": None}  # proxsuite objects do not pickle; rebuilt on load
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.__dict__.update(state)
