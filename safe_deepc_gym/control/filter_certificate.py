@@ -216,22 +216,26 @@ class PlanCheck:
         self._Q = Q
         self._r = np.zeros(Q.shape[0])
         self._r[:n_in] = fu_v
-        self._h_rows, self._h_shape = slice(n_in, n_in + N * m), (N, m)
-        self._r_h = self._r[self._h_rows].reshape(N, m)  # h + s per output, a view
+        self._h_rows, self._N = slice(n_in, n_in + N * m), N
+        self._r_h = self._r[self._h_rows]  # h + s over the N outputs, a view
+        self._h_rep = np.zeros(N * m)  # h over the N outputs (for the h of _r_of)
         self._r_of: tuple[FloatArray | None, float] = (None, 0.0)  # a read-only h and s
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         """Unpickled: the offsets' view of ``_r`` again (numpy does not keep views), no cache."""
         self.__dict__.update(state)
-        self._r_h, self._r_of = self._r[self._h_rows].reshape(*self._h_shape), (None, 0.0)
+        self._r_h, self._r_of = self._r[self._h_rows], (None, 0.0)
 
     def ok(self, w: FloatArray, h: FloatArray, s: float, tol: float) -> bool:
         """Whether the plan ``w`` meets every row to within ``tol`` in ``F y <= h + s``."""
         h0, s0 = self._r_of
         if h is not h0 or s != s0 or h.flags.writeable:  # the active set's rows stay
-            self._r_h[:] = h  # over the N outputs
+            if h is not h0 or h.flags.writeable:  # the same h: its repetition stays
+                self._h_rep = np.tile(h, self._N)
             if s != 0.0:
-                self._r_h += s
+                np.add(self._h_rep, s, out=self._r_h)  # = (h + s) per output
+            else:
+                self._r_h[:] = self._h_rep
             # kept for an h that cannot change: read-only and owning its data (a switched set)
             self._r_of = (None if h.flags.writeable or h.base is not None else h, s)
         v = self._Q.dot(w)
