@@ -108,6 +108,7 @@ class BrakingCertificate:
         self._y = (Yfz, yfc)
         self._stop_t = stop_t
         self._z = np.zeros(n_th + nu)
+        self._z_th, self._z_u = self._z[:n_th], self._z[n_th:]
         self.N, self.n_u, self.tol = N, nu, float(tol)
         # the last values()' array, and the offsets [0 (input rows); h per output] of a set
         # (check_values: one subtraction per set; kept for an h that cannot change)
@@ -120,13 +121,12 @@ class BrakingCertificate:
         """Unpickled: the offsets' view of ``_r`` again (numpy does not keep views), no cache."""
         self.__dict__.update(state)
         self._r_h, self._r_of = self._r[self._rows_out].reshape(self.N, -1), None
+        self._z_th, self._z_u = self._z[:-self.n_u], self._z[-self.n_u:]
 
     def _load(self, theta: FloatArray, u_p: FloatArray) -> FloatArray:
-        z = self._z
-        nth = theta.size
-        z[:nth] = theta
-        z[nth:] = u_p
-        return z
+        self._z_th[...] = theta  # z = [theta; u_p] in place (views)
+        self._z_u[...] = u_p
+        return self._z
 
     def check(self, theta: FloatArray, u_p: FloatArray, h: FloatArray) -> bool:
         """Whether the braking candidate starting with ``u_p`` satisfies every constraint.
