@@ -356,10 +356,10 @@ class SafetyFilter(FilterData, FilterProjection, FilterPersistence,
         if enabled:
             st, es = self.stats, self.episode_stats
             st["steps"] += 1
-            st["interventions"] += int(intervened)
+            st["interventions"] += intervened  # a bool: int + bool is an int
             es["steps"] += 1
-            es["interventions"] += int(intervened)
-            es["fallbacks"] += int(fallback is not None)
+            es["interventions"] += intervened
+            es["fallbacks"] += fallback is not None
             es["correction_sum"] += corr
             es["filter_time_sum"] += ft
             self.timing.record(ft, solve_time)
