@@ -281,11 +281,9 @@ class BoxSetGrower:
                 return False
         # the last unsafe box's obstacle first (the same verdict in any order)
         d2, axes, obs, first = self._d2 - 1e-12, self._axes, self._obs, self._last_unsafe
-        if quick:
-            order: Sequence[int] = (first,) if first >= 0 else ()
-        else:
-            order = range(len(obs)) if first < 0 else (first, *range(len(obs)))
-        for i in order:
+        if quick:  # that obstacle alone (unsafe: it stays the last unsafe box's)
+            return first < 0 or not _gap2(*obs[first], lo, hi, axes) < d2
+        for i in (range(len(obs)) if first < 0 else (first, *range(len(obs)))):
             ol, oh = obs[i]
             if _gap2(ol, oh, lo, hi, axes) < d2:
                 self._last_unsafe = i
