@@ -18,6 +18,8 @@ the proposal itself, so the QP would return ``u_p`` too.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from safe_deepc_gym._linalg import pinv_and_null
@@ -106,6 +108,7 @@ class BrakingCertificate:
         self._y = (Yfz, yfc)
         self._stop_t = stop_t
         self._z = np.zeros(n_th + nu)
+        self._z_th, self._z_u = self._z[:n_th], self._z[n_th:]
         self.N, self.n_u, self.tol = N, nu, float(tol)
         # the last values()' array, and the offsets [0 (input rows); h per output] of a set
         # (check_values: one subtraction per set; kept for an h that cannot change)
@@ -114,12 +117,16 @@ class BrakingCertificate:
         self._r_h = self._r[self._rows_out].reshape(N, -1)  # a view
         self._r_of: FloatArray | None = None
 
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        """Unpickled: the offsets' view of ``_r`` again (numpy does not keep views), no cache."""
+        self.__dict__.update(state)
+        self._r_h, self._r_of = self._r[self._rows_out].reshape(self.N, -1), None
+        self._z_th, self._z_u = self._z[:-self.n_u], self._z[-self.n_u:]
+
     def _load(self, theta: FloatArray, u_p: FloatArray) -> FloatArray:
-        z = self._z
-        nth = theta.size
-        z[:nth] = theta
-        z[nth:] = u_p
-        return z
+        self._z_th[...] = theta  # z = [theta; u_p] in place (views)
+        self._z_u[...] = u_p
+        return self._z
 
     def check(self, theta: FloatArray, u_p: FloatArray, h: FloatArray) -> bool:
         """Whether the braking candidate starting with ``u_p`` satisfies every constraint.
@@ -209,16 +216,26 @@ class PlanCheck:
         self._Q = Q
         self._r = np.zeros(Q.shape[0])
         self._r[:n_in] = fu_v
-        self._r_h = self._r[n_in:n_in + N * m].reshape(N, m)  # h + s per output, a view
+        self._h_rows, self._N = slice(n_in, n_in + N * m), N
+        self._r_h = self._r[self._h_rows]  # h + s over the N outputs, a view
+        self._h_rep = np.zeros(N * m)  # h over the N outputs (for the h of _r_of)
         self._r_of: tuple[FloatArray | None, float] = (None, 0.0)  # a read-only h and s
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        """Unpickled: the offsets' view of ``_r`` again (numpy does not keep views), no cache."""
+        self.__dict__.update(state)
+        self._r_h, self._r_of = self._r[self._h_rows], (None, 0.0)
 
     def ok(self, w: FloatArray, h: FloatArray, s: float, tol: float) -> bool:
         """Whether the plan ``w`` meets every row to within ``tol`` in ``F y <= h + s``."""
         h0, s0 = self._r_of
         if h is not h0 or s != s0 or h.flags.writeable:  # the active set's rows stay
-            self._r_h[:] = h  # over the N outputs
+            if h is not h0 or h.flags.writeable:  # the same h: its repetition stays
+                self._h_rep = np.tile(h, self._N)
             if s != 0.0:
-                self._r_h += s
+                np.add(self._h_rep, s, out=self._r_h)  # = (h + s) per output
+            else:
+                self._r_h[:] = self._h_rep
             # kept for an h that cannot change: read-only and owning its data (a switched set)
             self._r_of = (None if h.flags.writeable or h.base is not None else h, s)
         v = self._Q.dot(w)

@@ -267,21 +267,23 @@ class FilterQP:
         # the ProxQP fallback mostly meets infeasible QPs: a short iteration budget
         fb = {"eps_abs": 1e-8 if solver != "proxsuite" else 1e-9, "max_iter": 200}
         if solver == "daqp":  # an infeasible QP confirmed by a cold DAQP solve, not ProxQP
-            return {"primal_tol": 1e-7, "confirm_infeasible": True, **fb,
-                    **self.solver_options}
+            return {"primal_tol": 1e-7, "confirm_infeasible": True, **fb, **self.solver_options}
         if solver == "active_set":
             # max_iter is the active-set solver's own limit here (rows added per solve)
             return {"eps_abs": 1e-8, "tol": 1e-7, "max_iter": 30, **self.solver_options}
         return {**fb, **self.solver_options}
 
     def _new_solver(self) -> None:
-        # prepare()'s ub without h, its output rows as (N - n_t, m) and solve()'s ub (views);
-        # a new solver (also after unpickling) needs a new prepare()
-        self._prepared = False
-        self._uo_flat = np.zeros(self._ub_out_const.size)
-        self._uo_step = self._uo_flat.reshape(self._n_out_blocks, -1)
-        self._ub_step = np.zeros(self.C.shape[0])
-        self._ub_out = self._ub_step[self._rows_out].reshape(self._n_out_blocks, -1)
+        # prepare()'s D_theta theta (its output rows), ub without h; solve()'s ub (its output rows)
+        # and h over them, kept for a read-only h owning its data; a new solver needs a prepare()
+        self._prepared, self._off = False, np.zeros(self.C.shape[0])
+        self._off_out = self._off[self._rows_out]
+        self._uo_flat, self._ub_step = np.zeros(self._ub_out_const.size), np.zeros(self.C.shape[0])
+        self._ub_out, self._h_rows = self._ub_step[self._rows_out], self._uo_flat
+        self._h_of: FloatArray | None = None
+        w = self._w = self._plan_stop.copy()  # _plan_vector's buffer: the stop inputs stay
+        self._w_v, self._w_y1 = w[:self._Zt.shape[0]], w[self._nU:]  # and its views
+        self._w_u, self._w_y = w[:self._nU].reshape(self.N, -1), self._w_y1.reshape(self.N, -1)
         self._qp: DaqpDenseQP | ActiveSetDenseQP | PersistentDenseQP | QpsolversQP
         self._qp = make_dense_qp(self.H, self.C, self._lb_const, self._ub_const, None,
                                  solver=self.solver, **self.solver_settings())
@@ -308,15 +310,14 @@ class FilterQP:
         u_p : ndarray, shape (n_u,)
             The proposal (already in ``U``).
         """
-        th = theta
-        off = self._D_theta.dot(th)  # into the step's buffers (update copies u)
+        off = self._D_theta.dot(theta, self._off)  # into the step's buffers (update copies u)
         np.subtract(self._ub_const, off, out=self._ub_step)
-        np.subtract(self._ub_out_const, off[self._rows_out], out=self._uo_flat)
-        g = self._G_theta.dot(th)  # (G_theta th + G_prop u_p) + g_const, in place
+        np.subtract(self._ub_out_const, self._off_out, out=self._uo_flat)
+        g = self._G_theta.dot(theta)  # (G_theta th + G_prop u_p) + g_const, in place
         g += self._G_prop.dot(u_p)
         g += self._g_const
         self._g_step = g
-        self._th_step = th  # first_input's (the caller's array: unchanged within the step)
+        self._th_step = theta  # first_input's (the caller's array: unchanged within the step)
         self._prepared = True
 
     def solve(self, h: FloatArray, slack_max: float | None = None) -> QPSolution:
@@ -327,16 +328,17 @@ class FilterQP:
         h : ndarray, shape (m,)
             Offsets of the safe set.
         slack_max : float, optional
-            Bound of the soft-margin slack in this set (default ``soft_margin_max``; a set
-            grown with a smaller margin has less to give). Ignored without a slack.
+            The set's soft-margin slack bound (default ``soft_margin_max``; ignored without one).
         """
         if not self._prepared:
             raise SafetyFilterError("call FilterQP.prepare(theta, u_p) before solve()")
-        ub = self._ub_step
-        np.add(self._uo_step, h, out=self._ub_out)  # the output rows of ub, in place
+        if h is not self._h_of or h.flags.writeable:  # h repeated over the N - n_t outputs
+            self._h_rows = np.tile(h, self._n_out_blocks)
+            self._h_of = None if h.flags.writeable or h.base is not None else h
+        np.add(self._uo_flat, self._h_rows, out=self._ub_out)  # the output rows of ub, in place
         if self.soft_margin_max > 0.0:
-            ub[-1] = self.soft_margin_max if slack_max is None else slack_max
-        self._qp.update(g=self._g_step, u=ub)
+            self._ub_step[-1] = self.soft_margin_max if slack_max is None else slack_max
+        self._qp.update(g=self._g_step, u=self._ub_step)
         return self._qp.solve()
 
     def slack(self, xi: FloatArray) -> float:
@@ -359,41 +361,39 @@ class FilterQP:
         if x is None or x.shape != self._x_shape or not (
                 finite or math.isfinite(x.dot(x)) or np.all(np.isfinite(x))):  # all finite
             return None
-        s = self.slack(x)
-        s_max = self.soft_margin_max if slack_max is None else slack_max
+        s, s_max = self.slack(x), self.soft_margin_max if slack_max is None else slack_max
         if self.soft_margin_max > 0.0 and not -tol <= s <= s_max + tol:
             return None
         w = self._plan_vector(theta, x)
-        return self._split(w) if self._plan_check.ok(w, h, max(s, 0.0), tol) else None
+        return self._split() if self._plan_check.ok(w, h, max(s, 0.0), tol) else None
 
     def first_input(self, xi: FloatArray) -> FloatArray:
         """``u_{0|t}`` of the prepared step's solution ``xi`` (the first input of its plan)."""
-        return self._plan_vector(self._th_step, xi)[: self.n_u]
+        return self._plan_vector(self._th_step, xi)[: self.n_u].copy()
 
     def plan(self, theta: FloatArray, xi: FloatArray) -> tuple[FloatArray, FloatArray]:
         """Inputs ``u_{0..N-1}`` (N, n_u) and positions ``y_{1..N}`` (N, n_pos) of ``xi``."""
-        return self._split(self._plan_vector(theta, xi))
+        self._plan_vector(theta, xi)
+        return self._split()
 
-    def _split(self, w: FloatArray) -> tuple[FloatArray, FloatArray]:
-        return w[:self._nU].reshape(self.N, self.n_u), w[self._nU:].reshape(self.N, -1)
+    def _split(self) -> tuple[FloatArray, FloatArray]:
+        return self._w_u.copy(), self._w_y.copy()  # the buffer's plan as two new arrays
 
     def _plan_vector(self, th: FloatArray, xi: FloatArray) -> FloatArray:
-        """``[u_0; ...; u_{N-1}; y_1; ...; y_N]`` of ``xi``, one new array."""
+        """``[u_0; ...; u_{N-1}; y_1; ...; y_N]`` of ``xi`` in the buffer ``_w`` (reused)."""
         zx = self._Zt.dot(xi)
-        w = self._plan_stop.copy()  # the stop inputs in place
-        nv, nU = zx.size, self._nU  # noqa: N806
-        v, y = w[:nv], w[nU:]  # free inputs, stop inputs, positions
-        np.add(self._K_th.dot(th), self._k_c, out=v)
+        v, y = self._w_v, self._w_y1  # free inputs and positions (the stop inputs stay)
+        self._K_th.dot(th, v)  # (K_th th + k_c) + Z xi, in place (dot into v: the same sums)
+        v += self._k_c
         v += zx
-        np.add(self._Yth_full.dot(th), self._yc_full, out=y)
+        self._Yth_full.dot(th, y)
+        y += self._yc_full
         y += self._Yv.dot(zx)
-        return w
+        return self._w
 
     # ------------------------------------------------------------------ pickling
     def __getstate__(self) -> dict[str, Any]:
-        state = self.__dict__.copy()
-        state["_qp"] = None  # proxsuite objects do not pickle; rebuilt on load
-        return state
+        return {**self.__dict__, "_qp": None}  # proxsuite objects do not pickle; rebuilt on load
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.__dict__.update(state)

@@ -82,7 +82,7 @@ class FilterSets:
         self._band_h: FloatArray | None = None
         self._band_slack = 0.0
         self._band_margin = 0.0
-        self._memo_key: tuple[Any, Any, bytes] | None = None  # the last growth (grow)
+        self._memo_key: tuple[Any, ...] | None = None  # the last growth (grow, grow_box)
         self._memo_grower: Any = None
         self._memo_h: FloatArray | list[float] | None = None
         self._no_box = False  # the last growth found none (excludes is worth trying)
@@ -157,7 +157,7 @@ class FilterSets:
         The box grower's set depends on the points only through it; the memo is keyed by it
         (no zero in it: ``-0.0 == 0.0``, whose sign the set may keep).
         """
-        key = (tuple(lo), tuple(hi), u_p.tobytes())
+        key = (*lo, *hi, u_p.tobytes())
         if (key == self._memo_key and self._memo_grower is self.grower
                 and 0.0 not in lo and 0.0 not in hi):
             h_new = self._memo_h
@@ -177,7 +177,8 @@ class FilterSets:
     def _grown(self, h_new: FloatArray | list[float] | None) -> FloatArray | None:
         """A grown set as a new array, or None (no set, or the same as the active)."""
         self._no_box = h_new is None
-        if h_new is None or not (self.h is None or _differs(h_new, self._h_list, 1e-9)):
+        if h_new is None or (type(h_new) is list and h_new == self._h_list) or not (
+                self.h is None or _differs(h_new, self._h_list, 1e-9)):  # equal: no difference
             return None
         return np.array(h_new, dtype=np.float64)  # a new array (a memo hit's too)
 
@@ -254,14 +255,12 @@ def _differs(a: FloatArray | list[float], b: list[float], tol: float) -> bool:
 
     As there, a NaN difference is the maximum and fails the comparison: False.
     """
-    big = False
-    for x, y in zip(a if isinstance(a, list) else a.tolist(), b, strict=True):
-        v = abs(x - y)
-        if v != v:
-            return False
-        if v > tol:
-            big = True
-    return big
+    al = a if isinstance(a, list) else a.tolist()
+    if len(al) != len(b):
+        raise ValueError(f"vectors of {len(al)} and {len(b)} entries")
+    d = list(map(abs, map(float.__sub__, al, b)))  # |x - y| (C loops)
+    s = sum(d)  # NaN iff a difference is NaN (the entries are >= 0)
+    return s == s and bool(d) and max(d) > tol
 
 
 def _grow_roomiest(grower: Any, p: FloatArray, u_p: FloatArray) -> FloatArray | None:

@@ -76,7 +76,7 @@ from safe_deepc_gym.wrappers.filter_env import (
 from safe_deepc_gym.wrappers.filter_episode import FilterEpisode
 from safe_deepc_gym.wrappers.filter_moving import MovingGuard, moving_guard
 from safe_deepc_gym.wrappers.filter_persistence import FilterPersistence
-from safe_deepc_gym.wrappers.filter_project import FilterProjection
+from safe_deepc_gym.wrappers.filter_project import FilterProjection, position_index
 from safe_deepc_gym.wrappers.filter_sets import FilterSets, SceneWatch
 from safe_deepc_gym.wrappers.filter_timing import FilterTiming
 
@@ -179,7 +179,7 @@ class SafetyFilter(FilterData, FilterProjection, FilterPersistence,
         self._base = base  # env.unwrapped (step: the scene watch)
         self.scene = planning_scene(base)  # the footprint's scene (a point: base.scene)
         self._scene_watch = SceneWatch(getattr(base, "scene", None))
-        self._pos_idx = np.array(self.output_indices, dtype=np.intp)
+        self._pos_idx = position_index(self.output_indices)
         self.n_u = self._Fu.shape[1]
         self.T_ini, self.N = int(T_ini), int(N)
         self.n_terminal = 2 if n_terminal is None else int(n_terminal)  # None: from the data
@@ -204,9 +204,10 @@ class SafetyFilter(FilterData, FilterProjection, FilterPersistence,
                 raise SafetyFilterError(f"margin must be finite and >= 0, got {margin}")
         self.safe_set_kind = safe_set
         self.stats: dict[str, int] = dict.fromkeys(_STATS, 0)
-        if stop_input is None:
-            stop_input = equilibrium_input(base, self.n_u)
-        self.stop_input, self._fu_slack = interior_stop_input(stop_input, self._Fu, self._fu)
+        self.stop_input, self._fu_slack = interior_stop_input(
+            equilibrium_input(base, self.n_u) if stop_input is None else stop_input, self._Fu,
+            self._fu)
+        self._zero_stop = not np.signbit(self.stop_input).any() and not self.stop_input.any()
         self.output_fn = output_fn
         self.timing = FilterTiming()
         self.model_order, self.robust = model_order, robust
@@ -247,9 +248,8 @@ class SafetyFilter(FilterData, FilterProjection, FilterPersistence,
         self._episode.reset(y)
         self.sets.reset()
         self.filter_qp.reset_warm_start()
-        self.episode_stats: dict[str, float] = {
-            "steps": 0, "interventions": 0, "fallbacks": 0, "correction_sum": 0.0,
-            "filter_time_sum": 0.0}
+        self.episode_stats: dict[str, float] = {"steps": 0, "interventions": 0, "fallbacks": 0,
+                                                "correction_sum": 0.0, "filter_time_sum": 0.0}
 
     # ------------------------------------------------------------------ gym API
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -277,11 +277,9 @@ class SafetyFilter(FilterData, FilterProjection, FilterPersistence,
         u_env = np.asarray(info.get("applied_action", applied), dtype=np.float64).ravel()
         y = read_output(info, self.n_y, obs, self.output_fn)
         self._invalid = not all_finite(y)
-        if self._invalid:
-            pass  # a non-finite output never enters the history
-        elif self._episode.y is None:
+        if not self._invalid and self._episode.y is None:  # a non-finite one never enters
             self._reset_history(y)  # the first finite output of the episode
-        else:
+        elif not self._invalid:
             self._episode.push(u_env, y)
         if self.correction_penalty:
             reward = float(reward) - self.correction_penalty * rec["correction"]
@@ -332,8 +330,8 @@ class SafetyFilter(FilterData, FilterProjection, FilterPersistence,
         finite = all_finite(u_p)
         if not finite:
             self.stats["invalid_actions"] += 1
-        u_in = (into_input_set(u_p, self.stop_input, self._Fu, self._fu_slack) if finite
-                else self.stop_input.copy())
+        u_in = (into_input_set(u_p, self.stop_input, self._Fu, self._fu_slack,
+                               zero_stop=self._zero_stop) if finite else self.stop_input.copy())
         try:
             applied, status, solve_time, fallback = self._project(u_in)
         except Exception:  # noqa: BLE001 - never crash the episode: a counted stop input
@@ -343,22 +341,25 @@ class SafetyFilter(FilterData, FilterProjection, FilterPersistence,
                                                      0.0, "stop")
         if not finite:
             status = "invalid_action"
-        return applied, self._record(u_p, u_in, applied, status, solve_time, fallback, t0)
+        return applied, self._record(u_p, u_in, applied, status, solve_time, fallback, t0,
+                                     self._corr)
 
     def _record(self, u_p: FloatArray, u_in: FloatArray, applied: FloatArray, status: str,
-                solve_time: float, fallback: str | None, t0: float) -> dict[str, Any]:
+                solve_time: float, fallback: str | None, t0: float, corr: float | None = None
+                ) -> dict[str, Any]:
         """``info["safety_filter"]`` of one step; counted in the stats unless disabled."""
-        du = applied - u_in
-        corr = math.sqrt(du.dot(du))
-        intervened = bool(fallback is not None or corr > 0.0)
+        if corr is None:  # else ||applied - u_in||, known to _project (the same sums)
+            du = applied - u_in
+            corr = math.sqrt(du.dot(du))
+        intervened = fallback is not None or corr > 0.0
         ft, enabled = time.perf_counter() - t0, status != "disabled"
         if enabled:
             st, es = self.stats, self.episode_stats
             st["steps"] += 1
-            st["interventions"] += int(intervened)
+            st["interventions"] += intervened  # a bool: int + bool is an int
             es["steps"] += 1
-            es["interventions"] += int(intervened)
-            es["fallbacks"] += int(fallback is not None)
+            es["interventions"] += intervened
+            es["fallbacks"] += fallback is not None
             es["correction_sum"] += corr
             es["filter_time_sum"] += ft
             self.timing.record(ft, solve_time)
