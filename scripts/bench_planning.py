@@ -8,9 +8,11 @@ Algorithm 3, ``verify()`` and the minimum clearance. For the homothety, Algorith
 centers solved by a parametrised cvxpy model of the Lemma 4.1 SOCP (Clarabel) side by side (per
 set) and the largest alpha difference.
 
-The *yardstick* is that cvxpy Algorithm-1 time per set on six_obstacles, measured before and
-after the scenes (the median; about 13 ms on a quiet machine): ``scaled_*`` figures are times x
-13 ms / yardstick. ``--baseline PATH`` times the same plans with another source tree's library
+The *yardstick* is that cvxpy Algorithm-1 time per set on six_obstacles (about 13 ms on a quiet
+machine), measured before and after the scenes and sampled once per repeat while each scene's
+plans run (the machine's speed drifts within minutes): the named scenes' ``scaled`` totals are
+times x 13 ms / the yardstick sampled during that scene, the run's figure is the median before
+and after. ``--baseline PATH`` times the same plans with another source tree's library
 (e.g. main) in a child process, alternating plan by plan with this tree's, and gives the ratios.
 
 Usage::
@@ -250,12 +252,13 @@ def serve() -> None:
 
 
 def time_shapes(scene: Scene, repeats: int, name: str = "",
-                base: Baseline | None = None) -> tuple[dict, dict]:
+                base: Baseline | None = None, ys: Yardstick | None = None) -> tuple[dict, dict]:
     """Median wall/CPU times of ``plan_safe_sets`` per shape (one warm-up plan each).
 
     With ``base`` (scene ``name`` in the other tree) the plans alternate between the two trees
     (ours first on even repeats, the baseline's first on odd ones), so that both see the same
-    load; returns ``(ours, baseline)``.
+    load; returns ``(ours, baseline)``. With ``ys``, one yardstick sample after each repeat
+    (outside the timed plans).
     """
     out, bout = {}, {}
     for shape in SHAPES:
@@ -273,6 +276,8 @@ def time_shapes(scene: Scene, repeats: int, name: str = "",
                     runs.append(timed_plan(scene, shape))
                 elif not ours and base is not None and "error" not in bw:
                     bruns.append(base.plan(name, shape))
+            if ys is not None:
+                ys.sample()
         if runs:
             out[shape] = _plan_row(runs)
         if bruns:
@@ -360,6 +365,13 @@ def _median(v: list[float]) -> float | None:
     return statistics.median(v) if v else None
 
 
+def _scaled(t: float | None, row: dict, scale: float) -> float | None:
+    """``t`` scaled by the yardstick sampled while the scene ran (else by the run's ``scale``)."""
+    if t is None:
+        return None
+    return t * (YARDSTICK_QUIET_S / row["yardstick_s"] if "yardstick_s" in row else scale)
+
+
 def summarise(rows: list[dict], ys: dict) -> dict:
     """Bar figures: named totals per shape, IRIS / box per set, ratios to the baseline."""
     scale = YARDSTICK_QUIET_S / ys["median_s"] if "median_s" in ys else None
@@ -371,8 +383,8 @@ def summarise(rows: list[dict], ys: dict) -> dict:
             r["scene"]: r["shapes"][shape].get("time_total_s") for r in named}
         if scale:
             out[f"{shape}_named_total_scaled_s"] = {
-                k: (v * scale if v is not None else None)
-                for k, v in out[f"{shape}_named_total_s"].items()}
+                r["scene"]: _scaled(r["shapes"][shape].get("time_total_s"), r, scale)
+                for r in named}
         per2 = [r["shapes"][shape]["per_set_s"] for r in ok if r["dim"] == 2]
         out[f"{shape}_per_set_median_2d_s"] = _median(per2)
         out[f"{shape}_per_set_median_all_s"] = _median([r["shapes"][shape]["per_set_s"]
@@ -381,6 +393,12 @@ def summarise(rows: list[dict], ys: dict) -> dict:
         out[f"{shape}_verify_pass"] = f"{n_ok}/{len(rows)}"
         rot = [r["shapes"][shape]["per_set_s"] for r in ok if r["rotated"]]
         out[f"{shape}_per_set_median_rotated_s"] = _median(rot)
+        if scale:  # per set, each scene scaled by its own yardstick, by dimension and obstacles
+            out[f"{shape}_per_set_scaled_median_s"] = {
+                f"{d}d_{'rotated' if rotated else 'boxes'}": _median([
+                    t for r in ok if r["dim"] == d and r["rotated"] == rotated
+                    and (t := _scaled(r["shapes"][shape]["per_set_s"], r, scale)) is not None])
+                for d in (2, 3) for rotated in (False, True)}
         base = [(r["shapes"][shape]["cpu_total_s"], r["baseline"][shape]["cpu_total_s"])
                 for r in ok if "baseline" in r and "cpu_total_s" in r["baseline"].get(shape, {})]
         if base:
@@ -404,13 +422,17 @@ def main() -> None:
         return
     names = list(SCENE_NAMES) + [f"random_{s}" for s, _, _ in scene_specs(args.quick)]
     ys0 = yardstick()
+    during = yardstick_sampler()
     base = Baseline(args.baseline) if args.baseline else None
     rows = []
     for name in names:
         sc = make_scene(name)
         row: dict = {"scene": name, "dim": sc.dim, "n_obstacles": len(sc.obstacles),
                      "rotated": not all(o.is_box for o in sc.obstacles)}
-        row["shapes"], b_row = time_shapes(sc, args.repeats, name, base)
+        k0 = len(during.samples_s) if during is not None else 0
+        row["shapes"], b_row = time_shapes(sc, args.repeats, name, base, during)
+        if during is not None:  # the yardstick while this scene's plans ran
+            row["yardstick_s"] = statistics.median(during.samples_s[k0:])
         if base is not None:
             row["baseline"] = b_row
         check_shapes(sc, row["shapes"])
@@ -423,6 +445,8 @@ def main() -> None:
     if base is not None and base.proc.stdin is not None:
         base.proc.stdin.close()  # the child ends
     ys = combine_yardsticks(ys0, yardstick())
+    if during is not None:
+        ys["during"] = during.result("sampled during the scenes, one sample per repeat")
     report = {"command": "python scripts/bench_planning.py " + " ".join(sys.argv[1:]),
               "yardstick": ys, "summary": summarise(rows, ys), "scenes": rows}
     text = json.dumps(report, indent=1, default=float)
