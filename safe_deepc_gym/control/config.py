@@ -144,6 +144,10 @@ class TrackerConfig:
         Passed to the solver (``eps_abs``, ``max_iter``, ...).
     detailed_diagnostics : bool
         Also recover ``sigma`` (ROPT slack norm) every step (costs a few extra products).
+    max_diagnostics : int or None
+        Records kept in ``DeePCTracker.diagnostics`` (default 10000): the most recent steps',
+        the oldest dropped in blocks of a tenth, so that a long run's memory stays bounded (a
+        record holds its step's solution and ``theta``). ``None``: every step's.
     stall_steps : int or None
         Solved steps without progress toward the active set's reference that make a stall
         (:mod:`~safe_deepc_gym.control.stall`). ``None`` (default): ``stall_time`` of the data's
@@ -197,6 +201,7 @@ class TrackerConfig:
     primal_tol: float = 1e-5
     solver_options: dict[str, Any] | None = field(default=None)
     detailed_diagnostics: bool = False
+    max_diagnostics: int | None = 10_000
     stall_steps: int | None = None
     stall_time: float | None = 1.0
     stall_tol: float = 1e-3
@@ -220,6 +225,8 @@ class TrackerConfig:
             "refresh_every": None if self.refresh_every is None
             else as_count("refresh_every", self.refresh_every),
             "detailed_diagnostics": bool(self.detailed_diagnostics),
+            "max_diagnostics": None if self.max_diagnostics is None
+            else as_count("max_diagnostics", self.max_diagnostics),
             "stall_steps": None if self.stall_steps is None
             else as_count("stall_steps", self.stall_steps),
             "stall_tol": float(self.stall_tol),

@@ -61,7 +61,8 @@ _MIRRORED = ("T_ini", "N", "robust", "lambda_sigma", "lambda_g_scaling", "solver
              "time_budget_s", "solver_options", "rho", "beta_reg", "output_margin", "rank",
              "predictor", "relative_outputs", "final_approach", "set_tol", "primal_tol",
              "output_shift", "kind", "n_x", "check_data", "refresh_every", "obs_to_output",
-             "detailed_diagnostics", "lookahead", "stall_steps", "stall_tol", "stall_time")
+             "detailed_diagnostics", "lookahead", "stall_steps", "stall_tol", "stall_time",
+             "max_diagnostics")
 _STATS = ("steps", "solved", "fallback_shifted", "fallback_stop", "switches", "outside",
           "invalid_output", "solver_errors", "rejected", "internal_errors", "stalls",
           "stall_rank_cuts", "stalls_unresolved", "over_budget")
@@ -99,6 +100,7 @@ class DeePCTracker(TrackerBuild, TrackerRecovery, TrackerPlan, TrackerPersistenc
         Counters ``steps, solved, fallback_shifted, fallback_stop, switches, outside`` and those
         of :mod:`~safe_deepc_gym.control.recovery`.
     diagnostics : list of StepDiagnostics
+        One record per ``predict``, the most recent ``max_diagnostics`` (at least) of them.
     """
 
     def __init__(self, data: IOData, plan: Any, config: TrackerConfig | None = None, *,
@@ -208,7 +210,10 @@ class DeePCTracker(TrackerBuild, TrackerRecovery, TrackerPlan, TrackerPersistenc
                 action, diag = self._fallback_step(y, "internal_error", repr(e))
         self.history.pending = action.copy()
         self._t += 1
-        self.diagnostics.append(diag)
+        d = self.diagnostics
+        d.append(diag)
+        if (cap := self.config.max_diagnostics) is not None and len(d) > cap + cap // 10:
+            del d[: len(d) - cap]  # the oldest, a block at a time (amortised O(1) per step)
         return (action[None, :] if batched else action), state
 
     def __call__(self, y: ArrayLike) -> FloatArray:

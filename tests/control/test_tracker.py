@@ -247,6 +247,27 @@ def test_bad_configurations():
                      T_ini=3, N=8, input_set=L1, n_x=2)
 
 
+def test_diagnostics_keep_the_most_recent_records():
+    # a long run's memory stays bounded: at most max_diagnostics + a tenth records, the newest
+    tr = DeePCTracker(point_data(), three_boxes(), T_ini=3, N=4, input_set=L1, n_x=2,
+                      max_diagnostics=20)
+    x = np.array([0.1, 0.1])
+    seen = []
+    for _ in range(45):
+        x = _run_to(tr, x, 1)
+        seen.append(tr.last_diagnostics)
+        assert len(tr.diagnostics) <= 22
+    assert tr.diagnostics == seen[-len(tr.diagnostics):] and len(tr.diagnostics) >= 20
+    assert [d.t for d in tr.diagnostics] == list(range(45 - len(tr.diagnostics), 45))
+    every = DeePCTracker(point_data(), three_boxes(), T_ini=3, N=4, input_set=L1, n_x=2,
+                         max_diagnostics=None)
+    _run_to(every, np.array([0.1, 0.1]), 45)
+    assert len(every.diagnostics) == 45
+    with pytest.raises(TrackerConfigError, match="max_diagnostics"):
+        DeePCTracker(point_data(), three_boxes(), T_ini=3, N=4, input_set=L1, n_x=2,
+                     max_diagnostics=0)
+
+
 # ----------------------------------------------------------------- fallback
 def test_solver_failure_uses_counted_fallback(monkeypatch, caplog):
     tr = DeePCTracker(point_data(), three_boxes(), T_ini=3, N=4, input_set=L1, Q=1.0, R=0.1,
