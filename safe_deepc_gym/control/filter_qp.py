@@ -50,16 +50,8 @@ from safe_deepc_gym.control.qp import (
 from safe_deepc_gym.data.excitation import estimate_order, select_rank
 from safe_deepc_gym.data.iodata import IOData
 
-__all__ = [
-    "FILTER_SOLVERS",
-    "HARD_MARGIN",
-    "SOFT_MARGIN_WEIGHT",
-    "FilterQP",
-    "SafetyFilterError",
-    "check_solver",
-    "filter_model",
-    "slack_bound",
-]
+__all__ = ["FILTER_SOLVERS", "HARD_MARGIN", "SOFT_MARGIN_WEIGHT", "FilterQP", "SafetyFilterError",
+           "check_solver", "filter_model", "slack_bound"]
 
 
 class SafetyFilterError(ValueError):
@@ -287,10 +279,16 @@ class FilterQP:
         self._qp: DaqpDenseQP | ActiveSetDenseQP | PersistentDenseQP | QpsolversQP
         self._qp = make_dense_qp(self.H, self.C, self._lb_const, self._ub_const, None,
                                  solver=self.solver, **self.solver_settings())
+        if isinstance(self._qp, (DaqpDenseQP, ActiveSetDenseQP)):  # certified: the filter never
+            self._qp.compute_objective = False  # reads QPSolution.objective (nan; 2 dots saved)
 
     @property
     def backend(self) -> DaqpDenseQP | ActiveSetDenseQP | PersistentDenseQP | QpsolversQP:
-        """The solver object of :mod:`safe_deepc_gym.control.qp` (counters, settings)."""
+        """The solver of :mod:`safe_deepc_gym.control.qp` (counters, settings; objective: nan).
+
+        A certified solver (DAQP, active set) here does not form ``QPSolution.objective``
+        (``compute_objective = False``): the filter never reads it.
+        """
         return self._qp
 
     def reset_warm_start(self) -> None:

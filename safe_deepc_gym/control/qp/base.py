@@ -15,7 +15,8 @@ The interface shared by all backends (:class:`_DenseQP`):
 * ``update(g=..., l=..., u=..., H=..., C=...)`` records new values (shapes checked, bounds
   clipped to ``+-INF``, ``H`` symmetrised, ``C`` checked unless it is one of the matrices
   checked once by ``prevalidate_C``) and hands the changed items to the backend's
-  ``_apply_update`` hook; the time spent is reported as the next solve's ``setup_time``.
+  ``_apply_update`` hook (a step's ``g`` and ``u`` alone: ``_apply_gu``, no dict); the time
+  spent is reported as the next solve's ``setup_time``.
 * ``solve()`` returns a :class:`QPSolution` and never raises for a solver failure.
 * ``reset_warm_start()`` makes the next solve cold.
 
@@ -210,7 +211,9 @@ class _DenseQP:
     -----
     Subclasses call ``super().__init__(H, C, l, u, g)`` and implement ``solve``,
     ``reset_warm_start`` and ``_apply_update(changed)``, which receives the validated changed
-    items (keys among ``"g", "l", "u", "H", "C"``; the values are the new attributes).
+    items (keys among ``"g", "l", "u", "H", "C"``; the values are the new attributes), and
+    may override ``_apply_gu(g, u)`` (an update of ``g`` and ``u`` only; default: through
+    ``_apply_update``).
     """
 
     solver_name: str
@@ -252,6 +255,13 @@ class _DenseQP:
         ``setup_time``.
         """
         t0 = time.perf_counter()
+        if u is not None and g is not None and l is None and H is None and C is None:
+            # a step's vectors (the tracker's, the shield's): no dict of changes to fill
+            self.g = g = _as_vec(g, self.n)
+            self.u = u = _clip_inf(_as_vec(u, self.m))
+            self._apply_gu(g, u)
+            self._setup_time += time.perf_counter() - t0
+            return
         changed: dict[str, FloatArray] = {}
         if g is not None:
             self.g = _as_vec(g, self.n)
@@ -298,6 +308,10 @@ class _DenseQP:
 
     def _apply_update(self, changed: dict[str, FloatArray]) -> None:
         raise NotImplementedError
+
+    def _apply_gu(self, g: FloatArray, u: FloatArray) -> None:
+        """``_apply_update({"g": g, "u": u})``: a backend may take a step's two vectors directly."""
+        self._apply_update({"g": g, "u": u})
 
     def reset_warm_start(self) -> None:
         """Forget the previous solution: the next solve is cold."""

@@ -31,6 +31,7 @@ of ProxQP.
 
 from __future__ import annotations
 
+import math
 import time
 from typing import Any
 
@@ -91,6 +92,12 @@ class ProxQPFallback:
         """Remember data changed since the last fallback solve (applied at the next one)."""
         self._pending.update(changed)
 
+    def record_gu(self, g: FloatArray, u: FloatArray) -> None:
+        """``record({"g": g, "u": u})`` without the dict."""
+        p = self._pending
+        p["g"] = g
+        p["u"] = u
+
     def reset_warm_start(self) -> None:
         """The next fallback solve is cold."""
         self.solver.reset_warm_start()
@@ -136,6 +143,9 @@ class CertifiedDenseQP(_DenseQP):
 
     #: Per-solve time budget (s) or None (set by a backend that supports one).
     time_budget: float | None = None
+    #: Form ``QPSolution.objective`` (two dots per solve); False: ``nan`` (a caller that never
+    #: reads it, e.g. the safety filter's QP, sets it on its own solver object).
+    compute_objective: bool = True
 
     def __init__(self, H: ArrayLike, C: ArrayLike, l: ArrayLike, u: ArrayLike,  # noqa: N803, E741
                  g: ArrayLike | None = None, **proxsuite_options: Any) -> None:
@@ -159,6 +169,10 @@ class CertifiedDenseQP(_DenseQP):
     def _apply_update(self, changed: dict[str, FloatArray]) -> None:
         self.fallback.record(changed)
         self._backend_update(changed)
+
+    def _apply_gu(self, g: FloatArray, u: FloatArray) -> None:
+        self.fallback.record_gu(g, u)
+        self._backend_update_gu(g, u)
 
     def reset_warm_start(self) -> None:
         """Forget the backend's warm start and the fallback's."""
@@ -209,6 +223,8 @@ class CertifiedDenseQP(_DenseQP):
                    *, gap: bool) -> tuple[float, float] | None:
         """``(primal residual, objective)`` if ``(x, z)`` passes the KKT check, else ``None``.
 
+        The objective is ``nan`` when :attr:`compute_objective` is False.
+
         Primal violation ``<= primal_tol``, relative stationarity ``<= stat_tol`` and, with
         ``gap``, the duality gap ``<= stat_tol max(1, ||g||_inf) max(1, ||x||_inf)``, computed
         from the current data alone. NaNs fail every comparison.
@@ -257,6 +273,8 @@ class CertifiedDenseQP(_DenseQP):
                 ax = np.abs(x)
                 if not dgap <= stat_tol * g_scale * max(1.0, ax.item(ax.argmax())):  # max |x|
                     return None
+        if not self.compute_objective:
+            return res, math.nan
         return res, 0.5 * float(x.dot(hx)) + float(self.g.dot(x))  # 0.5 x^T H x + g^T x
 
     # -------------------------------------------------------- backend hooks
@@ -265,6 +283,10 @@ class CertifiedDenseQP(_DenseQP):
 
     def _backend_update(self, changed: dict[str, FloatArray]) -> None:
         raise NotImplementedError
+
+    def _backend_update_gu(self, g: FloatArray, u: FloatArray) -> None:
+        """``_backend_update({"g": g, "u": u})`` (a backend may take the vectors directly)."""
+        self._backend_update({"g": g, "u": u})
 
     def _backend_reset(self) -> None:
         raise NotImplementedError

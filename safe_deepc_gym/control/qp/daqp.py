@@ -42,6 +42,8 @@ _DAQP_NAMES = {"H": "H", "g": "f", "C": "A", "u": "bupper", "l": "blower"}
 _LIMIT_FLAGS = {-4: "max_iter", -7: "time_limit"}
 #: DAQP's exit flag of a primal infeasible QP.
 _INFEASIBLE = -1
+#: The native float64 dtype (a singleton: ``dtype is _F64`` tests it without a comparison).
+_F64 = np.dtype(np.float64)
 
 
 class DaqpDenseQP(CertifiedDenseQP):
@@ -140,6 +142,11 @@ class DaqpDenseQP(CertifiedDenseQP):
     def _backend_update(self, changed: dict[str, FloatArray]) -> None:
         self._pending.update(changed)  # DAQP's model at the next solve
 
+    def _backend_update_gu(self, g: FloatArray, u: FloatArray) -> None:
+        p = self._pending  # = _backend_update({"g": g, "u": u})
+        p["g"] = g
+        p["u"] = u
+
     def _backend_reset(self) -> None:
         """Forget the working set: the next DAQP solve is cold."""
         self._pending = {}
@@ -172,8 +179,9 @@ class DaqpDenseQP(CertifiedDenseQP):
             if flag == _INFEASIBLE and self.confirm_infeasible:
                 raise BackendVerdict("primal_infeasible")
             return None
-        x = np.asarray(x_, dtype=np.float64)
-        z = np.asarray(info["lam"], dtype=np.float64)
+        z_ = info["lam"]  # DAQP's float64 arrays as they are (asarray would return them)
+        x = x_ if type(x_) is np.ndarray and x_.dtype is _F64 else np.asarray(x_, dtype=np.float64)
+        z = z_ if type(z_) is np.ndarray and z_.dtype is _F64 else np.asarray(z_, dtype=np.float64)
         if x.shape != (self.n,) or z.shape != (self.m,):
             return None
         ok = self._kkt_check(x, z, self.primal_tol, self.stat_tol, gap=True)
