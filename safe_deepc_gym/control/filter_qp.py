@@ -336,7 +336,7 @@ class FilterQP:
         np.add(self._uo_flat, self._h_rows, out=self._ub_out)  # the output rows of ub, in place
         if self.soft_margin_max > 0.0:
             self._ub_step[-1] = self.soft_margin_max if slack_max is None else slack_max
-        self._qp.update(g=self._g_step, u=self._ub_step)
+        self._qp.update_vectors(self._g_step, self._ub_step)  # float64, sized here
         return self._qp.solve()
 
     def slack(self, xi: FloatArray) -> float:

@@ -16,7 +16,8 @@ The interface shared by all backends (:class:`_DenseQP`):
   clipped to ``+-INF``, ``H`` symmetrised, ``C`` checked unless it is one of the matrices
   checked once by ``prevalidate_C``) and hands the changed items to the backend's
   ``_apply_update`` hook (a step's ``g`` and ``u`` alone: ``_apply_gu``, no dict); the time
-  spent is reported as the next solve's ``setup_time``.
+  spent is reported as the next solve's ``setup_time``. ``update_vectors(g, u)``: the same for
+  a caller's own float64 vectors of the right shapes (not checked again).
 * ``solve()`` returns a :class:`QPSolution` and never raises for a solver failure.
 * ``reset_warm_start()`` makes the next solve cold.
 
@@ -254,14 +255,11 @@ class _DenseQP:
         Applied at the next ``solve``; the time spent here is part of that solve's
         ``setup_time``.
         """
-        t0 = time.perf_counter()
         if u is not None and g is not None and l is None and H is None and C is None:
-            # a step's vectors (the tracker's, the shield's): no dict of changes to fill
-            self.g = g = _as_vec(g, self.n)
-            self.u = u = _clip_inf(_as_vec(u, self.m))
-            self._apply_gu(g, u)
-            self._setup_time += time.perf_counter() - t0
+            # a step's vectors (the tracker's): no dict of changes to fill
+            self.update_vectors(_as_vec(g, self.n), _as_vec(u, self.m))
             return
+        t0 = time.perf_counter()
         changed: dict[str, FloatArray] = {}
         if g is not None:
             self.g = _as_vec(g, self.n)
@@ -281,6 +279,19 @@ class _DenseQP:
             self.C = self._checked_C(C)
             changed["C"] = self.C
         self._apply_update(changed)
+        self._setup_time += time.perf_counter() - t0
+
+    def update_vectors(self, g: FloatArray, u: FloatArray) -> None:
+        """``update(g=g, u=u)`` for float64 arrays of shapes ``(n,)`` and ``(m,)``, unchecked.
+
+        For a caller that made the vectors itself (e.g. the safety filter's QP, from its own
+        buffers): the shapes and dtype are not checked again; ``u`` is still clipped to
+        ``+-INF`` (a copy, so the caller may reuse its buffer).
+        """
+        t0 = time.perf_counter()
+        self.g = g
+        self.u = u = _clip_inf(u)
+        self._apply_gu(g, u)
         self._setup_time += time.perf_counter() - t0
 
     def prevalidate_C(self, mats: list[FloatArray]) -> None:  # noqa: N802

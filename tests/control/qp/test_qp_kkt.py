@@ -81,3 +81,53 @@ def test_kkt_gap_with_a_nan_lower_bound_fails_as_the_plain_test():
     qp.update(l=np.array([np.nan, -1.0]))  # update does not reject it: the check must
     assert qp._kkt_check(s.x, s.z, 1e-7, 1e-7, gap=True) is None
     assert plain_kkt(qp, s.x, s.z, 1e-7, 1e-7, True) is None
+
+
+@pytest.mark.parametrize("bad", ["u", "l", "x"])
+def test_kkt_primal_residual_with_nans_and_infs_is_the_plain_tests(bad):
+    # np.minimum(u - C x, C x - l) for the residual: the plain test's values and verdicts with
+    # a NaN or an infinity in u, l or x (Python's min keeps min(su) over a NaN of sl)
+    rng = np.random.default_rng(5)
+    n, m = 4, 9
+    M = rng.standard_normal((n, n))
+    C = rng.standard_normal((m, n))
+    qp = DaqpDenseQP(M @ M.T + np.eye(n), C, np.full(m, -0.4), np.full(m, 0.4),
+                     rng.standard_normal(n))
+    s = qp.solve()
+    assert s.found and s.z is not None
+    for k in range(60):
+        x, z = s.x.copy(), s.z.copy()
+        u, lo = np.full(m, 0.4), np.full(m, -0.4)
+        v = (np.nan, np.inf, -np.inf)[k % 3]
+        if bad == "x":
+            x[k % n] = v
+        else:
+            (u if bad == "u" else lo)[k % m] = v
+        x += 1e-4 * rng.standard_normal(n) * (k % 2)  # a primal violation or none
+        qp.update(l=lo, u=u)
+        for ptol in (1e-7, 1e-2):
+            for gap in (True, False):
+                assert qp._kkt_check(x, z, ptol, 1e-7, gap=gap) == plain_kkt(qp, x, z, ptol,
+                                                                             1e-7, gap)
+
+
+def test_update_vectors_and_the_objective_opt_out():
+    # update_vectors(g, u) = update(g=g, u=u) (u clipped, a copy); without the objective the
+    # same solution, residual and verdict, objective nan
+    rng = np.random.default_rng(2)
+    n, m = 4, 7
+    M = rng.standard_normal((n, n))
+    H, C = M @ M.T + np.eye(n), rng.standard_normal((m, n))
+    a, b = (DaqpDenseQP(H, C, np.full(m, -INF), np.full(m, 1.0)) for _ in range(2))
+    b.compute_objective = False
+    for _ in range(5):
+        g, u = rng.standard_normal(n), rng.uniform(0.1, 1.0, m)
+        u[0] = 1e30  # clipped to INF
+        a.update(g=g, u=u)
+        b.update_vectors(g, u)
+        assert b.g is g and b.u is not u and b.u[0] == INF and np.array_equal(a.u, b.u)
+        sa, sb = a.solve(), b.solve()
+        assert sa.found and sb.found and sa.x is not None and sb.x is not None
+        assert sa.x.tobytes() == sb.x.tobytes() and sa.primal_residual == sb.primal_residual
+        assert np.isfinite(sa.objective) and np.isnan(sb.objective)
+    assert a.n_fallbacks == b.n_fallbacks == 0
