@@ -246,16 +246,8 @@ class CertifiedDenseQP(_DenseQP):
         su = self.u - cx  # slacks u - C x and C x - l
         sl = cx - self.l
         # a.item(a.argmin()) = float(a.min()), the same value: argmin is a plain loop where min
-        # is a ufunc reduction, several times dearer on a step's short vectors (NaN: returned).
-        # min(min(su), min(sl)) is the min of np.minimum(su, sl), one argmin (a NaN of su: NaN
-        # both ways, and a NaN comes from su alone unless l has one; a tie of zeros: res 0.0)
-        if not self.m:
-            res = 0.0
-        elif self._l_has_nan:  # Python's min keeps min(su) over a NaN of sl
-            res = max(0.0, -min(su.item(su.argmin()), sl.item(sl.argmin())))
-        else:
-            s = np.minimum(su, sl)
-            res = max(0.0, -s.item(s.argmin()))
+        # is a ufunc reduction, several times dearer on a step's short vectors (NaN: returned)
+        res = max(0.0, -min(su.item(su.argmin()), sl.item(sl.argmin()))) if self.m else 0.0
         if not res <= primal_tol:
             return None
         hx = self.H.dot(x)

@@ -85,8 +85,8 @@ def test_kkt_gap_with_a_nan_lower_bound_fails_as_the_plain_test():
 
 @pytest.mark.parametrize("bad", ["u", "l", "x"])
 def test_kkt_primal_residual_with_nans_and_infs_is_the_plain_tests(bad):
-    # np.minimum(u - C x, C x - l) for the residual: the plain test's values and verdicts with
-    # a NaN or an infinity in u, l or x (Python's min keeps min(su) over a NaN of sl)
+    # the residual's argmins: the plain test's values and verdicts with a NaN or an infinity
+    # in u, l or x (Python's min keeps min(u - C x) over a NaN of C x - l)
     rng = np.random.default_rng(5)
     n, m = 4, 9
     M = rng.standard_normal((n, n))
