@@ -71,7 +71,8 @@ class QPSolution:
     found : bool
         ``status == "solved"`` and ``x`` finite.
     objective : float
-        ``1/2 x^T H x + g^T x`` (``nan`` if no ``x``).
+        ``1/2 x^T H x + g^T x`` (``nan`` if no ``x``, or from a certified solver whose
+        ``compute_objective`` is False).
     primal_residual : float
         ``max(0, max(C x - u), max(l - C x))`` computed independently of the solver.
     dual_residual : float
