@@ -50,16 +50,8 @@ from safe_deepc_gym.control.qp import (
 from safe_deepc_gym.data.excitation import estimate_order, select_rank
 from safe_deepc_gym.data.iodata import IOData
 
-__all__ = [
-    "FILTER_SOLVERS",
-    "HARD_MARGIN",
-    "SOFT_MARGIN_WEIGHT",
-    "FilterQP",
-    "SafetyFilterError",
-    "check_solver",
-    "filter_model",
-    "slack_bound",
-]
+__all__ = ["FILTER_SOLVERS", "HARD_MARGIN", "SOFT_MARGIN_WEIGHT", "FilterQP", "SafetyFilterError",
+           "check_solver", "filter_model", "slack_bound"]
 
 
 class SafetyFilterError(ValueError):
@@ -287,10 +279,16 @@ class FilterQP:
         self._qp: DaqpDenseQP | ActiveSetDenseQP | PersistentDenseQP | QpsolversQP
         self._qp = make_dense_qp(self.H, self.C, self._lb_const, self._ub_const, None,
                                  solver=self.solver, **self.solver_settings())
+        if isinstance(self._qp, (DaqpDenseQP, ActiveSetDenseQP)):  # certified: the filter never
+            self._qp.compute_objective = False  # reads QPSolution.objective (nan; 2 dots saved)
 
     @property
     def backend(self) -> DaqpDenseQP | ActiveSetDenseQP | PersistentDenseQP | QpsolversQP:
-        """The solver object of :mod:`safe_deepc_gym.control.qp` (counters, settings)."""
+        """The solver of :mod:`safe_deepc_gym.control.qp` (counters, settings; objective: nan).
+
+        A certified solver (DAQP, active set) here does not form ``QPSolution.objective``
+        (``compute_objective = False``): the filter never reads it.
+        """
         return self._qp
 
     def reset_warm_start(self) -> None:
@@ -338,7 +336,7 @@ class FilterQP:
         np.add(self._uo_flat, self._h_rows, out=self._ub_out)  # the output rows of ub, in place
         if self.soft_margin_max > 0.0:
             self._ub_step[-1] = self.soft_margin_max if slack_max is None else slack_max
-        self._qp.update(g=self._g_step, u=self._ub_step)
+        self._qp.update_vectors(self._g_step, self._ub_step)  # float64, sized here
         return self._qp.solve()
 
     def slack(self, xi: FloatArray) -> float:

@@ -15,7 +15,9 @@ The interface shared by all backends (:class:`_DenseQP`):
 * ``update(g=..., l=..., u=..., H=..., C=...)`` records new values (shapes checked, bounds
   clipped to ``+-INF``, ``H`` symmetrised, ``C`` checked unless it is one of the matrices
   checked once by ``prevalidate_C``) and hands the changed items to the backend's
-  ``_apply_update`` hook; the time spent is reported as the next solve's ``setup_time``.
+  ``_apply_update`` hook (a step's ``g`` and ``u`` alone: ``_apply_gu``, no dict); the time
+  spent is reported as the next solve's ``setup_time``. ``update_vectors(g, u)``: the same for
+  a caller's own float64 vectors of the right shapes (not checked again).
 * ``solve()`` returns a :class:`QPSolution` and never raises for a solver failure.
 * ``reset_warm_start()`` makes the next solve cold.
 
@@ -69,7 +71,8 @@ class QPSolution:
     found : bool
         ``status == "solved"`` and ``x`` finite.
     objective : float
-        ``1/2 x^T H x + g^T x`` (``nan`` if no ``x``).
+        ``1/2 x^T H x + g^T x`` (``nan`` if no ``x``, or from a certified solver whose
+        ``compute_objective`` is False).
     primal_residual : float
         ``max(0, max(C x - u), max(l - C x))`` computed independently of the solver.
     dual_residual : float
@@ -210,7 +213,9 @@ class _DenseQP:
     -----
     Subclasses call ``super().__init__(H, C, l, u, g)`` and implement ``solve``,
     ``reset_warm_start`` and ``_apply_update(changed)``, which receives the validated changed
-    items (keys among ``"g", "l", "u", "H", "C"``; the values are the new attributes).
+    items (keys among ``"g", "l", "u", "H", "C"``; the values are the new attributes), and
+    may override ``_apply_gu(g, u)`` (an update of ``g`` and ``u`` only; default: through
+    ``_apply_update``).
     """
 
     solver_name: str
@@ -251,6 +256,10 @@ class _DenseQP:
         Applied at the next ``solve``; the time spent here is part of that solve's
         ``setup_time``.
         """
+        if u is not None and g is not None and l is None and H is None and C is None:
+            # a step's vectors (the tracker's): no dict of changes to fill
+            self.update_vectors(_as_vec(g, self.n), _as_vec(u, self.m))
+            return
         t0 = time.perf_counter()
         changed: dict[str, FloatArray] = {}
         if g is not None:
@@ -271,6 +280,19 @@ class _DenseQP:
             self.C = self._checked_C(C)
             changed["C"] = self.C
         self._apply_update(changed)
+        self._setup_time += time.perf_counter() - t0
+
+    def update_vectors(self, g: FloatArray, u: FloatArray) -> None:
+        """``update(g=g, u=u)`` for float64 arrays of shapes ``(n,)`` and ``(m,)``, unchecked.
+
+        For a caller that made the vectors itself (e.g. the safety filter's QP, from its own
+        buffers): the shapes and dtype are not checked again; ``u`` is still clipped to
+        ``+-INF`` (a copy, so the caller may reuse its buffer).
+        """
+        t0 = time.perf_counter()
+        self.g = g
+        self.u = u = _clip_inf(u)
+        self._apply_gu(g, u)
         self._setup_time += time.perf_counter() - t0
 
     def prevalidate_C(self, mats: list[FloatArray]) -> None:  # noqa: N802
@@ -298,6 +320,10 @@ class _DenseQP:
 
     def _apply_update(self, changed: dict[str, FloatArray]) -> None:
         raise NotImplementedError
+
+    def _apply_gu(self, g: FloatArray, u: FloatArray) -> None:
+        """``_apply_update({"g": g, "u": u})``: a backend may take a step's two vectors directly."""
+        self._apply_update({"g": g, "u": u})
 
     def reset_warm_start(self) -> None:
         """Forget the previous solution: the next solve is cold."""
