@@ -1,7 +1,9 @@
 """Benchmark the offline phase and print JSON (also written to docs/results/bench_planning.json).
 
 One row per named scene and per 20 seeded random scenes (5 each of 2-D/3-D x axis-aligned/rotated
-boxes). Per scene and set shape (homothety, box, iris): the median over ``--repeats`` plans of the
+boxes). Every timed plan runs on a freshly made scene object (nothing derived from the scene by
+an earlier plan is reused: a user's first plan). Per scene and set shape (homothety, box, iris):
+the median over ``--repeats`` plans of the
 end-to-end wall time and its split (path / sets / simplification), the CPU time of this process
 (stable on a loaded machine), the time per set of Algorithm 2, the set counts before/after
 Algorithm 3, ``verify()`` and the minimum clearance. For the homothety, Algorithm 1 on the same
@@ -210,8 +212,14 @@ def _plan_row(runs: list[dict]) -> dict:
     }
 
 
-def timed_plan(scene: Scene, shape: str) -> dict:
-    """One ``plan_safe_sets`` with its CPU time (``{"error": ...}`` when it raises)."""
+def timed_plan(name: str, shape: str) -> dict:
+    """One ``plan_safe_sets`` of a freshly made scene ``name`` with its CPU time.
+
+    A new scene object per plan, made before the clocks start: nothing an earlier plan derived
+    from the scene (its obstacle arrays, the planner's geometry, the A* grid) is reused, so the
+    time is that of a user's first plan of the scene. ``{"error": ...}`` when it raises.
+    """
+    scene = make_scene(name)
     c0 = time.process_time()
     try:
         p = plan_safe_sets(scene, set_shape=shape)
@@ -243,26 +251,24 @@ class Baseline:
 
 def serve() -> None:
     """``--serve``: answer ``"<scene> <shape>"`` lines with :func:`timed_plan` as JSON."""
-    scenes: dict[str, Scene] = {}
     for line in sys.stdin:
         name, shape = line.split()
-        if name not in scenes:
-            scenes[name] = make_scene(name)
-        print(json.dumps(timed_plan(scenes[name], shape), default=float), flush=True)
+        print(json.dumps(timed_plan(name, shape), default=float), flush=True)
 
 
-def time_shapes(scene: Scene, repeats: int, name: str = "",
-                base: Baseline | None = None, ys: Yardstick | None = None) -> tuple[dict, dict]:
-    """Median wall/CPU times of ``plan_safe_sets`` per shape (one warm-up plan each).
+def time_shapes(name: str, repeats: int, base: Baseline | None = None,
+                ys: Yardstick | None = None) -> tuple[dict, dict]:
+    """Median wall/CPU times of ``plan_safe_sets`` of scene ``name`` per shape.
 
-    With ``base`` (scene ``name`` in the other tree) the plans alternate between the two trees
+    Each plan on a freshly made scene (:func:`timed_plan`), one warm-up plan per shape. With
+    ``base`` (the scene in the other tree) the plans alternate between the two trees
     (ours first on even repeats, the baseline's first on odd ones), so that both see the same
     load; returns ``(ours, baseline)``. With ``ys``, one yardstick sample after each repeat
     (outside the timed plans).
     """
     out, bout = {}, {}
     for shape in SHAPES:
-        w = timed_plan(scene, shape)  # warm-up
+        w = timed_plan(name, shape)  # warm-up
         bw = base.plan(name, shape) if base is not None else {"error": "no baseline"}
         if "error" in w:
             out[shape] = {"error": w["error"]}
@@ -273,7 +279,7 @@ def time_shapes(scene: Scene, repeats: int, name: str = "",
         for r in range(repeats):
             for ours in ((True, False) if r % 2 == 0 else (False, True)):
                 if ours and "error" not in w:
-                    runs.append(timed_plan(scene, shape))
+                    runs.append(timed_plan(name, shape))
                 elif not ours and base is not None and "error" not in bw:
                     bruns.append(base.plan(name, shape))
             if ys is not None:
@@ -430,7 +436,7 @@ def main() -> None:
         row: dict = {"scene": name, "dim": sc.dim, "n_obstacles": len(sc.obstacles),
                      "rotated": not all(o.is_box for o in sc.obstacles)}
         k0 = len(during.samples_s) if during is not None else 0
-        row["shapes"], b_row = time_shapes(sc, args.repeats, name, base, during)
+        row["shapes"], b_row = time_shapes(name, args.repeats, base, during)
         if during is not None:  # the yardstick while this scene's plans ran
             row["yardstick_s"] = statistics.median(during.samples_s[k0:])
         if base is not None:
