@@ -15,6 +15,7 @@ carry what those tests need:
 
 from __future__ import annotations
 
+import math
 from itertools import combinations
 from typing import ClassVar
 
@@ -95,9 +96,11 @@ class BoxSet(_LightSet):
     def _materialise(self) -> Polytope:
         lo = np.asarray(self.lo, dtype=np.float64)
         hi = np.asarray(self.hi, dtype=np.float64)
-        with np.errstate(invalid="ignore"):
-            side = hi - lo  # NaN or +-inf if a bound is not finite
-        if lo.ndim == 1 and float(np.min(side)) >= 0.0 and float(np.max(side)) < np.inf:
+        # every side ``hi - lo`` in [0, inf) (NaN or +-inf if a bound is not finite): the
+        # element-wise IEEE differences in Python floats, a handful instead of numpy reductions
+        if lo.ndim == 1 and lo.size and lo.shape == hi.shape and all(
+            0.0 <= h - q < math.inf for q, h in zip(lo.tolist(), hi.tolist(), strict=True)
+        ):
             return Polytope._box_trusted(lo, hi)
         return Polytope.from_bounds(lo, hi)  # raises the error of the failed check
 

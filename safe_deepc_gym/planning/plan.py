@@ -27,7 +27,7 @@ from ._errors import PlanningError
 from .chain import algorithm2, algorithm3
 from .repair import repair_plan
 from .samplers import SampledPath, astar_path, rrt_star_path
-from .scene_geometry import SceneGeometry
+from .scene_geometry import SceneGeometry, scene_geometry
 from .shapes import SetShape, make_builder
 from .verify import VERIFY_TOL, VerifyReport, verify_chain
 
@@ -301,7 +301,7 @@ def plan_safe_sets(
     sc = resolve_scene(scene)
     if sc.dim not in (2, 3):
         raise PlanningError(f"planning supports 2-D and 3-D scenes, got {sc.dim}-D")
-    geom = SceneGeometry(sc)
+    geom = scene_geometry(sc)
     _check_scene(sc)
     path: SampledPath | None = None
     if samples is not None:

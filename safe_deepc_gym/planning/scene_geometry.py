@@ -13,6 +13,9 @@ Sets are sized for ``d_safe = d_min + SAFETY_MARGIN``.
 
 from __future__ import annotations
 
+import weakref
+from typing import Any
+
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -31,7 +34,7 @@ from ..scenes import Scene
 from ._errors import PlanningError
 from .lemma41 import distance_qp
 
-__all__ = ["SAFETY_MARGIN", "SceneGeometry", "check_samples"]
+__all__ = ["SAFETY_MARGIN", "SceneGeometry", "check_samples", "scene_geometry"]
 
 #: Absolute margin (m) added to ``d_min`` when sets are built, so that independent re-checks with
 #: tolerance-limited solvers still see ``dist >= d_min``.
@@ -87,6 +90,8 @@ class SceneGeometry:
             self.ohi = np.zeros((0, self.dim))
         self.obs = poly_arrays(obs, self.dim, error=PlanningError)
         self._sep_dirs: FloatArray | None = None
+        #: the samplers' per-scene grids (free cells, graph), by their own key (see ``astar``)
+        self.grids: dict[Any, Any] = {}
         if not self.obs_box:
             self.olo, self.ohi = self.obs.lo, self.obs.hi
 
@@ -271,3 +276,20 @@ def clearance_error(geom: SceneGeometry, y: FloatArray, c: float) -> PlanningErr
         f"d_min = {geom.d_min} m: problem (8) has no alpha > 0; use samples with clearance "
         "> d_min"
     )
+
+
+#: The :class:`SceneGeometry` of each scene at the default margin (scenes are immutable).
+_GEOMETRIES: weakref.WeakKeyDictionary[Scene, SceneGeometry] = weakref.WeakKeyDictionary()
+
+
+def scene_geometry(scene: Scene) -> SceneGeometry:
+    """The :class:`SceneGeometry` of ``scene`` at ``SAFETY_MARGIN``, built once per scene.
+
+    A :class:`~safe_deepc_gym.scenes.Scene` is frozen (its polytopes and start are read-only),
+    so its arrays, separating axes and sampler grids are the same for every plan of it.
+    """
+    geom = _GEOMETRIES.get(scene)
+    if geom is None:
+        geom = SceneGeometry(scene)
+        _GEOMETRIES[scene] = geom
+    return geom

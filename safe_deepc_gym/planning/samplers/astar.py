@@ -13,12 +13,13 @@ import heapq
 import itertools
 import math
 import time
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
 
 from ..._typing import FloatArray
+from ...geometry.normal_form import readonly
 from .._errors import PlanningError
 from ..scene_geometry import SceneGeometry
 from .path import SampledPath, check_start, clear_mask, distill, resample, target_anchor
@@ -93,17 +94,15 @@ def _connect(
     return [int(f) for f in found if f is not None]
 
 
-def _dijkstra_csgraph(free: NDArray[np.bool_], shape: tuple[int, ...],
-                      offsets: NDArray[np.int64], step: FloatArray, s: int
-                      ) -> tuple[FloatArray, NDArray[np.int64]]:
-    """Dijkstra (scipy, compiled) from flat cell ``s`` on the sparse graph of the free cells.
+def _csr_graph(free: NDArray[np.bool_], shape: tuple[int, ...],
+               offsets: NDArray[np.int64], step: FloatArray) -> Any:
+    """The sparse graph of the moves between free cells (scipy CSR matrix, edge weights).
 
     The graph is assembled directly in canonical CSR form (rows = free cells in flat order,
     columns ascending within a row, as the moves are sorted by their flat offset), so no COO
     conversion or index sort runs.
     """
     from scipy.sparse import csr_matrix
-    from scipy.sparse.csgraph import dijkstra
 
     N = free.size
     strides = np.array([int(np.prod(shape[i + 1 :])) for i in range(len(shape))])
@@ -125,7 +124,13 @@ def _dijkstra_csgraph(free: NDArray[np.bool_], shape: tuple[int, ...],
     c = np.broadcast_to(np.arange(K), (N, K))[ok]  # move of each edge (intp: a fast take)
     r = np.repeat(np.arange(N, dtype=np.int32), np.diff(indptr))  # its source cell
     cols = r + off_flat[order].astype(np.int32).take(c)
-    G = csr_matrix((w.take(c), cols, indptr), shape=(N, N))
+    return csr_matrix((w.take(c), cols, indptr), shape=(N, N))
+
+
+def _dijkstra_csgraph(G: Any, s: int) -> tuple[FloatArray, NDArray[np.int64]]:
+    """Dijkstra (scipy, compiled) from flat cell ``s`` on the graph of :func:`_csr_graph`."""
+    from scipy.sparse.csgraph import dijkstra
+
     dist, pred = dijkstra(G, directed=True, indices=s, return_predecessors=True)
     return dist, np.where(pred < 0, -1, pred)
 
@@ -179,26 +184,19 @@ def _astar_heapq(free: NDArray[np.bool_], shape: tuple[int, ...], offsets: NDArr
     return np.where(closed, dist, np.inf), pred
 
 
-def _grid_search(
-    free_idx: NDArray[np.int64],
-    shape: tuple[int, ...],
-    offsets: NDArray[np.int64],
-    step: FloatArray,
-    s: int,
-    g: int,
-    backend: str,
-) -> tuple[list[int], NDArray[np.int64], FloatArray]:
+def _grid_search(grid: _Grid, offsets: NDArray[np.int64], s: int, g: int, backend: str
+                 ) -> tuple[list[int], NDArray[np.int64], FloatArray]:
     """Shortest path on the free grid from flat cell ``s`` to ``g``.
 
     Returns the path (flat cell indices), the predecessor array and the settled distances
     (``inf`` where not reached), both indexed by flat cell index.
     """
-    free = np.zeros(int(np.prod(shape)), dtype=bool)
-    free[free_idx] = True
     if backend == "csgraph":
-        dist, pred = _dijkstra_csgraph(free, shape, offsets, step, s)
+        if grid.graph is None:
+            grid.graph = _csr_graph(grid.free, grid.shape, offsets, grid.step)
+        dist, pred = _dijkstra_csgraph(grid.graph, s)
     elif backend == "heapq":
-        dist, pred = _astar_heapq(free, shape, offsets, step, s, g)
+        dist, pred = _astar_heapq(grid.free, grid.shape, offsets, grid.step, s, g)
     else:
         raise PlanningError(f"backend must be 'csgraph' or 'heapq', got {backend!r}")
     if not np.isfinite(dist[g]):
@@ -264,6 +262,56 @@ def astar_path(
     raise PlanningError(str(last_err)) from None
 
 
+class _Grid:
+    """The free cells of one grid of a scene (built once per scene, resolution and moves).
+
+    The arrays are read-only: every plan of the scene at this resolution shares them (a
+    :class:`~safe_deepc_gym.scenes.Scene` is immutable, so are its free cells).
+    """
+
+    __slots__ = ("shape", "step", "centers", "move", "free_idx", "free_centers", "free",
+                 "graph")
+
+    def __init__(self, geom: SceneGeometry, res: float, offsets: NDArray[np.int64]) -> None:
+        lo, hi = geom.ws_lo, geom.ws_hi
+        shape = tuple(np.maximum(np.ceil((hi - lo) / res - 1e-9).astype(int), 1).tolist())
+        step = (hi - lo) / np.array(shape)
+        axes = [lo[i] + (np.arange(shape[i]) + 0.5) * step[i] for i in range(geom.dim)]
+        centers = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, geom.dim)
+        move = float(np.max(np.linalg.norm(offsets * step, axis=1)))
+        inside = geom.ws.contains(centers) if not geom.ws_box else np.ones(centers.shape[0], bool)
+        clear = geom.grid_clearance_lower_bound(axes) > geom.d_safe + 0.5 * move
+        free_idx = np.flatnonzero(inside & clear)
+        free = np.zeros(int(np.prod(shape)), dtype=bool)
+        free[free_idx] = True
+        for x in (step, centers, free_idx, free):
+            x.setflags(write=False)
+        self.shape: tuple[int, ...] = shape
+        self.move = move
+        self.step: FloatArray = step
+        self.centers: FloatArray = centers
+        self.free_idx: NDArray[np.int64] = free_idx
+        self.free_centers: FloatArray = readonly(centers[free_idx])
+        self.free: NDArray[np.bool_] = free
+        self.graph: Any = None  # the CSR graph of the moves, built on the first search
+
+
+#: Grids kept per scene (the refinements of one plan and a few user resolutions).
+_GRIDS_PER_SCENE = 6
+
+
+def _grid(geom: SceneGeometry, res: float, conn: int, offsets: NDArray[np.int64]) -> _Grid:
+    """The :class:`_Grid` of ``geom`` at resolution ``res`` with ``conn`` moves (cached)."""
+    key = ("astar", res, conn)
+    grid = geom.grids.get(key)
+    if grid is None:
+        grid = _Grid(geom, res, offsets)
+        if len(geom.grids) >= _GRIDS_PER_SCENE:
+            del geom.grids[next(iter(geom.grids))]  # the oldest
+        geom.grids[key] = grid
+    return grid  # type: ignore[no-any-return]
+
+
 class _Unreachable(PlanningError):
     """No grid path at one resolution (the caller refines the grid)."""
 
@@ -281,16 +329,10 @@ def _astar_once(
 ) -> SampledPath:
     """One grid search at resolution ``res`` (raises :class:`_Unreachable` without a path)."""
     t0 = time.perf_counter()
-    lo, hi = geom.ws_lo, geom.ws_hi
-    shape = tuple(np.maximum(np.ceil((hi - lo) / res - 1e-9).astype(int), 1).tolist())
-    step = (hi - lo) / np.array(shape)
-    axes = [lo[i] + (np.arange(shape[i]) + 0.5) * step[i] for i in range(geom.dim)]
-    centers = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, geom.dim)
-    move = float(np.max(np.linalg.norm(offsets * step, axis=1)))
-    inside = geom.ws.contains(centers) if not geom.ws_box else np.ones(centers.shape[0], bool)
-    clear = geom.grid_clearance_lower_bound(axes) > geom.d_safe + 0.5 * move
-    free_idx = np.flatnonzero(inside & clear)
-    fc = centers[free_idx]
+    grid = _grid(geom, res, conn, offsets)
+    shape, step, centers, move, free_idx = (grid.shape, grid.step, grid.centers, grid.move,
+                                            grid.free_idx)
+    fc = grid.free_centers
     margin = max(0.5 * move, 0.2 * geom.d_min)
     start_margin = min(margin, 0.5 * (c0 - geom.d_safe))
     gc = float(geom.clearance(goal)[0])
@@ -298,9 +340,7 @@ def _astar_once(
     si, gi = _connect(geom, [start, goal], fc, [start_margin, goal_margin],
                       ["start", "target center"], res)
     t1 = time.perf_counter()
-    path, pred, dist = _grid_search(
-        free_idx, shape, offsets, step, int(free_idx[si]), int(free_idx[gi]), backend
-    )
+    path, pred, dist = _grid_search(grid, offsets, int(free_idx[si]), int(free_idx[gi]), backend)
     t2 = time.perf_counter()
     if not path:
         raise _Unreachable(
