@@ -12,14 +12,14 @@ from __future__ import annotations
 from functools import lru_cache
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import linprog
 
 from .._typing import BoolArray, FloatArray
 from .errors import GeometryError
 
 __all__ = ["as_float_array", "box_bounds", "box_contains", "box_rows", "box_rows_readonly",
-           "check_bounded", "readonly", "unit_rows"]
+           "check_bounded", "earliest_inside", "readonly", "unit_rows"]
 
 
 def readonly(x: FloatArray) -> FloatArray:
@@ -101,6 +101,46 @@ def box_contains(p: FloatArray, lo: FloatArray, hi: FloatArray, tol: float) -> B
         inside &= p[..., k] >= lo[..., k] - tol
         inside &= p[..., k] <= hi[..., k] + tol
     return inside
+
+
+def earliest_inside(p: FloatArray, lo: FloatArray, hi: FloatArray, tol: float, chunk: int = 16,
+                    block: int = 256) -> NDArray[np.int64]:
+    """Per box ``[lo_i, hi_i]`` the first point ``p_j`` in it by :func:`box_contains` (-1: none).
+
+    ``p (N, n)``, ``lo, hi (K, n)``. The points are cut into runs of ``chunk`` consecutive ones;
+    a run whose bounding box misses the box (slack ``tol``) on an axis holds no point of it (the
+    same comparisons on its extreme coordinate), so only the other runs are tested point by point,
+    in order: the same verdicts and the same first index as ``box_contains`` of all pairs, with a
+    fraction of the comparisons when the boxes are small against the spread of the points.
+    """
+    N, n = p.shape
+    K = lo.shape[0]
+    out = np.full(K, -1, dtype=np.int64)
+    if N == 0 or K == 0:
+        return out
+    C = -(-N // chunk)
+    # pad with copies of the last point: a copy is inside iff that point is, which comes first
+    pad = np.concatenate([p, np.repeat(p[-1:], C * chunk - N, axis=0)]).reshape(C, chunk, n)
+    cmin, cmax = pad.min(axis=1), pad.max(axis=1)  # (C, n)
+    for s in range(0, K, block):
+        blo, bhi = lo[s : s + block], hi[s : s + block]
+        # the runs that may hold a point of each box (cmax >= lo - tol and cmin <= hi + tol)
+        meet = cmax[None, :, 0] >= blo[:, None, 0] - tol
+        meet &= cmin[None, :, 0] <= bhi[:, None, 0] + tol
+        for k in range(1, n):
+            meet &= cmax[None, :, k] >= blo[:, None, k] - tol
+            meet &= cmin[None, :, k] <= bhi[:, None, k] + tol
+        # per box its first run that may hold one of its points, until one does (few rounds)
+        rows = np.flatnonzero(meet.any(axis=1))
+        while rows.size:
+            c = meet[rows].argmax(axis=1)
+            inside = box_contains(pad[c], blo[rows, None, :], bhi[rows, None, :], tol)
+            hit = inside.any(axis=1)
+            out[s + rows[hit]] = np.minimum(c[hit] * chunk + inside[hit].argmax(axis=1), N - 1)
+            rows, c = rows[~hit], c[~hit]
+            meet[rows, c] = False  # that run holds none of its points: the next one
+            rows = rows[meet[rows].any(axis=1)]
+    return out
 
 
 def box_bounds(A: FloatArray, b: FloatArray) -> tuple[FloatArray, FloatArray] | None:  # noqa: N803

@@ -37,3 +37,30 @@ def test_check_bounded():
         check_bounded(np.array([[1.0, 0.0], [-1.0, 0.0]]))
     with pytest.raises(GeometryError, match="unbounded"):
         check_bounded(np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0]]))
+
+
+def test_earliest_inside_matches_all_pairs() -> None:
+    """The run-culled first point inside each box is box_contains' first point of all pairs."""
+    from safe_deepc_gym.geometry.normal_form import box_contains, earliest_inside
+
+    rng = np.random.default_rng(0)
+    for _ in range(300):
+        n, N, K = int(rng.integers(1, 4)), int(rng.integers(0, 90)), int(rng.integers(0, 40))
+        if rng.random() < 0.5:
+            Y = np.cumsum(rng.normal(size=(N, n)), axis=0)
+        else:  # repeated coordinates: points on the boxes' faces
+            Y = rng.integers(-3, 4, size=(N, n)).astype(float)
+        c, w = 3 * rng.normal(size=(K, n)), rng.exponential(size=(K, n)) * rng.choice([0.1, 1, 5])
+        lo, hi = c - w, c + w
+        if N and K and rng.random() < 0.3:
+            lo = Y[rng.integers(0, N, K)]
+            hi = lo + rng.choice([0.0, 1.0], size=(K, n))
+        tol = float(rng.choice([-1e-12, 0.0, 1e-9]))
+        got = earliest_inside(Y, lo, hi, tol, chunk=int(rng.integers(1, 20)),
+                              block=int(rng.integers(1, 50)))
+        want = np.full(K, -1)
+        if N and K:
+            inside = box_contains(Y, lo[:, None, :], hi[:, None, :], tol)
+            j = inside.argmax(axis=1)
+            want = np.where(inside[np.arange(K), j], j, -1)
+        assert np.array_equal(got, want)

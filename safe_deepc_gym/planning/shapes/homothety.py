@@ -22,7 +22,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..._typing import FloatArray
 from ...geometry import Polytope
-from ...geometry.normal_form import box_contains
+from ...geometry.normal_form import earliest_inside
 from ...geometry.sets import BoxSet, homothety_offsets
 from ...scenes import Scene
 from .._errors import PlanningError
@@ -89,18 +89,13 @@ class HomothetyBuilder:
         Y, a = self._prepared
         if Y.shape != samples.shape or not np.array_equal(Y, samples):
             return None
-        out = np.full(Y.shape[0], -1, dtype=np.int64)
         W = self.geom.ws_lohi
         boxes = np.empty((Y.shape[0], 2, Y.shape[1]))
         for s in range(0, Y.shape[0], block):
             y = Y[s : s + block, None, :]
-            lohi = y + a[s : s + block, None, None] * (W - y)  # (b, 2, n) as homothety_box
-            boxes[s : s + block] = lohi
-            inside = box_contains(Y, lohi[:, :1, :], lohi[:, 1:, :], tol)  # (b, N)
-            j = inside.argmax(axis=1)
-            out[s : s + block] = np.where(inside[np.arange(j.size), j], j, -1)
+            boxes[s : s + block] = y + a[s : s + block, None, None] * (W - y)  # homothety_box
         self._boxes = boxes  # the sets of __call__ around these samples, built here once
-        return out
+        return earliest_inside(Y, boxes[:, 0], boxes[:, 1], tol)
 
     def alpha(self, y_s: FloatArray, checked: bool = False) -> float:
         """``alpha*`` at ``y_s`` (cached); ``checked``: ``y_s`` is a validated center."""
