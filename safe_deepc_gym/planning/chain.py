@@ -126,6 +126,7 @@ def algorithm2(
     buf = np.empty((N + cap + 1, samples.shape[1]))
     buf[:N] = samples[:N]
     L = N
+    # built backwards: appended here, reversed at the end (the first set is ``sets[-1]``)
     sets: list[SetLike] = [target]
     centers: list[FloatArray] = []
     alphas: list[float] = []
@@ -141,7 +142,7 @@ def algorithm2(
                 f"Algorithm 2 built {cap} sets without reaching the start; the samples' segments "
                 "probably pass too close to an obstacle or the workspace boundary"
             )
-        first = sets[0]
+        first = sets[-1]
         if first_in is not None and center >= 0:
             i = int(first_in[center])  # the earliest overall: inside buf[:L] iff below L
             interp = not 0 <= i < L
@@ -156,7 +157,7 @@ def algorithm2(
             # clearance margin is at least half the best one (interior, hence safe, and not
             # hugging an obstacle so that the next set is not degenerate)
             ts = t + (1.0 - t) * _DEPTHS * (depth / 0.1)
-            ts = np.clip(ts, t, 1.0)
+            ts = np.minimum(np.maximum(ts, t), 1.0)  # np.clip's operations
             cand = p_end + ts[:, None] * (anchor - p_end)
             ok = first.contains(cand, tol=_STRICT)
             cl = clearance(cand) - d_safe
@@ -184,11 +185,11 @@ def algorithm2(
         else:
             S, a = build(y_s)
         center = -1 if interp else i
-        sets.insert(0, S)
-        centers.insert(0, y_s)
-        alphas.insert(0, a)
+        sets.append(S)
+        centers.append(y_s)
+        alphas.append(a)
         anchor = y_s
-    return sets, np.array(centers), np.array(alphas), n_interp
+    return sets[::-1], np.array(centers[::-1]), np.array(alphas[::-1]), n_interp
 
 
 def _boxes(sets: Sequence[SetLike]) -> tuple[FloatArray, FloatArray] | None:

@@ -113,15 +113,20 @@ class HomothetyBuilder:
         ``checked``: ``y_s`` is known to be a valid center (finite, in the workspace, clearance
         ``> d_safe``), e.g. a sample Algorithm 2 interpolated inside one of these sets.
         """
+        boxes = self._boxes
+        if boxes is not None:  # a prepared sample: its alpha and first_inside's box
+            key = y_s.tobytes()
+            i = self._rows.get(key)
+            if i is not None:
+                a = self._cache[key]
+                if not a > 0:
+                    raise PlanningError(f"alpha = {a} at y_s = {y_s.tolist()}: the set is a point")
+                return BoxSet(boxes[i, 0], boxes[i, 1]), a
         a = self.alpha(y_s, checked)
         if not a > 0:
             raise PlanningError(f"alpha = {a} at y_s = {y_s.tolist()}: the set is a point")
         g = self.geom
         if g.ws_box:
-            boxes = self._boxes
-            i = None if boxes is None else self._rows.get(y_s.tobytes())
-            if boxes is not None and i is not None:  # a prepared sample: first_inside's box
-                return BoxSet(boxes[i, 0], boxes[i, 1]), a
             return BoxSet(*g.homothety_box(y_s, a)), a
         return g.homothety(y_s, a), a
 
