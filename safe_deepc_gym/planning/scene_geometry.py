@@ -13,7 +13,6 @@ Sets are sized for ``d_safe = d_min + SAFETY_MARGIN``.
 
 from __future__ import annotations
 
-import weakref
 from typing import Any
 
 import numpy as np
@@ -280,18 +279,11 @@ def clearance_error(geom: SceneGeometry, y: FloatArray, c: float) -> PlanningErr
     )
 
 
-#: The :class:`SceneGeometry` of each scene at the default margin (scenes are immutable).
-_GEOMETRIES: weakref.WeakKeyDictionary[Scene, SceneGeometry] = weakref.WeakKeyDictionary()
-
-
 def scene_geometry(scene: Scene) -> SceneGeometry:
     """The :class:`SceneGeometry` of ``scene`` at ``SAFETY_MARGIN``, built once per scene.
 
     A :class:`~safe_deepc_gym.scenes.Scene` is frozen (its polytopes and start are read-only),
-    so its arrays, separating axes and sampler grids are the same for every plan of it.
+    so its arrays, separating axes and sampler grids are the same for every plan of it; they
+    are kept with the scene (:meth:`~safe_deepc_gym.scenes.Scene.derived`).
     """
-    geom = _GEOMETRIES.get(scene)
-    if geom is None:
-        geom = SceneGeometry(scene)
-        _GEOMETRIES[scene] = geom
-    return geom
+    return scene.derived("planning.SceneGeometry", SceneGeometry)

@@ -9,8 +9,9 @@ obstacles are boxes).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -20,6 +21,8 @@ from ..geometry import Polytope
 from ..geometry.distance import PolyArrays, point_dist, poly_arrays
 
 __all__ = ["Scene", "SceneError", "clip_target"]
+
+_T = TypeVar("_T")
 
 
 class SceneError(ValueError):
@@ -63,6 +66,7 @@ class Scene:
     _obstacle_arrays: PolyArrays | None = field(
         default=None, init=False, repr=False, compare=False
     )
+    _derived: dict[str, Any] = field(default_factory=dict, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if not isinstance(self.workspace, Polytope) or not isinstance(self.target, Polytope):
@@ -196,13 +200,24 @@ class Scene:
             self.workspace, self.obstacles, np.asarray(start), self.target, self.d_min, self.name
         )
 
+    def derived(self, key: str, build: Callable[[Scene], _T]) -> _T:
+        """A value computed from this scene once: ``build(self)`` the first time, then the same.
+
+        The scene is immutable (frozen fields, read-only arrays), so what other layers compute
+        from it alone (e.g. the planner's per-scene arrays, under the key ``key``) can be kept
+        with it; it is not pickled.
+        """
+        if key not in self._derived:
+            self._derived[key] = build(self)
+        return self._derived[key]  # type: ignore[no-any-return]
+
     def __getstate__(self) -> dict[str, Any]:
         return self.to_dict()
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         other = Scene.from_dict(state)
         for f in ("workspace", "obstacles", "start", "target", "d_min", "name", "_obstacle_boxes",
-                  "_obstacle_arrays"):
+                  "_obstacle_arrays", "_derived"):
             object.__setattr__(self, f, getattr(other, f))
 
 
