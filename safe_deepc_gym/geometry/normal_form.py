@@ -121,7 +121,8 @@ def earliest_inside(p: FloatArray, lo: FloatArray, hi: FloatArray, tol: float, c
     C = -(-N // chunk)
     # pad with copies of the last point: a copy is inside iff that point is, which comes first
     pad = np.concatenate([p, np.repeat(p[-1:], C * chunk - N, axis=0)]).reshape(C, chunk, n)
-    cmin, cmax = pad.min(axis=1), pad.max(axis=1)  # (C, n)
+    # the runs' bounds over their numbers (a NaN coordinate is in no box, and bounds no run)
+    cmin, cmax = np.fmin.reduce(pad, axis=1), np.fmax.reduce(pad, axis=1)  # (C, n)
     for s in range(0, K, block):
         blo, bhi = lo[s : s + block], hi[s : s + block]
         # the runs that may hold a point of each box (cmax >= lo - tol and cmin <= hi + tol)

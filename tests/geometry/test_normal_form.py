@@ -55,6 +55,8 @@ def test_earliest_inside_matches_all_pairs() -> None:
         if N and K and rng.random() < 0.3:
             lo = Y[rng.integers(0, N, K)]
             hi = lo + rng.choice([0.0, 1.0], size=(K, n))
+        if N and rng.random() < 0.2:  # NaN coordinates are in no box
+            Y[rng.integers(0, N, 1 + N // 5), rng.integers(0, n)] = np.nan
         tol = float(rng.choice([-1e-12, 0.0, 1e-9]))
         got = earliest_inside(Y, lo, hi, tol, chunk=int(rng.integers(1, 20)),
                               block=int(rng.integers(1, 50)))

@@ -307,7 +307,7 @@ def _grid(geom: SceneGeometry, res: float, conn: int, offsets: NDArray[np.int64]
     if grid is None:
         grid = _Grid(geom, res, offsets)
         if len(geom.grids) >= _GRIDS_PER_SCENE:
-            del geom.grids[next(iter(geom.grids))]  # the oldest
+            geom.grids.pop(list(geom.grids)[0], None)  # the oldest (a snapshot of the keys)
         geom.grids[key] = grid
     return grid  # type: ignore[no-any-return]
 
