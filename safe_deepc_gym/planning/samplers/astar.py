@@ -121,10 +121,9 @@ def _csr_graph(free: NDArray[np.bool_], shape: tuple[int, ...],
     K = order.size
     indptr = np.zeros(N + 1, dtype=np.int32)
     np.cumsum(np.count_nonzero(ok, axis=1), out=indptr[1:])
-    c = np.broadcast_to(np.arange(K), (N, K))[ok]  # move of each edge (intp: a fast take)
-    r = np.repeat(np.arange(N, dtype=np.int32), np.diff(indptr))  # its source cell
-    cols = r + off_flat[order].astype(np.int32).take(c)
-    return csr_matrix((w.take(c), cols, indptr), shape=(N, N))
+    # every edge's target cell and weight, gathered in row-major (cell, move) order at once
+    cols = (np.arange(N, dtype=np.int32)[:, None] + off_flat[order].astype(np.int32))[ok]
+    return csr_matrix((np.broadcast_to(w, (N, K))[ok], cols, indptr), shape=(N, N))
 
 
 def _dijkstra_csgraph(G: Any, s: int) -> tuple[FloatArray, NDArray[np.int64]]:
