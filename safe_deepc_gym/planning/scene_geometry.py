@@ -13,6 +13,8 @@ Sets are sized for ``d_safe = d_min + SAFETY_MARGIN``.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -31,7 +33,7 @@ from ..scenes import Scene
 from ._errors import PlanningError
 from .lemma41 import distance_qp
 
-__all__ = ["SAFETY_MARGIN", "SceneGeometry", "check_samples"]
+__all__ = ["SAFETY_MARGIN", "SceneGeometry", "check_samples", "scene_geometry"]
 
 #: Absolute margin (m) added to ``d_min`` when sets are built, so that independent re-checks with
 #: tolerance-limited solvers still see ``dist >= d_min``.
@@ -87,6 +89,10 @@ class SceneGeometry:
             self.ohi = np.zeros((0, self.dim))
         self.obs = poly_arrays(obs, self.dim, error=PlanningError)
         self._sep_dirs: FloatArray | None = None
+        #: the samplers' per-scene grids (free cells, graph), by their own key (see ``astar``)
+        self.grids: dict[Any, Any] = {}
+        #: ``plan_safe_sets``' checks of the scene passed (degenerate sets, target clearance)
+        self.scene_checked = False
         if not self.obs_box:
             self.olo, self.ohi = self.obs.lo, self.obs.hi
 
@@ -271,3 +277,13 @@ def clearance_error(geom: SceneGeometry, y: FloatArray, c: float) -> PlanningErr
         f"d_min = {geom.d_min} m: problem (8) has no alpha > 0; use samples with clearance "
         "> d_min"
     )
+
+
+def scene_geometry(scene: Scene) -> SceneGeometry:
+    """The :class:`SceneGeometry` of ``scene`` at ``SAFETY_MARGIN``, built once per scene.
+
+    A :class:`~safe_deepc_gym.scenes.Scene` is frozen (its polytopes and start are read-only),
+    so its arrays, separating axes and sampler grids are the same for every plan of it; they
+    are kept with the scene (:meth:`~safe_deepc_gym.scenes.Scene.derived`).
+    """
+    return scene.derived("planning.SceneGeometry", SceneGeometry)
