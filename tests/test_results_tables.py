@@ -75,6 +75,9 @@ def test_planning_shapes_render_one_row_per_scene_and_shape_with_the_scaled_time
     head, rows = _tables().planning_shapes(data)
     assert len(rows) == 2 and all(len(r) == len(head) for r in rows)
     assert rows[0][3:8] == ["box", 20.0, 10.0, 1.0, "9 / 4"] and rows[1][8] == "no"
+    data["scenes"][0]["yardstick_s"] = 0.052  # sampled during the scene: 13 / 52 = 0.25
+    _, rows = _tables().planning_shapes(data)
+    assert rows[0][4:6] == [20.0, 5.0]
     stored = json.loads((DOCS / "results" / "bench_planning.json").read_text())
     head, rows = _tables().planning_shapes(stored)
     assert len(rows) == sum(len(s["shapes"]) for s in stored["scenes"]) > 0

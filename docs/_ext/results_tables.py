@@ -31,7 +31,8 @@ The path is relative to the docs source directory. ``kind`` picks the layout:
     after Algorithm 3, clearance and ``verify()``;
 ``planning-shapes``
     ``scripts/bench_planning.py``: per scene and set shape, the end-to-end time (median), the
-    same time scaled to a quiet machine by the cvxpy yardstick of the same run, the time per
+    same time scaled to a quiet machine by the cvxpy yardstick sampled while the scene's plans
+    ran (else the run's), the time per
     set, the sets before / after Algorithm 3, ``verify()`` and the clearance margin.
 
 Each table is built from the JSON when the page is read (the file is a dependency of the page:
@@ -49,6 +50,9 @@ from docutils import nodes
 from docutils.parsers.rst import directives
 from sphinx.application import Sphinx
 from sphinx.util.docutils import SphinxDirective
+
+#: The cvxpy yardstick on a quiet machine (s), as ``scripts/bench_planning.py``'s.
+_QUIET_S = 0.013
 
 Row = Sequence[object]
 
@@ -199,6 +203,8 @@ def planning_shapes(data: dict[str, Any]) -> tuple[list[str], list[Row]]:
             "per set (ms)", "sets before / after", "verify()", "clearance - d_min (m)"]
     rows: list[Row] = []
     for s in data["scenes"]:
+        # the yardstick sampled while the scene's plans ran, else the run's
+        sc = _QUIET_S / s["yardstick_s"] if s.get("yardstick_s") else scale
         for shape, r in s["shapes"].items():
             if "error" in r:
                 rows.append([s["scene"], s["dim"], s["rotated"], shape, "-", "-", "-", "-",
@@ -206,7 +212,7 @@ def planning_shapes(data: dict[str, Any]) -> tuple[list[str], list[Row]]:
                 continue
             total = 1e3 * r["time_total_s"]
             rows.append([s["scene"], s["dim"], s["rotated"], shape, total,
-                         total * scale if scale else "-", 1e3 * r["per_set_s"],
+                         total * sc if sc else "-", 1e3 * r["per_set_s"],
                          f"{r['sets_before']} / {r['sets_after']}", r.get("verify_ok", "-"),
                          r.get("min_clearance_minus_dmin", "-")])
     return head, rows
