@@ -2,7 +2,9 @@
 
 - every package module has at most 400 lines;
 - imports flow one way: no room imports a room on a higher floor;
-- no import cycles between the package's modules (module level imports).
+- no import cycles between the package's modules (module level imports);
+- test modules have unique file names (the test directories are not packages: pytest imports
+  each test file by its base name, and a second one of the same name fails to collect).
 """
 
 from __future__ import annotations
@@ -133,3 +135,12 @@ def test_no_import_cycles() -> None:
         if n not in state and visit(n, [n]):
             break
     assert not cycle, f"import cycle: {' -> '.join(cycle)}"
+
+
+def test_test_module_names_are_unique() -> None:
+    names: dict[str, list[str]] = {}
+    for f in sorted(PKG.parent.joinpath("tests").rglob("*.py")):
+        if f.name != "conftest.py" and f.name != "__init__.py":
+            names.setdefault(f.name, []).append(str(f.relative_to(PKG.parent)))
+    twice = {k: v for k, v in names.items() if len(v) > 1}
+    assert not twice, f"test modules with the same file name (rename one of each): {twice}"
