@@ -47,8 +47,13 @@ def as_float_array(name: str, value: ArrayLike, ndim: int) -> FloatArray:
     return arr
 
 
-def unit_rows(A: ArrayLike, b: ArrayLike) -> tuple[FloatArray, FloatArray]:  # noqa: N803
+def unit_rows(A: ArrayLike, b: ArrayLike, keep_unit: bool = False  # noqa: N803
+              ) -> tuple[FloatArray, FloatArray]:
     """Checked ``(A, b)`` scaled to unit-norm rows.
+
+    ``keep_unit``: when every row's norm is within ``8 eps`` of 1 (rows normalised before, e.g.
+    a :meth:`~safe_deepc_gym.geometry.Polytope.to_dict`'s), ``(A, b)`` as given: dividing by
+    a norm of ``1 +- eps`` again would change their last bits, so a round trip would not be exact.
 
     Raises
     ------
@@ -72,6 +77,8 @@ def unit_rows(A: ArrayLike, b: ArrayLike) -> tuple[FloatArray, FloatArray]:  # n
         raise GeometryError(
             f"rows {rows} of A are zero: drop them (0 <= b is not a constraint)"
         )
+    if keep_unit and np.all(np.abs(norms - 1.0) <= 8.0 * np.finfo(np.float64).eps):
+        return A_arr.copy(), b_arr.copy()  # (as_float_array may return the caller's arrays)
     return A_arr / norms[:, None], b_arr / norms
 
 

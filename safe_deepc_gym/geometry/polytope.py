@@ -57,8 +57,8 @@ class Polytope:
 
     __slots__ = ("_A", "_b", "_is_box", "_lo", "_hi", "_cheb")
 
-    def __init__(self, A: ArrayLike, b: ArrayLike) -> None:
-        A_arr, b_arr = unit_rows(A, b)
+    def __init__(self, A: ArrayLike, b: ArrayLike, _keep_unit: bool = False) -> None:
+        A_arr, b_arr = unit_rows(A, b, _keep_unit)  # _keep_unit: from_dict's exact round trip
         self._set(A_arr, b_arr)
         self._validate()
 
@@ -142,10 +142,10 @@ class Polytope:
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> Polytope:
-        """Inverse of :meth:`to_dict`."""
+        """Inverse of :meth:`to_dict`, bit for bit (unit rows are not normalised again)."""
         if not isinstance(d, dict) or "A" not in d or "b" not in d:
             raise GeometryError(f"a polytope dict needs keys 'A' and 'b', got {d!r:.80}")
-        return cls(d["A"], d["b"])
+        return cls(d["A"], d["b"], _keep_unit=True)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-safe representation ``{"A": [[...]], "b": [...]}``."""

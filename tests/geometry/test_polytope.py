@@ -193,3 +193,22 @@ def test_homothety_monotone(b, ys, a1, a2):
     assert big.contains(small.vertices(), tol=1e-9).all()
     assert Y.contains(big.vertices(), tol=1e-9).all()
     assert small.contains(y_s, tol=1e-9)
+
+
+def test_from_dict_round_trip_is_exact_and_still_normalises_other_rows():
+    # rows already unit (a to_dict's) are kept as written: from_dict(to_dict(P)) has P's bits
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        n = int(rng.integers(2, 4))
+        th = rng.uniform(0, np.pi)
+        R = np.eye(n)
+        R[:2, :2] = [[np.cos(th), -np.sin(th)], [np.sin(th), np.cos(th)]]
+        A = np.vstack([R.T, -R.T]) * rng.uniform(0.5, 3.0, size=(2 * n, 1))
+        P = Polytope(A, rng.uniform(0.1, 2.0, size=2 * n))
+        Q = Polytope.from_dict(json.loads(json.dumps(P.to_dict())))
+        assert Q.A.tobytes() == P.A.tobytes() and Q.b.tobytes() == P.b.tobytes()
+        assert pickle.loads(pickle.dumps(P)).A.tobytes() == P.A.tobytes()
+    S = Polytope.from_dict({"A": [[2.0, 0.0], [-2.0, 0.0], [0.0, 3.0], [0.0, -3.0]],
+                            "b": [2.0, 2.0, 3.0, 3.0]})
+    np.testing.assert_array_equal(S.A, [[1, 0], [-1, 0], [0, 1], [0, -1]])
+    np.testing.assert_array_equal(S.b, [1, 1, 1, 1])

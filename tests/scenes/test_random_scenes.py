@@ -22,3 +22,19 @@ def test_random_scene_bad_arguments():
         random_scene(0, dim=4)
     with pytest.raises(ValueError, match="n_obstacles"):
         random_scene(0, n_obstacles=-1)
+
+
+def test_a_pickled_rotated_scene_plans_the_same_bits():
+    # a scene sent to a worker (pickle: to_dict / from_dict) is the same scene bit for bit
+    import pickle
+
+    from safe_deepc_gym.planning import plan_safe_sets
+
+    sc = random_scene(7, dim=2, rotated=True)
+    back = pickle.loads(pickle.dumps(sc))
+    for o, p in zip(sc.obstacles, back.obstacles, strict=True):
+        assert o.A.tobytes() == p.A.tobytes() and o.b.tobytes() == p.b.tobytes()
+    a, b = plan_safe_sets(sc), plan_safe_sets(back)
+    assert all(np.array_equal(s.A, t.A) and np.array_equal(s.b, t.b)
+               for s, t in zip(a.sets, b.sets, strict=True))
+    assert np.array_equal(a.references, b.references)
