@@ -176,13 +176,12 @@ def interior_stop_input(stop_input: ArrayLike | None, Fu: FloatArray, fu: FloatA
 
 
 def into_input_set(u: FloatArray, stop: FloatArray, Fu: FloatArray,  # noqa: N803
-                   slack: FloatArray, *, zero_stop: bool = False) -> FloatArray:
+                   slack: FloatArray) -> FloatArray:
     """``u`` scaled radially towards ``stop`` onto ``U`` if it lies outside (else ``u`` itself).
 
-    ``slack`` is ``fu - Fu stop`` (:func:`interior_stop_input`). ``zero_stop``: every entry of
-    ``stop`` is ``+0.0``, so ``u - stop`` is ``u`` itself (bit for bit) and is not formed.
+    ``slack`` is ``fu - Fu stop`` (:func:`interior_stop_input`).
     """
-    d = u if zero_stop else u - stop
+    d = u - stop
     r = Fu.dot(d)
     r /= slack
     ratio = r.item(r.argmax())  # = float(np.max(r)) (argmax: no ufunc reduction)

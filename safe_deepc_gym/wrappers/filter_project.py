@@ -47,8 +47,6 @@ class FilterProjection:
     primal_tol: float
     pass_tol: float
     scene: Any
-    #: ``||applied - u_p||`` of the last :meth:`_project` when it is known (None: not)
-    _corr: float | None = None
 
     def _project(self, u_p: FloatArray) -> tuple[FloatArray, str, float, str | None]:
         """Certify the proposal or solve the filter QP; returns applied, status, time, fallback.
@@ -57,7 +55,6 @@ class FilterProjection:
         common case; the active set is only tried when the grown one fails.
         """
         qp, cert, sets, ep = self.filter_qp, self.certificate, self.sets, self._episode
-        self._corr = None
         th, p = ep.theta, ep.y[self._pos_idx]  # type: ignore[index]
         if sets.h is None:
             sets.start(p, u_p, soft=self.soft_margin_max > 0.0)
@@ -147,21 +144,14 @@ class FilterProjection:
         du = u0 - u_p
         if self.soft_margin_max > 0.0 and self.filter_qp.slack(xi) > 1e-9:  # else no slack
             self.stats["soft_margin_steps"] += 1
-        corr = math.sqrt(du.dot(du))
-        passed = corr <= self.pass_tol
-        return self._keep(h, plan, (u_p if passed else u0).copy(), status, solve_time,
-                          0.0 if passed else corr)
+        passed = math.sqrt(du.dot(du)) <= self.pass_tol
+        return self._keep(h, plan, (u_p if passed else u0).copy(), status, solve_time)
 
     def _keep(self, h: FloatArray | None, plan: tuple[FloatArray, FloatArray], u: FloatArray,
-              status: str, solve_time: float, corr: float = 0.0
-              ) -> tuple[FloatArray, str, float, None]:
-        """Switch to ``h`` if it is new, keep the certified ``plan`` and count the outcome.
-
-        ``corr``: ``||u - u_p||`` (0: ``u`` is the proposal), the record's correction.
-        """
+              status: str, solve_time: float) -> tuple[FloatArray, str, float, None]:
+        """Switch to ``h`` if it is new, keep the certified ``plan`` and count the outcome."""
         if h is not None and h is not self.sets.h:
             self.sets.switch(h)
         self._episode.keep(*plan)
         self.stats["certified" if status == "certified" else "solved"] += 1
-        self._corr = corr
         return u, status, solve_time, None

@@ -207,7 +207,6 @@ class SafetyFilter(FilterData, FilterProjection, FilterPersistence,
         self.stop_input, self._fu_slack = interior_stop_input(
             equilibrium_input(base, self.n_u) if stop_input is None else stop_input, self._Fu,
             self._fu)
-        self._zero_stop = not np.signbit(self.stop_input).any() and not self.stop_input.any()
         self.output_fn = output_fn
         self.timing = FilterTiming()
         self.model_order, self.robust = model_order, robust
@@ -330,8 +329,8 @@ class SafetyFilter(FilterData, FilterProjection, FilterPersistence,
         finite = all_finite(u_p)
         if not finite:
             self.stats["invalid_actions"] += 1
-        u_in = (into_input_set(u_p, self.stop_input, self._Fu, self._fu_slack,
-                               zero_stop=self._zero_stop) if finite else self.stop_input.copy())
+        u_in = (into_input_set(u_p, self.stop_input, self._Fu, self._fu_slack) if finite
+                else self.stop_input.copy())
         try:
             applied, status, solve_time, fallback = self._project(u_in)
         except Exception:  # noqa: BLE001 - never crash the episode: a counted stop input
@@ -341,16 +340,13 @@ class SafetyFilter(FilterData, FilterProjection, FilterPersistence,
                                                      0.0, "stop")
         if not finite:
             status = "invalid_action"
-        return applied, self._record(u_p, u_in, applied, status, solve_time, fallback, t0,
-                                     self._corr)
+        return applied, self._record(u_p, u_in, applied, status, solve_time, fallback, t0)
 
     def _record(self, u_p: FloatArray, u_in: FloatArray, applied: FloatArray, status: str,
-                solve_time: float, fallback: str | None, t0: float, corr: float | None = None
-                ) -> dict[str, Any]:
+                solve_time: float, fallback: str | None, t0: float) -> dict[str, Any]:
         """``info["safety_filter"]`` of one step; counted in the stats unless disabled."""
-        if corr is None:  # else ||applied - u_in||, known to _project (the same sums)
-            du = applied - u_in
-            corr = math.sqrt(du.dot(du))
+        du = applied - u_in
+        corr = math.sqrt(du.dot(du))
         intervened = fallback is not None or corr > 0.0
         ft, enabled = time.perf_counter() - t0, status != "disabled"
         if enabled:
