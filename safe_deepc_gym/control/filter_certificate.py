@@ -25,10 +25,24 @@ import numpy as np
 from safe_deepc_gym._linalg import pinv_and_null
 from safe_deepc_gym._typing import FloatArray
 
-__all__ = ["BrakingCertificate", "PlanCheck", "stack_diff"]
+__all__ = ["BrakingCertificate", "PlanCheck", "fixed_or_none", "still_fixed", "stack_diff"]
 
 #: Weight of the inputs in the braking candidate's least-squares objective.
 BRAKING_INPUT_WEIGHT = 1e-3
+
+
+def fixed_or_none(h: FloatArray) -> FloatArray | None:
+    """``h`` if it cannot change (read-only and owning its data: a switched set's), else None.
+
+    What the filter derives from a set's offsets (their repetition over the outputs) is kept
+    for such an ``h`` and recomputed for any other (:func:`still_fixed`).
+    """
+    return None if h.flags.writeable or h.base is not None else h
+
+
+def still_fixed(h: FloatArray, kept: FloatArray | None) -> bool:
+    """Whether ``h`` is ``kept`` (a :func:`fixed_or_none` of before) and still read-only."""
+    return h is kept and not h.flags.writeable
 
 
 def stack_diff(n_t: int, N: int, npos: int) -> FloatArray:  # noqa: N803
@@ -162,9 +176,9 @@ class BrakingCertificate:
         """
         tol = self.tol
         if base is self._last:
-            if h is not self._r_of or h.flags.writeable:
+            if not still_fixed(h, self._r_of):
                 self._r_h[:] = h  # over the N outputs
-                self._r_of = None if h.flags.writeable or h.base is not None else h
+                self._r_of = fixed_or_none(h)
             v = base - self._r
             return bool(v.item(v.argmax()) <= tol)
         val = base.copy()
@@ -229,15 +243,15 @@ class PlanCheck:
     def ok(self, w: FloatArray, h: FloatArray, s: float, tol: float) -> bool:
         """Whether the plan ``w`` meets every row to within ``tol`` in ``F y <= h + s``."""
         h0, s0 = self._r_of
-        if h is not h0 or s != s0 or h.flags.writeable:  # the active set's rows stay
-            if h is not h0 or h.flags.writeable:  # the same h: its repetition stays
+        same = still_fixed(h, h0)
+        if not same or s != s0:  # the active set's rows stay
+            if not same:  # the same h: its repetition stays
                 self._h_rep = np.tile(h, self._N)
             if s != 0.0:
                 np.add(self._h_rep, s, out=self._r_h)  # = (h + s) per output
             else:
                 self._r_h[:] = self._h_rep
-            # kept for an h that cannot change: read-only and owning its data (a switched set)
-            self._r_of = (None if h.flags.writeable or h.base is not None else h, s)
+            self._r_of = (fixed_or_none(h), s)
         v = self._Q.dot(w)
         v -= self._r
         return bool(v.item(v.argmax()) <= tol)  # NaN: False

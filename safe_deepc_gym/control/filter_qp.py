@@ -36,8 +36,8 @@ import numpy as np
 
 from safe_deepc_gym._linalg import pinv_and_null
 from safe_deepc_gym._typing import FloatArray
+from safe_deepc_gym.control import filter_certificate as fcert
 from safe_deepc_gym.control.deepc import AffineDeePC, BehavioralModel
-from safe_deepc_gym.control.filter_certificate import BrakingCertificate, PlanCheck, stack_diff
 from safe_deepc_gym.control.qp import (
     INF,
     ActiveSetDenseQP,
@@ -188,7 +188,7 @@ class FilterQP:
         nv = nu * (N - nt)  # free inputs u_0 .. u_{N-nt-1}; the last nt are the stop input
         stop_t = np.tile(stop_input, nt)
         Yv, y_c = Py_u[:, :nv], Py_u[:, nv:] @ stop_t  # y = Py_th theta + Yv v + y_c
-        D = stack_diff(nt, N, npos)
+        D = fcert.stack_diff(nt, N, npos)
         Ep, Zt, _ = pinv_and_null(D @ Yv, 1e-9, floor=max(float(np.abs(Yv).max()), 1e-300))
         # v = K_th theta + k_c + Zt xi satisfies the terminal equalities
         K_th = -Ep @ (D @ Py_th)
@@ -239,14 +239,15 @@ class FilterQP:
         self._stop_t, self._Fu, self._fu, self._nt, self._nU = stop_t, Fu, fu, nt, N * nu
         self._plan_stop = np.zeros(N * nu + Yth_full.shape[0])
         self._plan_stop[nv:N * nu] = stop_t
-        self._plan_check = PlanCheck(Fu_v, np.tile(fu, N - nt), F, N=N, n_terminal=nt, n_u=nu)
+        self._plan_check = fcert.PlanCheck(Fu_v, np.tile(fu, N - nt), F, N=N, n_terminal=nt,
+                                          n_u=nu)
         #: ``(K_th, k_c, Z)``: free inputs ``v = K_th theta + k_c + Z xi`` (no slack column),
         #: ``(Yth, yc, Yv)``: positions ``y = Yth theta + yc + Yv Z xi`` and the input rows
         #: ``(Fu_v, fu_v)`` (``Fu_v v <= fu_v``): read by the wrapper's recovery input.
         self.free_inputs = (K_th, k_c, Zt[:, :nx])
         self.predicted = (Yth_full, yc_full, Yv)
         self.input_rows = (Fu_v, np.tile(fu, N - nt))
-        self.certificate = BrakingCertificate(Py_th, Yv, y_c, D, F_b, Fu_v, fu, stop_t, N=N,
+        self.certificate = fcert.BrakingCertificate(Py_th, Yv, y_c, D, F_b, Fu_v, fu, stop_t, N=N,
                                               n_terminal=nt, n_u=nu, n_pos=npos)
         self.H, self.C = H, C
         self._x_shape = (H.shape[0],)
@@ -330,9 +331,9 @@ class FilterQP:
         """
         if not self._prepared:
             raise SafetyFilterError("call FilterQP.prepare(theta, u_p) before solve()")
-        if h is not self._h_of or h.flags.writeable:  # h repeated over the N - n_t outputs
+        if not fcert.still_fixed(h, self._h_of):  # h repeated over the N - n_t outputs
             self._h_rows = np.tile(h, self._n_out_blocks)
-            self._h_of = None if h.flags.writeable or h.base is not None else h
+            self._h_of = fcert.fixed_or_none(h)
         np.add(self._uo_flat, self._h_rows, out=self._ub_out)  # the output rows of ub, in place
         if self.soft_margin_max > 0.0:
             self._ub_step[-1] = self.soft_margin_max if slack_max is None else slack_max
