@@ -11,5 +11,7 @@ FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
 #: An integer index array.
 IntArray = NDArray[np.intp]
+#: The native float64 dtype, a singleton: ``a.dtype is F64`` tests it without a comparison.
+F64 = np.dtype(np.float64)
 
-__all__ = ["BoolArray", "FloatArray", "IntArray"]
+__all__ = ["F64", "BoolArray", "FloatArray", "IntArray"]

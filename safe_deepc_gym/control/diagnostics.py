@@ -39,7 +39,7 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import ArrayLike
 
-from safe_deepc_gym._typing import FloatArray
+from safe_deepc_gym._typing import F64, FloatArray
 from safe_deepc_gym.control.config import TrackerConfigError
 
 __all__ = ["StepDiagnostics", "all_finite", "ini_residual", "read_output", "unbatch"]
@@ -62,8 +62,6 @@ _FIELDS = ("t", "active_set", "switched", "outside_set", "status", "fallback", "
            "certificate", "error", "stalled")
 #: Arrays up to this size are summed as Python floats by :func:`all_finite`.
 _SHORT = 16
-#: The native float64 dtype (a singleton: ``dtype is _F64`` tests it without a comparison).
-_F64 = np.dtype(np.float64)
 #: The fields formed on first read (properties over private slots).
 _LAZY = ("betas", "predicted_outputs", "ini_residual")
 
@@ -235,7 +233,7 @@ def read_output(observation: Any, output: ArrayLike | None, info: dict[str, Any]
     TrackerConfigError
         If the result does not have ``n_y`` entries.
     """
-    if (type(output) is np.ndarray and output.dtype is _F64 and output.shape == (n_y,)
+    if (type(output) is np.ndarray and output.dtype is F64 and output.shape == (n_y,)
             and output.strides == (8,)):
         return output  # the memory asarray(...).ravel() would view (an env's info["output"])
     if output is not None:

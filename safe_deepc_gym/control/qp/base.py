@@ -42,7 +42,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from safe_deepc_gym._typing import FloatArray
+from safe_deepc_gym._typing import F64, FloatArray
 
 __all__ = ["INF", "QPError", "QPSolution", "check_data", "primal_residual"]
 
@@ -142,13 +142,11 @@ def _check_budget(budget: float | None) -> float | None:
     return b
 
 
-#: The native float64 dtype (a singleton: other byte orders take the converting path)
-_F64 = np.dtype(np.float64)
 
 
 def _as_vec(v: ArrayLike, n: int) -> FloatArray:
     """``np.asarray(v, dtype=np.float64).reshape(n)``; a float64 array of shape (n,) as it is."""
-    if type(v) is np.ndarray and v.dtype is _F64 and v.shape == (n,):  # `is`: cheaper than ==
+    if type(v) is np.ndarray and v.dtype is F64 and v.shape == (n,):  # `is`: cheaper than ==
         return v
     return np.asarray(v, dtype=np.float64).reshape(n)
 

@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from safe_deepc_gym._typing import FloatArray
+from safe_deepc_gym._typing import F64, FloatArray
 from safe_deepc_gym.control.qp.base import QPError, QPSolution, _check_budget
 from safe_deepc_gym.control.qp.certified import (
     BackendVerdict,
@@ -42,8 +42,6 @@ _DAQP_NAMES = {"H": "H", "g": "f", "C": "A", "u": "bupper", "l": "blower"}
 _LIMIT_FLAGS = {-4: "max_iter", -7: "time_limit"}
 #: DAQP's exit flag of a primal infeasible QP.
 _INFEASIBLE = -1
-#: The native float64 dtype (a singleton: ``dtype is _F64`` tests it without a comparison).
-_F64 = np.dtype(np.float64)
 
 
 class DaqpDenseQP(CertifiedDenseQP):
@@ -180,8 +178,8 @@ class DaqpDenseQP(CertifiedDenseQP):
                 raise BackendVerdict("primal_infeasible")
             return None
         z_ = info["lam"]  # DAQP's float64 arrays as they are (asarray would return them)
-        x = x_ if type(x_) is np.ndarray and x_.dtype is _F64 else np.asarray(x_, dtype=np.float64)
-        z = z_ if type(z_) is np.ndarray and z_.dtype is _F64 else np.asarray(z_, dtype=np.float64)
+        x = x_ if type(x_) is np.ndarray and x_.dtype is F64 else np.asarray(x_, dtype=np.float64)
+        z = z_ if type(z_) is np.ndarray and z_.dtype is F64 else np.asarray(z_, dtype=np.float64)
         if x.shape != (self.n,) or z.shape != (self.m,):
             return None
         ok = self._kkt_check(x, z, self.primal_tol, self.stat_tol, gap=True)
