@@ -302,9 +302,7 @@ def plan_safe_sets(
     if sc.dim not in (2, 3):
         raise PlanningError(f"planning supports 2-D and 3-D scenes, got {sc.dim}-D")
     geom = scene_geometry(sc)
-    if not geom.scene_checked:  # the scene is immutable: checked once (when it passes)
-        _check_scene(sc)
-        geom.scene_checked = True
+    sc.derived("planning.checked", _check_scene)  # immutable: checked once (when it passes)
     path: SampledPath | None = None
     if samples is not None:
         S = _given_samples(geom, samples)

@@ -91,8 +91,6 @@ class SceneGeometry:
         self._sep_dirs: FloatArray | None = None
         #: the samplers' per-scene grids (free cells, graph), by their own key (see ``astar``)
         self.grids: dict[Any, Any] = {}
-        #: ``plan_safe_sets``' checks of the scene passed (degenerate sets, target clearance)
-        self.scene_checked = False
         if not self.obs_box:
             self.olo, self.ohi = self.obs.lo, self.obs.hi
 

@@ -205,7 +205,7 @@ class Scene:
 
         The scene is immutable (frozen fields, read-only arrays), so what other layers compute
         from it alone (e.g. the planner's per-scene arrays, under the key ``key``) can be kept
-        with it; it is not pickled.
+        with it; it is not pickled. A ``build`` that raises keeps nothing (it runs again).
         """
         if key not in self._derived:
             self._derived[key] = build(self)

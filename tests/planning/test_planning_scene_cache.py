@@ -21,7 +21,7 @@ def test_repeated_plans_of_one_scene_are_the_plans_of_fresh_scenes() -> None:
     sc = get_scene("six_obstacles")
     first = plan_safe_sets(sc)
     g = scene_geometry(sc)
-    assert scene_geometry(sc) is g and g.grids and g.scene_checked
+    assert scene_geometry(sc) is g and g.grids and "planning.checked" in sc._derived
     for _ in range(2):
         _same(plan_safe_sets(sc), first)
     _same(plan_safe_sets(get_scene("six_obstacles")), first)
