@@ -104,20 +104,9 @@ def extreme_3d(orders: Orders, d: float, d2: float, dq: float, lo: list[float],
         if la <= mna and mxa <= ha and lb <= mnb and mxb <= hb:
             # inside R: no breakpoint in (0, 1), the midpoint inside, h affine on the edge
             continue
-        br = [0.0, 1.0]
-        if ea != 0.0:
-            s = (la - aa) / ea
-            if 0.0 < s < 1.0:
-                br.append(s)
-            s = (ha - aa) / ea
-            if 0.0 < s < 1.0:
-                br.append(s)
-        if eb != 0.0:
-            s = (lb - ab) / eb
-            if 0.0 < s < 1.0:
-                br.append(s)
-            s = (hb - ab) / eb
-            if 0.0 < s < 1.0:
+        br = [0.0, 1.0]  # the breakpoints: where the edge crosses the slab's four sides
+        for c, a0, e in ((la, aa, ea), (ha, aa, ea), (lb, ab, eb), (hb, ab, eb)):
+            if e != 0.0 and 0.0 < (s := (c - a0) / e) < 1.0:
                 br.append(s)
         if len(br) > 2:
             br.sort()

@@ -147,18 +147,24 @@ def test_clearance_matches_the_geometry_module(seed: int, dim: int) -> None:
     np.testing.assert_allclose(ours, ref, rtol=0.0, atol=1e-12)
 
 
+def _clear_points(g: SceneGeometry, seed: int, factor: float, n: int) -> list[np.ndarray]:
+    """``n`` seeded uniform points of the workspace with clearance above ``factor d_safe``."""
+    rng = np.random.default_rng(seed)
+    out: list[np.ndarray] = []
+    while len(out) < n:
+        y = rng.uniform(g.ws_lo, g.ws_hi)
+        if g.clearance(y)[0] > factor * g.d_safe:
+            out.append(y)
+    return out
+
+
 @pytest.mark.parametrize(("seed", "dim"), [(7, 2), (15, 3)])
 def test_grown_boxes_are_face_maximal(seed: int, dim: int) -> None:
     """Every face of a grown box is at the workspace or cannot move 1e-6 further."""
     sc = random_scene(seed, dim=dim, rotated=True)
     g = SceneGeometry(sc)
     build = BoxBuilder(g)
-    rng = np.random.default_rng(seed)
-    grown = 0
-    while grown < 4:
-        y = rng.uniform(g.ws_lo, g.ws_hi)
-        if not g.clearance(y)[0] > 1.5 * g.d_safe:
-            continue
+    for y in _clear_points(g, seed, 1.5, 4):
         S, _ = build(y)
         lo, hi = S.bounds
         assert np.all(lo <= y) and np.all(y <= hi)
@@ -175,7 +181,6 @@ def test_grown_boxes_are_face_maximal(seed: int, dim: int) -> None:
                         continue
                     L[k] -= 1e-6
                 assert _box_dist(L, H, g.obs) < g.d_safe
-        grown += 1
 
 
 @pytest.mark.parametrize(("seed", "dim"), [(8, 2), (16, 3)])
@@ -190,16 +195,10 @@ def test_boxes_do_not_depend_on_the_obstacle_order(seed: int, dim: int) -> None:
     for k in range(dim):
         assert [obs.lo[i][k] for i in obs.by_lo[k]] == sorted(o[k] for o in obs.lo)
         assert [obs.hi[i][k] for i in obs.by_hi[k]] == sorted((o[k] for o in obs.hi), reverse=True)
-    rng = np.random.default_rng(seed)
-    grown = 0
-    while grown < 20:
-        y = rng.uniform(g.ws_lo, g.ws_hi)
-        if not g.clearance(y)[0] > 1.2 * g.d_safe:
-            continue
+    for y in _clear_points(g, seed, 1.2, 20):
         lo, hi = build(y)[0].bounds
         lo_r, hi_r = build_rev(y)[0].bounds
         assert np.array_equal(lo, lo_r) and np.array_equal(hi, hi_r)
-        grown += 1
 
 
 def test_convex_obstacles_reject_a_bad_distance() -> None:

@@ -40,6 +40,11 @@ def _reference(g: BoxSetGrower, points: np.ndarray, direction: np.ndarray | None
     return hi + [-x for x in lo]
 
 
+def _points(rng: np.random.Generator, lo: np.ndarray, hi: np.ndarray, dim: int) -> np.ndarray:
+    """1-10 points scattered by 5 cm around a uniform point of the box ``[lo, hi]``."""
+    return rng.uniform(lo, hi) + rng.normal(0.0, 0.05, (int(rng.integers(1, 11)), dim))
+
+
 @pytest.mark.parametrize(("seed", "dim"), [(1, 2), (2, 2), (3, 3)])
 def test_grown_boxes_are_those_of_testing_every_obstacle(seed: int, dim: int) -> None:
     sc = random_scene(seed, dim=dim, n_obstacles=8)
@@ -48,7 +53,7 @@ def test_grown_boxes_are_those_of_testing_every_obstacle(seed: int, dim: int) ->
     lo, hi = sc.workspace.bounds
     grown = 0
     for _ in range(300):
-        pts = rng.uniform(lo, hi) + rng.normal(0.0, 0.05, (int(rng.integers(1, 11)), dim))
+        pts = _points(rng, lo, hi, dim)
         u = None if rng.random() < 0.1 else rng.normal(0.0, 1.0, dim)
         ref = _reference(g, pts, u)
         got = g.grow_list(pts, u)
@@ -70,7 +75,7 @@ def test_seeds_inside_the_last_grown_box_grow_the_same(seed: int, dim: int) -> N
     lo, hi = sc.workspace.bounds
     inside = 0
     for _ in range(200):
-        pts = rng.uniform(lo, hi) + rng.normal(0.0, 0.05, (int(rng.integers(1, 11)), dim))
+        pts = _points(rng, lo, hi, dim)
         h = g.grow_list(pts, None)
         for _ in range(5 if h is not None else 0):
             assert h is not None
