@@ -18,6 +18,7 @@ from .plots import plot_fig11, plot_fig12, plot_sets_before_after, plot_tracking
 from .report import SOLVER_NAMES, bar_check, render_document, table1_markdown
 from .reproduce import reproduce_all
 from .scenes import (
+    NOT_COUNTED,
     PAPER_SCENES,
     QUAD_MODE_LABELS,
     SCENE_ENV_KWARGS,
@@ -46,6 +47,7 @@ from .table1 import (
 
 __all__ = [
     "METHODS",
+    "NOT_COUNTED",
     "PAPER_CLEARANCE",
     "PAPER_SCENES",
     "PAPER_TABLE1",

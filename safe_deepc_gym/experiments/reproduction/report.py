@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from .scenes import PAPER_SCENES, SceneRun, scenes_markdown
+from .scenes import NOT_COUNTED, PAPER_SCENES, SceneRun, scenes_markdown
 from .table1 import METHODS, PAPER_CLEARANCE, PAPER_TABLE1, MethodRun, Table1Result
 
 __all__ = [
@@ -177,14 +177,17 @@ def render_document(table: Table1Result, sruns: list[SceneRun], figs: dict[str, 
     lines += [_scene_item(s) for s in sruns]
     lines.append("")
     quad = next((q for q in sruns if q.scene_name == "quadcopter_walls"), None)
+    six = next((q for q in sruns if q.scene_name == "six_obstacles"), None)
     captions = {
         "fig9": _fill("caption_fig9"),
         "fig10": _fill("caption_fig10",
                        pipeline="" if quad is None or quad.pipeline is None
                        else f"; {quad.pipeline}",
                        set_shape="box" if quad is None else quad.set_shape),
-        "fig6": _fill("caption_fig6"),
-        "fig7": _fill("caption_fig7"),
+        "fig6": _fill("caption_fig6", tracked="" if six is None or six.set_shape == "homothety"
+                      else f", and the {six.set_shape} sets the tracked run follows (c)"),
+        "fig7": _fill("caption_fig7", set_shape="homothetic" if six is None
+                      or six.set_shape == "homothety" else six.set_shape),
     }
     for key, cap in captions.items():
         if key in figs:
@@ -206,6 +209,7 @@ def _scene_item(s: SceneRun) -> str:
         tracker=cfg.get("tracker"),
         offline=_join("scene_offline", ({"name": k, "seconds": v}
                                         for k, v in s.offline_s.items())),
+        not_counted=NOT_COUNTED,
         mean_ms=1e3 * s.per_step, median_ms=1e3 * float(np.median(s.qp_s)),
         p95_ms=1e3 * float(np.percentile(s.qp_s, 95)), max_ms=1e3 * float(np.max(s.qp_s)),
         loop_ms=1e3 * s.loop_per_step, fallbacks=s.fallbacks,
@@ -271,7 +275,10 @@ def _differences(table: Table1Result, sruns: list[SceneRun], record: dict[str, A
         if s.scene_name == "quadcopter_walls":
             out.append(_quadcopter_difference(s, PAPER_SCENES.get(s.scene_name, {})))
         if s.scene_name == "six_obstacles":
+            h = s.homothety
             out.append(_fill("diff_six", sets_before=s.sets_before, sets_after=s.sets_after,
+                             hom_before=h.sets_before if h else "?",
+                             hom_after=h.sets_after if h else "?", set_shape=s.set_shape,
                              steps=s.steps, min_clearance=s.min_clearance, d_min=s.d_min))
     out.append("")
     return out

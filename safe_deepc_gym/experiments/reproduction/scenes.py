@@ -51,6 +51,7 @@ from ...wrappers.quad_velocity_loop import QuadVelocityLoop
 from ..demo import run_demo
 
 __all__ = [
+    "NOT_COUNTED",
     "PAPER_SCENES",
     "QUAD_MODE_LABELS",
     "SCENE_ENVS",
@@ -81,6 +82,9 @@ SCENE_ENV_KWARGS: dict[str, dict[str, Any]] = {
     "quadcopter_walls": {"normalize_actions": False},
     "six_obstacles": {},
 }
+#: ``SceneRun.offline_s`` key of what ``DeePCTracker.from_env`` spent beyond planning and the
+#: build: collecting the data and choosing the settings from them (reported, not counted).
+NOT_COUNTED = "data_and_settings"
 #: How the documents name the demo's quadcopter modes (``run_demo(quad_mode=...)``).
 QUAD_MODE_LABELS: dict[str, str] = {
     "thrust": "DeePC on the rotor thrusts",
@@ -164,8 +168,12 @@ class SceneRun:
 
     @property
     def offline_total(self) -> float:
-        """Planning + DeePC build (s); data collection is an experiment and not counted."""
-        return float(sum(v for k, v in self.offline_s.items() if k != "data"))
+        """Planning + DeePC build (s); data collection is an experiment and not counted.
+
+        Neither is :data:`NOT_COUNTED`, the rest of ``DeePCTracker.from_env`` (the data and the
+        settings chosen from them).
+        """
+        return float(sum(v for k, v in self.offline_s.items() if k not in ("data", NOT_COUNTED)))
 
     @property
     def online_s(self) -> float:
@@ -298,9 +306,13 @@ def run_scene_alg4(scene_name: str, *, seed: int = 0, max_steps: int | None = No
     res = run_demo(env_id, seed=seed, out_dir=None, env_kwargs=env_kwargs,
                    max_steps=max_steps, quad_mode=quad_mode)
     wall = time.perf_counter() - t0
-    offline = {k: float(v) for k, v in res.offline_s.items()}
-    loop = max(wall - sum(offline.values()), 0.0)
     plan = res.plan
+    # from_env collects the data, chooses the settings from them, plans and builds: the paper's
+    # offline time is the planning and the build, the rest is reported beside it, not counted
+    offline = {"plan": float(plan.timings["total"]),
+               "deepc_build": float(res.offline_s["deepc_build"])}
+    offline[NOT_COUNTED] = max(float(res.offline_s["from_env"]) - sum(offline.values()), 0.0)
+    loop = max(wall - sum(offline.values()), 0.0)
     shape = str(plan.info.get("set_shape", cfg.get("set_shape", "homothety")))
     pos = np.asarray(res.outputs, dtype=np.float64)[:, oi]
     clearance = np.asarray(plan.scene.clearance(pos), dtype=np.float64)

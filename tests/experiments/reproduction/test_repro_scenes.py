@@ -7,6 +7,7 @@ import pytest
 
 from safe_deepc_gym.envs.profiles import DEMO_SETTINGS, QUAD_VELOCITY_SETTINGS
 from safe_deepc_gym.experiments.reproduction import (
+    NOT_COUNTED,
     QUAD_MODE_LABELS,
     SCENE_ENVS,
     homothety_count,
@@ -29,6 +30,10 @@ def test_six_obstacles_runs_the_demo_pipeline(tmp_path) -> None:
     assert s.homothety.sets_before > s.homothety.sets_after >= 2
     assert s.sets_before >= s.sets_after >= 2
     assert np.all(np.isfinite(s.qp_s)) and s.per_step > 0 and s.loop_per_step >= 0  # wall-clock
+    # the paper's offline time: planning + build; from_env's data and settings beside it
+    assert set(s.offline_s) == {"plan", "deepc_build", NOT_COUNTED}
+    assert s.offline_s["plan"] == s.plan.timings["total"]
+    assert s.offline_total == s.offline_s["plan"] + s.offline_s["deepc_build"]
     md = scenes_markdown([s])
     assert "six_obstacles | box" in md and "56 -> 16" in md
     assert plot_sets_before_after(s, tmp_path / "s.png", "6").stat().st_size > 0
