@@ -32,7 +32,9 @@ def plan_env_sets(scene: Any, profile: dict[str, Any], *, seed: int = 0,
     """
     shape = set_shape or profile.get("set_shape", "homothety")
     if set_shape is None and shape == "box" and not is_box_scene(scene):
-        shape = "iris"  # the profile's boxes need axis-aligned obstacles
+        # the profile's boxes were tuned and measured on axis-aligned scenes; axis-aligned
+        # boxes cannot follow a rotated face or a slanted wall, an IRIS region does
+        shape = "iris"
     if not is_set_shape(shape):
         raise ValueError(f"set_shape must be one of {SET_SHAPES}, got {shape!r}")
     margin = float(profile.get("plan_margin", 0.0))

@@ -1,4 +1,4 @@
-"""Axis-aligned safe boxes grown face by face in closed form in a box workspace.
+"""Axis-aligned safe boxes grown face by face in closed form.
 
 Box obstacles here, general convex ones in :mod:`.box_general`. The Euclidean distance of two
 boxes is ``sqrt(sum_j gap_j^2)`` with ``gap_j`` the per-axis gap. Pushing one face of axis ``k``
@@ -30,7 +30,7 @@ from ...geometry.sets import BoxSet, box_rows
 from ...scenes import Scene
 from .._errors import PlanningError
 from ..scene_geometry import SceneGeometry
-from .box_general import ConvexObstacles, grow_box_general
+from .box_general import ConvexObstacles, grow_box_general, slanted_rows
 
 __all__ = ["BoxBuilder", "BoxSetGrower", "column_bounds", "is_box_scene"]
 
@@ -124,9 +124,10 @@ class BoxBuilder:
     Parameters
     ----------
     geom : SceneGeometry
-        A scene with a box workspace. Box obstacles get the closed-form face limits; general
+        A scene. Box obstacles in a box workspace get the closed-form face limits; general
         convex obstacles (rotated boxes, any polytopes) the exact closed-form limits of
-        :mod:`.box_general` (the same schedule).
+        :mod:`.box_general` (the same schedule), which also keep the boxes inside a general
+        convex workspace (its slanted facets bound the faces).
     rounds : int
         Rounds of bounded growth (each face moves at most ``extent / rounds`` more per round)
         before the final unbounded round.
@@ -135,16 +136,13 @@ class BoxBuilder:
     shape = "box"
 
     def __init__(self, geom: SceneGeometry, rounds: int = 12) -> None:
-        if not geom.ws_box:
-            raise PlanningError(
-                "set_shape='box' needs an axis-aligned box workspace (the boxes are clipped to "
-                "it face by face); use set_shape='homothety' or 'iris' for a general workspace"
-            )
         self.geom = geom
         self.rounds = rounds
         self._obs = (list(zip(geom.olo.tolist(), geom.ohi.tolist(), strict=True))
                      if geom.box_mode else [])
         self._conv = ConvexObstacles(geom.obs, geom.d_safe) if not geom.box_mode else None
+        # a general workspace: its facets that the bounding box does not give
+        self._ws_rows = [] if geom.ws_box else slanted_rows(geom.ws.A, geom.ws.b)
         ext = geom.ws_hi - geom.ws_lo
         # per round, once
         self._deltas_l = [(ext / rounds * (rnd + 1)).tolist() for rnd in range(rounds)]
@@ -176,11 +174,18 @@ class BoxBuilder:
         # start from the cube inscribed in the ball of radius clearance - d (y_s stays interior;
         # Python floats: the same IEEE operations as numpy's, elementwise)
         h0 = min(0.999 * (c_box - g.d_safe) / math.sqrt(g.dim), 0.05 * g.extent)
+        for a, b in self._ws_rows:  # and inside the workspace: a . y + h0 ||a||_1 <= b
+            room = b - sum(x * v for x, v in zip(a, y, strict=True))
+            if not room > 0.0:
+                raise PlanningError(f"center {y} is not inside the workspace (facet {a} . y <= "
+                                    f"{b} misses it by {-room:.3g}); move it inside")
+            h0 = min(h0, 0.999 * room / sum(abs(x) for x in a))
         ws_lo, ws_hi = self._ws
         lo_l = [max(v - h0, w) for v, w in zip(y, ws_lo, strict=True)]
         hi_l = [min(v + h0, w) for v, w in zip(y, ws_hi, strict=True)]
         if self._conv is not None:
-            lo_l, hi_l = grow_box_general(self._conv, lo_l, hi_l, ws_lo, ws_hi, self._deltas_l)
+            lo_l, hi_l = grow_box_general(self._conv, lo_l, hi_l, ws_lo, ws_hi, self._deltas_l,
+                                          self._ws_rows)
         else:
             lo_l, hi_l = _grow_round_robin(self._obs, lo_l, hi_l, ws_lo, ws_hi, self._deltas_l, d2)
         lo, hi = np.array(lo_l), np.array(hi_l)

@@ -18,7 +18,8 @@ from typing import Any
 
 from .box_slab import ConvexObstacles, k_extreme
 
-__all__ = ["ConvexObstacles", "face_limit_general", "grow_box_general"]
+__all__ = ["ConvexObstacles", "SlantedRow", "face_limit_general", "grow_box_general",
+           "slanted_rows", "workspace_bound"]
 
 #: Per dimension and axis ``k``, the other axes in increasing order.
 _OTHERS = {2: ((1,), (0,)), 3: ((1, 2), (0, 2), (0, 1))}
@@ -42,8 +43,10 @@ def face_limit_general(obs: ConvexObstacles, lo: list[float], hi: list[float], k
     Returns the position and whether an obstacle limits it (else it is ``t_max``).
     """
     t0 = hi[k] if side > 0 else lo[k]
-    if (t_max - t0) * side <= 0 or obs.m == 0:
+    if (t_max - t0) * side <= 0:
         return t0, False
+    if obs.m == 0:  # nothing ahead (a general workspace without obstacles)
+        return t_max, False
     d, d2 = obs.d, obs.d2
     olo, ohi = obs.lo, obs.hi
     others = _OTHERS[obs.n][k]
@@ -130,13 +133,53 @@ def _touching_limit(obs: ConvexObstacles, i: int, lo: list[float], hi: list[floa
     return near if (near - t0) * sg > 0.0 else t0
 
 
+#: A workspace facet ``a . y <= b`` that is not axis-aligned, as ``(a, b)`` in Python floats.
+SlantedRow = tuple[list[float], float]
+
+
+def slanted_rows(A: Any, b: Any) -> list[SlantedRow]:
+    """The facets ``a . y <= b`` of a workspace that are not axis-aligned (``A``, ``b``: its rows).
+
+    A box inside the workspace's bounding box keeps every axis-aligned facet; the others bound
+    its faces through :func:`workspace_bound`.
+    """
+    return [(list(map(float, a)), float(bi)) for a, bi in zip(A, b, strict=True)
+            if sum(1 for x in a if x != 0.0) > 1]
+
+
+def workspace_bound(rows: list[SlantedRow], lo: list[float], hi: list[float], k: int,
+                    side: int, bound: float) -> float:
+    """How far the face ``(k, side)`` of ``[lo, hi]`` may move before a vertex leaves a row.
+
+    The box's largest ``a . y`` takes ``hi_j`` where ``a_j > 0`` and ``lo_j`` where ``a_j < 0``,
+    so a row with ``side a_k > 0`` bounds the face at ``(b - sum_{j != k} ...) / a_k``; ``bound``
+    (the workspace's bounding box) when none is nearer.
+    """
+    for a, b in rows:
+        ak = a[k]
+        if not ak * side > 0.0:
+            continue
+        rest = b
+        for j, aj in enumerate(a):
+            if j != k and aj != 0.0:
+                rest -= aj * (hi[j] if aj > 0.0 else lo[j])
+        t = rest / ak
+        if (t - bound) * side < 0.0:
+            bound = t
+    return bound
+
+
 def grow_box_general(obs: ConvexObstacles, lo: list[float], hi: list[float],
-                     ws_lo: list[float], ws_hi: list[float], deltas: list[list[float]]
+                     ws_lo: list[float], ws_hi: list[float], deltas: list[list[float]],
+                     ws_rows: list[SlantedRow] | None = None
                      ) -> tuple[list[float], list[float]]:
     """Push the faces of ``[lo, hi]`` round robin (bounded by ``deltas[r]``, then unbounded).
 
     The same schedule as the closed-form growth of box obstacles, with
     :func:`face_limit_general` as the limit of each face. ``lo`` and ``hi`` are updated in place.
+    ``ws_rows``: the workspace's slanted facets (:func:`slanted_rows`; none for a box workspace,
+    whose bounds ``ws_lo``, ``ws_hi`` bound the faces alone). A face at its workspace bound stays
+    there: the other faces only grow, which only lowers that bound.
     """
     n = len(lo)
     rounds = len(deltas)
@@ -156,15 +199,17 @@ def grow_box_general(obs: ConvexObstacles, lo: list[float], hi: list[float],
                 if bk[side < 0]:
                     continue
                 if side > 0:
-                    if not hi[k] < ws_hi[k]:
+                    w = workspace_bound(ws_rows, lo, hi, k, 1, ws_hi[k]) if ws_rows else ws_hi[k]
+                    if not hi[k] < w:
                         bk[0] = True
                         continue
-                    t_max = min(ws_hi[k], hi[k] + delta[k])
+                    t_max = min(w, hi[k] + delta[k])
                 else:
-                    if not lo[k] > ws_lo[k]:
+                    w = workspace_bound(ws_rows, lo, hi, k, -1, ws_lo[k]) if ws_rows else ws_lo[k]
+                    if not lo[k] > w:
                         bk[1] = True
                         continue
-                    t_max = max(ws_lo[k], lo[k] - delta[k])
+                    t_max = max(w, lo[k] - delta[k])
                 new, limited = face_limit_general(obs, lo, hi, k, side, t_max, caches[k])
                 if limited:
                     bk[side < 0] = True
