@@ -18,6 +18,7 @@ the proposal itself, so the QP would return ``u_p`` too.
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -29,6 +30,8 @@ __all__ = ["BrakingCertificate", "PlanCheck", "fixed_or_none", "still_fixed", "s
 
 #: Weight of the inputs in the braking candidate's least-squares objective.
 BRAKING_INPUT_WEIGHT = 1e-3
+#: The unit roundoff of float64.
+_U = 2.0**-53
 
 
 def fixed_or_none(h: FloatArray) -> FloatArray | None:
@@ -130,6 +133,13 @@ class BrakingCertificate:
         self._r = np.zeros(self._M.shape[0])
         self._r_h = self._r[self._rows_out].reshape(N, -1)  # a view
         self._r_of: FloatArray | None = None
+        #: rejects(): the row most violated in the last check_values if it failed (else -1), per row
+        #: an upper bound of its 2-norm and gamma_n = n u / (1 - n u) (n = len(z)): any order of
+        #: a dot's sums, with or without FMA, is within gamma_n sum_j |M_ij z_j| of the exact sum
+        self._hint = -1
+        self._row_norms = (np.sqrt((self._M * self._M).sum(axis=1)) * (1.0 + 1e-9)).tolist()
+        n = self._z.size
+        self._gamma = n * _U / (1.0 - n * _U)
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         """Unpickled: the offsets' view of ``_r`` again (numpy does not keep views), no cache."""
@@ -180,11 +190,39 @@ class BrakingCertificate:
                 self._r_h[:] = h  # over the N outputs
                 self._r_of = fixed_or_none(h)
             v = base - self._r
-            return bool(v.item(v.argmax()) <= tol)
-        val = base.copy()
-        vo = val[self._rows_out].reshape(self.N, -1)
-        vo -= h
-        return bool(val.item(val.argmax()) <= tol)  # = val.max() (no ufunc reduction)
+        else:
+            v = base.copy()
+            vo = v[self._rows_out].reshape(self.N, -1)
+            vo -= h
+        i = int(v.argmax())  # = v.max() (no ufunc reduction; a NaN is returned)
+        ok = v.item(i) <= tol
+        self._hint = -1 if ok else i
+        return ok
+
+    def rejects(self, theta: FloatArray, u_p: FloatArray, h: FloatArray) -> bool:
+        """Whether :meth:`check` fails, shown by one row (False: not shown; then :meth:`check`).
+
+        The row most violated in the last :meth:`check_values`, if that failed (else False: a
+        certified proposal is seldom rejected the step after), is evaluated by one dot product
+        ``d = M_i z`` (not the matrix product of :meth:`values`) and ``e = (d + c_i) - h_i``.
+        ``|d - (M z)_i| <= 2 gamma_n S`` with ``S = sum_j |M_ij z_j| <= ||M_i|| ||z||``, and the
+        two additions round each value by at most ``u`` of its size; ``e`` beyond ``tol`` by
+        twice these bounds proves the row of :meth:`check` beyond ``tol``: the same verdict.
+        A NaN or an overflow shows nothing.
+        """
+        i = self._hint
+        if i < 0:
+            return False
+        z = self._load(theta, u_p)
+        d = float(self._M[i].dot(z))
+        c = self._c.item(i)
+        ro = self._rows_out
+        r = float(h[(i - ro.start) % h.size]) if ro.start <= i < ro.stop else 0.0
+        e = (d + c) - r
+        s = self._row_norms[i] * math.sqrt(float(z.dot(z)) / (1.0 - self._gamma))
+        err = 2.0 * self._gamma * s
+        margin = 2.0 * (err + 5.0 * _U * (abs(d) + abs(c) + abs(r) + err))
+        return e > self.tol + margin  # NaN, inf: False
 
     def plan(self, theta: FloatArray, u_p: FloatArray) -> tuple[FloatArray, FloatArray]:
         """Inputs ``u_{0..N-1}`` (N, n_u) and positions ``y_{1..N}`` (N, n_pos) of the candidate."""

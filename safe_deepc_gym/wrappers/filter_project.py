@@ -68,14 +68,17 @@ class FilterProjection:
                     return out
             else:  # the full margin regained: the agent must not drive back into the band
                 sets.leave_band(p, u_p)
-        base = cert.values(th, u_p)  # the candidate's values, tested in one or two sets
-        if sets.h is not None and cert.check_values(base, sets.h):
-            return self._keep(None, cert.plan(th, u_p), u_p.copy(), "certified", 0.0)
+        base = None  # the candidate's values (formed at most once), tested in one or two sets
+        if sets.h is not None and not cert.rejects(th, u_p, sets.h):
+            base = cert.values(th, u_p)
+            if cert.check_values(base, sets.h):
+                return self._keep(None, cert.plan(th, u_p), u_p.copy(), "certified", 0.0)
         h_new = None
         if not sets.excludes(p):
             box = ep.tail_box(p) if sets.box_grower else None  # None: not finite
             h_new = sets.grow(ep.tail(p), u_p) if box is None else sets.grow_box(*box, u_p)
-        if h_new is not None and cert.check_values(base, h_new):
+        if h_new is not None and cert.check_values(
+                cert.values(th, u_p) if base is None else base, h_new):
             return self._keep(h_new, cert.plan(th, u_p), u_p.copy(), "certified", 0.0)
         qp.prepare(th, u_p)
         solve_time, status = 0.0, "no_safe_set"
