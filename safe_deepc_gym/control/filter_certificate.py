@@ -133,13 +133,14 @@ class BrakingCertificate:
         self._r = np.zeros(self._M.shape[0])
         self._r_h = self._r[self._rows_out].reshape(N, -1)  # a view
         self._r_of: FloatArray | None = None
-        #: rejects(): the row most violated in the last check_values if it failed (else -1), per row
-        #: an upper bound of its 2-norm and gamma_n = n u / (1 - n u) (n = len(z)): any order of
-        #: a dot's sums, with or without FMA, is within gamma_n sum_j |M_ij z_j| of the exact sum
-        self._hint = -1
-        self._row_norms = (np.sqrt((self._M * self._M).sum(axis=1)) * (1.0 + 1e-9)).tolist()
+        #: rejects(): the row most violated in the last failed check_values (None: the last one
+        #: passed), and per row the factor of ||z|| in its rounding margin (:meth:`rejects`)
+        self._hint: tuple[FloatArray, float, int, float, float] | None = None
         n = self._z.size
-        self._gamma = n * _U / (1.0 - n * _U)
+        gamma = n * _U / (1.0 - n * _U)  # any order of a dot's sums, FMA or not: gamma_n S
+        norms = np.sqrt((self._M * self._M).sum(axis=1)) * (1.0 + 1e-9)  # >= ||M_i||
+        self._margin_of = (norms * ((4.0 * gamma + 10.0 * _U * (1.0 + 3.0 * gamma))
+                                    / math.sqrt(1.0 - gamma))).tolist()
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         """Unpickled: the offsets' view of ``_r`` again (numpy does not keep views), no cache."""
@@ -196,7 +197,12 @@ class BrakingCertificate:
             vo -= h
         i = int(v.argmax())  # = v.max() (no ufunc reduction; a NaN is returned)
         ok = v.item(i) <= tol
-        self._hint = -1 if ok else i
+        if ok:
+            self._hint = None
+        else:  # the row, c_i, its facet's index in h (-1: an input row) and margin factors
+            ro, c = self._rows_out, self._c.item(i)
+            k = (i - ro.start) % h.size if ro.start <= i < ro.stop else -1
+            self._hint = (self._M[i], c, k, self._margin_of[i], 10.0 * _U * abs(c))
         return ok
 
     def rejects(self, theta: FloatArray, u_p: FloatArray, h: FloatArray) -> bool:
@@ -205,24 +211,20 @@ class BrakingCertificate:
         The row most violated in the last :meth:`check_values`, if that failed (else False: a
         certified proposal is seldom rejected the step after), is evaluated by one dot product
         ``d = M_i z`` (not the matrix product of :meth:`values`) and ``e = (d + c_i) - h_i``.
-        ``|d - (M z)_i| <= 2 gamma_n S`` with ``S = sum_j |M_ij z_j| <= ||M_i|| ||z||``, and the
-        two additions round each value by at most ``u`` of its size; ``e`` beyond ``tol`` by
-        twice these bounds proves the row of :meth:`check` beyond ``tol``: the same verdict.
-        A NaN or an overflow shows nothing.
+        ``|d - (M z)_i| <= 2 gamma_n S`` with ``S = sum_j |M_ij z_j| <= ||M_i|| ||z||`` (the
+        computed ``z^T z`` is within ``gamma_n`` of its value, ``|d| <= (1 + gamma_n) S``), and the
+        two additions round each value by at most ``u`` of its size: ``|e - v_i| <= 2 gamma_n S
+        + 5 u (|d| + |c_i| + |h_i| + 2 gamma_n S)``. ``e`` beyond ``tol`` by twice this bound
+        proves the row of :meth:`check` beyond ``tol``: the same verdict. A NaN or an overflow
+        shows nothing.
         """
-        i = self._hint
-        if i < 0:
+        if (hint := self._hint) is None:
             return False
+        row, c, k, m_z, m_c = hint
         z = self._load(theta, u_p)
-        d = float(self._M[i].dot(z))
-        c = self._c.item(i)
-        ro = self._rows_out
-        r = float(h[(i - ro.start) % h.size]) if ro.start <= i < ro.stop else 0.0
-        e = (d + c) - r
-        s = self._row_norms[i] * math.sqrt(float(z.dot(z)) / (1.0 - self._gamma))
-        err = 2.0 * self._gamma * s
-        margin = 2.0 * (err + 5.0 * _U * (abs(d) + abs(c) + abs(r) + err))
-        return e > self.tol + margin  # NaN, inf: False
+        r = h.item(k) if k >= 0 else 0.0
+        e = (float(row.dot(z)) + c) - r
+        return e > self.tol + m_z * math.sqrt(z.dot(z)) + m_c + 10.0 * _U * abs(r)  # NaN: False
 
     def plan(self, theta: FloatArray, u_p: FloatArray) -> tuple[FloatArray, FloatArray]:
         """Inputs ``u_{0..N-1}`` (N, n_u) and positions ``y_{1..N}`` (N, n_pos) of the candidate."""

@@ -258,9 +258,14 @@ def _differs(a: FloatArray | list[float], b: list[float], tol: float) -> bool:
     al = a if isinstance(a, list) else a.tolist()
     if len(al) != len(b):
         raise ValueError(f"vectors of {len(al)} and {len(b)} entries")
-    d = list(map(abs, map(float.__sub__, al, b)))  # |x - y| (C loops)
-    s = sum(d)  # NaN iff a difference is NaN (the entries are >= 0)
-    return s == s and bool(d) and max(d) > tol
+    big = False
+    for x, y in zip(al, b, strict=True):
+        e = abs(x - y)
+        if not e <= tol:  # beyond tol, or NaN (then the answer whatever the others)
+            if e != e:
+                return False
+            big = True
+    return big
 
 
 def _grow_roomiest(grower: Any, p: FloatArray, u_p: FloatArray) -> FloatArray | None:

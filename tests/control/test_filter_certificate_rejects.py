@@ -44,14 +44,11 @@ def test_a_row_on_the_tolerance_is_not_rejected() -> None:
     assert f.sets.h is not None
     h = f.sets.h.copy()
     h[0] = 0.05  # the upper x face behind the robot: the candidate leaves the set
-    base = cert.values(th, u)
-    assert not cert.check_values(base, h)
-    i = cert._hint
-    assert i >= 0
-    ro = cert._rows_out
-    assert ro.start <= i < ro.stop  # an output row: move its facet onto the tolerance
-    k = (i - ro.start) % h.size
-    h[k] = base[i] - cert.tol  # the row is now at tol (to rounding) in every output block
+    assert not cert.check(th, u, h)
+    assert cert._hint is not None
+    row, c, k = cert._hint[:3]
+    assert k >= 0  # an output row: move its facet onto the tolerance
+    h[k] = float(row @ np.concatenate([th, u]) + c) - cert.tol  # the row at tol (to rounding)
     assert not cert.rejects(th, u, h)
     h[k] -= 1e-6  # clearly beyond
     assert cert.rejects(th, u, h)
@@ -63,7 +60,7 @@ def test_nan_and_inf_are_never_rejected() -> None:
     cert, th, u = f.certificate, f.initial_trajectory, np.array([0.5, 0.5])
     assert f.sets.h is not None
     assert not cert.check(th, u, f.sets.h - 10.0)
-    assert cert._hint >= 0
+    assert cert._hint is not None
     for bad in (np.nan, np.inf):
         th_bad = th.copy()
         th_bad[0] = bad

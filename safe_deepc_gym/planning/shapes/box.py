@@ -194,16 +194,21 @@ def column_bounds(cols: list[list[float]], lead: Sequence[float] | None = None
     """Per-axis ``(min, max)`` of the columns ``cols[k]`` (Python floats; None: not finite).
 
     With ``lead``, of ``[lead[k], *cols[k]]`` (without the list). For a few points Python's
-    ``min``/``max`` give numpy's values (ties: the first), faster.
+    ``min``/``max`` give numpy's values (ties: the first), faster. The finiteness test sums
+    the columns (and the lead after each) in order.
     """
-    lo, hi, s = [], [], 0.0
-    for k, c in enumerate(cols):
-        a, b, s = min(c), max(c), s + sum(c)
-        if lead is not None:  # min([v, *c]) is v unless an entry is smaller (max: larger)
+    lo, hi, s = list(map(min, cols)), list(map(max, cols)), 0.0
+    if lead is None:
+        for c in cols:
+            s += sum(c)
+    else:
+        for k, c in enumerate(cols):  # min([v, *c]) is v unless an entry is smaller (max: larger)
             v = lead[k]
-            a, b, s = (a if a < v else v), (b if b > v else v), s + v
-        lo.append(a)
-        hi.append(b)
+            if not lo[k] < v:
+                lo[k] = v
+            if not hi[k] > v:
+                hi[k] = v
+            s = s + sum(c) + v
     return (lo, hi) if math.isfinite(s) else None
 
 
