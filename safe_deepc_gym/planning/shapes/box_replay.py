@@ -233,17 +233,18 @@ class GrowthRecord:
         """
         n = self._n
         s = hi + [-x for x in lo]
-        lower, upper = self.lower, self.upper
-        for q in range(2 * n):
-            if not lower[q] <= s[q] <= upper[q]:  # a NaN fails
+        for a, x, b in zip(self.lower, s, self.upper, strict=True):
+            if not a <= x <= b:  # a NaN fails
                 return False
         for kind, c, ol, oh, axes, moved, ref in self._checks:
-            blo, bhi = lo[:], hi[:]  # the box when the face is pushed
-            for q, val in moved:
-                if q < n:
-                    bhi[q] = val
-                else:
-                    blo[q - n] = -val
+            blo, bhi = lo, hi  # the box when the face is pushed (the seed, if none moved before)
+            if moved:
+                blo, bhi = lo[:], hi[:]
+                for q, val in moved:
+                    if q < n:
+                        bhi[q] = val
+                    else:
+                        blo[q - n] = -val
             v = face_value(c, ol, oh, blo, bhi, axes, d2)
             if kind == _EQ:
                 if v is None or v != ref:
