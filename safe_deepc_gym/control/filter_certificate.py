@@ -133,9 +133,10 @@ class BrakingCertificate:
         self._r = np.zeros(self._M.shape[0])
         self._r_h = self._r[self._rows_out].reshape(N, -1)  # a view
         self._r_of: FloatArray | None = None
-        #: rejects(): the row most violated in the last failed check_values (None: the last one
-        #: passed), and per row the factor of ||z|| in its rounding margin (:meth:`rejects`)
-        self._hint: tuple[FloatArray, float, int, float, float] | None = None
+        #: the row most violated in the last failed check_values (None: the last one passed):
+        #: ``(M_i, c_i, facet index in h or -1, margin factors)`` (:meth:`rejects`); per row the
+        #: factor of ||z|| in its rounding margin
+        self.hint: tuple[FloatArray, float, int, float, float] | None = None
         n = self._z.size
         gamma = n * _U / (1.0 - n * _U)  # any order of a dot's sums, FMA or not: gamma_n S
         norms = np.sqrt((self._M * self._M).sum(axis=1)) * (1.0 + 1e-9)  # >= ||M_i||
@@ -195,15 +196,14 @@ class BrakingCertificate:
             v = base.copy()
             vo = v[self._rows_out].reshape(self.N, -1)
             vo -= h
-        i = int(v.argmax())  # = v.max() (no ufunc reduction; a NaN is returned)
-        ok = v.item(i) <= tol
-        if ok:
-            self._hint = None
-        else:  # the row, c_i, its facet's index in h (-1: an input row) and margin factors
-            ro, c = self._rows_out, self._c.item(i)
-            k = (i - ro.start) % h.size if ro.start <= i < ro.stop else -1
-            self._hint = (self._M[i], c, k, self._margin_of[i], 10.0 * _U * abs(c))
-        return ok
+        i = v.argmax()  # v.item(i) = v.max() (no ufunc reduction; a NaN is returned)
+        if v.item(i) <= tol:
+            self.hint = None
+            return True
+        ro, c = self._rows_out, self._c.item(i)  # the row, c_i, its facet in h (-1: an input)
+        k = int(i - ro.start) % h.size if ro.start <= i < ro.stop else -1
+        self.hint = (self._M[i], c, k, self._margin_of[i], 10.0 * _U * abs(c))
+        return False
 
     def rejects(self, theta: FloatArray, u_p: FloatArray, h: FloatArray) -> bool:
         """Whether :meth:`check` fails, shown by one row (False: not shown; then :meth:`check`).
@@ -218,7 +218,7 @@ class BrakingCertificate:
         proves the row of :meth:`check` beyond ``tol``: the same verdict. A NaN or an overflow
         shows nothing.
         """
-        if (hint := self._hint) is None:
+        if (hint := self.hint) is None:
             return False
         row, c, k, m_z, m_c = hint
         z = self._load(theta, u_p)

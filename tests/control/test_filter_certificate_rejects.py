@@ -45,8 +45,8 @@ def test_a_row_on_the_tolerance_is_not_rejected() -> None:
     h = f.sets.h.copy()
     h[0] = 0.05  # the upper x face behind the robot: the candidate leaves the set
     assert not cert.check(th, u, h)
-    assert cert._hint is not None
-    row, c, k = cert._hint[:3]
+    assert cert.hint is not None
+    row, c, k = cert.hint[:3]
     assert k >= 0  # an output row: move its facet onto the tolerance
     h[k] = float(row @ np.concatenate([th, u]) + c) - cert.tol  # the row at tol (to rounding)
     assert not cert.rejects(th, u, h)
@@ -60,7 +60,7 @@ def test_nan_and_inf_are_never_rejected() -> None:
     cert, th, u = f.certificate, f.initial_trajectory, np.array([0.5, 0.5])
     assert f.sets.h is not None
     assert not cert.check(th, u, f.sets.h - 10.0)
-    assert cert._hint is not None
+    assert cert.hint is not None
     for bad in (np.nan, np.inf):
         th_bad = th.copy()
         th_bad[0] = bad

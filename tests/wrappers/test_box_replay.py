@@ -89,9 +89,11 @@ def test_replayed_boxes_are_the_grown_boxes(seed: int, dim: int,
     assert not all(replays)  # and refused
 
 
-def test_a_record_of_a_seed_that_is_not_finite_is_not_kept() -> None:
+def test_a_record_of_a_seed_that_is_not_finite_is_never_replayed() -> None:
     rec = box_replay.GrowthRecord([(0, 1), (0, -1)], [math.nan], [1.0])
-    assert not rec.valid
+    assert not rec.valid and not rec.replay([0.0], [1.0], 1.0)
+    rec = box_replay.GrowthRecord([(0, 1), (0, -1)], [0.0], [1.0], keep=False)  # faces only
+    assert not rec.valid and not rec.replay([0.0], [1.0], 1.0)
     rec = box_replay.GrowthRecord([(0, 1), (0, -1)], [0.0], [1.0])
     assert rec.valid and rec.replay([0.0], [1.0], 1.0)  # no condition recorded: any seed
     assert not rec.replay([math.nan], [1.0], 1.0)

@@ -29,8 +29,9 @@ so the limit is that of testing every obstacle ahead, the growth's culling aside
   start, or the obstacle that set ``lim`` (still ahead; its zero gap terms stay zero, or its
   limit re-evaluated against ``x'``).
 
-A record is not kept for a seed that is not finite. Its replay leaves the grower's other state
-to the caller (the same as after the growth).
+A record of a seed that is not finite is never replayed, nor one the grower keeps only for its
+face order (a growth in a new order is not recorded: it seldom repeats). A replay leaves the
+grower's other state to the caller (the same as after the growth).
 """
 
 from __future__ import annotations
@@ -76,16 +77,20 @@ class GrowthRecord:
         The growth's face order.
     lo, hi : list of float
         The seed box (not modified).
+    keep : bool
+        Record the conditions (False: only the face order, never replayed).
     """
 
     __slots__ = ("_checks", "_moved", "_n", "_seed", "faces", "lower", "upper", "valid")
 
-    def __init__(self, faces: list[tuple[int, int]], lo: list[float], hi: list[float]) -> None:
+    def __init__(self, faces: list[tuple[int, int]], lo: list[float], hi: list[float],
+                 keep: bool = True) -> None:
         n = self._n = len(lo)
         self.faces = faces
-        s = hi + [-x for x in lo]
-        #: whether the record may be replayed (a finite seed)
-        self.valid = math.isfinite(sum(s))
+        #: whether the record may be replayed (``keep`` and a finite seed; else only the faces)
+        self.valid = keep and math.isfinite(sum(hi) + sum(lo))
+        if not self.valid:
+            return
         #: per h-frame coordinate the closed interval ``[lower, upper]`` a new seed must lie in
         self.lower, self.upper = [-math.inf] * (2 * n), [math.inf] * (2 * n)
         self._seed = [True] * (2 * n)  # the coordinate is still the seed's (not moved)
@@ -229,8 +234,11 @@ class GrowthRecord:
     def replay(self, lo: list[float], hi: list[float], d2: float) -> bool:
         """Whether the seed ``[lo, hi]`` grows the recorded box; if so ``lo``, ``hi`` become it.
 
-        The same face order is the caller's test. False changes nothing.
+        The same face order is the caller's test. False (always, for a record that is not
+        :attr:`valid`) changes nothing.
         """
+        if not self.valid:
+            return False
         n = self._n
         s = hi + [-x for x in lo]
         for a, x, b in zip(self.lower, s, self.upper, strict=True):
