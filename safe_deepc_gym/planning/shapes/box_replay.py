@@ -21,10 +21,11 @@ so the limit is that of testing every obstacle ahead, the growth's culling aside
 * a face that moved (``lim > x``) must get the same ``lim``: no obstacle behind comes ahead
   (``x'`` beyond the last one behind, by monotone rounding of ``x' - 1e-12``), ``x' <= lim``
   (``x' = lim`` keeps the value; the obstacle that set ``lim`` stays ahead, and one that goes
-  behind did not set it), the obstacle that set ``lim`` giving it again
-  (its gap terms that are zero stay zero, or the limit is re-evaluated exactly when the seed
-  enters it) and every other one no lower (a gap never shrinks where the seed does not enter
-  it, else re-evaluated);
+  behind did not set it), the obstacle that set ``lim`` giving it again (its gap terms that
+  are zero stay zero, or its limit is re-evaluated exactly when the seed enters it) and every
+  other one no lower (a gap never shrinks where the seed does not enter it; where it does, the
+  seed's coordinate is bounded by a value at which the limit, evaluated exactly, is no lower,
+  so it is no lower up to it by monotone rounding, or the limit is re-evaluated);
 * a face that did not move keeps the new seed's coordinate if some limit stays ``<= x'``: the
   start, or the obstacle that set ``lim`` (still ahead; its zero gap terms stay zero, or its
   limit re-evaluated against ``x'``).
