@@ -339,7 +339,7 @@ class BoxSetGrower:
         faces = self._faces(dirs)
         if (rec := self._record) is not None and rec.faces == faces and rec.replay(lo, hi, d2):
             return self._grown(lo, hi)
-        rec = GrowthRecord(faces, lo, hi, rec is None or rec.faces == faces)  # a new order: remembered
+        rec = GrowthRecord(faces, lo, hi, rec is None or rec.faces == faces)  # new order: kept only
         # obstacles nearest first: one behind the face is skipped, the first whose nearest possible
         # limit (s <= sqrt(d2), monotone rounding) cannot lower the current one ends the face; a
         # limit is a min (max) of the same values in any order (none is -0.0: s > 0), so those of
