@@ -31,7 +31,6 @@ from ...scenes import Scene
 from .._errors import PlanningError
 from ..scene_geometry import SceneGeometry
 from .box_general import ConvexObstacles, grow_box_general
-from .box_replay import GrowthRecord, face_value, gap2
 
 __all__ = ["BoxBuilder", "BoxSetGrower", "column_bounds", "is_box_scene"]
 
@@ -213,6 +212,19 @@ def column_bounds(cols: list[list[float]], lead: Sequence[float] | None = None
     return (lo, hi) if math.isfinite(s) else None
 
 
+def _gap2(ol: Sequence[float], oh: Sequence[float], lo: Sequence[float], hi: Sequence[float],
+          axes: Iterable[int]) -> float:
+    """Squared distance of the boxes ``[lo, hi]`` and ``[ol, oh]`` over ``axes`` (in order)."""
+    g2 = 0.0
+    for j in axes:
+        gj, gj2 = ol[j] - hi[j], lo[j] - oh[j]
+        if gj2 > gj:
+            gj = gj2
+        if gj > 0.0:
+            g2 += gj * gj
+    return g2
+
+
 class BoxSetGrower:
     """Grow obstacle-free boxes face by face (closed form) in a box scene.
 
@@ -253,7 +265,6 @@ class BoxSetGrower:
         self._safe_box: tuple[list[float], list[float]] | None = None
         self._new_box: tuple[list[float], list[float]] | None = None
         self._face_memo: dict[tuple[bool, bool, bool] | None, list[tuple[int, int]]] = {}
-        self._record: GrowthRecord | None = None  # the last growth (grow_box replays it)
         #: per axis ``k`` the other axes, in order (the gap of a face of axis ``k``)
         self._others = [[j for j in range(self.dim) if j != k] for k in range(self.dim)]
         #: per face ``(k, side)`` the obstacles nearest first ``(c, ol, oh)``: the upper face's by
@@ -276,10 +287,10 @@ class BoxSetGrower:
         # the last unsafe box's obstacle first (the same verdict in any order)
         d2, axes, obs, first = self._d2 - 1e-12, self._axes, self._obs, self._last_unsafe
         if quick:  # that obstacle alone (unsafe: it stays the last unsafe box's)
-            return first < 0 or not gap2(*obs[first], lo, hi, axes) < d2
+            return first < 0 or not _gap2(*obs[first], lo, hi, axes) < d2
         for i in (range(len(obs)) if first < 0 else (first, *range(len(obs)))):
             ol, oh = obs[i]
-            if gap2(ol, oh, lo, hi, axes) < d2:
+            if _gap2(ol, oh, lo, hi, axes) < d2:
                 self._last_unsafe = i
                 return False
         return True
@@ -331,43 +342,31 @@ class BoxSetGrower:
 
     def grow_box(self, lo: list[float], hi: list[float], direction: ArrayLike | None = None
                  ) -> list[float] | None:
-        """:meth:`grow_list` from the seed box ``[lo, hi]`` (lists, changed in place; replayed)."""
+        """:meth:`grow_list` from the seed box ``[lo, hi]`` (lists, changed in place)."""
         if not self._in_safe_box(lo, hi) and not self.is_safe(lo, hi):
             return None
         d2, dd, others, wl, wh = self._d2, self._dd, self._others, self._wl, self._wh
+        # obstacles nearest first: one behind the face is skipped, the first whose nearest
+        # possible limit (s <= sqrt(d2), monotone rounding) cannot lower the current one ends
+        # the face; a limit is a min (max) of the same values in any order (none is -0.0: s > 0),
+        # so the limits are those of testing every obstacle. r2: is_safe's sum without axis k.
+        # A lower face runs negated (c = -oh[k]): negation is exact and commutes with rounding.
         dirs = [0.0] * self.dim if direction is None else np.asarray(direction, np.float64).tolist()
-        faces = self._faces(dirs)
-        if (rec := self._record) is not None and rec.faces == faces and rec.replay(lo, hi, d2):
-            return self._grown(lo, hi)
-        rec = GrowthRecord(faces, lo, hi, rec is None or rec.faces == faces)  # new order: kept only
-        # obstacles nearest first: one behind the face is skipped, the first whose nearest possible
-        # limit (s <= sqrt(d2), monotone rounding) cannot lower the current one ends the face; a
-        # limit is a min (max) of the same values in any order (none is -0.0: s > 0), so those of
-        # testing every obstacle. A lower face runs negated (c = -oh[k]): negation is exact.
-        for k, side in faces:
+        for k, side in self._faces(dirs):
             oth, up = others[k], side > 0
             lim, edge = (wh[k], hi[k] - 1e-12) if up else (-wl[k], -(lo[k] + 1e-12))
-            start, last, cands = lim, None, []
             for c, ol, oh in self._near[k, side]:
                 if not c >= edge:  # behind the face (a NaN edge: every obstacle)
-                    last = c
                     continue
                 if c - dd >= lim:
                     break
-                v = face_value(c, ol, oh, lo, hi, oth, d2)
-                if v is not None and v < lim:
+                r2 = _gap2(ol, oh, lo, hi, oth)
+                if r2 < d2 and (v := c - math.sqrt(d2 - r2)) < lim:
                     lim = v
-                cands.append((c, ol, oh, v))
-            rec.face(k, up, hi[k] if up else -lo[k], lim, start, cands, last, lo, hi, oth, dd, d2)
             if up and lim > hi[k]:  # = max(hi[k], lim)
                 hi[k] = lim
             elif not up and -lim < lo[k]:  # = min(lo[k], -lim)
                 lo[k] = -lim
-        self._record = rec
-        return self._grown(lo, hi)
-
-    def _grown(self, lo: list[float], hi: list[float]) -> list[float]:
-        """``h`` of the grown box ``[lo, hi]``, remembered to be tested by :meth:`_in_safe_box`."""
         self._new_box = None if self._safe_box == (lo, hi) else (lo[:], hi[:])  # tested later
         return hi + [-x for x in lo]
 
