@@ -35,7 +35,7 @@ from typing import Any
 import numpy as np
 
 from safe_deepc_gym._linalg import pinv_and_null
-from safe_deepc_gym._typing import FloatArray
+from safe_deepc_gym._typing import F64, FloatArray
 from safe_deepc_gym.control import filter_certificate as fcert
 from safe_deepc_gym.control.deepc import AffineDeePC, BehavioralModel
 from safe_deepc_gym.control.qp import (
@@ -356,12 +356,13 @@ class FilterQP:
         construction), each to within ``tol``. ``None`` when a check fails. ``finite``: ``xi``
         is known finite (``QPSolution.kkt_certified``), not tested again.
         """
-        x = np.asarray(xi, dtype=np.float64) if xi is not None else None
+        x = (xi if type(xi) is np.ndarray and xi.dtype is F64  # a solver's x as it is
+             else None if xi is None else np.asarray(xi, dtype=np.float64))
         if x is None or x.shape != self._x_shape or not (
                 finite or math.isfinite(x.dot(x)) or np.all(np.isfinite(x))):  # all finite
             return None
-        s, s_max = self.slack(x), self.soft_margin_max if slack_max is None else slack_max
-        if self.soft_margin_max > 0.0 and not -tol <= s <= s_max + tol:
+        s = self.slack(x) if self.soft_margin_max > 0.0 else 0.0  # 0 is in [-tol, s_max + tol]
+        if s and not -tol <= s <= (self.soft_margin_max if slack_max is None else slack_max) + tol:
             return None
         w = self._plan_vector(theta, x)
         return self._split() if self._plan_check.ok(w, h, max(s, 0.0), tol) else None

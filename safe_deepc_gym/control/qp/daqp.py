@@ -127,15 +127,6 @@ class DaqpDenseQP(CertifiedDenseQP):
         self._model.settings = self._settings
         self._cold = True
 
-    def _flush(self) -> None:
-        p = self._pending
-        if p:  # only the changed items (DAQP parses every keyword it is given)
-            if len(p) == 2 and "g" in p and "u" in p:  # a tracker's step, without the renaming
-                self._model.update(f=p["g"], bupper=p["u"])
-            else:
-                self._model.update(**{_DAQP_NAMES[k]: v for k, v in p.items()})
-            self._pending = {}
-
     # ---------------------------------------------------------- backend hooks
     def _backend_update(self, changed: dict[str, FloatArray]) -> None:
         self._pending.update(changed)  # DAQP's model at the next solve
@@ -162,7 +153,12 @@ class DaqpDenseQP(CertifiedDenseQP):
 
     def _backend_solve(self) -> Certified | None:
         """DAQP's answer if it is optimal and passes the KKT check (with the duality gap)."""
-        self._flush()
+        if p := self._pending:  # the changed items only (DAQP parses every keyword it is given)
+            if len(p) == 2 and "g" in p and "u" in p:  # a step's g and u, without the renaming
+                self._model.update(f=p["g"], bupper=p["u"])
+            else:
+                self._model.update(**{_DAQP_NAMES[k]: v for k, v in p.items()})
+            self._pending = {}
         warm = not self._cold
         x_, _, flag, info = self._model.solve()
         self._cold = False
