@@ -18,6 +18,7 @@ the proposal itself, so the QP would return ``u_p`` too.
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -29,6 +30,8 @@ __all__ = ["BrakingCertificate", "PlanCheck", "fixed_or_none", "still_fixed", "s
 
 #: Weight of the inputs in the braking candidate's least-squares objective.
 BRAKING_INPUT_WEIGHT = 1e-3
+#: The unit roundoff of float64.
+_U = 2.0**-53
 
 
 def fixed_or_none(h: FloatArray) -> FloatArray | None:
@@ -130,6 +133,15 @@ class BrakingCertificate:
         self._r = np.zeros(self._M.shape[0])
         self._r_h = self._r[self._rows_out].reshape(N, -1)  # a view
         self._r_of: FloatArray | None = None
+        #: the row most violated in the last failed check_values (None: the last one passed):
+        #: ``(M_i, c_i, facet index in h or -1, margin factors)`` (:meth:`rejects`); per row the
+        #: factor of ||z|| in its rounding margin
+        self.hint: tuple[FloatArray, float, int, float, float] | None = None
+        n = self._z.size
+        gamma = n * _U / (1.0 - n * _U)  # any order of a dot's sums, FMA or not: gamma_n S
+        norms = np.sqrt((self._M * self._M).sum(axis=1)) * (1.0 + 1e-9)  # >= ||M_i||
+        self._margin_of = (norms * ((4.0 * gamma + 10.0 * _U * (1.0 + 3.0 * gamma))
+                                    / math.sqrt(1.0 - gamma))).tolist()
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         """Unpickled: the offsets' view of ``_r`` again (numpy does not keep views), no cache."""
@@ -180,11 +192,39 @@ class BrakingCertificate:
                 self._r_h[:] = h  # over the N outputs
                 self._r_of = fixed_or_none(h)
             v = base - self._r
-            return bool(v.item(v.argmax()) <= tol)
-        val = base.copy()
-        vo = val[self._rows_out].reshape(self.N, -1)
-        vo -= h
-        return bool(val.item(val.argmax()) <= tol)  # = val.max() (no ufunc reduction)
+        else:
+            v = base.copy()
+            vo = v[self._rows_out].reshape(self.N, -1)
+            vo -= h
+        i = v.argmax()  # v.item(i) = v.max() (no ufunc reduction; a NaN is returned)
+        if v.item(i) <= tol:
+            self.hint = None
+            return True
+        ro, c = self._rows_out, self._c.item(i)  # the row, c_i, its facet in h (-1: an input)
+        k = int(i - ro.start) % h.size if ro.start <= i < ro.stop else -1
+        self.hint = (self._M[i], c, k, self._margin_of[i], 10.0 * _U * abs(c))
+        return False
+
+    def rejects(self, theta: FloatArray, u_p: FloatArray, h: FloatArray) -> bool:
+        """Whether :meth:`check` fails, shown by one row (False: not shown; then :meth:`check`).
+
+        The row most violated in the last :meth:`check_values`, if that failed (else False: a
+        certified proposal is seldom rejected the step after), is evaluated by one dot product
+        ``d = M_i z`` (not the matrix product of :meth:`values`) and ``e = (d + c_i) - h_i``.
+        ``|d - (M z)_i| <= 2 gamma_n S`` with ``S = sum_j |M_ij z_j| <= ||M_i|| ||z||`` (the
+        computed ``z^T z`` is within ``gamma_n`` of its value, ``|d| <= (1 + gamma_n) S``), and the
+        two additions round each value by at most ``u`` of its size: ``|e - v_i| <= 2 gamma_n S
+        + 5 u (|d| + |c_i| + |h_i| + 2 gamma_n S)``. ``e`` beyond ``tol`` by twice this bound
+        proves the row of :meth:`check` beyond ``tol``: the same verdict. A NaN or an overflow
+        shows nothing.
+        """
+        if (hint := self.hint) is None:
+            return False
+        row, c, k, m_z, m_c = hint
+        z = self._load(theta, u_p)
+        r = h.item(k) if k >= 0 else 0.0
+        e = (float(row.dot(z)) + c) - r
+        return e > self.tol + m_z * math.sqrt(z.dot(z)) + m_c + 10.0 * _U * abs(r)  # NaN: False
 
     def plan(self, theta: FloatArray, u_p: FloatArray) -> tuple[FloatArray, FloatArray]:
         """Inputs ``u_{0..N-1}`` (N, n_u) and positions ``y_{1..N}`` (N, n_pos) of the candidate."""
