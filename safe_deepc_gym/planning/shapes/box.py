@@ -30,7 +30,7 @@ from ...geometry.sets import BoxSet, box_rows
 from ...scenes import Scene
 from .._errors import PlanningError
 from ..scene_geometry import SceneGeometry
-from .box_general import ConvexObstacles, grow_box_general, slanted_rows
+from .box_general import ConvexObstacles, cube_in_workspace, grow_box_general, slanted_rows
 
 __all__ = ["BoxBuilder", "BoxSetGrower", "column_bounds", "is_box_scene"]
 
@@ -174,12 +174,8 @@ class BoxBuilder:
         # start from the cube inscribed in the ball of radius clearance - d (y_s stays interior;
         # Python floats: the same IEEE operations as numpy's, elementwise)
         h0 = min(0.999 * (c_box - g.d_safe) / math.sqrt(g.dim), 0.05 * g.extent)
-        for a, b in self._ws_rows:  # and inside the workspace: a . y + h0 ||a||_1 <= b
-            room = b - sum(x * v for x, v in zip(a, y, strict=True))
-            if not room > 0.0:
-                raise PlanningError(f"center {y} is not inside the workspace (facet {a} . y <= "
-                                    f"{b} misses it by {-room:.3g}); move it inside")
-            h0 = min(h0, 0.999 * room / sum(abs(x) for x in a))
+        if self._ws_rows:  # and inside a general workspace
+            h0 = cube_in_workspace(self._ws_rows, y, h0)
         ws_lo, ws_hi = self._ws
         lo_l = [max(v - h0, w) for v, w in zip(y, ws_lo, strict=True)]
         hi_l = [min(v + h0, w) for v, w in zip(y, ws_hi, strict=True)]

@@ -16,10 +16,11 @@ from __future__ import annotations
 import math
 from typing import Any
 
+from .._errors import PlanningError
 from .box_slab import ConvexObstacles, k_extreme
 
-__all__ = ["ConvexObstacles", "SlantedRow", "face_limit_general", "grow_box_general",
-           "slanted_rows", "workspace_bound"]
+__all__ = ["ConvexObstacles", "SlantedRow", "cube_in_workspace", "face_limit_general",
+           "grow_box_general", "slanted_rows", "workspace_bound"]
 
 #: Per dimension and axis ``k``, the other axes in increasing order.
 _OTHERS = {2: ((1,), (0,)), 3: ((1, 2), (0, 2), (0, 1))}
@@ -167,6 +168,20 @@ def workspace_bound(rows: list[SlantedRow], lo: list[float], hi: list[float], k:
         if (t - bound) * side < 0.0:
             bound = t
     return bound
+
+
+def cube_in_workspace(rows: list[SlantedRow], y: list[float], h0: float) -> float:
+    """``h0``, or less, so that the cube of half-side ``h0`` around ``y`` keeps every row.
+
+    ``a . y + h ||a||_1 <= b`` (with 0.1 % to spare); a ``y`` outside a row is an error.
+    """
+    for a, b in rows:
+        room = b - sum(x * v for x, v in zip(a, y, strict=True))
+        if not room > 0.0:
+            raise PlanningError(f"center {y} is not inside the workspace (facet {a} . y <= {b} "
+                                f"misses it by {-room:.3g}); move it inside")
+        h0 = min(h0, 0.999 * room / sum(abs(x) for x in a))
+    return h0
 
 
 def grow_box_general(obs: ConvexObstacles, lo: list[float], hi: list[float],
