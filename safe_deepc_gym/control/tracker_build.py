@@ -78,6 +78,12 @@ class TrackerBuild:
                                         for j, (F, h) in enumerate(self.tightened.qp_sets)]
         self._certifier = SolutionCertifier(self.aff, self._per_set, s.Fu, s.fu, c.primal_tol)
         self.n_var, self.n_con, self._H = core.n_var, core.n_con, core.H
+        self._new_solver()
+        self.build_time = time.perf_counter() - t0
+
+    def _new_solver(self) -> None:
+        """The persistent solver of the reduced QPs, holding the first set's rows (cold)."""
+        c, core = self.config, self.contraction
         self._qp_set = 0
         opts = dict(c.solver_options or {})
         if c.time_budget_s is not None:
@@ -90,4 +96,17 @@ class TrackerBuild:
             for ps in self._per_set[::-1]:
                 self._qp.update(C=ps.C)
             self._qp.solve()
-        self.build_time = time.perf_counter() - t0
+
+    # ------------------------------------------------------------------ pickling
+    def __getstate__(self) -> dict[str, Any]:
+        """Not picklable: a clear error instead of one about a module or a DAQP model.
+
+        The solver (DAQP's model, proxsuite's objects) does not pickle, and the per-step
+        buffers are views of each other, which pickling would detach (an unpickled copy would
+        act on stale data). The policy's own format is :meth:`save` / :meth:`load`.
+        """
+        raise TypeError(
+            f"{type(self).__name__} cannot be pickled or deep-copied (its QP solver and its "
+            "step buffers, views of each other, do not survive it); save it with "
+            "policy.save(path, env=env) and load it with DeePCTracker.load(path, env) (npz, no "
+            "pickle), or build it where it runs (DeePCTracker.from_env in the worker)")

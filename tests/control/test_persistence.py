@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import copy
+import pickle
 from pathlib import Path
 from typing import Any
 
@@ -147,3 +149,11 @@ def test_unserialisable_settings_are_refused(tmp_path: Path) -> None:
                                                "solver_options": {"x": object()}})
     with pytest.raises(PersistenceError, match="not JSON-serialisable"):
         policy.save(tmp_path / "x")
+
+
+def test_pickling_or_copying_a_policy_is_refused_with_the_way_to_save_it(
+        saved: tuple[str, DeePCTracker, Path]) -> None:
+    _, policy, _ = saved
+    for attempt in (pickle.dumps, copy.deepcopy):
+        with pytest.raises(TypeError, match=r"policy\.save\(path.*DeePCTracker\.load"):
+            attempt(policy)
