@@ -116,8 +116,8 @@ class FilterSets:
         return self._band_slack if h is self._band_h else None
 
     def switch(self, h: FloatArray) -> None:
-        """Make ``h`` the active set (read-only from now on: shared with the info dicts)."""
-        h.flags.writeable = False  # shared with info["safety_filter"]["safe_set_h"] (no copy)
+        """Make ``h`` the active set (read-only from now on: kept by the certificate's caches)."""
+        h.flags.writeable = False  # fixed_or_none: the QP and certificate caches of h stay valid
         self.h, self.set_id = h, self.set_id + 1
         self._h_list = h.tolist()  # grow()'s comparison
         self.stats["set_switches"] += 1
