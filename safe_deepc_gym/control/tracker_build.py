@@ -78,12 +78,6 @@ class TrackerBuild:
                                         for j, (F, h) in enumerate(self.tightened.qp_sets)]
         self._certifier = SolutionCertifier(self.aff, self._per_set, s.Fu, s.fu, c.primal_tol)
         self.n_var, self.n_con, self._H = core.n_var, core.n_con, core.H
-        self._new_solver()
-        self.build_time = time.perf_counter() - t0
-
-    def _new_solver(self) -> None:
-        """The persistent solver of the reduced QPs, holding the first set's rows (cold)."""
-        c, core = self.config, self.contraction
         self._qp_set = 0
         opts = dict(c.solver_options or {})
         if c.time_budget_s is not None:
@@ -96,6 +90,7 @@ class TrackerBuild:
             for ps in self._per_set[::-1]:
                 self._qp.update(C=ps.C)
             self._qp.solve()
+        self.build_time = time.perf_counter() - t0
 
     # ------------------------------------------------------------------ pickling
     def __getstate__(self) -> dict[str, Any]:

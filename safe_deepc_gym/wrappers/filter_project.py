@@ -69,7 +69,7 @@ class FilterProjection:
             else:  # the full margin regained: the agent must not drive back into the band
                 sets.leave_band(p, u_p)
         base = None  # the candidate's values (formed at most once), tested in one or two sets
-        if sets.h is not None and (cert.hint is None or not cert.rejects(th, u_p, sets.h)):
+        if sets.h is not None and not cert.rejects(th, u_p, sets.h):
             base = cert.values(th, u_p)
             if cert.check_values(base, sets.h):
                 return self._keep(None, cert.plan(th, u_p), u_p.copy(), "certified", 0.0)

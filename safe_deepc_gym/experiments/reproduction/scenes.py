@@ -168,12 +168,12 @@ class SceneRun:
 
     @property
     def offline_total(self) -> float:
-        """Planning + DeePC build (s); data collection is an experiment and not counted.
+        """Planning + DeePC build (s); not :data:`NOT_COUNTED`, the rest of ``from_env``.
 
-        Neither is :data:`NOT_COUNTED`, the rest of ``DeePCTracker.from_env`` (the data and the
-        settings chosen from them).
+        The data collection is an experiment and not counted, nor is choosing the settings from
+        the data.
         """
-        return float(sum(v for k, v in self.offline_s.items() if k not in ("data", NOT_COUNTED)))
+        return float(sum(v for k, v in self.offline_s.items() if k != NOT_COUNTED))
 
     @property
     def online_s(self) -> float:
@@ -320,7 +320,7 @@ def run_scene_alg4(scene_name: str, *, seed: int = 0, max_steps: int | None = No
     if with_homothety:
         hom = (homothety_count(scene_name, seed=seed) if shape != "homothety" else
                HomothetyCount(int(plan.n_sets_before_simplification), len(plan.sets),
-                              offline.get("plan", float("nan")), plan))
+                              offline["plan"], plan))
     extras: dict[str, Any] = {}
     if scene_name == "quadcopter_walls" and len(pos) > 1:
         extras = _quad_extras(res, pos, plan, dt, str(cfg.get("quad_mode", "thrust")), hover,

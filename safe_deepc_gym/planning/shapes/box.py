@@ -174,8 +174,7 @@ class BoxBuilder:
         # start from the cube inscribed in the ball of radius clearance - d (y_s stays interior;
         # Python floats: the same IEEE operations as numpy's, elementwise)
         h0 = min(0.999 * (c_box - g.d_safe) / math.sqrt(g.dim), 0.05 * g.extent)
-        if self._ws_rows:  # and inside a general workspace
-            h0 = cube_in_workspace(self._ws_rows, y, h0)
+        h0 = cube_in_workspace(self._ws_rows, y, h0)  # and inside a general workspace
         ws_lo, ws_hi = self._ws
         lo_l = [max(v - h0, w) for v, w in zip(y, ws_lo, strict=True)]
         hi_l = [min(v + h0, w) for v, w in zip(y, ws_hi, strict=True)]
