@@ -176,10 +176,7 @@ class FilterQP:
         # closed form; the inverse for exact data), hence the predictor
         # y = Py_theta theta + Py_u u_f of the behavioural model (exact on LTI data)
         A, no = aff.Au_omega, aff.n_omega
-        K = np.zeros((no + nu * N, no + nu * N))
-        K[:no, :no] = 2.0 * aff.H_omega
-        K[:no, no:] = A.T
-        K[no:, :no] = A
+        K = np.block([[2.0 * aff.H_omega, A.T], [A, np.zeros((nu * N, nu * N))]])
         Kp = np.linalg.pinv(K, rcond=1e-12)[:no]
         W = Kp[:, no:]  # omega = W (u_f - Au_theta theta) - Kp[:, :no] 2 H_theta theta
         W_th = -W @ aff.Au_theta - 2.0 * Kp[:, :no] @ aff.H_theta
@@ -249,8 +246,7 @@ class FilterQP:
         self.input_rows = (Fu_v, np.tile(fu, N - nt))
         self.certificate = fcert.BrakingCertificate(Py_th, Yv, y_c, D, F_b, Fu_v, fu, stop_t, N=N,
                                               n_terminal=nt, n_u=nu, n_pos=npos)
-        self.H, self.C = H, C
-        self._x_shape = (H.shape[0],)
+        self.H, self.C, self._x_shape = H, C, (H.shape[0],)
         self._new_solver()
 
     # ------------------------------------------------------------------ solver
@@ -271,8 +267,11 @@ class FilterQP:
         # and h over them, kept for a read-only h owning its data; a new solver needs a prepare()
         self._prepared, self._off = False, np.zeros(self.C.shape[0])
         self._off_out = self._off[self._rows_out]
-        self._uo_flat, self._ub_step = np.zeros(self._ub_out_const.size), np.zeros(self.C.shape[0])
-        self._ub_out, self._h_rows = self._ub_step[self._rows_out], self._uo_flat
+        ro = self._rows_out  # ub without h: prepare()'s one subtraction; _fresh: ub_out holds it
+        self._ub_pre = np.concatenate([self._ub_const[:ro.start], self._ub_out_const,
+                                       self._ub_const[ro.stop:]])
+        self._ub_step, self._fresh = np.zeros(self.C.shape[0]), False
+        self._ub_out, self._h_rows = self._ub_step[ro], np.zeros(self._off_out.size)
         self._h_of: FloatArray | None = None
         w = self._w = self._plan_stop.copy()  # _plan_vector's buffer: the stop inputs stay
         self._w_v, self._w_y1 = w[:self._Zt.shape[0]], w[self._nU:]  # and its views
@@ -298,9 +297,7 @@ class FilterQP:
 
     # ------------------------------------------------------------------ per step
     def prepare(self, theta: FloatArray, u_p: FloatArray) -> None:
-        """The parts of the QP data that depend on the history and the proposal, not on ``h``.
-
-        Computed once per step and shared by the solves in several safe sets.
+        """The QP data that depend on the history and the proposal, not on ``h`` (once a step).
 
         Parameters
         ----------
@@ -310,14 +307,13 @@ class FilterQP:
             The proposal (already in ``U``).
         """
         off = self._D_theta.dot(theta, self._off)  # into the step's buffers (update copies u)
-        np.subtract(self._ub_const, off, out=self._ub_step)
-        np.subtract(self._ub_out_const, self._off_out, out=self._uo_flat)
+        np.subtract(self._ub_pre, off, out=self._ub_step)  # output rows: ub_out_const - off
+        self._fresh = True
         g = self._G_theta.dot(theta)  # (G_theta th + G_prop u_p) + g_const, in place
         g += self._G_prop.dot(u_p)
         g += self._g_const
-        self._g_step = g
-        self._th_step = theta  # first_input's (the caller's array: unchanged within the step)
-        self._prepared = True
+        # _th_step: first_input's (the caller's array: unchanged within the step)
+        self._g_step, self._th_step, self._prepared = g, theta, True
 
     def solve(self, h: FloatArray, slack_max: float | None = None) -> QPSolution:
         """Solve the QP prepared by :meth:`prepare` in the safe set ``F y <= h``.
@@ -334,7 +330,11 @@ class FilterQP:
         if not fcert.still_fixed(h, self._h_of):  # h repeated over the N - n_t outputs
             self._h_rows = np.tile(h, self._n_out_blocks)
             self._h_of = fcert.fixed_or_none(h)
-        np.add(self._uo_flat, self._h_rows, out=self._ub_out)  # the output rows of ub, in place
+        ub_out = self._ub_out  # its output rows (ub_out_const - off) + h, in place
+        if not self._fresh:  # a second set this step: the rows without h again
+            np.subtract(self._ub_out_const, self._off_out, out=ub_out)
+        np.add(ub_out, self._h_rows, out=ub_out)
+        self._fresh = False
         if self.soft_margin_max > 0.0:
             self._ub_step[-1] = self.soft_margin_max if slack_max is None else slack_max
         self._qp.update_vectors(self._g_step, self._ub_step)  # float64, sized here

@@ -51,6 +51,7 @@ __all__ = [
     "env_noise_std",
     "interior_stop_input",
     "into_input_set",
+    "is_zero",
     "read_env",
     "read_output",
 ]
@@ -176,18 +177,24 @@ def interior_stop_input(stop_input: ArrayLike | None, Fu: FloatArray, fu: FloatA
 
 
 def into_input_set(u: FloatArray, stop: FloatArray, Fu: FloatArray,  # noqa: N803
-                   slack: FloatArray) -> FloatArray:
+                   slack: FloatArray, *, zero_stop: bool = False) -> FloatArray:
     """``u`` scaled radially towards ``stop`` onto ``U`` if it lies outside (else ``u`` itself).
 
-    ``slack`` is ``fu - Fu stop`` (:func:`interior_stop_input`).
+    ``slack`` is ``fu - Fu stop`` (:func:`interior_stop_input`). ``zero_stop``: every entry of
+    ``stop`` is ``+0.0`` (:func:`is_zero`), so ``u - stop`` is ``u`` itself, bit for bit.
     """
-    d = u - stop
+    d = u if zero_stop else u - stop
     r = Fu.dot(d)
     r /= slack
     ratio = r.item(r.argmax())  # = float(np.max(r)) (argmax: no ufunc reduction)
     if ratio <= 1.0:
         return u
     return stop + d / ratio
+
+
+def is_zero(v: FloatArray) -> bool:
+    """Whether every entry of ``v`` is ``+0.0`` (``x - v`` is then ``x``, ``-0.0`` included)."""
+    return all(x == 0.0 and math.copysign(1.0, x) > 0.0 for x in v.tolist())
 
 
 def env_noise_std(base: Any) -> float:

@@ -23,7 +23,12 @@ from safe_deepc_gym.wrappers.filter_episode import FilterEpisode
 from safe_deepc_gym.wrappers.filter_recovery import band_recovery, recovery_input, room
 from safe_deepc_gym.wrappers.filter_sets import FilterSets
 
-__all__ = ["FilterProjection", "position_index"]
+__all__ = ["FilterProjection", "Projected", "position_index"]
+
+#: :meth:`FilterProjection._project`'s ``(applied, status, solve time, fallback kind or None,
+#: correction)``: the correction ``||applied - u_p||`` when the step computed it (0.0 for a
+#: copy of the proposal), else None (the caller forms it).
+Projected = tuple[FloatArray, str, float, str | None, float | None]
 
 
 def position_index(indices: tuple[int, ...]) -> slice | NDArray[np.intp]:
@@ -48,8 +53,8 @@ class FilterProjection:
     pass_tol: float
     scene: Any
 
-    def _project(self, u_p: FloatArray) -> tuple[FloatArray, str, float, str | None]:
-        """Certify the proposal or solve the filter QP; returns applied, status, time, fallback.
+    def _project(self, u_p: FloatArray) -> Projected:
+        """Certify the proposal or solve the filter QP (:data:`Projected`).
 
         The grown set contains the remaining certified trajectory, so one QP per step in the
         common case; the active set is only tried when the grown one fails.
@@ -108,9 +113,9 @@ class FilterProjection:
         qp.reset_warm_start()
         u, kind = ep.fallback()
         self.stats[f"fallback_{kind}"] += 1
-        return u, status, solve_time, kind
+        return u, status, solve_time, kind, None
 
-    def _recover(self, th: FloatArray, p: FloatArray) -> tuple[FloatArray, str, float, str | None]:
+    def _recover(self, th: FloatArray, p: FloatArray) -> Projected:
         """The recovery input of an output with no safe set (counted; stop input if none)."""
         self.stats["recovery"] += 1
         guard = getattr(self, "moving_guard", None)  # moving obstacles: evade their motion
@@ -118,13 +123,13 @@ class FilterProjection:
              else guard.recovery_input(self.filter_qp, th, p))
         if u is None:
             self.stats["fallback_stop"] += 1
-            return self.stop_input.copy(), "recovery", 0.0, "stop"
+            return self.stop_input.copy(), "recovery", 0.0, "stop", None
         if guard is not None:
             self._episode.keep(*guard.plan(self.stop_input))
-        return u, "recovery", 0.0, None
+        return u, "recovery", 0.0, None, None
 
     def _recover_in_band(self, th: FloatArray, h: FloatArray, h_inner: FloatArray
-                         ) -> tuple[FloatArray, str, float, None] | None:
+                         ) -> Projected | None:
         """The certified band recovery plan's first input (None: no certified plan)."""
         xi = band_recovery(self.filter_qp, th, h, h_inner)
         if xi is None:
@@ -137,24 +142,28 @@ class FilterProjection:
             return None
         self.stats["recovery"] += 1
         self._episode.keep(*plan)
-        return plan[0][0].copy(), "recovery", 0.0, None
+        return plan[0][0].copy(), "recovery", 0.0, None, None
 
     def _solved(self, u_p: FloatArray, xi: FloatArray, plan: tuple[FloatArray, FloatArray],
-                h: FloatArray, status: str, solve_time: float
-                ) -> tuple[FloatArray, str, float, None]:
+                h: FloatArray, status: str, solve_time: float) -> Projected:
         """Apply the certified QP solution ``xi`` (its ``plan``) in ``h`` (or the proposal)."""
         u0 = plan[0][0]  # u_{0|t} of xi (FilterQP.first_input)
         du = u0 - u_p
         if self.soft_margin_max > 0.0 and self.filter_qp.slack(xi) > 1e-9:  # else no slack
             self.stats["soft_margin_steps"] += 1
-        passed = math.sqrt(du.dot(du)) <= self.pass_tol
-        return self._keep(h, plan, (u_p if passed else u0).copy(), status, solve_time)
+        corr = math.sqrt(du.dot(du))  # the record's ||applied - u_p|| when u0 is applied
+        if corr <= self.pass_tol:
+            return self._keep(h, plan, u_p.copy(), status, solve_time)
+        return self._keep(h, plan, u0.copy(), status, solve_time, corr)
 
     def _keep(self, h: FloatArray | None, plan: tuple[FloatArray, FloatArray], u: FloatArray,
-              status: str, solve_time: float) -> tuple[FloatArray, str, float, None]:
-        """Switch to ``h`` if it is new, keep the certified ``plan`` and count the outcome."""
+              status: str, solve_time: float, corr: float = 0.0) -> Projected:
+        """Switch to ``h`` if it is new, keep the certified ``plan`` and count the outcome.
+
+        ``corr``: ``||u - u_p||`` (0.0: ``u`` is a copy of the proposal ``u_p``).
+        """
         if h is not None and h is not self.sets.h:
             self.sets.switch(h)
         self._episode.keep(*plan)
         self.stats["certified" if status == "certified" else "solved"] += 1
-        return u, status, solve_time, None
+        return u, status, solve_time, None, corr

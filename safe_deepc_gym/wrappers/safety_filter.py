@@ -70,6 +70,7 @@ from safe_deepc_gym.wrappers.filter_env import (
     equilibrium_input,
     interior_stop_input,
     into_input_set,
+    is_zero,
     read_env,
     read_output,
 )
@@ -207,6 +208,7 @@ class SafetyFilter(FilterData, FilterProjection, FilterPersistence,
         self.stop_input, self._fu_slack = interior_stop_input(
             equilibrium_input(base, self.n_u) if stop_input is None else stop_input, self._Fu,
             self._fu)
+        self._zero_stop = is_zero(self.stop_input)  # into_input_set: u - stop is u
         self.output_fn = output_fn
         self.timing = FilterTiming()
         self.model_order, self.robust = model_order, robust
@@ -329,24 +331,29 @@ class SafetyFilter(FilterData, FilterProjection, FilterPersistence,
         finite = all_finite(u_p)
         if not finite:
             self.stats["invalid_actions"] += 1
-        u_in = (into_input_set(u_p, self.stop_input, self._Fu, self._fu_slack) if finite
-                else self.stop_input.copy())
+        u_in = (into_input_set(u_p, self.stop_input, self._Fu, self._fu_slack,
+                               zero_stop=self._zero_stop) if finite else self.stop_input.copy())
         try:
-            applied, status, solve_time, fallback = self._project(u_in)
+            applied, status, solve_time, fallback, corr = self._project(u_in)
         except Exception:  # noqa: BLE001 - never crash the episode: a counted stop input
             self.stats["internal_errors"] += 1
             self.filter_qp.reset_warm_start()
-            applied, status, solve_time, fallback = (self.stop_input.copy(), "internal_error",
-                                                     0.0, "stop")
+            applied, status, solve_time, fallback, corr = (self.stop_input.copy(),
+                                                           "internal_error", 0.0, "stop", None)
         if not finite:
             status = "invalid_action"
-        return applied, self._record(u_p, u_in, applied, status, solve_time, fallback, t0)
+        return applied, self._record(u_p, u_in, applied, status, solve_time, fallback, t0, corr)
 
     def _record(self, u_p: FloatArray, u_in: FloatArray, applied: FloatArray, status: str,
-                solve_time: float, fallback: str | None, t0: float) -> dict[str, Any]:
-        """``info["safety_filter"]`` of one step; counted in the stats unless disabled."""
-        du = applied - u_in
-        corr = math.sqrt(du.dot(du))
+                solve_time: float, fallback: str | None, t0: float,
+                corr: float | None = None) -> dict[str, Any]:
+        """``info["safety_filter"]`` of one step; counted in the stats unless disabled.
+
+        ``corr``: ``||applied - u_in||`` if the caller has it (the same value), else formed here.
+        """
+        if corr is None:
+            du = applied - u_in
+            corr = math.sqrt(du.dot(du))
         intervened = fallback is not None or corr > 0.0
         ft, enabled = time.perf_counter() - t0, status != "disabled"
         if enabled:
