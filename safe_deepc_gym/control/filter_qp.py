@@ -327,7 +327,7 @@ class FilterQP:
         """
         if not self._prepared:
             raise SafetyFilterError("call FilterQP.prepare(theta, u_p) before solve()")
-        if not fcert.still_fixed(h, self._h_of):  # h repeated over the N - n_t outputs
+        if not (h is self._h_of and not h.flags.writeable):  # = still_fixed: h repeated
             self._h_rows = np.tile(h, self._n_out_blocks)
             self._h_of = fcert.fixed_or_none(h)
         ub_out = self._ub_out  # its output rows (ub_out_const - off) + h, in place

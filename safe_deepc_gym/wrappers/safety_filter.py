@@ -338,20 +338,16 @@ class SafetyFilter(FilterData, FilterProjection, FilterPersistence,
         except Exception:  # noqa: BLE001 - never crash the episode: a counted stop input
             self.stats["internal_errors"] += 1
             self.filter_qp.reset_warm_start()
-            applied, status, solve_time, fallback, corr = (self.stop_input.copy(),
-                                                           "internal_error", 0.0, "stop", None)
-        if not finite:
-            status = "invalid_action"
+            applied, status, solve_time, fallback, corr = (
+                self.stop_input.copy(), "internal_error", 0.0, "stop", None)
+        status = status if finite else "invalid_action"
         return applied, self._record(u_p, u_in, applied, status, solve_time, fallback, t0, corr)
 
     def _record(self, u_p: FloatArray, u_in: FloatArray, applied: FloatArray, status: str,
                 solve_time: float, fallback: str | None, t0: float,
                 corr: float | None = None) -> dict[str, Any]:
-        """``info["safety_filter"]`` of one step; counted in the stats unless disabled.
-
-        ``corr``: ``||applied - u_in||`` if the caller has it (the same value), else formed here.
-        """
-        if corr is None:
+        """``info["safety_filter"]``, counted unless disabled (``corr``: ``||applied - u_in||``)."""
+        if corr is None:  # else the caller formed it
             du = applied - u_in
             corr = math.sqrt(du.dot(du))
         intervened = fallback is not None or corr > 0.0
