@@ -20,6 +20,7 @@ from safe_deepc_gym.wrappers.filter_env import (
     env_noise_std,
     interior_stop_input,
     into_input_set,
+    is_zero,
     read_env,
     read_output,
 )
@@ -64,6 +65,20 @@ def test_into_input_set_scales_radially_towards_the_stop_input() -> None:
     u = into_input_set(np.array([3.5, 1.0]), stop, BOX.A, slack)
     np.testing.assert_allclose(u, [1.0, 1.0 / 6.0])  # on the face x = 1, same direction
     assert float(np.max(BOX.A @ u - BOX.b)) == pytest.approx(0.0, abs=1e-12)
+
+
+def test_into_input_set_with_a_zero_stop_is_the_same_bits() -> None:
+    # zero_stop skips u - stop: the same arrays for every u (-0.0 and the scaled ones too)
+    stop = np.zeros(2)
+    assert is_zero(stop) and not is_zero(np.array([0.0, -0.0])) and not is_zero(np.ones(2))
+    _, slack = interior_stop_input(stop, BOX.A, BOX.b)
+    rng = np.random.default_rng(1)
+    for k in range(300):
+        u = rng.choice([-0.0, 0.0, 0.3, -2.0, 5.0], size=2) * rng.uniform(0.5, 2.0, size=2) ** (
+            k % 2)
+        want = into_input_set(u, stop, BOX.A, slack)
+        got = into_input_set(u, stop, BOX.A, slack, zero_stop=True)
+        assert got.tobytes() == want.tobytes()
 
 
 def test_defaults_follow_the_noise() -> None:

@@ -257,9 +257,13 @@ class CertifiedDenseQP(_DenseQP):
             # min is a ufunc reduction, several times dearer on a step's short vectors (NaN:
             # returned, and then kept: no value is smaller)
             lo = su.item(su.argmin())
-            for i, li in self._lower_rows():
-                if (v := cx.item(i) - li) < lo:
-                    lo = v
+            if self._l_has_nan:  # the plain test: min(u - C x) over a NaN of C x - l
+                sl = cx - self.l
+                lo = min(lo, sl.item(sl.argmin()))
+            else:
+                for i, li in self._lower_rows():
+                    if (v := cx.item(i) - li) < lo:
+                        lo = v
             res = max(0.0, -lo)
         if not res <= primal_tol:
             return None
