@@ -122,7 +122,6 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
 import argparse  # noqa: E402
-import copy  # noqa: E402
 import json  # noqa: E402
 import time  # noqa: E402
 import warnings  # noqa: E402
@@ -778,6 +777,17 @@ def tail_stats_ms(v: Sequence[float]) -> dict[str, float]:
             "max_ms": float(a.max())}
 
 
+def _snapshot(policy: DeePCTracker) -> DeePCTracker:
+    """A shallow copy of ``policy`` (its attributes now), without pickling's protocol.
+
+    ``copy.copy`` goes through ``__getstate__``, which a tracker refuses (its solver and step
+    buffers do not survive pickling); a shallow copy shares them, which a snapshot may.
+    """
+    view = object.__new__(type(policy))
+    view.__dict__.update(policy.__dict__)
+    return view
+
+
 def predict_episodes(env: Any, policy: DeePCTracker, episodes: int,
                      max_steps: int | None, yardstick: Any = None) -> dict[str, Any]:
     """Closed-loop episodes through the public API, timing ``policy.predict`` itself.
@@ -810,7 +820,7 @@ def predict_episodes(env: Any, policy: DeePCTracker, episodes: int,
         n, success = 0, False
         while True:
             if view is None or view.model is not policy.model:
-                view = copy.copy(policy)  # the problem this call solves (model, aff, rank)
+                view = _snapshot(policy)  # the problem this call solves (model, aff, rank)
             t0 = time.perf_counter()
             u, _ = policy.predict(obs, output=info["output"])
             dt = time.perf_counter() - t0
