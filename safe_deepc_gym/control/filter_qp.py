@@ -361,7 +361,7 @@ class FilterQP:
         if x is None or x.shape != self._x_shape or not (
                 finite or math.isfinite(x.dot(x)) or np.all(np.isfinite(x))):  # all finite
             return None
-        s = self.slack(x) if self.soft_margin_max > 0.0 else 0.0  # 0 is in [-tol, s_max + tol]
+        s = x.item(-1) if self.soft_margin_max > 0.0 else 0.0  # = slack(x); 0 is in the range
         if s and not -tol <= s <= (self.soft_margin_max if slack_max is None else slack_max) + tol:
             return None
         w = self._plan_vector(theta, x)
