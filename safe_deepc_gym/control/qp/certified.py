@@ -257,11 +257,11 @@ class CertifiedDenseQP(_DenseQP):
             # min is a ufunc reduction, several times dearer on a step's short vectors (NaN:
             # returned, and then kept: no value is smaller)
             lo = su.item(su.argmin())
-            if self._l_has_nan:  # the plain test: min(u - C x) over a NaN of C x - l
-                sl = cx - self.l
-                lo = min(lo, sl.item(sl.argmin()))
+            if self._l_has_nan or len(lower := self._lower_rows()) > 8:
+                sl = cx - self.l  # the plain test (min(u - C x) over a NaN of C x - l); one ufunc
+                lo = min(lo, sl.item(sl.argmin()))  # for many lower bounds
             else:
-                for i, li in self._lower_rows():
+                for i, li in lower:
                     if (v := cx.item(i) - li) < lo:
                         lo = v
             res = max(0.0, -lo)

@@ -27,9 +27,10 @@ def plain_kkt(qp: DaqpDenseQP, x: np.ndarray, z: np.ndarray, primal_tol: float,
 
 
 @pytest.mark.parametrize("g_size", [0.1, 30.0])  # max(1, ||g||) = 1 and > 1
-def test_kkt_verdict_and_values_are_the_plain_tests(g_size):
+@pytest.mark.parametrize("m", [12, 30])  # few rows with a lower bound (a loop) and many (a ufunc)
+def test_kkt_verdict_and_values_are_the_plain_tests(g_size, m):
     rng = np.random.default_rng(3)
-    n, m = 5, 12
+    n = 5
     M = rng.standard_normal((n, n))
     H = M @ M.T + np.eye(n)
     C = rng.standard_normal((m, n))
