@@ -221,9 +221,7 @@ class BrakingCertificate:
         if (hint := self.hint) is None:
             return False
         row, c, k, m_z, m_c = hint
-        z = self._z  # = _load(theta, u_p)
-        self._z_th[...] = theta
-        self._z_u[...] = u_p
+        z = self._load(theta, u_p)
         r = h.item(k) if k >= 0 else 0.0
         e = (float(row.dot(z)) + c) - r
         return e > self.tol + m_z * math.sqrt(z.dot(z)) + m_c + 10.0 * _U * abs(r)  # NaN: False
@@ -285,7 +283,7 @@ class PlanCheck:
     def ok(self, w: FloatArray, h: FloatArray, s: float, tol: float) -> bool:
         """Whether the plan ``w`` meets every row to within ``tol`` in ``F y <= h + s``."""
         h0, s0 = self._r_of
-        same = h is h0 and not h.flags.writeable  # = still_fixed(h, h0)
+        same = still_fixed(h, h0)
         if not same or s != s0:  # the active set's rows stay
             if not same:  # the same h: its repetition stays
                 self._h_rep = np.tile(h, self._N)

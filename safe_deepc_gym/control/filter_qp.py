@@ -327,7 +327,7 @@ class FilterQP:
         """
         if not self._prepared:
             raise SafetyFilterError("call FilterQP.prepare(theta, u_p) before solve()")
-        if not (h is self._h_of and not h.flags.writeable):  # = still_fixed: h repeated
+        if not fcert.still_fixed(h, self._h_of):  # h repeated over the N - n_t outputs
             self._h_rows = np.tile(h, self._n_out_blocks)
             self._h_of = fcert.fixed_or_none(h)
         ub_out = self._ub_out  # its output rows (ub_out_const - off) + h, in place
@@ -342,7 +342,7 @@ class FilterQP:
 
     def slack(self, xi: FloatArray) -> float:
         """The soft-margin slack ``s`` of a solution (0 without a slack variable)."""
-        return float(xi[-1]) if self.soft_margin_max > 0.0 else 0.0
+        return xi.item(-1) if self.soft_margin_max > 0.0 else 0.0  # = float(xi[-1])
 
     def certified_plan(self, theta: FloatArray, xi: Any, h: FloatArray,
                        slack_max: float | None = None, tol: float = 1e-6, *,
@@ -361,7 +361,7 @@ class FilterQP:
         if x is None or x.shape != self._x_shape or not (
                 finite or math.isfinite(x.dot(x)) or np.all(np.isfinite(x))):  # all finite
             return None
-        s = x.item(-1) if self.soft_margin_max > 0.0 else 0.0  # = slack(x); 0 is in the range
+        s = self.slack(x)  # 0 is in [-tol, s_max + tol]
         if s and not -tol <= s <= (self.soft_margin_max if slack_max is None else slack_max) + tol:
             return None
         w = self._plan_vector(theta, x)

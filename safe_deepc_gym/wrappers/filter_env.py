@@ -31,7 +31,7 @@ from typing import Any, TypeVar
 import numpy as np
 from numpy.typing import ArrayLike
 
-from safe_deepc_gym._typing import F64, FloatArray
+from safe_deepc_gym._typing import FloatArray
 from safe_deepc_gym.control.filter_qp import SafetyFilterError
 from safe_deepc_gym.control.from_env import position_hold
 from safe_deepc_gym.data.collect import collect_data
@@ -43,7 +43,6 @@ from safe_deepc_gym.geometry import as_halfspaces
 __all__ = [
     "T_DATA_EXACT",
     "T_DATA_NOISY",
-    "as_vector",
     "collect_and_fit",
     "collection_settings",
     "equilibrium_input",
@@ -134,13 +133,6 @@ def read_env(env: Any) -> tuple[Any, tuple[int, ...], FloatArray, FloatArray]:
     return base, output_indices, Fu, fu
 
 
-def as_vector(a: Any) -> FloatArray:
-    """``np.asarray(a, dtype=np.float64).ravel()``; a float64 1-D array as it is (same values)."""
-    if type(a) is np.ndarray and a.dtype is F64 and a.ndim == 1:
-        return a
-    return np.asarray(a, dtype=np.float64).ravel()
-
-
 def read_output(info: dict[str, Any], n_y: int, obs: Any = None,
                 output_fn: OutputFn | None = None) -> FloatArray:
     """The measured output (``output_fn(obs, info)``, else ``info["output"]``), ``n_y`` floats.
@@ -157,7 +149,7 @@ def read_output(info: dict[str, Any], n_y: int, obs: Any = None,
             "info: ...)"
         )
     else:
-        y = as_vector(info["output"])
+        y = np.asarray(info["output"], dtype=np.float64).ravel()
     if n_y >= 0 and y.shape != (n_y,):
         raise SafetyFilterError(f"info['output'] has shape {y.shape}, data have n_y={n_y}")
     return y

@@ -11,7 +11,6 @@
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
@@ -128,14 +127,7 @@ class FilterEpisode:
         if y is not self._cols_of:  # the plan's columns once per plan
             self._cols, self._cols_of = y.T.tolist(), y
         cols = self._cols if a <= 0 else [c[a:] for c in self._cols]
-        if len(pl) != 2:
-            return column_bounds(cols, pl)
-        (c0, c1), (v0, v1) = cols, pl  # = column_bounds(cols, pl) in 2-D, the same operations
-        l0, h0, l1, h1 = min(c0), max(c0), min(c1), max(c1)
-        if not math.isfinite(0.0 + sum(c0) + v0 + sum(c1) + v1):
-            return None
-        return ([l0 if l0 < v0 else v0, l1 if l1 < v1 else v1],
-                [h0 if h0 > v0 else v0, h1 if h1 > v1 else v1])
+        return column_bounds(cols, pl)
 
     def fallback(self) -> tuple[FloatArray, str]:
         """The next input of the fallback chain and its kind (``"shifted"`` or ``"stop"``)."""

@@ -149,7 +149,7 @@ class FilterProjection:
         """Apply the certified QP solution ``xi`` (its ``plan``) in ``h`` (or the proposal)."""
         u0 = plan[0][0]  # u_{0|t} of xi (FilterQP.first_input)
         du = u0 - u_p
-        if self.soft_margin_max > 0.0 and xi.item(-1) > 1e-9:  # = filter_qp.slack(xi) > 1e-9
+        if self.filter_qp.slack(xi) > 1e-9:  # 0.0 without a slack variable
             self.stats["soft_margin_steps"] += 1
         corr = math.sqrt(du.dot(du))  # the record's ||applied - u_p|| when u0 is applied
         if corr <= self.pass_tol:

@@ -64,7 +64,6 @@ from safe_deepc_gym.wrappers.filter_env import (
     T_DATA_EXACT,
     T_DATA_NOISY,
     OutputFn,
-    as_vector,
     default_data_length,
     default_margin,
     env_noise_std,
@@ -276,7 +275,7 @@ class SafetyFilter(FilterData, FilterProjection, FilterPersistence,
         obs, reward, terminated, truncated, info = self.env.step(applied)
         if self._scene_watch.changed(getattr(self._base, "scene", None)):
             self._new_scene()  # an obstacle appeared or moved: new sets from the next step
-        u_env = as_vector(info.get("applied_action", applied))
+        u_env = np.asarray(info.get("applied_action", applied), dtype=np.float64).ravel()
         y = read_output(info, self.n_y, obs, self.output_fn)
         self._invalid = not all_finite(y)
         if not self._invalid and self._episode.y is None:  # a non-finite one never enters

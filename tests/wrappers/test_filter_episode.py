@@ -75,30 +75,3 @@ def test_tail_box_is_the_tails_bounding_box() -> None:
         ep.fallback()
     assert ep.tail_box(np.array([np.nan, 0.0])) is None
 
-
-def test_tail_box_is_column_bounds_bit_for_bit() -> None:
-    """The 2-D path gives ``column_bounds``' values (signs of zeros, NaN, inf and ties too)."""
-    from safe_deepc_gym.planning.shapes.box import column_bounds
-
-    rng = np.random.default_rng(7)
-    specials = [0.0, -0.0, np.inf, -np.inf, np.nan, 1e308, -1e308]
-    for trial in range(400):
-        n_y = 2 if trial % 4 else 3
-        ep = FilterEpisode(T_ini=2, N=5, n_y=n_y, stop_input=np.zeros(2))
-        ep.reset(np.zeros(n_y))
-        y = rng.choice([-1.0, 0.0, 1.0, 0.5], size=(5, n_y)) + rng.normal(size=(5, n_y)) * (
-            trial % 3 == 0)
-        p = rng.normal(size=n_y)
-        for arr in (y.reshape(-1), p):
-            if rng.random() < 0.3:
-                arr[rng.integers(arr.size)] = rng.choice(specials)
-        ep.keep(np.zeros((5, 2)), y)
-        for _ in range(int(rng.integers(0, 4))):
-            ep.fallback()
-        a = ep.age - 1
-        want = column_bounds(y[a:].T.tolist(), p.tolist()) if a < 5 else column_bounds(
-            [[v] for v in p.tolist()])
-        got = ep.tail_box(p)
-        assert (got is None) == (want is None)
-        if got is not None and want is not None:
-            assert np.array(got).tobytes() == np.array(want).tobytes()

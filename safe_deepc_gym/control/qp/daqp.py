@@ -136,12 +136,6 @@ class DaqpDenseQP(CertifiedDenseQP):
         p["g"] = g
         p["u"] = u
 
-    def _apply_gu(self, g: FloatArray, u: FloatArray) -> None:
-        self.fallback.record_gu(g, u)  # = CertifiedDenseQP._apply_gu, one call fewer
-        p = self._pending
-        p["g"] = g
-        p["u"] = u
-
     def _backend_reset(self) -> None:
         """Forget the working set: the next DAQP solve is cold."""
         self._pending = {}

@@ -197,18 +197,17 @@ def column_bounds(cols: list[list[float]], lead: Sequence[float] | None = None
     ``min``/``max`` give numpy's values (ties: the first), faster. The finiteness test sums
     the columns (and the lead after each) in order.
     """
-    lo, hi, s = list(map(min, cols)), list(map(max, cols)), 0.0
+    s = 0.0
     if lead is None:
         for c in cols:
             s += sum(c)
-    else:
-        for k, c in enumerate(cols):  # min([v, *c]) is v unless an entry is smaller (max: larger)
-            v = lead[k]
-            if not lo[k] < v:
-                lo[k] = v
-            if not hi[k] > v:
-                hi[k] = v
-            s = s + sum(c) + v
+        return (list(map(min, cols)), list(map(max, cols))) if math.isfinite(s) else None
+    lo, hi = [], []
+    for c, v in zip(cols, lead, strict=True):  # min([v, *c]) is v unless an entry is smaller
+        a, b = min(c), max(c)
+        lo.append(a if a < v else v)
+        hi.append(b if b > v else v)
+        s = s + sum(c) + v
     return (lo, hi) if math.isfinite(s) else None
 
 
