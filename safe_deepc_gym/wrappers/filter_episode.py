@@ -17,7 +17,7 @@ import numpy as np
 
 from safe_deepc_gym._typing import FloatArray
 from safe_deepc_gym.control.fallback import FallbackChain
-from safe_deepc_gym.planning.shapes.box import column_bounds
+from safe_deepc_gym.planning.shapes.bounds import column_bounds
 
 __all__ = ["FilterEpisode"]
 

@@ -30,9 +30,10 @@ from ...geometry.sets import BoxSet, box_rows
 from ...scenes import Scene
 from .._errors import PlanningError
 from ..scene_geometry import SceneGeometry
+from .bounds import column_bounds
 from .box_general import ConvexObstacles, cube_in_workspace, grow_box_general, slanted_rows
 
-__all__ = ["BoxBuilder", "BoxSetGrower", "column_bounds", "is_box_scene"]
+__all__ = ["BoxBuilder", "BoxSetGrower", "is_box_scene"]
 
 
 def is_box_scene(scene: Scene) -> bool:
@@ -187,28 +188,6 @@ class BoxBuilder:
         if any(b - a <= 1e-12 for a, b in zip(lo_l, hi_l, strict=True)):
             raise PlanningError(f"the box grown at {y} is flat (sides {hi - lo})")
         return BoxSet(lo, hi), float("nan")
-
-
-def column_bounds(cols: list[list[float]], lead: Sequence[float] | None = None
-                  ) -> tuple[list[float], list[float]] | None:
-    """Per-axis ``(min, max)`` of the columns ``cols[k]`` (Python floats; None: not finite).
-
-    With ``lead``, of ``[lead[k], *cols[k]]`` (without the list). For a few points Python's
-    ``min``/``max`` give numpy's values (ties: the first), faster. The finiteness test sums
-    the columns (and the lead after each) in order.
-    """
-    s = 0.0
-    if lead is None:
-        for c in cols:
-            s += sum(c)
-        return (list(map(min, cols)), list(map(max, cols))) if math.isfinite(s) else None
-    lo, hi = [], []
-    for c, v in zip(cols, lead, strict=True):  # min([v, *c]) is v unless an entry is smaller
-        a, b = min(c), max(c)
-        lo.append(a if a < v else v)
-        hi.append(b if b > v else v)
-        s = s + sum(c) + v
-    return (lo, hi) if math.isfinite(s) else None
 
 
 def _gap2(ol: Sequence[float], oh: Sequence[float], lo: Sequence[float], hi: Sequence[float],
