@@ -19,7 +19,7 @@ MAX_LINES = 400
 
 #: Floor of each room (a room may import rooms on its own floor or below).
 FLOORS: dict[str, int] = {
-    "_typing": 0, "_linalg": 0, "_threads": 0, "_moved": 0, "_progress": 0,
+    "_typing": 0, "_linalg": 0, "_threads": 0, "_moved": 0, "_progress": 0, "_jit": 0,
     "geometry": 1, "dynamics": 1, "data": 1,
     "scenes": 2,
     "envs": 3, "planning": 3,

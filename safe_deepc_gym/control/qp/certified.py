@@ -38,8 +38,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from safe_deepc_gym._typing import FloatArray
-from safe_deepc_gym.control.qp.base import INF, ZERO_0D, QPSolution, _DenseQP
+from safe_deepc_gym._typing import FloatArray, IntArray
+from safe_deepc_gym.control.qp.base import INF, QPSolution, _DenseQP
+from safe_deepc_gym.control.qp.kkt import kkt_verdict
 from safe_deepc_gym.control.qp.proxqp import PersistentDenseQP
 
 __all__ = ["BackendVerdict", "BudgetExceeded", "Certified", "CertifiedDenseQP", "ProxQPFallback"]
@@ -159,11 +160,9 @@ class CertifiedDenseQP(_DenseQP):
         self.n_cold_resolves = 0
         self.n_over_budget = 0
         self.n_verdicts = 0
-        # _kkt_check's caches: the rows with a lower bound, [H, C^T] and its [x; z] buffer
-        self._lower: list[tuple[int, float]] = []
-        self._lower_of: FloatArray | None = None
-        self._kt: tuple[FloatArray, FloatArray, FloatArray, FloatArray]
-        self._kt_of: tuple[FloatArray, FloatArray] | None = None
+        # _kkt_check's cache: the rows with a lower bound and [H, C^T]^T, and their data
+        self._kkt: tuple[IntArray, FloatArray]
+        self._kkt_of: tuple[FloatArray, FloatArray, FloatArray] | None = None
 
     @property
     def n_fallbacks(self) -> int:
@@ -236,82 +235,36 @@ class CertifiedDenseQP(_DenseQP):
 
         Notes
         -----
-        The common case costs no norm: with ``r = H x + g + C^T z`` (one product ``[H, C^T]
-        [x; z]``), a BLAS sum of squares ``r^T r <= stat_tol^2 (1 - 1e-9 - 2 n eps)`` proves
-        ``||r||_inf < stat_tol`` (the margin covers the sum's rounding), and ``max(1,
-        ||g||_inf) >= 1`` then passes the stationarity test; a gap ``<= stat_tol`` passes its
-        bound, which is ``>= stat_tol``. Only otherwise are ``||g||_inf``, ``||r||_inf`` and
-        ``||x||_inf`` formed for the test itself, so the verdict is the one of the plain test on
-        every input. A row with ``l = -INF`` has no lower bound: only the rows with one
-        (:meth:`_lower_rows`) are tested against it. Without a negative multiplier the gap is
-        ``z^T (u - C x)``: the lower slacks' term is a sum of zeros (once the primal test
-        passed, ``C x - l`` is finite, or NaN where ``u - C x`` is NaN too, unless ``l`` has a
-        NaN), the same value up to the sign of a zero.
+        ``C x`` is one BLAS product (the primal residual is that float's); the rest is one
+        compiled pass, :func:`~safe_deepc_gym.control.qp.kkt.kkt_verdict`. The common case
+        costs no norm: a sum of squares ``r^T r <= stat_tol^2 (1 - 1e-9 - 2 n eps)`` proves
+        ``||r||_inf < stat_tol`` (the margin covers the sum's rounding in any order), and
+        ``max(1, ||g||_inf) >= 1`` then passes the stationarity test; a gap ``<= stat_tol``
+        passes its bound, which is ``>= stat_tol``. Only otherwise are the norms formed. A row
+        with ``l = -INF`` has no lower bound: only the rows with one are tested against it.
+        Without a negative multiplier the gap is ``z^T (u - C x)``: the lower slacks' term is a
+        sum of zeros (once the primal test passed, ``C x - l`` is finite, or NaN where ``u - C
+        x`` is NaN too, unless ``l`` has a NaN), the same value up to the sign of a zero.
         """
-        C = self.C
-        cx = C.dot(x)  # ndarray.dot: the same BLAS call as @, less overhead
-        su = self.u - cx  # slacks u - C x (C x - l: on the rows with a lower bound)
-        res = 0.0
-        if self.m:
-            # a.item(a.argmin()) = float(a.min()), the same value: argmin is a plain loop where
-            # min is a ufunc reduction, several times dearer on a step's short vectors (NaN:
-            # returned, and then kept: no value is smaller)
-            lo = su.item(su.argmin())
-            if self._l_has_nan or len(lower := self._lower_rows()) > 8:
-                sl = cx - self.l  # the plain test (min(u - C x) over a NaN of C x - l); one ufunc
-                lo = min(lo, sl.item(sl.argmin()))  # for many lower bounds
-            else:
-                for i, li in lower:
-                    if (v := cx.item(i) - li) < lo:
-                        lo = v
-            res = max(0.0, -lo)
-        if not res <= primal_tol:
+        cx = self.C.dot(x)  # ndarray.dot: the same BLAS call as @, less overhead
+        lower, ktt = self._kkt_data()
+        ok, res = kkt_verdict(cx, self.u, self.l, lower, self._l_has_nan, ktt, x, z,
+                              self.g, primal_tol, stat_tol, self._sum_margin, gap)
+        if not ok:
             return None
-        kt, xz, xv, zv = self._stationarity_rows()
-        xv[...] = x  # [x; z] in place
-        zv[...] = z
-        r = kt.dot(xz)  # H x + C^T z
-        r += self.g
-        g_scale = 0.0  # max(1, ||g||_inf), formed only when a test needs it
-        if not r.dot(r) <= stat_tol * stat_tol * self._sum_margin:
-            ag = np.abs(self.g)
-            g_scale = max(1.0, ag.item(ag.argmax()))
-            np.abs(r, out=r)
-            if not r.item(r.argmax()) / g_scale <= stat_tol:  # = max |r| / g_scale
-                return None
-        if gap:
-            if z.item(z.argmin()) >= 0.0 and not self._l_has_nan:  # no lower-bound multiplier:
-                dgap = float(z.dot(su))  # z^+ = z and z^- = 0, whose product with sl is +-0
-            else:
-                zp = np.maximum(z, ZERO_0D)  # = np.maximum(z, 0.0)
-                dgap = float(zp.dot(su) - (z - zp).dot(cx - self.l))
-            if not dgap <= stat_tol:
-                if not g_scale:
-                    ag = np.abs(self.g)
-                    g_scale = max(1.0, ag.item(ag.argmax()))
-                ax = np.abs(x)
-                if not dgap <= stat_tol * g_scale * max(1.0, ax.item(ax.argmax())):  # max |x|
-                    return None
         if not self.compute_objective:
             return res, math.nan
         # 0.5 x^T H x + g^T x
         return res, 0.5 * float(x.dot(self.H.dot(x))) + float(self.g.dot(x))
 
-    def _lower_rows(self) -> list[tuple[int, float]]:
-        """``(i, l_i)`` of the rows with a lower bound (``l_i > -INF``), for the current ``l``."""
-        if self._lower_of is not self.l:
-            self._lower = [(i, v) for i, v in enumerate(self.l.tolist()) if v > -INF]
-            self._lower_of = self.l
-        return self._lower
-
-    def _stationarity_rows(self) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
-        """``[H, C^T]`` for the current ``H`` and ``C``, a buffer ``[x; z]`` and its two views."""
-        if self._kt_of is None or self._kt_of[0] is not self.H or self._kt_of[1] is not self.C:
-            kt = np.ascontiguousarray(np.hstack([self.H, self.C.T]))
-            xz = np.zeros(self.n + self.m)
-            self._kt = (kt, xz, xz[:self.n], xz[self.n:])
-            self._kt_of = (self.H, self.C)
-        return self._kt
+    def _kkt_data(self) -> tuple[IntArray, FloatArray]:
+        """The rows with a lower bound (``l_i > -INF``) and ``[H, C^T]^T``, for the current data."""
+        if self._kkt_of is None or self._kkt_of[0] is not self.H or self._kkt_of[1] is not self.C \
+                or self._kkt_of[2] is not self.l:
+            ktt = np.ascontiguousarray(np.vstack([self.H.T, self.C]))
+            self._kkt = (np.flatnonzero(self.l > -INF), ktt)
+            self._kkt_of = (self.H, self.C, self.l)
+        return self._kkt
 
     # -------------------------------------------------------- backend hooks
     def _backend_solve(self) -> Certified | None:

@@ -1,0 +1,64 @@
+"""The compiled loops (``safe_deepc_gym._jit``): the same results as their Python functions."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from safe_deepc_gym._jit import jit, jit_enabled
+from safe_deepc_gym.control.qp import INF, DaqpDenseQP
+from safe_deepc_gym.control.qp.kkt import kkt_verdict
+
+
+def test_jit_compiles_and_keeps_the_python_function():
+    assert jit_enabled()  # numba is a dependency
+
+    def f(a: np.ndarray) -> float:
+        s = 0.0
+        for i in range(a.shape[0]):
+            s += a[i] * a[i]
+        return s
+
+    c = jit(f)
+    assert c is not f and c.py_func is f
+    a = np.random.default_rng(0).standard_normal(7)
+    assert c(a) == f(a)
+
+
+def test_jit_switched_off_by_the_environment_runs_python():
+    code = ("from safe_deepc_gym._jit import jit, jit_enabled\n"
+            "def f(x):\n    return x\n"
+            "assert not jit_enabled() and jit(f) is f\n")
+    env = {**os.environ, "SAFE_DEEPC_GYM_JIT": "0"}
+    subprocess.run([sys.executable, "-c", code], env=env, check=True)
+
+
+@pytest.mark.parametrize("nan_l", [False, True])
+def test_kkt_kernel_is_its_python_function(nan_l):
+    rng = np.random.default_rng(5)
+    n, m = 6, 20
+    M = rng.standard_normal((n, n))
+    qp = DaqpDenseQP(M @ M.T + np.eye(n), rng.standard_normal((m, n)),
+                     np.where(rng.random(m) < 0.3, -0.4, -INF), np.full(m, 0.4),
+                     3.0 * rng.standard_normal(n))
+    s = qp.solve()
+    lower, ktt = qp._kkt_data()
+    lo = qp.l.copy()
+    if nan_l:  # the kernel's own NaN-in-l path (the QP data refuses one)
+        lo[3] = np.nan
+    verdicts = set()
+    for k in range(150):
+        x = s.x + 1e-7 * 10.0 ** rng.uniform(-3, 3) * rng.standard_normal(n) * (k % 4 > 0)
+        z = s.z + 1e-7 * 10.0 ** rng.uniform(-3, 3) * rng.standard_normal(m) * (k % 2)
+        if k % 17 == 0:
+            (x if k % 2 else z)[k % n] = np.nan
+        args = (qp.C.dot(x), qp.u, lo, lower, nan_l, ktt, x, z, qp.g, 1e-7, 1e-7,
+                qp._sum_margin, bool(k % 3))
+        got, want = kkt_verdict(*args), kkt_verdict.py_func(*args)
+        assert (bool(got[0]), float(got[1])) == (bool(want[0]), float(want[1]))
+        verdicts.add(bool(got[0]))
+    assert verdicts == {True, False}
