@@ -62,3 +62,30 @@ def test_kkt_kernel_is_its_python_function(nan_l):
         assert (bool(got[0]), float(got[1])) == (bool(want[0]), float(want[1]))
         verdicts.add(bool(got[0]))
     assert verdicts == {True, False}
+
+
+def test_plan_rows_in_csr_are_the_dense_test():
+    from safe_deepc_gym.control.filter_certificate import _rows_within
+
+    rng = np.random.default_rng(2)
+    rows, cols = 40, 25
+    Q = np.zeros((rows, cols))
+    for i in range(rows):  # one or two nonzeros per row, as the plan check's rows
+        Q[i, rng.choice(cols, size=1 + i % 2, replace=False)] = rng.standard_normal(1 + i % 2)
+    nz = Q != 0.0
+    ptr = np.concatenate([[0], np.cumsum(nz.sum(axis=1))]).astype(np.intp)
+    col, val = np.nonzero(nz)[1].astype(np.intp), Q[nz]
+    seen = set()
+    for k in range(300):
+        w = rng.standard_normal(cols)
+        r = Q @ w
+        r[k % rows] += 1e-6 * rng.uniform(-2.0, 0.0)  # one row around the tolerance
+        if k % 25 == 0:
+            w[k % cols] = (np.nan, np.inf, -np.inf)[k % 3]
+        with np.errstate(invalid="ignore"):
+            dense = Q @ w - r
+        want = bool(dense.max() <= 1e-6) and bool(np.all(np.isfinite(w)))
+        got = _rows_within(ptr, col, val, w, r, 1e-6)
+        assert got == want == _rows_within.py_func(ptr, col, val, w, r, 1e-6)
+        seen.add(got)
+    assert seen == {True, False}

@@ -23,8 +23,9 @@ from typing import Any
 
 import numpy as np
 
+from safe_deepc_gym._jit import jit
 from safe_deepc_gym._linalg import pinv_and_null
-from safe_deepc_gym._typing import FloatArray
+from safe_deepc_gym._typing import FloatArray, IntArray
 
 __all__ = ["BrakingCertificate", "PlanCheck", "fixed_or_none", "still_fixed", "stack_diff"]
 
@@ -267,7 +268,10 @@ class PlanCheck:
         Q[:n_in, :Fu_v.shape[1]] = Fu_v
         Q[n_in:n_in + N * m, nU:] = np.kron(np.eye(N), F)
         Q[n_in + N * m:, nU:] = np.vstack([E, -E])
-        self._Q = Q
+        nz = Q != 0.0  # Q in CSR (a row has a few nonzeros): _rows_within's arrays
+        self._q_ptr = np.concatenate([[0], np.cumsum(nz.sum(axis=1))]).astype(np.intp)
+        self._q_col = np.nonzero(nz)[1].astype(np.intp)
+        self._q_val = Q[nz]
         self._r = np.zeros(Q.shape[0])
         self._r[:n_in] = fu_v
         self._h_rows, self._N = slice(n_in, n_in + N * m), N
@@ -292,6 +296,25 @@ class PlanCheck:
             else:
                 self._r_h[:] = self._h_rep
             self._r_of = (fixed_or_none(h), s)
-        v = self._Q.dot(w)
-        v -= self._r
-        return bool(v.item(v.argmax()) <= tol)  # NaN: False
+        return bool(_rows_within(self._q_ptr, self._q_col, self._q_val, w, self._r, tol))
+
+
+@jit
+def _rows_within(ptr: IntArray, col: IntArray, val: FloatArray, w: FloatArray, r: FloatArray,
+                 tol: float) -> bool:
+    """Whether ``w`` is finite and every row of ``Q w - r`` is ``<= tol`` (``Q`` in CSR).
+
+    A finite ``w`` makes each skipped product ``0 w_j`` a zero, so a row's sum is the dense
+    product's up to the order of its nonzero terms (the same float for up to two, and the
+    verdict the same unless the row lies within rounding of ``tol``). NaN: False.
+    """
+    for j in range(w.shape[0]):
+        if not abs(w[j]) < np.inf:
+            return False
+    for i in range(r.shape[0]):
+        acc = 0.0
+        for p in range(ptr[i], ptr[i + 1]):
+            acc += val[p] * w[col[p]]
+        if not acc - r[i] <= tol:
+            return False
+    return True
