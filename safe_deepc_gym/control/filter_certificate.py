@@ -278,6 +278,8 @@ class PlanCheck:
         self._r_h = self._r[self._h_rows]  # h + s over the N outputs, a view
         self._h_rep = np.zeros(N * m)  # h over the N outputs (for the h of _r_of)
         self._r_of: tuple[FloatArray | None, float] = (None, 0.0)  # a read-only h and s
+        # the compiled test loaded now (the first call of a process), not at a step
+        _rows_within(self._q_ptr, self._q_col, self._q_val, np.zeros(Q.shape[1]), self._r, 0.0)
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         """Unpickled: the offsets' view of ``_r`` again (numpy does not keep views), no cache."""

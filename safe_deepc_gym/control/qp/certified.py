@@ -163,6 +163,8 @@ class CertifiedDenseQP(_DenseQP):
         # _kkt_check's cache: the rows with a lower bound and [H, C^T]^T, and their data
         self._kkt: tuple[IntArray, FloatArray]
         self._kkt_of: tuple[FloatArray, FloatArray, FloatArray] | None = None
+        # the compiled test loaded now (the first call of a process: ~0.2 s), not at a solve
+        self._kkt_check(np.zeros(self.n), np.zeros(self.m), 1.0, 1.0, gap=True)
 
     @property
     def n_fallbacks(self) -> int:
