@@ -17,7 +17,6 @@ import numpy as np
 
 from safe_deepc_gym._typing import FloatArray
 from safe_deepc_gym.control.fallback import FallbackChain
-from safe_deepc_gym.planning.shapes.bounds import column_bounds
 
 __all__ = ["FilterEpisode"]
 
@@ -40,8 +39,6 @@ class FilterEpisode:
         self.stop_input = stop_input
         self.n_u = stop_input.size
         self.chain = FallbackChain(stop_input, horizon=N)
-        self._cols: list[list[float]] = []  # tail_box: the columns of the plan _cols_of
-        self._cols_of: FloatArray | None = None
         self.reset(None)
 
     def reset(self, y: FloatArray | None) -> None:
@@ -112,22 +109,13 @@ class FilterEpisode:
             return p[None]
         return np.concatenate((p[None], y[max(ch.age - 1, 0):]))
 
-    def tail_box(self, p: FloatArray) -> tuple[list[float], list[float]] | None:
-        """The bounding box ``(lo, hi)`` of :meth:`tail` as Python floats (None: not finite).
+    def tail_rows(self) -> tuple[FloatArray | None, int]:
+        """``(y, start)``: the plan's positions and the first not yet reached (:meth:`tail`).
 
-        The per-axis ``min``/``max`` of the tail's columns in the same order (``p`` first), so
-        the same values as ``BoxSetGrower.grow_list``'s (:func:`column_bounds`).
+        ``y`` is None before the first plan; ``y[start:]`` may be empty (the plan is used up).
         """
         ch = self.chain
-        y = ch.plan_outputs
-        pl = p.tolist()
-        a = ch.age - 1
-        if y is None or a >= y.shape[0]:
-            return column_bounds([[v] for v in pl])
-        if y is not self._cols_of:  # the plan's columns once per plan
-            self._cols, self._cols_of = y.T.tolist(), y
-        cols = self._cols if a <= 0 else [c[a:] for c in self._cols]
-        return column_bounds(cols, pl)
+        return ch.plan_outputs, max(ch.age - 1, 0)
 
     def fallback(self) -> tuple[FloatArray, str]:
         """The next input of the fallback chain and its kind (``"shifted"`` or ``"stop"``)."""

@@ -80,8 +80,10 @@ class FilterProjection:
                 return self._keep(None, cert.plan(th, u_p), u_p.copy(), "certified", 0.0)
         h_new = None
         if not sets.excludes(p):
-            box = ep.tail_box(p) if sets.box_grower else None  # None: not finite
-            h_new = sets.grow(ep.tail(p), u_p) if box is None else sets.grow_box(*box, u_p)
+            finite, h_new = sets.grow_tail(*ep.tail_rows(), p, u_p) if sets.box_grower else (
+                False, None)
+            if not finite:  # another grower, or a point not finite
+                h_new = sets.grow(ep.tail(p), u_p)
         if h_new is not None and cert.check_values(
                 cert.values(th, u_p) if base is None else base, h_new):
             return self._keep(h_new, cert.plan(th, u_p), u_p.copy(), "certified", 0.0)

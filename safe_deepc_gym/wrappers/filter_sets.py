@@ -33,6 +33,7 @@ from safe_deepc_gym.control.filter_qp import slack_bound
 from safe_deepc_gym.geometry import Polytope
 from safe_deepc_gym.geometry.normal_form import box_bounds
 from safe_deepc_gym.planning import PlanningError
+from safe_deepc_gym.planning.shapes.box_kernels import NOT_FINITE
 from safe_deepc_gym.scenes import Scene
 from safe_deepc_gym.wrappers.safe_sets import BoxSetGrower, make_set_grower
 
@@ -151,35 +152,37 @@ class FilterSets:
             self._memo_h = h_new  # a new array of the grower's (_grown hands out a copy)
         return self._grown(h_new)
 
-    def grow_box(self, lo: list[float], hi: list[float], u_p: FloatArray) -> FloatArray | None:
-        """:meth:`grow` of the box grower from the points' bounding box ``[lo, hi]`` (floats).
+    def grow_tail(self, y: FloatArray | None, start: int, p: FloatArray, u_p: FloatArray
+                  ) -> tuple[bool, FloatArray | None]:
+        """``(finite, set)``: the box grower's set around ``p`` and ``y[start:]`` (:meth:`grow`).
 
-        The box grower's set depends on the points only through it; the memo is keyed by it
-        (no zero in it: ``-0.0 == 0.0``, whose sign the set may keep).
+        One compiled call (``BoxSetGrower.grow_rows``), without the memo (it costs about what
+        the growth does). ``finite`` False: a point is not finite, and no set was grown (the
+        caller grows one from the points with :meth:`grow`).
         """
-        key = (*lo, *hi, u_p.tobytes())
-        if (key == self._memo_key and self._memo_grower is self.grower
-                and 0.0 not in lo and 0.0 not in hi):
-            h_new = self._memo_h
-        else:
-            try:
-                h_new = self.grower.grow_box(lo, hi, u_p)
-            except PlanningError:
-                h_new = None
-            self._memo_key, self._memo_grower, self._memo_h = key, self.grower, h_new
-        return self._grown(h_new)
+        grower: BoxSetGrower = self.grower
+        h_new = grower.grow_rows(y, start, p, u_p)
+        if h_new is None and grower.last_code == NOT_FINITE:
+            return False, None
+        return True, self._grown(h_new, fresh=True)
 
     @property
     def box_grower(self) -> bool:
         """Whether the grower is the box grower (:meth:`grow_box` applies)."""
         return type(self.grower) is BoxSetGrower
 
-    def _grown(self, h_new: FloatArray | list[float] | None) -> FloatArray | None:
-        """A grown set as a new array, or None (no set, or the same as the active)."""
+    def _grown(self, h_new: FloatArray | list[float] | None, fresh: bool = False
+               ) -> FloatArray | None:
+        """A grown set as a new array, or None (no set, or the same as the active).
+
+        ``fresh``: ``h_new`` is a float64 array of the caller's own, handed out as it is.
+        """
         self._no_box = h_new is None
         if h_new is None or (type(h_new) is list and h_new == self._h_list) or not (
                 self.h is None or _differs(h_new, self._h_list, 1e-9)):  # equal: no difference
             return None
+        if fresh and not isinstance(h_new, list):
+            return h_new
         return np.array(h_new, dtype=np.float64)  # a new array (a memo hit's too)
 
     def excludes(self, p: FloatArray) -> bool:
@@ -193,8 +196,7 @@ class FilterSets:
         """
         if not self._no_box or not self.box_grower:
             return False
-        pl = p.tolist()
-        return not self.grower.is_safe(pl, pl, quick=True)
+        return not self.grower.is_safe(p, p, quick=True)
 
     def leave_band(self, p: FloatArray, u_p: FloatArray) -> None:
         """Replace the band set by a full-margin set once ``p`` has the full margin again.

@@ -57,21 +57,15 @@ def test_history_shift_with_other_input_and_output_sizes() -> None:
             assert ep.theta.tobytes() == ref.tobytes()
 
 
-def test_tail_box_is_the_tails_bounding_box() -> None:
+def test_tail_rows_are_the_tail_after_the_point() -> None:
     ep = FilterEpisode(T_ini=2, N=4, n_y=2, stop_input=np.zeros(2))
     ep.reset(np.zeros(2))
     p = np.array([0.5, -0.0])
-    assert ep.tail_box(p) == ([0.5, -0.0], [0.5, -0.0])
+    assert ep.tail_rows() == (None, 0)
     y = np.array([[0.0, 1.0], [0.7, -2.0], [0.1, 0.0], [0.2, 3.0]])
     ep.keep(np.zeros((4, 2)), y)
-    for _ in range(3):
-        tail = ep.tail(p)
-        cols = tail.T.tolist()
-        box = ep.tail_box(p)
-        assert box is not None
-        assert box == ([min(c) for c in cols], [max(c) for c in cols])
-        # the first of equal minima (the sign of a zero) as Python's min over the tail
-        assert [np.signbit(v) for v in box[0]] == [np.signbit(min(c)) for c in cols]
+    for _ in range(6):
+        rows, start = ep.tail_rows()
+        assert rows is not None
+        assert np.vstack([p[None], rows[start:]]).tobytes() == ep.tail(p).tobytes()
         ep.fallback()
-    assert ep.tail_box(np.array([np.nan, 0.0])) is None
-

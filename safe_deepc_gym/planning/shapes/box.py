@@ -13,14 +13,14 @@ The same growth serves both phases:
   then without bound (vectorised over the obstacles);
 * online, :class:`BoxSetGrower` gives the safety filter the box around the points that must stay
   inside (the seed is their bounding box), each face pushed once as far as it can go, the faces
-  facing the agent's proposal first, so that the set grows where the agent wants to go. Pure
-  Python floats: per call it handles a handful of obstacles, where numpy's overhead dominates.
+  facing the agent's proposal first, so that the set grows where the agent wants to go; one
+  compiled call per step (:mod:`.box_kernels`), from the seed's points to the box.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -30,8 +30,8 @@ from ...geometry.sets import BoxSet, box_rows
 from ...scenes import Scene
 from .._errors import PlanningError
 from ..scene_geometry import SceneGeometry
-from .bounds import column_bounds
 from .box_general import ConvexObstacles, cube_in_workspace, grow_box_general, slanted_rows
+from .box_kernels import NOT_FINITE, first_unsafe, grow_rows, grow_seed
 
 __all__ = ["BoxBuilder", "BoxSetGrower", "is_box_scene"]
 
@@ -190,19 +190,6 @@ class BoxBuilder:
         return BoxSet(lo, hi), float("nan")
 
 
-def _gap2(ol: Sequence[float], oh: Sequence[float], lo: Sequence[float], hi: Sequence[float],
-          axes: Iterable[int]) -> float:
-    """Squared distance of the boxes ``[lo, hi]`` and ``[ol, oh]`` over ``axes`` (in order)."""
-    g2 = 0.0
-    for j in axes:
-        gj, gj2 = ol[j] - hi[j], lo[j] - oh[j]
-        if gj2 > gj:
-            gj = gj2
-        if gj > 0.0:
-            g2 += gj * gj
-    return g2
-
-
 class BoxSetGrower:
     """Grow obstacle-free boxes face by face (closed form) in a box scene.
 
@@ -233,45 +220,47 @@ class BoxSetGrower:
         self.ohi = np.array([o.bounds[1] for o in obs], dtype=np.float64).reshape(-1, self.dim)
         self.d = float(scene.d_min) + float(margin)
         self.F = box_rows(self.dim)
-        self._wl, self._wh = self.ws_lo.tolist(), self.ws_hi.tolist()
         self._obs = [(a.tolist(), b.tolist()) for a, b in zip(self.olo, self.ohi, strict=True)]
         self._d2 = self.d * self.d
-        self._dd, self._axes = math.sqrt(self._d2), range(self.dim)
+        self._axes = range(self.dim)
         self._last_unsafe = -1  # is_safe: the obstacle of the last unsafe box (-1: none)
-        #: the last grown box that passed is_safe (grow_list: a seed inside it is safe too) and
-        #: the last grown box not yet tested (tested when a seed first lies inside it)
-        self._safe_box: tuple[list[float], list[float]] | None = None
-        self._new_box: tuple[list[float], list[float]] | None = None
+        self._code = -1  # the last growth's outcome (last_code)
         self._face_memo: dict[tuple[bool, bool, bool] | None, list[tuple[int, int]]] = {}
-        #: per axis ``k`` the other axes, in order (the gap of a face of axis ``k``)
-        self._others = [[j for j in range(self.dim) if j != k] for k in range(self.dim)]
-        #: per face ``(k, side)`` the obstacles nearest first ``(c, ol, oh)``: the upper face's by
-        #: ``c = ol[k]`` ascending, the lower face's by ``c = -oh[k]`` ascending (stable sorts)
-        self._near: dict[tuple[int, int], list[tuple[float, list[float], list[float]]]] = {}
+        #: per face ``f`` (``2 k`` the upper face of axis ``k``, ``2 k + 1`` the lower) the
+        #: obstacles nearest first (stable sorts) and their ``c``: the upper face's ``ol[k]``
+        #: ascending, the lower face's ``-oh[k]`` ascending (the kernels' arrays)
+        n_obs = len(self._obs)
+        self._near_c = np.zeros((2 * self.dim, n_obs))
+        self._near_i = np.zeros((2 * self.dim, n_obs), dtype=np.intp)
         for k in self._axes:
-            self._near[k, 1] = sorted([(a[k], a, b) for a, b in self._obs], key=lambda t: t[0])
-            self._near[k, -1] = sorted([(-b[k], a, b) for a, b in self._obs], key=lambda t: t[0])
+            for f, cs in ((2 * k, [a[k] for a, _ in self._obs]),
+                          (2 * k + 1, [-b[k] for _, b in self._obs])):
+                order = sorted(range(n_obs), key=cs.__getitem__)
+                self._near_i[f] = order
+                self._near_c[f] = [cs[i] for i in order]
+        self._no_rows = np.zeros((0, self.dim))
+        self._no_direction = np.zeros(self.dim)
+        # the compiled loops loaded now (the first grower of a process: a fraction of a second),
+        # not at a step; on a copy of the workspace's corner, which changes no state
+        lo, out = self.ws_lo.copy(), np.empty(2 * self.dim)
+        first_unsafe(self.olo, self.ohi, lo, lo, self.ws_lo, self.ws_hi, 0.0, -1, True)
+        grow_seed(lo, lo.copy(), self._no_direction, self._near_c, self._near_i, self.olo,
+                  self.ohi, self.ws_lo, self.ws_hi, self._d2, -1)
+        grow_rows(self._no_rows, 0, lo, self._no_direction, self._near_c, self._near_i,
+                  self.olo, self.ohi, self.ws_lo, self.ws_hi, self._d2, -1, out)
 
-    def is_safe(self, lo: Sequence[float], hi: Sequence[float], quick: bool = False) -> bool:
+    def is_safe(self, lo: ArrayLike, hi: ArrayLike, quick: bool = False) -> bool:
         """Whether the box ``[lo, hi]`` is in the (shrunk) workspace and ``d`` from obstacles.
 
         ``quick``: only the workspace and the obstacle of the last unsafe box are tested (True
         then means "not shown unsafe").
         """
-        wl, wh = self._wl, self._wh
-        for k in range(self.dim):
-            if lo[k] < wl[k] - 1e-12 or hi[k] > wh[k] + 1e-12:
-                return False
-        # the last unsafe box's obstacle first (the same verdict in any order)
-        d2, axes, obs, first = self._d2 - 1e-12, self._axes, self._obs, self._last_unsafe
-        if quick:  # that obstacle alone (unsafe: it stays the last unsafe box's)
-            return first < 0 or not _gap2(*obs[first], lo, hi, axes) < d2
-        for i in (range(len(obs)) if first < 0 else (first, *range(len(obs)))):
-            ol, oh = obs[i]
-            if _gap2(ol, oh, lo, hi, axes) < d2:
-                self._last_unsafe = i
-                return False
-        return True
+        i = first_unsafe(self.olo, self.ohi, np.asarray(lo, dtype=np.float64),
+                         np.asarray(hi, dtype=np.float64), self.ws_lo, self.ws_hi,
+                         self._d2 - 1e-12, self._last_unsafe, quick)
+        if i >= 0:
+            self._last_unsafe = i
+        return i == -1
 
     def face_order(self, direction: Sequence[float] | None) -> list[tuple[int, int]]:
         """Faces ``(axis, side)``: those facing ``direction`` first (largest component first)."""
@@ -312,65 +301,45 @@ class BoxSetGrower:
     def grow_list(self, points: ArrayLike, direction: ArrayLike | None = None
                   ) -> list[float] | None:
         """:meth:`grow` as a list of Python floats (the caller compares it before an array)."""
-        P = np.asarray(points, dtype=np.float64).reshape(-1, self.dim)
-        box = column_bounds(P.T.tolist())
-        if box is None:  # NaN/inf: numpy's propagation, as before
-            box = P.min(axis=0).tolist(), P.max(axis=0).tolist()
-        return self.grow_box(*box, direction)
+        P = np.asarray(points, dtype=np.float64).reshape(-1, self.dim)  # noqa: N806
+        h = self.grow_rows(P, 1, P[0], direction)
+        if h is None and self._code == NOT_FINITE:  # NaN/inf: numpy's propagation, as before
+            lo, hi = P.min(axis=0), P.max(axis=0)
+            self._code = grow_seed(lo, hi, self._direction(direction), self._near_c,
+                                   self._near_i, self.olo, self.ohi, self.ws_lo, self.ws_hi,
+                                   self._d2, self._last_unsafe)
+            h = np.concatenate([hi, -lo]) if self._code == -1 else None
+            self._seen(self._code)
+        return None if h is None else h.tolist()
 
-    def grow_box(self, lo: list[float], hi: list[float], direction: ArrayLike | None = None
-                 ) -> list[float] | None:
-        """:meth:`grow_list` from the seed box ``[lo, hi]`` (lists, changed in place)."""
-        if not self._in_safe_box(lo, hi) and not self.is_safe(lo, hi):
-            return None
-        d2, dd, others, wl, wh = self._d2, self._dd, self._others, self._wl, self._wh
-        # obstacles nearest first: one behind the face is skipped, the first whose nearest
-        # possible limit (s <= sqrt(d2), monotone rounding) cannot lower the current one ends
-        # the face; a limit is a min (max) of the same values in any order (none is -0.0: s > 0),
-        # so the limits are those of testing every obstacle. r2: is_safe's sum without axis k.
-        # A lower face runs negated (c = -oh[k]): negation is exact and commutes with rounding.
-        dirs = [0.0] * self.dim if direction is None else np.asarray(direction, np.float64).tolist()
-        for k, side in self._faces(dirs):
-            oth, up = others[k], side > 0
-            lim, edge = (wh[k], hi[k] - 1e-12) if up else (-wl[k], -(lo[k] + 1e-12))
-            for c, ol, oh in self._near[k, side]:
-                if not c >= edge:  # behind the face (a NaN edge: every obstacle)
-                    continue
-                if c - dd >= lim:
-                    break
-                r2 = _gap2(ol, oh, lo, hi, oth)
-                if r2 < d2 and (v := c - math.sqrt(d2 - r2)) < lim:
-                    lim = v
-            if up and lim > hi[k]:  # = max(hi[k], lim)
-                hi[k] = lim
-            elif not up and -lim < lo[k]:  # = min(lo[k], -lim)
-                lo[k] = -lim
-        self._new_box = None if self._safe_box == (lo, hi) else (lo[:], hi[:])  # tested later
-        return hi + [-x for x in lo]
+    def grow_rows(self, y: FloatArray | None, start: int, p: FloatArray,
+                  direction: ArrayLike | None = None) -> FloatArray | None:
+        """``h = [hi; -lo]`` of the box grown from the bounding box of ``p`` and ``y[start:]``.
 
-    def _in_safe_box(self, lo: list[float], hi: list[float]) -> bool:
-        """Whether ``[lo, hi]`` lies in a grown box known safe (then :meth:`is_safe` is True too).
-
-        The per-axis gaps, squares and sums are no smaller (rounding is monotone) and the
-        workspace holds (NaN: not inside, the full test). The last grown box is tested only when
-        a seed first lies in it (``_last_unsafe`` kept): then known safe, or forgotten.
+        ``y`` (k, dim) float64, C-ordered (or None: ``p`` alone). None when the seed is not
+        safe, or when a point is not finite (then :attr:`last_code` is ``NOT_FINITE``). The
+        shield's step: one compiled call (:func:`~.box_kernels.grow_rows`).
         """
-        if (box := self._safe_box) is not None and _box_in(lo, hi, box, self._axes):
-            return True
-        if (box := self._new_box) is None or not _box_in(lo, hi, box, self._axes):
-            return False
-        self._new_box, last = None, self._last_unsafe
-        safe = self.is_safe(*box)
-        self._last_unsafe = last
-        self._safe_box = box if safe else self._safe_box
-        return safe
+        out = np.empty(2 * self.dim)
+        self._code = grow_rows(self._no_rows if y is None else y, start, p,
+                               self._direction(direction), self._near_c, self._near_i,
+                               self.olo, self.ohi, self.ws_lo, self.ws_hi, self._d2,
+                               self._last_unsafe, out)
+        self._seen(self._code)
+        return out if self._code == -1 else None
 
+    @property
+    def last_code(self) -> int:
+        """The last growth's outcome: ``-1`` grown, ``NOT_FINITE``, ``WORKSPACE`` or an obstacle."""
+        return self._code
 
-def _box_in(lo: list[float], hi: list[float], box: tuple[list[float], list[float]],
-            axes: Iterable[int]) -> bool:
-    """Whether ``[lo, hi]`` lies in ``box`` (a NaN: False)."""
-    blo, bhi = box
-    for k in axes:
-        if not (lo[k] >= blo[k] and hi[k] <= bhi[k]):
-            return False
-    return True
+    def _direction(self, direction: ArrayLike | None) -> FloatArray:
+        if direction is None:
+            return self._no_direction
+        v = np.asarray(direction, dtype=np.float64)
+        return v if v.ndim == 1 and v.flags.c_contiguous else np.ascontiguousarray(v.ravel())
+
+    def _seen(self, code: int) -> None:
+        """Keep the obstacle of an unsafe seed (tested first next time, and by ``quick``)."""
+        if code >= 0:
+            self._last_unsafe = code

@@ -64,25 +64,3 @@ def test_grown_boxes_are_those_of_testing_every_obstacle(seed: int, dim: int) ->
             assert h.tolist() == ref
             grown += 1
     assert grown > 50
-
-
-@pytest.mark.parametrize(("seed", "dim"), [(4, 2), (5, 3)])
-def test_seeds_inside_the_last_grown_box_grow_the_same(seed: int, dim: int) -> None:
-    """The safe-box shortcut of the seed test (a seed inside the last safe grown box)."""
-    sc = random_scene(seed, dim=dim, n_obstacles=8)
-    g = BoxSetGrower(sc, 0.01)
-    rng = np.random.default_rng(seed)
-    lo, hi = sc.workspace.bounds
-    inside = 0
-    for _ in range(200):
-        pts = _points(rng, lo, hi, dim)
-        h = g.grow_list(pts, None)
-        for _ in range(5 if h is not None else 0):
-            assert h is not None
-            box_hi, box_lo = np.array(h[:dim]), -np.array(h[dim:])
-            sub = rng.uniform(box_lo, box_hi, (int(rng.integers(1, 6)), dim))
-            u = rng.normal(0.0, 1.0, dim)
-            inside += g._in_safe_box(sub.min(axis=0).tolist(), sub.max(axis=0).tolist())
-            assert g.grow_list(sub, u) == _reference(g, sub, u)
-            h = g.grow_list(pts, None)
-    assert inside > 100
