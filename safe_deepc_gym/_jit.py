@@ -20,7 +20,12 @@ import os
 from collections.abc import Callable
 from typing import Any, TypeVar, cast
 
-__all__ = ["jit", "jit_enabled"]
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ._typing import F64, FloatArray
+
+__all__ = ["jit", "jit_enabled", "plain"]
 
 _F = TypeVar("_F", bound=Callable[..., Any])
 
@@ -46,3 +51,17 @@ def jit(fn: _F) -> _F:
     import numba
 
     return cast(_F, numba.njit(cache=True, error_model="numpy", nogil=True)(fn))
+
+
+def plain(a: ArrayLike) -> FloatArray:
+    """``a`` as the kernels take it: a float64, C-ordered, writable array (else a copy).
+
+    A compiled function is specialised per argument type, and a read-only or strided array is
+    another type: passed from outside (a frozen action, a view), it would compile a new
+    specialisation at its first call, seconds in the middle of an episode.
+    """
+    if type(a) is np.ndarray and a.dtype is F64:
+        f = a.flags
+        if f.c_contiguous and f.writeable:
+            return a
+    return np.array(a, dtype=np.float64, order="C")

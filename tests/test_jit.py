@@ -89,3 +89,31 @@ def test_plan_rows_in_csr_are_the_dense_test():
         assert got == want == _rows_within.py_func(ptr, col, val, w, r, 1e-6)
         seen.add(got)
     assert seen == {True, False}
+
+
+def test_frozen_or_strided_inputs_compile_nothing_new():
+    # a read-only array (a frozen action) or a strided view is another numba type: taken as a
+    # copy instead of a new specialisation compiled in the middle of an episode
+    from safe_deepc_gym.control.qp.kkt import kkt_verdict as kkt
+    from safe_deepc_gym.planning.shapes import BoxSetGrower
+    from safe_deepc_gym.planning.shapes.box_kernels import first_unsafe, grow_rows
+    from safe_deepc_gym.scenes import get_scene
+
+    g = BoxSetGrower(get_scene("mecanum_lab"), 0.01)
+    p, u = np.array([0.3, 0.3]), np.array([0.1, 0.0, 0.0])
+    qp = DaqpDenseQP(np.eye(3), np.eye(3), np.full(3, -1.0), np.full(3, 1.0), np.ones(3))
+    want = (g.grow_rows(None, 0, p, u), g.is_safe(p, p), qp.solve().x)
+    kernels = (kkt, grow_rows, first_unsafe)
+    before = [len(f.signatures) for f in kernels]
+    frozen_p, frozen_u, lin = p.copy(), u.copy(), np.ones(3)
+    for a in (frozen_p, frozen_u, lin):
+        a.flags.writeable = False
+    strided = np.array([0.1, 9.0, 0.0, 9.0, 0.0])[::2]
+    qp.update(g=lin)
+    got = (g.grow_rows(None, 0, frozen_p, frozen_u), g.is_safe(frozen_p, frozen_p),
+           qp.solve().x)
+    np.testing.assert_array_equal(g.grow_rows(None, 0, p, strided), want[0])
+    assert [len(f.signatures) for f in kernels] == before
+    np.testing.assert_array_equal(got[0], want[0])
+    assert got[1] == want[1]
+    np.testing.assert_array_equal(got[2], want[2])

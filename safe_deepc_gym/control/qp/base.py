@@ -145,10 +145,16 @@ def _check_budget(budget: float | None) -> float | None:
 
 
 def _as_vec(v: ArrayLike, n: int) -> FloatArray:
-    """``np.asarray(v, dtype=np.float64).reshape(n)``; a float64 array of shape (n,) as it is."""
+    """``v`` as a float64 array of shape (n,): as it is if writable and C-ordered, else a copy.
+
+    DAQP's binding refuses a read-only buffer, and the compiled KKT check would specialise on
+    one (:func:`safe_deepc_gym._jit.plain`).
+    """
     if type(v) is np.ndarray and v.dtype is F64 and v.shape == (n,):  # `is`: cheaper than ==
-        return v
-    return np.asarray(v, dtype=np.float64).reshape(n)
+        f = v.flags
+        if f.writeable and f.c_contiguous:
+            return v
+    return np.array(v, dtype=np.float64).reshape(n)
 
 
 #: ``-INF``, ``INF`` and 0 as 0-d arrays: a ufunc takes them faster than Python floats

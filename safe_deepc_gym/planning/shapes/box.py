@@ -25,6 +25,7 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ..._jit import plain
 from ..._typing import FloatArray
 from ...geometry.sets import BoxSet, box_rows
 from ...scenes import Scene
@@ -255,8 +256,7 @@ class BoxSetGrower:
         ``quick``: only the workspace and the obstacle of the last unsafe box are tested (True
         then means "not shown unsafe").
         """
-        i = first_unsafe(self.olo, self.ohi, np.asarray(lo, dtype=np.float64),
-                         np.asarray(hi, dtype=np.float64), self.ws_lo, self.ws_hi,
+        i = first_unsafe(self.olo, self.ohi, plain(lo), plain(hi), self.ws_lo, self.ws_hi,
                          self._d2 - 1e-12, self._last_unsafe, quick)
         if i >= 0:
             self._last_unsafe = i
@@ -321,7 +321,7 @@ class BoxSetGrower:
         shield's step: one compiled call (:func:`~.box_kernels.grow_rows`).
         """
         out = np.empty(2 * self.dim)
-        self._code = grow_rows(self._no_rows if y is None else y, start, p,
+        self._code = grow_rows(self._no_rows if y is None else plain(y), start, plain(p),
                                self._direction(direction), self._near_c, self._near_i,
                                self.olo, self.ohi, self.ws_lo, self.ws_hi, self._d2,
                                self._last_unsafe, out)
@@ -336,8 +336,8 @@ class BoxSetGrower:
     def _direction(self, direction: ArrayLike | None) -> FloatArray:
         if direction is None:
             return self._no_direction
-        v = np.asarray(direction, dtype=np.float64)
-        return v if v.ndim == 1 and v.flags.c_contiguous else np.ascontiguousarray(v.ravel())
+        v = plain(direction)
+        return v if v.ndim == 1 else v.ravel()
 
     def _seen(self, code: int) -> None:
         """Keep the obstacle of an unsafe seed (tested first next time, and by ``quick``)."""
