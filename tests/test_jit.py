@@ -117,3 +117,7 @@ def test_frozen_or_strided_inputs_compile_nothing_new():
     np.testing.assert_array_equal(got[0], want[0])
     assert got[1] == want[1]
     np.testing.assert_array_equal(got[2], want[2])
+    data = [np.eye(3), np.eye(3), np.full(3, -1.0), np.full(3, 1.0), np.ones(3)]
+    for a in data:
+        a.flags.writeable = False  # a frozen problem's data is taken too
+    np.testing.assert_array_equal(DaqpDenseQP(*data).solve().x, want[2])

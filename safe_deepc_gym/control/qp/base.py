@@ -119,7 +119,7 @@ def _vec(name: str, v: ArrayLike | None, n: int, default: float) -> FloatArray:
         raise QPError(f"{name} must have shape ({n},), got {a.shape}")
     if np.any(np.isnan(a)):
         raise QPError(f"{name} has NaN entries at {np.flatnonzero(np.isnan(a))[:5].tolist()}")
-    return a
+    return _own(a)
 
 
 def _mat(name: str, M: ArrayLike, shape: tuple[int, int]) -> FloatArray:
@@ -128,7 +128,13 @@ def _mat(name: str, M: ArrayLike, shape: tuple[int, int]) -> FloatArray:
         raise QPError(f"{name} must have shape {shape}, got {a.shape}")
     if not np.all(np.isfinite(a)):
         raise QPError(f"{name} has non-finite entries; replace them by numbers")
-    return a
+    return _own(a)
+
+
+def _own(a: FloatArray) -> FloatArray:
+    """``a`` if writable and C-ordered, else such a copy (DAQP refuses a read-only buffer)."""
+    f = a.flags
+    return a if f.writeable and f.c_contiguous else np.array(a, order="C")
 
 
 def _check_budget(budget: float | None) -> float | None:
