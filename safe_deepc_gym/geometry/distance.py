@@ -25,9 +25,11 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from .._jit import plain
 from .._typing import FloatArray, IntArray
 from .errors import GeometryError
 from .polytope import Polytope
+from .segment_box import pair_distances, table_distances
 
 __all__ = ["PolyArrays", "box_dist", "pad_stack", "point_dist", "poly_arrays", "poly_dist",
            "polytope_edges", "seg_seg", "segment_box_dist", "segment_box_dist_pairs",
@@ -353,47 +355,16 @@ def box_dist(lo1: FloatArray, hi1: FloatArray, lo2: FloatArray, hi2: FloatArray)
 def segment_box_dist(P0: FloatArray, P1: FloatArray, lo: FloatArray, hi: FloatArray) -> FloatArray:
     """Exact distance of segments ``[P0_k, P1_k]`` (``(k, n)``) to boxes ``[lo_j, hi_j]``.
 
-    Returns a ``(k, m)`` array.
-
-    ``t -> dist^2(P0 + t (P1 - P0), box)`` is a convex piecewise quadratic with breakpoints where a
-    coordinate crosses a face; on every piece the minimiser is in closed form.
+    Returns a ``(k, m)`` array (:mod:`~safe_deepc_gym.geometry.segment_box`, compiled).
     """
-    return _segment_box(P0[:, None, :], (P1 - P0)[:, None, :], lo[None], hi[None])
+    out = np.empty((P0.shape[0], lo.shape[0]))
+    table_distances(plain(P0), plain(P1), plain(lo), plain(hi), out)
+    return out
 
 
 def segment_box_dist_pairs(P0: FloatArray, P1: FloatArray, lo: FloatArray, hi: FloatArray
                            ) -> FloatArray:
-    """:func:`segment_box_dist` of pairs: ``[P0_k, P1_k]`` to the box ``[lo_k, hi_k]``, ``(k,)``.
-
-    The same arithmetic per pair (for the pairs a culling step leaves).
-    """
-    return _segment_box(P0, P1 - P0, lo, hi)
-
-
-def _segment_box(p: FloatArray, dv: FloatArray, lo: FloatArray, hi: FloatArray) -> FloatArray:
-    """Segments ``p + t dv`` (``t in [0, 1]``) to boxes; all ``(..., n)``, broadcasting."""
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t_lo = (lo - p) / dv
-        t_hi = (hi - p) / dv
-    bps = np.concatenate([t_lo, t_hi], axis=-1)  # (..., 2n)
-    bps = np.where(np.isfinite(bps), np.clip(bps, 0.0, 1.0), 0.0)
-    edge = bps.shape[:-1] + (1,)
-    ts = np.sort(np.concatenate([np.zeros(edge), bps, np.ones(edge)], axis=-1), axis=-1)
-    a0, a1 = ts[..., :-1], ts[..., 1:]  # (..., 2n+1) pieces
-    mid = 0.5 * (a0 + a1)
-    pq, dq, loq, hiq = p[..., None, :], dv[..., None, :], lo[..., None, :], hi[..., None, :]
-    x_mid = pq + mid[..., None] * dq  # (..., q, n)
-    below = x_mid < loq
-    above = x_mid > hiq
-    # active gap on a piece: alpha_k + beta_k t
-    al = np.where(below, loq - pq, np.where(above, pq - hiq, 0.0))
-    be = np.where(below, -dq, np.where(above, dq, 0.0))
-    S = np.sum(be * be, axis=-1)
-    Bc = np.sum(al * be, axis=-1)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t_star = np.where(S > 0, -Bc / S, a0)
-    t_star = np.clip(t_star, a0, a1)
-    x = pq + t_star[..., None] * dq
-    gap = np.maximum(np.maximum(loq - x, x - hiq), 0.0)
-    d2 = np.sum(gap * gap, axis=-1).min(axis=-1)
-    return np.sqrt(d2)
+    """:func:`segment_box_dist` of pairs: ``[P0_k, P1_k]`` to the box ``[lo_k, hi_k]``, ``(k,)``."""
+    out = np.empty(P0.shape[0])
+    pair_distances(plain(P0), plain(P1), plain(lo), plain(hi), out)
+    return out

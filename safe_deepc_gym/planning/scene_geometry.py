@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .._jit import plain
 from .._typing import BoolArray, FloatArray
 from ..geometry import Polytope
 from ..geometry.distance import (
@@ -25,9 +26,9 @@ from ..geometry.distance import (
     pad_stack,
     poly_arrays,
     segment_box_dist,
-    segment_box_dist_pairs,
     segment_dist,
 )
+from ..geometry.segment_box import segments_clear_boxes
 from ..geometry.sets import homothety_offsets
 from ..scenes import Scene
 from ._errors import PlanningError
@@ -187,19 +188,17 @@ class SceneGeometry:
         out = np.ones(P0.shape[0], dtype=bool)
         if self.n_obs == 0 or P0.shape[0] == 0:
             return out
+        guard = _CULL_GUARD * max(1.0, self.extent)
+        if self.obs_box:  # one compiled pass: the cull, the exact distance, the first hit
+            segments_clear_boxes(plain(P0), plain(P1), plain(self.olo), plain(self.ohi), plain(thr),
+                                 guard, out)
+            return out
         lb = box_dist(np.minimum(P0, P1)[:, None, :], np.maximum(P0, P1)[:, None, :],
                       self.olo[None], self.ohi[None])  # (k, m)
-        near = ~(lb > thr[:, None] + _CULL_GUARD * max(1.0, self.extent))
-        if not self.obs_box:
-            rows = np.flatnonzero(near.any(axis=1))
-            if rows.size:
-                out[rows] = self.segment_clearance(P0[rows], P1[rows]) > thr[rows]
-            return out
-        ks, js = np.nonzero(near)
-        for s in range(0, ks.size, 20000):
-            k, j = ks[s : s + 20000], js[s : s + 20000]
-            d = segment_box_dist_pairs(P0[k], P1[k], self.olo[j], self.ohi[j])
-            out[k[~(d > thr[k])]] = False
+        near = ~(lb > thr[:, None] + guard)
+        rows = np.flatnonzero(near.any(axis=1))
+        if rows.size:
+            out[rows] = self.segment_clearance(P0[rows], P1[rows]) > thr[rows]
         return out
 
     def segment_clearance(self, P0: ArrayLike, P1: ArrayLike) -> FloatArray:
