@@ -83,7 +83,7 @@ class FilterSets:
         self._band_h: FloatArray | None = None
         self._band_slack = 0.0
         self._band_margin = 0.0
-        self._memo_key: tuple[Any, ...] | None = None  # the last growth (grow, grow_box)
+        self._memo_key: tuple[Any, ...] | None = None  # the last growth (grow)
         self._memo_grower: Any = None
         self._memo_h: FloatArray | list[float] | None = None
         self._no_box = False  # the last growth found none (excludes is worth trying)
@@ -168,7 +168,7 @@ class FilterSets:
 
     @property
     def box_grower(self) -> bool:
-        """Whether the grower is the box grower (:meth:`grow_box` applies)."""
+        """Whether the grower is the box grower (:meth:`grow_tail` applies)."""
         return type(self.grower) is BoxSetGrower
 
     def _grown(self, h_new: FloatArray | list[float] | None, fresh: bool = False
