@@ -167,6 +167,10 @@ class ConvexObstacles:
                 self.member.append([(f[0], f[1], f[2], fb + tol) for f, fb in facets])
                 self._on_f.append(None)
                 self._on_tol.append(1e-9 * size)
+        if n == 3:  # the compiled extreme loaded now (the first of a process), on no features
+            z3 = np.zeros((0, 3))
+            extreme_3d(z3, np.zeros((0, 12)), np.zeros((0, 7)), np.zeros((0, 4)), d, self.d2,
+                       self.dq, np.zeros(3), np.zeros(3), 0, 1.0, math.inf)
 
     def orders(self, i: int, k: int, sg: float) -> Orders:
         """The sorted features of obstacle ``i`` for ``(k, sg)`` (:attr:`order`, 3-D)."""
@@ -285,4 +289,6 @@ def k_extreme(obs: ConvexObstacles, i: int, lo: list[float], hi: list[float], k:
                     if x < best:
                         best = x
         return sg * best
-    return sg * extreme_3d(obs.orders(i, k, sg), d, d2, obs.dq, lo, hi, k, sg, best)
+    vs, es, fs, member = obs.orders(i, k, sg)
+    return sg * extreme_3d(vs, es, fs, member, d, d2, obs.dq, np.array(lo), np.array(hi), k, sg,
+                           best)
