@@ -170,7 +170,7 @@ class ConvexObstacles:
         if n == 3:  # the compiled extreme loaded now (the first of a process), on no features
             z3 = np.zeros((0, 3))
             extreme_3d(z3, np.zeros((0, 12)), np.zeros((0, 7)), np.zeros((0, 4)), d, self.d2,
-                       self.dq, np.zeros(3), np.zeros(3), 0, 1.0, math.inf)
+                       self.dq, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 0, 1.0, math.inf)
 
     def orders(self, i: int, k: int, sg: float) -> Orders:
         """The sorted features of obstacle ``i`` for ``(k, sg)`` (:attr:`order`, 3-D)."""
@@ -290,5 +290,5 @@ def k_extreme(obs: ConvexObstacles, i: int, lo: list[float], hi: list[float], k:
                         best = x
         return sg * best
     vs, es, fs, member = obs.orders(i, k, sg)
-    return sg * extreme_3d(vs, es, fs, member, d, d2, obs.dq, np.array(lo), np.array(hi), k, sg,
-                           best)
+    lo3, hi3 = (lo[0], lo[1], lo[2]), (hi[0], hi[1], hi[2])  # the kernel's type: three floats
+    return sg * extreme_3d(vs, es, fs, member, d, d2, obs.dq, lo3, hi3, k, sg, best)

@@ -77,12 +77,13 @@ def feature_orders(V: list[list[float]], edges: list[tuple[list[float], list[flo
 
 @jit
 def extreme_3d(vs: FloatArray, es: FloatArray, fs: FloatArray, member: FloatArray, d: float,
-               d2: float, dq: float, lo: FloatArray, hi: FloatArray, k: int, sg: float,
-               best: float) -> float:
+               d2: float, dq: float, lo: tuple[float, float, float],
+               hi: tuple[float, float, float], k: int, sg: float, best: float) -> float:
     """``min(sg x_k)`` over ``K``, or ``best`` when that is not larger (3-D, compiled).
 
     ``vs, es, fs, member``: :func:`feature_orders` of the obstacle for ``(k, sg)``; ``dq`` is
-    ``sqrt(d2)`` (the capsules' radius); ``lo``, ``hi`` the box (float arrays).
+    ``sqrt(d2)`` (the capsules' radius); ``lo``, ``hi`` the box (tuples of three floats: a
+    tuple is passed faster than an array is made).
     """
     ja = 1 if k == 0 else 0
     jb = 1 if k == 2 else 2
