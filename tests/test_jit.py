@@ -102,7 +102,7 @@ def test_frozen_or_strided_inputs_compile_nothing_new():
     g = BoxSetGrower(get_scene("mecanum_lab"), 0.01)
     p, u = np.array([0.3, 0.3]), np.array([0.1, 0.0, 0.0])
     qp = DaqpDenseQP(np.eye(3), np.eye(3), np.full(3, -1.0), np.full(3, 1.0), np.ones(3))
-    want = (g.grow_rows(None, 0, p, u), g.is_safe(p, p), qp.solve().x)
+    want = (g.grow_rows(None, 0, p, u)[1], g.is_safe(p, p), qp.solve().x)
     kernels = (kkt, grow_rows, first_unsafe)
     before = [len(f.signatures) for f in kernels]
     frozen_p, frozen_u, lin = p.copy(), u.copy(), np.ones(3)
@@ -110,9 +110,9 @@ def test_frozen_or_strided_inputs_compile_nothing_new():
         a.flags.writeable = False
     strided = np.array([0.1, 9.0, 0.0, 9.0, 0.0])[::2]
     qp.update(g=lin)
-    got = (g.grow_rows(None, 0, frozen_p, frozen_u), g.is_safe(frozen_p, frozen_p),
+    got = (g.grow_rows(None, 0, frozen_p, frozen_u)[1], g.is_safe(frozen_p, frozen_p),
            qp.solve().x)
-    np.testing.assert_array_equal(g.grow_rows(None, 0, p, strided), want[0])
+    np.testing.assert_array_equal(g.grow_rows(None, 0, p, strided)[1], want[0])
     assert [len(f.signatures) for f in kernels] == before
     np.testing.assert_array_equal(got[0], want[0])
     assert got[1] == want[1]

@@ -160,9 +160,8 @@ class FilterSets:
         the growth does). ``finite`` False: a point is not finite, and no set was grown (the
         caller grows one from the points with :meth:`grow`).
         """
-        grower: BoxSetGrower = self.grower
-        h_new = grower.grow_rows(y, start, p, u_p)
-        if h_new is None and grower.last_code == NOT_FINITE:
+        code, h_new = self.grower.grow_rows(y, start, p, u_p)
+        if code == NOT_FINITE:
             return False, None
         return True, self._grown(h_new, fresh=True)
 

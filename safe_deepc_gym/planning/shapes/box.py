@@ -32,7 +32,7 @@ from ...scenes import Scene
 from .._errors import PlanningError
 from ..scene_geometry import SceneGeometry
 from .box_general import ConvexObstacles, cube_in_workspace, grow_box_general, slanted_rows
-from .box_kernels import NOT_FINITE, first_unsafe, grow_rows, grow_seed
+from .box_kernels import NOT_FINITE, face_order, first_unsafe, grow_rows, grow_seed
 
 __all__ = ["BoxBuilder", "BoxSetGrower", "is_box_scene"]
 
@@ -221,34 +221,32 @@ class BoxSetGrower:
         self.ohi = np.array([o.bounds[1] for o in obs], dtype=np.float64).reshape(-1, self.dim)
         self.d = float(scene.d_min) + float(margin)
         self.F = box_rows(self.dim)
-        self._obs = [(a.tolist(), b.tolist()) for a, b in zip(self.olo, self.ohi, strict=True)]
         self._d2 = self.d * self.d
-        self._axes = range(self.dim)
         self._last_unsafe = -1  # is_safe: the obstacle of the last unsafe box (-1: none)
-        self._code = -1  # the last growth's outcome (last_code)
-        self._face_memo: dict[tuple[bool, bool, bool] | None, list[tuple[int, int]]] = {}
         #: per face ``f`` (``2 k`` the upper face of axis ``k``, ``2 k + 1`` the lower) the
         #: obstacles nearest first (stable sorts) and their ``c``: the upper face's ``ol[k]``
         #: ascending, the lower face's ``-oh[k]`` ascending (the kernels' arrays)
-        n_obs = len(self._obs)
+        n_obs = self.olo.shape[0]
         self._near_c = np.zeros((2 * self.dim, n_obs))
         self._near_i = np.zeros((2 * self.dim, n_obs), dtype=np.intp)
-        for k in self._axes:
-            for f, cs in ((2 * k, [a[k] for a, _ in self._obs]),
-                          (2 * k + 1, [-b[k] for _, b in self._obs])):
+        olo, ohi = self.olo.tolist(), self.ohi.tolist()
+        for k in range(self.dim):
+            for f, cs in ((2 * k, [a[k] for a in olo]), (2 * k + 1, [-b[k] for b in ohi])):
                 order = sorted(range(n_obs), key=cs.__getitem__)
                 self._near_i[f] = order
                 self._near_c[f] = [cs[i] for i in order]
         self._no_rows = np.zeros((0, self.dim))
         self._no_direction = np.zeros(self.dim)
+        #: the growth kernels' scene arguments (after the seed and the direction)
+        self._scene_args = (self._near_c, self._near_i, self.olo, self.ohi, self.ws_lo,
+                            self.ws_hi, self._d2)
         # the compiled loops loaded now (the first grower of a process: a fraction of a second),
         # not at a step; on a copy of the workspace's corner, which changes no state
-        lo, out = self.ws_lo.copy(), np.empty(2 * self.dim)
+        lo = self.ws_lo.copy()
         first_unsafe(self.olo, self.ohi, lo, lo, self.ws_lo, self.ws_hi, 0.0, -1, True)
-        grow_seed(lo, lo.copy(), self._no_direction, self._near_c, self._near_i, self.olo,
-                  self.ohi, self.ws_lo, self.ws_hi, self._d2, -1)
-        grow_rows(self._no_rows, 0, lo, self._no_direction, self._near_c, self._near_i,
-                  self.olo, self.ohi, self.ws_lo, self.ws_hi, self._d2, -1, out)
+        grow_seed(lo, lo.copy(), self._no_direction, *self._scene_args, -1)
+        grow_rows(self._no_rows, 0, lo, self._no_direction, *self._scene_args, -1,
+                  np.empty(2 * self.dim))
 
     def is_safe(self, lo: ArrayLike, hi: ArrayLike, quick: bool = False) -> bool:
         """Whether the box ``[lo, hi]`` is in the (shrunk) workspace and ``d`` from obstacles.
@@ -264,20 +262,8 @@ class BoxSetGrower:
 
     def face_order(self, direction: Sequence[float] | None) -> list[tuple[int, int]]:
         """Faces ``(axis, side)``: those facing ``direction`` first (largest component first)."""
-        return list(self._faces([0.0] * self.dim if direction is None
-                                else [float(x) for x in direction]))
-
-    def _faces(self, v: list[float]) -> list[tuple[int, int]]:
-        """:meth:`face_order` of ``v`` (floats); in 2-D kept per sort order and signs (shared)."""
-        # two keys sort swapped iff the second is smaller: -abs(v[1]) < -abs(v[0])
-        key = (abs(v[1]) > abs(v[0]), v[0] >= 0, v[1] >= 0) if self.dim == 2 else None
-        if (faces := self._face_memo.get(key)) is None:
-            neg = [-abs(x) for x in v]
-            fwd = [(k, 1 if v[k] >= 0 else -1) for k in sorted(self._axes, key=neg.__getitem__)]
-            faces = fwd + [(k, -s) for k, s in fwd]
-            if key is not None:
-                self._face_memo[key] = faces
-        return faces
+        return [(f // 2, 1 if f % 2 == 0 else -1)
+                for f in face_order(self._direction(direction), self.dim).tolist()]
 
     def grow(self, points: ArrayLike, direction: ArrayLike | None = None) -> FloatArray | None:
         """Maximal box (greedy per face) containing ``points``.
@@ -302,36 +288,29 @@ class BoxSetGrower:
                   ) -> list[float] | None:
         """:meth:`grow` as a list of Python floats (the caller compares it before an array)."""
         P = np.asarray(points, dtype=np.float64).reshape(-1, self.dim)  # noqa: N806
-        h = self.grow_rows(P, 1, P[0], direction)
-        if h is None and self._code == NOT_FINITE:  # NaN/inf: numpy's propagation, as before
+        code, h = self.grow_rows(P, 1, P[0], direction)
+        if code == NOT_FINITE:  # NaN/inf: numpy's propagation, as before
             lo, hi = P.min(axis=0), P.max(axis=0)
-            self._code = grow_seed(lo, hi, self._direction(direction), self._near_c,
-                                   self._near_i, self.olo, self.ohi, self.ws_lo, self.ws_hi,
-                                   self._d2, self._last_unsafe)
-            h = np.concatenate([hi, -lo]) if self._code == -1 else None
-            self._seen(self._code)
+            code = grow_seed(lo, hi, self._direction(direction), *self._scene_args,
+                             self._last_unsafe)
+            h = np.concatenate([hi, -lo]) if code == -1 else None
+            self._seen(code)
         return None if h is None else h.tolist()
 
     def grow_rows(self, y: FloatArray | None, start: int, p: FloatArray,
-                  direction: ArrayLike | None = None) -> FloatArray | None:
-        """``h = [hi; -lo]`` of the box grown from the bounding box of ``p`` and ``y[start:]``.
+                  direction: ArrayLike | None = None) -> tuple[int, FloatArray | None]:
+        """``(code, h)``: ``h = [hi; -lo]`` of the box grown around ``p`` and ``y[start:]``.
 
-        ``y`` (k, dim) float64, C-ordered (or None: ``p`` alone). None when the seed is not
-        safe, or when a point is not finite (then :attr:`last_code` is ``NOT_FINITE``). The
-        shield's step: one compiled call (:func:`~.box_kernels.grow_rows`).
+        ``y`` (k, dim), or None: ``p`` alone. ``code`` is ``-1`` (grown), ``NOT_FINITE`` (a
+        point is not finite), ``WORKSPACE`` or the obstacle that makes the seed unsafe; ``h`` is
+        None unless grown. The shield's step: one compiled call
+        (:func:`~.box_kernels.grow_rows`).
         """
         out = np.empty(2 * self.dim)
-        self._code = grow_rows(self._no_rows if y is None else plain(y), start, plain(p),
-                               self._direction(direction), self._near_c, self._near_i,
-                               self.olo, self.ohi, self.ws_lo, self.ws_hi, self._d2,
-                               self._last_unsafe, out)
-        self._seen(self._code)
-        return out if self._code == -1 else None
-
-    @property
-    def last_code(self) -> int:
-        """The last growth's outcome: ``-1`` grown, ``NOT_FINITE``, ``WORKSPACE`` or an obstacle."""
-        return self._code
+        code = grow_rows(self._no_rows if y is None else plain(y), start, plain(p),
+                         self._direction(direction), *self._scene_args, self._last_unsafe, out)
+        self._seen(code)
+        return code, (out if code == -1 else None)
 
     def _direction(self, direction: ArrayLike | None) -> FloatArray:
         if direction is None:

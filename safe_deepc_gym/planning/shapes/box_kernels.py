@@ -25,7 +25,8 @@ import numpy as np
 from ..._jit import jit
 from ..._typing import FloatArray, IntArray
 
-__all__ = ["NOT_FINITE", "WORKSPACE", "first_unsafe", "grow_rows", "grow_seed", "tail_bounds"]
+__all__ = ["NOT_FINITE", "WORKSPACE", "face_order", "first_unsafe", "grow_rows", "grow_seed",
+           "tail_bounds"]
 
 #: :func:`grow_rows`' code of a non-finite point or plan.
 NOT_FINITE = -3
@@ -74,7 +75,7 @@ def first_unsafe(olo: FloatArray, ohi: FloatArray, lo: FloatArray, hi: FloatArra
 
 
 @jit
-def _face_order(v: FloatArray, n: int) -> IntArray:
+def face_order(v: FloatArray, n: int) -> IntArray:
     """Faces ``2 k`` (upper) / ``2 k + 1`` (lower) facing ``v`` first, largest ``|v_k|`` first.
 
     A stable sort of the axes by ``-|v_k|`` (as Python's ``sorted``), each axis's face on the
@@ -109,7 +110,7 @@ def grow_seed(lo: FloatArray, hi: FloatArray, v: FloatArray, near_c: FloatArray,
     if code != -1:
         return code
     dd = math.sqrt(d2)
-    for f in _face_order(v, lo.shape[0]):
+    for f in face_order(v, lo.shape[0]):
         k = f // 2
         up = f % 2 == 0
         if up:

@@ -60,9 +60,10 @@ def test_grow_rows_grows_the_tails_box(seed: int, dim: int) -> None:
         u = rng.normal(0.0, 1.0, dim + 1)  # a proposal may have more entries (a heading)
         if k % 40 == 0:
             p[k % dim] = np.nan
-        got = g.grow_rows(y, start, p, u)
+        code, got = g.grow_rows(y, start, p, u)
+        assert (got is not None) == (code == -1)
         if not np.isfinite(p).all():  # the caller grows from the points (grow_list)
-            assert got is None and g.last_code == NOT_FINITE
+            assert got is None and code == NOT_FINITE
             continue
         want = g.grow_list(np.vstack([p[None], y[start:]]), u[:dim])
         assert (got is None) == (want is None)
