@@ -42,7 +42,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from safe_deepc_gym._typing import F64, FloatArray
+from safe_deepc_gym._jit import plain
+from safe_deepc_gym._typing import FloatArray
 
 __all__ = ["INF", "QPError", "QPSolution", "check_data", "primal_residual"]
 
@@ -119,7 +120,7 @@ def _vec(name: str, v: ArrayLike | None, n: int, default: float) -> FloatArray:
         raise QPError(f"{name} must have shape ({n},), got {a.shape}")
     if np.any(np.isnan(a)):
         raise QPError(f"{name} has NaN entries at {np.flatnonzero(np.isnan(a))[:5].tolist()}")
-    return _own(a)
+    return plain(a)
 
 
 def _mat(name: str, M: ArrayLike, shape: tuple[int, int]) -> FloatArray:
@@ -128,13 +129,7 @@ def _mat(name: str, M: ArrayLike, shape: tuple[int, int]) -> FloatArray:
         raise QPError(f"{name} must have shape {shape}, got {a.shape}")
     if not np.all(np.isfinite(a)):
         raise QPError(f"{name} has non-finite entries; replace them by numbers")
-    return _own(a)
-
-
-def _own(a: FloatArray) -> FloatArray:
-    """``a`` if writable and C-ordered, else such a copy (DAQP refuses a read-only buffer)."""
-    f = a.flags
-    return a if f.writeable and f.c_contiguous else np.array(a, order="C")
+    return plain(a)  # writable and C-ordered: DAQP refuses a read-only buffer
 
 
 def _check_budget(budget: float | None) -> float | None:
@@ -156,11 +151,8 @@ def _as_vec(v: ArrayLike, n: int) -> FloatArray:
     DAQP's binding refuses a read-only buffer, and the compiled KKT check would specialise on
     one (:func:`safe_deepc_gym._jit.plain`).
     """
-    if type(v) is np.ndarray and v.dtype is F64 and v.shape == (n,):  # `is`: cheaper than ==
-        f = v.flags
-        if f.writeable and f.c_contiguous:
-            return v
-    return np.array(v, dtype=np.float64).reshape(n)
+    a = plain(v)
+    return a if a.shape == (n,) else a.reshape(n)
 
 
 #: ``-INF``, ``INF`` and 0 as 0-d arrays: a ufunc takes them faster than Python floats

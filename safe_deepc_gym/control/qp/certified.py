@@ -38,7 +38,6 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from safe_deepc_gym._jit import plain
 from safe_deepc_gym._typing import FloatArray, IntArray
 from safe_deepc_gym.control.qp.base import INF, QPSolution, _DenseQP
 from safe_deepc_gym.control.qp.kkt import kkt_verdict
@@ -251,9 +250,9 @@ class CertifiedDenseQP(_DenseQP):
         """
         cx = self.C.dot(x)  # ndarray.dot: the same BLAS call as @, less overhead
         lower, ktt = self._kkt_data()
-        ok, res = kkt_verdict(cx, self.u, self.l, lower, self._l_has_nan, ktt, plain(x),
-                              plain(z), plain(self.g), primal_tol, stat_tol, self._sum_margin,
-                              gap)
+        # x, z: the backend's own arrays; u, l, g: validated data (plain arrays, _DenseQP)
+        ok, res = kkt_verdict(cx, self.u, self.l, lower, self._l_has_nan, ktt, x, z, self.g,
+                              primal_tol, stat_tol, self._sum_margin, gap)
         if not ok:
             return None
         if not self.compute_objective:
