@@ -25,7 +25,7 @@ from numpy.typing import ArrayLike
 
 from ._typing import F64, FloatArray
 
-__all__ = ["jit", "jit_enabled", "plain"]
+__all__ = ["jit", "jit_enabled", "plain", "sort_head"]
 
 _F = TypeVar("_F", bound=Callable[..., Any])
 
@@ -65,3 +65,19 @@ def plain(a: ArrayLike) -> FloatArray:
         if f.c_contiguous and f.writeable:
             return a
     return np.array(a, dtype=np.float64, order="C")
+
+
+@jit
+def sort_head(a: FloatArray, n: int) -> None:
+    """Sort ``a[:n]`` ascending in place (insertion sort: the kernels' handful of breakpoints).
+
+    Equal floats are the same values, so the order is that of any sort (``list.sort``,
+    ``np.sort``) up to the sign of a zero.
+    """
+    for i in range(1, n):
+        v = a[i]
+        j = i
+        while j > 0 and a[j - 1] > v:
+            a[j] = a[j - 1]
+            j -= 1
+        a[j] = v

@@ -22,10 +22,11 @@ import math
 
 import numpy as np
 
-from .._jit import jit
+from .._jit import jit, sort_head
 from .._typing import BoolArray, FloatArray
 
-__all__ = ["pair_distances", "segment_box_distance", "segments_clear_boxes", "table_distances"]
+__all__ = ["active_gap", "pair_distances", "segment_box_distance", "segments_clear_boxes",
+           "table_distances"]
 
 
 @jit
@@ -38,6 +39,20 @@ def _mx(a: float, b: float) -> float:
 def _mn(a: float, b: float) -> float:
     """``np.minimum(a, b)``: ``a`` if ``a <= b`` or NaN."""
     return a if a <= b or a != a else b
+
+
+@jit
+def active_gap(x: float, lo: float, hi: float, a: float, e: float) -> tuple[float, float]:
+    """``(c0, c1)``: the gap ``c0 + c1 t`` of the coordinate ``a + t e`` to ``[lo, hi]``.
+
+    On the piece of ``t`` where the coordinate is ``x``: below ``lo``, above ``hi``, or inside
+    (``0 + 0 t``).
+    """
+    if x < lo:
+        return lo - a, -e
+    if x > hi:
+        return a - hi, e
+    return 0.0, 0.0
 
 
 @jit
@@ -54,13 +69,7 @@ def segment_box_distance(p: FloatArray, dv: FloatArray, lo: FloatArray, hi: Floa
         b = (hi[i] - p[i]) / dv[i]
         ts[1 + i] = _mn(_mx(a, 0.0), 1.0) if abs(a) < np.inf else 0.0
         ts[1 + n + i] = _mn(_mx(b, 0.0), 1.0) if abs(b) < np.inf else 0.0
-    for i in range(1, m):  # insertion sort (equal values are equal floats)
-        v = ts[i]
-        j = i
-        while j > 0 and ts[j - 1] > v:
-            ts[j] = ts[j - 1]
-            j -= 1
-        ts[j] = v
+    sort_head(ts, m)
     best = np.inf
     for q in range(m - 1):
         a0, a1 = ts[q], ts[q + 1]
@@ -68,13 +77,7 @@ def segment_box_distance(p: FloatArray, dv: FloatArray, lo: FloatArray, hi: Floa
         s = 0.0
         bc = 0.0
         for i in range(n):
-            xm = p[i] + mid * dv[i]
-            if xm < lo[i]:
-                al, be = lo[i] - p[i], -dv[i]
-            elif xm > hi[i]:
-                al, be = p[i] - hi[i], dv[i]
-            else:
-                al, be = 0.0, 0.0
+            al, be = active_gap(p[i] + mid * dv[i], lo[i], hi[i], p[i], dv[i])
             if i == 0:  # numpy's sum over the axis: from the first term
                 s, bc = be * be, al * be
             else:

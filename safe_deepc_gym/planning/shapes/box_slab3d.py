@@ -17,8 +17,9 @@ from operator import itemgetter
 
 import numpy as np
 
-from ..._jit import jit
+from ..._jit import jit, sort_head
 from ..._typing import FloatArray
+from ...geometry.segment_box import active_gap
 
 __all__ = ["Orders", "extreme_3d", "feature_orders"]
 
@@ -127,13 +128,7 @@ def extreme_3d(vs: FloatArray, es: FloatArray, fs: FloatArray, member: FloatArra
                 if 0.0 < sb < 1.0:
                     br[nb] = sb
                     nb += 1
-        for q in range(1, nb):  # insertion sort (as list.sort: ascending)
-            v = br[q]
-            r = q
-            while r > 0 and br[r - 1] > v:
-                br[r] = br[r - 1]
-                r -= 1
-            br[r] = v
+        sort_head(br, nb)  # as list.sort: ascending
         s1 = br[0]
         for q in range(1, nb):
             s2 = br[q]
@@ -142,19 +137,8 @@ def extreme_3d(vs: FloatArray, es: FloatArray, fs: FloatArray, member: FloatArra
                 continue
             sm = 0.5 * (s_lo + s2)
             # the active gaps c0 + c1 s on this interval (0 + 0 s where inside)
-            pa, pb = aa + sm * ea, ab + sm * eb
-            if pa < la:
-                ca0, ca1 = la - aa, -ea
-            elif pa > ha:
-                ca0, ca1 = aa - ha, ea
-            else:
-                ca0, ca1 = 0.0, 0.0
-            if pb < lb:
-                cb0, cb1 = lb - ab, -eb
-            elif pb > hb:
-                cb0, cb1 = ab - hb, eb
-            else:
-                cb0, cb1 = 0.0, 0.0
+            ca0, ca1 = active_gap(aa + sm * ea, la, ha, aa, ea)
+            cb0, cb1 = active_gap(ab + sm * eb, lb, hb, ab, eb)
             qa = ca1 * ca1 + cb1 * cb1
             if not qa > 0.0:
                 # h is affine here: its minimum is at an end, a vertex or the end of the
