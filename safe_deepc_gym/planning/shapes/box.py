@@ -144,11 +144,20 @@ class BoxBuilder:
                      if geom.box_mode else [])
         self._conv = ConvexObstacles(geom.obs, geom.d_safe) if not geom.box_mode else None
         # a general workspace: its facets that the bounding box does not give
-        self._ws_rows = [] if geom.ws_box else slanted_rows(geom.ws.A, geom.ws.b)
+        n = geom.dim
+        self._ws_rows = ((np.zeros((0, n)), np.zeros(0)) if geom.ws_box
+                         else slanted_rows(geom.ws.A, geom.ws.b))
         ext = geom.ws_hi - geom.ws_lo
         # per round, once
-        self._deltas_l = [(ext / rounds * (rnd + 1)).tolist() for rnd in range(rounds)]
+        self._deltas = plain(np.array([ext / rounds * (rnd + 1) for rnd in range(rounds)]
+                                      ).reshape(rounds, n))
+        self._deltas_l = self._deltas.tolist()
         self._ws = (geom.ws_lo.tolist(), geom.ws_hi.tolist())
+        self._ws_a = (plain(geom.ws_lo), plain(geom.ws_hi))
+        if self._conv is not None:  # the compiled growth loaded now (the first of a process)
+            z = np.zeros(n)
+            grow_box_general(self._conv, z.copy(), z.copy(), z, z, self._deltas[:0],
+                             self._ws_rows)
 
     def prepare(self, samples: FloatArray) -> None:
         """Nothing to precompute (the builder protocol of :func:`~.factory.make_builder`)."""
@@ -181,12 +190,12 @@ class BoxBuilder:
         lo_l = [max(v - h0, w) for v, w in zip(y, ws_lo, strict=True)]
         hi_l = [min(v + h0, w) for v, w in zip(y, ws_hi, strict=True)]
         if self._conv is not None:
-            lo_l, hi_l = grow_box_general(self._conv, lo_l, hi_l, ws_lo, ws_hi, self._deltas_l,
-                                          self._ws_rows)
+            lo, hi = grow_box_general(self._conv, np.array(lo_l), np.array(hi_l), *self._ws_a,
+                                      self._deltas, self._ws_rows)
         else:
             lo_l, hi_l = _grow_round_robin(self._obs, lo_l, hi_l, ws_lo, ws_hi, self._deltas_l, d2)
-        lo, hi = np.array(lo_l), np.array(hi_l)
-        if any(b - a <= 1e-12 for a, b in zip(lo_l, hi_l, strict=True)):
+            lo, hi = np.array(lo_l), np.array(hi_l)
+        if np.any(hi - lo <= 1e-12):
             raise PlanningError(f"the box grown at {y} is flat (sides {hi - lo})")
         return BoxSet(lo, hi), float("nan")
 

@@ -32,32 +32,69 @@ interior of a face of ``O``, where it is stationary on the face's affine hull:
 ``O``'s interior holds no stationary point (``dh/dy_k = 1``). Every candidate is a point of
 ``K`` (rounding aside), so the extremes are exact; in 3-D an edge is evaluated only where its
 capsule could pass the vertices' extremes, a facet only where it could pass those found so far
-(per obstacle and ``(k, sg)`` the features are sorted flat tuples, built on first use; the 3-D
-pass is :func:`~.box_slab3d.extreme_3d`).
+(per obstacle and ``(k, sg)`` the features are sorted rows, built on first use; the 3-D
+pass is :func:`~.box_slab3d.extreme_3d`). :func:`slab_extreme` is compiled, on the obstacles'
+features packed in float arrays (:class:`SlabData`).
 :meth:`ConvexObstacles.clearance` is the exact distance of a point (the box's seed) to the
-obstacles, pruned by their bounding boxes. Pure Python floats: a handful of obstacles per call.
+obstacles, pruned by their bounding boxes, in Python floats.
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
-from ..._typing import FloatArray
+from ..._jit import jit
+from ..._typing import BoolArray, FloatArray, IntArray
 from ...geometry.distance import PolyArrays
 from .._errors import PlanningError
-from .box_slab3d import Orders, extreme_3d, feature_orders
+from .box_slab3d import build_orders, extreme_3d
 
-__all__ = ["ConvexObstacles", "k_extreme", "k_range"]
-
-#: An edge ``(a, b - a, min(a_j, b_j), max(a_j, b_j))`` and a facet ``(n, b)``.
-_Edge = tuple[list[float], list[float], list[float], list[float]]
-_Facet = tuple[list[float], float]
+__all__ = ["ConvexObstacles", "SlabData", "k_extreme", "k_range", "slab_extreme"]
 
 #: Rounding tolerance (x the obstacle's coordinates' size): a facet candidate's foot in ``O``,
 #: the narrowing of a slab where ``K`` touches the box.
 _IN_TOL = 1e-12
+
+
+class SlabData(NamedTuple):
+    """The obstacles' features packed in arrays for the compiled face limits.
+
+    Obstacle ``i``'s rows of a feature ``X`` are ``X[xo[i]:xo[i + 1]]``.
+    """
+
+    #: bounding boxes, ``(m, n)``
+    lo: FloatArray
+    hi: FloatArray
+    #: per axis ``k``: the obstacles by ``lo_k`` ascending and by ``hi_k`` descending, ``(n, m)``
+    by_lo: IntArray
+    by_hi: IntArray
+    #: per obstacle: the rounding tolerance of a foot's test and of a contact's narrowed slab
+    tol: FloatArray
+    #: vertices ``(nv, n)`` and offsets ``(m + 1,)``
+    V: FloatArray
+    vo: IntArray
+    #: edges ``(a, b - a, min(a_j, b_j), max(a_j, b_j))`` (3-D, ``(ne, 12)``) and (2-D) the
+    #: offset edges ``(a + d n, b + d n)``, ``n`` the outward normal (``(ne, 4)``)
+    E: FloatArray
+    offset: FloatArray
+    eo: IntArray
+    #: facets ``(n, b)`` with unit outward normals (3-D, ``(nf, 4)``), the foot's test rows
+    #: ``(n, b + tol)``, and offsets
+    F: FloatArray
+    member: FloatArray
+    fo: IntArray
+    #: per obstacle (3-D): the tolerance of a vertex on a facet
+    on_tol: FloatArray
+    #: per obstacle and slot ``s = 2 k + (sg < 0)`` (3-D): whether its rows of ``VS``, ``ES``,
+    #: ``FS`` (:func:`~.box_slab3d.build_orders`) are built, and its number of facets in ``FS``
+    built: BoolArray
+    nfs: IntArray
+    VS: FloatArray
+    ES: FloatArray
+    FS: FloatArray
 
 
 def _unpadded(x: FloatArray) -> list[list[float]]:
@@ -66,6 +103,10 @@ def _unpadded(x: FloatArray) -> list[list[float]]:
     while len(rows) > 1 and rows[-1] == rows[0]:
         rows.pop()
     return rows
+
+
+def _offsets(counts: list[int]) -> IntArray:
+    return np.concatenate([[0], np.cumsum(counts, dtype=np.intp)]).astype(np.intp)
 
 
 class ConvexObstacles:
@@ -89,111 +130,96 @@ class ConvexObstacles:
         self.d2 = self.d * self.d
         self.lo: list[list[float]] = ob.lo.tolist()
         self.hi: list[list[float]] = ob.hi.tolist()
-        #: per obstacle: vertices
-        self.verts: list[list[list[float]]] = []
-        #: per obstacle: edges ``(a, b - a, min(a_j, b_j), max(a_j, b_j))``
-        self.edges: list[list[_Edge]] = []
-        #: per obstacle (2-D): the offset edges ``(a + d n, b + d n)``, ``n`` the outward normal
-        self.offset: list[list[tuple[list[float], list[float]]]] = []
-        #: per obstacle: facets ``(n, b)`` (unit outward normals)
-        self.facets: list[list[_Facet]] = []
-        #: per obstacle: the rounding tolerance (x its coordinates' size) of the membership
-        #: test of a facet candidate's foot and of the narrowed slab of a contact
-        self.tol: list[float] = []
-        #: per obstacle and ``(k, sg)`` at ``2 k + (sg < 0)`` (3-D): the vertices, edges and
-        #: facets facing ``-sg e_k`` in increasing order of a lower bound of their ``sg x_k``
-        #: over ``K`` (plus ``d``), built on first use (:meth:`orders`)
-        self.order: list[list[Orders | None]] = []
-        #: per obstacle (3-D): the facets ``(n_0, n_1, n_2, b + tol)``, and per facet its
-        #: vertices (on first use)
-        self.member: list[list[tuple[float, float, float, float]]] = []
-        self._on_f: list[list[list[list[float]]] | None] = []
-        self._on_tol: list[float] = []
         #: ``sqrt(d^2)``, the radius of the edge capsules
         self.dq = math.sqrt(self.d2)
+        n, d, m = self.n, self.d, ob.m
         #: per axis ``k``: the obstacles by ``lo_k`` ascending and by ``hi_k`` descending
-        self.by_lo = [sorted(range(ob.m), key=lambda i: self.lo[i][k]) for k in range(self.n)]
-        self.by_hi = [sorted(range(ob.m), key=lambda i: -self.hi[i][k]) for k in range(self.n)]
-        n, d = self.n, self.d
+        self.by_lo = [sorted(range(m), key=lambda i: self.lo[i][k]) for k in range(n)]
+        self.by_hi = [sorted(range(m), key=lambda i: -self.hi[i][k]) for k in range(n)]
         # the edges of all obstacles (duplicates of the padding removed) in one array
         E0, E1 = ob.E0.tolist(), ob.E1.tolist()
         pairs = [sorted({(tuple(a), tuple(b)) for a, b in zip(E0[i], E1[i], strict=True)})
-                 for i in range(ob.m)]
+                 for i in range(m)]
         P = np.array([p for pi in pairs for p in pi], dtype=float).reshape(-1, 2, n)
         PA, PB = P[:, 0], P[:, 1]
         # b - a, min, max: the same IEEE operations as Python's on the floats
-        ea, ee = PA.tolist(), (PB - PA).tolist()
-        emn, emx = np.minimum(PA, PB).tolist(), np.maximum(PA, PB).tolist()
+        E = np.concatenate([PA, PB - PA, np.minimum(PA, PB), np.maximum(PA, PB)], axis=1)
+        ea, ee = PA.tolist(), E[:, n:2 * n].tolist()
         #: per obstacle: the edges ``(a_0, a_1, a_2, e_0, e_1, e_2, |e|^2)`` (``a_2 = e_2 = 0``
         #: in 2-D) and the facets ``(n_0, n_1, n_2, b)`` of :meth:`clearance`
         self.flat_edges: list[list[tuple[float, float, float, float, float, float, float]]] = []
         self.flat_facets: list[list[tuple[float, float, float, float]]] = []
+        #: per obstacle (3-D): the facets ``(n_0, n_1, n_2, b + tol)`` of a foot's test
+        self.member: list[list[list[float]]] = []
+        verts: list[list[float]] = []
+        offset: list[list[float]] = []
+        facets: list[list[float]] = []
+        member: list[list[float]] = []
+        tols, on_tol, nv, nf = [], [], [], []
         q = 0
-        for i in range(ob.m):
+        for i in range(m):
             V = _unpadded(ob.V[i])
-            self.verts.append(V)
+            verts += V
+            nv.append(len(V))
             r = slice(q, q + len(pairs[i]))
             q = r.stop
-            edges = list(zip(ea[r], ee[r], emn[r], emx[r], strict=True))
-            self.edges.append(edges)
             flat = []
-            for a, e, _, _ in edges:
+            for a, e in zip(ea[r], ee[r], strict=True):
                 a2, e2 = (a[2], e[2]) if n == 3 else (0.0, 0.0)
                 flat.append((a[0], a[1], a2, e[0], e[1], e2, e[0] * e[0] + e[1] * e[1] + e2 * e2))
             self.flat_edges.append(flat)
             if n == 2:
                 cen = [sum(c) / len(V) for c in zip(*V, strict=True)]
-                offset = []
-                for (a, e, _, _), b in zip(edges, PB[r].tolist(), strict=True):
+                for a, e, b in zip(ea[r], ee[r], PB[r].tolist(), strict=True):
                     nrm = math.hypot(e[0], e[1])
-                    nv = [e[1] / nrm, -e[0] / nrm]
-                    if nv[0] * (cen[0] - a[0]) + nv[1] * (cen[1] - a[1]) > 0.0:
-                        nv = [-nv[0], -nv[1]]
-                    offset.append(([a[0] + d * nv[0], a[1] + d * nv[1]],
-                                   [b[0] + d * nv[0], b[1] + d * nv[1]]))
-                self.offset.append(offset)
-            else:
-                self.offset.append([])
+                    nv0, nv1 = e[1] / nrm, -e[0] / nrm
+                    if nv0 * (cen[0] - a[0]) + nv1 * (cen[1] - a[1]) > 0.0:
+                        nv0, nv1 = -nv0, -nv1
+                    offset.append([a[0] + d * nv0, a[1] + d * nv1, b[0] + d * nv0, b[1] + d * nv1])
             A = _unpadded(ob.A[i])
-            facets = list(zip(A, ob.b[i].tolist()[:len(A)], strict=True))
-            self.facets.append(facets)
+            fbs = ob.b[i].tolist()[:len(A)]
             self.flat_facets.append([(f[0], f[1], f[2] if n == 3 else 0.0, fb)
-                                     for f, fb in facets])
+                                     for f, fb in zip(A, fbs, strict=True)])
             size = max(1.0, max(abs(v) for v in self.lo[i] + self.hi[i]))
             tol = _IN_TOL * size
-            self.tol.append(tol)
+            tols.append(tol)
+            on_tol.append(1e-9 * size)
             if n == 3:
-                self.order.append([None] * 6)
-                self.member.append([(f[0], f[1], f[2], fb + tol) for f, fb in facets])
-                self._on_f.append(None)
-                self._on_tol.append(1e-9 * size)
-        if n == 3:  # the compiled extreme loaded now (the first of a process), on no features
-            z3 = np.zeros((0, 3))
-            extreme_3d(z3, np.zeros((0, 12)), np.zeros((0, 7)), np.zeros((0, 4)), d, self.d2,
-                       self.dq, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 0, 1.0, math.inf)
-
-    def orders(self, i: int, k: int, sg: float) -> Orders:
-        """The sorted features of obstacle ``i`` for ``(k, sg)`` (:attr:`order`, 3-D)."""
-        slot = 2 * k + (1 if sg < 0.0 else 0)
-        got = self.order[i][slot]
-        if got is not None:
-            return got
-        on_f = self._on_f[i]
-        if on_f is None:
-            # per facet its vertices (the same residuals for every (k, sg))
-            V = self.verts[i]
-            tol = self._on_tol[i]
-            on_f = self._on_f[i] = [
-                [v for v in V if abs(f[0] * v[0] + f[1] * v[1] + f[2] * v[2] - fb) <= tol]
-                for f, fb in self.facets[i]]
-        got = self.order[i][slot] = feature_orders(self.verts[i], self.edges[i], self.facets[i],
-                                                   on_f, self.member[i], self.d, k, sg)
-        return got
+                facets += [[*f, fb] for f, fb in zip(A, fbs, strict=True)]
+                self.member.append([[*f, fb + tol] for f, fb in zip(A, fbs, strict=True)])
+                member += self.member[-1]
+                nf.append(len(A))
+            else:
+                nf.append(0)
+        n_v, n_e, n_f = len(verts), E.shape[0], len(facets)
+        three = n == 3
+        #: the packed features of :func:`slab_extreme` and the face limits
+        self.data = SlabData(
+            lo=np.array(ob.lo, dtype=np.float64).reshape(m, n),
+            hi=np.array(ob.hi, dtype=np.float64).reshape(m, n),
+            by_lo=np.array(self.by_lo, dtype=np.intp).reshape(n, m),
+            by_hi=np.array(self.by_hi, dtype=np.intp).reshape(n, m),
+            tol=np.array(tols, dtype=np.float64),
+            V=np.array(verts, dtype=np.float64).reshape(n_v, n), vo=_offsets(nv),
+            E=np.ascontiguousarray(E if three else E[:0]).reshape(-1, 4 * n),
+            offset=np.array(offset, dtype=np.float64).reshape(-1, 4),
+            eo=_offsets([len(pi) for pi in pairs]),
+            F=np.array(facets, dtype=np.float64).reshape(n_f, 4),
+            member=np.array(member, dtype=np.float64).reshape(n_f, 4), fo=_offsets(nf),
+            on_tol=np.array(on_tol, dtype=np.float64),
+            built=np.zeros((m, 6), dtype=np.bool_), nfs=np.zeros((m, 6), dtype=np.intp),
+            VS=np.zeros((6, n_v if three else 0, 3)), ES=np.zeros((6, n_e if three else 0, 12)),
+            FS=np.zeros((6, n_f, 7)))
 
     @property
     def m(self) -> int:
         """Number of obstacles."""
-        return len(self.edges)
+        return len(self.lo)
+
+    def vertices(self, i: int) -> FloatArray:
+        """The vertices of obstacle ``i`` (padding removed)."""
+        x = self.data
+        return x.V[x.vo[i]:x.vo[i + 1]]
 
     def clearance(self, y: list[float]) -> float:
         """Distance of the point ``y`` to the nearest obstacle (0 inside one, ``inf`` without).
@@ -261,34 +287,51 @@ def k_extreme(obs: ConvexObstacles, i: int, lo: list[float], hi: list[float], k:
               sg: float, cap: float | None = None) -> float:
     """``min`` (``sg = 1``) or ``max`` (``sg = -1``) of ``x_k`` over ``K`` of :func:`k_range`.
 
-    Computed as ``sg min(sg x_k)``, of which only values below ``sg cap`` are sought: the result
-    is exact when it is on the near side of ``cap`` (``< cap`` for ``sg = 1``; no cap: ``None``),
-    else ``cap`` itself (the extreme is not nearer). The vertices first (``h`` at the point of ``R``
-    nearest each), then in 2-D the offset edges on the strip lines, in 3-D the edges whose
-    capsule could still pass that extreme and the corner lines. ``inf * sg`` when ``K`` is empty.
+    Only values on the near side of ``cap`` are sought (:func:`slab_extreme`); no cap: ``None``.
     """
-    d, d2 = obs.d, obs.d2
-    best = math.inf if cap is None else sg * cap  # of sg x_k
-    if obs.n == 2:
+    lo_a, hi_a = np.array(lo, dtype=np.float64), np.array(hi, dtype=np.float64)
+    best = math.inf if cap is None else sg * cap
+    return float(slab_extreme(obs.data, obs.d, obs.d2, obs.dq, i, lo_a, hi_a, int(k), float(sg),
+                              best))
+
+
+@jit
+def slab_extreme(x: SlabData, d: float, d2: float, dq: float, i: int, lo: FloatArray,
+                 hi: FloatArray, k: int, sg: float, best: float) -> float:
+    """``sg min(sg x_k)`` over ``K`` of obstacle ``i``, of which only ``sg x_k < best`` is sought.
+
+    The result is exact when ``sg`` times it is below ``best``, else it is ``sg best`` (the
+    extreme is not nearer; ``best = inf``: no cap). The vertices first (``h`` at the point of
+    ``R`` nearest each), then in 2-D the offset edges on the strip lines, in 3-D the edges whose
+    capsule could still pass that extreme and the corner lines. ``inf * sg`` when ``K`` is
+    empty.
+    """
+    if lo.shape[0] == 2:
         j = 1 - k
         lj, hj = lo[j], hi[j]
-        for v in obs.verts[i]:
-            vj = v[j]
+        for t in range(x.vo[i], x.vo[i + 1]):
+            vj = x.V[t, j]
             g = lj - vj if vj < lj else vj - hj if vj > hj else 0.0
             if g <= d:
-                x = sg * v[k] - (math.sqrt(d2 - g * g) if g > 0.0 else d)
-                if x < best:
-                    best = x
-        for p, q in obs.offset[i]:
-            pj, qj = p[j], q[j]
+                v = sg * x.V[t, k] - (math.sqrt(d2 - g * g) if g > 0.0 else d)
+                if v < best:
+                    best = v
+        for t in range(x.eo[i], x.eo[i + 1]):
+            pj, qj = x.offset[t, j], x.offset[t, 2 + j]
             if pj == qj:
                 continue
+            pk, qk = x.offset[t, k], x.offset[t, 2 + k]
             for c in (lj, hj):
                 if (pj - c) * (qj - c) <= 0.0:
-                    x = sg * (p[k] + (c - pj) / (qj - pj) * (q[k] - p[k]))
-                    if x < best:
-                        best = x
+                    v = sg * (pk + (c - pj) / (qj - pj) * (qk - pk))
+                    if v < best:
+                        best = v
         return sg * best
-    vs, es, fs, member = obs.orders(i, k, sg)
-    lo3, hi3 = (lo[0], lo[1], lo[2]), (hi[0], hi[1], hi[2])  # the kernel's type: three floats
-    return sg * extreme_3d(vs, es, fs, member, d, d2, obs.dq, lo3, hi3, k, sg, best)
+    s = 2 * k + (1 if sg < 0.0 else 0)
+    if not x.built[i, s]:
+        x.nfs[i, s] = build_orders(x.V, x.vo, x.E, x.eo, x.F, x.fo, x.on_tol[i], d, i, s, x.VS,
+                                   x.ES, x.FS)
+        x.built[i, s] = True
+    v0, v1, e0, e1, f0 = x.vo[i], x.vo[i + 1], x.eo[i], x.eo[i + 1], x.fo[i]
+    return sg * extreme_3d(x.VS[s, v0:v1], x.ES[s, e0:e1], x.FS[s, f0:f0 + x.nfs[i, s]],
+                           x.member[f0:x.fo[i + 1]], d, d2, dq, lo, hi, k, sg, best)

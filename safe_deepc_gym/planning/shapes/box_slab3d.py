@@ -4,87 +4,128 @@
 vertices, then the edges whose capsule could pass the extreme so far (the stationary point of
 each interval of fixed clamping pattern, clipped), then the corner lines' crossings of the offset
 facets facing ``-sg e_k``. The features of an obstacle are sorted per ``(k, sg)`` by a lower
-bound of what they can give, on first use (:func:`feature_orders`; many ``(k, sg)`` of an
+bound of what they can give, on first use (:func:`build_orders`; many ``(k, sg)`` of an
 obstacle are never asked), so that each loop stops at the first feature that cannot pass the
-extreme so far. Compiled (:mod:`safe_deepc_gym._jit`): the features as float arrays, the same
-IEEE operations in the same order as the Python loops it replaced.
+extreme so far. Compiled (:mod:`safe_deepc_gym._jit`), on the features as float arrays.
 """
 
 from __future__ import annotations
 
 from math import sqrt
-from operator import itemgetter
 
 import numpy as np
 
 from ..._jit import jit, sort_head
-from ..._typing import FloatArray
+from ..._typing import FloatArray, IntArray
 from ...geometry.segment_box import active_gap
 
-__all__ = ["Orders", "extreme_3d", "feature_orders"]
-
-#: Per ``(k, sg)``, the other axes ``ja < jb``, as float arrays (the kernel's): the vertices
-#: ``(sg v_k, v_ja, v_jb)``, the edges ``(key, sg a_k, sg e_k, a_ja, a_jb, e_ja, e_jb, min_ja,
-#: max_ja, min_jb, max_jb, (sg e_k)^2)``, the facets ``(key, n_k, n_ja, n_jb, b + d, ia, ib)``
-#: (``ia``, ``ib``: the corners of the slab's rectangle on each axis, 1 the upper, 0 the lower,
-#: 2 both) and the obstacle's facets ``(n_0, n_1, n_2, b + tol)`` of the foot's test, each but
-#: the last sorted by its key.
-Orders = tuple[FloatArray, FloatArray, FloatArray, FloatArray]
-#: The other axes of each axis.
-_OTHER = ((1, 2), (0, 2), (0, 1))
-_first = itemgetter(0)
-_M3 = tuple[float, float, float, float]
+__all__ = ["build_orders", "extreme_3d"]
 
 
-def feature_orders(V: list[list[float]], edges: list[tuple[list[float], list[float],
-                   list[float], list[float]]], facets: list[tuple[list[float], float]],
-                   on_f: list[list[list[float]]], member: list[_M3], d: float, k: int,
-                   sg: float) -> Orders:
-    """The vertices, edges and facets (facing ``-sg e_k``) of one obstacle for ``(k, sg)``.
+@jit
+def _insert(buf: FloatArray, start: int, q: int) -> int:
+    """Move the row ``buf[q]`` down past the rows of ``buf[start:q]`` with a larger key.
 
-    ``on_f``: per facet its vertices (or none, then all of ``V`` bound it); a facet's key is the
-    lowest ``sg v_k`` of its vertices plus ``d n_k``, an edge's its lowest ``sg x_k``;
-    ``member``: the obstacle's facets ``(n_0, n_1, n_2, b + tol)`` (the test of a facet
-    candidate's foot).
+    The key is column 0: a stable insertion sort, one row at a time, in the order of
+    ``list.sort``. Returns the row's new index.
     """
-    ja, jb = _OTHER[k]
-    # sg = +-1: sg x is x or -x exactly (and min(-x) is -max(x))
-    if sg > 0.0:
-        vs = [(v[k], v[ja], v[jb]) for v in V]
-        es = [(c0[k], a[k], e[k], a[ja], a[jb], e[ja], e[jb], c0[ja], c1[ja], c0[jb], c1[jb],
-               e[k] * e[k]) for a, e, c0, c1 in edges]
-    else:
-        vs = [(-v[k], v[ja], v[jb]) for v in V]
-        es = [(-c1[k], -a[k], -e[k], a[ja], a[jb], e[ja], e[jb], c0[ja], c1[ja], c0[jb], c1[jb],
-               (-e[k]) * (-e[k])) for a, e, c0, c1 in edges]
-    vs.sort(key=_first)
-    es.sort(key=_first)
-    fs = []
-    for (f, fb), on in zip(facets, on_f, strict=True):
-        nk = sg * f[k]
-        if nk < 0.0:
-            ks = [v[k] for v in (on or V)]
-            low = min(ks) if sg > 0.0 else -max(ks)
-            na, nb = f[ja], f[jb]
-            fs.append((low + d * nk, f[k], na, nb, fb + d,
-                       1.0 if na < 0.0 else 0.0 if na > 0.0 else 2.0,
-                       1.0 if nb < 0.0 else 0.0 if nb > 0.0 else 2.0))
-    fs.sort(key=_first)
-    return (np.array(vs, dtype=np.float64).reshape(-1, 3),
-            np.array(es, dtype=np.float64).reshape(-1, 12),
-            np.array(fs, dtype=np.float64).reshape(-1, 7),
-            np.array(member, dtype=np.float64).reshape(-1, 4))
+    key = buf[q, 0]
+    j = q
+    while j > start and buf[j - 1, 0] > key:
+        j -= 1
+    if j < q:
+        for c in range(buf.shape[1]):
+            x = buf[q, c]
+            for r in range(q, j, -1):
+                buf[r, c] = buf[r - 1, c]
+            buf[j, c] = x
+    return j
+
+
+@jit
+def build_orders(V: FloatArray, vo: IntArray, E: FloatArray, eo: IntArray, F: FloatArray,
+                 fo: IntArray, on_tol: float, d: float, i: int, s: int, VS: FloatArray,
+                 ES: FloatArray, FS: FloatArray) -> int:
+    """Sort the features of obstacle ``i`` for ``(k, sg)`` (slot ``s = 2 k + (sg < 0)``).
+
+    ``V[vo[i]:vo[i + 1]]`` its vertices, ``E[eo[i]:eo[i + 1]]`` its edges ``(a, b - a,
+    min(a_j, b_j), max(a_j, b_j))``, ``F[fo[i]:fo[i + 1]]`` its facets ``(n, b)``. Written, in
+    increasing order of their key, to the obstacle's rows of the slot (``ja < jb`` the other
+    axes): in ``VS[s]`` the vertices ``(sg v_k, v_ja, v_jb)``, in ``ES[s]`` the edges ``(key, sg
+    a_k, sg e_k, a_ja, a_jb, e_ja, e_jb, min_ja, max_ja, min_jb, max_jb, (sg e_k)^2)`` (key: the
+    edge's lowest ``sg x_k``), in ``FS[s]`` the facets facing ``-sg e_k`` ``(key, n_k, n_ja,
+    n_jb, b + d, ia, ib)`` (key: the lowest ``sg v_k`` of the facet's vertices, those within
+    ``on_tol`` of it or else all, plus ``d sg n_k``; ``ia``, ``ib``: the corners of the slab's
+    rectangle on each axis, 1 the upper, 0 the lower, 2 both). Returns the number of facets.
+    """
+    k = s // 2
+    neg = s % 2 == 1
+    sg = -1.0 if neg else 1.0
+    ja = 1 if k == 0 else 0
+    jb = 1 if k == 2 else 2
+    v0, v1 = vo[i], vo[i + 1]
+    vs = VS[s]
+    for t in range(v0, v1):
+        vs[t, 0] = -V[t, k] if neg else V[t, k]
+        vs[t, 1], vs[t, 2] = V[t, ja], V[t, jb]
+        _insert(vs, v0, t)
+    es = ES[s]
+    for t in range(eo[i], eo[i + 1]):
+        row = E[t]
+        ak, ek = row[k], row[3 + k]
+        if neg:
+            es[t, 0], es[t, 1], es[t, 2] = -row[9 + k], -ak, -ek
+        else:
+            es[t, 0], es[t, 1], es[t, 2] = row[6 + k], ak, ek
+        es[t, 3], es[t, 4], es[t, 5], es[t, 6] = row[ja], row[jb], row[3 + ja], row[3 + jb]
+        es[t, 7], es[t, 8] = row[6 + ja], row[9 + ja]
+        es[t, 9], es[t, 10] = row[6 + jb], row[9 + jb]
+        es[t, 11] = es[t, 2] * es[t, 2]
+        _insert(es, eo[i], t)
+    fs = FS[s]
+    f0 = fo[i]
+    nf = 0
+    for t in range(f0, fo[i + 1]):
+        n0, n1, n2, fb = F[t, 0], F[t, 1], F[t, 2], F[t, 3]
+        fk = F[t, k]
+        nk = sg * fk
+        if not nk < 0.0:
+            continue
+        # the lowest sg v_k of the facet's vertices (the first of equals, as min and max)
+        low = 0.0
+        seen = False
+        for every in range(2):
+            for u in range(v0, v1):
+                if every == 0 and not abs(n0 * V[u, 0] + n1 * V[u, 1] + n2 * V[u, 2]
+                                          - fb) <= on_tol:
+                    continue
+                x = V[u, k]
+                if not seen or (x < low if not neg else x > low):
+                    low = x
+                    seen = True
+            if seen:
+                break
+        if neg:
+            low = -low
+        na, nb = F[t, ja], F[t, jb]
+        q = f0 + nf
+        fs[q, 0], fs[q, 1], fs[q, 2], fs[q, 3], fs[q, 4] = low + d * nk, fk, na, nb, fb + d
+        fs[q, 5] = 1.0 if na < 0.0 else 0.0 if na > 0.0 else 2.0
+        fs[q, 6] = 1.0 if nb < 0.0 else 0.0 if nb > 0.0 else 2.0
+        _insert(fs, f0, q)
+        nf += 1
+    return nf
 
 
 @jit
 def extreme_3d(vs: FloatArray, es: FloatArray, fs: FloatArray, member: FloatArray, d: float,
-               d2: float, dq: float, lo: tuple[float, float, float],
-               hi: tuple[float, float, float], k: int, sg: float, best: float) -> float:
+               d2: float, dq: float, lo: FloatArray, hi: FloatArray, k: int, sg: float,
+               best: float) -> float:
     """``min(sg x_k)`` over ``K``, or ``best`` when that is not larger (3-D, compiled).
 
-    ``vs, es, fs, member``: :func:`feature_orders` of the obstacle for ``(k, sg)``; ``dq`` is
-    ``sqrt(d2)`` (the capsules' radius); ``lo``, ``hi`` the box (tuples of three floats: a
-    tuple is passed faster than an array is made).
+    ``vs, es, fs``: the obstacle's rows of :func:`build_orders` for ``(k, sg)``; ``member``: its
+    facets ``(n_0, n_1, n_2, b + tol)`` (the test of a facet candidate's foot); ``dq`` is
+    ``sqrt(d2)`` (the capsules' radius); ``lo``, ``hi`` the box.
     """
     ja = 1 if k == 0 else 0
     jb = 1 if k == 2 else 2

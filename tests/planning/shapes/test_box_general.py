@@ -8,6 +8,9 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -65,7 +68,7 @@ def test_face_limits_are_safe_and_tight(dim: int) -> None:
             k, side = int(rng.integers(dim)), int(rng.choice([-1, 1]))
             t0 = hi[k] if side > 0 else lo[k]
             t_max = float(t0 + side * rng.uniform(0.01, 3.0))
-            t, limited = face_limit_general(obs, lo.tolist(), hi.tolist(), k, side, t_max, {})
+            t, limited = face_limit_general(obs, lo.tolist(), hi.tolist(), k, side, t_max)
             assert (t - t0) * side >= 0.0
             (hi if side > 0 else lo)[k] = t
             assert _box_dist(lo, hi, ob) >= d - 1e-9
@@ -116,7 +119,7 @@ def test_k_range_over_a_wide_slab_is_the_bounding_box() -> None:
     for _ in range(10):
         P = _random_polytope(rng, 3)
         obs = ConvexObstacles(poly_arrays([P], 3), 0.1)
-        V = np.array(obs.verts[0])
+        V = obs.vertices(0)
         lo, hi = (V.min(axis=0) - 1.0).tolist(), (V.max(axis=0) + 1.0).tolist()
         for k in range(3):
             assert k_range(obs, 0, lo, hi, k) == (float(V[:, k].min()) - 0.1,
@@ -129,10 +132,10 @@ def test_a_flat_side_contact_does_not_block_a_face() -> None:
     P = Polytope.from_bounds([1.0, 0.0], [2.0, 0.5])
     tri = Polytope.from_vertices([[0.0, 1.6], [0.3, 1.6], [0.0, 1.9]])  # general obstacles
     obs = ConvexObstacles(poly_arrays([P, tri], 2), 0.1)
-    assert face_limit_general(obs, [1.2, 0.6], [1.4, 0.8], 0, 1, 2.5, {}) == (2.5, False)
+    assert face_limit_general(obs, [1.2, 0.6], [1.4, 0.8], 0, 1, 2.5) == (2.5, False)
     # corner (2 + 0.1 cos 45deg, 0.5 + 0.1 sin 45deg) on the arc around (2, 0.5): blocked
     c = 0.1 / math.sqrt(2.0)
-    t, limited = face_limit_general(obs, [2.0 + c, 0.5 + c], [2.3, 0.8], 0, -1, 1.5, {})
+    t, limited = face_limit_general(obs, [2.0 + c, 0.5 + c], [2.3, 0.8], 0, -1, 1.5)
     assert limited and t == pytest.approx(2.0 + c, abs=1e-9)
 
 
@@ -205,3 +208,31 @@ def test_convex_obstacles_reject_a_bad_distance() -> None:
     P = Polytope.from_vertices([[2.0, 0.5], [2.5, 1.0], [2.0, 1.5]])
     with pytest.raises(PlanningError, match="distance"):
         ConvexObstacles(poly_arrays([P], 2), 0.0)
+
+
+_GROW = """
+import sys
+import numpy as np
+from safe_deepc_gym.planning import SceneGeometry
+from safe_deepc_gym.planning.shapes import BoxBuilder
+from safe_deepc_gym.scenes import random_scene
+for seed, dim in ((7, 2), (15, 3)):
+    g = SceneGeometry(random_scene(seed, dim=dim, rotated=True))
+    build = BoxBuilder(g)
+    rng = np.random.default_rng(seed)
+    for _ in range(60):
+        y = rng.uniform(g.ws_lo, g.ws_hi)
+        if g.clearance(y)[0] > 1.2 * g.d_safe:
+            lo, hi = build(y)[0].bounds
+            print(" ".join(float(v).hex() for v in np.concatenate([lo, hi])))
+"""
+
+
+def test_compiled_growth_is_the_python_growth() -> None:
+    """The boxes grown by the compiled face limits are the bits of the same functions run as
+    Python (``SAFE_DEEPC_GYM_JIT=0``), in 2-D and 3-D near rotated obstacles."""
+    run = [sys.executable, "-c", _GROW]
+    py = subprocess.run(run, env={**os.environ, "SAFE_DEEPC_GYM_JIT": "0"}, check=True,
+                        capture_output=True, text=True).stdout
+    compiled = subprocess.run(run, check=True, capture_output=True, text=True).stdout
+    assert len(py.splitlines()) > 20 and py == compiled

@@ -82,8 +82,8 @@ def test_workspace_bound_is_the_vertex_limit() -> None:
         b = float(np.max(_corners(lo, hi) @ a)) + 0.5
         k, side = int(rng.integers(n)), int(rng.choice([1, -1]))
         rows = slanted_rows(a[None, :], [b])
-        t = workspace_bound(rows, lo.tolist(), hi.tolist(), k, side, side * np.inf)
-        if not rows or a[k] * side <= 0:
+        t = workspace_bound(*rows, lo, hi, k, side, side * np.inf)
+        if rows[0].shape[0] == 0 or a[k] * side <= 0:
             assert t == side * np.inf
             continue
         moved_lo, moved_hi = lo.copy(), hi.copy()
