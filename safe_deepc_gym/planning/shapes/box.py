@@ -176,7 +176,7 @@ class BoxBuilder:
         d2 = g.d_safe**2
         y = np.asarray(y_s, dtype=float).tolist()
         c_box = (float(g.clearance(y_s)[0]) if self._conv is None
-                 else self._conv.clearance(y))
+                 else self._conv.clearance(y_s))
         if not c_box > g.d_safe:
             raise PlanningError(
                 f"center {y} is {c_box:.6g} m from the nearest obstacle, within "

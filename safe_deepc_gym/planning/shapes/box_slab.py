@@ -45,8 +45,9 @@ import math
 from typing import NamedTuple
 
 import numpy as np
+from numpy.typing import ArrayLike
 
-from ..._jit import jit
+from ..._jit import jit, plain
 from ..._typing import BoolArray, FloatArray, IntArray
 from ...geometry.distance import PolyArrays
 from .._errors import PlanningError
@@ -142,20 +143,17 @@ class ConvexObstacles:
                  for i in range(m)]
         P = np.array([p for pi in pairs for p in pi], dtype=float).reshape(-1, 2, n)
         PA, PB = P[:, 0], P[:, 1]
-        # b - a, min, max: the same IEEE operations as Python's on the floats
         E = np.concatenate([PA, PB - PA, np.minimum(PA, PB), np.maximum(PA, PB)], axis=1)
-        ea, ee = PA.tolist(), E[:, n:2 * n].tolist()
-        #: per obstacle: the edges ``(a_0, a_1, a_2, e_0, e_1, e_2, |e|^2)`` (``a_2 = e_2 = 0``
-        #: in 2-D) and the facets ``(n_0, n_1, n_2, b)`` of :meth:`clearance`
-        self.flat_edges: list[list[tuple[float, float, float, float, float, float, float]]] = []
-        self.flat_facets: list[list[tuple[float, float, float, float]]] = []
-        #: per obstacle (3-D): the facets ``(n_0, n_1, n_2, b + tol)`` of a foot's test
-        self.member: list[list[list[float]]] = []
+        # the rounding tolerances (x the obstacle's coordinates' size)
+        size = np.maximum(1.0, np.abs(np.concatenate([ob.lo, ob.hi], axis=1)).max(axis=1,
+                                                                               initial=0.0))
+        tol = _IN_TOL * size
         verts: list[list[float]] = []
         offset: list[list[float]] = []
         facets: list[list[float]] = []
         member: list[list[float]] = []
-        tols, on_tol, nv, nf = [], [], [], []
+        nv, nf = [], []
+        ea, ee, eb = PA.tolist(), E[:, n:2 * n].tolist(), PB.tolist()
         q = 0
         for i in range(m):
             V = _unpadded(ob.V[i])
@@ -163,14 +161,9 @@ class ConvexObstacles:
             nv.append(len(V))
             r = slice(q, q + len(pairs[i]))
             q = r.stop
-            flat = []
-            for a, e in zip(ea[r], ee[r], strict=True):
-                a2, e2 = (a[2], e[2]) if n == 3 else (0.0, 0.0)
-                flat.append((a[0], a[1], a2, e[0], e[1], e2, e[0] * e[0] + e[1] * e[1] + e2 * e2))
-            self.flat_edges.append(flat)
-            if n == 2:
+            if n == 2:  # the offset edges, along the outward normals (Python floats)
                 cen = [sum(c) / len(V) for c in zip(*V, strict=True)]
-                for a, e, b in zip(ea[r], ee[r], PB[r].tolist(), strict=True):
+                for a, e, b in zip(ea[r], ee[r], eb[r], strict=True):
                     nrm = math.hypot(e[0], e[1])
                     nv0, nv1 = e[1] / nrm, -e[0] / nrm
                     if nv0 * (cen[0] - a[0]) + nv1 * (cen[1] - a[1]) > 0.0:
@@ -178,20 +171,13 @@ class ConvexObstacles:
                     offset.append([a[0] + d * nv0, a[1] + d * nv1, b[0] + d * nv0, b[1] + d * nv1])
             A = _unpadded(ob.A[i])
             fbs = ob.b[i].tolist()[:len(A)]
-            self.flat_facets.append([(f[0], f[1], f[2] if n == 3 else 0.0, fb)
-                                     for f, fb in zip(A, fbs, strict=True)])
-            size = max(1.0, max(abs(v) for v in self.lo[i] + self.hi[i]))
-            tol = _IN_TOL * size
-            tols.append(tol)
-            on_tol.append(1e-9 * size)
-            if n == 3:
-                facets += [[*f, fb] for f, fb in zip(A, fbs, strict=True)]
-                self.member.append([[*f, fb + tol] for f, fb in zip(A, fbs, strict=True)])
-                member += self.member[-1]
-                nf.append(len(A))
-            else:
-                nf.append(0)
-        n_v, n_e, n_f = len(verts), E.shape[0], len(facets)
+            # (n_0, n_1, n_2, b), n_2 = 0 in 2-D
+            rows = [[f[0], f[1], f[2] if n == 3 else 0.0, fb] for f, fb in zip(A, fbs, strict=True)]
+            facets += rows
+            t = float(tol[i])
+            member += [[f0, f1, f2, fb + t] for f0, f1, f2, fb in rows]
+            nf.append(len(rows))
+        n_v, n_e = len(verts), E.shape[0]
         three = n == 3
         #: the packed features of :func:`slab_extreme` and the face limits
         self.data = SlabData(
@@ -199,17 +185,17 @@ class ConvexObstacles:
             hi=np.array(ob.hi, dtype=np.float64).reshape(m, n),
             by_lo=np.array(self.by_lo, dtype=np.intp).reshape(n, m),
             by_hi=np.array(self.by_hi, dtype=np.intp).reshape(n, m),
-            tol=np.array(tols, dtype=np.float64),
+            tol=tol,
             V=np.array(verts, dtype=np.float64).reshape(n_v, n), vo=_offsets(nv),
-            E=np.ascontiguousarray(E if three else E[:0]).reshape(-1, 4 * n),
+            E=E,
             offset=np.array(offset, dtype=np.float64).reshape(-1, 4),
             eo=_offsets([len(pi) for pi in pairs]),
-            F=np.array(facets, dtype=np.float64).reshape(n_f, 4),
-            member=np.array(member, dtype=np.float64).reshape(n_f, 4), fo=_offsets(nf),
-            on_tol=np.array(on_tol, dtype=np.float64),
+            F=np.array(facets, dtype=np.float64).reshape(-1, 4),
+            member=np.array(member, dtype=np.float64).reshape(-1, 4), fo=_offsets(nf),
+            on_tol=1e-9 * size,
             built=np.zeros((m, 6), dtype=np.bool_), nfs=np.zeros((m, 6), dtype=np.intp),
             VS=np.zeros((6, n_v if three else 0, 3)), ES=np.zeros((6, n_e if three else 0, 12)),
-            FS=np.zeros((6, n_f, 7)))
+            FS=np.zeros((6, len(facets) if three else 0, 7)))
 
     @property
     def m(self) -> int:
@@ -221,57 +207,74 @@ class ConvexObstacles:
         x = self.data
         return x.V[x.vo[i]:x.vo[i + 1]]
 
-    def clearance(self, y: list[float]) -> float:
+    def clearance(self, y: ArrayLike) -> float:
         """Distance of the point ``y`` to the nearest obstacle (0 inside one, ``inf`` without).
 
         The obstacles in the order of their bounding-box distance, each only while that lower
         bound is below the best so far: the distance to the edges (and, in 3-D, to the facets
-        whose foot is in the obstacle) of an obstacle ``y`` is outside of.
+        whose foot is in the obstacle) of an obstacle ``y`` is outside of (compiled).
         """
-        n = self.n
-        olo, ohi = self.lo, self.hi
-        order = []
-        for i in range(self.m):
-            ol, oh = olo[i], ohi[i]
-            g = 0.0
-            for j in range(n):
-                yj = y[j]
-                gj = ol[j] - yj
-                if yj - oh[j] > gj:
-                    gj = yj - oh[j]
-                if gj > 0.0:
-                    g += gj * gj
-            order.append((g, i))
-        order.sort()
-        best = math.inf
-        y0, y1, y2 = (y[0], y[1], y[2]) if n == 3 else (y[0], y[1], 0.0)
-        for g, i in order:
-            if not g < best:
-                break
-            facets = self.flat_facets[i]
-            if n == 3:
-                viol = [f0 * y0 + f1 * y1 + f2 * y2 - fb for f0, f1, f2, fb in facets]
+        return float(_clearance(self.data, plain(y)))
+
+
+@jit
+def _clearance(x: SlabData, y: FloatArray) -> float:
+    """:meth:`ConvexObstacles.clearance`, compiled."""
+    m, n = x.lo.shape[0], y.shape[0]
+    g = np.empty(m)
+    for i in range(m):
+        s = 0.0
+        for j in range(n):
+            yj = y[j]
+            gj = x.lo[i, j] - yj
+            if yj - x.hi[i, j] > gj:
+                gj = yj - x.hi[i, j]
+            if gj > 0.0:
+                s += gj * gj
+        g[i] = s
+    order = np.argsort(g, kind="mergesort")  # stable: equal bounds by index
+    best = math.inf
+    three = n == 3
+    y0, y1, y2 = y[0], y[1], y[2] if three else 0.0
+    F, M = x.F, x.member
+    for q in range(m):
+        i = order[q]
+        if not g[i] < best:
+            break
+        f0, f1 = x.fo[i], x.fo[i + 1]
+        worst = -math.inf
+        for t in range(f0, f1):
+            sv = (F[t, 0] * y0 + F[t, 1] * y1 + F[t, 2] * y2 if three
+                  else F[t, 0] * y0 + F[t, 1] * y1) - F[t, 3]
+            if t == f0 or sv > worst:
+                worst = sv
+        if worst <= 0.0:
+            return 0.0
+        for t in range(x.eo[i], x.eo[i + 1]):
+            a0, a1 = x.E[t, 0], x.E[t, 1]
+            if three:
+                a2, e0, e1, e2 = x.E[t, 2], x.E[t, 3], x.E[t, 4], x.E[t, 5]
             else:
-                viol = [f0 * y0 + f1 * y1 - fb for f0, f1, _, fb in facets]
-            if max(viol) <= 0.0:
-                return 0.0
-            for a0, a1, a2, e0, e1, e2, ee in self.flat_edges[i]:
-                r0, r1, r2 = y0 - a0, y1 - a1, y2 - a2
-                t = (r0 * e0 + r1 * e1 + r2 * e2) / ee if ee > 0.0 else 0.0
-                t = 0.0 if t < 0.0 else 1.0 if t > 1.0 else t
-                dd = (r0 - t * e0) ** 2 + (r1 - t * e1) ** 2 + (r2 - t * e2) ** 2
-                best = dd if dd < best else best
-            if n == 3:
-                member = self.member[i]
-                for (f0, f1, f2, _), sv in zip(facets, viol, strict=True):
-                    if sv > 0.0 and sv * sv < best:
-                        p0, p1, p2 = y0 - sv * f0, y1 - sv * f1, y2 - sv * f2
-                        for h0, h1, h2, hbt in member:
-                            if not h0 * p0 + h1 * p1 + h2 * p2 <= hbt:
-                                break
-                        else:
-                            best = sv * sv
-        return math.sqrt(best)
+                a2, e0, e1, e2 = 0.0, x.E[t, 2], x.E[t, 3], 0.0
+            ee = e0 * e0 + e1 * e1 + e2 * e2
+            r0, r1, r2 = y0 - a0, y1 - a1, y2 - a2
+            u = (r0 * e0 + r1 * e1 + r2 * e2) / ee if ee > 0.0 else 0.0
+            u = 0.0 if u < 0.0 else 1.0 if u > 1.0 else u
+            dd = (r0 - u * e0) ** 2 + (r1 - u * e1) ** 2 + (r2 - u * e2) ** 2
+            best = dd if dd < best else best
+        if three:
+            for t in range(f0, f1):
+                sv = F[t, 0] * y0 + F[t, 1] * y1 + F[t, 2] * y2 - F[t, 3]
+                if sv > 0.0 and sv * sv < best:
+                    p0, p1, p2 = y0 - sv * F[t, 0], y1 - sv * F[t, 1], y2 - sv * F[t, 2]
+                    inside = True
+                    for r in range(f0, f1):
+                        if not M[r, 0] * p0 + M[r, 1] * p1 + M[r, 2] * p2 <= M[r, 3]:
+                            inside = False
+                            break
+                    if inside:
+                        best = sv * sv
+    return math.sqrt(best)
 
 
 def k_range(obs: ConvexObstacles, i: int, lo: list[float], hi: list[float], k: int
