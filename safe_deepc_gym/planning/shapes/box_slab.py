@@ -34,9 +34,9 @@ interior of a face of ``O``, where it is stationary on the face's affine hull:
 capsule could pass the vertices' extremes, a facet only where it could pass those found so far
 (per obstacle and ``(k, sg)`` the features are sorted rows, built on first use; the 3-D
 pass is :func:`~.box_slab3d.extreme_3d`). :func:`slab_extreme` is compiled, on the obstacles'
-features packed in float arrays (:class:`SlabData`).
-:meth:`ConvexObstacles.clearance` is the exact distance of a point (the box's seed) to the
-obstacles, pruned by their bounding boxes, in Python floats.
+features packed in float arrays (:class:`SlabData`), and so is
+:meth:`ConvexObstacles.clearance`, the exact distance of a point (the box's seed) to the
+obstacles, pruned by their bounding boxes.
 """
 
 from __future__ import annotations
@@ -77,13 +77,13 @@ class SlabData(NamedTuple):
     #: vertices ``(nv, n)`` and offsets ``(m + 1,)``
     V: FloatArray
     vo: IntArray
-    #: edges ``(a, b - a, min(a_j, b_j), max(a_j, b_j))`` (3-D, ``(ne, 12)``) and (2-D) the
+    #: edges ``(a, b - a, min(a_j, b_j), max(a_j, b_j))`` (``(ne, 4 n)``) and (2-D) the
     #: offset edges ``(a + d n, b + d n)``, ``n`` the outward normal (``(ne, 4)``)
     E: FloatArray
     offset: FloatArray
     eo: IntArray
-    #: facets ``(n, b)`` with unit outward normals (3-D, ``(nf, 4)``), the foot's test rows
-    #: ``(n, b + tol)``, and offsets
+    #: facets ``(n_0, n_1, n_2, b)`` with unit outward normals (``n_2 = 0`` in 2-D, ``(nf,
+    #: 4)``), the foot's test rows ``(n, b + tol)``, and offsets
     F: FloatArray
     member: FloatArray
     fo: IntArray
@@ -111,7 +111,7 @@ def _offsets(counts: list[int]) -> IntArray:
 
 
 class ConvexObstacles:
-    """Per-scene lists of the obstacles' features (Python floats, padding removed) for ``d``.
+    """The obstacles' features (padding removed) for the box faces that keep ``d`` from them.
 
     Parameters
     ----------
@@ -214,7 +214,10 @@ class ConvexObstacles:
         bound is below the best so far: the distance to the edges (and, in 3-D, to the facets
         whose foot is in the obstacle) of an obstacle ``y`` is outside of (compiled).
         """
-        return float(_clearance(self.data, plain(y)))
+        y_a = plain(y)
+        if y_a.shape != (self.n,):
+            raise PlanningError(f"the point must have {self.n} coordinates, got shape {y_a.shape}")
+        return float(_clearance(self.data, y_a))
 
 
 @jit
