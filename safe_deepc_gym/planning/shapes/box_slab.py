@@ -225,6 +225,7 @@ def _clearance(x: SlabData, y: FloatArray) -> float:
     """:meth:`ConvexObstacles.clearance`, compiled."""
     m, n = x.lo.shape[0], y.shape[0]
     g = np.empty(m)
+    order = np.empty(m, dtype=np.intp)  # by g ascending, equal bounds by index (stable)
     for i in range(m):
         s = 0.0
         for j in range(n):
@@ -235,7 +236,11 @@ def _clearance(x: SlabData, y: FloatArray) -> float:
             if gj > 0.0:
                 s += gj * gj
         g[i] = s
-    order = np.argsort(g, kind="mergesort")  # stable: equal bounds by index
+        q = i
+        while q > 0 and g[order[q - 1]] > s:
+            order[q] = order[q - 1]
+            q -= 1
+        order[q] = i
     best = math.inf
     three = n == 3
     y0, y1, y2 = y[0], y[1], y[2] if three else 0.0
