@@ -149,11 +149,10 @@ class BoxBuilder:
                          else slanted_rows(geom.ws.A, geom.ws.b))
         ext = geom.ws_hi - geom.ws_lo
         # per round, once
-        self._deltas = plain(np.array([ext / rounds * (rnd + 1) for rnd in range(rounds)]
-                                      ).reshape(rounds, n))
+        self._deltas = np.array([ext / rounds * (rnd + 1) for rnd in range(rounds)]
+                                ).reshape(rounds, n)
         self._deltas_l = self._deltas.tolist()
         self._ws = (geom.ws_lo.tolist(), geom.ws_hi.tolist())
-        self._ws_a = (plain(geom.ws_lo), plain(geom.ws_hi))
         if self._conv is not None:  # the compiled growth loaded now (the first of a process)
             z = np.zeros(n)
             grow_box_general(self._conv, z.copy(), z.copy(), z, z, self._deltas[:0],
@@ -190,8 +189,8 @@ class BoxBuilder:
         lo_l = [max(v - h0, w) for v, w in zip(y, ws_lo, strict=True)]
         hi_l = [min(v + h0, w) for v, w in zip(y, ws_hi, strict=True)]
         if self._conv is not None:
-            lo, hi = grow_box_general(self._conv, np.array(lo_l), np.array(hi_l), *self._ws_a,
-                                      self._deltas, self._ws_rows)
+            lo, hi = grow_box_general(self._conv, np.array(lo_l), np.array(hi_l), g.ws_lo,
+                                      g.ws_hi, self._deltas, self._ws_rows)
         else:
             lo_l, hi_l = _grow_round_robin(self._obs, lo_l, hi_l, ws_lo, ws_hi, self._deltas_l, d2)
             lo, hi = np.array(lo_l), np.array(hi_l)

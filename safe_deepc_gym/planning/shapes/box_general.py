@@ -23,6 +23,7 @@ from numpy.typing import ArrayLike
 from ..._jit import jit, plain
 from ..._typing import FloatArray, IntArray
 from .._errors import PlanningError
+from .box_kernels import box_gap2
 from .box_slab import ConvexObstacles, SlabData, slab_extreme
 
 __all__ = ["ConvexObstacles", "SlantedRows", "cube_in_workspace", "face_limit_general",
@@ -70,7 +71,6 @@ def _face_limit(x: SlabData, d: float, d2: float, dq: float, lo: FloatArray, hi:
     m = x.lo.shape[0]
     if m == 0:  # nothing ahead (a general workspace without obstacles)
         return t_max, False
-    n = lo.shape[0]
     sg = float(side)
     up = side > 0
     # near: the extreme facing the face (the minimum for the upper face), far: the other;
@@ -90,19 +90,10 @@ def _face_limit(x: SlabData, d: float, d2: float, dq: float, lo: FloatArray, hi:
         elif not t_max - ohk < d:
             break
         if stamp[i] != epoch:
-            # the bounding box's squared distance to the slab (stops once it reaches d^2: then
-            # K is empty); the bounding box bounds the extremes until they are searched
+            # the bounding box's squared distance to the slab (d^2 or more: K is empty); the
+            # bounding box bounds the extremes until they are searched
             stamp[i] = epoch
-            g2 = 0.0
-            for j in range(n):
-                if j == k:
-                    continue
-                a, b = x.lo[i, j] - hi[j], lo[j] - x.hi[i, j]
-                gj = a if a >= b else b
-                if gj > 0.0:
-                    g2 += gj * gj
-                    if not g2 < d2:
-                        break
+            g2 = box_gap2(x.lo, x.hi, i, lo, hi, k)
             if not g2 < d2:
                 ext[i, 0], ext[i, 1], ext[i, 2], ext[i, 3] = math.inf, 1.0, -math.inf, 1.0
             else:

@@ -25,8 +25,8 @@ import numpy as np
 from ..._jit import jit
 from ..._typing import FloatArray, IntArray
 
-__all__ = ["NOT_FINITE", "WORKSPACE", "face_order", "first_unsafe", "grow_rows", "grow_seed",
-           "tail_bounds"]
+__all__ = ["NOT_FINITE", "WORKSPACE", "box_gap2", "face_order", "first_unsafe", "grow_rows",
+           "grow_seed", "tail_bounds"]
 
 #: :func:`grow_rows`' code of a non-finite point or plan.
 NOT_FINITE = -3
@@ -35,9 +35,13 @@ WORKSPACE = -2
 
 
 @jit
-def _gap2(olo: FloatArray, ohi: FloatArray, i: int, lo: FloatArray, hi: FloatArray,
-          skip: int) -> float:
-    """Squared distance of ``[lo, hi]`` and obstacle ``i`` over the axes but ``skip``, in order."""
+def box_gap2(olo: FloatArray, ohi: FloatArray, i: int, lo: FloatArray, hi: FloatArray,
+             skip: int) -> float:
+    """Squared distance of ``[lo, hi]`` and obstacle ``i`` over the axes but ``skip``, in order.
+
+    ``[olo[i], ohi[i]]`` is the obstacle's box (or bounding box: the growth near general
+    obstacles and their clearance cull with it too); ``skip = -1``: every axis.
+    """
     g2 = 0.0
     for j in range(lo.shape[0]):
         if j == skip:
@@ -64,12 +68,12 @@ def first_unsafe(olo: FloatArray, ohi: FloatArray, lo: FloatArray, hi: FloatArra
     for k in range(lo.shape[0]):
         if lo[k] < wl[k] - 1e-12 or hi[k] > wh[k] + 1e-12:
             return WORKSPACE
-    if first >= 0 and _gap2(olo, ohi, first, lo, hi, -1) < d2m:
+    if first >= 0 and box_gap2(olo, ohi, first, lo, hi, -1) < d2m:
         return first
     if only_first:
         return -1
     for i in range(olo.shape[0]):
-        if _gap2(olo, ohi, i, lo, hi, -1) < d2m:
+        if box_gap2(olo, ohi, i, lo, hi, -1) < d2m:
             return i
     return -1
 
@@ -124,7 +128,7 @@ def grow_seed(lo: FloatArray, hi: FloatArray, v: FloatArray, near_c: FloatArray,
                 continue
             if c - dd >= lim:
                 break
-            r2 = _gap2(olo, ohi, ids[t], lo, hi, k)
+            r2 = box_gap2(olo, ohi, ids[t], lo, hi, k)
             if r2 < d2:
                 x = c - math.sqrt(d2 - r2)
                 if x < lim:

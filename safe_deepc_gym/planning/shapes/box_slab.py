@@ -51,6 +51,7 @@ from ..._jit import jit, plain
 from ..._typing import BoolArray, FloatArray, IntArray
 from ...geometry.distance import PolyArrays
 from .._errors import PlanningError
+from .box_kernels import box_gap2
 from .box_slab3d import build_orders, extreme_3d
 
 __all__ = ["ConvexObstacles", "SlabData", "k_extreme", "k_range", "slab_extreme"]
@@ -129,14 +130,11 @@ class ConvexObstacles:
             raise PlanningError(f"boxes near general polytopes need 2-D or 3-D, got {self.n}-D")
         self.d = float(d)
         self.d2 = self.d * self.d
-        self.lo: list[list[float]] = ob.lo.tolist()
-        self.hi: list[list[float]] = ob.hi.tolist()
         #: ``sqrt(d^2)``, the radius of the edge capsules
         self.dq = math.sqrt(self.d2)
         n, d, m = self.n, self.d, ob.m
-        #: per axis ``k``: the obstacles by ``lo_k`` ascending and by ``hi_k`` descending
-        self.by_lo = [sorted(range(m), key=lambda i: self.lo[i][k]) for k in range(n)]
-        self.by_hi = [sorted(range(m), key=lambda i: -self.hi[i][k]) for k in range(n)]
+        olo = np.array(ob.lo, dtype=np.float64).reshape(m, n)
+        ohi = np.array(ob.hi, dtype=np.float64).reshape(m, n)
         # the edges of all obstacles (duplicates of the padding removed) in one array
         E0, E1 = ob.E0.tolist(), ob.E1.tolist()
         pairs = [sorted({(tuple(a), tuple(b)) for a, b in zip(E0[i], E1[i], strict=True)})
@@ -145,8 +143,8 @@ class ConvexObstacles:
         PA, PB = P[:, 0], P[:, 1]
         E = np.concatenate([PA, PB - PA, np.minimum(PA, PB), np.maximum(PA, PB)], axis=1)
         # the rounding tolerances (x the obstacle's coordinates' size)
-        size = np.maximum(1.0, np.abs(np.concatenate([ob.lo, ob.hi], axis=1)).max(axis=1,
-                                                                               initial=0.0))
+        size = np.maximum(1.0, np.abs(np.concatenate([olo, ohi], axis=1)).max(axis=1,
+                                                                             initial=0.0))
         tol = _IN_TOL * size
         verts: list[list[float]] = []
         offset: list[list[float]] = []
@@ -181,10 +179,9 @@ class ConvexObstacles:
         three = n == 3
         #: the packed features of :func:`slab_extreme` and the face limits
         self.data = SlabData(
-            lo=np.array(ob.lo, dtype=np.float64).reshape(m, n),
-            hi=np.array(ob.hi, dtype=np.float64).reshape(m, n),
-            by_lo=np.array(self.by_lo, dtype=np.intp).reshape(n, m),
-            by_hi=np.array(self.by_hi, dtype=np.intp).reshape(n, m),
+            lo=olo, hi=ohi,  # stable sorts: equal bounds by index
+            by_lo=np.ascontiguousarray(np.argsort(olo.T, axis=1, kind="stable"), dtype=np.intp),
+            by_hi=np.ascontiguousarray(np.argsort(-ohi.T, axis=1, kind="stable"), dtype=np.intp),
             tol=tol,
             V=np.array(verts, dtype=np.float64).reshape(n_v, n), vo=_offsets(nv),
             E=E,
@@ -200,7 +197,7 @@ class ConvexObstacles:
     @property
     def m(self) -> int:
         """Number of obstacles."""
-        return len(self.lo)
+        return int(self.data.lo.shape[0])
 
     def vertices(self, i: int) -> FloatArray:
         """The vertices of obstacle ``i`` (padding removed)."""
@@ -227,14 +224,7 @@ def _clearance(x: SlabData, y: FloatArray) -> float:
     g = np.empty(m)
     order = np.empty(m, dtype=np.intp)  # by g ascending, equal bounds by index (stable)
     for i in range(m):
-        s = 0.0
-        for j in range(n):
-            yj = y[j]
-            gj = x.lo[i, j] - yj
-            if yj - x.hi[i, j] > gj:
-                gj = yj - x.hi[i, j]
-            if gj > 0.0:
-                s += gj * gj
+        s = box_gap2(x.lo, x.hi, i, y, y, -1)  # the bounding box's squared distance
         g[i] = s
         q = i
         while q > 0 and g[order[q - 1]] > s:

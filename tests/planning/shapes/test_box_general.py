@@ -196,8 +196,9 @@ def test_boxes_do_not_depend_on_the_obstacle_order(seed: int, dim: int) -> None:
     build, build_rev = BoxBuilder(g), BoxBuilder(g_rev)
     obs = ConvexObstacles(g.obs, g.d_safe)
     for k in range(dim):
-        assert [obs.lo[i][k] for i in obs.by_lo[k]] == sorted(o[k] for o in obs.lo)
-        assert [obs.hi[i][k] for i in obs.by_hi[k]] == sorted((o[k] for o in obs.hi), reverse=True)
+        x = obs.data
+        assert x.lo[x.by_lo[k], k].tolist() == sorted(x.lo[:, k].tolist())
+        assert x.hi[x.by_hi[k], k].tolist() == sorted(x.hi[:, k].tolist(), reverse=True)
     for y in _clear_points(g, seed, 1.2, 20):
         lo, hi = build(y)[0].bounds
         lo_r, hi_r = build_rev(y)[0].bounds
