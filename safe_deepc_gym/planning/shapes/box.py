@@ -143,10 +143,9 @@ class BoxBuilder:
         self._obs = (list(zip(geom.olo.tolist(), geom.ohi.tolist(), strict=True))
                      if geom.box_mode else [])
         self._conv = ConvexObstacles(geom.obs, geom.d_safe) if not geom.box_mode else None
-        # a general workspace: its facets that the bounding box does not give
+        # the workspace's facets that its bounding box does not give (none for a box)
         n = geom.dim
-        self._ws_rows = ((np.zeros((0, n)), np.zeros(0)) if geom.ws_box
-                         else slanted_rows(geom.ws.A, geom.ws.b))
+        self._ws_rows = slanted_rows(geom.ws.A, geom.ws.b)
         ext = geom.ws_hi - geom.ws_lo
         # per round, once
         self._deltas = np.array([ext / rounds * (rnd + 1) for rnd in range(rounds)]
