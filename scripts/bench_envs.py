@@ -20,6 +20,7 @@ import statistics
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -35,10 +36,17 @@ VARIANTS = {
 }
 
 
+def _box(space: gym.Space[Any]) -> gym.spaces.Box:
+    """``space``, which the envs define as a Box (their action space)."""
+    if not isinstance(space, gym.spaces.Box):
+        raise TypeError(f"expected a Box action space, got {space}")
+    return space
+
+
 def single_env_rate(env_id: str, kwargs: dict, steps: int, repeats: int) -> float:
     env = gym.make(env_id, **kwargs)
     rng = np.random.default_rng(0)
-    box = env.action_space
+    box = _box(env.action_space)
     actions = rng.uniform(box.low, box.high, size=(steps, *box.shape)).astype(box.dtype)
     rates = []
     for r in range(repeats):
@@ -56,7 +64,7 @@ def single_env_rate(env_id: str, kwargs: dict, steps: int, repeats: int) -> floa
 def vec_env_rate(env_id: str, kwargs: dict, steps: int, repeats: int, num_envs: int = 8) -> float:
     vec = gym.make_vec(env_id, num_envs=num_envs, **kwargs)
     rng = np.random.default_rng(0)
-    box = vec.action_space
+    box = _box(vec.action_space)
     actions = rng.uniform(box.low, box.high, size=(steps, *box.shape)).astype(box.dtype)
     rates = []
     for r in range(repeats):

@@ -19,14 +19,14 @@ and ``0.005``, for the Monte Carlo runs' agents (``random``, ``goal``: full spee
 :class:`TimingWrapper` times the bare env step inside each filtered step, and the overhead per
 step is ``time(shield.step(a)) - time(env.step)``: count, median, p95, p99 and max in ms (also
 of the two times themselves). ``step_overhead.planning_yardstick``: the cvxpy yardstick of
-``bench_planning.py`` (:func:`bench_planning.yardstick`, ~13 ms on a quiet machine), measured
+``bench_planning.py`` (:func:`benchlib.yardstick.yardstick`, ~13 ms on a quiet machine), measured
 before and after the section in the same run (``median_s``: the mean of the two medians), and
 per agent ``planning_yardstick_during``, the same yardstick sampled every 100 steps during the
 agent's run (this machine's speed drifts by up to 2x within minutes); ``scaled_median_ms`` /
 ``scaled_p99_ms`` are the overhead's median and p99 times ``13 ms / planning_yardstick_during``
 (``13 ms / median_s`` without it): the issue's bar is on these on a slower or loaded machine.
 ``step_overhead.cvxpy_yardstick``: the fixed cvxpy DeePC step of ``bench_online.py``
-(:func:`bench_online.cvxpy_yardstick`) measured in the same run, kept for comparison with older
+(:func:`benchlib.predict.cvxpy_yardstick`) measured in the same run, kept for comparison with older
 runs; ``step_overhead.load_average``: ``os.getloadavg()`` before and after. ``--solver``
 applies to the first section only; ``--safe-set homothety`` runs the ``step_overhead`` section with
 the paper's homothetic sets (the homothety grower) instead of the filter's default boxes.
@@ -50,6 +50,7 @@ import argparse
 import json
 import os
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any, SupportsFloat
 
@@ -63,6 +64,14 @@ from safe_deepc_gym.envs import unwrap_safe_env  # noqa: E402
 from safe_deepc_gym.experiments.monte_carlo_runs import AGENTS, _agent_action  # noqa: E402
 from safe_deepc_gym.experiments.ppo import adversarial_action  # noqa: E402
 from safe_deepc_gym.wrappers import SafetyFilter  # noqa: E402
+
+from benchlib.predict import cvxpy_yardstick  # noqa: E402
+from benchlib.yardstick import (  # noqa: E402
+    YARDSTICK_QUIET_S,
+    Yardstick,
+    yardstick,
+    yardstick_sampler,
+)
 
 ENV_ID = "SafeDeePC-Mecanum-v0"
 
@@ -255,52 +264,38 @@ def step_overhead(steps: int, noise: float, seed: int = 0, safe_set: str = "auto
     return out
 
 
-def _sibling(module: str, func: str) -> Any:
-    """``func()`` of the sibling script ``module`` (``{"error": ...}`` if it cannot run)."""
-    import importlib
-    import sys
-
-    sys.path.insert(0, str(Path(__file__).resolve().parent))
+def _guarded(func: Callable[[], Any]) -> Any:
+    """``func()``, or ``{"error": ...}`` if it cannot run (cvxpy missing: the overhead stands)."""
     try:
-        return getattr(importlib.import_module(module), func)()
-    except Exception as e:  # noqa: BLE001 - cvxpy missing: the overhead stands without it
+        return func()
+    except Exception as e:  # noqa: BLE001
         return {"error": repr(e)}
 
 
 def _yardstick() -> dict[str, Any]:
     """The fixed cvxpy DeePC step of ``bench_online.py`` (same run: scales absolute times)."""
-    return _sibling("bench_online", "cvxpy_yardstick")  # type: ignore[no-any-return]
+    return _guarded(cvxpy_yardstick)  # type: ignore[no-any-return]
 
 
 #: Filtered steps per sample of the yardstick taken during an agent's run.
 YARDSTICK_EVERY = 100
 
 
-def _sampler() -> Any:
-    """:func:`bench_planning.yardstick_sampler` (``None`` if it cannot run)."""
-    s = _sibling("bench_planning", "yardstick_sampler")
-    return None if isinstance(s, dict) else s
-
-
-def _quiet_s() -> float:
-    """The planning yardstick on a quiet machine (``bench_planning.YARDSTICK_QUIET_S``, s)."""
-    import sys
-
-    sys.path.insert(0, str(Path(__file__).resolve().parent))
-    from bench_planning import YARDSTICK_QUIET_S
-
-    return float(YARDSTICK_QUIET_S)
+def _sampler() -> Yardstick | None:
+    """:func:`benchlib.yardstick.yardstick_sampler` (``None`` if it cannot run)."""
+    s = _guarded(yardstick_sampler)
+    return None if isinstance(s, dict) else s  # type: ignore[no-any-return]
 
 
 def _planning_yardstick() -> dict[str, Any]:
-    """The cvxpy yardstick of ``bench_planning.py`` (:func:`bench_planning.yardstick`)."""
-    return _sibling("bench_planning", "yardstick")  # type: ignore[no-any-return]
+    """The planning yardstick (:func:`benchlib.yardstick.yardstick`) in this run."""
+    return _guarded(yardstick)  # type: ignore[no-any-return]
 
 
 def _scale_overhead(section: dict[str, Any], before: dict[str, Any],
                     after: dict[str, Any]) -> None:
     """Add ``planning_yardstick`` and every agent's scaled overhead to ``section`` (in place)."""
-    quiet = _quiet_s()
+    quiet = YARDSTICK_QUIET_S
     runs = [y["median_s"] for y in (before, after) if "median_s" in y]
     ys: dict[str, Any] = {"before": before, "after": after,
                           "what": "bench_planning.yardstick() before and after the section; "

@@ -33,8 +33,12 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
+
+if TYPE_CHECKING:  # (a --baseline child may load an older library, without the name)
+    from safe_deepc_gym.planning import SafeSetPlan, SetShape
 
 ROOT = Path(__file__).resolve().parents[1]
 if os.environ.get("BENCH_PLANNING_TREE"):  # --baseline child: the other tree's library
@@ -51,60 +55,16 @@ from safe_deepc_gym.planning import (  # noqa: E402
 )
 from safe_deepc_gym.scenes import SCENE_NAMES, Scene, get_scene, random_scene  # noqa: E402
 
-
-class CvxpyBisection:
-    """Algorithm 1 with a parametrised cvxpy model of (7): ``h`` is a ``cp.Parameter``.
-
-    ``Pi(alpha)`` is tested in phase-1 form (always feasible, bounded): maximise
-    ``sum_i t_i`` with ``t_i <= -o_i^T mu_i - h^T lambda_i`` and ``t_i <= d_min`` over the other
-    constraints of (7); ``Pi(alpha)`` is non-empty iff every ``t_i`` reaches ``d_min``.
-    """
-
-    def __init__(self, scene: Scene, solver: str = "CLARABEL") -> None:
-        import cvxpy as cp
-
-        F = scene.workspace.A
-        self.F, self.f = F, scene.workspace.b
-        self.h = cp.Parameter(F.shape[0])
-        cons = []
-        m = len(scene.obstacles)
-        self.t = cp.Variable(m)
-        self.d_min = scene.d_min
-        for i, o in enumerate(scene.obstacles):
-            lam = cp.Variable(F.shape[0], nonneg=True)
-            mu = cp.Variable(o.n_constraints, nonneg=True)
-            z = cp.Variable(scene.dim)
-            cons += [
-                self.t[i] <= -o.b @ mu - self.h @ lam,
-                self.t[i] <= scene.d_min,
-                o.A.T @ mu - z == 0,
-                F.T @ lam + z == 0,
-                cp.norm(z, 2) <= 1,
-            ]
-        self.prob = cp.Problem(cp.Maximize(cp.sum(self.t)), cons)
-        self.solver = solver
-        self.cp = cp
-
-    def nonempty(self, y_s: np.ndarray, alpha: float) -> bool:
-        self.h.value = alpha * self.f + (1 - alpha) * (self.F @ y_s)
-        try:
-            self.prob.solve(solver=self.solver)
-        except self.cp.error.SolverError:
-            self.prob.solve(solver="SCS", eps=1e-9)
-        return bool(np.all(self.t.value >= self.d_min - 1e-7))
-
-    def alpha(self, y_s: np.ndarray, eps: float = 1e-3) -> float:
-        lo, hi, mid = 0.0, 1.0, 0.5
-        while hi - lo > eps:
-            if self.nonempty(y_s, mid):
-                lo = mid
-            else:
-                hi = mid
-            mid = 0.5 * (lo + hi)
-        return lo
+from benchlib.yardstick import (  # noqa: E402
+    YARDSTICK_QUIET_S,
+    CvxpyBisection,
+    Yardstick,
+    yardstick,
+    yardstick_sampler,
+)
 
 
-def coverage(plan, n: int = 20000, seed: int = 0) -> float:
+def coverage(plan: SafeSetPlan, n: int = 20000, seed: int = 0) -> float:
     """Monte-Carlo area/volume of the union of the plan's sets (m^2 or m^3)."""
     sc = plan.scene
     lo, hi = sc.workspace.bounds
@@ -178,9 +138,7 @@ def bench_scene(scene: Scene, repeats: int, n_cvx: int) -> dict:
     return out
 
 
-SHAPES = ("homothety", "box", "iris")
-#: The cvxpy yardstick's time per set on a quiet machine (s): scaled = t x this / measured.
-YARDSTICK_QUIET_S = 0.013
+SHAPES: tuple[SetShape, ...] = ("homothety", "box", "iris")
 
 
 def scene_specs(quick: bool) -> list[tuple[int, int, bool]]:
@@ -212,7 +170,7 @@ def _plan_row(runs: list[dict]) -> dict:
     }
 
 
-def timed_plan(name: str, shape: str) -> dict:
+def timed_plan(name: str, shape: SetShape) -> dict:
     """One ``plan_safe_sets`` of a freshly made scene ``name`` with its CPU time.
 
     A new scene object per plan, made before the clocks start: nothing an earlier plan derived
@@ -253,7 +211,7 @@ def serve() -> None:
     """``--serve``: answer ``"<scene> <shape>"`` lines with :func:`timed_plan` as JSON."""
     for line in sys.stdin:
         name, shape = line.split()
-        print(json.dumps(timed_plan(name, shape), default=float), flush=True)
+        print(json.dumps(timed_plan(name, cast("SetShape", shape)), default=float), flush=True)
 
 
 def time_shapes(name: str, repeats: int, base: Baseline | None = None,
@@ -301,60 +259,6 @@ def check_shapes(scene: Scene, timed: dict) -> None:
         row["verify_ok"] = rep.ok
         row["covered"] = coverage(plan)
         row["min_clearance_minus_dmin"] = rep.min_clearance - scene.d_min
-
-
-class Yardstick:
-    """The yardstick sampled during a measurement: one center's cvxpy Algorithm 1 per sample.
-
-    The machine's speed drifts by up to 2x within minutes here, so a yardstick measured before
-    or after a benchmark can miss the speed the benchmark ran at. :meth:`sample` (called between
-    timed steps, outside them) times the next of the same ``n_centers`` centers of the
-    :func:`yardstick`, cycling; :meth:`result` is their median, in the format of
-    :func:`yardstick`. The model is built and compiled (one solve) at construction.
-    """
-
-    def __init__(self, n_centers: int = 10) -> None:
-        sc = get_scene("six_obstacles")
-        self._cvx = CvxpyBisection(sc)
-        centers = np.asarray(plan_safe_sets(sc).info["centers_before"])
-        sel = centers[np.linspace(0, len(centers) - 1, n_centers + 1).astype(int)]
-        self._cvx.alpha(sel[0])  # the first, compiling, solve left out
-        self.centers = sel[1:]
-        self.samples_s: list[float] = []
-
-    def sample(self) -> float:
-        """Time one center's Algorithm 1 (s), record and return it."""
-        y = self.centers[len(self.samples_s) % len(self.centers)]
-        t = time.perf_counter()
-        self._cvx.alpha(y)
-        dt = time.perf_counter() - t
-        self.samples_s.append(dt)
-        return dt
-
-    def result(self, what: str = "same run") -> dict:
-        """``median_s`` / ``count`` / ``samples_s`` / ``what`` of the samples so far."""
-        ts = self.samples_s
-        return {"median_s": statistics.median(ts) if ts else None, "count": len(ts),
-                "samples_s": list(ts),
-                "what": f"cvxpy (Clarabel) Algorithm 1 per set on six_obstacles, {what}"}
-
-
-def yardstick_sampler(n_centers: int = 10) -> Yardstick | None:
-    """A :class:`Yardstick` to sample during a measurement (``None`` without cvxpy)."""
-    try:
-        return Yardstick(n_centers)
-    except ImportError:
-        return None
-
-
-def yardstick(n_centers: int = 10) -> dict:
-    """cvxpy Algorithm 1 per set on six_obstacles (the first, compiling, solve left out)."""
-    ys = yardstick_sampler(n_centers)
-    if ys is None:
-        return {"error": "cvxpy not installed"}
-    for _ in range(n_centers):
-        ys.sample()
-    return ys.result()
 
 
 def combine_yardsticks(first: dict, last: dict) -> dict:

@@ -31,7 +31,7 @@ from matplotlib.patches import Patch, Polygon  # noqa: E402
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 import safe_deepc_gym.envs  # noqa: E402,F401
-from safe_deepc_gym.envs import planning_scene  # noqa: E402
+from safe_deepc_gym.envs import planning_scene, unwrap_safe_env  # noqa: E402
 from safe_deepc_gym.geometry import Polytope  # noqa: E402
 from safe_deepc_gym.planning import plan_safe_sets  # noqa: E402
 from safe_deepc_gym.planning.repair import obstacle_beside_path, repair_plan  # noqa: E402
@@ -76,7 +76,7 @@ def footprint_figure(out: Path) -> None:
     _poly(ax, cs.workspace, fill=False, ec="tab:orange", ls=":", lw=1)
     for S in plan.sets[:-1]:
         _poly(ax, S, fc="tab:blue", alpha=0.12, ec="tab:blue", lw=0.6)
-    body = env.unwrapped.footprint.vertices
+    body = unwrap_safe_env(env).footprint.vertices
     for y in [BODY_LAB.start, *plan.references]:
         ax.add_patch(Polygon(body + y, closed=True, fill=False, ec="tab:red", lw=0.8))
     ax.legend(handles=[*_SCENE_MARKS,

@@ -16,6 +16,7 @@ import argparse
 import json
 import sys
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
@@ -42,12 +43,12 @@ def _poly(ax: plt.Axes, p: Polytope, **kw: object) -> None:
     ax.add_patch(Polygon(v, closed=True, **kw))
 
 
-def _action(agent: str, base: object, output: np.ndarray) -> np.ndarray:
+def _action(agent: str, base: Any, output: np.ndarray) -> np.ndarray:
     if agent == "adversarial":
         return nearest_obstacle_action(base, output)
-    p = np.asarray(output, dtype=float)[:2]
-    v = np.asarray(base.scene.target.center, dtype=float) - p  # type: ignore[attr-defined]
-    return v / max(float(np.abs(v).sum()), 1e-9)  # type: ignore[no-any-return]
+    p = np.asarray(output, dtype=np.float64)[:2]
+    v = np.asarray(base.scene.target.center, dtype=np.float64) - p
+    return v / max(float(np.abs(v).sum()), 1e-9)
 
 
 def run_episode(steps: int, seed: int, agent: str
@@ -56,7 +57,7 @@ def run_episode(steps: int, seed: int, agent: str
     env = gym.make("SafeDeePC-Workspace2D-v0", moving_obstacles=2, measurement_noise_std=0.0,
                    process_noise_std=0.0, max_episode_steps=steps)
     f = SafetyFilter(env, data_seed=0)
-    base = f.unwrapped
+    base: Any = f.unwrapped
     _, info = f.reset(seed=seed)
     frames, statuses = [], []
     path = [np.asarray(info["output"], dtype=float)]
@@ -67,7 +68,8 @@ def run_episode(steps: int, seed: int, agent: str
         a = _action(agent, base, info["output"])
         _, _, term, trunc, info = f.step(a)
         guard = f.moving_guard
-        assert guard is not None
+        if guard is None:
+            raise RuntimeError("the filter has no moving-obstacle guard in a moving scene")
         frames.append({"path": np.array(path), "obstacles": now,
                        "swept": swept_obstacles(mo, guard.pred, guard.segment),
                        "set": f.active_safe_set, "status": info["safety_filter"]["status"]})

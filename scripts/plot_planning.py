@@ -18,7 +18,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from safe_deepc_gym.planning import plan_safe_sets  # noqa: E402
+from safe_deepc_gym.planning import SET_SHAPES, plan_safe_sets  # noqa: E402
 from safe_deepc_gym.planning.plotting import (  # noqa: E402
     figure_legend,
     plot_all_sets,
@@ -53,7 +53,7 @@ def main() -> None:
         fig.savefig(out / f"planning_{name}.png", dpi=110)
         plt.close(fig)
     fig, axs = plt.subplots(1, 3, figsize=(16, 5))
-    for ax, shape in zip(axs, ("homothety", "box", "iris"), strict=True):
+    for ax, shape in zip(axs, SET_SHAPES, strict=True):
         plot_chain(ax, plan_safe_sets("six_obstacles", set_shape=shape))
     fig.suptitle("six_obstacles: the three set shapes of Algorithm 2, chains after Algorithm 3 "
                  "(A* path)")

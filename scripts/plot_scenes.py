@@ -7,13 +7,15 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import Any
 
 import gymnasium as gym
+import numpy as np
 from PIL import Image
 
 import safe_deepc_gym  # noqa: F401  (registers the ids)
 
-SCENES = {
+SCENES: dict[str, tuple[str, dict[str, Any]]] = {
     "mecanum_lab": ("SafeDeePC-Mecanum-v0", {}),
     "six_obstacles": ("SafeDeePC-Workspace2D-v0", {"scene": "six_obstacles"}),
     "two_obstacles": ("SafeDeePC-Workspace2D-v0", {"scene": "two_obstacles"}),
@@ -31,6 +33,8 @@ def main() -> None:
         env.reset(seed=0)
         frame = env.render()
         env.close()
+        if not isinstance(frame, np.ndarray):
+            raise TypeError(f"{env_id} rendered {type(frame).__name__}, not an RGB array")
         path = out / f"{name}_scene.png"
         Image.fromarray(frame).save(path)
         print(path)

@@ -19,7 +19,8 @@ import hashlib
 import json
 import sys
 import time
-from typing import Any
+from collections.abc import Callable
+from typing import Any, cast
 
 import numpy as np
 
@@ -106,13 +107,18 @@ def record_ppo_arm4_and_filter(arrays: dict[str, np.ndarray], summary: dict[str,
             fenv = make_env(env_id, filtered=True, seed=0, noisy=noisy)
             rng = np.random.default_rng(0)
             box = fenv.action_space
-            assert isinstance(box, gym.spaces.Box)
-            agents = {
-                "random": lambda obs, info, rng=rng, box=box: rng.uniform(
-                    box.low, box.high).astype(np.float32),
-                "adversarial": lambda obs, info, fenv=fenv: adversarial_action(
-                    fenv, info["output"]),
-            }
+            if not isinstance(box, gym.spaces.Box):
+                raise TypeError(f"{env_id}: expected a Box action space, got {box}")
+            def random_agent(obs: Any, info: dict[str, Any], rng: np.random.Generator = rng,
+                             box: gym.spaces.Box = box) -> np.ndarray:
+                return rng.uniform(box.low, box.high).astype(np.float32)
+
+            def adversarial_agent(obs: Any, info: dict[str, Any], fenv: Any = fenv
+                                  ) -> np.ndarray:
+                return adversarial_action(fenv, info["output"])
+
+            agents: dict[str, Callable[[Any, dict[str, Any]], np.ndarray]] = {
+                "random": random_agent, "adversarial": adversarial_agent}
             for name, a in agents.items():
                 out = _rollout(fenv, a, 3, 0, options={"random_start": True})
                 _store(arrays, summary, f"filter/{env_id}/noisy={noisy}/{name}", out)
@@ -171,7 +177,7 @@ def main() -> int:
         record_table1(arrays, summary)
     if "ppo" in only:
         record_ppo_arm4_and_filter(arrays, summary)
-    np.savez_compressed(args.out, **arrays)
+    np.savez_compressed(args.out, **cast(dict[str, Any], arrays))
     with open(args.out.removesuffix(".npz") + ".json", "w") as f:
         json.dump(summary, f, indent=1, sort_keys=True)
     print(f"recorded {len(summary)} cases in {time.perf_counter() - t0:.0f} s", flush=True)

@@ -1,6 +1,7 @@
 """The house rules of the package layout (docs/dev/architecture.md), checked on the source.
 
-- every package module has at most 400 lines;
+- every package module has at most 400 lines, and so has every script and the scripts' shared
+  parts (``scripts/benchlib``: the scripts stay thin entry points);
 - imports flow one way: no room imports a room on a higher floor;
 - no import cycles between the package's modules (module level imports);
 - test modules have unique file names (the test directories are not packages: pytest imports
@@ -90,6 +91,14 @@ def test_module_sizes() -> None:
     too_long = {str(p.relative_to(PKG)): n for p in _modules()
                 if (n := len(p.read_text().splitlines())) > MAX_LINES}
     assert not too_long, f"modules over {MAX_LINES} lines: {too_long}"
+
+
+def test_script_sizes() -> None:
+    scripts = PKG.parent / "scripts"
+    too_long = {str(p.relative_to(scripts)): n for p in sorted(scripts.rglob("*.py"))
+                if "__pycache__" not in p.parts
+                and (n := len(p.read_text().splitlines())) > MAX_LINES}
+    assert not too_long, f"scripts over {MAX_LINES} lines: {too_long}"
 
 
 @pytest.mark.parametrize("path", _modules(), ids=lambda p: str(p.relative_to(PKG)))

@@ -1,4 +1,4 @@
-"""Static checks as tests: ruff (lint + numpy docstrings) and mypy over the package."""
+"""Static checks as tests: ruff (lint + numpy docstrings) and mypy over the package and scripts."""
 
 from __future__ import annotations
 
@@ -22,6 +22,6 @@ def test_ruff_clean() -> None:
 @pytest.mark.long(35)  # a cold mypy (a fresh clone): 30-40 s of CPU
 @pytest.mark.skipif(importlib.util.find_spec("mypy") is None, reason="mypy not installed")
 def test_mypy_clean() -> None:
-    r = subprocess.run([sys.executable, "-m", "mypy", "safe_deepc_gym"], cwd=ROOT,
+    r = subprocess.run([sys.executable, "-m", "mypy", "safe_deepc_gym", "scripts"], cwd=ROOT,
                        capture_output=True, text=True)
     assert r.returncode == 0, r.stdout + r.stderr
