@@ -15,7 +15,7 @@ start within ``d_min + margin`` lies in the band the filter keeps free for the n
 ``SafetyFilter.step`` costs a user beyond the env step. ``SafetyFilter(TimingWrapper(env))``
 with the filter's defaults on ``gym.make("SafeDeePC-Mecanum-v0", measurement_noise_std=0.0)``
 and ``0.005``, for the Monte Carlo runs' agents (``random``, ``goal``: full speed at the target,
-``adversarial``; ``_agent_action`` of :mod:`safe_deepc_gym.experiments.monte_carlo_runs`);
+``adversarial``; ``agent_action`` of :mod:`safe_deepc_gym.experiments.monte_carlo_runs`);
 :class:`TimingWrapper` times the bare env step inside each filtered step, and the overhead per
 step is ``time(shield.step(a)) - time(env.step)``: count, median, p95, p99 and max in ms (also
 of the two times themselves). ``step_overhead.planning_yardstick``: the cvxpy yardstick of
@@ -61,7 +61,7 @@ import gymnasium as gym  # noqa: E402
 import numpy as np  # noqa: E402
 
 from safe_deepc_gym.envs import unwrap_safe_env  # noqa: E402
-from safe_deepc_gym.experiments.monte_carlo_runs import AGENTS, _agent_action  # noqa: E402
+from safe_deepc_gym.experiments.monte_carlo_runs import AGENTS, agent_action  # noqa: E402
 from safe_deepc_gym.experiments.ppo import adversarial_action  # noqa: E402
 from safe_deepc_gym.wrappers import SafetyFilter  # noqa: E402
 
@@ -207,7 +207,7 @@ def step_overhead(steps: int, noise: float, seed: int = 0, safe_set: str = "auto
 
     ``SafetyFilter(TimingWrapper(gym.make(ENV_ID, measurement_noise_std=noise)))`` with the
     filter's defaults; for every agent of the Monte Carlo runs (``random``, ``goal``,
-    ``adversarial``: ``_agent_action`` of :mod:`safe_deepc_gym.experiments.monte_carlo_runs`)
+    ``adversarial``: ``agent_action`` of :mod:`safe_deepc_gym.experiments.monte_carlo_runs`)
     ``steps`` filtered steps from random starts (a new random start when an episode ends). Per
     step: the time of ``shield.step(a)`` and of the one bare env step inside it (the timing
     wrapper's); ``overhead`` is their difference (filter, history, bookkeeping), as count,
@@ -238,7 +238,7 @@ def step_overhead(steps: int, noise: float, seed: int = 0, safe_set: str = "auto
         for k in range(steps):
             if sampler is not None and k % YARDSTICK_EVERY == 0:
                 sampler.sample()
-            a = _agent_action(agent, shield, rng, info, None)
+            a = agent_action(agent, shield, rng, info, None)
             n0 = len(inner.step_times)
             t = time.perf_counter()
             _, _, term, trunc, info = shield.step(a)

@@ -30,7 +30,8 @@ from .monte_carlo_body import body_lab, body_scene
 from .monte_carlo_moving import MOVING_STATS, count_cause, nearest_obstacle_action
 from .ppo import adversarial_action
 
-__all__ = ["AGENTS", "CORE_ENVS", "ENVS", "EnvCase", "make_policy", "make_scene", "run_task"]
+__all__ = ["AGENTS", "CORE_ENVS", "ENVS", "EnvCase", "agent_action", "make_policy", "make_scene",
+           "run_task"]
 
 AGENTS = ("random", "goal", "adversarial")
 MOVING_AGENTS = ("random", "adversarial")
@@ -206,8 +207,16 @@ def _policy_runs(task: dict[str, Any]) -> tuple[list[dict[str, Any]], list[float
         env.close()
 
 
-def _agent_action(agent: str, env: Any, rng: np.random.Generator, info: dict[str, Any],
-                  quad_loop: QuadAttitudeLoop | None) -> np.ndarray:
+def agent_action(agent: str, env: Any, rng: np.random.Generator, info: dict[str, Any],
+                 quad_loop: QuadAttitudeLoop | None) -> np.ndarray:
+    """The action of the Monte Carlo agent ``agent`` (one of :data:`AGENTS`) at this step.
+
+    ``random``: uniform in ``env``'s action space; ``goal``: towards the target's centre;
+    ``adversarial``: at the nearest obstacle (moving ones included). Ground robots go at full
+    speed (``|v|_1 = 1``, ``quad_loop=None``); with ``quad_loop`` (the quadcopter) the
+    direction is flown at 0.5 m/s through the PD attitude loop, as rotor thrusts. ``info`` is
+    the last step's (its ``"output"``).
+    """
     base = unwrap_safe_env(env)
     y = np.asarray(info["output"], dtype=np.float64)
     if agent == "random":
@@ -260,7 +269,7 @@ def _shield_runs(task: dict[str, Any]) -> tuple[list[dict[str, Any]], list[float
                 ep = _Episode(base.scene.d_min, info)
                 done = False
                 while not done:
-                    a = _agent_action(agent, shield, rng, info, quad)
+                    a = agent_action(agent, shield, rng, info, quad)
                     t0 = time.perf_counter()
                     obs, _, term, trunc, info = shield.step(a)
                     ep.step(info, 1e3 * (time.perf_counter() - t0))

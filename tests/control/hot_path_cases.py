@@ -150,7 +150,7 @@ def shield_runs(steps: int = 120) -> dict[str, np.ndarray]:
     import gymnasium as gym
 
     import safe_deepc_gym.envs  # noqa: F401
-    from safe_deepc_gym.experiments.monte_carlo_runs import _agent_action
+    from safe_deepc_gym.experiments.monte_carlo_runs import agent_action
     from safe_deepc_gym.wrappers import SafetyFilter
 
     out: dict[str, np.ndarray] = {}
@@ -161,7 +161,7 @@ def shield_runs(steps: int = 120) -> dict[str, np.ndarray]:
             _, info = shield.reset(seed=3, options={"random_start": True})
             recs, outs = [], []
             for _ in range(steps):
-                a = _agent_action(agent, shield, rng, info, None)
+                a = agent_action(agent, shield, rng, info, None)
                 _, _, term, trunc, info = shield.step(a)
                 recs.append(info["safety_filter"])
                 outs.append(np.asarray(info["output"], dtype=np.float64))

@@ -132,13 +132,13 @@ def test_quadcopter_agents_act_in_the_env_action_units(normalize_actions):
     import numpy as np
 
     from safe_deepc_gym.data.hold import QuadAttitudeLoop
-    from safe_deepc_gym.experiments.monte_carlo_runs import _agent_action
+    from safe_deepc_gym.experiments.monte_carlo_runs import agent_action
 
     env = gym.make("SafeDeePC-Quadcopter-v0", normalize_actions=normalize_actions)
     _, info = env.reset(seed=0)
     base = env.unwrapped
     loop = QuadAttitudeLoop(base.robot.params)
-    a = _agent_action("goal", env, np.random.default_rng(0), info, loop)
+    a = agent_action("goal", env, np.random.default_rng(0), info, loop)
     assert env.action_space.contains(a)
     v = base.scene.target.center - info["output"][:3]
     thrust = loop.thrust_at(info["output"], 0.5 * (v / np.abs(v).sum()) / np.linalg.norm(
