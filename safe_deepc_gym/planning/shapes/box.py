@@ -25,7 +25,7 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..._jit import plain
+from ..._jit import jit, plain
 from ..._typing import FloatArray
 from ...geometry.sets import BoxSet, box_rows
 from ...scenes import Scene
@@ -42,22 +42,23 @@ def is_box_scene(scene: Scene) -> bool:
     return scene.workspace.is_box and all(o.is_box for o in scene.obstacles)
 
 
-def _face_limit(obs: Sequence[tuple[list[float], list[float]]], lo: list[float],
-                hi: list[float], k: int, side: int, d2: float) -> float:
+@jit
+def _face_limit(olo: FloatArray, ohi: FloatArray, lo: FloatArray, hi: FloatArray, k: int,
+                side: int, d2: float) -> float:
     """How far the face ``(k, side)`` of ``[lo, hi]`` may move before an obstacle is within ``d``.
 
-    ``obs`` holds the obstacle boxes ``(lo_i, hi_i)`` as lists; returns ``+-inf`` when no obstacle
-    ahead limits the face. Python floats: a handful of obstacles per call, where numpy's per-call
-    overhead dominated (the roundings are those of the vectorised form ``sum_j gap_j^2 - gap_k^2``).
+    ``olo``, ``ohi`` (m, n) are the obstacle boxes; returns ``+-inf`` when no obstacle ahead
+    limits the face. Compiled: a handful of obstacles per call, where numpy's per-call overhead
+    dominated (the roundings are those of the vectorised form ``sum_j gap_j^2 - gap_k^2``).
     """
-    n = len(lo)
+    n = lo.shape[0]
     lim = math.inf if side > 0 else -math.inf
-    for ol, oh in obs:
+    for i in range(olo.shape[0]):
         tot = 0.0
         gk2 = 0.0
         for j in range(n):
-            a = ol[j] - hi[j]
-            b = lo[j] - oh[j]
+            a = olo[i, j] - hi[j]
+            b = lo[j] - ohi[i, j]
             gj = a if a >= b else b
             if gj < 0.0:
                 gj = 0.0
@@ -71,53 +72,57 @@ def _face_limit(obs: Sequence[tuple[list[float], list[float]]], lo: list[float],
         r = d2 - G
         need = math.sqrt(r if r > 0.0 else 0.0)
         if side > 0:
-            if ol[k] >= hi[k]:
-                v = ol[k] - need
+            if olo[i, k] >= hi[k]:
+                v = olo[i, k] - need
                 if v < lim:
                     lim = v
-        elif oh[k] <= lo[k]:
-            v = oh[k] + need
+        elif ohi[i, k] <= lo[k]:
+            v = ohi[i, k] + need
             if v > lim:
                 lim = v
     return lim
 
 
-def _grow_round_robin(obs: Sequence[tuple[list[float], list[float]]], lo: list[float],
-                      hi: list[float], ws_lo: list[float], ws_hi: list[float],
-                      deltas: list[list[float]], d2: float) -> tuple[list[float], list[float]]:
-    """Push the faces of ``[lo, hi]`` round robin: bounded by ``deltas[r]``, then unbounded.
+@jit
+def _grow_round_robin(olo: FloatArray, ohi: FloatArray, lo: FloatArray, hi: FloatArray,
+                      ws_lo: FloatArray, ws_hi: FloatArray, deltas: FloatArray,
+                      d2: float) -> None:
+    """Push the faces of ``[lo, hi]`` (in place) round robin: bounded by ``deltas[r]``, then not.
 
     A face that reaches the workspace, or that an obstacle stops without it moving, never moves
     again: with the face itself fixed, the other faces only grow, which can only lower its limit
     (the floating-point gaps, sums and roots are monotone), so it is not evaluated again and the
     result is that of evaluating every face. (A face that did move to an obstacle's limit is
-    evaluated once more: its own gap enters the rounding of the limit.)
+    evaluated once more: its own gap enters the rounding of the limit.) ``min``/``max`` are
+    written out as Python's (the first argument unless the second is smaller/larger).
     """
-    n = len(lo)
-    rounds = len(deltas)
-    done = [[False, False] for _ in range(n)]  # per axis: upper, lower face stopped for good
+    n = lo.shape[0]
+    rounds = deltas.shape[0]
+    m = olo.shape[0]
+    done = np.zeros((n, 2), dtype=np.bool_)  # per axis: upper, lower face stopped for good
     for rnd in range(rounds + 1):
-        delta = deltas[rnd] if rnd < rounds else [math.inf] * n
         for k in range(n):
+            step = deltas[rnd, k] if rnd < rounds else math.inf
             for side in (1, -1):
-                if done[k][side < 0]:
+                if done[k, 0 if side > 0 else 1]:
                     continue
-                lim_o = _face_limit(obs, lo, hi, k, side, d2) if obs else math.inf * side
+                lim_o = _face_limit(olo, ohi, lo, hi, k, side, d2) if m else math.inf * side
                 if side > 0:
-                    bound = min(ws_hi[k], hi[k] + delta[k])
-                    new = min(bound, lim_o)
+                    x = hi[k] + step
+                    bound = x if x < ws_hi[k] else ws_hi[k]
+                    new = lim_o if lim_o < bound else bound
                     moved = new > hi[k] + 1e-12
                     if moved:
                         hi[k] = new
-                    done[k][0] = (lim_o < bound and not moved) or hi[k] >= ws_hi[k]
+                    done[k, 0] = (lim_o < bound and not moved) or hi[k] >= ws_hi[k]
                 else:
-                    bound = max(ws_lo[k], lo[k] - delta[k])
-                    new = max(bound, lim_o)
+                    x = lo[k] - step
+                    bound = x if x > ws_lo[k] else ws_lo[k]
+                    new = lim_o if lim_o > bound else bound
                     moved = new < lo[k] - 1e-12
                     if moved:
                         lo[k] = new
-                    done[k][1] = (lim_o > bound and not moved) or lo[k] <= ws_lo[k]
-    return lo, hi
+                    done[k, 1] = (lim_o > bound and not moved) or lo[k] <= ws_lo[k]
 
 
 class BoxBuilder:
@@ -140,8 +145,7 @@ class BoxBuilder:
     def __init__(self, geom: SceneGeometry, rounds: int = 12) -> None:
         self.geom = geom
         self.rounds = rounds
-        self._obs = (list(zip(geom.olo.tolist(), geom.ohi.tolist(), strict=True))
-                     if geom.box_mode else [])
+        self._olo, self._ohi = plain(geom.olo), plain(geom.ohi)  # the box obstacles
         self._conv = ConvexObstacles(geom.obs, geom.d_safe) if not geom.box_mode else None
         # the workspace's facets that its bounding box does not give (none for a box)
         n = geom.dim
@@ -150,12 +154,15 @@ class BoxBuilder:
         # per round, once
         self._deltas = np.array([ext / rounds * (rnd + 1) for rnd in range(rounds)]
                                 ).reshape(rounds, n)
-        self._deltas_l = self._deltas.tolist()
         self._ws = (geom.ws_lo.tolist(), geom.ws_hi.tolist())
-        if self._conv is not None:  # the compiled growth loaded now (the first of a process)
-            z = np.zeros(n)
+        self._ws_a = (plain(geom.ws_lo), plain(geom.ws_hi))
+        z = np.zeros(n)  # the compiled growth loaded now (the first of a process)
+        if self._conv is not None:
             grow_box_general(self._conv, z.copy(), z.copy(), z, z, self._deltas[:0],
                              self._ws_rows)
+        else:
+            _grow_round_robin(self._olo, self._ohi, z.copy(), z.copy(), z, z, self._deltas[:0],
+                              0.0)
 
     def prepare(self, samples: FloatArray) -> None:
         """Nothing to precompute (the builder protocol of :func:`~.factory.make_builder`)."""
@@ -191,8 +198,8 @@ class BoxBuilder:
             lo, hi = grow_box_general(self._conv, np.array(lo_l), np.array(hi_l), g.ws_lo,
                                       g.ws_hi, self._deltas, self._ws_rows)
         else:
-            lo_l, hi_l = _grow_round_robin(self._obs, lo_l, hi_l, ws_lo, ws_hi, self._deltas_l, d2)
             lo, hi = np.array(lo_l), np.array(hi_l)
+            _grow_round_robin(self._olo, self._ohi, lo, hi, *self._ws_a, self._deltas, d2)
         if np.any(hi - lo <= 1e-12):
             raise PlanningError(f"the box grown at {y} is flat (sides {hi - lo})")
         return BoxSet(lo, hi), float("nan")

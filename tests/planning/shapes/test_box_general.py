@@ -217,8 +217,8 @@ import numpy as np
 from safe_deepc_gym.planning import SceneGeometry
 from safe_deepc_gym.planning.shapes import BoxBuilder
 from safe_deepc_gym.scenes import random_scene
-for seed, dim in ((7, 2), (15, 3)):
-    g = SceneGeometry(random_scene(seed, dim=dim, rotated=True))
+for seed, dim, rotated in ((7, 2, True), (15, 3, True), (3, 2, False), (12, 3, False)):
+    g = SceneGeometry(random_scene(seed, dim=dim, rotated=rotated))
     build = BoxBuilder(g)
     rng = np.random.default_rng(seed)
     for _ in range(60):
@@ -231,9 +231,10 @@ for seed, dim in ((7, 2), (15, 3)):
 
 def test_compiled_growth_is_the_python_growth() -> None:
     """The boxes grown by the compiled face limits are the bits of the same functions run as
-    Python (``SAFE_DEEPC_GYM_JIT=0``), in 2-D and 3-D near rotated obstacles."""
+    Python (``SAFE_DEEPC_GYM_JIT=0``), in 2-D and 3-D near rotated obstacles and near boxes
+    (:mod:`.box_general` and :mod:`.box`'s own growth)."""
     run = [sys.executable, "-c", _GROW]
     py = subprocess.run(run, env={**os.environ, "SAFE_DEEPC_GYM_JIT": "0"}, check=True,
                         capture_output=True, text=True).stdout
     compiled = subprocess.run(run, check=True, capture_output=True, text=True).stdout
-    assert len(py.splitlines()) > 20 and py == compiled
+    assert len(py.splitlines()) > 40 and py == compiled
