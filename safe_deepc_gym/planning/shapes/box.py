@@ -10,7 +10,7 @@ The same growth serves both phases:
 
 * offline, :class:`BoxBuilder` builds the sets of Algorithm 2: from the cube inscribed in the
   clearance ball of the center, faces are pushed round robin with a bounded step per round and
-  then without bound (vectorised over the obstacles);
+  then without bound (one compiled call per set, :func:`_grow_round_robin`);
 * online, :class:`BoxSetGrower` gives the safety filter the box around the points that must stay
   inside (the seed is their bounding box), each face pushed once as far as it can go, the faces
   facing the agent's proposal first, so that the set grows where the agent wants to go; one
