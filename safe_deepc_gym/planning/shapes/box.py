@@ -145,8 +145,9 @@ class BoxBuilder:
     def __init__(self, geom: SceneGeometry, rounds: int = 12) -> None:
         self.geom = geom
         self.rounds = rounds
-        self._olo, self._ohi = plain(geom.olo), plain(geom.ohi)  # the box obstacles
         self._conv = ConvexObstacles(geom.obs, geom.d_safe) if not geom.box_mode else None
+        # the obstacle boxes of the growth near boxes (near general obstacles: self._conv)
+        self._olo, self._ohi = plain(geom.olo), plain(geom.ohi)
         # the workspace's facets that its bounding box does not give (none for a box)
         n = geom.dim
         self._ws_rows = slanted_rows(geom.ws.A, geom.ws.b)
