@@ -89,7 +89,7 @@ def _factory(solver: str) -> Callable[..., DenseQP]:
 
 
 def make_dense_qp(H: ArrayLike, C: ArrayLike, l: ArrayLike, u: ArrayLike,  # noqa: N803, E741
-                  g: ArrayLike | None = None, *, solver: str = "proxsuite",
+                  g: ArrayLike | None = None, *, solver: str = "daqp",
                   **options: Any) -> DenseQP:
     """Create the solver object for ``solver``.
 
@@ -98,14 +98,16 @@ def make_dense_qp(H: ArrayLike, C: ArrayLike, l: ArrayLike, u: ArrayLike,  # noq
     H, C, l, u, g
         QP data in box form.
     solver : str
-        A name in :data:`SOLVERS`: ``"proxsuite"`` (persistent, warm-started; default),
+        A name in :data:`SOLVERS`: ``"daqp"`` (:class:`DaqpDenseQP`: persistent DAQP model,
+        warm-started, certified, ProxQP fallback; the default, as of the tracker and the
+        safety filter), ``"proxsuite"`` (persistent, warm-started ProxQP),
         ``"active_set"`` (:class:`ActiveSetDenseQP`: warm-started dual active set, certified,
-        ProxQP fallback), ``"daqp"`` (:class:`DaqpDenseQP`: persistent DAQP model,
-        warm-started, certified, ProxQP fallback) or ``"qpsolvers"`` (:class:`QpsolversQP`,
-        Clarabel); or ``"qpsolvers:<backend>"`` or a bare :mod:`qpsolvers` backend name
-        (slow path with that backend).
+        ProxQP fallback) or ``"qpsolvers"`` (:class:`QpsolversQP`, Clarabel); or
+        ``"qpsolvers:<backend>"`` or a bare :mod:`qpsolvers` backend name (slow path with that
+        backend).
     **options
-        Solver settings (``eps_abs``, ``max_iter``, ... for ProxQP; backend options otherwise).
+        Solver settings of the chosen solver (``eps_abs``, ``max_iter``, ... for ProxQP; those
+        of the solver's class otherwise).
 
     Returns
     -------

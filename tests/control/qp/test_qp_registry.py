@@ -78,3 +78,15 @@ def test_public_api_is_importable_from_the_package_and_control():
     for name in ("INF", "ActiveSetDenseQP", "DaqpDenseQP", "PersistentDenseQP", "QPError",
                  "QPSolution", "QpsolversQP", "make_dense_qp"):
         assert getattr(control, name) is getattr(qp_pkg, name)
+
+
+def test_the_factory_default_is_the_tracker_and_shield_default():
+    # DAQP (certified, ProxQP fallback) everywhere a solver is not named
+    import inspect
+
+    from safe_deepc_gym.control import TrackerConfig
+    from safe_deepc_gym.wrappers import SafetyFilter
+
+    assert isinstance(make_dense_qp(*small_qp()), qp_pkg.DaqpDenseQP)
+    shield_default = inspect.signature(SafetyFilter.__init__).parameters["solver"].default
+    assert TrackerConfig.__dataclass_fields__["solver"].default == shield_default == "daqp"
