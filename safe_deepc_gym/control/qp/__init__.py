@@ -99,7 +99,7 @@ def make_dense_qp(H: ArrayLike, C: ArrayLike, l: ArrayLike, u: ArrayLike,  # noq
         QP data in box form.
     solver : str
         A name in :data:`SOLVERS`: ``"daqp"`` (:class:`DaqpDenseQP`: persistent DAQP model,
-        warm-started, certified, ProxQP fallback; the default, as of the tracker and the
+        warm-started, certified, ProxQP fallback; the default, as in the tracker and the
         safety filter), ``"proxsuite"`` (persistent, warm-started ProxQP),
         ``"active_set"`` (:class:`ActiveSetDenseQP`: warm-started dual active set, certified,
         ProxQP fallback) or ``"qpsolvers"`` (:class:`QpsolversQP`, Clarabel); or
