@@ -66,6 +66,7 @@ from safe_deepc_gym.experiments.ppo import adversarial_action  # noqa: E402
 from safe_deepc_gym.wrappers import SafetyFilter  # noqa: E402
 
 from benchlib.predict import cvxpy_yardstick  # noqa: E402
+from benchlib.report import tail_stats_ms  # noqa: E402
 from benchlib.yardstick import (  # noqa: E402
     YARDSTICK_QUIET_S,
     Yardstick,
@@ -190,10 +191,8 @@ class TimingWrapper(gym.Wrapper[Any, Any, Any, Any]):
 
 
 def _tail_stats(t: Any) -> dict[str, float]:
-    a = np.asarray(t, dtype=np.float64) * 1e3
-    return {"count": int(a.size), "median_ms": round(float(np.median(a)), 4),
-            "p95_ms": round(float(np.percentile(a, 95)), 4),
-            "p99_ms": round(float(np.percentile(a, 99)), 4), "max_ms": round(float(a.max()), 4)}
+    """:func:`benchlib.report.tail_stats_ms`, rounded to 0.1 us."""
+    return {k: round(v, 4) for k, v in tail_stats_ms(t).items()}
 
 
 def _n_proxqp(shield: SafetyFilter) -> int:

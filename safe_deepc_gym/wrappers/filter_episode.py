@@ -103,11 +103,10 @@ class FilterEpisode:
 
     def tail(self, p: FloatArray) -> FloatArray:
         """``p`` and the positions of the plan not yet reached, shape (k, n_pos)."""
-        ch = self.chain
-        y = ch.plan_outputs
+        y, start = self.tail_rows()
         if y is None:
             return p[None]
-        return np.concatenate((p[None], y[max(ch.age - 1, 0):]))
+        return np.concatenate((p[None], y[start:]))
 
     def tail_rows(self) -> tuple[FloatArray | None, int]:
         """``(y, start)``: the plan's positions and the first not yet reached (:meth:`tail`).

@@ -80,8 +80,9 @@ class FilterProjection:
                 return self._keep(None, cert.plan(th, u_p), u_p.copy(), "certified", 0.0)
         h_new = None
         if not sets.excludes(p):
-            finite, h_new = sets.grow_tail(*ep.tail_rows(), p, u_p) if sets.box_grower else (
-                False, None)
+            finite = False  # the box grower's one compiled call, if it is the grower
+            if sets.box_grower:
+                finite, h_new = sets.grow_tail(*ep.tail_rows(), p, u_p)
             if not finite:  # another grower, or a point not finite
                 h_new = sets.grow(ep.tail(p), u_p)
         if h_new is not None and cert.check_values(

@@ -85,7 +85,7 @@ class FilterSets:
         self._band_margin = 0.0
         self._memo_key: tuple[Any, ...] | None = None  # the last growth (grow)
         self._memo_grower: Any = None
-        self._memo_h: FloatArray | list[float] | None = None
+        self._memo_h: FloatArray | None = None
         self._no_box = False  # the last growth found none (excludes is worth trying)
 
     def set_scene(self, scene: Any) -> None:
@@ -170,19 +170,16 @@ class FilterSets:
         """Whether the grower is the box grower (:meth:`grow_tail` applies)."""
         return type(self.grower) is BoxSetGrower
 
-    def _grown(self, h_new: FloatArray | list[float] | None, fresh: bool = False
-               ) -> FloatArray | None:
+    def _grown(self, h_new: FloatArray | None, fresh: bool = False) -> FloatArray | None:
         """A grown set as a new array, or None (no set, or the same as the active).
 
         ``fresh``: ``h_new`` is a float64 array of the caller's own, handed out as it is.
         """
         self._no_box = h_new is None
-        if h_new is None or (type(h_new) is list and h_new == self._h_list) or not (
+        if h_new is None or not (
                 self.h is None or _differs(h_new, self._h_list, 1e-9)):  # equal: no difference
             return None
-        if fresh and not isinstance(h_new, list):
-            return h_new
-        return np.array(h_new, dtype=np.float64)  # a new array (a memo hit's too)
+        return h_new if fresh else np.array(h_new, dtype=np.float64)  # (a memo hit's: a copy)
 
     def excludes(self, p: FloatArray) -> bool:
         """Whether no set grown around points that include ``p`` exists (:meth:`grow`: None).

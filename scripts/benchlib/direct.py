@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import time
 from collections import Counter
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -125,6 +126,15 @@ def _solve(cp: Any, prob: Any, solver: str,
     return time.perf_counter() - t0, status
 
 
+def _problem(probs: dict[int, Any], build: Callable[[int], Any], active: int | None) -> Any:
+    """The parametrised problem of the set ``active``, built on its first state."""
+    if active is None:
+        raise RuntimeError("a logged state without an active set")
+    if active not in probs:
+        probs[active] = build(active)
+    return probs[active]
+
+
 def _optimal(status: str) -> bool:
     """``status`` of :func:`_solve` is an optimal solution."""
     return status == "optimal" or status.startswith("optimal (tol")
@@ -192,11 +202,7 @@ def cvxpy_direct(tr: DeePCTracker, log: Log, solver: str
     ts: list[float] = []
     sts: list[str] = []
     for u_hist, y_hist, y, active in log:
-        if active is None:
-            raise RuntimeError("a logged state without an active set")
-        if active not in probs:
-            probs[active] = build(active)
-        prob, (ui, yi, yq, rhs), g = probs[active]
+        prob, (ui, yi, yq, rhs), g = _problem(probs, build, active)
         ui.value, yi.value, _yr, yq.value, rhs.value = _step_values(tr, u_hist, y_hist, y, active)
         t, status = _solve(cp, prob, solver, CVXPY_TIGHT[solver])
         ts.append(t)
@@ -288,11 +294,7 @@ def cvxpy_direct_least_squares(tr: DeePCTracker, log: Log, solver: str
     sts: list[str] = []
     fit: list[float] = []
     for u_hist, y_hist, y, active in log:
-        if active is None:
-            raise RuntimeError("a logged state without an active set")
-        if active not in probs:
-            probs[active] = build(active)
-        prob, (th, yq, rhs), g, u = probs[active]
+        prob, (th, yq, rhs), g, u = _problem(probs, build, active)
         ui, yi, _yr, yq.value, rhs.value = _step_values(tr, u_hist, y_hist, y, active)
         th.value = np.concatenate([ui, yi]) / s_w[:n_th]
         opts = CVXPY_CLARABEL_LS if solver == "CLARABEL" else CVXPY_TIGHT[solver]

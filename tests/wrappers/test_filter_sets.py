@@ -67,13 +67,13 @@ def test_a_robot_that_has_not_moved_gets_the_last_grown_set_without_regrowth() -
     p, u = np.array([0.3, 0.3]), np.array([0.1, 0.0])
     sets.start(p, u, soft=True)
     calls = []
-    grow = sets.grower.grow_list  # the box grower's growth as FilterSets.grow calls it
+    grow = sets.grower.grow  # the box grower's growth as FilterSets.grow calls it
 
     def counting(points, direction=None):
         calls.append(1)
         return grow(points, direction)
 
-    sets.grower.grow_list = counting  # type: ignore[method-assign]
+    sets.grower.grow = counting  # type: ignore[method-assign]
     pts = np.array([[0.3, 0.95], [0.8, 0.95]])
     h1 = sets.grow(pts, u)
     h2 = sets.grow(pts.copy(), u.copy())  # the same points and proposal: no new growth

@@ -296,12 +296,6 @@ class BoxSetGrower:
             ``h = [hi; -lo]`` of the box ``{y : [I; -I] y <= h}``, or ``None`` if the seed itself
             is not safe (then keep the current set).
         """
-        h = self.grow_list(points, direction)
-        return None if h is None else np.array(h)
-
-    def grow_list(self, points: ArrayLike, direction: ArrayLike | None = None
-                  ) -> list[float] | None:
-        """:meth:`grow` as a list of Python floats (the caller compares it before an array)."""
         P = np.asarray(points, dtype=np.float64).reshape(-1, self.dim)  # noqa: N806
         code, h = self.grow_rows(P, 1, P[0], direction)
         if code == NOT_FINITE:  # NaN/inf: numpy's propagation, as before
@@ -310,6 +304,12 @@ class BoxSetGrower:
                              self._last_unsafe)
             h = np.concatenate([hi, -lo]) if code == -1 else None
             self._seen(code)
+        return h
+
+    def grow_list(self, points: ArrayLike, direction: ArrayLike | None = None
+                  ) -> list[float] | None:
+        """:meth:`grow` as a list of Python floats."""
+        h = self.grow(points, direction)
         return None if h is None else h.tolist()
 
     def grow_rows(self, y: FloatArray | None, start: int, p: FloatArray,
